@@ -1,0 +1,431 @@
+"""The antnav wire protocol: key expressions and message schemas, version 1.
+
+This module is the single source of truth for what travels between processes;
+``docs/PROTOCOL.md`` documents the same content for implementers in other
+languages. Every payload is a msgpack map carrying ``"v": PROTOCOL_VERSION``.
+
+Decoding is strict: a payload that is not valid msgpack, is not a map, has the
+wrong version, misses a field, has a field of the wrong type, or carries a
+non-finite number raises :class:`ProtocolError` with a reason. Receivers count
+and log those rejections; they never crash on them.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgpack
+
+PROTOCOL_VERSION = 1
+PREFIX = f"antnav/v{PROTOCOL_VERSION}"
+
+# Pheromone kinds as they appear on the wire.
+NONE, ATTRACTIVE, REPULSIVE = "none", "attractive", "repulsive"
+PHEROMONE_KINDS = (NONE, ATTRACTIVE, REPULSIVE)
+
+# Events the world reports in a sense message, and the one the brain reports back.
+COLLISION, CAPTURE, CONTACT, MONOTONY = "collision", "capture", "contact", "monotony"
+WORLD_EVENTS = (COLLISION, CAPTURE, CONTACT)
+BRAIN_EVENTS = (MONOTONY,)
+
+MAX_DEPOSIT_POINTS = 100_000
+_NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
+
+
+class ProtocolError(ValueError):
+    """A payload that does not follow this protocol; the message says why."""
+
+
+class Keys:
+    """Key expressions, optionally scoped by a run namespace (``antnav/v1/<ns>/...``)."""
+
+    def __init__(self, namespace: str = "") -> None:
+        if namespace and not _NAMESPACE.fullmatch(namespace):
+            raise ValueError(f"invalid namespace {namespace!r}: use letters, digits, - and _")
+        self.root = f"{PREFIX}/{namespace}" if namespace else PREFIX
+
+    def sense(self, robot: int | str) -> str:
+        return f"{self.root}/robot/{robot}/sense"
+
+    def act(self, robot: int | str) -> str:
+        return f"{self.root}/robot/{robot}/act"
+
+    @property
+    def act_all(self) -> str:
+        return f"{self.root}/robot/*/act"
+
+    def robot_alive(self, robot: int | str) -> str:
+        return f"{self.root}/alive/robot/{robot}"
+
+    @property
+    def robot_alive_all(self) -> str:
+        return f"{self.root}/alive/robot/*"
+
+    @property
+    def world_alive(self) -> str:
+        return f"{self.root}/alive/world"
+
+    @property
+    def pheromone_alive(self) -> str:
+        return f"{self.root}/alive/pheromone"
+
+    @property
+    def world_info(self) -> str:
+        return f"{self.root}/world/info"
+
+    @property
+    def world_status(self) -> str:
+        return f"{self.root}/world/status"
+
+    @property
+    def world_control(self) -> str:
+        return f"{self.root}/world/control"
+
+    @property
+    def pheromone_read(self) -> str:
+        return f"{self.root}/pheromone/read"
+
+    @property
+    def pheromone_deposit(self) -> str:
+        return f"{self.root}/pheromone/deposit"
+
+    @property
+    def pheromone_field(self) -> str:
+        return f"{self.root}/pheromone/field"
+
+    @staticmethod
+    def robot_of(key: str) -> int:
+        """The robot id in ``.../robot/<id>/...``; ProtocolError when absent or not an int."""
+        parts = str(key).split("/")
+        try:
+            return int(parts[parts.index("robot") + 1])
+        except (ValueError, IndexError) as exc:
+            raise ProtocolError(f"no robot id in key {key!r}") from exc
+
+
+# ---------------------------------------------------------------------------
+# Field checks: small, explicit, and they say what is wrong.
+
+
+def _get(d: dict, name: str) -> Any:
+    if name not in d:
+        raise ProtocolError(f"missing field {name!r}")
+    return d[name]
+
+
+def _int(d: dict, name: str, lo: int | None = None, hi: int | None = None) -> int:
+    value = _get(d, name)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ProtocolError(f"field {name!r} must be an integer, got {type(value).__name__}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ProtocolError(f"field {name!r}={value} outside [{lo}, {hi}]")
+    return value
+
+
+def _num(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProtocolError(f"field {name!r} must be a number, got {type(value).__name__}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ProtocolError(f"field {name!r} must be finite, got {value}")
+    return value
+
+
+def _float(d: dict, name: str) -> float:
+    return _num(_get(d, name), name)
+
+
+def _str(d: dict, name: str, choices: tuple[str, ...] | None = None) -> str:
+    value = _get(d, name)
+    if not isinstance(value, str):
+        raise ProtocolError(f"field {name!r} must be a string, got {type(value).__name__}")
+    if choices is not None and value not in choices:
+        raise ProtocolError(f"field {name!r}={value!r} not one of {choices}")
+    return value
+
+
+def _int_list(d: dict, name: str, length: int, lo: int, hi: int) -> list[int]:
+    value = _get(d, name)
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise ProtocolError(f"field {name!r} must be a list of {length} integers")
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, int) or not lo <= item <= hi:
+            raise ProtocolError(f"field {name!r} must hold integers in [{lo}, {hi}], got {item!r}")
+    return list(value)
+
+
+def _bool(d: dict, name: str) -> bool:
+    value = _get(d, name)
+    if not isinstance(value, bool):
+        raise ProtocolError(f"field {name!r} must be a boolean")
+    return value
+
+
+def _as_map(payload: bytes | dict) -> dict:
+    if isinstance(payload, dict):
+        obj = payload
+    else:
+        try:
+            obj = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=False)
+        except Exception as exc:  # msgpack raises several unrelated types
+            raise ProtocolError(f"not msgpack: {exc.__class__.__name__}: {exc}") from exc
+    if not isinstance(obj, dict):
+        raise ProtocolError(f"payload must be a map, got {type(obj).__name__}")
+    version = obj.get("v")
+    if version != PROTOCOL_VERSION:
+        raise ProtocolError(f"schema version {version!r}, expected {PROTOCOL_VERSION}")
+    return obj
+
+
+def pack(obj: dict) -> bytes:
+    return msgpack.packb(obj, use_bin_type=True)
+
+
+# ---------------------------------------------------------------------------
+# Messages
+
+
+IR_MAX = 1023
+LIGHT_MAX = 500
+
+
+@dataclass(slots=True)
+class Event:
+    """Something the world detected after the last movement.
+
+    ``ir`` and ``light`` are the readings at the instant of the event (for a
+    capture, the light of the target just captured). ``other`` is the other
+    robot of a contact, -1 otherwise.
+    """
+
+    kind: str
+    ir: list[int]
+    light: list[int]
+    target: int = -1
+    other: int = -1
+
+    def to_wire(self) -> dict:
+        return {"kind": self.kind, "ir": self.ir, "light": self.light,
+                "target": self.target, "other": self.other}
+
+    @classmethod
+    def from_wire(cls, d: Any) -> "Event":
+        if not isinstance(d, dict):
+            raise ProtocolError("event must be a map")
+        return cls(kind=_str(d, "kind", WORLD_EVENTS),
+                   ir=_int_list(d, "ir", 8, 0, IR_MAX),
+                   light=_int_list(d, "light", 8, 0, LIGHT_MAX),
+                   target=_int(d, "target", -1), other=_int(d, "other", -1))
+
+
+@dataclass(slots=True)
+class Sense:
+    """World -> robot, once per tick: what the body feels at the start of ``tick``."""
+
+    tick: int
+    robot: int
+    ir: list[int]
+    light: list[int]
+    x: float
+    y: float
+    heading: float
+    speed: float
+    target: int
+    events: list[Event] = field(default_factory=list)
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+                "ir": self.ir, "light": self.light, "x": self.x, "y": self.y,
+                "heading": self.heading, "speed": self.speed, "target": self.target,
+                "events": [e.to_wire() for e in self.events]}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "Sense":
+        d = _as_map(payload)
+        events = _get(d, "events")
+        if not isinstance(events, list):
+            raise ProtocolError("field 'events' must be a list")
+        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
+                   ir=_int_list(d, "ir", 8, 0, IR_MAX),
+                   light=_int_list(d, "light", 8, 0, LIGHT_MAX),
+                   x=_float(d, "x"), y=_float(d, "y"), heading=_float(d, "heading"),
+                   speed=_float(d, "speed"), target=_int(d, "target", 0),
+                   events=[Event.from_wire(e) for e in events])
+
+
+@dataclass(slots=True)
+class Act:
+    """Robot -> world, once per tick: the actuator command answering ``Sense`` of ``tick``.
+
+    ``turn`` is degrees, positive clockwise, in [-15, 15]; ``speed_step`` is -1
+    (slow down one step) or +1 (speed up one step); ``retrace`` is how many of
+    the last movements the body undoes, backwards, before anything else (0 for
+    none); ``events`` lists brain-side events of this tick (``"monotony"``).
+    Out-of-range numbers are clamped by the world and counted, not rejected.
+    """
+
+    tick: int
+    robot: int
+    turn: float
+    speed_step: int
+    retrace: int = 0
+    events: list[str] = field(default_factory=list)
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+                "turn": self.turn, "speed_step": self.speed_step,
+                "retrace": self.retrace, "events": self.events}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "Act":
+        d = _as_map(payload)
+        events = _get(d, "events")
+        if not isinstance(events, list) or any(e not in BRAIN_EVENTS for e in events):
+            raise ProtocolError(f"field 'events' must be a list of {BRAIN_EVENTS}")
+        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
+                   turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
+                   retrace=_int(d, "retrace"), events=list(events))
+
+
+@dataclass(slots=True)
+class PheromoneQuery:
+    """Robot -> store (query on ``pheromone/read``): the pheromone sensor at (x, y) for ``tick``."""
+
+    tick: int
+    robot: int
+    x: float
+    y: float
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+                "x": self.x, "y": self.y}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "PheromoneQuery":
+        d = _as_map(payload)
+        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
+                   x=_float(d, "x"), y=_float(d, "y"))
+
+
+@dataclass(slots=True)
+class PheromoneReading:
+    """Store -> robot (reply): type and integer concentration of the cell under (x, y)."""
+
+    tick: int
+    kind: str
+    concentration: int
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "kind": self.kind,
+                "concentration": self.concentration}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "PheromoneReading":
+        d = _as_map(payload)
+        return cls(tick=_int(d, "tick", 0), kind=_str(d, "kind", PHEROMONE_KINDS),
+                   concentration=_int(d, "concentration", 0, 255))
+
+
+@dataclass(slots=True)
+class Deposit:
+    """Robot -> store (query on ``pheromone/deposit``): one marking action.
+
+    Every distinct cell under ``points`` receives one deposit of ``kind``;
+    ``seq`` numbers a robot's deposits from 0 so a resent batch is recognised.
+    """
+
+    tick: int
+    robot: int
+    seq: int
+    kind: str
+    points: list[tuple[float, float]]
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+                "seq": self.seq, "kind": self.kind,
+                "points": [[float(x), float(y)] for x, y in self.points]}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "Deposit":
+        d = _as_map(payload)
+        raw = _get(d, "points")
+        if not isinstance(raw, list) or len(raw) > MAX_DEPOSIT_POINTS:
+            raise ProtocolError(f"field 'points' must be a list of at most "
+                                f"{MAX_DEPOSIT_POINTS} [x, y] pairs")
+        points = []
+        for p in raw:
+            if not isinstance(p, (list, tuple)) or len(p) != 2:
+                raise ProtocolError("each point must be an [x, y] pair")
+            points.append((_num(p[0], "points.x"), _num(p[1], "points.y")))
+        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0), seq=_int(d, "seq", 0),
+                   kind=_str(d, "kind", (ATTRACTIVE, REPULSIVE)), points=points)
+
+
+@dataclass(slots=True)
+class DepositAck:
+    """Store -> robot (reply to a deposit): the batch is applied (or was already)."""
+
+    robot: int
+    seq: int
+    cells: int
+    duplicate: bool = False
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "robot": self.robot, "seq": self.seq,
+                "cells": self.cells, "duplicate": self.duplicate}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "DepositAck":
+        d = _as_map(payload)
+        return cls(robot=_int(d, "robot", 0), seq=_int(d, "seq", 0),
+                   cells=_int(d, "cells", 0), duplicate=_bool(d, "duplicate"))
+
+
+@dataclass(slots=True)
+class Status:
+    """World -> anyone (``world/status``): progress, published periodically and at the end."""
+
+    tick: int
+    ticks: int
+    state: str  # "waiting" | "running" | "finished"
+    ticks_per_s: float
+    robots: list[int]
+    totals: dict[str, int]
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "ticks": self.ticks,
+                "state": self.state, "ticks_per_s": self.ticks_per_s,
+                "robots": self.robots, "totals": self.totals}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> "Status":
+        d = _as_map(payload)
+        robots = _get(d, "robots")
+        totals = _get(d, "totals")
+        if not isinstance(robots, list) or not isinstance(totals, dict):
+            raise ProtocolError("'robots' must be a list and 'totals' a map")
+        return cls(tick=_int(d, "tick", 0), ticks=_int(d, "ticks", 0),
+                   state=_str(d, "state", ("waiting", "running", "finished")),
+                   ticks_per_s=_float(d, "ticks_per_s"), robots=list(robots),
+                   totals=dict(totals))
+
+
+def decode_control(payload: bytes | dict) -> str:
+    """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick."""
+    return _str(_as_map(payload), "command", ("stop",))
+
+
+def encode_control(command: str) -> bytes:
+    return pack({"v": PROTOCOL_VERSION, "command": command})
+
+
+def decode_map(payload: bytes | dict) -> dict:
+    """A versioned map with no fixed schema (``world/info``, ``pheromone/field``)."""
+    return _as_map(payload)
+
+
+def encode(message: Any) -> bytes:
+    return pack(message.to_wire())

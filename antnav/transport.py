@@ -1,0 +1,64 @@
+"""Zenoh session set-up and the small pieces every process shell shares."""
+
+from __future__ import annotations
+
+import json
+import logging
+import socket
+import time
+from collections import Counter
+
+import zenoh
+
+log = logging.getLogger(__name__)
+
+DEFAULT_LEASE_MS = 1000  # ZENOH-NOTES: a frozen peer is noticed in ~0.75 s instead of ~10 s.
+
+
+def zenoh_config(mode: str = "client", listen: list[str] | None = None,
+                 connect: list[str] | None = None) -> zenoh.Config:
+    """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES)."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("transport/link/tx/lease", str(DEFAULT_LEASE_MS))
+    if listen:
+        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        conf.insert_json5("connect/endpoints", json.dumps(connect))
+        # Keep retrying while the hub starts, rather than failing at once.
+        conf.insert_json5("connect/timeout_ms", "10000")
+    return conf
+
+
+def open_session(mode: str = "client", listen: list[str] | None = None,
+                 connect: list[str] | None = None) -> zenoh.Session:
+    return zenoh.open(zenoh_config(mode, listen, connect))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Rejections:
+    """Counts rejected input by reason and logs each reason at most once per interval."""
+
+    def __init__(self, logger: logging.Logger, interval_s: float = 5.0) -> None:
+        self.counts: Counter[str] = Counter()
+        self._logger = logger
+        self._interval = interval_s
+        self._last_logged: dict[str, float] = {}
+
+    def reject(self, where: str, reason: object) -> None:
+        key = f"{where}: {reason}"
+        self.counts[where] += 1
+        now = time.monotonic()
+        if now - self._last_logged.get(key, -1e9) >= self._interval:
+            self._last_logged[key] = now
+            self._logger.warning("rejected %s (%d so far on %s)", key, self.counts[where], where)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())

@@ -1,0 +1,58 @@
+"""Configuration of the simulated body and the world's physics and event rules.
+
+Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
+section) or **chosen** (the paper is silent; SPEC-NOTES and docs/CONFIG.md give
+the reason). Angles are degrees; in the body frame + is to the left of the
+heading (counter-clockwise, the mathematical convention). Lengths are d.u.
+(1 d.u. = 1 mm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    # chosen: Khepera II is 70 mm across.
+    radius: float = 35.0
+    # chosen: Khepera layout (KiKS, Enki): 0 = left, 2-3 front, 5 = right, 6-7 rear.
+    sensor_directions: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 180.0, 180.0)
+    # chosen: where each sensor sits on the rim; the rear pair is offset sideways.
+    sensor_mounts: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 160.0, -160.0)
+    # chosen: Khepera IR is 10-bit; 0 beyond range, 1023 touching.
+    ir_max: int = 1023
+    ir_range: float = 100.0
+    # chosen: reading = ir_max * (1 - d / ir_range) ** ir_exponent, smooth and monotone.
+    ir_exponent: float = 2.0
+    # chosen: one peak of a few hundred, as Figure 3's RA; 0 = dark.
+    light_max: int = 500
+    # chosen: intensity halves at this distance from the sensor: 1 / (1 + (d / d_half)^2).
+    light_half_distance: float = 200.0
+    # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
+    light_exponent: float = 1.0
+    # paper, section 2: direction adjustment from -15 (counter-clockwise) to +15 (clockwise).
+    max_turn: float = 15.0
+    # chosen: 0.5..4 d.u. per step in steps of 0.5, starting at 2.
+    min_speed: float = 0.5
+    max_speed: float = 4.0
+    speed_step: float = 0.5
+    start_speed: float = 2.0
+    # chosen: the longest retrace the body accepts (the paper's brain asks for 10).
+    max_retrace: int = 10
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    body: BodyConfig = field(default_factory=BodyConfig)
+    # chosen: a collision is a gap under 2 d.u. between robot and obstacle (paper: "a threshold").
+    collision_gap: float = 2.0
+    # chosen: a capture is the robot centre within 50 d.u. of its current target's centre.
+    capture_radius: float = 50.0
+    # chosen: two robots are in contact when their bodies are closer than this gap.
+    contact_gap: float = 2.0
+    # chosen: publish progress every this many ticks.
+    status_every: int = 100
+
+    def to_dict(self) -> dict:
+        return asdict(self)
