@@ -1,0 +1,231 @@
+"""``python launch.py``: run a swarm — pheromone store, world server and N robot processes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import queue
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from antnav.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.transport import free_port, open_session
+from pheromone.config import FieldConfig
+from robot.config import BrainConfig
+from world.scenario import Scenario, ScenarioError, load_scenario
+
+from .processes import Processes
+from .progress import Progress
+
+log = logging.getLogger("launch")
+
+STOP_GRACE_S = 30.0
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python launch.py", description=__doc__)
+    p.add_argument("--robots", type=int, default=None,
+                   help="number of robot processes (default: the scenario's)")
+    p.add_argument("--scenario", default="fig4",
+                   help="built-in scenario (fig4, fig6a, fig6b) or a scenario file")
+    p.add_argument("--ticks", type=int, default=None,
+                   help="ticks (iterations) to run (default: the scenario's)")
+    p.add_argument("--seed", type=int, default=1, help="run seed (default 1)")
+    p.add_argument("--pheromone", choices=("on", "off"), default="on")
+    p.add_argument("--out", type=Path, default=None,
+                   help="results folder (default: a new folder under runs/)")
+    p.add_argument("--inprocess", action="store_true",
+                   help="run every component in this process, without Zenoh")
+    p.add_argument("--port", type=int, default=0,
+                   help="loopback port the world listens on (default: a free one)")
+    p.add_argument("--log-level", default="WARNING", help="log level of every process")
+    args = p.parse_args(argv)
+    if args.robots is not None and args.robots < 1:
+        p.error("--robots must be at least 1")
+    if args.ticks is not None and args.ticks < 1:
+        p.error("--ticks must be at least 1")
+    if not 0 <= args.port <= 65535:
+        p.error("--port must lie in 0..65535")
+    return args
+
+
+def run_config() -> dict:
+    """The configuration robots and store use, recorded in summary.json (the world adds its own)."""
+    return {"brain": BrainConfig().to_dict(), "pheromone": FieldConfig().to_dict()}
+
+
+def default_out(scenario: Scenario, seed: int) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"{stamp}-{scenario.name}-seed{seed}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s launch %(levelname)s %(message)s")
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    robots = scenario.robots if args.robots is None else args.robots
+    ticks = scenario.ticks if args.ticks is None else args.ticks
+    out = args.out or default_out(scenario, args.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    pheromone = args.pheromone == "on"
+    print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
+          f"pheromone {args.pheromone}, {'in-process' if args.inprocess else 'distributed'}; "
+          f"results in {out}", file=sys.stderr)
+    if args.inprocess:
+        code, summary = _run_inprocess(scenario, robots, ticks, args.seed, pheromone, out)
+    else:
+        code, summary = _run_distributed(args, scenario, robots, ticks, pheromone, out)
+    if summary is not None:
+        t = summary["totals"]
+        print(f"done: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
+              f"collisions {t['collisions']}, captures {t['captures']}, "
+              f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
+              f"mean distance {_fmt(t['mean_distance'])}; {out / 'summary.json'}",
+              file=sys.stderr)
+    return code
+
+
+def _fmt(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.1f} d.u."
+
+
+# -- in-process ---------------------------------------------------------------
+
+
+def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
+                   out: Path) -> tuple[int, dict]:
+    from world import results
+
+    from .inprocess import run_inprocess
+
+    progress = Progress(ticks)
+    stop = {"now": False}
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))
+    try:
+        run = run_inprocess(scenario, robots, ticks, seed, pheromone,
+                            progress=lambda t, tps, tot: progress.update(t, tps, tot),
+                            should_stop=lambda: stop["now"])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        progress.close()
+    summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
+                              run_config=run_config(), wall_time_s=run.wall_time_s,
+                              mode="inprocess", complete=run.complete,
+                              extra={"rejections": {}})
+    results.write_results(out, summary, run.world.event_log)
+    kinds, conc = run.field.snapshot()
+    results.write_field(out, {"cell": run.field.config.cell_size, "width": scenario.width,
+                              "height": scenario.height, "rows": kinds.shape[0],
+                              "cols": kinds.shape[1], "sigma_max": run.field.config.sigma_max,
+                              "kinds": kinds.tobytes(), "conc": conc.tobytes()})
+    _render(out, scenario)
+    return (0 if run.complete else 130), summary
+
+
+# -- distributed --------------------------------------------------------------
+
+
+def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
+                     pheromone: bool, out: Path) -> tuple[int, dict | None]:
+    port = args.port or free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    config_path = out / "run_config.json"
+    config = run_config()
+    config_path.write_text(json.dumps(config, indent=2) + "\n")
+    field_config = FieldConfig(**config["pheromone"])
+    scenario_arg = str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() \
+        else args.scenario
+    level = ["--log-level", args.log_level]
+    procs = Processes(log_dir=out / "logs")
+    progress = Progress(ticks)
+    interrupted = {"count": 0}
+
+    def on_sigint(*_):
+        interrupted["count"] += 1
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        world = procs.start("world", "world", "--listen", endpoint, "--scenario", scenario_arg,
+                            "--robots", str(robots), "--ticks", str(ticks),
+                            "--seed", str(args.seed), "--pheromone", args.pheromone,
+                            "--out", str(out), "--run-config", str(config_path), *level)
+        procs.start("pheromone", "pheromone", "--connect", endpoint,
+                    "--width", str(scenario.width), "--height", str(scenario.height),
+                    "--cell-size", str(field_config.cell_size),
+                    "--sigma-max", str(field_config.sigma_max),
+                    "--evaporation-rate", str(field_config.evaporation_rate), *level)
+        for rid in range(robots):
+            procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid), *level)
+        progress.message(f"world listening on {endpoint}; {robots + 2} processes started")
+        keys = Keys()
+        with open_session("client", connect=[endpoint]) as session:
+            inbox: queue.SimpleQueue = queue.SimpleQueue()
+            sub = session.declare_subscriber(keys.world_status,
+                                             lambda s: inbox.put(s.payload.to_bytes()))
+            stop_sent = False
+            while world.alive:
+                if interrupted["count"] and not stop_sent:
+                    progress.message("stopping: asking the world to finish and write results")
+                    session.put(keys.world_control, encode_control("stop"))
+                    stop_sent, stop_at = True, time.monotonic()
+                if interrupted["count"] > 1 or (stop_sent and
+                                                time.monotonic() - stop_at > STOP_GRACE_S):
+                    progress.message("the world did not stop in time; killing every process")
+                    break
+                try:
+                    status = Status.from_wire(inbox.get(timeout=0.2))
+                except queue.Empty:
+                    continue
+                except ProtocolError as exc:
+                    log.warning("bad status message: %s", exc)
+                    continue
+                progress.update(status.tick, status.ticks_per_s, status.totals,
+                                force=status.state == "finished")
+            progress.close()
+            sub.undeclare()
+        code = procs.wait(world, timeout=STOP_GRACE_S)
+    finally:
+        procs.stop_all()
+        signal.signal(signal.SIGINT, previous)
+        progress.close()
+    summary_path = out / "summary.json"
+    if code != 0 or not summary_path.exists():
+        print(f"error: the world exited with code {code}; see {out / 'logs'}", file=sys.stderr)
+        return 1, None
+    summary = json.loads(summary_path.read_text())
+    _render(out, scenario)
+    return (0 if summary["complete"] else 130), summary
+
+
+def _render(out: Path, scenario: Scenario) -> None:
+    """pheromone.png, like the paper's Figure 5, from the field the run saved."""
+    import numpy as np
+
+    from pheromone.render import render_field
+    from world.results import FIELD_FILE
+
+    path = out / FIELD_FILE
+    if not path.exists():
+        log.warning("no %s: pheromone.png not drawn", path)
+        return
+    field = json.loads(path.read_text())
+    render_field(out / "pheromone.png", np.array(field["kinds"], dtype=np.uint8),
+                 np.array(field["conc"], dtype=np.uint8), field["cell"], scenario.width,
+                 scenario.height, sigma_max=field["sigma_max"],
+                 obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in scenario.obstacles],
+                 targets=[(t.x, t.y) for t in scenario.targets],
+                 title=f"{scenario.name}: final pheromone field")

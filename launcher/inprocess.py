@@ -1,0 +1,71 @@
+"""The same components in one process, without Zenoh: for fast batch work.
+
+The loop performs exactly what the distributed run does, in the same order
+where order matters: the world's senses, each brain's observe / pheromone read
+/ deposits / decide, the world's step. The pheromone field's tick semantics
+make the order of reads and deposits within a tick irrelevant, so this gives
+the same results as the distributed run for the same seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from antnav.protocol import PheromoneReading
+from pheromone.config import FieldConfig
+from pheromone.field import PheromoneField
+from robot.brain import Brain
+from robot.config import BodyInfo, BrainConfig
+from world.config import WorldConfig
+from world.scenario import Scenario
+from world.sim import World
+
+ProgressFn = Callable[[int, float, dict], None]
+
+
+@dataclass
+class InProcessRun:
+    world: World
+    field: PheromoneField
+    brains: dict[int, Brain]
+    wall_time_s: float
+    complete: bool
+
+
+def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
+                  world_config: WorldConfig = WorldConfig(),
+                  brain_config: BrainConfig = BrainConfig(),
+                  field_config: FieldConfig = FieldConfig(),
+                  progress: ProgressFn | None = None,
+                  should_stop: Callable[[], bool] = lambda: False) -> InProcessRun:
+    world = World(scenario, world_config, seed=seed)
+    field = PheromoneField(scenario.width, scenario.height, field_config)
+    body = BodyInfo.from_wire(world.info()["body"])
+    brains = {}
+    for rid in range(robots):
+        world.add_robot(rid)
+        brains[rid] = Brain(rid, seed, brain_config, body, pheromone=pheromone)
+    status_every = world_config.status_every
+    started = time.perf_counter()
+    complete = True
+    while world.tick < ticks:
+        if should_stop():
+            complete = False
+            break
+        acts = {}
+        for rid, sense in world.senses().items():
+            brain = brains[rid]
+            for batch in brain.observe(sense):
+                field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
+            reading = None
+            if pheromone:
+                kind, concentration = field.read(sense.x, sense.y, sense.tick)
+                reading = PheromoneReading(sense.tick, kind, concentration)
+            acts[rid] = brain.decide(reading)
+        world.step(acts)
+        if progress is not None and world.tick % status_every == 0:
+            elapsed = time.perf_counter() - started
+            progress(world.tick, world.tick / elapsed if elapsed > 0 else 0.0, world.totals())
+    return InProcessRun(world, field, brains, time.perf_counter() - started, complete)

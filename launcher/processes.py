@@ -1,0 +1,77 @@
+"""Starting and stopping the swarm's OS processes (spawned, never forked: ZENOH-NOTES)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass
+class Child:
+    name: str
+    process: subprocess.Popen
+
+    @property
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+
+@dataclass
+class Processes:
+    """The children of one run; each in its own session, so a terminal's Ctrl-C reaches only
+    the launcher, which then stops them in order (world first, so it can write results)."""
+
+    log_dir: Path | None = None
+    children: list[Child] = field(default_factory=list)
+
+    def start(self, name: str, module: str, *args: str) -> Child:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+        env.setdefault("PYTHONUNBUFFERED", "1")
+        stderr = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            stderr = open(self.log_dir / f"{name}.log", "ab")
+        proc = subprocess.Popen([sys.executable, "-m", module, *args], cwd=ROOT, env=env,
+                                stdin=subprocess.DEVNULL, stdout=stderr, stderr=stderr,
+                                start_new_session=True)
+        if stderr is not None:
+            stderr.close()  # the child holds its own descriptor
+        child = Child(name, proc)
+        self.children.append(child)
+        log.debug("started %s (pid %d)", name, proc.pid)
+        return child
+
+    def get(self, name: str) -> Child:
+        return next(c for c in self.children if c.name == name)
+
+    def running(self) -> list[Child]:
+        return [c for c in self.children if c.alive]
+
+    def wait(self, child: Child, timeout: float) -> int | None:
+        try:
+            return child.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop_all(self, grace_s: float = 5.0) -> None:
+        """SIGTERM everything still running, then SIGKILL whatever ignores it."""
+        for child in self.running():
+            child.process.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        for child in self.children:
+            remaining = max(0.0, deadline - time.monotonic())
+            if self.wait(child, remaining) is None:
+                log.warning("%s did not stop; killing it", child.name)
+                child.process.kill()
+                child.process.wait()

@@ -1,0 +1,101 @@
+"""``python -m pheromone``: run the pheromone store as its own process.
+
+Example::
+
+    python -m pheromone --connect tcp/127.0.0.1:7447 --width 1000 --height 800
+
+Exits 0 on SIGTERM or SIGINT after closing its session; 2 on a bad command line;
+1 when the session cannot be opened.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+import threading
+
+from antnav.protocol import Keys
+from antnav.transport import open_session
+
+from .config import FieldConfig
+from .field import PheromoneField
+from .store import PheromoneStore
+
+log = logging.getLogger("pheromone")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number: {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    defaults = FieldConfig()
+    p = argparse.ArgumentParser(prog="python -m pheromone",
+                                description="The antnav pheromone store (a Zenoh client).")
+    p.add_argument("--connect", action="append", required=True, metavar="ENDPOINT",
+                   help="Zenoh endpoint of the router, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    p.add_argument("--width", type=_positive, required=True, help="arena width, d.u.")
+    p.add_argument("--height", type=_positive, required=True, help="arena height, d.u.")
+    p.add_argument("--namespace", default="", help="run namespace (antnav/v1/<ns>/...)")
+    p.add_argument("--cell-size", type=_positive, default=defaults.cell_size,
+                   help=f"cell side, d.u. (default {defaults.cell_size:g})")
+    p.add_argument("--sigma-max", type=int, default=defaults.sigma_max,
+                   help=f"maximum concentration (default {defaults.sigma_max}, paper)")
+    p.add_argument("--evaporation-rate", type=float, default=defaults.evaporation_rate,
+                   help="fraction lost per evaporation period, 0 = off (default, paper)")
+    p.add_argument("--evaporation-every", type=int, default=defaults.evaporation_every,
+                   help=f"evaporation period, ticks (default {defaults.evaporation_every})")
+    p.add_argument("--log-level", default="INFO",
+                   choices=["DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"],
+                   type=str.upper)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        config = FieldConfig(cell_size=args.cell_size, sigma_max=args.sigma_max,
+                             evaporation_rate=args.evaporation_rate,
+                             evaporation_every=args.evaporation_every)
+        keys = Keys(args.namespace)
+        field = PheromoneField(args.width, args.height, config)
+    except ValueError as exc:
+        parser.error(str(exc))  # exits 2 with the message
+
+    logging.basicConfig(level=args.log_level, stream=sys.stderr,
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        log.info("received %s, stopping", signal.Signals(signum).name)
+        stop.set()
+
+    # Installed before the session opens, so a signal during start-up also ends cleanly.
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+
+    log.info("config %s, arena %g x %g, namespace %r", config.to_dict(), args.width,
+             args.height, args.namespace)
+    try:
+        session = open_session("client", connect=args.connect)
+    except Exception as exc:  # zenoh.ZError and friends: nothing to serve without it
+        log.error("cannot open a Zenoh session to %s: %s", args.connect, exc)
+        return 1
+    with session:
+        store = PheromoneStore(field, keys)
+        store.serve(session, stop)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

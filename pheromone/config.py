@@ -1,0 +1,45 @@
+"""Configuration of the pheromone field (the shared store of trails).
+
+Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
+section) or **chosen** (the paper is silent; SPEC-NOTES and docs/ give the
+reason). Lengths are d.u. (1 d.u. = 1 mm).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class FieldConfig:
+    # chosen: 10 d.u. cells over the arena; a point of a trajectory marks the cell under it
+    # (the paper marks "each discrete point"; a 70 d.u. robot moving 0.5..4 d.u. a step
+    # covers a cell in a few steps, so a trail is a connected line of cells).
+    cell_size: float = 10.0
+    # paper, section 4: the maximum concentration sigma_max is set to 40.
+    sigma_max: int = 40
+    # chosen: off, as the paper (section 4) turns evaporation off. When > 0, every
+    # ``evaporation_every`` ticks each cell's concentration decays c -> floor(c * (1 - rate)),
+    # and a cell reaching 0 becomes type none (an optional extension).
+    evaporation_rate: float = 0.0
+    # chosen: the evaporation period in ticks; only used when evaporation_rate > 0.
+    evaporation_every: int = 100
+
+    def __post_init__(self) -> None:
+        # Validated here so a bad command line fails at start, not in the middle of a run.
+        if not (math.isfinite(self.cell_size) and self.cell_size > 0):
+            raise ValueError(f"cell_size must be a positive finite number, got {self.cell_size}")
+        if isinstance(self.sigma_max, bool) or not isinstance(self.sigma_max, int) \
+                or not 1 <= self.sigma_max <= 255:
+            # Concentrations are stored as uint8 and travel as 0..255 on the wire.
+            raise ValueError(f"sigma_max must be an integer in [1, 255], got {self.sigma_max}")
+        if not (math.isfinite(self.evaporation_rate) and 0.0 <= self.evaporation_rate <= 1.0):
+            raise ValueError(f"evaporation_rate must be in [0, 1], got {self.evaporation_rate}")
+        if isinstance(self.evaporation_every, bool) or not isinstance(self.evaporation_every, int) \
+                or self.evaporation_every < 1:
+            raise ValueError(f"evaporation_every must be an integer >= 1, "
+                             f"got {self.evaporation_every}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)

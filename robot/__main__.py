@@ -1,0 +1,52 @@
+"""``python -m robot``: one robot's navigation system, attached to a world over Zenoh."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+
+from antnav.protocol import Keys
+from antnav.transport import open_session
+
+from .node import RobotNode
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m robot", description=__doc__)
+    p.add_argument("--connect", action="append", required=True,
+                   help="Zenoh endpoint of the world, e.g. tcp/127.0.0.1:7447; repeatable")
+    p.add_argument("--id", type=int, required=True, help="this robot's id (>= 0)")
+    p.add_argument("--namespace", default="")
+    p.add_argument("--start-timeout", type=float, default=60.0,
+                   help="seconds to wait for the world to answer")
+    p.add_argument("--log-level", default="WARNING")
+    args = p.parse_args(argv)
+    if args.id < 0:
+        p.error("--id must be >= 0")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(),
+                        format=f"%(asctime)s robot {args.id} %(levelname)s %(message)s")
+    log = logging.getLogger("robot")
+    try:
+        with open_session("client", connect=args.connect) as session:
+            node = RobotNode(session, args.id, Keys(args.namespace),
+                             start_timeout_s=args.start_timeout)
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                signal.signal(sig, lambda *_: node.stop())
+            node.run()
+    except TimeoutError as exc:
+        log.error("%s", exc)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

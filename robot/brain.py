@@ -1,0 +1,236 @@
+"""The autonomous navigation system of one robot: competition, evolution, pheromone trails.
+
+The brain sees only :class:`~antnav.protocol.Sense` messages and pheromone
+readings, and emits only :class:`~antnav.protocol.Act` commands and
+:class:`~antnav.protocol.Deposit` batches. It knows nothing of the world or the
+store, so the same brain drives a simulated body or a bridge to real hardware.
+
+One tick is two calls: :meth:`Brain.observe` (events, evolution, monotony,
+deposits) and :meth:`Brain.decide` (the winning rule, given the pheromone
+under the robot). Everything random comes from the robot's own generator,
+seeded from the run seed and the robot id, so a run is reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from antnav.protocol import (ATTRACTIVE, CAPTURE, COLLISION, MONOTONY, REPULSIVE, Act,
+                             Deposit, Event, PheromoneReading, Sense)
+
+from . import evolution
+from .config import BodyInfo, BrainConfig
+from .rules import RulePopulation
+
+FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
+
+
+@dataclass
+class BrainStats:
+    """What the brain itself counts (the world keeps the ground truth of collisions and captures)."""
+
+    collisions: int = 0
+    captures: int = 0
+    monotony: int = 0
+    intact_trails: int = 0
+    trail_length_sum: float = 0.0
+    deposits: int = 0
+    evolutions: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def pheromone_factors(reading: PheromoneReading | None, divisor: float) -> tuple[float, float]:
+    """CR and CA of eq. 4 from the pheromone under the robot."""
+    if reading is None or reading.concentration == 0:
+        return 1.0, 1.0
+    boost = 1.0 + reading.concentration / divisor
+    if reading.kind == REPULSIVE:
+        return boost, 1.0
+    if reading.kind == ATTRACTIVE:
+        return 1.0, boost
+    return 1.0, 1.0
+
+
+def robot_rng(seed: int, robot: int) -> np.random.Generator:
+    """The robot's own generator: independent streams for every (seed, robot id)."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(robot)]))
+
+
+class Brain:
+    def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
+                 body: BodyInfo = BodyInfo(), pheromone: bool = True) -> None:
+        self.robot = robot
+        self.config = config
+        self.body = body
+        self.pheromone = pheromone
+        self.rng = robot_rng(seed, robot)
+        self.rules = RulePopulation(config, body, self.rng)
+        self.stats = BrainStats()
+        self.consecutive_captures = 0
+        # Capture angle alpha of eq. 3 in the turn convention (+ clockwise) per light sensor.
+        self._alpha = np.array([-a for a in body.light_directions], dtype=np.float64)
+        self._usage = np.zeros(config.population, dtype=np.int64)
+        self._turns: deque[float] = deque(maxlen=config.monotony_turn_window)
+        self._turn_sum = 0.0
+        self._steps_since_capture = 0
+        self._recent: deque[tuple[float, float]] = deque(maxlen=config.retrace_steps)
+        self._trajectory: list[tuple[float, float]] = []
+        self._trail_open = False  # a capture happened and nothing has broken the trajectory since
+        self._seq = 0
+        self._tick = -1
+        self._sense: Sense | None = None
+        self._pending_events: list[str] = []
+        self._retrace = 0
+
+    # -- one tick -----------------------------------------------------------
+
+    def observe(self, sense: Sense) -> list[Deposit]:
+        """Take in the tick's readings and events; return the deposit batches to send."""
+        self._tick = sense.tick
+        self._sense = sense
+        self._pending_events = []
+        self._retrace = 0
+        deposits: list[Deposit] = []
+        point = (sense.x, sense.y)
+        self._recent.append(point)
+        self._trajectory.append(point)
+        self._steps_since_capture += 1
+
+        for event in sense.events:
+            if event.kind == COLLISION:
+                deposits += self._on_collision(event)
+            elif event.kind == CAPTURE:
+                deposits += self._on_capture(event)
+            # A robot-robot contact triggers nothing (paper 3.1.3).
+
+        if self._monotonous():
+            self._on_monotony()
+        return deposits
+
+    def decide(self, reading: PheromoneReading | None = None) -> Act:
+        """The winner's consequents as the actuator command of this tick (paper 3.1.2)."""
+        sense = self._sense
+        if sense is None:
+            raise RuntimeError("decide() before observe()")
+        cr, ca = pheromone_factors(reading if self.pheromone else None,
+                                   self.config.pheromone_divisor)
+        eo = np.asarray(sense.ir[:self.config.ro_genes], dtype=np.float64)
+        ea = np.asarray(sense.light[:self.config.ra_genes], dtype=np.float64)
+        winner = self.rules.winner(eo, ea, cr, ca)
+        turn = float(self.rules.turn[winner])
+        self._usage[winner] += 1
+        if len(self._turns) == self._turns.maxlen:
+            self._turn_sum -= self._turns[0]
+        self._turns.append(turn)
+        self._turn_sum += turn
+        return Act(tick=sense.tick, robot=self.robot, turn=turn,
+                   speed_step=int(self.rules.speed[winner]), retrace=self._retrace,
+                   events=self._pending_events)
+
+    # -- events -------------------------------------------------------------
+
+    def _on_collision(self, event: Event) -> list[Deposit]:
+        self.stats.collisions += 1
+        ir = np.asarray(event.ir, dtype=np.float64)
+        left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # SPEC-NOTES: "left collision"
+        self._evolve(event, evolution.collision_direction_error(self.rules.turn, left),
+                     2 * evolution.TURN_REFLEX, rate=self.config.procreation_reset)
+        self.consecutive_captures = 0
+        # Retrace the last movements backwards, marking each point repulsive (paper 3.2).
+        path = list(reversed(self._recent))[: self.body.max_retrace]
+        self._retrace = min(self.config.retrace_steps, self.body.max_retrace, len(path))
+        deposits = self._deposit(REPULSIVE, path)
+        self._break_trajectory()
+        return deposits
+
+    def _on_capture(self, event: Event) -> list[Deposit]:
+        self.stats.captures += 1
+        self.consecutive_captures += 1
+        light = np.asarray(event.light)
+        alpha = float(self._alpha[int(np.argmax(light))])  # the sensor that detected the capture
+        rate = evolution.procreation_rate(self.consecutive_captures,
+                                          self.config.procreation_table)
+        self._evolve(event, evolution.capture_direction_error(self.rules.turn, alpha),
+                     self.body.max_turn + float(np.max(np.abs(self._alpha))), rate=rate)
+        deposits = self._deposit(ATTRACTIVE, list(self._recent)[-self.config.capture_points:])
+        if self._trail_open:
+            # An intact trajectory: two captures with no collision or monotony between.
+            length = _path_length(self._trajectory)
+            self.stats.intact_trails += 1
+            self.stats.trail_length_sum += length
+            deposits += self._deposit(ATTRACTIVE, self._trajectory)
+        self._trajectory = [(self._sense.x, self._sense.y)] if self._sense else []
+        self._trail_open = True
+        self._steps_since_capture = 0
+        self._reset_stretch()
+        return deposits
+
+    def _monotonous(self) -> bool:
+        if self._steps_since_capture >= self.config.monotony_steps:
+            return True
+        return (len(self._turns) == self._turns.maxlen
+                and abs(self._turn_sum) >= self.config.monotony_turn_threshold)
+
+    def _on_monotony(self) -> None:
+        self.stats.monotony += 1
+        self.stats.evolutions += 1
+        self.consecutive_captures = 0
+        count = evolution.offspring_count(self.config.procreation_reset, self.config.population)
+        evolution.replace_monotonous(self.rules, self._usage, count, self.rng)
+        self._pending_events.append(MONOTONY)
+        self._steps_since_capture = 0
+        self._break_trajectory()
+
+    def _evolve(self, event: Event, direction_error: np.ndarray, scale: float, rate: int) -> None:
+        eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
+        ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
+        count = evolution.offspring_count(rate, self.config.population)
+        evolution.evolve(self.rules, eo, ea, direction_error, scale, count, self.rng)
+        self.stats.evolutions += 1
+        self._reset_stretch()
+
+    def _reset_stretch(self) -> None:
+        """A new stretch starts at every evolution event: usage and turns count from here."""
+        self._usage[:] = 0
+        self._turns.clear()
+        self._turn_sum = 0.0
+
+    def _break_trajectory(self) -> None:
+        self._trail_open = False
+        self._trajectory = []
+        self._recent.clear()
+        self._reset_stretch()
+
+    def _deposit(self, kind: str, points: list[tuple[float, float]]) -> list[Deposit]:
+        """One marking action as a batch; none when pheromone is off or there is nothing to mark."""
+        if not self.pheromone or not points:
+            return []
+        batch = Deposit(tick=self._tick, robot=self.robot, seq=self._seq, kind=kind,
+                        points=list(points))
+        self._seq += 1
+        self.stats.deposits += 1
+        return [batch]
+
+    # -- persistence (rule base and counters, for robots that come back) ---
+
+    def state(self) -> dict:
+        return {"rules": self.rules.state(), "stats": self.stats.to_dict(),
+                "consecutive_captures": self.consecutive_captures, "seq": self._seq,
+                "rng": self.rng.bit_generator.state}
+
+    def load_state(self, state: dict) -> None:
+        self.rules.load_state(state["rules"])
+        self.stats = BrainStats(**state["stats"])
+        self.consecutive_captures = int(state["consecutive_captures"])
+        self._seq = int(state["seq"])
+        self.rng.bit_generator.state = state["rng"]
+
+
+def _path_length(points: list[tuple[float, float]]) -> float:
+    return sum(math.dist(a, b) for a, b in zip(points, points[1:]))

@@ -1,0 +1,161 @@
+"""Evaluation and reproduction modules (paper, section 3.1.3).
+
+Collision and capture evolution share one procedure: rank the antecedents by
+similarity to the stimuli of the event (eq. 1 with CR = CA = 1), rank the
+consequents by an event-specific error (eq. 2 or eq. 3, plus the Hamming
+distance of RV to the slow-down pattern), breed antecedents and consequents
+apart (roulette-wheel pairs, one-point crossover, mutation), pair the offspring
+at random and let them replace their parents. Monotony replaces the worst rules
+that acted during the monotonous stretch with random rules.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .rules import RulePopulation
+
+TURN_REFLEX = 15.0  # paper, eq. 2: the reflex alters the proposed direction by 15 degrees
+
+
+def rank_weights(errors: np.ndarray) -> np.ndarray:
+    """Linear ranking: the smallest error gets weight n, the largest 1 (stable on ties).
+
+    Ranks rather than raw errors keep the roulette wheel's pressure the same
+    whatever the scale of the error.
+    """
+    n = len(errors)
+    weights = np.empty(n, dtype=np.float64)
+    weights[np.argsort(errors, kind="stable")] = np.arange(n, 0, -1)
+    return weights
+
+
+def roulette_pairs(weights: np.ndarray, pairs: int, rng: np.random.Generator) -> np.ndarray:
+    """``pairs`` x 2 parent indices drawn by roulette wheel, proportional to ``weights``."""
+    cumulative = np.cumsum(weights)
+    draws = rng.random(pairs * 2) * cumulative[-1]
+    return np.searchsorted(cumulative, draws, side="right").reshape(pairs, 2)
+
+
+def one_point_crossover(genes: np.ndarray, parents: np.ndarray,
+                        rng: np.random.Generator) -> np.ndarray:
+    """Two children per parent pair, cut at one random point in 1..len-1."""
+    length = genes.shape[1]
+    cuts = rng.integers(1, length, size=len(parents))
+    mask = np.arange(length)[None, :] < cuts[:, None]
+    a, b = genes[parents[:, 0]], genes[parents[:, 1]]
+    first = np.where(mask, a, b)
+    second = np.where(mask, b, a)
+    return np.stack([first, second], axis=1).reshape(-1, length)
+
+
+def collision_direction_error(turn: np.ndarray, left_collision: bool) -> np.ndarray:
+    """T(r) of eq. 2: distance of each rule's turn from the reflex away from the obstacle."""
+    return np.abs(turn - TURN_REFLEX) if left_collision else np.abs(turn + TURN_REFLEX)
+
+
+def capture_direction_error(turn: np.ndarray, alpha: float) -> np.ndarray:
+    """D(r) of eq. 3: distance of each rule's turn from the angle of the detecting sensor."""
+    return np.abs(turn - alpha)
+
+
+def slow_down_distance(rv: np.ndarray) -> np.ndarray:
+    """Hamming distance of RV to the pattern that decodes as slowing down (all zeros).
+
+    The paper's text says "all elements with value one" and names RD; with its
+    own RV decoding the slow-down pattern is all zeros, and only RV has 5 bits
+    (SPEC-NOTES, "Contradictions").
+    """
+    return rv.sum(axis=1).astype(np.float64)
+
+
+def procreation_rate(consecutive_captures: int, table: tuple[int, ...]) -> int:
+    """Table 1: rate in % after ``consecutive_captures`` captures in a row (0 means reset)."""
+    if consecutive_captures <= 0:
+        return table[0]
+    return table[min(consecutive_captures, len(table)) - 1]
+
+
+def offspring_count(rate_percent: int, population: int) -> int:
+    return max(1, round(population * rate_percent / 100))
+
+
+def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error: np.ndarray,
+           direction_scale: float, count: int, rng: np.random.Generator) -> np.ndarray:
+    """One collision or capture generation; returns the slots that were replaced.
+
+    ``direction_error`` is T(r) or D(r) for every rule, ``direction_scale`` its
+    largest possible value, so that direction and speed errors weigh alike.
+    """
+    config = pop.config
+    similarity = pop.similarity(eo, ea)  # eq. 1 with CR = CA = 1
+    antecedent_weights = rank_weights(similarity)
+    consequent_error = (direction_error / direction_scale
+                        + slow_down_distance(pop.rv) / config.rv_bits)
+    consequent_weights = rank_weights(consequent_error)
+
+    pairs = (count + 1) // 2
+    antecedent_parents = roulette_pairs(antecedent_weights, pairs, rng)
+    consequent_parents = roulette_pairs(consequent_weights, pairs, rng)
+
+    antecedents = np.concatenate([pop.ro, pop.ra], axis=1)
+    consequents = np.concatenate([pop.rd, pop.rv], axis=1)
+    new_antecedents = one_point_crossover(antecedents, antecedent_parents, rng)[:count]
+    new_consequents = one_point_crossover(consequents, consequent_parents, rng)[:count]
+    new_antecedents = _mutate_integers(new_antecedents, pop, rng)
+    new_consequents = _mutate_bits(new_consequents, config.mutation_rate, rng)
+    new_consequents = new_consequents[rng.permutation(count)]  # paired at random
+
+    slots = _replacement_slots(antecedent_parents.reshape(-1)[:count], similarity)
+    n_ro = config.ro_genes
+    pop.ro[slots] = new_antecedents[:, :n_ro]
+    pop.ra[slots] = new_antecedents[:, n_ro:]
+    pop.rd[slots] = new_consequents[:, :config.rd_bits]
+    pop.rv[slots] = new_consequents[:, config.rd_bits:]
+    pop.refresh(slots)
+    return slots
+
+
+def replace_monotonous(pop: RulePopulation, usage: np.ndarray, count: int,
+                       rng: np.random.Generator) -> np.ndarray:
+    """Monotony (3.1.3.2.2): the rules that acted during the stretch are ranked, the worst replaced.
+
+    A rule is worse the more often it acted in the monotonous stretch, since it
+    is then the most responsible for it; ties go to the lower slot. At most
+    ``count`` rules, and only rules that acted, are replaced by random ones.
+    """
+    acted = np.flatnonzero(usage)
+    order = acted[np.argsort(-usage[acted], kind="stable")]
+    slots = np.sort(order[:count])
+    pop.randomise(slots, rng)
+    return slots
+
+
+def _replacement_slots(parents: np.ndarray, similarity: np.ndarray) -> np.ndarray:
+    """Each offspring replaces its antecedent parent; a parent chosen twice gives way to the
+    most similar rule not yet replaced, so ``len(parents)`` distinct rules are replaced."""
+    taken: list[int] = []
+    seen: set[int] = set()
+    fallback = iter(np.argsort(similarity, kind="stable").tolist())
+    for parent in parents.tolist():
+        while parent in seen:
+            parent = next(fallback)
+        seen.add(parent)
+        taken.append(parent)
+    return np.array(taken, dtype=np.int64)
+
+
+def _mutate_integers(genes: np.ndarray, pop: RulePopulation,
+                     rng: np.random.Generator) -> np.ndarray:
+    config = pop.config
+    upper = np.concatenate([np.full(config.ro_genes, pop.body.ir_max),
+                            np.full(config.ra_genes, pop.body.light_max)]).astype(np.float64)
+    mask = rng.random(genes.shape) < config.mutation_rate
+    noise = rng.normal(0.0, 1.0, size=genes.shape) * (config.mutation_sigma * upper)
+    mutated = np.where(mask, np.rint(genes + noise), genes)
+    return np.clip(mutated, 0.0, upper)
+
+
+def _mutate_bits(bits: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    flips = rng.random(bits.shape) < rate
+    return np.where(flips, 1 - bits, bits).astype(np.int8)

@@ -1,0 +1,145 @@
+"""The robot process: a thin Zenoh shell around :class:`robot.brain.Brain`.
+
+Per tick: receive ``Sense``, let the brain observe it, send its deposit batches
+and the pheromone reading query together, wait for the acknowledgements and the
+reading, let the brain decide, publish ``Act``. The brain never sees Zenoh.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+
+import zenoh
+
+from antnav.protocol import (Deposit, DepositAck, Keys, PheromoneQuery, PheromoneReading,
+                             ProtocolError, Sense, Status, decode_map, encode)
+from antnav.transport import Rejections
+
+from .brain import Brain
+from .config import BodyInfo, BrainConfig
+
+log = logging.getLogger(__name__)
+
+QUERY_TIMEOUT_S = 2.0
+DEPOSIT_RETRIES = 5
+
+
+def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
+    """Ask the world who we are talking to, retrying until it answers or ``timeout_s`` passes."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.world_info, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    return decode_map(reply.ok.payload.to_bytes())
+                except ProtocolError as exc:
+                    log.warning("bad world info: %s", exc)
+        time.sleep(0.2)
+    raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
+
+
+class RobotNode:
+    def __init__(self, session: zenoh.Session, robot: int, keys: Keys = Keys(),
+                 info: dict | None = None, start_timeout_s: float = 60.0) -> None:
+        self.session = session
+        self.robot = robot
+        self.keys = keys
+        self.rejections = Rejections(log)
+        info = info if info is not None else fetch_world_info(session, keys, start_timeout_s)
+        brain_config = BrainConfig(**info.get("run_config", {}).get("brain", {}))
+        self.brain = Brain(robot, int(info["seed"]), brain_config,
+                           BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
+        self.missed_readings = 0
+        self.finished = False
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+
+    def run(self) -> None:
+        s, k, put = self.session, self.keys, self._inbox.put
+        subs = [
+            s.declare_subscriber(k.sense(self.robot),
+                                 lambda smp: put(("sense", smp.payload.to_bytes()))),
+            s.declare_subscriber(k.world_status,
+                                 lambda smp: put(("status", smp.payload.to_bytes()))),
+            s.liveliness().declare_subscriber(k.world_alive,
+                                              handler=lambda smp: put(("world", smp.kind))),
+        ]
+        self._act = s.declare_publisher(k.act(self.robot), express=True)
+        self._read = s.declare_querier(k.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        self._deposit = s.declare_querier(k.pheromone_deposit, timeout=QUERY_TIMEOUT_S)
+        # Presence last: the world starts sending only once our subscriber exists.
+        token = s.liveliness().declare_token(k.robot_alive(self.robot))
+        try:
+            while not self.finished:
+                kind, payload = self._inbox.get()
+                if kind == "sense":
+                    self._on_sense(payload)
+                elif kind == "status":
+                    self._on_status(payload)
+                elif kind == "world" and payload == zenoh.SampleKind.DELETE:
+                    log.warning("robot %d: the world went away; stopping", self.robot)
+                    self.finished = True
+        finally:
+            token.undeclare()
+            for sub in subs:
+                sub.undeclare()
+
+    def stop(self) -> None:
+        self._inbox.put(("stop", b""))
+        self.finished = True
+
+    def _on_sense(self, payload: bytes) -> None:
+        try:
+            sense = Sense.from_wire(payload)
+            if sense.robot != self.robot:
+                raise ProtocolError(f"sense for robot {sense.robot} on robot {self.robot}'s key")
+        except ProtocolError as exc:
+            self.rejections.reject("robot/sense", exc)
+            return
+        deposits = self.brain.observe(sense)
+        reading_replies = None
+        if self.brain.pheromone:
+            query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
+            reading_replies = self._read.get(payload=encode(query))
+        pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
+        reading = self._collect_reading(reading_replies) if reading_replies is not None else None
+        for batch, replies in pending:
+            self._confirm_deposit(batch, replies)
+        self._act.put(encode(self.brain.decide(reading)))
+
+    def _collect_reading(self, replies) -> PheromoneReading | None:
+        for reply in replies:
+            if reply.ok is not None:
+                try:
+                    return PheromoneReading.from_wire(reply.ok.payload.to_bytes())
+                except ProtocolError as exc:
+                    self.rejections.reject("pheromone/read reply", exc)
+        self.missed_readings += 1
+        log.warning("robot %d: no pheromone reading (%d missed)", self.robot,
+                    self.missed_readings)
+        return None
+
+    def _confirm_deposit(self, batch: Deposit, replies) -> None:
+        """Wait for the store's acknowledgement, resending the batch if none comes."""
+        for attempt in range(DEPOSIT_RETRIES):
+            for reply in replies:
+                if reply.ok is not None:
+                    try:
+                        DepositAck.from_wire(reply.ok.payload.to_bytes())
+                        return
+                    except ProtocolError as exc:
+                        self.rejections.reject("pheromone/deposit reply", exc)
+            log.warning("robot %d: deposit %d not acknowledged, resending", self.robot, batch.seq)
+            replies = self._deposit.get(payload=encode(batch))
+        log.error("robot %d: deposit %d lost after %d attempts", self.robot, batch.seq,
+                  DEPOSIT_RETRIES)
+
+    def _on_status(self, payload: bytes) -> None:
+        try:
+            status = Status.from_wire(payload)
+        except ProtocolError as exc:
+            self.rejections.reject("world/status", exc)
+            return
+        if status.state == "finished":
+            self.finished = True

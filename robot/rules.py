@@ -1,0 +1,109 @@
+"""The rule population of section 3.1.1 and the competition of section 3.1.2.
+
+A rule is a chromosome of four vectors: RO (obstacle antecedent, one integer per
+front proximity sensor), RA (target antecedent, one integer per light sensor),
+RD (direction consequent, 9 bits) and RV (speed consequent, 5 bits). The whole
+population is held as four numpy arrays so that matching is one vectorised
+expression over all rules.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import BodyInfo, BrainConfig
+
+SIGN_BITS = 5  # paper 3.1.1: the five most significant bits of RD vote the sign
+_MAGNITUDE_WEIGHTS = np.array([8, 4, 2, 1], dtype=np.int64)
+
+
+def decode_direction(rd: np.ndarray) -> np.ndarray:
+    """Degrees of turn encoded by RD bit rows (paper 3.1.1), + clockwise.
+
+    The sign is negative when most of the five sign bits are zero; the last four
+    bits are the magnitude 0..15. Figure 3's ``110000011`` decodes to -3.
+    """
+    rd = np.asarray(rd)
+    ones = rd[..., :SIGN_BITS].sum(axis=-1)
+    sign = np.where(ones > SIGN_BITS // 2, 1, -1)
+    magnitude = rd[..., SIGN_BITS:].astype(np.int64) @ _MAGNITUDE_WEIGHTS
+    return (sign * magnitude).astype(np.float64)
+
+
+def decode_speed(rv: np.ndarray) -> np.ndarray:
+    """+1 (speed up one step) where most RV bits are one, else -1 (slow down). ``00111`` is +1."""
+    rv = np.asarray(rv)
+    return np.where(rv.sum(axis=-1) * 2 > rv.shape[-1], 1, -1)
+
+
+class RulePopulation:
+    """The knowledge base of one robot: ``size`` rules as parallel arrays."""
+
+    def __init__(self, config: BrainConfig, body: BodyInfo, rng: np.random.Generator) -> None:
+        self.config = config
+        self.body = body
+        self.size = config.population
+        self.ro = np.zeros((self.size, config.ro_genes), dtype=np.float64)
+        self.ra = np.zeros((self.size, config.ra_genes), dtype=np.float64)
+        self.rd = np.zeros((self.size, config.rd_bits), dtype=np.int8)
+        self.rv = np.zeros((self.size, config.rv_bits), dtype=np.int8)
+        # Normalisers of eq. 1: each term then lies in [0, 1] (SPEC-NOTES).
+        self.max_o = body.ir_max * np.sqrt(config.ro_genes)
+        self.max_a = body.light_max * np.sqrt(config.ra_genes)
+        self.randomise(np.arange(self.size), rng)
+
+    # -- construction -------------------------------------------------------
+
+    def randomise(self, slots: np.ndarray, rng: np.random.Generator) -> None:
+        """Replace the rules in ``slots`` by totally random ones (paper 3.1.1, 3.1.3.2.2)."""
+        n = len(slots)
+        if n == 0:
+            return
+        self.ro[slots] = rng.integers(0, self.body.ir_max + 1, size=(n, self.config.ro_genes))
+        self.ra[slots] = rng.integers(0, self.body.light_max + 1, size=(n, self.config.ra_genes))
+        self.rd[slots] = rng.integers(0, 2, size=(n, self.config.rd_bits))
+        self.rv[slots] = rng.integers(0, 2, size=(n, self.config.rv_bits))
+        self.refresh(slots)
+
+    def refresh(self, slots: np.ndarray | None = None) -> None:
+        """Recompute the decoded consequents after genes changed."""
+        if slots is None or not hasattr(self, "turn"):
+            self.turn = decode_direction(self.rd)
+            self.speed = decode_speed(self.rv)
+        else:
+            self.turn[slots] = decode_direction(self.rd[slots])
+            self.speed[slots] = decode_speed(self.rv[slots])
+
+    def set_rule(self, slot: int, ro, ra, rd, rv) -> None:
+        self.ro[slot], self.ra[slot], self.rd[slot], self.rv[slot] = ro, ra, rd, rv
+        self.refresh(np.array([slot]))
+
+    # -- competition --------------------------------------------------------
+
+    def similarity(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0,
+                   ca: float = 1.0) -> np.ndarray:
+        """S(r) of eq. 1 for every rule: lower is a better match."""
+        do = self.ro - eo
+        da = self.ra - ea
+        so = np.sqrt(np.einsum("ij,ij->i", do, do))
+        sa = np.sqrt(np.einsum("ij,ij->i", da, da))
+        return so * (cr / self.max_o) + sa * (ca / self.max_a)
+
+    def winner(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
+        """Winner-takes-all (paper 3.1.2): the best match; ties go to the lowest index."""
+        return int(np.argmin(self.similarity(eo, ea, cr, ca)))
+
+    # -- persistence --------------------------------------------------------
+
+    def state(self) -> dict:
+        return {"ro": self.ro.astype(np.int64).tolist(), "ra": self.ra.astype(np.int64).tolist(),
+                "rd": self.rd.tolist(), "rv": self.rv.tolist()}
+
+    def load_state(self, state: dict) -> None:
+        ro, ra = np.asarray(state["ro"], dtype=np.float64), np.asarray(state["ra"], dtype=np.float64)
+        rd, rv = np.asarray(state["rd"], dtype=np.int8), np.asarray(state["rv"], dtype=np.int8)
+        if ro.shape != self.ro.shape or ra.shape != self.ra.shape \
+                or rd.shape != self.rd.shape or rv.shape != self.rv.shape:
+            raise ValueError("rule state does not match this population's shape")
+        self.ro, self.ra, self.rd, self.rv = ro, ra, rd, rv
+        self.refresh()

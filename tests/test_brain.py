@@ -1,0 +1,324 @@
+"""The navigation system against the paper's equations, worked by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from antnav.protocol import (ATTRACTIVE, CAPTURE, COLLISION, CONTACT, MONOTONY, REPULSIVE,
+                             Event, PheromoneReading, Sense)
+from robot import evolution
+from robot.brain import Brain, pheromone_factors
+from robot.config import BodyInfo, BrainConfig
+from robot.rules import RulePopulation, decode_direction, decode_speed
+
+FIG3_RO = [900, 900, 900, 700, 90, 50]
+FIG3_RA = [0, 0, 20, 100, 350, 100, 20, 0]
+FIG3_RD = [1, 1, 0, 0, 0, 0, 0, 1, 1]
+FIG3_RV = [0, 0, 1, 1, 1]
+
+
+def test_figure3_rule_turns_minus_3_degrees_and_speeds_up():
+    assert decode_direction(np.array(FIG3_RD)) == -3.0
+    assert decode_speed(np.array(FIG3_RV)) == 1
+
+
+@pytest.mark.parametrize("bits,expected", [
+    ([1, 1, 1, 0, 0, 1, 1, 1, 1], 15.0),   # three ones among the sign bits: positive
+    ([0, 0, 0, 0, 0, 1, 1, 1, 1], -15.0),
+    ([1, 1, 1, 1, 1, 0, 0, 0, 0], 0.0),
+    ([0, 1, 0, 1, 1, 1, 0, 1, 0], 10.0),
+])
+def test_direction_decoding_majority_sign_and_binary_magnitude(bits, expected):
+    assert decode_direction(np.array(bits)) == expected
+
+
+@pytest.mark.parametrize("bits,expected", [([0, 0, 0, 0, 0], -1), ([1, 1, 0, 0, 0], -1),
+                                           ([1, 1, 1, 0, 0], 1), ([1, 1, 1, 1, 1], 1)])
+def test_speed_decoding_majority(bits, expected):
+    assert decode_speed(np.array(bits)) == expected
+
+
+def make_population(n=3):
+    config = BrainConfig(population=n)
+    return RulePopulation(config, BodyInfo(), np.random.default_rng(0))
+
+
+def test_equation_1_similarity_worked_example():
+    pop = make_population(2)
+    pop.set_rule(0, FIG3_RO, FIG3_RA, FIG3_RD, FIG3_RV)
+    pop.set_rule(1, [0] * 6, [0] * 8, FIG3_RD, FIG3_RV)
+    eo = np.array([900, 900, 900, 700, 90, 50], dtype=float)
+    ea = np.array([0, 0, 20, 100, 350, 100, 20, 100], dtype=float)  # one light reading differs
+    s = pop.similarity(eo, ea, cr=1.0, ca=1.0)
+    max_o, max_a = 1023 * math.sqrt(6), 500 * math.sqrt(8)
+    assert s[0] == pytest.approx(0 + 100 / max_a)
+    assert s[1] == pytest.approx(np.linalg.norm(eo) / max_o + np.linalg.norm(ea) / max_a)
+    assert pop.winner(eo, ea) == 0
+    # CR and CA weigh the two terms (eq. 1).
+    s2 = pop.similarity(eo, ea, cr=2.0, ca=3.0)
+    assert s2[1] == pytest.approx(2 * np.linalg.norm(eo) / max_o + 3 * np.linalg.norm(ea) / max_a)
+
+
+def test_pheromone_changes_the_winner_through_cr_and_ca():
+    pop = make_population(2)
+    # Rule 0 matches the obstacle part exactly, rule 1 the target part exactly.
+    eo = np.array([500] * 6, dtype=float)
+    ea = np.array([200] * 8, dtype=float)
+    pop.set_rule(0, eo, [0] * 8, FIG3_RD, FIG3_RV)
+    pop.set_rule(1, [0] * 6, ea, FIG3_RD, FIG3_RV)
+    neutral = pop.similarity(eo, ea)
+    assert neutral[0] == pytest.approx(200 / 500)   # 0.4: only the target term is off
+    assert neutral[1] == pytest.approx(500 / 1023)  # 0.489: only the obstacle term is off
+    assert pop.winner(eo, ea) == 0
+    # On attractive ground (CA = 5) target mismatches cost more: the target rule wins.
+    cr, ca = pheromone_factors(PheromoneReading(0, ATTRACTIVE, 40), 10.0)
+    assert (cr, ca) == (1.0, 5.0)
+    assert pop.winner(eo, ea, cr, ca) == 1
+    # On repulsive ground (CR = 5) obstacle mismatches cost more: the obstacle rule wins.
+    cr, ca = pheromone_factors(PheromoneReading(0, REPULSIVE, 40), 10.0)
+    assert (cr, ca) == (5.0, 1.0)
+    assert pop.winner(eo, ea, cr, ca) == 0
+
+
+@pytest.mark.parametrize("kind,conc,expected", [
+    (REPULSIVE, 7, (1.7, 1.0)), (ATTRACTIVE, 40, (1.0, 5.0)), ("none", 0, (1.0, 1.0)),
+    (ATTRACTIVE, 0, (1.0, 1.0)),
+])
+def test_equation_4_pheromone_factors(kind, conc, expected):
+    assert pheromone_factors(PheromoneReading(0, kind, conc), 10.0) == pytest.approx(expected)
+    assert pheromone_factors(None, 10.0) == (1.0, 1.0)
+
+
+def test_equation_2_turn_reflex():
+    turns = np.array([-15.0, -3.0, 0.0, 15.0])
+    # Left collision: the reflex turns clockwise (+15), away from the obstacle.
+    assert evolution.collision_direction_error(turns, True).tolist() == [30, 18, 15, 0]
+    assert evolution.collision_direction_error(turns, False).tolist() == [0, 12, 15, 30]
+
+
+def test_equation_3_capture_angle():
+    turns = np.array([-15.0, -3.0, 10.0])
+    assert evolution.capture_direction_error(turns, -10.0).tolist() == [5, 7, 20]
+
+
+def test_speed_evaluation_prefers_the_slow_down_pattern():
+    rv = np.array([[0, 0, 0, 0, 0], [0, 0, 1, 1, 1], [1, 1, 1, 1, 1]])
+    assert evolution.slow_down_distance(rv).tolist() == [0, 3, 5]
+
+
+@pytest.mark.parametrize("captures,rate", [(0, 10), (1, 10), (2, 8), (3, 7), (4, 6), (5, 5),
+                                           (6, 4), (7, 3), (8, 2), (9, 1), (50, 1)])
+def test_table_1_procreation_rate(captures, rate):
+    assert evolution.procreation_rate(captures, BrainConfig().procreation_table) == rate
+
+
+def test_offspring_count_never_below_one():
+    assert evolution.offspring_count(10, 100) == 10
+    assert evolution.offspring_count(1, 100) == 1
+    assert evolution.offspring_count(1, 20) == 1
+
+
+def test_rank_weights_and_roulette_favour_small_errors():
+    w = evolution.rank_weights(np.array([3.0, 1.0, 2.0]))
+    assert w.tolist() == [1, 3, 2]
+    picks = evolution.roulette_pairs(w, 3000, np.random.default_rng(1)).ravel()
+    counts = np.bincount(picks, minlength=3) / picks.size
+    assert counts == pytest.approx([1 / 6, 3 / 6, 2 / 6], abs=0.02)
+
+
+def test_one_point_crossover_swaps_tails():
+    genes = np.array([[1, 1, 1, 1], [2, 2, 2, 2]])
+    children = evolution.one_point_crossover(genes, np.array([[0, 1]]), np.random.default_rng(3))
+    a, b = children
+    cut = int(np.argmax(a != 1))
+    assert 1 <= cut <= 3
+    assert a.tolist() == [1] * cut + [2] * (4 - cut)
+    assert b.tolist() == [2] * cut + [1] * (4 - cut)
+
+
+def test_collision_evolution_replaces_rules_with_offspring_near_the_situation():
+    pop = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(5))
+    eo = np.array([1000, 1000, 1000, 0, 0, 0], dtype=float)
+    ea = np.zeros(8)
+    before = pop.similarity(eo, ea).copy()
+    slots = evolution.evolve(pop, eo, ea,
+                             evolution.collision_direction_error(pop.turn, True), 30.0, 10,
+                             np.random.default_rng(6))
+    assert len(set(slots.tolist())) == 10
+    after = pop.similarity(eo, ea)
+    # Offspring come from parents picked by similarity: on average closer than the population.
+    assert after[slots].mean() < before.mean()
+
+
+def test_monotony_replaces_only_rules_that_acted_most():
+    pop = make_population(5)
+    ro_before = pop.ro.copy()
+    usage = np.array([0, 7, 0, 3, 1])
+    slots = evolution.replace_monotonous(pop, usage, 2, np.random.default_rng(0))
+    assert slots.tolist() == [1, 3]
+    assert np.array_equal(pop.ro[[0, 2, 4]], ro_before[[0, 2, 4]])
+
+
+# -- the brain through its two calls -------------------------------------------
+
+
+def sense(tick, x=100.0, y=100.0, events=(), ir=None, light=None):
+    return Sense(tick=tick, robot=0, ir=ir or [0] * 8, light=light or [0, 0, 50, 50, 0, 0, 0, 0],
+                 x=x, y=y, heading=0.0, speed=2.0, target=0, events=list(events))
+
+
+def collision(ir=None):
+    return Event(COLLISION, ir or [1000, 900, 800, 10, 0, 0, 0, 0], [0] * 8)
+
+
+def capture(light=None):
+    return Event(CAPTURE, [0] * 8, light or [0, 0, 400, 300, 0, 0, 0, 0], target=0)
+
+
+def drive(brain, ticks, start=0, step=2.0):
+    for t in range(start, start + ticks):
+        brain.observe(sense(t, x=100.0 + step * t))
+        brain.decide(None)
+
+
+def test_collision_retraces_last_ten_points_backwards_as_repulsive():
+    brain = Brain(0, seed=1)
+    drive(brain, 12)
+    deposits = brain.observe(sense(12, x=124.0, events=[collision()]))
+    act = brain.decide(None)
+    assert act.retrace == 10
+    assert len(deposits) == 1 and deposits[0].kind == REPULSIVE
+    xs = [p[0] for p in deposits[0].points]
+    assert xs == [124.0 - 2 * i for i in range(10)]  # newest first: backwards
+    assert brain.stats.collisions == 1
+
+
+def test_capture_marks_ten_points_and_intact_trail_marks_whole_trajectory():
+    brain = Brain(0, seed=1)
+    drive(brain, 20)
+    first = brain.observe(sense(20, x=140.0, events=[capture()]))
+    brain.decide(None)
+    assert [d.kind for d in first] == [ATTRACTIVE]  # no trail yet: nothing before
+    assert len(first[0].points) == 10
+    drive(brain, 30, start=21)
+    second = brain.observe(sense(51, x=202.0, events=[capture()]))
+    brain.decide(None)
+    assert [d.kind for d in second] == [ATTRACTIVE, ATTRACTIVE]
+    trail = second[1].points
+    assert trail[0] == (140.0, 100.0) and trail[-1] == (202.0, 100.0)
+    assert len(trail) == 32
+    assert brain.stats.intact_trails == 1
+    assert brain.stats.trail_length_sum == pytest.approx(62.0)
+    assert [d.seq for d in first + second] == [0, 1, 2]
+
+
+def test_collision_between_captures_breaks_the_trail_but_contact_does_not():
+    brain = Brain(0, seed=2)
+    drive(brain, 5)
+    brain.observe(sense(5, events=[capture()]))
+    brain.decide(None)
+    brain.observe(sense(6, events=[Event(CONTACT, [0] * 8, [0] * 8, other=1)]))
+    brain.decide(None)
+    out = brain.observe(sense(7, events=[capture()]))
+    brain.decide(None)
+    assert len(out) == 2 and brain.stats.intact_trails == 1
+    brain.observe(sense(8, events=[collision()]))
+    brain.decide(None)
+    out = brain.observe(sense(9, events=[capture()]))
+    brain.decide(None)
+    assert len(out) == 1 and brain.stats.intact_trails == 1
+
+
+def test_robot_contact_triggers_no_evolution():
+    brain = Brain(0, seed=3)
+    drive(brain, 3)
+    rules = brain.rules.state()
+    brain.observe(sense(3, events=[Event(CONTACT, [900] * 8, [0] * 8, other=2)]))
+    assert brain.rules.state() == rules
+    assert brain.stats.evolutions == 0
+
+
+def test_consecutive_captures_lower_the_procreation_rate_and_collision_resets_it():
+    brain = Brain(0, seed=4)
+    changed = []
+    for t in range(12):
+        before = brain.rules.state()
+        brain.observe(sense(t, events=[capture()]))
+        brain.decide(None)
+        after = brain.rules.state()
+        changed.append(sum(a != b for a, b in zip(before["ro"], after["ro"])))
+    # Offspring per capture follow Table 1 (the replaced rules can at most equal the count).
+    assert all(c <= r for c, r in zip(changed, [10, 8, 7, 6, 5, 4, 3, 2, 1, 1, 1, 1]))
+    assert brain.consecutive_captures == 12
+    brain.observe(sense(12, events=[collision()]))
+    assert brain.consecutive_captures == 0
+
+
+def test_monotony_after_too_long_without_capture():
+    config = BrainConfig(monotony_steps=30)
+    brain = Brain(0, seed=5, config=config)
+    events = []
+    for t in range(65):
+        brain.observe(sense(t))
+        events += brain.decide(None).events
+    assert events == [MONOTONY, MONOTONY]
+    assert brain.stats.monotony == 2
+
+
+def test_monotony_when_turning_in_circles():
+    def first_monotony(config):
+        brain = Brain(0, seed=6, config=config)
+        brain.rules.rd[:] = [1, 1, 1, 0, 0, 0, 1, 1, 1]  # every rule turns +7 degrees
+        brain.rules.refresh()
+        for t in range(100):
+            brain.observe(sense(t))
+            if brain.decide(None).events:
+                return t
+        return None
+
+    # 50 turns of 7 degrees make 350 < 360: a window of 50 never fills up to the threshold.
+    assert first_monotony(BrainConfig()) is None
+    # 15-degree turns: the 50-turn window holds 750 >= 360 once full, at tick 50.
+    brain = Brain(0, seed=6)
+    brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]
+    brain.rules.refresh()
+    flagged = []
+    for t in range(60):
+        brain.observe(sense(t))
+        if brain.decide(None).events:
+            flagged.append(t)
+    assert flagged == [50]
+
+
+def test_same_seed_same_decisions_and_different_robots_differ():
+    def run(robot, seed):
+        brain = Brain(robot, seed=seed)
+        acts = []
+        for t in range(200):
+            events = [collision()] if t % 37 == 5 else [capture()] if t % 23 == 7 else []
+            brain.observe(sense(t, x=float(t), events=events,
+                                light=[t % 500, 0, 0, 0, 0, 0, 0, 0]))
+            acts.append(brain.decide(None).to_wire())
+        return acts
+
+    assert run(0, 9) == run(0, 9)
+    assert run(0, 9) != run(1, 9)
+
+
+def test_pheromone_off_deposits_nothing():
+    brain = Brain(0, seed=1, pheromone=False)
+    drive(brain, 12)
+    assert brain.observe(sense(12, events=[collision()])) == []
+    assert brain.decide(PheromoneReading(12, REPULSIVE, 40)).retrace == 10
+
+
+def test_state_round_trip_restores_rules_and_generator():
+    a = Brain(0, seed=1)
+    drive(a, 5)
+    a.observe(sense(5, events=[collision()]))
+    a.decide(None)
+    b = Brain(0, seed=99)
+    b.load_state(a.state())
+    assert b.rules.state() == a.rules.state()
+    assert b.rng.random() == a.rng.random()

@@ -1,0 +1,81 @@
+"""``python -m world``: run the world server."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+
+from antnav.protocol import Keys
+from antnav.transport import open_session
+
+from .config import WorldConfig
+from .scenario import ScenarioError, load_scenario
+from .server import ServerOptions, WorldServer
+from .sim import World
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m world", description=__doc__)
+    p.add_argument("--listen", action="append", default=None,
+                   help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447); repeatable")
+    p.add_argument("--connect", action="append", default=None,
+                   help="Zenoh endpoint of a router to connect to instead; repeatable")
+    p.add_argument("--scenario", default="fig4", help="built-in name or scenario file")
+    p.add_argument("--robots", type=int, default=None,
+                   help="robots 0..N-1 the run waits for (default: the scenario's count)")
+    p.add_argument("--ticks", type=int, default=None,
+                   help="ticks to run (default: the scenario's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--pheromone", choices=("on", "off"), default="on")
+    p.add_argument("--out", type=Path, default=None, help="folder for summary.json and events")
+    p.add_argument("--run-config", type=Path, default=None,
+                   help="JSON file with the configuration robots and store use (recorded)")
+    p.add_argument("--namespace", default="")
+    p.add_argument("--start-timeout", type=float, default=60.0)
+    p.add_argument("--log-level", default="INFO")
+    args = p.parse_args(argv)
+    if args.robots is not None and args.robots < 0:
+        p.error("--robots must be >= 0")
+    if args.ticks is not None and args.ticks < 0:
+        p.error("--ticks must be >= 0")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s world %(levelname)s %(message)s")
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    run_config = json.loads(args.run_config.read_text()) if args.run_config else {}
+    robots = scenario.robots if args.robots is None else args.robots
+    ticks = scenario.ticks if args.ticks is None else args.ticks
+    world = World(scenario, WorldConfig(), seed=args.seed)
+    options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
+                            pheromone=args.pheromone == "on", out=args.out,
+                            run_config=run_config, start_timeout_s=args.start_timeout)
+    listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
+    with open_session("router" if listen else "client", listen=listen,
+                      connect=args.connect) as session:
+        server = WorldServer(session, world, options, Keys(args.namespace))
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: server.stop_requested.set())
+        try:
+            server.run()
+        except TimeoutError as exc:
+            logging.getLogger("world").error("%s", exc)
+            return 1
+        finally:
+            server.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,238 @@
+"""The world server: a thin Zenoh shell around :class:`world.sim.World`, in lockstep.
+
+Each tick it publishes every robot's :class:`Sense`, waits for every live
+robot's :class:`Act` of that tick, and steps the world. One thread does all of
+it; Zenoh callbacks only push what arrives into a queue (ZENOH-NOTES: never
+block inside a callback).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+from antnav.protocol import (Act, Keys, ProtocolError, Status, decode_control, decode_map, encode,
+                             pack)
+from antnav.transport import Rejections
+
+from . import results
+from .sim import World
+
+log = logging.getLogger(__name__)
+
+STALL_WARNING_S = 5.0
+
+
+@dataclass
+class ServerOptions:
+    ticks: int
+    expected_robots: list[int]
+    pheromone: bool
+    out: Path | None = None
+    run_config: dict = field(default_factory=dict)
+    start_timeout_s: float = 60.0
+
+
+class WorldServer:
+    def __init__(self, session: zenoh.Session, world: World, options: ServerOptions,
+                 keys: Keys = Keys()) -> None:
+        self.session = session
+        self.world = world
+        self.options = options
+        self.keys = keys
+        self.rejections = Rejections(log)
+        self.alive: set[int] = set()
+        self.stop_requested = threading.Event()
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._publishers: dict[int, zenoh.Publisher] = {}
+        self._declared = []
+
+    # -- wiring -------------------------------------------------------------
+
+    def _declare(self) -> None:
+        s, k, put = self.session, self.keys, self._inbox.put
+        self._declared += [
+            s.declare_subscriber(k.act_all, lambda smp: put(("act", str(smp.key_expr),
+                                                            smp.payload.to_bytes()))),
+            s.declare_subscriber(k.world_control, lambda smp: put(("control", "",
+                                                                  smp.payload.to_bytes()))),
+            s.liveliness().declare_subscriber(
+                k.robot_alive_all, history=True,
+                handler=lambda smp: put(("alive", str(smp.key_expr), smp.kind))),
+            s.declare_queryable(k.world_info, lambda q: put(("info", "", q))),
+            s.liveliness().declare_token(k.world_alive),
+        ]
+        self._status = s.declare_publisher(k.world_status)
+
+    def close(self) -> None:
+        for entity in self._declared:
+            try:
+                entity.undeclare()
+            except Exception:  # already gone with the session
+                pass
+
+    # -- the loop -----------------------------------------------------------
+
+    def run(self) -> dict:
+        self._declare()
+        started = time.perf_counter()
+        complete = False
+        try:
+            self._wait_for_robots()
+            started = time.perf_counter()
+            self._started = started
+            while self.world.tick < self.options.ticks and not self.stop_requested.is_set():
+                self._tick()
+            complete = self.world.tick >= self.options.ticks
+        finally:
+            wall = time.perf_counter() - started
+            summary = self._finish(wall, complete)
+        return summary
+
+    def _wait_for_robots(self) -> None:
+        expected = set(self.options.expected_robots)
+        deadline = time.monotonic() + self.options.start_timeout_s
+        self._publish_status("waiting", 0.0)
+        while not expected <= self.alive and not self.stop_requested.is_set():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                missing = sorted(expected - self.alive)
+                raise TimeoutError(f"robots {missing} did not come up within "
+                                   f"{self.options.start_timeout_s:.0f} s")
+            self._handle(timeout=min(remaining, 0.5))
+        log.info("all %d robots present, starting", len(expected))
+
+    def _tick(self) -> None:
+        world = self.world
+        tick = world.tick
+        for rid, sense in world.senses().items():
+            self._publisher(rid).put(encode(sense))
+        self._acts: dict[int, Act] = {}
+        waiting_since = time.monotonic()
+        while not self.stop_requested.is_set():
+            if not (self.alive & set(world.robots)) - set(self._acts):
+                break
+            self._handle(timeout=0.5)
+            if time.monotonic() - waiting_since > STALL_WARNING_S:
+                log.warning("tick %d: still waiting for robots %s", tick,
+                            sorted((self.alive & set(world.robots)) - set(self._acts)))
+                waiting_since = time.monotonic()
+        if self.stop_requested.is_set():
+            return  # a stop during the wait leaves the tick unplayed rather than half-played
+        world.step(self._acts)
+        if world.tick % world.config.status_every == 0:
+            elapsed = time.perf_counter() - self._started
+            self._publish_status("running", world.tick / elapsed if elapsed > 0 else 0.0)
+
+    def _handle(self, timeout: float) -> None:
+        """Take one message from the inbox (waiting at most ``timeout``) and act on it."""
+        try:
+            kind, key, payload = self._inbox.get(timeout=timeout)
+        except queue.Empty:
+            return
+        if kind == "act":
+            self._on_act(key, payload)
+        elif kind == "alive":
+            self._on_alive(key, payload)
+        elif kind == "info":
+            with payload as query:
+                query.reply(query.key_expr, pack({"v": 1, **self.world.info(),
+                                                  "seed": self.world.seed,
+                                                  "pheromone": self.options.pheromone,
+                                                  "run_config": self.options.run_config,
+                                                  "ticks": self.options.ticks}))
+        elif kind == "control":
+            try:
+                if decode_control(payload) == "stop":
+                    log.info("stop requested at tick %d", self.world.tick)
+                    self.stop_requested.set()
+            except ProtocolError as exc:
+                self.rejections.reject("world/control", exc)
+
+    def _on_act(self, key: str, payload: bytes) -> None:
+        try:
+            act = Act.from_wire(payload)
+            if Keys.robot_of(key) != act.robot:
+                raise ProtocolError(f"act for robot {act.robot} published on {key}")
+        except ProtocolError as exc:
+            self.rejections.reject("robot/act", exc)
+            return
+        if act.robot not in self.world.robots:
+            self.rejections.reject("robot/act", f"unknown robot {act.robot}")
+        elif act.tick != self.world.tick:
+            self.rejections.reject("robot/act", f"robot {act.robot} answered tick {act.tick} "
+                                                f"during tick {self.world.tick}")
+        elif act.robot in self._acts:
+            self.rejections.reject("robot/act", f"second act from robot {act.robot}")
+        else:
+            self._acts[act.robot] = act
+
+    def _on_alive(self, key: str, kind: zenoh.SampleKind) -> None:
+        try:
+            rid = Keys.robot_of(key)
+        except ProtocolError as exc:
+            self.rejections.reject("alive", exc)
+            return
+        if kind == zenoh.SampleKind.PUT:
+            if rid not in self.options.expected_robots and rid not in self.world.robots:
+                log.info("robot %d is not part of this run; ignoring it", rid)
+                return
+            self.alive.add(rid)
+            if rid not in self.world.robots:
+                self.world.add_robot(rid)
+                log.info("robot %d joined at tick %d", rid, self.world.tick)
+        else:
+            self.alive.discard(rid)
+            if rid in self.world.robots:
+                self.world.remove_robot(rid)
+                log.warning("robot %d left at tick %d", rid, self.world.tick)
+
+    def _publisher(self, rid: int) -> zenoh.Publisher:
+        pub = self._publishers.get(rid)
+        if pub is None:
+            pub = self.session.declare_publisher(self.keys.sense(rid), express=True)
+            self._publishers[rid] = pub
+        return pub
+
+    def _publish_status(self, state: str, ticks_per_s: float) -> None:
+        self._status.put(encode(Status(tick=self.world.tick, ticks=self.options.ticks,
+                                       state=state, ticks_per_s=round(ticks_per_s, 1),
+                                       robots=sorted(self.world.robots),
+                                       totals=_int_totals(self.world.totals()))))
+
+    def _finish(self, wall: float, complete: bool) -> dict:
+        summary = results.summary(
+            self.world, ticks_requested=self.options.ticks, pheromone=self.options.pheromone,
+            run_config=self.options.run_config, wall_time_s=wall, mode="distributed",
+            complete=complete, extra={"rejections": dict(self.rejections.counts)})
+        if self.options.out is not None:
+            results.write_results(self.options.out, summary, self.world.event_log)
+            field = self._fetch_field()
+            if field is not None:
+                results.write_field(self.options.out, field)
+        self._publish_status("finished", summary["ticks_per_s"] or 0.0)
+        log.info("finished at tick %d (%s)", self.world.tick,
+                 "complete" if complete else "stopped early")
+        return summary
+
+
+    def _fetch_field(self) -> dict | None:
+        """The store's final field; in lockstep every deposit is acknowledged by now."""
+        for reply in self.session.get(self.keys.pheromone_field, timeout=5.0):
+            if reply.ok is not None:
+                try:
+                    return decode_map(reply.ok.payload.to_bytes())
+                except ProtocolError as exc:
+                    self.rejections.reject("pheromone/field reply", exc)
+        log.warning("no pheromone field from the store; %s not written", results.FIELD_FILE)
+        return None
+
+
+def _int_totals(totals: dict) -> dict[str, int]:
+    return {k: v for k, v in totals.items() if isinstance(v, int)}

@@ -1,0 +1,360 @@
+"""The world's ground truth: arena, bodies, physics (pymunk), sensing and events.
+
+One lockstep tick of the world is: :meth:`World.senses` gives every robot its
+readings at the start of the tick (and the events of its last movement), the
+robots answer with :class:`~antnav.protocol.Act` commands, and
+:meth:`World.step` applies them in robot-id order, advances the physics by one
+step and detects the events of that movement. Nothing here knows about Zenoh,
+so the server process and the in-process runner drive exactly the same code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+
+from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
+
+from . import sensing
+from .config import WorldConfig
+from .scenario import Pose, Scenario, ScenarioError, free_start_poses
+
+
+@dataclass
+class RobotStats:
+    """Ground-truth counters of one robot."""
+
+    collisions: int = 0
+    captures: int = 0
+    monotony: int = 0
+    robot_contacts: int = 0
+    trail_lengths: list[float] = field(default_factory=list)
+    distance: float = 0.0
+    clamped_commands: int = 0
+    ticks: int = 0
+
+    @property
+    def intact_trails(self) -> int:
+        return len(self.trail_lengths)
+
+    @property
+    def mean_distance(self) -> float | None:
+        return sum(self.trail_lengths) / len(self.trail_lengths) if self.trail_lengths else None
+
+    def to_dict(self) -> dict:
+        return {"collisions": self.collisions, "captures": self.captures,
+                "monotony": self.monotony, "intact_trails": self.intact_trails,
+                "mean_distance": self.mean_distance, "robot_contacts": self.robot_contacts,
+                "distance": self.distance, "clamped_commands": self.clamped_commands,
+                "ticks": self.ticks}
+
+
+@dataclass
+class RobotBody:
+    id: int
+    body: pymunk.Body
+    shape: pymunk.Circle
+    heading: float
+    speed: float
+    target: int = 0
+    stats: RobotStats = field(default_factory=RobotStats)
+    history: deque = field(default_factory=deque)  # positions before each movement (undo stack)
+    in_collision: bool = False
+    trail_start: float | None = None  # odometer at the last capture while the trail is intact
+    events: list[Event] = field(default_factory=list)  # detected in the last step, sent next tick
+
+
+class World:
+    def __init__(self, scenario: Scenario, config: WorldConfig = WorldConfig(),
+                 seed: int = 0) -> None:
+        self.scenario = scenario
+        self.config = config
+        self.body_config = config.body
+        self.seed = seed
+        self.tick = 0
+        self.robots: dict[int, RobotBody] = {}
+        self.departed: dict[int, RobotStats] = {}
+        self.event_log: list[tuple[int, int, str]] = []
+        self.geometry = sensing.Geometry.from_scenario(scenario)
+        self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
+        self._space = self._build_space()
+        self._contacts: set[tuple[int, int]] = set()
+        self._ir = np.zeros((0, 8), dtype=np.int64)
+        self._light = np.zeros((0, 8), dtype=np.int64)
+        self._order: list[int] = []
+
+    # -- robots -------------------------------------------------------------
+
+    def add_robot(self, robot_id: int, pose: Pose | None = None) -> RobotBody:
+        if robot_id in self.robots:
+            raise ValueError(f"robot {robot_id} already exists")
+        if pose is None:
+            pose = self.free_pose(robot_id)
+        body = pymunk.Body(mass=1.0, moment=float("inf"))
+        body.position = (pose.x, pose.y)
+        shape = pymunk.Circle(body, self.body_config.radius)
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        self._space.add(body, shape)
+        robot = RobotBody(id=robot_id, body=body, shape=shape, heading=pose.heading,
+                          speed=self.body_config.start_speed,
+                          history=deque(maxlen=self.body_config.max_retrace))
+        robot.stats = self.departed.pop(robot_id, RobotStats())
+        self.robots[robot_id] = robot
+        self._reorder()
+        self._refresh_readings()
+        return robot
+
+    def free_pose(self, robot_id: int) -> Pose:
+        """Start pose ``robot_id`` of the scenario (or a seeded extra one); if another robot
+        stands there, the first free pose of the same deterministic list."""
+        radius = self.body_config.radius
+        wanted = free_start_poses(self.scenario, robot_id + 1, radius, self.seed)
+        if self._is_free(wanted[-1].x, wanted[-1].y):
+            return wanted[-1]
+        try:
+            candidates = free_start_poses(self.scenario, robot_id + 1 + len(self.robots),
+                                          radius, self.seed)
+        except ScenarioError:  # the arena is nearly full: make do with the shorter list
+            candidates = wanted
+        for pose in candidates:
+            if self._is_free(pose.x, pose.y):
+                return pose
+        raise RuntimeError(f"no free start pose left in {self.scenario.name} for robot {robot_id}")
+
+    def remove_robot(self, robot_id: int) -> None:
+        robot = self.robots.pop(robot_id)
+        self._space.remove(robot.body, robot.shape)
+        self.departed[robot_id] = robot.stats
+        self._contacts = {pair for pair in self._contacts if robot_id not in pair}
+        self._reorder()
+        self._refresh_readings()
+
+    def all_stats(self) -> dict[int, RobotStats]:
+        stats = dict(self.departed)
+        stats.update({rid: r.stats for rid, r in self.robots.items()})
+        return dict(sorted(stats.items()))
+
+    # -- one tick -----------------------------------------------------------
+
+    def senses(self) -> dict[int, Sense]:
+        """Every robot's readings at the start of this tick, with last movement's events."""
+        out = {}
+        for i, rid in enumerate(self._order):
+            r = self.robots[rid]
+            x, y = r.body.position
+            out[rid] = Sense(tick=self.tick, robot=rid, ir=self._ir[i].tolist(),
+                             light=self._light[i].tolist(), x=float(x), y=float(y),
+                             heading=r.heading, speed=r.speed, target=r.target,
+                             events=r.events)
+        return out
+
+    def step(self, acts: dict[int, Act]) -> None:
+        """Apply this tick's commands (robot-id order), move, and detect the events."""
+        cfg = self.body_config
+        before = {}
+        for rid in self._order:
+            r = self.robots[rid]
+            r.events = []
+            r.stats.ticks += 1
+            act = acts.get(rid)
+            start = r.body.position
+            before[rid] = (float(start.x), float(start.y))
+            if act is None:
+                r.body.velocity = (0.0, 0.0)
+                continue
+            turn, speed_step, retrace = self._clamp(r, act)
+            if MONOTONY in act.events:
+                r.stats.monotony += 1
+                r.trail_start = None
+                self.event_log.append((self.tick, rid, MONOTONY))
+            moved_back = self._retrace(r, retrace) if retrace else False
+            r.heading = (r.heading - turn) % 360.0  # + turn is clockwise
+            r.speed = min(cfg.max_speed, max(cfg.min_speed, r.speed + speed_step * cfg.speed_step))
+            if moved_back:
+                r.body.velocity = (0.0, 0.0)
+                before[rid] = None  # a retrace is not a movement; the undo stack is already popped
+            else:
+                h = math.radians(r.heading)
+                r.body.velocity = (r.speed * math.cos(h), r.speed * math.sin(h))
+
+        self._space.step(1.0)
+
+        for rid in self._order:
+            r = self.robots[rid]
+            r.body.velocity = (0.0, 0.0)
+            start = before[rid]
+            if start is not None:
+                x, y = r.body.position
+                moved = math.hypot(x - start[0], y - start[1])
+                if moved > 0.0:
+                    r.history.append(start)
+                    r.stats.distance += moved
+        self._refresh_readings()
+        self._detect_events()
+        self.tick += 1
+
+    # -- internals ----------------------------------------------------------
+
+    def _clamp(self, r: RobotBody, act: Act) -> tuple[float, int, int]:
+        cfg = self.body_config
+        turn = min(cfg.max_turn, max(-cfg.max_turn, act.turn))
+        speed_step = min(1, max(-1, act.speed_step))
+        retrace = min(cfg.max_retrace, max(0, act.retrace))
+        if (turn, speed_step, retrace) != (act.turn, act.speed_step, act.retrace):
+            r.stats.clamped_commands += 1
+        return turn, speed_step, retrace
+
+    def _retrace(self, r: RobotBody, steps: int) -> bool:
+        """Undo the last ``steps`` movements, backwards; the odometer counts the path driven."""
+        if not r.history:
+            return False
+        x, y = r.body.position
+        path = 0.0
+        for _ in range(min(steps, len(r.history))):
+            px, py = r.history.pop()
+            path += math.hypot(x - px, y - py)
+            x, y = px, py
+        r.body.position = (x, y)
+        r.stats.distance += path
+        return True
+
+    def _detect_events(self) -> None:
+        cfg = self.config
+        if not self._order:
+            return
+        xs, ys = self._positions()
+        gaps = sensing.obstacle_gaps(self.geometry, xs, ys, self.body_config.radius)
+        targets = self._targets[[self.robots[rid].target for rid in self._order]]
+        near = np.hypot(xs - targets[:, 0], ys - targets[:, 1]) < cfg.capture_radius
+        recaptured = []
+        for i, rid in enumerate(self._order):
+            r = self.robots[rid]
+            colliding = bool(gaps[i] < cfg.collision_gap)
+            if colliding and not r.in_collision:
+                r.stats.collisions += 1
+                r.trail_start = None
+                self._event(r, i, COLLISION)
+            r.in_collision = colliding
+            if near[i]:
+                r.stats.captures += 1
+                if r.trail_start is not None:
+                    r.stats.trail_lengths.append(r.stats.distance - r.trail_start)
+                r.trail_start = r.stats.distance
+                self._event(r, i, CAPTURE, target=r.target)
+                r.target = (r.target + 1) % len(self._targets)
+                recaptured.append(i)
+        if recaptured:
+            self._light[recaptured] = self._light_for(recaptured, xs, ys)
+        self._detect_contacts(xs, ys)
+
+    def _detect_contacts(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        if len(self._order) < 2:
+            self._contacts = set()
+            return
+        gaps = sensing.robot_gaps(xs, ys, self.body_config.radius)
+        close = np.argwhere(np.triu(gaps < self.config.contact_gap, k=1))
+        pairs = {(self._order[a], self._order[b]) for a, b in close}
+        index = {rid: i for i, rid in enumerate(self._order)}
+        for a, b in sorted(pairs - self._contacts):
+            for me, other in ((a, b), (b, a)):
+                r = self.robots[me]
+                r.stats.robot_contacts += 1
+                self._event(r, index[me], CONTACT, other=other)
+        self._contacts = pairs
+
+    def _event(self, r: RobotBody, i: int, kind: str, target: int = -1, other: int = -1) -> None:
+        r.events.append(Event(kind=kind, ir=self._ir[i].tolist(), light=self._light[i].tolist(),
+                              target=target, other=other))
+        self.event_log.append((self.tick, r.id, kind))
+
+    def _positions(self) -> tuple[np.ndarray, np.ndarray]:
+        pos = np.array([tuple(self.robots[rid].body.position) for rid in self._order],
+                       dtype=np.float64).reshape(-1, 2)
+        return pos[:, 0], pos[:, 1]
+
+    def _headings(self) -> np.ndarray:
+        return np.array([self.robots[rid].heading for rid in self._order], dtype=np.float64)
+
+    def _light_for(self, rows: list[int], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        targets = self._targets[[self.robots[self._order[i]].target for i in rows]]
+        return sensing.light(xs[rows], ys[rows], self._headings()[rows], targets[:, 0],
+                             targets[:, 1], self.body_config)
+
+    def _refresh_readings(self) -> None:
+        if not self._order:
+            self._ir = np.zeros((0, 8), dtype=np.int64)
+            self._light = np.zeros((0, 8), dtype=np.int64)
+            return
+        xs, ys = self._positions()
+        headings = self._headings()
+        self._ir = sensing.proximity(self.geometry, xs, ys, headings, self.body_config)
+        targets = self._targets[[self.robots[rid].target for rid in self._order]]
+        self._light = sensing.light(xs, ys, headings, targets[:, 0], targets[:, 1],
+                                    self.body_config)
+
+    def _reorder(self) -> None:
+        self._order = sorted(self.robots)
+
+    def _is_free(self, x: float, y: float) -> bool:
+        radius = self.body_config.radius
+        return all(math.hypot(x - r.body.position.x, y - r.body.position.y) > 2 * radius + 5
+                   for r in self.robots.values())
+
+    def _build_space(self) -> pymunk.Space:
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        static = space.static_body
+        w, h = self.scenario.width, self.scenario.height
+        thickness = 50.0  # walls are thick so that nothing tunnels through them
+        for x0, y0, x1, y1 in ((-thickness, -thickness, w + thickness, 0.0),
+                               (-thickness, h, w + thickness, h + thickness),
+                               (-thickness, 0.0, 0.0, h), (w, 0.0, w + thickness, h)):
+            space.add(_box(static, x0, y0, x1, y1))
+        for o in self.scenario.obstacles:
+            space.add(_box(static, o.x0, o.y0, o.x1, o.y1))
+        return space
+
+    def info(self) -> dict:
+        """What a robot (or a viewer) needs to know of this world."""
+        b = self.body_config
+        return {"scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
+                "body": {"ir_max": b.ir_max, "light_max": b.light_max,
+                         "light_directions": list(b.sensor_directions),
+                         "max_turn": b.max_turn, "max_retrace": b.max_retrace},
+                "tick": self.tick, "robots": list(self._order)}
+
+    def snapshot(self) -> list[dict]:
+        """Poses of every robot (for status and viewers)."""
+        return [{"robot": rid, "x": float(r.body.position.x), "y": float(r.body.position.y),
+                 "heading": r.heading, "speed": r.speed, "target": r.target}
+                for rid, r in ((rid, self.robots[rid]) for rid in self._order)]
+
+    def totals(self) -> dict:
+        return summarise_stats(self.all_stats())["totals"]
+
+
+def _box(body: pymunk.Body, x0: float, y0: float, x1: float, y1: float) -> pymunk.Poly:
+    shape = pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+    shape.friction = 0.0
+    shape.elasticity = 0.0
+    return shape
+
+
+def summarise_stats(stats: dict[int, RobotStats]) -> dict:
+    """``totals`` and ``per_robot`` as summary.json holds them."""
+    per_robot = [{"robot": rid, **s.to_dict()} for rid, s in sorted(stats.items())]
+    lengths = [length for s in stats.values() for length in s.trail_lengths]
+    totals = {key: sum(s[key] for s in per_robot)
+              for key in ("collisions", "captures", "monotony", "intact_trails",
+                          "robot_contacts", "clamped_commands")}
+    totals["mean_distance"] = sum(lengths) / len(lengths) if lengths else None
+    totals["distance"] = sum(s.distance for s in stats.values())
+    return {"totals": totals, "per_robot": per_robot}
+
+
+__all__ = ["World", "RobotBody", "RobotStats", "summarise_stats"]
