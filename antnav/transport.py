@@ -43,7 +43,8 @@ def free_port() -> int:
 
 
 class Rejections:
-    """Counts rejected input by reason and logs each reason at most once per interval."""
+    """Counts rejected input by where it arrived and why; logs each ``where`` at most once per
+    interval (with the latest reason and the running count), so garbage cannot flood the log."""
 
     def __init__(self, logger: logging.Logger, interval_s: float = 5.0) -> None:
         self.counts: Counter[str] = Counter()
@@ -52,12 +53,12 @@ class Rejections:
         self._last_logged: dict[str, float] = {}
 
     def reject(self, where: str, reason: object) -> None:
-        key = f"{where}: {reason}"
         self.counts[where] += 1
         now = time.monotonic()
-        if now - self._last_logged.get(key, -1e9) >= self._interval:
-            self._last_logged[key] = now
-            self._logger.warning("rejected %s (%d so far on %s)", key, self.counts[where], where)
+        if now - self._last_logged.get(where, -1e9) >= self._interval:
+            self._last_logged[where] = now
+            self._logger.warning("rejected on %s: %s (%d so far)", where, reason,
+                                 self.counts[where])
 
     @property
     def total(self) -> int:

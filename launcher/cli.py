@@ -13,7 +13,7 @@ from datetime import datetime
 from pathlib import Path
 
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
-from antnav.transport import free_port, open_session
+from antnav.transport import Rejections, free_port, open_session
 from pheromone.config import FieldConfig
 from robot.config import BrainConfig
 from world.scenario import Scenario, ScenarioError, load_scenario
@@ -177,6 +177,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             sub = session.declare_subscriber(keys.world_status,
                                              lambda s: inbox.put(s.payload.to_bytes()))
             stop_sent = False
+            rejections = Rejections(log)
             while world.alive:
                 if interrupted["count"] and not stop_sent:
                     progress.message("stopping: asking the world to finish and write results")
@@ -191,7 +192,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                 except queue.Empty:
                     continue
                 except ProtocolError as exc:
-                    log.warning("bad status message: %s", exc)
+                    rejections.reject("world/status", exc)
                     continue
                 progress.update(status.tick, status.ticks_per_s, status.totals,
                                 force=status.state == "finished")

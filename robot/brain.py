@@ -140,7 +140,7 @@ class Brain:
         ir = np.asarray(event.ir, dtype=np.float64)
         left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # SPEC-NOTES: "left collision"
         self._evolve(event, evolution.collision_direction_error(self.rules.turn, left),
-                     2 * evolution.TURN_REFLEX, rate=self.config.procreation_reset)
+                     rate=self.config.procreation_reset)
         self.consecutive_captures = 0
         # Retrace the last movements backwards, marking each point repulsive (paper 3.2).
         path = list(reversed(self._recent))[: self.body.max_retrace]
@@ -156,8 +156,7 @@ class Brain:
         alpha = float(self._alpha[int(np.argmax(light))])  # the sensor that detected the capture
         rate = evolution.procreation_rate(self.consecutive_captures,
                                           self.config.procreation_table)
-        self._evolve(event, evolution.capture_direction_error(self.rules.turn, alpha),
-                     self.body.max_turn + float(np.max(np.abs(self._alpha))), rate=rate)
+        self._evolve(event, evolution.capture_direction_error(self.rules.turn, alpha), rate=rate)
         deposits = self._deposit(ATTRACTIVE, list(self._recent)[-self.config.capture_points:])
         if self._trail_open:
             # An intact trajectory: two captures with no collision or monotony between.
@@ -187,11 +186,11 @@ class Brain:
         self._steps_since_capture = 0
         self._break_trajectory()
 
-    def _evolve(self, event: Event, direction_error: np.ndarray, scale: float, rate: int) -> None:
+    def _evolve(self, event: Event, direction_error: np.ndarray, rate: int) -> None:
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)
-        evolution.evolve(self.rules, eo, ea, direction_error, scale, count, self.rng)
+        evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng)
         self.stats.evolutions += 1
         self._reset_stretch()
 

@@ -18,16 +18,20 @@ from .rules import RulePopulation
 TURN_REFLEX = 15.0  # paper, eq. 2: the reflex alters the proposed direction by 15 degrees
 
 
-def rank_weights(errors: np.ndarray) -> np.ndarray:
-    """Linear ranking: the smallest error gets weight n, the largest 1 (stable on ties).
+def rank_weights(errors: np.ndarray, temperature: float = 0.0) -> np.ndarray:
+    """Roulette weights from ranks (stable on ties): rank 0 is the smallest error.
 
-    Ranks rather than raw errors keep the roulette wheel's pressure the same
-    whatever the scale of the error.
+    ``temperature`` 0 gives linear ranking (weights n..1); a positive value gives
+    exponential ranking, weight exp(-rank / temperature), so that parents come
+    mostly from the best ``temperature``-or-so ranks. Ranks rather than raw
+    errors keep the pressure the same whatever the scale of the error.
     """
     n = len(errors)
-    weights = np.empty(n, dtype=np.float64)
-    weights[np.argsort(errors, kind="stable")] = np.arange(n, 0, -1)
-    return weights
+    ranks = np.empty(n, dtype=np.float64)
+    ranks[np.argsort(errors, kind="stable")] = np.arange(n)
+    if temperature > 0:
+        return np.exp(-ranks / temperature)
+    return n - ranks
 
 
 def roulette_pairs(weights: np.ndarray, pairs: int, rng: np.random.Generator) -> np.ndarray:
@@ -81,37 +85,38 @@ def offspring_count(rate_percent: int, population: int) -> int:
 
 
 def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error: np.ndarray,
-           direction_scale: float, count: int, rng: np.random.Generator) -> np.ndarray:
+           count: int, rng: np.random.Generator) -> np.ndarray:
     """One collision or capture generation; returns the slots that were replaced.
 
-    ``direction_error`` is T(r) or D(r) for every rule, ``direction_scale`` its
-    largest possible value, so that direction and speed errors weigh alike.
+    ``direction_error`` is T(r) (eq. 2) or D(r) (eq. 3) for every rule. The
+    three parts are evaluated independently (paper 3.1.3.1): antecedents by
+    similarity to the event's stimuli, RD by the direction error, RV by the
+    Hamming distance to the slow-down pattern; each is bred from its own
+    roulette wheel, so no evaluation drowns another.
     """
     config = pop.config
+    temperature = config.selection_temperature
     similarity = pop.similarity(eo, ea)  # eq. 1 with CR = CA = 1
-    antecedent_weights = rank_weights(similarity)
-    consequent_error = (direction_error / direction_scale
-                        + slow_down_distance(pop.rv) / config.rv_bits)
-    consequent_weights = rank_weights(consequent_error)
-
     pairs = (count + 1) // 2
-    antecedent_parents = roulette_pairs(antecedent_weights, pairs, rng)
-    consequent_parents = roulette_pairs(consequent_weights, pairs, rng)
+    antecedent_parents = roulette_pairs(rank_weights(similarity, temperature), pairs, rng)
+    rd_parents = roulette_pairs(rank_weights(direction_error, temperature), pairs, rng)
+    rv_parents = roulette_pairs(rank_weights(slow_down_distance(pop.rv), temperature), pairs, rng)
 
     antecedents = np.concatenate([pop.ro, pop.ra], axis=1)
-    consequents = np.concatenate([pop.rd, pop.rv], axis=1)
     new_antecedents = one_point_crossover(antecedents, antecedent_parents, rng)[:count]
-    new_consequents = one_point_crossover(consequents, consequent_parents, rng)[:count]
     new_antecedents = _mutate_integers(new_antecedents, pop, rng)
-    new_consequents = _mutate_bits(new_consequents, config.mutation_rate, rng)
-    new_consequents = new_consequents[rng.permutation(count)]  # paired at random
+    new_rd = _mutate_bits(one_point_crossover(pop.rd, rd_parents, rng)[:count],
+                          config.mutation_rate, rng)
+    new_rv = _mutate_bits(one_point_crossover(pop.rv, rv_parents, rng)[:count],
+                          config.mutation_rate, rng)
+    order = rng.permutation(count)  # new consequents are paired with new antecedents at random
 
     slots = _replacement_slots(antecedent_parents.reshape(-1)[:count], similarity)
     n_ro = config.ro_genes
     pop.ro[slots] = new_antecedents[:, :n_ro]
     pop.ra[slots] = new_antecedents[:, n_ro:]
-    pop.rd[slots] = new_consequents[:, :config.rd_bits]
-    pop.rv[slots] = new_consequents[:, config.rd_bits:]
+    pop.rd[slots] = new_rd[order]
+    pop.rv[slots] = new_rv[order]
     pop.refresh(slots)
     return slots
 

@@ -143,7 +143,7 @@ def test_collision_evolution_replaces_rules_with_offspring_near_the_situation():
     ea = np.zeros(8)
     before = pop.similarity(eo, ea).copy()
     slots = evolution.evolve(pop, eo, ea,
-                             evolution.collision_direction_error(pop.turn, True), 30.0, 10,
+                             evolution.collision_direction_error(pop.turn, True), 10,
                              np.random.default_rng(6))
     assert len(set(slots.tolist())) == 10
     after = pop.similarity(eo, ea)

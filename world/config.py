@@ -51,6 +51,9 @@ class WorldConfig:
     capture_radius: float = 50.0
     # chosen: two robots are in contact when their bodies are closer than this gap.
     contact_gap: float = 2.0
+    # chosen: physics substeps per tick, so contact impulses push bodies back out of walls
+    # and each other within the tick (one step of dt = 1 leaves a whole move of overlap).
+    substeps: int = 4
     # chosen: publish progress every this many ticks.
     status_every: int = 100
 

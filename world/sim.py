@@ -182,7 +182,9 @@ class World:
                 h = math.radians(r.heading)
                 r.body.velocity = (r.speed * math.cos(h), r.speed * math.sin(h))
 
-        self._space.step(1.0)
+        dt = 1.0 / self.config.substeps
+        for _ in range(self.config.substeps):
+            self._space.step(dt)
 
         for rid in self._order:
             r = self.robots[rid]

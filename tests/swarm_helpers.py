@@ -1,0 +1,99 @@
+"""Helpers for tests that start real processes: launch, find children, always clean up."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def children_of(pid: int) -> list[int]:
+    """Direct children of ``pid``, read from /proc (no third-party dependency)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        # The command name may hold spaces; the parent pid is the 2nd field after ')'.
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == pid:
+            found.append(int(entry.name))
+    return found
+
+
+def cmdline(pid: int) -> list[str]:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+    except OSError:
+        return []
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is not alive
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+class Launch:
+    """``python launch.py ...`` as a subprocess; ``close()`` kills it and every child."""
+
+    def __init__(self, *args: str) -> None:
+        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        # Output goes to files, not pipes: a pipe nobody reads would block the launcher.
+        self._out = tempfile.TemporaryFile("w+")
+        self._err = tempfile.TemporaryFile("w+")
+        self.proc = subprocess.Popen([sys.executable, str(ROOT / "launch.py"), *args], cwd=ROOT,
+                                     env=env, stdin=subprocess.DEVNULL, stdout=self._out,
+                                     stderr=self._err, text=True)
+        self.seen_children: set[int] = set()
+
+    def children(self) -> list[int]:
+        kids = children_of(self.proc.pid)
+        self.seen_children.update(kids)
+        return kids
+
+    def wait(self, timeout: float) -> tuple[int, str, str]:
+        self.proc.wait(timeout=timeout)
+        return self.proc.returncode, self._read(self._out), self._read(self._err)
+
+    @staticmethod
+    def _read(f) -> str:
+        f.seek(0)
+        return f.read()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.seen_children.update(children_of(self.proc.pid))
+            self.proc.kill()
+            self.proc.wait()
+        for pid in self.seen_children:
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return False
+
+
+def load_summary(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())

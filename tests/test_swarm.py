@@ -1,0 +1,184 @@
+"""Real multi-process runs over Zenoh on loopback: launch, reproducibility, faults, bad input."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import msgpack
+import pytest
+from swarm_helpers import Launch, alive, cmdline, load_summary, wait_until
+
+from antnav.protocol import Keys
+from antnav.transport import free_port, open_session
+from world.results import FIELD_FILE, comparable
+
+
+def run_to_end(*args: str, timeout: float = 90.0) -> tuple[int, str, int]:
+    """Run launch.py to completion; return (exit code, stderr, most children seen at once)."""
+    launch = Launch(*args)
+    most = 0
+    try:
+        deadline = time.monotonic() + timeout
+        while launch.proc.poll() is None and time.monotonic() < deadline:
+            most = max(most, len(launch.children()))
+            time.sleep(0.05)
+        code, _, err = launch.wait(timeout=10)
+    finally:
+        launch.close()
+    assert not [pid for pid in launch.seen_children if alive(pid)], "a child outlived the run"
+    return code, err, most
+
+
+def robot_pid(launch: Launch, robot: int) -> int:
+    for pid in launch.children():
+        args = cmdline(pid)
+        if "robot" in args and "--id" in args and args[args.index("--id") + 1] == str(robot):
+            return pid
+    raise AssertionError(f"no process for robot {robot}")
+
+
+def same_results(a, b) -> None:
+    sa, sb = load_summary(a), load_summary(b)
+    for s in (sa, sb):
+        s.pop("rejections", None)
+    assert comparable(sa) == comparable(sb)
+    assert (a / "events.csv").read_text() == (b / "events.csv").read_text()
+    assert (a / FIELD_FILE).read_text() == (b / FIELD_FILE).read_text()
+
+
+def test_five_robots_are_seven_processes_and_reproduce_the_inprocess_run(tmp_path):
+    common = ("--robots", "5", "--ticks", "400", "--scenario", "fig4", "--seed", "3")
+    code, err, most = run_to_end(*common, "--out", str(tmp_path / "dist"))
+    assert code == 0, err
+    assert most == 7  # world, pheromone store and five robots
+    summary = load_summary(tmp_path / "dist")
+    assert summary["complete"] and summary["ticks"] == 400 and summary["mode"] == "distributed"
+    assert [r["robot"] for r in summary["per_robot"]] == [0, 1, 2, 3, 4]
+    assert (tmp_path / "dist" / "pheromone.png").stat().st_size > 1000
+
+    code, err, _ = run_to_end(*common, "--out", str(tmp_path / "again"))
+    assert code == 0, err
+    same_results(tmp_path / "dist", tmp_path / "again")
+
+    code, err, most = run_to_end(*common, "--inprocess", "--out", str(tmp_path / "inproc"))
+    assert code == 0, err
+    assert most == 0
+    same_results(tmp_path / "dist", tmp_path / "inproc")
+
+
+def test_pheromone_off_runs_and_leaves_the_field_empty(tmp_path):
+    code, err, _ = run_to_end("--robots", "2", "--ticks", "300", "--scenario", "fig6b",
+                              "--pheromone", "off", "--out", str(tmp_path))
+    assert code == 0, err
+    summary = load_summary(tmp_path)
+    assert summary["pheromone"] is False
+    field = (tmp_path / FIELD_FILE).read_text()
+    assert '"kinds":[[0' in field and "1" not in field.split('"kinds":')[1].split('"conc"')[0]
+
+
+def test_ctrl_c_stops_every_process_and_writes_partial_results(tmp_path):
+    launch = Launch("--robots", "3", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--out", str(tmp_path))
+    try:
+        assert wait_until(lambda: len(launch.children()) == 5, 30)
+        time.sleep(3.0)
+        launch.proc.send_signal(signal.SIGINT)
+        code, _, err = launch.wait(timeout=40)
+    finally:
+        launch.close()
+    assert code == 130, err
+    assert not [pid for pid in launch.seen_children if alive(pid)]
+    summary = load_summary(tmp_path)
+    assert summary["complete"] is False and 0 < summary["ticks"] < 1000000
+    assert (tmp_path / "pheromone.png").exists()
+
+
+def test_a_killed_robot_leaves_and_the_world_carries_on(tmp_path):
+    launch = Launch("--robots", "3", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--out", str(tmp_path))
+    try:
+        assert wait_until(lambda: len(launch.children()) == 5, 30)
+        time.sleep(2.0)
+        os.kill(robot_pid(launch, 1), signal.SIGKILL)
+        time.sleep(3.0)
+        launch.proc.send_signal(signal.SIGINT)
+        code, _, err = launch.wait(timeout=40)
+    finally:
+        launch.close()
+    assert code == 130, err
+    per_robot = {r["robot"]: r for r in load_summary(tmp_path)["per_robot"]}
+    assert sorted(per_robot) == [0, 1, 2]  # the dead robot's statistics stay
+    # The world went on without robot 1 for about three seconds' worth of ticks.
+    assert per_robot[0]["ticks"] > per_robot[1]["ticks"] + 100
+    assert per_robot[0]["ticks"] == per_robot[2]["ticks"]
+
+
+def test_garbage_on_every_key_is_rejected_and_changes_nothing(tmp_path):
+    port = free_port()
+    common = ("--robots", "3", "--ticks", "1500", "--scenario", "fig6b", "--seed", "5")
+    launch = Launch(*common, "--port", str(port), "--out", str(tmp_path / "fuzzed"))
+    keys = Keys()
+    garbage = [b"", b"\xff\x00garbage", msgpack.packb([1, 2, 3]), msgpack.packb({"v": 99}),
+               msgpack.packb({"v": 1, "tick": "x"}),
+               msgpack.packb({"v": 1, "tick": 0, "robot": 0, "turn": float("nan"),
+                              "speed_step": 1, "retrace": 0, "events": []}),
+               msgpack.packb({"v": 1, "tick": 10**9, "robot": 0, "turn": 0.0,
+                              "speed_step": 1, "retrace": 0, "events": []})]
+    errors = 0
+    try:
+        with open_session("client", connect=[f"tcp/127.0.0.1:{port}"]) as session:
+            sent = 0
+            while launch.proc.poll() is None:
+                for payload in garbage:
+                    session.put(keys.act(0), payload)
+                    session.put(keys.act(77), payload)
+                    session.put(keys.sense(1), payload)
+                    session.put(keys.world_control, payload)
+                    session.put(keys.world_status, payload)
+                    for key in (keys.pheromone_read, keys.pheromone_deposit):
+                        for reply in session.get(key, payload=payload, timeout=1.0):
+                            errors += reply.err is not None
+                    sent += 1
+                time.sleep(0.01)
+        code, _, err = launch.wait(timeout=30)
+    finally:
+        launch.close()
+    assert code == 0, err
+    assert sent > 10 and errors > 0
+    rejections = load_summary(tmp_path / "fuzzed")["rejections"]
+    assert rejections["robot/act"] > 0 and rejections["world/control"] > 0
+
+    code, err, _ = run_to_end(*common, "--inprocess", "--out", str(tmp_path / "clean"))
+    assert code == 0, err
+    same_results(tmp_path / "fuzzed", tmp_path / "clean")
+
+
+@pytest.mark.parametrize("args,needle", [
+    (("--scenario", "nosuch"), "nosuch"),
+    (("--robots", "0"), "--robots"),
+    (("--pheromone", "maybe"), "--pheromone"),
+    (("--ticks", "-5"), "--ticks"),
+    (("--bogus",), "--bogus"),
+])
+def test_bad_flags_exit_non_zero_naming_the_problem(args, needle):
+    launch = Launch(*args, "--ticks", "10") if "--ticks" not in args else Launch(*args)
+    try:
+        code, _, err = launch.wait(timeout=30)
+    finally:
+        launch.close()
+    assert code != 0
+    assert needle in err
+
+
+def test_bad_scenario_file_exits_non_zero_naming_file_and_problem(tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text('name = "x"\nwidth = 500\nheight = 500\n[[targets]]\nx = 900\ny = 100\n')
+    launch = Launch("--scenario", str(bad), "--ticks", "10")
+    try:
+        code, _, err = launch.wait(timeout=30)
+    finally:
+        launch.close()
+    assert code == 2
+    assert "broken.toml" in err and "targets" in err

@@ -1,0 +1,205 @@
+"""The world's physics and event rules, driven directly (no Zenoh)."""
+
+import math
+
+import pytest
+
+from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
+from world.config import WorldConfig
+from world.scenario import Pose, Rect, Scenario, Target
+from world.sim import World, summarise_stats
+
+
+def arena(obstacles=(), targets=((900.0, 900.0), (100.0, 900.0)), starts=None):
+    return Scenario(name="test", width=1000.0, height=1000.0,
+                    obstacles=tuple(Rect(*o) for o in obstacles),
+                    targets=tuple(Target(*t) for t in targets),
+                    starts=tuple(starts or (Pose(500.0, 500.0, 0.0),)), robots=1, ticks=100)
+
+
+def act(world, rid=0, turn=0.0, speed_step=1, retrace=0, events=()):
+    return Act(tick=world.tick, robot=rid, turn=turn, speed_step=speed_step, retrace=retrace,
+               events=list(events))
+
+
+def run(world, ticks, **kw):
+    for _ in range(ticks):
+        world.senses()
+        world.step({rid: act(world, rid, **kw) for rid in world.robots})
+
+
+def test_turn_is_clockwise_and_speed_steps_within_bounds():
+    world = World(arena())
+    r = world.add_robot(0, Pose(500.0, 500.0, 90.0))
+    world.step({0: act(world, turn=15.0, speed_step=1)})
+    assert r.heading == pytest.approx(75.0)
+    assert r.speed == pytest.approx(2.5)
+    x, y = r.body.position
+    assert (x, y) == pytest.approx((500 + 2.5 * math.cos(math.radians(75)),
+                                    500 + 2.5 * math.sin(math.radians(75))))
+    run(world, 20, speed_step=1)
+    assert r.speed == 4.0
+    run(world, 20, speed_step=-1)
+    assert r.speed == 0.5
+
+
+def test_out_of_range_commands_are_clamped_and_counted():
+    world = World(arena())
+    r = world.add_robot(0, Pose(500.0, 500.0, 0.0))
+    world.step({0: act(world, turn=90.0, speed_step=5, retrace=50)})
+    assert r.heading == pytest.approx(345.0)
+    assert r.stats.clamped_commands == 1
+    world.step({0: act(world, turn=-3.0)})
+    assert r.stats.clamped_commands == 1
+
+
+def test_driving_into_a_wall_is_one_collision_event_reported_next_tick():
+    world = World(arena())
+    r = world.add_robot(0, Pose(900.0, 500.0, 0.0))  # 100 - 35 = 65 from the east wall
+    events = []
+    for _ in range(60):
+        senses = world.senses()
+        events += [e.kind for e in senses[0].events]
+        world.step({0: act(world, speed_step=1)})
+    assert events.count(COLLISION) == 1
+    assert r.stats.collisions == 1
+    # The body never goes through the wall.
+    assert r.body.position.x <= 1000.0 - 35.0 + 0.5
+    collision_log = [e for e in world.event_log if e[2] == COLLISION]
+    assert len(collision_log) == 1
+
+
+def test_collision_event_carries_the_front_readings():
+    world = World(arena(obstacles=[(600.0, 400.0, 700.0, 600.0)]))
+    world.add_robot(0, Pose(550.0, 500.0, 0.0))  # rim 15 from the obstacle
+    world.step({0: act(world, speed_step=1)})
+    for _ in range(10):
+        sense = world.senses()[0]
+        if sense.events:
+            break
+        world.step({0: act(world, speed_step=1)})
+    event = sense.events[0]
+    assert event.kind == COLLISION
+    assert event.ir[2] > 900 and event.ir[3] > 900   # the front pair sees the obstacle
+    assert event.ir[6] == 0 and event.ir[7] == 0
+
+
+def test_retrace_undoes_the_last_movements_backwards():
+    world = World(arena())
+    r = world.add_robot(0, Pose(500.0, 500.0, 0.0))
+    trail = []
+    for _ in range(5):
+        trail.append(tuple(r.body.position))
+        world.step({0: act(world, speed_step=0)})
+    odometer = r.stats.distance
+    assert odometer == pytest.approx(10.0)
+    world.step({0: act(world, speed_step=0, retrace=3)})
+    assert tuple(r.body.position) == pytest.approx(trail[2])  # three moves undone, no new one
+    assert r.stats.distance == pytest.approx(16.0)           # the path driven back counts
+    world.step({0: act(world, speed_step=0, retrace=10)})    # only two moves left to undo
+    assert tuple(r.body.position) == pytest.approx(trail[0])
+
+
+def test_capture_advances_the_sequence_and_wraps():
+    targets = ((560.0, 500.0), (440.0, 500.0))
+    world = World(arena(targets=targets))
+    r = world.add_robot(0, Pose(500.0, 500.0, 0.0))
+    captured = []
+    heading_flip = {0: 0.0}
+    for _ in range(400):
+        sense = world.senses()[0]
+        captured += [e.target for e in sense.events if e.kind == CAPTURE]
+        # Drive towards the current target by turning on the spot.
+        tx, ty = targets[sense.target]
+        want = math.degrees(math.atan2(ty - sense.y, tx - sense.x))
+        turn = max(-15.0, min(15.0, (sense.heading - want + 180) % 360 - 180))
+        world.step({0: act(world, turn=turn, speed_step=0)})
+        heading_flip[0] = turn
+    assert captured[:4] == [0, 1, 0, 1]
+    assert r.stats.captures == len(captured)
+    # Every capture after the first closes an intact trail: nothing broke them.
+    assert r.stats.intact_trails == r.stats.captures - 1
+    assert r.stats.mean_distance > 0
+
+
+def test_capture_event_light_is_that_of_the_captured_target():
+    targets = ((540.0, 500.0), (100.0, 100.0))
+    world = World(arena(targets=targets))
+    world.add_robot(0, Pose(450.0, 500.0, 0.0))
+    for _ in range(40):
+        world.step({0: act(world, speed_step=0)})
+        if world.robots[0].events:
+            break
+    event = world.robots[0].events[0]
+    assert event.kind == CAPTURE and event.target == 0
+    assert max(event.light[2], event.light[3]) > 300       # target 0, straight ahead
+    assert world.senses()[0].light[2] < event.light[2]    # now the far target 1 shines
+
+
+def test_monotony_and_collision_break_intact_trails():
+    targets = ((560.0, 500.0), (440.0, 500.0))
+    world = World(arena(targets=targets))
+    r = world.add_robot(0, Pose(500.0, 500.0, 0.0))
+    for _ in range(60):
+        world.step({0: act(world, speed_step=0)})
+        if r.stats.captures:
+            break
+    assert r.stats.captures == 1
+    world.step({0: act(world, turn=15, speed_step=0, events=[MONOTONY])})
+    assert r.stats.monotony == 1 and r.trail_start is None
+    assert (world.tick - 1, 0, MONOTONY) in world.event_log
+
+
+def test_robot_contact_is_reported_to_both_and_is_not_a_collision():
+    world = World(arena(starts=[Pose(300.0, 500.0, 0.0), Pose(400.0, 500.0, 180.0)]))
+    world.add_robot(0, Pose(300.0, 500.0, 0.0))
+    world.add_robot(1, Pose(400.0, 500.0, 180.0))
+    kinds = {0: [], 1: []}
+    for _ in range(30):
+        for rid, sense in world.senses().items():
+            kinds[rid] += [e.kind for e in sense.events]
+        world.step({rid: act(world, rid, speed_step=0) for rid in (0, 1)})
+    assert kinds[0].count(CONTACT) == 1 and kinds[1].count(CONTACT) == 1
+    assert COLLISION not in kinds[0] + kinds[1]
+    stats = world.all_stats()
+    assert stats[0].robot_contacts == 1 and stats[0].collisions == 0
+    # The bodies push on each other but never overlap.
+    gap = world.robots[1].body.position.x - world.robots[0].body.position.x
+    assert gap >= 70.0 - 1.0
+
+
+def test_departed_robots_keep_their_statistics():
+    world = World(arena(starts=[Pose(300.0, 500.0, 0.0), Pose(600.0, 500.0, 0.0)]))
+    world.add_robot(0)
+    world.add_robot(1)
+    run(world, 10)
+    world.remove_robot(1)
+    run(world, 10)
+    stats = world.all_stats()
+    assert stats[1].ticks == 10 and stats[0].ticks == 20
+    summary = summarise_stats(stats)
+    assert [r["robot"] for r in summary["per_robot"]] == [0, 1]
+
+
+def test_same_commands_give_the_same_world():
+    def positions():
+        world = World(arena(obstacles=[(600.0, 300.0, 650.0, 700.0)],
+                            starts=[Pose(500.0, 500.0, 0.0), Pose(500.0, 600.0, 0.0)]),
+                      WorldConfig())
+        world.add_robot(0)
+        world.add_robot(1)
+        for t in range(300):
+            world.senses()
+            world.step({rid: act(world, rid, turn=((t * 7 + rid * 3) % 31) - 15.0,
+                                 speed_step=1 if t % 3 else -1, retrace=5 if t % 50 == 49 else 0)
+                        for rid in (0, 1)})
+        return [tuple(r.body.position) for r in world.robots.values()], world.event_log
+
+    assert positions() == positions()
+
+
+def test_add_robot_uses_the_scenario_start_pose_for_its_id():
+    starts = [Pose(200.0, 200.0, 0.0), Pose(800.0, 200.0, 90.0)]
+    world = World(arena(starts=starts))
+    r = world.add_robot(1)
+    assert tuple(r.body.position) == (800.0, 200.0) and r.heading == 90.0
