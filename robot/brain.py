@@ -75,7 +75,12 @@ class Brain:
         self.consecutive_captures = 0
         # Capture angle alpha of eq. 3 in the turn convention (+ clockwise) per light sensor.
         self._alpha = np.array([-a for a in body.light_directions], dtype=np.float64)
+        # Per rule, over the current stretch: how often it acted, and its strength, the light
+        # gained on the steps after it acted (the monotony evaluation).
         self._usage = np.zeros(config.population, dtype=np.int64)
+        self._strength = np.zeros(config.population, dtype=np.float64)
+        self._last_winner = -1
+        self._last_light = 0.0
         self._turns: deque[float] = deque(maxlen=config.monotony_turn_window)
         self._turn_sum = 0.0
         self._steps_since_capture = 0
@@ -97,6 +102,13 @@ class Brain:
         self._pending_events = []
         self._retrace = 0
         deposits: list[Deposit] = []
+        light = float(sum(sense.light))
+        if self._last_winner >= 0 and not sense.events:
+            # Credit the rule that moved us here (a capture or collision changes the light
+            # for reasons of its own, so those steps earn nothing).
+            self._strength[self._last_winner] += light - self._last_light
+        self._last_light = light
+        self._last_winner = -1
         point = (sense.x, sense.y)
         self._recent.append(point)
         self._trajectory.append(point)
@@ -125,6 +137,7 @@ class Brain:
         winner = self.rules.winner(eo, ea, cr, ca)
         turn = float(self.rules.turn[winner])
         self._usage[winner] += 1
+        self._last_winner = winner
         if len(self._turns) == self._turns.maxlen:
             self._turn_sum -= self._turns[0]
         self._turns.append(turn)
@@ -181,7 +194,7 @@ class Brain:
         self.stats.evolutions += 1
         self.consecutive_captures = 0
         count = evolution.offspring_count(self.config.procreation_reset, self.config.population)
-        evolution.replace_monotonous(self.rules, self._usage, count, self.rng)
+        evolution.replace_monotonous(self.rules, self._usage, self._strength, count, self.rng)
         self._pending_events.append(MONOTONY)
         self._steps_since_capture = 0
         self._break_trajectory()
@@ -197,6 +210,8 @@ class Brain:
     def _reset_stretch(self) -> None:
         """A new stretch starts at every evolution event: usage and turns count from here."""
         self._usage[:] = 0
+        self._strength[:] = 0.0
+        self._last_winner = -1
         self._turns.clear()
         self._turn_sum = 0.0
 

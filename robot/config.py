@@ -24,7 +24,7 @@ class BrainConfig:
     # paper 3.1.3.2.1: 10 % on collision or monotony, never below 1 %.
     procreation_reset: int = 10
     # chosen: roulette weights exp(-rank / T) over the evaluation ranks (0 = linear ranking).
-    selection_temperature: float = 0.0
+    selection_temperature: float = 5.0
     # chosen: per-gene mutation probability ("small probability rate").
     mutation_rate: float = 0.02
     # chosen: integer genes get Gaussian noise of this fraction of their range, then are clipped.

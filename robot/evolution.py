@@ -111,7 +111,7 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
                           config.mutation_rate, rng)
     order = rng.permutation(count)  # new consequents are paired with new antecedents at random
 
-    slots = _replacement_slots(antecedent_parents.reshape(-1)[:count], similarity)
+    slots = _replacement_slots(count, similarity)
     n_ro = config.ro_genes
     pop.ro[slots] = new_antecedents[:, :n_ro]
     pop.ra[slots] = new_antecedents[:, n_ro:]
@@ -121,33 +121,36 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
     return slots
 
 
-def replace_monotonous(pop: RulePopulation, usage: np.ndarray, count: int,
-                       rng: np.random.Generator) -> np.ndarray:
-    """Monotony (3.1.3.2.2): the rules that acted during the stretch are ranked, the worst replaced.
+def replace_monotonous(pop: RulePopulation, usage: np.ndarray, strength: np.ndarray,
+                       count: int, rng: np.random.Generator) -> np.ndarray:
+    """Monotony (3.1.3.2.2): the rules that acted during the stretch are ranked, the worst
+    replaced by random rules.
 
-    A rule is worse the more often it acted in the monotonous stretch, since it
-    is then the most responsible for it; ties go to the lower slot. At most
-    ``count`` rules, and only rules that acted, are replaced by random ones.
+    A rule's evaluation is its strength over the stretch: the light it gained
+    for the robot, summed over the steps it acted (``strength``). The paper's
+    example of monotony is rules "moving the robot consistently away from the
+    target"; those have the most negative strength. Ties go to the rule that
+    acted more, then to the lower slot. At most ``count`` rules, and only rules
+    that acted (``usage`` > 0), are replaced.
     """
     acted = np.flatnonzero(usage)
-    order = acted[np.argsort(-usage[acted], kind="stable")]
+    order = acted[np.lexsort((-usage[acted], strength[acted]))]
     slots = np.sort(order[:count])
     pop.randomise(slots, rng)
     return slots
 
 
-def _replacement_slots(parents: np.ndarray, similarity: np.ndarray) -> np.ndarray:
-    """Each offspring replaces its antecedent parent; a parent chosen twice gives way to the
-    most similar rule not yet replaced, so ``len(parents)`` distinct rules are replaced."""
-    taken: list[int] = []
-    seen: set[int] = set()
-    fallback = iter(np.argsort(similarity, kind="stable").tolist())
-    for parent in parents.tolist():
-        while parent in seen:
-            parent = next(fallback)
-        seen.add(parent)
-        taken.append(parent)
-    return np.array(taken, dtype=np.int64)
+def _replacement_slots(count: int, similarity: np.ndarray) -> np.ndarray:
+    """The ``count`` rules least similar to the event's situation (ties: the higher slot).
+
+    The paper's offspring "replace their corresponding parents"; taken literally,
+    with parents chosen for their similarity, every generation swaps the rules
+    near the situation for others just as near and the population never gains
+    rules for situations it meets, so robots never learn to seek targets from
+    afar (docs/CONFIG.md has the measurements). Replacing the rules least
+    relevant to the situation lets the knowledge base grow where it is used.
+    """
+    return np.argsort(similarity, kind="stable")[::-1][:count].copy()
 
 
 def _mutate_integers(genes: np.ndarray, pop: RulePopulation,

@@ -151,13 +151,16 @@ def test_collision_evolution_replaces_rules_with_offspring_near_the_situation():
     assert after[slots].mean() < before.mean()
 
 
-def test_monotony_replaces_only_rules_that_acted_most():
+def test_monotony_replaces_the_acting_rules_with_the_least_strength():
     pop = make_population(5)
     ro_before = pop.ro.copy()
     usage = np.array([0, 7, 0, 3, 1])
-    slots = evolution.replace_monotonous(pop, usage, 2, np.random.default_rng(0))
-    assert slots.tolist() == [1, 3]
-    assert np.array_equal(pop.ro[[0, 2, 4]], ro_before[[0, 2, 4]])
+    strength = np.array([-50.0, 20.0, -90.0, -5.0, -5.0])  # rule 2 never acted
+    slots = evolution.replace_monotonous(pop, usage, strength, 2, np.random.default_rng(0))
+    assert slots.tolist() == [3, 4]  # tie on strength: both replaced; rule 1 earned light
+    assert np.array_equal(pop.ro[[0, 1, 2]], ro_before[[0, 1, 2]])
+    slots = evolution.replace_monotonous(pop, usage, strength, 1, np.random.default_rng(0))
+    assert slots.tolist() == [3]  # same strength: the rule that acted more goes first
 
 
 # -- the brain through its two calls -------------------------------------------
@@ -322,3 +325,13 @@ def test_state_round_trip_restores_rules_and_generator():
     b.load_state(a.state())
     assert b.rules.state() == a.rules.state()
     assert b.rng.random() == a.rng.random()
+
+
+def test_offspring_replace_the_rules_least_similar_to_the_event():
+    pop = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(8))
+    eo = np.array([800, 900, 1000, 200, 0, 0], dtype=float)
+    ea = np.array([0, 0, 100, 100, 0, 0, 0, 0], dtype=float)
+    least_similar = set(np.argsort(pop.similarity(eo, ea))[-7:].tolist())
+    slots = evolution.evolve(pop, eo, ea, evolution.collision_direction_error(pop.turn, True),
+                             7, np.random.default_rng(9))
+    assert set(slots.tolist()) == least_similar
