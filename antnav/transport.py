@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import socket
+import threading
 import time
 from collections import Counter
+from typing import Callable
 
 import zenoh
 
@@ -34,6 +37,30 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
 def open_session(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None) -> zenoh.Session:
     return zenoh.open(zenoh_config(mode, listen, connect))
+
+
+PARENT_ENV = "ANTNAV_PARENT_PID"
+
+
+def exit_with_parent(stop: Callable[[], None], interval_s: float = 0.5,
+                     grace_s: float = 10.0) -> None:
+    """When started by a launcher (``ANTNAV_PARENT_PID`` set), call ``stop`` once that
+    launcher is gone, so a killed launcher leaves no orphaned processes behind; a process
+    still there ``grace_s`` later (say, blocked connecting to a hub that died) exits hard."""
+    parent = os.environ.get(PARENT_ENV)
+    if not parent:
+        return
+
+    def watch() -> None:
+        while os.getppid() == int(parent):
+            time.sleep(interval_s)
+        log.warning("launcher %s is gone; stopping", parent)
+        stop()
+        time.sleep(grace_s)
+        log.error("still running %.0f s after the launcher died; exiting", grace_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 def free_port() -> int:

@@ -18,7 +18,7 @@ import sys
 import threading
 
 from antnav.protocol import Keys
-from antnav.transport import open_session
+from antnav.transport import exit_with_parent, open_session
 
 from .config import FieldConfig
 from .field import PheromoneField
@@ -83,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     # Installed before the session opens, so a signal during start-up also ends cleanly.
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
+    exit_with_parent(stop.set)  # started before the session opens: it may block connecting
 
     log.info("config %s, arena %g x %g, namespace %r", config.to_dict(), args.width,
              args.height, args.namespace)

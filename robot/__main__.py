@@ -8,7 +8,7 @@ import signal
 import sys
 
 from antnav.protocol import Keys
-from antnav.transport import open_session
+from antnav.transport import exit_with_parent, open_session
 
 from .node import RobotNode
 
@@ -33,10 +33,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=args.log_level.upper(),
                         format=f"%(asctime)s robot {args.id} %(levelname)s %(message)s")
     log = logging.getLogger("robot")
+    running: dict[str, RobotNode] = {}
+    # Watch the launcher from the start: connecting to a hub that died can block.
+    exit_with_parent(lambda: running["node"].stop() if "node" in running else None)
     try:
         with open_session("client", connect=args.connect) as session:
             node = RobotNode(session, args.id, Keys(args.namespace),
                              start_timeout_s=args.start_timeout)
+            running["node"] = node
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: node.stop())
             node.run()

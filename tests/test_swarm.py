@@ -182,3 +182,16 @@ def test_bad_scenario_file_exits_non_zero_naming_file_and_problem(tmp_path):
         launch.close()
     assert code == 2
     assert "broken.toml" in err and "targets" in err
+
+
+def test_killing_the_launcher_leaves_no_orphans(tmp_path):
+    launch = Launch("--robots", "2", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--out", str(tmp_path))
+    try:
+        assert wait_until(lambda: len(launch.children()) == 4, 30)
+        children = launch.children()
+        launch.proc.kill()
+        launch.proc.wait()
+        assert wait_until(lambda: not any(alive(pid) for pid in children), 15)
+    finally:
+        launch.close()

@@ -7,10 +7,11 @@ import json
 import logging
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from antnav.protocol import Keys
-from antnav.transport import open_session
+from antnav.transport import exit_with_parent, open_session
 
 from .config import WorldConfig
 from .scenario import ScenarioError, load_scenario
@@ -62,9 +63,11 @@ def main(argv: list[str] | None = None) -> int:
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
+    stop_requested = threading.Event()
+    exit_with_parent(stop_requested.set)
     with open_session("router" if listen else "client", listen=listen,
                       connect=args.connect) as session:
-        server = WorldServer(session, world, options, Keys(args.namespace))
+        server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: server.stop_requested.set())
         try:

@@ -41,14 +41,14 @@ class ServerOptions:
 
 class WorldServer:
     def __init__(self, session: zenoh.Session, world: World, options: ServerOptions,
-                 keys: Keys = Keys()) -> None:
+                 keys: Keys = Keys(), stop_requested: threading.Event | None = None) -> None:
         self.session = session
         self.world = world
         self.options = options
         self.keys = keys
         self.rejections = Rejections(log)
         self.alive: set[int] = set()
-        self.stop_requested = threading.Event()
+        self.stop_requested = stop_requested or threading.Event()
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._publishers: dict[int, zenoh.Publisher] = {}
         self._declared = []
