@@ -85,9 +85,14 @@ class RulePopulation:
         """S(r) of eq. 1 for every rule: lower is a better match."""
         do = self.ro - eo
         da = self.ra - ea
-        so = np.sqrt(np.einsum("ij,ij->i", do, do))
-        sa = np.sqrt(np.einsum("ij,ij->i", da, da))
-        return so * (cr / self.max_o) + sa * (ca / self.max_a)
+        do *= do
+        da *= da
+        so = np.sqrt(do.sum(axis=1))
+        sa = np.sqrt(da.sum(axis=1))
+        so *= cr / self.max_o
+        sa *= ca / self.max_a
+        so += sa
+        return so
 
     def winner(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
         """Winner-takes-all (paper 3.1.2): the best match; ties go to the lowest index."""

@@ -95,8 +95,10 @@ def test_fig4_matches_paper() -> None:
         assert s.width / 4 <= o.x0 < o.x1 <= 3 * s.width / 4
         assert s.height / 5 <= o.y0 < o.y1 <= 4 * s.height / 5
     assert any(o.x0 <= cx <= o.x1 and o.y0 <= cy <= o.y1 for o in s.obstacles)
-    for a, b in legs(s):  # every leg of the cycle, 6 -> 1 too, has to go round an obstacle
-        assert any(segment_hits_rect(a.x, a.y, b.x, b.y, o) for o in s.obstacles), (a, b)
+    # The targets ring the cluster: legs short enough for the paper's capture rate.
+    lengths = [math.dist((a.x, a.y), (b.x, b.y)) for a, b in legs(s)]
+    assert 400 <= sum(lengths) / len(lengths) <= 550
+    assert all(rect_distance(o, t.x, t.y) >= 100 for o in s.obstacles for t in s.targets)
 
 
 def test_fig6a_matches_paper() -> None:

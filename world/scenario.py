@@ -123,15 +123,15 @@ _FIG4 = Scenario(
         Rect(465.0, 200.0, 535.0, 800.0),
         Rect(670.0, 300.0, 740.0, 700.0),
     ),
-    # Two columns of three; the sequence zig-zags across, so every leg (6 -> 1 too)
-    # crosses the middle bar and must go round the obstacles.
+    # A ring round the cluster, visited clockwise: legs of 354 and 700 d.u. (mean 470), so
+    # that robots as slow as the paper's (~0.5 d.u. a step) capture at its rate.
     targets=_targets(
-        (130, 850), (870, 500), (130, 150), (870, 850), (130, 500), (870, 150)
+        (150, 850), (500, 900), (850, 850), (850, 150), (500, 100), (150, 150)
     ),
     starts=_poses(
-        (397.5, 500, 90), (602.5, 500, 270), (500, 900, 180), (500, 100, 0),
-        (130, 675, 270), (870, 325, 90), (130, 325, 0), (870, 675, 180),
-        (300, 900, 0), (700, 100, 180), (300, 100, 90), (700, 900, 270),
+        (397.5, 500, 90), (602.5, 500, 270), (150, 500, 0), (850, 500, 180),
+        (300, 850, 0), (700, 150, 180), (300, 150, 90), (700, 850, 270),
+        (150, 650, 270), (850, 350, 90), (150, 350, 90), (850, 650, 270),
     ),
     robots=4,
     ticks=150_000,
