@@ -52,6 +52,7 @@ class WorldServer:
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._publishers: dict[int, zenoh.Publisher] = {}
         self._declared = []
+        self._started_ticking = False  # before tick 0, arrivals are only noted
 
     # -- wiring -------------------------------------------------------------
 
@@ -106,6 +107,11 @@ class WorldServer:
                 raise TimeoutError(f"robots {missing} did not come up within "
                                    f"{self.options.start_timeout_s:.0f} s")
             self._handle(timeout=min(remaining, 0.5))
+        # Bodies enter the physics in id order, whatever order the robots came up in:
+        # pymunk's results depend on insertion order, and runs must not.
+        for rid in sorted(self.alive):
+            self.world.add_robot(rid)
+        self._started_ticking = True
         log.info("all %d robots present, starting", len(expected))
 
     def _tick(self) -> None:
@@ -184,7 +190,7 @@ class WorldServer:
                 log.info("robot %d is not part of this run; ignoring it", rid)
                 return
             self.alive.add(rid)
-            if rid not in self.world.robots:
+            if self._started_ticking and rid not in self.world.robots:
                 self.world.add_robot(rid)
                 log.info("robot %d joined at tick %d", rid, self.world.tick)
         else:
