@@ -212,7 +212,7 @@ class Event:
                 "target": self.target, "other": self.other}
 
     @classmethod
-    def from_wire(cls, d: Any) -> "Event":
+    def from_wire(cls, d: Any) -> Event:
         if not isinstance(d, dict):
             raise ProtocolError("event must be a map")
         return cls(kind=_str(d, "kind", WORLD_EVENTS),
@@ -243,7 +243,7 @@ class Sense:
                 "events": [e.to_wire() for e in self.events]}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "Sense":
+    def from_wire(cls, payload: bytes | dict) -> Sense:
         d = _as_map(payload)
         events = _get(d, "events")
         if not isinstance(events, list):
@@ -280,7 +280,7 @@ class Act:
                 "retrace": self.retrace, "events": self.events}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "Act":
+    def from_wire(cls, payload: bytes | dict) -> Act:
         d = _as_map(payload)
         events = _get(d, "events")
         if not isinstance(events, list) or any(e not in BRAIN_EVENTS for e in events):
@@ -304,7 +304,7 @@ class PheromoneQuery:
                 "x": self.x, "y": self.y}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "PheromoneQuery":
+    def from_wire(cls, payload: bytes | dict) -> PheromoneQuery:
         d = _as_map(payload)
         return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
                    x=_float(d, "x"), y=_float(d, "y"))
@@ -323,7 +323,7 @@ class PheromoneReading:
                 "concentration": self.concentration}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "PheromoneReading":
+    def from_wire(cls, payload: bytes | dict) -> PheromoneReading:
         d = _as_map(payload)
         return cls(tick=_int(d, "tick", 0), kind=_str(d, "kind", PHEROMONE_KINDS),
                    concentration=_int(d, "concentration", 0, 255))
@@ -349,7 +349,7 @@ class Deposit:
                 "points": [[float(x), float(y)] for x, y in self.points]}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "Deposit":
+    def from_wire(cls, payload: bytes | dict) -> Deposit:
         d = _as_map(payload)
         raw = _get(d, "points")
         if not isinstance(raw, list) or len(raw) > MAX_DEPOSIT_POINTS:
@@ -378,7 +378,7 @@ class DepositAck:
                 "cells": self.cells, "duplicate": self.duplicate}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "DepositAck":
+    def from_wire(cls, payload: bytes | dict) -> DepositAck:
         d = _as_map(payload)
         return cls(robot=_int(d, "robot", 0), seq=_int(d, "seq", 0),
                    cells=_int(d, "cells", 0), duplicate=_bool(d, "duplicate"))
@@ -401,7 +401,7 @@ class Status:
                 "robots": self.robots, "totals": self.totals}
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> "Status":
+    def from_wire(cls, payload: bytes | dict) -> Status:
         d = _as_map(payload)
         robots = _get(d, "robots")
         totals = _get(d, "totals")

@@ -9,7 +9,7 @@ import socket
 import threading
 import time
 from collections import Counter
-from typing import Callable
+from collections.abc import Callable
 
 import zenoh
 

@@ -15,9 +15,10 @@ from pathlib import Path
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
 from pheromone.config import FieldConfig
-from robot.config import BrainConfig
 from world.scenario import Scenario, ScenarioError, load_scenario
 
+from .inprocess import run_inprocess
+from .outputs import render_pheromone_png, run_config, write_inprocess_run
 from .processes import Processes
 from .progress import Progress
 
@@ -51,11 +52,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if not 0 <= args.port <= 65535:
         p.error("--port must lie in 0..65535")
     return args
-
-
-def run_config() -> dict:
-    """The configuration robots and store use, recorded in summary.json (the world adds its own)."""
-    return {"brain": BrainConfig().to_dict(), "pheromone": FieldConfig().to_dict()}
 
 
 def default_out(scenario: Scenario, seed: int) -> Path:
@@ -108,10 +104,6 @@ def _fmt(value: float | None) -> str:
 
 def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
                    out: Path) -> tuple[int, dict]:
-    from world import results
-
-    from .inprocess import run_inprocess
-
     progress = Progress(ticks)
     stop = {"now": False}
     previous = signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))
@@ -122,17 +114,7 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
     finally:
         signal.signal(signal.SIGINT, previous)
         progress.close()
-    summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
-                              run_config=run_config(), wall_time_s=run.wall_time_s,
-                              mode="inprocess", complete=run.complete,
-                              extra={"rejections": {}})
-    results.write_results(out, summary, run.world.event_log)
-    kinds, conc = run.field.snapshot()
-    results.write_field(out, {"cell": run.field.config.cell_size, "width": scenario.width,
-                              "height": scenario.height, "rows": kinds.shape[0],
-                              "cols": kinds.shape[1], "sigma_max": run.field.config.sigma_max,
-                              "kinds": kinds.tobytes(), "conc": conc.tobytes()})
-    _render(out, scenario)
+    summary = write_inprocess_run(run, out, ticks=ticks, pheromone=pheromone)
     return (0 if run.complete else 130), summary
 
 
@@ -208,25 +190,5 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         print(f"error: the world exited with code {code}; see {out / 'logs'}", file=sys.stderr)
         return 1, None
     summary = json.loads(summary_path.read_text())
-    _render(out, scenario)
+    render_pheromone_png(out, scenario)
     return (0 if summary["complete"] else 130), summary
-
-
-def _render(out: Path, scenario: Scenario) -> None:
-    """pheromone.png, like the paper's Figure 5, from the field the run saved."""
-    import numpy as np
-
-    from pheromone.render import render_field
-    from world.results import FIELD_FILE
-
-    path = out / FIELD_FILE
-    if not path.exists():
-        log.warning("no %s: pheromone.png not drawn", path)
-        return
-    field = json.loads(path.read_text())
-    render_field(out / "pheromone.png", np.array(field["kinds"], dtype=np.uint8),
-                 np.array(field["conc"], dtype=np.uint8), field["cell"], scenario.width,
-                 scenario.height, sigma_max=field["sigma_max"],
-                 obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in scenario.obstacles],
-                 targets=[(t.x, t.y) for t in scenario.targets],
-                 title=f"{scenario.name}: final pheromone field")

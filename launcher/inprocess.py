@@ -10,8 +10,8 @@ the same results as the distributed run for the same seed.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from antnav.protocol import PheromoneReading
 from pheromone.config import FieldConfig
@@ -30,6 +30,7 @@ class InProcessRun:
     world: World
     field: PheromoneField
     brains: dict[int, Brain]
+    brain_config: BrainConfig
     wall_time_s: float
     complete: bool
 
@@ -68,4 +69,5 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
         if progress is not None and world.tick % status_every == 0:
             elapsed = time.perf_counter() - started
             progress(world.tick, world.tick / elapsed if elapsed > 0 else 0.0, world.totals())
-    return InProcessRun(world, field, brains, time.perf_counter() - started, complete)
+    return InProcessRun(world, field, brains, brain_config, time.perf_counter() - started,
+                        complete)

@@ -24,9 +24,10 @@ class Progress:
             return
         self._last = now
         pct = 100.0 * tick / self.total if self.total else 100.0
+        count = totals.get
         line = (f"tick {tick:>7}/{self.total} ({pct:5.1f}%)  {ticks_per_s:8.1f} ticks/s  "
-                f"captures {totals.get('captures', 0):>5}  collisions {totals.get('collisions', 0):>5}"
-                f"  monotony {totals.get('monotony', 0):>4}  intact {totals.get('intact_trails', 0):>4}")
+                f"captures {count('captures', 0):>5}  collisions {count('collisions', 0):>5}  "
+                f"monotony {count('monotony', 0):>4}  intact {count('intact_trails', 0):>4}")
         if self.tty:
             self.stream.write("\r" + line.ljust(self._width))
             self._width = len(line)

@@ -341,7 +341,7 @@ class PheromoneField:
         preview.commit_all()
         return preview.kinds, preview.conc
 
-    def _copy(self) -> "PheromoneField":
+    def _copy(self) -> PheromoneField:
         clone = object.__new__(PheromoneField)
         clone.__dict__.update(self.__dict__)
         clone.kinds = self.kinds.copy()

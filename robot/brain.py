@@ -19,8 +19,18 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from antnav.protocol import (ATTRACTIVE, CAPTURE, COLLISION, MONOTONY, REPULSIVE, Act,
-                             Deposit, Event, PheromoneReading, Sense)
+from antnav.protocol import (
+    ATTRACTIVE,
+    CAPTURE,
+    COLLISION,
+    MONOTONY,
+    REPULSIVE,
+    Act,
+    Deposit,
+    Event,
+    PheromoneReading,
+    Sense,
+)
 
 from . import evolution
 from .config import BodyInfo, BrainConfig
@@ -31,7 +41,7 @@ FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
 
 @dataclass
 class BrainStats:
-    """What the brain itself counts (the world keeps the ground truth of collisions and captures)."""
+    """What the brain itself counts (the world keeps the ground truth of events)."""
 
     collisions: int = 0
     captures: int = 0

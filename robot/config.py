@@ -68,7 +68,7 @@ class BodyInfo:
     max_retrace: int = 10
 
     @classmethod
-    def from_wire(cls, d: dict) -> "BodyInfo":
+    def from_wire(cls, d: dict) -> BodyInfo:
         return cls(ir_max=int(d["ir_max"]), light_max=int(d["light_max"]),
                    light_directions=tuple(float(a) for a in d["light_directions"]),
                    max_turn=float(d["max_turn"]), max_retrace=int(d["max_retrace"]))

@@ -13,8 +13,18 @@ import time
 
 import zenoh
 
-from antnav.protocol import (Deposit, DepositAck, Keys, PheromoneQuery, PheromoneReading,
-                             ProtocolError, Sense, Status, decode_map, encode)
+from antnav.protocol import (
+    Deposit,
+    DepositAck,
+    Keys,
+    PheromoneQuery,
+    PheromoneReading,
+    ProtocolError,
+    Sense,
+    Status,
+    decode_map,
+    encode,
+)
 from antnav.transport import Rejections
 
 from .brain import Brain
@@ -122,7 +132,7 @@ class RobotNode:
 
     def _confirm_deposit(self, batch: Deposit, replies) -> None:
         """Wait for the store's acknowledgement, resending the batch if none comes."""
-        for attempt in range(DEPOSIT_RETRIES):
+        for _ in range(DEPOSIT_RETRIES):
             for reply in replies:
                 if reply.ok is not None:
                     try:

@@ -105,7 +105,8 @@ class RulePopulation:
                 "rd": self.rd.tolist(), "rv": self.rv.tolist()}
 
     def load_state(self, state: dict) -> None:
-        ro, ra = np.asarray(state["ro"], dtype=np.float64), np.asarray(state["ra"], dtype=np.float64)
+        ro = np.asarray(state["ro"], dtype=np.float64)
+        ra = np.asarray(state["ra"], dtype=np.float64)
         rd, rv = np.asarray(state["rd"], dtype=np.int8), np.asarray(state["rv"], dtype=np.int8)
         if ro.shape != self.ro.shape or ra.shape != self.ra.shape \
                 or rd.shape != self.rd.shape or rv.shape != self.rv.shape:

@@ -5,8 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from antnav.protocol import (ATTRACTIVE, CAPTURE, COLLISION, CONTACT, MONOTONY, REPULSIVE,
-                             Event, PheromoneReading, Sense)
+from antnav.protocol import (
+    ATTRACTIVE,
+    CAPTURE,
+    COLLISION,
+    CONTACT,
+    MONOTONY,
+    REPULSIVE,
+    Event,
+    PheromoneReading,
+    Sense,
+)
 from robot import evolution
 from robot.brain import Brain, pheromone_factors
 from robot.config import BodyInfo, BrainConfig

@@ -248,7 +248,7 @@ def ref_state(batches, upto: int | None, cfg: FieldConfig, rows: int, cols: int)
                     del cells[key]
         done = max(done, (tick // every) * every)
 
-    for tick, robot, seq, kind, points in sorted(batches, key=lambda b: b[:3]):
+    for tick, _robot, _seq, kind, points in sorted(batches, key=lambda b: b[:3]):
         if upto is not None and tick >= upto:
             continue
         evaporate_until(tick)

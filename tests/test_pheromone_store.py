@@ -12,7 +12,6 @@ import time
 import uuid
 from pathlib import Path
 
-import msgpack
 import numpy as np
 import pytest
 import zenoh

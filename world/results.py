@@ -38,15 +38,23 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
     return result
 
 
-def write_results(out_dir: Path, summary_dict: dict, event_log: list[tuple[int, int, str]]) -> None:
+def write_results(out_dir: Path, summary_dict: dict, world: World) -> None:
+    """summary.json (written last, atomically: its presence means the run's files are whole),
+    events.csv (tick, robot, event) and trails.csv (tick, robot, length of each intact trail)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    _write_csv(out_dir / "events.csv", ["tick", "robot", "event"], world.event_log)
+    _write_csv(out_dir / "trails.csv", ["tick", "robot", "length"],
+               [(t, r, round(length, 6)) for t, r, length in world.trail_log])
     tmp = out_dir / "summary.json.tmp"
     tmp.write_text(json.dumps(summary_dict, indent=2, sort_keys=False) + "\n")
     tmp.replace(out_dir / "summary.json")
-    with open(out_dir / "events.csv", "w", newline="") as f:
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["tick", "robot", "event"])
-        writer.writerows(event_log)
+        writer.writerow(header)
+        writer.writerows(rows)
 
 
 FIELD_FILE = "pheromone_field.json"

@@ -220,8 +220,10 @@ def light(
     ox, oy, ux, uy = sensor_rays(x, y, h, body)
     vx, vy = tx[:, None] - ox, ty[:, None] - oy
     d = np.hypot(vx, vy)
-    # A target exactly at the sensor is dead ahead of it (cos phi = 1).
-    cos_phi = np.where(d > 0.0, (vx * ux + vy * uy) / np.where(d > 0.0, d, 1.0), 1.0)
+    # A target at the sensor (within rounding error) is dead ahead of it (cos phi = 1): the
+    # direction of a vanishing vector is noise.
+    apart = d > 1e-6
+    cos_phi = np.where(apart, (vx * ux + vy * uy) / np.where(apart, d, 1.0), 1.0)
     gain = np.maximum(cos_phi, 0.0) ** body.light_exponent
     value = body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
     return np.clip(np.rint(value), 0, body.light_max).astype(np.int64)

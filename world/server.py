@@ -17,8 +17,16 @@ from pathlib import Path
 
 import zenoh
 
-from antnav.protocol import (Act, Keys, ProtocolError, Status, decode_control, decode_map, encode,
-                             pack)
+from antnav.protocol import (
+    Act,
+    Keys,
+    ProtocolError,
+    Status,
+    decode_control,
+    decode_map,
+    encode,
+    pack,
+)
 from antnav.transport import Rejections
 
 from . import results
@@ -218,7 +226,7 @@ class WorldServer:
             run_config=self.options.run_config, wall_time_s=wall, mode="distributed",
             complete=complete, extra={"rejections": dict(self.rejections.counts)})
         if self.options.out is not None:
-            results.write_results(self.options.out, summary, self.world.event_log)
+            results.write_results(self.options.out, summary, self.world)
             field = self._fetch_field()
             if field is not None:
                 results.write_field(self.options.out, field)

@@ -79,6 +79,7 @@ class World:
         self.robots: dict[int, RobotBody] = {}
         self.departed: dict[int, RobotStats] = {}
         self.event_log: list[tuple[int, int, str]] = []
+        self.trail_log: list[tuple[int, int, float]] = []  # (tick, robot, length) per intact trail
         self.geometry = sensing.Geometry.from_scenario(scenario)
         self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
         self._space = self._build_space()
@@ -245,7 +246,9 @@ class World:
             if near[i]:
                 r.stats.captures += 1
                 if r.trail_start is not None:
-                    r.stats.trail_lengths.append(r.stats.distance - r.trail_start)
+                    length = r.stats.distance - r.trail_start
+                    r.stats.trail_lengths.append(length)
+                    self.trail_log.append((self.tick, rid, length))
                 r.trail_start = r.stats.distance
                 self._event(r, i, CAPTURE, target=r.target)
                 r.target = (r.target + 1) % len(self._targets)

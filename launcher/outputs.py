@@ -1,0 +1,60 @@
+"""What a run leaves in its folder, shared by launch.py and the experiment runner."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from pheromone.config import FieldConfig
+from robot.config import BrainConfig
+from world import results
+from world.scenario import Scenario
+
+from .inprocess import InProcessRun
+
+log = logging.getLogger(__name__)
+
+
+def run_config(brain: BrainConfig = BrainConfig(), field: FieldConfig = FieldConfig()) -> dict:
+    """The configuration robots and store use, recorded in summary.json (the world adds its own)."""
+    return {"brain": brain.to_dict(), "pheromone": field.to_dict()}
+
+
+def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: bool,
+                        render: bool = True) -> dict:
+    """summary.json, events.csv, trails.csv, pheromone_field.json (and pheromone.png)."""
+    field_config = run.field.config
+    summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
+                              run_config=run_config(run.brain_config, field_config),
+                              wall_time_s=run.wall_time_s, mode="inprocess",
+                              complete=run.complete, extra={"rejections": {}})
+    kinds, conc = run.field.snapshot()
+    results.write_field(out, {"cell": field_config.cell_size, "width": run.world.scenario.width,
+                              "height": run.world.scenario.height, "rows": kinds.shape[0],
+                              "cols": kinds.shape[1], "sigma_max": field_config.sigma_max,
+                              "kinds": kinds.tobytes(), "conc": conc.tobytes()})
+    results.write_results(out, summary, run.world)
+    if render:
+        render_pheromone_png(out, run.world.scenario)
+    return summary
+
+
+def render_pheromone_png(out: Path, scenario: Scenario, path: Path | None = None,
+                         title: str | None = None) -> Path | None:
+    """pheromone.png, like the paper's Figure 5, from the field the run saved."""
+    from pheromone.render import render_field
+
+    source = out / results.FIELD_FILE
+    if not source.exists():
+        log.warning("no %s: pheromone.png not drawn", source)
+        return None
+    field = json.loads(source.read_text())
+    return render_field(path or out / "pheromone.png", np.array(field["kinds"], dtype=np.uint8),
+                        np.array(field["conc"], dtype=np.uint8), field["cell"], scenario.width,
+                        scenario.height, sigma_max=field["sigma_max"],
+                        obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in scenario.obstacles],
+                        targets=[(t.x, t.y) for t in scenario.targets],
+                        title=title or f"{scenario.name}: final pheromone field")
