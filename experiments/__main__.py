@@ -1,0 +1,58 @@
+"""``python -m experiments reproduce table2|table3|table4|all``: the paper's experiments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from .paper import TABLES
+from .report import write_report
+from .runner import execute, plan
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m experiments", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("reproduce", help="run a table's experiment and write its report")
+    r.add_argument("table", choices=[*TABLES, "all"])
+    r.add_argument("--seeds", type=int, default=10, help="seeds per arm (default 10)")
+    r.add_argument("--scale", type=float, default=1.0,
+                   help="multiplies the paper's iteration counts (default 1.0)")
+    r.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="runs in parallel (default: the number of cores)")
+    r.add_argument("--out", type=Path, default=Path("runs/experiments"),
+                   help="folder for runs, report.md and figures (default runs/experiments)")
+    args = p.parse_args(argv)
+    if args.seeds < 2:
+        p.error("--seeds must be at least 2 (a test needs two runs per arm)")
+    if not 0 < args.scale <= 100:
+        p.error("--scale must lie in (0, 100]")
+    if args.jobs < 1:
+        p.error("--jobs must be at least 1")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    tables = list(TABLES) if args.table == "all" else [args.table]
+    args.out.mkdir(parents=True, exist_ok=True)
+    specs = plan(tables, args.seeds, args.scale, args.out)
+    print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
+          f"scale {args.scale:g}, {args.jobs} jobs; output in {args.out}", file=sys.stderr)
+    try:
+        timing = execute(specs, args.jobs)
+    except KeyboardInterrupt:
+        print("interrupted: finished runs are kept; run the same command to resume",
+              file=sys.stderr)
+        return 130
+    (args.out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    report = write_report(args.out, specs, args.scale, timing)
+    print(f"report: {report}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

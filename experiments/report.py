@@ -1,0 +1,162 @@
+"""report.md and the figures of an experiment, from the runs' own files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+from pathlib import Path
+
+from .paper import COLUMNS, LABELS, TABLES
+from .runner import RunSpec
+from .stats import compare, verdict
+
+
+def load_totals(spec: RunSpec) -> dict:
+    return json.loads((spec.out / "summary.json").read_text())["totals"]
+
+
+def _fmt(value: float | None, digits: int = 1) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, int) or float(value).is_integer() and digits == 0:
+        return str(int(value))
+    return f"{value:.{digits}f}"
+
+
+def _cell(column: str, value: float | None) -> str:
+    return _fmt(value, 2 if column == "mean_distance" else 0)
+
+
+def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None) -> Path:
+    lines = ["# antnav: the paper's experiments, reproduced", ""]
+    seeds = sorted({s.seed for s in specs})
+    lines += [f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} per arm), iterations × {scale:g} of the "
+              "paper's, every run in-process from random rules. Each table shows our runs, "
+              "their means and the paper's means (3 runs each). Spread is the standard "
+              "deviation and the 95 % Student-t interval of the mean; p is the two-sided "
+              "Mann–Whitney U test of on against off.", ""]
+    if timing:
+        lines += [f"This experiment ran {timing['ran']} runs ({timing['skipped']} resumed from "
+                  f"disk) in {timing['wall_time_s'] / 60:.1f} min.", ""]
+    for name in dict.fromkeys(s.table for s in specs):
+        lines += _table_section(out, name, [s for s in specs if s.table == name])
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
+    paper = TABLES[name]
+    ticks = specs[0].ticks
+    runs = {(s.pheromone, s.seed): load_totals(s) for s in specs}
+    lines = [f"## {paper.title}", "",
+             f"Scenario `{paper.scenario}`, {paper.robots} robots, {ticks} iterations "
+             f"(paper: {paper.ticks}).", ""]
+    header = "| pheromone | seed | " + " | ".join(LABELS[c] for c in COLUMNS) + " |"
+    lines += [header, "|" + "---|" * (len(COLUMNS) + 2)]
+    for pheromone in (False, True):
+        arm = "on" if pheromone else "off"
+        for (ph, seed), totals in sorted(runs.items(), key=lambda kv: kv[0][1]):
+            if ph == pheromone:
+                lines.append(f"| {arm} | {seed} | "
+                             + " | ".join(_cell(c, totals[c]) for c in COLUMNS) + " |")
+        comparisons = {c: _compare(runs, c) for c in COLUMNS}
+        means = [getattr(comparisons[c], arm).mean for c in COLUMNS]
+        lines.append(f"| **{arm} mean** | | " + " | ".join(
+            f"**{_fmt(m, 2 if c == 'mean_distance' else 1)}**" for c, m in zip(COLUMNS, means))
+            + " |")
+        lines.append(f"| paper {arm} mean | | " + " | ".join(
+            _fmt(paper.mean(pheromone, c), 2) for c in COLUMNS) + " |")
+    comparisons = {c: _compare(runs, c) for c in COLUMNS}
+    lines.append("| **increment %** | | " + " | ".join(
+        f"**{_fmt(comparisons[c].increment, 1)}**" for c in COLUMNS) + " |")
+    lines.append("| paper increment % | | " + " | ".join(
+        _fmt(paper.increment(c), 1) for c in COLUMNS) + " |")
+    lines += ["", "| column | off: sd, 95 % CI | on: sd, 95 % CI | U | p | verdict |",
+              "|---|---|---|---|---|---|"]
+    for c in COLUMNS:
+        cmp = comparisons[c]
+        lines.append(f"| {LABELS[c]} | {_spread(cmp.off)} | {_spread(cmp.on)} | "
+                     f"{_fmt(cmp.u, 1)} | {_fmt(cmp.p, 3)} | "
+                     f"{verdict(cmp.increment, paper.increment(c), cmp.p)} |")
+    if name == "table3":
+        lines += ["", "The paper prints +307.84 % for intact trails; its own means (51 and 157) "
+                  "give +207.84 % (the trails were \"triplicated\", as its text says), which is "
+                  "the figure used above."]
+    lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
+              f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
+    return lines
+
+
+def _compare(runs: dict, column: str):
+    on = [t[column] for (ph, _), t in runs.items() if ph]
+    off = [t[column] for (ph, _), t in runs.items() if not ph]
+    return compare(on, off)
+
+
+def _spread(s) -> str:
+    if s.sd is None:
+        return "—"
+    return f"{s.sd:.1f}, [{s.ci95[0]:.1f}, {s.ci95[1]:.1f}]"
+
+
+def representative(specs: list[RunSpec], pheromone: bool) -> RunSpec:
+    """The run of the arm whose captures are the median (lower median: a real run)."""
+    arm = [s for s in specs if s.pheromone == pheromone]
+    captures = {s: load_totals(s)["captures"] for s in arm}
+    median = statistics.median_low(captures.values())
+    return next(s for s in arm if captures[s] == median)
+
+
+def _figure_field(out: Path, name: str, specs: list[RunSpec]) -> str:
+    from launcher.outputs import render_pheromone_png
+    from world.scenario import load_scenario
+
+    spec = representative(specs, True)
+    path = out / f"{name}_field.png"
+    render_pheromone_png(spec.out, load_scenario(spec.scenario), path=path,
+                         title=f"{TABLES[name].title.split(':')[0]}: final pheromone field "
+                               f"(pheromone on, seed {spec.seed}, median captures)")
+    return path.name
+
+
+def trail_curve(spec: RunSpec) -> tuple[list[int], list[float]]:
+    """Mean length of the intact trails so far, at each intact trail (all robots)."""
+    ticks, means, total = [], [], 0.0
+    with open(spec.out / "trails.csv") as f:
+        for i, row in enumerate(csv.DictReader(f), start=1):
+            total += float(row["length"])
+            ticks.append(int(row["tick"]))
+            means.append(total / i)
+    return ticks, means
+
+
+def _figure_distance(out: Path, name: str, specs: list[RunSpec]) -> str:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 4.5))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for pheromone, colour, marker in ((True, "tab:blue", "o"), (False, "tab:red", "s")):
+        for spec in specs:
+            if spec.pheromone == pheromone:
+                x, y = trail_curve(spec)
+                ax.plot(x, y, color=colour, alpha=0.15, lw=0.8)
+        rep = representative(specs, pheromone)
+        x, y = trail_curve(rep)
+        ax.plot(x, y, color=colour, lw=1.6, marker=marker, markersize=3, markevery=1,
+                label=f"pheromone {'on' if pheromone else 'off'} (seed {rep.seed}; "
+                      f"markers: intact trails)")
+    if name == "table4":
+        ax.axhline(200, color="grey", ls="--", lw=1, label="optimum 200 d.u. (target to target)")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("mean distance of intact trails (d.u.)")
+    ax.set_title(f"{TABLES[name].title.split(':')[0]}: mean distance against iterations "
+                 "(faint: every seed)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlim(0, specs[0].ticks)
+    path = out / f"{name}_distance.png"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path.name

@@ -1,0 +1,109 @@
+"""Plan and run an experiment: every (table, pheromone on/off, seed) run, in parallel, resumable."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+from .paper import TABLES
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    table: str
+    scenario: str
+    robots: int
+    ticks: int
+    seed: int
+    pheromone: bool
+    out: Path
+
+    @property
+    def work(self) -> int:
+        """Robot-steps: the cost of the run, for progress estimates."""
+        return self.ticks * self.robots
+
+    @property
+    def label(self) -> str:
+        return f"{self.table} {'on ' if self.pheromone else 'off'} seed {self.seed}"
+
+
+def plan(tables: list[str], seeds: int, scale: float, out: Path) -> list[RunSpec]:
+    specs = []
+    for name in tables:
+        table = TABLES[name]
+        ticks = max(1, round(table.ticks * scale))
+        for seed in range(1, seeds + 1):
+            for pheromone in (True, False):
+                run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
+                specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
+                                     run_dir))
+    return specs
+
+
+def is_done(spec: RunSpec) -> bool:
+    """A finished run of exactly this spec is on disk (summary.json is written last)."""
+    path = spec.out / "summary.json"
+    if not path.exists():
+        return False
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return (s.get("complete") is True and s.get("ticks") == spec.ticks
+            and s.get("seed") == spec.seed and s.get("pheromone") == spec.pheromone
+            and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots)
+
+
+def run_one(spec: RunSpec) -> tuple[RunSpec, float]:
+    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture)."""
+    from launcher.inprocess import run_inprocess
+    from launcher.outputs import write_inprocess_run
+    from world.scenario import load_scenario
+
+    started = time.perf_counter()
+    run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
+                        spec.pheromone)
+    write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False)
+    return spec, time.perf_counter() - started
+
+
+def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr) -> dict:
+    """Run what is not done yet, largest first; print runs done, left and time left."""
+    todo = sorted((s for s in specs if not is_done(s)), key=lambda s: -s.work)
+    skipped = len(specs) - len(todo)
+    if skipped:
+        stream.write(f"resuming: {skipped} of {len(specs)} runs already done\n")
+    total_work = sum(s.work for s in todo)
+    done_work, done = 0, 0
+    started = time.perf_counter()
+    if todo:
+        # Spawned workers: no forked copies of whatever this process has opened.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [pool.submit(run_one, spec) for spec in todo]
+            for future in as_completed(futures):
+                spec, seconds = future.result()
+                done += 1
+                done_work += spec.work
+                elapsed = time.perf_counter() - started
+                left = elapsed * (total_work - done_work) / done_work if done_work else 0.0
+                stream.write(f"[{done + skipped:>3}/{len(specs)}] {spec.label:<20} "
+                             f"{seconds:6.1f} s  | {len(todo) - done} left, "
+                             f"elapsed {_clock(elapsed)}, about {_clock(left)} to go\n")
+                stream.flush()
+    wall = time.perf_counter() - started
+    return {"runs": len(specs), "ran": len(todo), "skipped": skipped, "wall_time_s": wall,
+            "robot_steps": total_work,
+            "robot_steps_per_s": total_work / wall if wall > 0 and todo else None}
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 60}:{seconds % 60:02d}"

@@ -1,0 +1,108 @@
+"""A tiny experiment end to end: runs, resume, report numbers against the runs' summaries."""
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from experiments.paper import COLUMNS, TABLES
+from experiments.stats import compare, verdict
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def reproduce(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "experiments", "reproduce", "all",
+                           "--seeds", "2", "--scale", "0.005", "--jobs", "2", "--out", str(out),
+                           *extra], cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def report_rows(report: str, title: str) -> dict:
+    """{(arm, seed or 'mean'): [cells...]} of one table's section."""
+    section = report.split(f"## {title}")[1].split("\n## ")[0]
+    rows = {}
+    for line in section.splitlines():
+        cells = [c.strip().strip("*") for c in line.strip().strip("|").split("|")]
+        if len(cells) == len(COLUMNS) + 2 and cells[0] in ("on", "off"):
+            rows[(cells[0], int(cells[1]))] = cells[2:]
+        elif len(cells) == len(COLUMNS) + 2 and cells[0] in ("on mean", "off mean"):
+            rows[(cells[0].split()[0], "mean")] = cells[2:]
+    return rows
+
+
+def number(cell: str) -> float | None:
+    return None if cell == "—" else float(cell)
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    out = tmp_path_factory.mktemp("experiment")
+    done = reproduce(out)
+    assert done.returncode == 0, done.stderr
+    return out, done
+
+
+def test_every_run_is_on_disk_and_the_report_matches_them(experiment):
+    out, _ = experiment
+    report = (out / "report.md").read_text()
+    for name, table in TABLES.items():
+        rows = report_rows(report, table.title)
+        assert len(rows) == 6  # two seeds and a mean for each arm
+        for arm in ("on", "off"):
+            totals = []
+            for seed in (1, 2):
+                summary = json.loads((out / "runs" / name / f"{arm}-seed{seed:02d}" /
+                                      "summary.json").read_text())
+                assert summary["scenario"] == table.scenario
+                assert summary["ticks"] == round(table.ticks * 0.005)
+                assert summary["pheromone"] is (arm == "on")
+                totals.append(summary["totals"])
+                for column, cell in zip(COLUMNS, rows[(arm, seed)]):
+                    value = summary["totals"][column]
+                    assert number(cell) == (None if value is None else pytest.approx(value,
+                                                                                      abs=0.01))
+            for column, cell in zip(COLUMNS, rows[(arm, "mean")]):
+                values = [t[column] for t in totals if t[column] is not None]
+                expected = sum(values) / len(values) if values else None
+                assert number(cell) == (None if expected is None else pytest.approx(expected,
+                                                                                    abs=0.01))
+        for figure in (f"{name}_field.png", f"{name}_distance.png"):
+            assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"({name}_field.png)" in report
+    assert "Mann–Whitney" in report and "verdict" in report
+
+
+def test_an_experiment_resumes_without_redoing_finished_runs(experiment):
+    out, _ = experiment
+    summary = out / "runs" / "table4" / "on-seed01" / "summary.json"
+    before = summary.stat().st_mtime_ns
+    redo = out / "runs" / "table3" / "off-seed02" / "summary.json"
+    redo.unlink()  # as if interrupted before this run finished
+    again = reproduce(out)
+    assert again.returncode == 0, again.stderr
+    assert "resuming: 11 of 12 runs already done" in again.stderr
+    assert summary.stat().st_mtime_ns == before
+    assert redo.exists()
+    assert re.search(r"table3 off seed 2", again.stderr)
+
+
+def test_paper_numbers_and_verdicts():
+    assert TABLES["table2"].increment("captures") == pytest.approx(35.94, abs=0.01)
+    assert TABLES["table4"].increment("collisions") == 0.0
+    # The paper prints +307.84 % for Table 3's intact trails; its means give +207.84 %.
+    assert TABLES["table3"].increment("intact_trails") == pytest.approx(207.84, abs=0.01)
+    same = compare([10, 11, 12, 13, 14], [1, 2, 3, 4, 5])
+    assert same.p < 0.05 and same.increment == pytest.approx(300.0)
+    assert verdict(same.increment, 35.9, same.p).startswith("same direction")
+    assert "OPPOSITE" in verdict(-same.increment, 35.9, same.p)
+    flat = compare([3, 3], [3, 3])
+    assert flat.p == 1.0 and flat.increment == 0.0
+
+
+def test_bad_arguments_exit_non_zero():
+    done = subprocess.run([sys.executable, "-m", "experiments", "reproduce", "table9"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "table9" in done.stderr
