@@ -31,8 +31,8 @@ def _cell(column: str, value: float | None) -> str:
 def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None) -> Path:
     lines = ["# antnav: the paper's experiments, reproduced", ""]
     seeds = sorted({s.seed for s in specs})
-    lines += [f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} per arm), iterations × {scale:g} of the "
-              "paper's, every run in-process from random rules. Each table shows our runs, "
+    lines += [f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} per arm), iterations × {scale:g} "
+              "of the paper's, every run in-process from random rules. Each table shows our runs, "
               "their means and the paper's means (3 runs each). Spread is the standard "
               "deviation and the 95 % Student-t interval of the mean; p is the two-sided "
               "Mann–Whitney U test of on against off.", ""]
