@@ -13,6 +13,7 @@ robot's own current target only, without occlusion (see :func:`light`).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -68,11 +69,19 @@ def sensor_rays(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Sensor origins (ox, oy) and unit directions (ux, uy), each of shape (N, K)."""
     x, y, h = _poses(xs, ys, headings)
-    mount = np.radians(h[:, None] + np.asarray(body.sensor_mounts, dtype=float)[None, :])
-    look = np.radians(h[:, None] + np.asarray(body.sensor_directions, dtype=float)[None, :])
+    mounts, directions = _body_angles(body)
+    mount = np.radians(h[:, None] + mounts)
+    look = np.radians(h[:, None] + directions)
     ox = x[:, None] + body.radius * np.cos(mount)
     oy = y[:, None] + body.radius * np.sin(mount)
     return ox, oy, np.cos(look), np.sin(look)
+
+
+@lru_cache(maxsize=8)
+def _body_angles(body: BodyConfig) -> tuple[FloatArray, FloatArray]:
+    """The body's sensor angles as (1, K) arrays, converted once per body (it is frozen)."""
+    return (np.asarray(body.sensor_mounts, dtype=float)[None, :],
+            np.asarray(body.sensor_directions, dtype=float)[None, :])
 
 
 def _nonzero(u: FloatArray) -> FloatArray:
@@ -162,11 +171,26 @@ def ray_distances(
     ``body.ir_range`` (beyond the range the distance is not computed exactly).
     """
     x, y, h = _poses(xs, ys, headings)
-    ox, oy, ux, uy = sensor_rays(x, y, h, body)
+    return _distances(geometry, x, y, sensor_rays(x, y, h, body), body, neighbour_cull)
+
+
+def _distances(geometry: Geometry, x: FloatArray, y: FloatArray, rays: tuple[FloatArray, ...],
+               body: BodyConfig, neighbour_cull: bool) -> FloatArray:
+    ox, oy, ux, uy = rays
     d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy), _obstacle_hits(geometry, ox, oy, ux, uy))
     reach = body.ir_range + 2.0 * body.radius
     d = np.minimum(d, _robot_hits(x, y, ox, oy, ux, uy, body.radius, reach, neighbour_cull))
     return np.where(d < body.ir_range, d, np.inf)
+
+
+def readings(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, headings: ArrayLike,
+             target_xs: ArrayLike, target_ys: ArrayLike, body: BodyConfig,
+             ) -> tuple[IntArray, IntArray]:
+    """Proximity and light together, sharing the sensor rays: what a world tick needs."""
+    x, y, h = _poses(xs, ys, headings)
+    rays = sensor_rays(x, y, h, body)
+    ir = proximity_reading(_distances(geometry, x, y, rays, body, True), body)
+    return ir, _light(x, rays, target_xs, target_ys, body)
 
 
 def proximity_reading(distances: ArrayLike, body: BodyConfig) -> IntArray:
@@ -213,11 +237,16 @@ def light(
     so a robot behind an obstacle can still tell where its target lies.
     """
     x, y, h = _poses(xs, ys, headings)
+    return _light(x, sensor_rays(x, y, h, body), target_xs, target_ys, body)
+
+
+def _light(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
+           target_ys: ArrayLike, body: BodyConfig) -> IntArray:
     tx = np.asarray(target_xs, dtype=float).reshape(-1)
     ty = np.asarray(target_ys, dtype=float).reshape(-1)
     if tx.shape != x.shape or ty.shape != x.shape:
         raise ValueError(f"need one target per robot: {x.size} robots, {tx.size}/{ty.size} targets")
-    ox, oy, ux, uy = sensor_rays(x, y, h, body)
+    ox, oy, ux, uy = rays
     vx, vy = tx[:, None] - ox, ty[:, None] - oy
     d = np.hypot(vx, vy)
     # A target at the sensor (within rounding error) is dead ahead of it (cos phi = 1): the

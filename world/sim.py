@@ -296,11 +296,9 @@ class World:
             self._light = np.zeros((0, 8), dtype=np.int64)
             return
         xs, ys = self._positions()
-        headings = self._headings()
-        self._ir = sensing.proximity(self.geometry, xs, ys, headings, self.body_config)
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
-        self._light = sensing.light(xs, ys, headings, targets[:, 0], targets[:, 1],
-                                    self.body_config)
+        self._ir, self._light = sensing.readings(self.geometry, xs, ys, self._headings(),
+                                                 targets[:, 0], targets[:, 1], self.body_config)
 
     def _reorder(self) -> None:
         self._order = sorted(self.robots)
