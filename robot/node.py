@@ -33,6 +33,7 @@ from .config import BodyInfo, BrainConfig
 log = logging.getLogger(__name__)
 
 QUERY_TIMEOUT_S = 2.0
+READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
 DEPOSIT_RETRIES = 5
 
 
@@ -108,31 +109,41 @@ class RobotNode:
             self.rejections.reject("robot/sense", exc)
             return
         deposits = self.brain.observe(sense)
-        reading_replies = None
+        query = reading_replies = None
         if self.brain.pheromone:
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))
         pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
-        reading = self._collect_reading(reading_replies) if reading_replies is not None else None
+        reading = None
+        if query is not None:
+            reading = self._collect_reading(reading_replies, query)
         for batch, replies in pending:
             self._confirm_deposit(batch, replies)
         self._act.put(encode(self.brain.decide(reading)))
 
-    def _collect_reading(self, replies) -> PheromoneReading | None:
-        for reply in replies:
-            if reply.ok is not None:
-                try:
-                    return PheromoneReading.from_wire(reply.ok.payload.to_bytes())
-                except ProtocolError as exc:
-                    self.rejections.reject("pheromone/read reply", exc)
+    def _collect_reading(self, replies, query: PheromoneQuery) -> PheromoneReading | None:
+        """The store's reading; asked again while no store answers (it may be restarting),
+        for up to READ_PATIENCE_S, since a missing reading would change the run."""
+        deadline = time.monotonic() + READ_PATIENCE_S
+        while True:
+            for reply in replies:
+                if reply.ok is not None:
+                    try:
+                        return PheromoneReading.from_wire(reply.ok.payload.to_bytes())
+                    except ProtocolError as exc:
+                        self.rejections.reject("pheromone/read reply", exc)
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+            replies = self._read.get(payload=encode(query))
         self.missed_readings += 1
-        log.warning("robot %d: no pheromone reading (%d missed)", self.robot,
-                    self.missed_readings)
+        log.warning("robot %d: no pheromone reading at tick %d (%d missed)", self.robot,
+                    query.tick, self.missed_readings)
         return None
 
     def _confirm_deposit(self, batch: Deposit, replies) -> None:
         """Wait for the store's acknowledgement, resending the batch if none comes."""
-        for _ in range(DEPOSIT_RETRIES):
+        for attempt in range(DEPOSIT_RETRIES):
             for reply in replies:
                 if reply.ok is not None:
                     try:
@@ -141,6 +152,7 @@ class RobotNode:
                     except ProtocolError as exc:
                         self.rejections.reject("pheromone/deposit reply", exc)
             log.warning("robot %d: deposit %d not acknowledged, resending", self.robot, batch.seq)
+            time.sleep(0.2 * (attempt + 1))  # no store may be there: give it time to come back
             replies = self._deposit.get(payload=encode(batch))
         log.error("robot %d: deposit %d lost after %d attempts", self.robot, batch.seq,
                   DEPOSIT_RETRIES)

@@ -195,3 +195,40 @@ def test_killing_the_launcher_leaves_no_orphans(tmp_path):
         assert wait_until(lambda: not any(alive(pid) for pid in children), 15)
     finally:
         launch.close()
+
+
+def test_a_store_that_starts_late_changes_nothing(tmp_path):
+    """The world waits for the store before tick 0, so start-up order cannot change a run."""
+    import subprocess
+    import sys
+
+    from swarm_helpers import ROOT
+
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = tmp_path / "late"
+
+    def start(*args):
+        return subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    procs = [start("world", "--listen", endpoint, "--scenario", "fig6b", "--robots", "2",
+                   "--ticks", "300", "--seed", "4", "--out", str(out))]
+    try:
+        procs += [start("robot", "--connect", endpoint, "--id", str(i)) for i in (0, 1)]
+        time.sleep(3.0)
+        procs.append(start("pheromone", "--connect", endpoint, "--width", "600",
+                           "--height", "600"))
+        assert procs[0].wait(timeout=60) == 0
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    code, err, _ = run_to_end("--robots", "2", "--ticks", "300", "--scenario", "fig6b",
+                              "--seed", "4", "--inprocess", "--out", str(tmp_path / "twin"))
+    assert code == 0, err
+    late, twin = load_summary(out), load_summary(tmp_path / "twin")
+    assert late["totals"] == twin["totals"] and late["per_robot"] == twin["per_robot"]
+    assert (out / "events.csv").read_text() == (tmp_path / "twin" / "events.csv").read_text()

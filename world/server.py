@@ -56,11 +56,14 @@ class WorldServer:
         self.keys = keys
         self.rejections = Rejections(log)
         self.alive: set[int] = set()
+        self.store_alive = False
         self.stop_requested = stop_requested or threading.Event()
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._publishers: dict[int, zenoh.Publisher] = {}
         self._declared = []
         self._started_ticking = False  # before tick 0, arrivals are only noted
+        self._joining: set[int] = set()  # came up during a tick; enter at the next one
+        self._waiting: set[int] = set()  # robots sent this tick's sense
 
     # -- wiring -------------------------------------------------------------
 
@@ -74,6 +77,9 @@ class WorldServer:
             s.liveliness().declare_subscriber(
                 k.robot_alive_all, history=True,
                 handler=lambda smp: put(("alive", str(smp.key_expr), smp.kind))),
+            s.liveliness().declare_subscriber(
+                k.pheromone_alive, history=True,
+                handler=lambda smp: put(("store", "", smp.kind))),
             s.declare_queryable(k.world_info, lambda q: put(("info", "", q))),
             s.liveliness().declare_token(k.world_alive),
         ]
@@ -108,11 +114,19 @@ class WorldServer:
         expected = set(self.options.expected_robots)
         deadline = time.monotonic() + self.options.start_timeout_s
         self._publish_status("waiting", 0.0)
-        while not expected <= self.alive and not self.stop_requested.is_set():
+
+        def ready() -> bool:
+            # With pheromone on, tick 0 waits for the store too: a read that finds no store
+            # would give a robot no reading, and the run would depend on start-up order.
+            return expected <= self.alive and (self.store_alive or not self.options.pheromone)
+
+        while not ready() and not self.stop_requested.is_set():
             remaining = deadline - time.monotonic()
             if remaining <= 0:
-                missing = sorted(expected - self.alive)
-                raise TimeoutError(f"robots {missing} did not come up within "
+                missing = [f"robot {r}" for r in sorted(expected - self.alive)]
+                if self.options.pheromone and not self.store_alive:
+                    missing.append("the pheromone store")
+                raise TimeoutError(f"{', '.join(missing)} did not come up within "
                                    f"{self.options.start_timeout_s:.0f} s")
             self._handle(timeout=min(remaining, 0.5))
         # Bodies enter the physics in id order, whatever order the robots came up in:
@@ -125,17 +139,23 @@ class WorldServer:
     def _tick(self) -> None:
         world = self.world
         tick = world.tick
-        for rid, sense in world.senses().items():
+        # Robots that came up since the last tick enter now, in id order, so a joiner never
+        # stalls a tick it was not sent.
+        for rid in sorted(self._joining):
+            world.add_robot(rid)
+            log.info("robot %d joined at tick %d", rid, tick)
+        self._joining.clear()
+        senses = world.senses()
+        for rid, sense in senses.items():
             self._publisher(rid).put(encode(sense))
+        self._waiting = set(senses)
         self._acts: dict[int, Act] = {}
         waiting_since = time.monotonic()
-        while not self.stop_requested.is_set():
-            if not (self.alive & set(world.robots)) - set(self._acts):
-                break
+        while self._waiting - self._acts.keys() and not self.stop_requested.is_set():
             self._handle(timeout=0.5)
             if time.monotonic() - waiting_since > STALL_WARNING_S:
                 log.warning("tick %d: still waiting for robots %s", tick,
-                            sorted((self.alive & set(world.robots)) - set(self._acts)))
+                            sorted(self._waiting - self._acts.keys()))
                 waiting_since = time.monotonic()
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
@@ -161,6 +181,10 @@ class WorldServer:
                                                   "pheromone": self.options.pheromone,
                                                   "run_config": self.options.run_config,
                                                   "ticks": self.options.ticks}))
+        elif kind == "store":
+            self.store_alive = payload == zenoh.SampleKind.PUT
+            if not self.store_alive:
+                log.warning("the pheromone store went away at tick %d", self.world.tick)
         elif kind == "control":
             try:
                 if decode_control(payload) == "stop":
@@ -199,10 +223,11 @@ class WorldServer:
                 return
             self.alive.add(rid)
             if self._started_ticking and rid not in self.world.robots:
-                self.world.add_robot(rid)
-                log.info("robot %d joined at tick %d", rid, self.world.tick)
+                self._joining.add(rid)
         else:
             self.alive.discard(rid)
+            self._joining.discard(rid)
+            self._waiting.discard(rid)
             if rid in self.world.robots:
                 self.world.remove_robot(rid)
                 log.warning("robot %d left at tick %d", rid, self.world.tick)

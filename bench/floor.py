@@ -1,0 +1,374 @@
+"""Transport floor: antnav's lockstep message pattern over Zenoh, with all computation removed.
+
+Per tick a hub "world" (router) publishes one ~200-byte msgpack Sense-like message to every
+robot on ``<root>/robot/<id>/sense``; each robot (client) does one ``get`` on
+``<root>/pheromone/read``, answered by a "store" (client) with a ~40-byte reply, and then
+publishes a ~60-byte Act on ``<root>/robot/<id>/act``; the hub waits for every robot's Act of
+the tick before the next one. No physics, no sensing, no brain: a full antnav run cannot beat
+the ticks/s this reaches, and should stay close to it.
+
+    python bench/floor.py [--robots 5] [--ticks 1000] [--warmup 50]
+
+prints one JSON line, e.g. ``{"robots": 5, "ticks": 1000, "ticks_per_s": 712.3, ...}``.
+Every role is its own OS process, started with ``subprocess`` (never fork: ZENOH-NOTES);
+``--role`` is internal. ``run_floor()`` is what ``bench/bench.py`` calls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import queue
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import msgpack  # noqa: E402
+import zenoh  # noqa: E402
+
+from antnav.protocol import Keys  # noqa: E402
+from antnav.transport import PARENT_ENV, exit_with_parent, free_port, open_session  # noqa: E402
+
+QUERY_TIMEOUT_S = 2.0  # the robot node's own querier timeout (robot/node.py)
+TICK_TIMEOUT_S = 10.0  # the hub gives up when a tick's Acts take longer than this
+IDLE_TIMEOUT_S = 120.0  # robots and the store exit when nothing arrives for this long
+SENSE_BYTES = 200
+
+
+def _pack(obj: dict[str, Any]) -> bytes:
+    return msgpack.packb(obj, use_bin_type=True)
+
+
+def _sense_fields(tick: int, robot: int) -> dict[str, Any]:
+    return {"v": 1, "tick": tick, "robot": robot, "ir": [466, 160, 0, 0, 160, 466, 0, 0],
+            "light": [50, 101, 90, 65, 8, 0, 0, 0], "x": 397.51, "y": 500.02,
+            "heading": 90.5, "speed": 2.0, "target": 0, "events": [], "pad": b""}
+
+
+# A real Sense is ~120 bytes, more with events; pad to ~SENSE_BYTES (ticks vary it by a few).
+_PAD = b"\0" * max(0, SENSE_BYTES - len(_pack(_sense_fields(0, 0))) - 1)
+
+
+def _sense(tick: int, robot: int) -> bytes:
+    msg = _sense_fields(tick, robot)
+    msg["pad"] = _PAD
+    return _pack(msg)
+
+
+def _act(tick: int, robot: int) -> bytes:
+    return _pack({"v": 1, "tick": tick, "robot": robot, "turn": 9.5, "speed_step": -1,
+                  "retrace": 0, "events": []})
+
+
+def _finished() -> bytes:
+    return _pack({"v": 1, "state": "finished"})
+
+
+# -- roles ------------------------------------------------------------------------------
+
+
+def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
+               start_timeout_s: float) -> dict[str, Any]:
+    """The hub: waits for the store and every robot, plays warmup + ticks lockstep ticks."""
+    inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+    put = inbox.put
+    with open_session("router", listen=[endpoint]) as s:
+        # Callbacks only enqueue (ZENOH-NOTES); this thread does all the work.
+        acts = s.declare_subscriber(keys.act_all, lambda smp: put(("act", smp.payload.to_bytes())))
+        alive = s.liveliness().declare_subscriber(
+            f"{keys.root}/alive/**", history=True,
+            handler=lambda smp: put(("alive", (str(smp.key_expr), smp.kind))))
+        token = s.liveliness().declare_token(keys.world_alive)
+        status = s.declare_publisher(keys.world_status)
+        pubs = [s.declare_publisher(keys.sense(rid), express=True) for rid in range(robots)]
+        present: set[str] = set()
+        wanted = {keys.pheromone_alive} | {keys.robot_alive(rid) for rid in range(robots)}
+
+        def on_alive(item: tuple[str, Any]) -> None:
+            key, kind = item
+            if kind == zenoh.SampleKind.PUT:
+                present.add(key)
+            else:
+                present.discard(key)
+
+        try:
+            deadline = time.monotonic() + start_timeout_s
+            while not wanted <= present:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise TimeoutError(f"not up within {start_timeout_s:.0f} s: "
+                                       f"{sorted(wanted - present)}")
+                try:
+                    kind, item = inbox.get(timeout=min(remaining, 0.5))
+                except queue.Empty:
+                    continue
+                if kind == "alive":
+                    on_alive(item)
+
+            started = 0.0
+            for tick in range(warmup + ticks):
+                if tick == warmup:
+                    started = time.perf_counter()
+                for rid, pub in enumerate(pubs):
+                    pub.put(_sense(tick, rid))
+                answered: set[int] = set()
+                tick_deadline = time.monotonic() + TICK_TIMEOUT_S
+                while len(answered) < robots:
+                    remaining = tick_deadline - time.monotonic()
+                    if remaining <= 0:
+                        raise TimeoutError(f"tick {tick}: no act from robots "
+                                           f"{sorted(set(range(robots)) - answered)}")
+                    try:
+                        kind, item = inbox.get(timeout=remaining)
+                    except queue.Empty:
+                        continue
+                    if kind == "act":
+                        act = msgpack.unpackb(item)
+                        if act["tick"] == tick:
+                            answered.add(int(act["robot"]))
+                    elif kind == "alive":
+                        on_alive(item)
+            wall = time.perf_counter() - started
+        finally:
+            # Tell the others to go, and give them a moment to leave before closing the router.
+            status.put(_finished())
+            leave_by = time.monotonic() + 5.0
+            while present & wanted and time.monotonic() < leave_by:
+                try:
+                    kind, item = inbox.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                if kind == "alive":
+                    on_alive(item)
+            for entity in (token, alive, acts, status, *pubs):
+                entity.undeclare()
+    return {"robots": robots, "ticks": ticks, "warmup": warmup, "wall_s": round(wall, 4),
+            "ticks_per_s": round(ticks / wall, 1) if wall > 0 else None}
+
+
+def _follow_world(s: Any, keys: Keys, put: Any) -> list[Any]:
+    """Subscriptions that turn "the run is over" (finished status, world gone) into "stop"."""
+    def on_world(smp: Any) -> None:
+        if smp.kind == zenoh.SampleKind.DELETE:
+            put(("stop", None))
+
+    return [s.declare_subscriber(keys.world_status, lambda smp: put(("stop", None))),
+            s.liveliness().declare_subscriber(keys.world_alive, handler=on_world)]
+
+
+def robot_role(endpoint: str, keys: Keys, robot: int) -> None:
+    """On each sense: one pheromone read (get, waiting for the reply), then one Act."""
+    inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+    put = inbox.put
+    exit_with_parent(lambda: put(("stop", None)))
+    with open_session("client", connect=[endpoint]) as s:
+        declared = [s.declare_subscriber(keys.sense(robot),
+                                         lambda smp: put(("sense", smp.payload.to_bytes()))),
+                    *_follow_world(s, keys, put)]
+        act = s.declare_publisher(keys.act(robot), express=True)
+        read = s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        # Presence last, as in the protocol: the hub only sends once our subscriber exists.
+        token = s.liveliness().declare_token(keys.robot_alive(robot))
+        try:
+            while True:
+                kind, payload = inbox.get(timeout=IDLE_TIMEOUT_S)
+                if kind == "stop":
+                    break
+                sense = msgpack.unpackb(payload)
+                tick = sense["tick"]
+                query = {"v": 1, "tick": tick, "robot": robot, "x": sense["x"], "y": sense["y"]}
+                for reply in read.get(payload=_pack(query)):
+                    if reply.ok is not None:
+                        msgpack.unpackb(reply.ok.payload.to_bytes())
+                        break
+                act.put(_act(tick, robot))
+        except queue.Empty:
+            print(f"robot {robot}: idle for {IDLE_TIMEOUT_S:.0f} s; exiting", file=sys.stderr)
+        finally:
+            token.undeclare()
+            for entity in (*declared, act, read):
+                entity.undeclare()
+
+
+def store_role(endpoint: str, keys: Keys) -> None:
+    """Answers every pheromone read with a ~40-byte reading."""
+    inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+    put = inbox.put
+    exit_with_parent(lambda: put(("stop", None)))
+    with open_session("client", connect=[endpoint]) as s:
+        declared = [s.declare_queryable(keys.pheromone_read, lambda q: put(("query", q))),
+                    *_follow_world(s, keys, put)]
+        token = s.liveliness().declare_token(keys.pheromone_alive)
+        try:
+            while True:
+                kind, query = inbox.get(timeout=IDLE_TIMEOUT_S)
+                if kind == "stop":
+                    break
+                with query:  # finishes the query whatever happens (ZENOH-NOTES)
+                    payload = query.payload
+                    tick = msgpack.unpackb(payload.to_bytes())["tick"] if payload else 0
+                    query.reply(keys.pheromone_read,
+                                _pack({"v": 1, "tick": tick, "kind": "attractive",
+                                       "concentration": 12}))
+        except queue.Empty:
+            print(f"store: idle for {IDLE_TIMEOUT_S:.0f} s; exiting", file=sys.stderr)
+        finally:
+            token.undeclare()
+            for entity in declared:
+                entity.undeclare()
+            # Finish anything still queued, so no robot waits for its timeout.
+            while True:
+                try:
+                    kind, query = inbox.get_nowait()
+                except queue.Empty:
+                    break
+                if kind == "query":
+                    query.drop()
+
+
+# -- orchestration ----------------------------------------------------------------------
+
+
+def stop_processes(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
+    """SIGTERM whatever still runs, then SIGKILL what ignores it; reaps every process."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + grace_s
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = None,
+              timeout_s: float | None = None) -> dict[str, Any]:
+    """Spawn hub, store and ``robots`` robots; return the hub's result (``ticks_per_s``...).
+
+    Each process's stdout/stderr go to files in ``log_dir`` (default: a temporary folder,
+    removed after a successful run). Raises RuntimeError when the hub fails, TimeoutError
+    when the run overruns; every process is stopped whatever happens (Ctrl-C included).
+    """
+    if robots < 1 or ticks < 1 or warmup < 0:
+        raise ValueError("need robots >= 1, ticks >= 1, warmup >= 0")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    ns = f"benchfloor-{os.getpid()}-{uuid.uuid4().hex[:8]}"  # unique per run
+    start_timeout = 60.0 + 0.5 * robots
+    if timeout_s is None:
+        timeout_s = start_timeout + 30.0 + (warmup + ticks) * robots * 0.01
+    logs = log_dir or Path(tempfile.mkdtemp(prefix="antnav-floor-"))
+    logs.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    env[PARENT_ENV] = str(os.getpid())  # children stop if we die
+    common = ["--endpoint", endpoint, "--namespace", ns]
+    procs: list[subprocess.Popen] = []
+
+    def spawn(name: str, *args: str) -> subprocess.Popen:
+        with open(logs / f"{name}.out", "wb") as out, open(logs / f"{name}.err", "wb") as err:
+            # Own session: a terminal's Ctrl-C reaches only us, and we stop them in order.
+            p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), *args, *common],
+                                 cwd=ROOT, env=env, stdin=subprocess.DEVNULL, stdout=out,
+                                 stderr=err, start_new_session=True)
+        procs.append(p)
+        return p
+
+    ok = False
+    try:
+        world = spawn("world", "--role", "world", "--robots", str(robots), "--ticks", str(ticks),
+                      "--warmup", str(warmup), "--start-timeout", str(start_timeout))
+        spawn("store", "--role", "store")
+        for rid in range(robots):
+            spawn(f"robot-{rid}", "--role", "robot", "--id", str(rid))
+        try:
+            code = world.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise TimeoutError(f"floor run ({robots} robots) overran {timeout_s:.0f} s; "
+                               f"logs in {logs}") from None
+        lines = (logs / "world.out").read_text().strip().splitlines()
+        if code != 0 or not lines:
+            err = (logs / "world.err").read_text().strip().splitlines()[-5:]
+            raise RuntimeError(f"floor hub exited with code {code}; logs in {logs}: "
+                               + " | ".join(err))
+        result: dict[str, Any] = json.loads(lines[-1])
+        # The others leave on the hub's "finished"; give them a moment before stopping them.
+        deadline = time.monotonic() + 5.0
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        result["stragglers"] = sum(p.poll() is None for p in procs)  # should be 0
+        ok = True
+        return result
+    finally:
+        stop_processes(procs)
+        if ok and log_dir is None:
+            shutil.rmtree(logs, ignore_errors=True)
+
+
+# -- command line -----------------------------------------------------------------------
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python bench/floor.py", description=__doc__.split("\n")[0])
+    p.add_argument("--robots", type=_positive, default=5, help="robot processes (default 5)")
+    p.add_argument("--ticks", type=_positive, default=1000, help="timed ticks (default 1000)")
+    p.add_argument("--warmup", type=_non_negative, default=50,
+                   help="ticks played before timing starts (default 50)")
+    p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
+                   help=argparse.SUPPRESS)
+    p.add_argument("--endpoint", help=argparse.SUPPRESS)
+    p.add_argument("--namespace", default="", help=argparse.SUPPRESS)
+    p.add_argument("--id", type=_non_negative, default=0, help=argparse.SUPPRESS)
+    p.add_argument("--start-timeout", type=float, default=60.0, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.role == "run":
+        print(json.dumps(run_floor(args.robots, args.ticks, args.warmup)), flush=True)
+        return 0
+    if not args.endpoint:
+        p.error(f"--role {args.role} needs --endpoint")
+    keys = Keys(args.namespace)
+    if args.role == "world":
+        result = world_role(args.endpoint, keys, args.robots, args.ticks, args.warmup,
+                            args.start_timeout)
+        print(json.dumps(result), flush=True)
+    elif args.role == "robot":
+        robot_role(args.endpoint, keys, args.id)
+    else:
+        store_role(args.endpoint, keys)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
