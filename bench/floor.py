@@ -25,8 +25,11 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +142,8 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
                             answered.add(int(act["robot"]))
                     elif kind == "alive":
                         on_alive(item)
+                        if not wanted <= present:
+                            raise RuntimeError(f"tick {tick}: {sorted(wanted - present)} left")
             wall = time.perf_counter() - started
         finally:
             # Tell the others to go, and give them a moment to leave before closing the router.
@@ -240,18 +245,33 @@ def store_role(endpoint: str, keys: Keys) -> None:
 # -- orchestration ----------------------------------------------------------------------
 
 
+@contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """Ignore Ctrl-C while cleaning up (main thread only), so a second Ctrl-C cannot leave
+    processes behind; the caller's KeyboardInterrupt, if any, is already under way."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def stop_processes(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
     """SIGTERM whatever still runs, then SIGKILL what ignores it; reaps every process."""
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    deadline = time.monotonic() + grace_s
-    for p in procs:
-        try:
-            p.wait(timeout=max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    with sigint_deferred():
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        for p in procs:
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
 
 
 def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = None,
@@ -300,7 +320,7 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
                                f"logs in {logs}") from None
         lines = (logs / "world.out").read_text().strip().splitlines()
         if code != 0 or not lines:
-            err = (logs / "world.err").read_text().strip().splitlines()[-5:]
+            err = (logs / "world.err").read_text().strip().splitlines()[-1:]
             raise RuntimeError(f"floor hub exited with code {code}; logs in {logs}: "
                                + " | ".join(err))
         result: dict[str, Any] = json.loads(lines[-1])
@@ -311,6 +331,9 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
         result["stragglers"] = sum(p.poll() is None for p in procs)  # should be 0
         ok = True
         return result
+    except KeyboardInterrupt:
+        ok = True  # nothing failed: the logs are of no use
+        raise
     finally:
         stop_processes(procs)
         if ok and log_dir is None:
@@ -354,7 +377,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--start-timeout", type=float, default=60.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.role == "run":
-        print(json.dumps(run_floor(args.robots, args.ticks, args.warmup)), flush=True)
+        try:
+            print(json.dumps(run_floor(args.robots, args.ticks, args.warmup)), flush=True)
+        except KeyboardInterrupt:
+            print("interrupted; every process has been stopped", file=sys.stderr)
+            return 130
+        except (RuntimeError, TimeoutError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
         return 0
     if not args.endpoint:
         p.error(f"--role {args.role} needs --endpoint")
