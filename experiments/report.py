@@ -139,6 +139,7 @@ def _figure_distance(out: Path, name: str, specs: list[RunSpec]) -> str:
     fig = Figure(figsize=(8, 4.5))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
+    finals = []
     for pheromone, colour, marker in ((True, "tab:blue", "o"), (False, "tab:red", "s")):
         for spec in specs:
             if spec.pheromone == pheromone:
@@ -146,9 +147,13 @@ def _figure_distance(out: Path, name: str, specs: list[RunSpec]) -> str:
                 ax.plot(x, y, color=colour, alpha=0.15, lw=0.8)
         rep = representative(specs, pheromone)
         x, y = trail_curve(rep)
+        finals += y[-1:]
         ax.plot(x, y, color=colour, lw=1.6, marker=marker, markersize=3, markevery=1,
                 label=f"pheromone {'on' if pheromone else 'off'} (seed {rep.seed}; "
                       f"markers: intact trails)")
+    if finals:
+        # Early trails are few and long: keep the axis on where the curves settle.
+        ax.set_ylim(0, min(ax.get_ylim()[1], 3 * max(finals)))
     if name == "table4":
         ax.axhline(200, color="grey", ls="--", lw=1, label="optimum 200 d.u. (target to target)")
     ax.set_xlabel("iteration")
