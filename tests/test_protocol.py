@@ -1,0 +1,146 @@
+"""The wire protocol: every message round-trips, and bad payloads raise ProtocolError only."""
+
+import dataclasses
+import math
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from antnav.protocol import (PROTOCOL_VERSION, Act, Deposit, DepositAck, Event, Keys,
+                             PheromoneQuery, PheromoneReading, ProtocolError, Sense, Status,
+                             decode_control, encode, encode_control)
+
+SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
+                                                                        20, 0],
+              x=101.5, y=-0.25, heading=359.5, speed=2.0, target=4,
+              events=[Event("collision", [1023] * 8, [0] * 8),
+                      Event("capture", [0] * 8, [500] * 8, target=4),
+                      Event("contact", [0] * 8, [0] * 8, other=2)])
+MESSAGES = [
+    SENSE,
+    Act(tick=7, robot=3, turn=-3.0, speed_step=1, retrace=10, events=["monotony"]),
+    PheromoneQuery(tick=7, robot=3, x=1.0, y=2.0),
+    PheromoneReading(tick=7, kind="repulsive", concentration=40),
+    Deposit(tick=7, robot=3, seq=12, kind="attractive", points=[(1.0, 2.0), (3.5, 4.0)]),
+    DepositAck(robot=3, seq=12, cells=2, duplicate=True),
+    Status(tick=100, ticks=1000, state="running", ticks_per_s=712.5, robots=[0, 1],
+           totals={"captures": 3}),
+]
+
+
+@pytest.mark.parametrize("message", MESSAGES, ids=lambda m: type(m).__name__)
+def test_every_message_round_trips_and_carries_the_version(message):
+    payload = encode(message)
+    assert msgpack.unpackb(payload)["v"] == PROTOCOL_VERSION
+    assert type(message).from_wire(payload) == message
+
+
+def test_control_round_trip():
+    assert decode_control(encode_control("stop")) == "stop"
+
+
+def test_floats_survive_exactly():
+    """Lockstep reproducibility needs positions to cross the wire bit for bit."""
+    sense = dataclasses.replace(SENSE, x=math.pi * 1e3, y=1 / 3)
+    back = Sense.from_wire(encode(sense))
+    assert back.x == math.pi * 1e3 and back.y == 1 / 3
+
+
+def wire(message, **changes):
+    d = message.to_wire()
+    d.update(changes)
+    return msgpack.packb(d)
+
+
+@pytest.mark.parametrize("payload,reason", [
+    (b"", "not msgpack"),
+    (b"\xc1", "not msgpack"),
+    (msgpack.packb([1, 2]), "must be a map"),
+    (wire(MESSAGES[1], v=2), "schema version"),
+    (wire(MESSAGES[1], turn=float("nan")), "finite"),
+    (wire(MESSAGES[1], turn=float("inf")), "finite"),
+    (wire(MESSAGES[1], turn="left"), "number"),
+    (wire(MESSAGES[1], speed_step=True), "integer"),
+    (wire(MESSAGES[1], events=["dance"]), "events"),
+    (wire(MESSAGES[1], tick=-1), "outside"),
+])
+def test_bad_acts_are_rejected_with_a_reason(payload, reason):
+    with pytest.raises(ProtocolError, match=reason):
+        Act.from_wire(payload)
+
+
+@pytest.mark.parametrize("changes,reason", [
+    ({"ir": [0] * 7}, "list of 8"),
+    ({"ir": [2000] + [0] * 7}, r"\[0, 1023\]"),
+    ({"light": [0] * 7 + [501]}, r"\[0, 500\]"),
+    ({"events": [{"kind": "party"}]}, "kind"),
+    ({"x": None}, "number"),
+])
+def test_bad_senses_are_rejected_with_a_reason(changes, reason):
+    with pytest.raises(ProtocolError, match=reason):
+        Sense.from_wire(wire(SENSE, **changes))
+
+
+def test_deposit_limits():
+    with pytest.raises(ProtocolError, match="pair"):
+        Deposit.from_wire(wire(MESSAGES[4], points=[[1.0]]))
+    with pytest.raises(ProtocolError, match="kind"):
+        Deposit.from_wire(wire(MESSAGES[4], kind="none"))
+    with pytest.raises(ProtocolError, match="finite"):
+        Deposit.from_wire(wire(MESSAGES[4], points=[[float("nan"), 0.0]]))
+
+
+def test_missing_field_is_named():
+    d = MESSAGES[1].to_wire()
+    del d["retrace"]
+    with pytest.raises(ProtocolError, match="'retrace'"):
+        Act.from_wire(msgpack.packb(d))
+
+
+DECODERS = [Sense.from_wire, Act.from_wire, PheromoneQuery.from_wire, PheromoneReading.from_wire,
+            Deposit.from_wire, DepositAck.from_wire, Status.from_wire, decode_control]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=300))
+def test_random_bytes_raise_protocol_error_or_nothing(data):
+    for decode in DECODERS:
+        try:
+            decode(data)
+        except ProtocolError:
+            pass
+
+
+msgpack_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-2**63, 2**64 - 1) | st.floats() | st.text(max_size=8)
+    | st.binary(max_size=8),
+    lambda children: st.lists(children, max_size=6)
+    | st.dictionaries(st.text(max_size=8), children, max_size=6),
+    max_leaves=20)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(st.sampled_from(["v", "tick", "robot", "ir", "light", "x", "y", "turn",
+                                        "events", "points", "kind", "seq", "speed_step",
+                                        "retrace", "heading", "speed", "target", "command"]),
+                       msgpack_values, max_size=12))
+def test_wrong_types_in_every_field_raise_protocol_error_only(d):
+    payload = msgpack.packb({**d, "v": PROTOCOL_VERSION})
+    for decode in DECODERS:
+        try:
+            decode(payload)
+        except ProtocolError:
+            pass
+
+
+def test_keys_and_namespaces():
+    keys = Keys("lab-1/run_2")
+    assert keys.sense(4) == "antnav/v1/lab-1/run_2/robot/4/sense"
+    assert Keys.robot_of(keys.act(12)) == 12
+    assert Keys().act_all == "antnav/v1/robot/*/act"
+    with pytest.raises(ProtocolError):
+        Keys.robot_of("antnav/v1/robot/x/act")
+    with pytest.raises(ValueError):
+        Keys("bad namespace!")
