@@ -8,9 +8,22 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from antnav.protocol import (PROTOCOL_VERSION, Act, Deposit, DepositAck, Event, Keys,
-                             PheromoneQuery, PheromoneReading, ProtocolError, Sense, Status,
-                             decode_control, encode, encode_control)
+from antnav.protocol import (
+    PROTOCOL_VERSION,
+    Act,
+    Deposit,
+    DepositAck,
+    Event,
+    Keys,
+    PheromoneQuery,
+    PheromoneReading,
+    ProtocolError,
+    Sense,
+    Status,
+    decode_control,
+    encode,
+    encode_control,
+)
 
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
                                                                         20, 0],
