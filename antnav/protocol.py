@@ -77,6 +77,10 @@ class Keys:
         return f"{self.root}/world/info"
 
     @property
+    def world_join(self) -> str:
+        return f"{self.root}/world/join"
+
+    @property
     def world_status(self) -> str:
         return f"{self.root}/world/status"
 

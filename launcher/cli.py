@@ -45,8 +45,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
     args = p.parse_args(argv)
-    if args.robots is not None and args.robots < 1:
-        p.error("--robots must be at least 1")
+    if args.robots is not None and args.robots < 0:
+        p.error("--robots must be at least 0 (0: a world that robots attach to)")
+    if args.robots == 0 and args.inprocess:
+        p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
         p.error("--ticks must be at least 1")
     if not 0 <= args.port <= 65535:
@@ -152,7 +154,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                     "--evaporation-rate", str(field_config.evaporation_rate), *level)
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid), *level)
-        progress.message(f"world listening on {endpoint}; {robots + 2} processes started")
+        progress.message(f"world listening on {endpoint}; {robots + 2} processes started; "
+                         f"attach more robots with: python -m robot --connect {endpoint}")
         keys = Keys()
         with open_session("client", connect=[endpoint]) as session:
             inbox: queue.SimpleQueue = queue.SimpleQueue()

@@ -10,20 +10,21 @@ import sys
 from antnav.protocol import Keys
 from antnav.transport import exit_with_parent, open_session
 
-from .node import RobotNode
+from .node import RobotNode, request_id
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m robot", description=__doc__)
     p.add_argument("--connect", action="append", required=True,
                    help="Zenoh endpoint of the world, e.g. tcp/127.0.0.1:7447; repeatable")
-    p.add_argument("--id", type=int, required=True, help="this robot's id (>= 0)")
+    p.add_argument("--id", type=int, default=None,
+                   help="this robot's id (>= 0); by default the world hands out a free one")
     p.add_argument("--namespace", default="")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="seconds to wait for the world to answer")
     p.add_argument("--log-level", default="WARNING")
     args = p.parse_args(argv)
-    if args.id < 0:
+    if args.id is not None and args.id < 0:
         p.error("--id must be >= 0")
     return args
 
@@ -31,15 +32,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
-                        format=f"%(asctime)s robot {args.id} %(levelname)s %(message)s")
+                        format="%(asctime)s robot %(levelname)s %(message)s")
     log = logging.getLogger("robot")
     running: dict[str, RobotNode] = {}
     # Watch the launcher from the start: connecting to a hub that died can block.
     exit_with_parent(lambda: running["node"].stop() if "node" in running else None)
     try:
         with open_session("client", connect=args.connect) as session:
-            node = RobotNode(session, args.id, Keys(args.namespace),
-                             start_timeout_s=args.start_timeout)
+            keys = Keys(args.namespace)
+            rid = args.id if args.id is not None else request_id(session, keys,
+                                                                  args.start_timeout)
+            log.info("robot %d attaching", rid)
+            node = RobotNode(session, rid, keys, start_timeout_s=args.start_timeout)
             running["node"] = node
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: node.stop())

@@ -51,6 +51,23 @@ def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> di
     raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
 
 
+def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
+    """A free robot id from the world (``world/join``), for robots attaching without one."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.world_join, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    d = decode_map(reply.ok.payload.to_bytes())
+                    if isinstance(d.get("robot"), int) and d["robot"] >= 0:
+                        return d["robot"]
+                    log.warning("bad join reply: %r", d)
+                except ProtocolError as exc:
+                    log.warning("bad join reply: %s", exc)
+        time.sleep(0.2)
+    raise TimeoutError(f"no world answered on {keys.world_join} within {timeout_s:.0f} s")
+
+
 class RobotNode:
     def __init__(self, session: zenoh.Session, robot: int, keys: Keys = Keys(),
                  info: dict | None = None, start_timeout_s: float = 60.0) -> None:

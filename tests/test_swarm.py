@@ -157,7 +157,8 @@ def test_garbage_on_every_key_is_rejected_and_changes_nothing(tmp_path):
 
 @pytest.mark.parametrize("args,needle", [
     (("--scenario", "nosuch"), "nosuch"),
-    (("--robots", "0"), "--robots"),
+    (("--robots", "-1"), "--robots"),
+    (("--robots", "0", "--inprocess"), "--inprocess"),
     (("--pheromone", "maybe"), "--pheromone"),
     (("--ticks", "-5"), "--ticks"),
     (("--bogus",), "--bogus"),
@@ -232,3 +233,37 @@ def test_a_store_that_starts_late_changes_nothing(tmp_path):
     late, twin = load_summary(out), load_summary(tmp_path / "twin")
     assert late["totals"] == twin["totals"] and late["per_robot"] == twin["per_robot"]
     assert (out / "events.csv").read_text() == (tmp_path / "twin" / "events.csv").read_text()
+
+
+def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
+    """launch.py --robots 0 runs a world with none; robots started by hand join it."""
+    import subprocess
+    import sys
+
+    from swarm_helpers import ROOT
+
+    port = free_port()
+    launch = Launch("--robots", "0", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--port", str(port), "--out", str(tmp_path))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    attached = []
+    try:
+        assert wait_until(lambda: len(launch.children()) == 2, 30)  # world and store
+        attached = [subprocess.Popen([sys.executable, "-m", "robot", "--connect",
+                                      f"tcp/127.0.0.1:{port}"], cwd=ROOT, env=env,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                    for _ in range(2)]
+        time.sleep(6.0)
+        launch.proc.send_signal(signal.SIGINT)
+        code, _, err = launch.wait(timeout=40)
+        for robot in attached:
+            assert robot.wait(timeout=15) == 0  # they leave when the world finishes
+    finally:
+        for robot in attached:
+            if robot.poll() is None:
+                robot.kill()
+        launch.close()
+    assert code == 130, err
+    per_robot = {r["robot"]: r for r in load_summary(tmp_path)["per_robot"]}
+    assert sorted(per_robot) == [0, 1]  # the world handed out ids 0 and 1
+    assert all(r["ticks"] > 100 and r["distance"] > 10 for r in per_robot.values())

@@ -64,6 +64,7 @@ class WorldServer:
         self._started_ticking = False  # before tick 0, arrivals are only noted
         self._joining: set[int] = set()  # came up during a tick; enter at the next one
         self._waiting: set[int] = set()  # robots sent this tick's sense
+        self._reserved: set[int] = set()  # ids handed out by world/join
 
     # -- wiring -------------------------------------------------------------
 
@@ -81,6 +82,7 @@ class WorldServer:
                 k.pheromone_alive, history=True,
                 handler=lambda smp: put(("store", "", smp.kind))),
             s.declare_queryable(k.world_info, lambda q: put(("info", "", q))),
+            s.declare_queryable(k.world_join, lambda q: put(("join", "", q))),
             s.liveliness().declare_token(k.world_alive),
         ]
         self._status = s.declare_publisher(k.world_status)
@@ -145,6 +147,9 @@ class WorldServer:
             world.add_robot(rid)
             log.info("robot %d joined at tick %d", rid, tick)
         self._joining.clear()
+        if not world.robots:  # nobody to tick for (launch.py --robots 0): wait for robots
+            self._handle(timeout=0.2)
+            return
         senses = world.senses()
         for rid, sense in senses.items():
             self._publisher(rid).put(encode(sense))
@@ -181,6 +186,12 @@ class WorldServer:
                                                   "pheromone": self.options.pheromone,
                                                   "run_config": self.options.run_config,
                                                   "ticks": self.options.ticks}))
+        elif kind == "join":
+            with payload as query:
+                rid = self._free_id()
+                self._reserved.add(rid)
+                log.info("robot id %d handed out", rid)
+                query.reply(query.key_expr, pack({"v": 1, "robot": rid}))
         elif kind == "store":
             self.store_alive = payload == zenoh.SampleKind.PUT
             if not self.store_alive:
@@ -192,6 +203,12 @@ class WorldServer:
                     self.stop_requested.set()
             except ProtocolError as exc:
                 self.rejections.reject("world/control", exc)
+
+    def _free_id(self) -> int:
+        """The smallest robot id nobody holds, has held in this run, or was promised."""
+        taken = (self.alive | set(self.world.all_stats()) | self._reserved
+                 | set(self.options.expected_robots))
+        return next(i for i in range(len(taken) + 1) if i not in taken)
 
     def _on_act(self, key: str, payload: bytes) -> None:
         try:
@@ -218,9 +235,6 @@ class WorldServer:
             self.rejections.reject("alive", exc)
             return
         if kind == zenoh.SampleKind.PUT:
-            if rid not in self.options.expected_robots and rid not in self.world.robots:
-                log.info("robot %d is not part of this run; ignoring it", rid)
-                return
             self.alive.add(rid)
             if self._started_ticking and rid not in self.world.robots:
                 self._joining.add(rid)
