@@ -267,3 +267,35 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
     per_robot = {r["robot"]: r for r in load_summary(tmp_path)["per_robot"]}
     assert sorted(per_robot) == [0, 1]  # the world handed out ids 0 and 1
     assert all(r["ticks"] > 100 and r["distance"] > 10 for r in per_robot.values())
+
+
+def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
+    """examples/minimal_robot.py imports only zenoh and msgpack, not antnav."""
+    import subprocess
+    import sys
+
+    from swarm_helpers import ROOT
+
+    example = ROOT / "examples" / "minimal_robot.py"
+    assert "import antnav" not in example.read_text() and "from antnav" not in example.read_text()
+    port = free_port()
+    launch = Launch("--robots", "0", "--ticks", "1500", "--scenario", "fig6b",
+                    "--port", str(port), "--out", str(tmp_path))
+    robot = None
+    try:
+        assert wait_until(lambda: len(launch.children()) == 2, 30)
+        # No PYTHONPATH and another working directory: the example cannot reach antnav's code.
+        robot = subprocess.Popen([sys.executable, "-I", str(example), f"tcp/127.0.0.1:{port}"],
+                                 cwd=tmp_path, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+        code, _, err = launch.wait(timeout=60)
+        assert robot.wait(timeout=15) == 0
+    finally:
+        if robot is not None and robot.poll() is None:
+            robot.kill()
+        launch.close()
+    assert code == 0, err
+    summary = load_summary(tmp_path)
+    assert summary["complete"] and summary["ticks"] == 1500
+    (only,) = summary["per_robot"]
+    assert only["ticks"] == 1500 and only["distance"] > 100
