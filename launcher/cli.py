@@ -41,12 +41,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="results folder (default: a new folder under runs/)")
     p.add_argument("--inprocess", action="store_true",
                    help="run every component in this process, without Zenoh")
+    p.add_argument("--realtime", type=float, default=None, metavar="HZ",
+                   help="tick at a fixed wall-clock rate, applying each robot's latest command "
+                        "(default: lockstep)")
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
     args = p.parse_args(argv)
     if args.robots is not None and args.robots < 0:
         p.error("--robots must be at least 0 (0: a world that robots attach to)")
+    if args.realtime is not None and (args.inprocess or not 0 < args.realtime <= 10_000):
+        p.error("--realtime needs the distributed mode and a rate in (0, 10000] Hz")
     if args.robots == 0 and args.inprocess:
         p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
@@ -146,14 +151,16 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         world = procs.start("world", "world", "--listen", endpoint, "--scenario", scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
-                            "--out", str(out), "--run-config", str(config_path), *level)
+                            "--out", str(out), "--run-config", str(config_path), *level,
+                            *(["--realtime", str(args.realtime)] if args.realtime else []))
         procs.start("pheromone", "pheromone", "--connect", endpoint,
                     "--width", str(scenario.width), "--height", str(scenario.height),
                     "--cell-size", str(field_config.cell_size),
                     "--sigma-max", str(field_config.sigma_max),
                     "--evaporation-rate", str(field_config.evaporation_rate), *level)
         for rid in range(robots):
-            procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid), *level)
+            procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid),
+                        "--checkpoint-dir", str(out / "robots"), *level)
         progress.message(f"world listening on {endpoint}; {robots + 2} processes started; "
                          f"attach more robots with: python -m robot --connect {endpoint}")
         keys = Keys()

@@ -6,10 +6,12 @@ import argparse
 import logging
 import signal
 import sys
+from pathlib import Path
 
 from antnav.protocol import Keys
 from antnav.transport import exit_with_parent, open_session
 
+from .checkpoint import CheckpointError
 from .node import RobotNode, request_id
 
 
@@ -22,10 +24,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--namespace", default="")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="seconds to wait for the world to answer")
+    p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/robots"),
+                   help="where the robot keeps its rule base (robot-<id>.json); a robot that "
+                        "comes back with the same id resumes from it (default runs/robots)")
+    p.add_argument("--no-checkpoint", action="store_true", help="neither load nor save one")
+    p.add_argument("--think-ms", type=float, default=0.0,
+                   help="an artificial delay per decision, to emulate a slow robot (testing)")
     p.add_argument("--log-level", default="WARNING")
     args = p.parse_args(argv)
     if args.id is not None and args.id < 0:
         p.error("--id must be >= 0")
+    if args.think_ms < 0:
+        p.error("--think-ms must be >= 0")
     return args
 
 
@@ -43,12 +53,14 @@ def main(argv: list[str] | None = None) -> int:
             rid = args.id if args.id is not None else request_id(session, keys,
                                                                   args.start_timeout)
             log.info("robot %d attaching", rid)
-            node = RobotNode(session, rid, keys, start_timeout_s=args.start_timeout)
+            node = RobotNode(session, rid, keys, start_timeout_s=args.start_timeout,
+                             checkpoint_dir=None if args.no_checkpoint else args.checkpoint_dir,
+                             think_s=args.think_ms / 1000.0)
             running["node"] = node
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: node.stop())
             node.run()
-    except TimeoutError as exc:
+    except (TimeoutError, CheckpointError) as exc:
         log.error("%s", exc)
         return 1
     except KeyboardInterrupt:

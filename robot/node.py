@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import queue
 import time
+from pathlib import Path
 
 import zenoh
 
@@ -27,12 +28,14 @@ from antnav.protocol import (
 )
 from antnav.transport import Rejections
 
+from . import checkpoint
 from .brain import Brain
 from .config import BodyInfo, BrainConfig
 
 log = logging.getLogger(__name__)
 
 QUERY_TIMEOUT_S = 2.0
+CHECKPOINT_EVERY = 200  # ticks between checkpoints of the rule base
 READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
 DEPOSIT_RETRIES = 5
 
@@ -70,7 +73,8 @@ def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
 
 class RobotNode:
     def __init__(self, session: zenoh.Session, robot: int, keys: Keys = Keys(),
-                 info: dict | None = None, start_timeout_s: float = 60.0) -> None:
+                 info: dict | None = None, start_timeout_s: float = 60.0,
+                 checkpoint_dir: Path | None = None, think_s: float = 0.0) -> None:
         self.session = session
         self.robot = robot
         self.keys = keys
@@ -80,6 +84,15 @@ class RobotNode:
         self.brain = Brain(robot, int(info["seed"]), brain_config,
                            BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
         self.missed_readings = 0
+        self.think_s = think_s  # an artificial delay per decision, to test timing
+        self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
+                                                                                  robot)
+        if self.checkpoint is not None and self.checkpoint.exists():
+            header = checkpoint.load(self.brain, self.checkpoint)
+            log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
+                        "evolutions so far)", robot, self.checkpoint, header["tick"],
+                        self.brain.stats.evolutions)
+        self._last_tick = -1
         self.finished = False
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
 
@@ -102,16 +115,38 @@ class RobotNode:
             while not self.finished:
                 kind, payload = self._inbox.get()
                 if kind == "sense":
-                    self._on_sense(payload)
+                    self._on_sense(self._newest_sense(payload))
                 elif kind == "status":
                     self._on_status(payload)
                 elif kind == "world" and payload == zenoh.SampleKind.DELETE:
                     log.warning("robot %d: the world went away; stopping", self.robot)
                     self.finished = True
         finally:
+            self.save_checkpoint()
             token.undeclare()
             for sub in subs:
                 sub.undeclare()
+
+    def _newest_sense(self, payload: bytes) -> bytes:
+        """The latest of the senses waiting: a robot that fell behind a real-time world acts
+        on the present, not on a backlog (in lockstep there is never more than one)."""
+        deferred = []
+        while True:
+            try:
+                kind, other = self._inbox.get_nowait()
+            except queue.Empty:
+                break
+            if kind == "sense":
+                payload = other
+            else:
+                deferred.append((kind, other))
+        for item in deferred:
+            self._inbox.put(item)
+        return payload
+
+    def save_checkpoint(self) -> None:
+        if self.checkpoint is not None and self._last_tick >= 0:
+            checkpoint.save(self.brain, self.checkpoint, self._last_tick)
 
     def stop(self) -> None:
         self._inbox.put(("stop", b""))
@@ -125,6 +160,9 @@ class RobotNode:
         except ProtocolError as exc:
             self.rejections.reject("robot/sense", exc)
             return
+        self._last_tick = sense.tick
+        if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
+            self.save_checkpoint()
         deposits = self.brain.observe(sense)
         query = reading_replies = None
         if self.brain.pheromone:
@@ -136,6 +174,8 @@ class RobotNode:
             reading = self._collect_reading(reading_replies, query)
         for batch, replies in pending:
             self._confirm_deposit(batch, replies)
+        if self.think_s:
+            time.sleep(self.think_s)
         self._act.put(encode(self.brain.decide(reading)))
 
     def _collect_reading(self, replies, query: PheromoneQuery) -> PheromoneReading | None:

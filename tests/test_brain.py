@@ -344,3 +344,24 @@ def test_offspring_replace_the_rules_least_similar_to_the_event():
     slots = evolution.evolve(pop, eo, ea, evolution.collision_direction_error(pop.turn, True),
                              7, np.random.default_rng(9))
     assert set(slots.tolist()) == least_similar
+
+
+def test_checkpoint_round_trip_and_bad_files(tmp_path):
+    from robot import checkpoint
+
+    a = Brain(3, seed=1)
+    drive(a, 5)
+    a.observe(sense(5, events=[collision()]))
+    a.decide(None)
+    path = checkpoint.path_for(tmp_path, 3)
+    checkpoint.save(a, path, tick=5)
+    b = Brain(3, seed=42)
+    assert checkpoint.load(b, path) == {"robot": 3, "tick": 5}
+    assert b.rules.state() == a.rules.state() and b.stats == a.stats
+    assert b.state()["seq"] == a.state()["seq"] == 1
+    assert b.rng.random() == a.rng.random()
+    with pytest.raises(checkpoint.CheckpointError, match="belongs to robot 3"):
+        checkpoint.load(Brain(4, seed=1), path)
+    path.write_text("{not json")
+    with pytest.raises(checkpoint.CheckpointError, match=str(path)):
+        checkpoint.load(Brain(3, seed=1), path)

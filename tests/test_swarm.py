@@ -250,7 +250,8 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
     try:
         assert wait_until(lambda: len(launch.children()) == 2, 30)  # world and store
         attached = [subprocess.Popen([sys.executable, "-m", "robot", "--connect",
-                                      f"tcp/127.0.0.1:{port}"], cwd=ROOT, env=env,
+                                      f"tcp/127.0.0.1:{port}", "--checkpoint-dir",
+                                      str(tmp_path / "robots")], cwd=ROOT, env=env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                     for _ in range(2)]
         time.sleep(6.0)
@@ -299,3 +300,86 @@ def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
     assert summary["complete"] and summary["ticks"] == 1500
     (only,) = summary["per_robot"]
     assert only["ticks"] == 1500 and only["distance"] > 100
+
+
+def test_a_robot_that_comes_back_resumes_its_rule_base(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from swarm_helpers import ROOT
+
+    port = free_port()
+    launch = Launch("--robots", "0", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--port", str(port), "--out", str(tmp_path / "run"))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    store = tmp_path / "robots"
+    log = tmp_path / "robot.log"
+
+    def robot():
+        return subprocess.Popen([sys.executable, "-m", "robot", "--connect",
+                                 f"tcp/127.0.0.1:{port}", "--id", "7", "--checkpoint-dir",
+                                 str(store), "--log-level", "INFO"], cwd=ROOT, env=env,
+                                stdout=subprocess.DEVNULL, stderr=open(log, "a"))
+
+    first = second = None
+    try:
+        assert wait_until(lambda: len(launch.children()) == 2, 30)
+        first = robot()
+        path = store / "robot-7.json"
+        # Two checkpoints: the second shows the robot has learnt something since the first.
+        assert wait_until(lambda: path.exists() and json.loads(path.read_text())["tick"] >= 400,
+                          40)
+        saved = json.loads(path.read_text())
+        first.kill()  # SIGKILL: no chance to save anything more
+        first.wait()
+        second = robot()
+        assert wait_until(lambda: "resumed its rule base" in log.read_text(), 30)
+        assert wait_until(lambda: json.loads(path.read_text())["tick"] > saved["tick"] + 200, 40)
+        resumed = json.loads(path.read_text())["brain"]
+        # The restarted robot went on from the saved rules and counters, not from scratch.
+        assert resumed["stats"]["evolutions"] >= saved["brain"]["stats"]["evolutions"]
+        assert resumed["seq"] >= saved["brain"]["seq"]
+        launch.proc.send_signal(signal.SIGINT)
+        launch.wait(timeout=40)
+    finally:
+        for p in (first, second):
+            if p is not None and p.poll() is None:
+                p.kill()
+        launch.close()
+    per_robot = {r["robot"]: r for r in load_summary(tmp_path / "run")["per_robot"]}
+    assert list(per_robot) == [7]  # one identity, whose statistics span both processes
+
+
+def test_realtime_keeps_its_rate_with_a_slow_robot(tmp_path):
+    """--realtime 40: ticks at 40 Hz whatever the robots do; a slow robot misses ticks."""
+    import subprocess
+    import sys
+
+    from swarm_helpers import ROOT
+
+    port = free_port()
+    launch = Launch("--robots", "1", "--ticks", "200", "--scenario", "fig6b", "--realtime", "40",
+                    "--port", str(port), "--out", str(tmp_path))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    slow = None
+    try:
+        slow = subprocess.Popen([sys.executable, "-m", "robot", "--connect",
+                                 f"tcp/127.0.0.1:{port}", "--id", "9", "--think-ms", "60",
+                                 "--no-checkpoint"], cwd=ROOT, env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        code, _, err = launch.wait(timeout=60)
+    finally:
+        if slow is not None and slow.poll() is None:
+            slow.kill()
+        launch.close()
+    assert code == 0, err
+    summary = load_summary(tmp_path)
+    assert summary["timing"] == "realtime 40 Hz"
+    assert abs(summary["ticks_per_s"] - 40) <= 4  # within 10 %
+    per_robot = {r["robot"]: r for r in summary["per_robot"]}
+    assert per_robot[0]["missed_ticks"] <= 5      # a normal robot answers in time
+    slow_robot = per_robot[9]
+    # A 60 ms decision every 25 ms tick: it answers about one tick in three.
+    assert slow_robot["missed_ticks"] > slow_robot["ticks"] / 2
+    assert slow_robot["distance"] > 0             # it still moves, on its latest command

@@ -35,6 +35,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=None, help="folder for summary.json and events")
     p.add_argument("--run-config", type=Path, default=None,
                    help="JSON file with the configuration robots and store use (recorded)")
+    p.add_argument("--realtime", type=float, default=None, metavar="HZ",
+                   help="tick at this wall-clock rate with each robot's latest command "
+                        "(default: lockstep)")
     p.add_argument("--namespace", default="")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
@@ -43,6 +46,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots must be >= 0")
     if args.ticks is not None and args.ticks < 0:
         p.error("--ticks must be >= 0")
+    if args.realtime is not None and not 0 < args.realtime <= 10_000:
+        p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
 
 
@@ -61,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     world = World(scenario, WorldConfig(), seed=args.seed)
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
-                            run_config=run_config, start_timeout_s=args.start_timeout)
+                            run_config=run_config, start_timeout_s=args.start_timeout,
+                            realtime_hz=args.realtime)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)

@@ -44,6 +44,7 @@ class ServerOptions:
     pheromone: bool
     out: Path | None = None
     run_config: dict = field(default_factory=dict)
+    realtime_hz: float | None = None  # None: lockstep
     start_timeout_s: float = 60.0
 
 
@@ -65,6 +66,8 @@ class WorldServer:
         self._joining: set[int] = set()  # came up during a tick; enter at the next one
         self._waiting: set[int] = set()  # robots sent this tick's sense
         self._reserved: set[int] = set()  # ids handed out by world/join
+        self._latest: dict[int, Act] = {}  # real time: each robot's newest unapplied command
+        self._next_deadline: float | None = None
 
     # -- wiring -------------------------------------------------------------
 
@@ -155,6 +158,9 @@ class WorldServer:
             self._publisher(rid).put(encode(sense))
         self._waiting = set(senses)
         self._acts: dict[int, Act] = {}
+        if self.options.realtime_hz:
+            self._realtime_wait(tick)
+            return
         waiting_since = time.monotonic()
         while self._waiting - self._acts.keys() and not self.stop_requested.is_set():
             self._handle(timeout=0.5)
@@ -165,6 +171,37 @@ class WorldServer:
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
         world.step(self._acts)
+        self._after_step()
+
+    def _realtime_wait(self, tick: int) -> None:
+        """Real time: the tick lasts its period whatever the robots do; each robot's latest
+        command is applied, as a physical body keeps obeying its last one."""
+        period = 1.0 / self.options.realtime_hz
+        if self._next_deadline is None:
+            self._next_deadline = time.monotonic()
+        self._next_deadline += period
+        while not self.stop_requested.is_set():
+            remaining = self._next_deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self._handle(timeout=remaining)
+        if time.monotonic() - self._next_deadline > period:
+            self._next_deadline = time.monotonic()  # fell behind: do not race to catch up
+        acts = {}
+        for rid in self._waiting:
+            if rid not in self.world.robots:
+                continue
+            if rid not in self._acts:
+                self.world.robots[rid].stats.missed_ticks += 1
+            # A command is applied once; a robot with nothing new coasts on, keeping its
+            # heading and speed, as a body whose motors run on.
+            acts[rid] = self._latest.pop(rid, None) or Act(tick=self.world.tick, robot=rid,
+                                                           turn=0.0, speed_step=0)
+        self.world.step(acts)
+        self._after_step()
+
+    def _after_step(self) -> None:
+        world = self.world
         if world.tick % world.config.status_every == 0:
             elapsed = time.perf_counter() - self._started
             self._publish_status("running", world.tick / elapsed if elapsed > 0 else 0.0)
@@ -220,6 +257,13 @@ class WorldServer:
             return
         if act.robot not in self.world.robots:
             self.rejections.reject("robot/act", f"unknown robot {act.robot}")
+        elif self.options.realtime_hz and act.tick <= self.world.tick:
+            # Real time: a late answer is still the robot's latest command.
+            if act.tick == self.world.tick:
+                self._acts[act.robot] = act
+            previous = self._latest.get(act.robot)
+            if previous is None or act.tick >= previous.tick:
+                self._latest[act.robot] = act
         elif act.tick != self.world.tick:
             self.rejections.reject("robot/act", f"robot {act.robot} answered tick {act.tick} "
                                                 f"during tick {self.world.tick}")
@@ -263,7 +307,9 @@ class WorldServer:
         summary = results.summary(
             self.world, ticks_requested=self.options.ticks, pheromone=self.options.pheromone,
             run_config=self.options.run_config, wall_time_s=wall, mode="distributed",
-            complete=complete, extra={"rejections": dict(self.rejections.counts)})
+            complete=complete, extra={"rejections": dict(self.rejections.counts),
+                                      "timing": (f"realtime {self.options.realtime_hz:g} Hz"
+                                                 if self.options.realtime_hz else "lockstep")})
         if self.options.out is not None:
             results.write_results(self.options.out, summary, self.world)
             field = self._fetch_field()

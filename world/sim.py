@@ -36,6 +36,7 @@ class RobotStats:
     distance: float = 0.0
     clamped_commands: int = 0
     ticks: int = 0
+    missed_ticks: int = 0  # real time: ticks that passed without this robot's answer
 
     @property
     def intact_trails(self) -> int:
@@ -50,7 +51,7 @@ class RobotStats:
                 "monotony": self.monotony, "intact_trails": self.intact_trails,
                 "mean_distance": self.mean_distance, "robot_contacts": self.robot_contacts,
                 "distance": self.distance, "clamped_commands": self.clamped_commands,
-                "ticks": self.ticks}
+                "ticks": self.ticks, "missed_ticks": self.missed_ticks}
 
 
 @dataclass
@@ -354,7 +355,7 @@ def summarise_stats(stats: dict[int, RobotStats]) -> dict:
     lengths = [length for s in stats.values() for length in s.trail_lengths]
     totals = {key: sum(s[key] for s in per_robot)
               for key in ("collisions", "captures", "monotony", "intact_trails",
-                          "robot_contacts", "clamped_commands")}
+                          "robot_contacts", "clamped_commands", "missed_ticks")}
     totals["mean_distance"] = sum(lengths) / len(lengths) if lengths else None
     totals["distance"] = sum(s.distance for s in stats.values())
     return {"totals": totals, "per_robot": per_robot}

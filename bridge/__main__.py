@@ -1,0 +1,70 @@
+"""``python -m bridge``: bridge one robot's brain to a body (here, the simulated stand-in)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+from dataclasses import asdict
+
+from antnav.protocol import Keys
+from antnav.transport import open_session
+from world.scenario import ScenarioError, free_start_poses, load_scenario
+
+from .body import BodyBridge
+from .simulated import simulated_robot
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m bridge", description=__doc__)
+    p.add_argument("--listen", action="append", default=None,
+                   help="endpoint the bridge listens on as the hub (default tcp/127.0.0.1:7447)")
+    p.add_argument("--connect", action="append", default=None,
+                   help="join an existing hub (router) instead")
+    p.add_argument("--robot-id", type=int, default=0)
+    p.add_argument("--scenario", default="fig6b",
+                   help="where the targets are (and, for the simulated body, the arena)")
+    p.add_argument("--ticks", type=int, default=10_000)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--pheromone", choices=("on", "off"), default="on")
+    p.add_argument("--driver", choices=("simulated",), default="simulated",
+                   help="the body; add yours in bridge/__main__.py (see docs/HIL.md)")
+    p.add_argument("--act-timeout", type=float, default=1.0,
+                   help="seconds to wait for the brain's command before coasting")
+    p.add_argument("--namespace", default="")
+    p.add_argument("--log-level", default="WARNING")
+    args = p.parse_args(argv)
+    if args.robot_id < 0 or args.ticks < 1:
+        p.error("--robot-id must be >= 0 and --ticks >= 1")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s bridge %(levelname)s %(message)s")
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    # Your hardware goes here: a driver object with the methods of bridge.driver.Driver.
+    start = free_start_poses(scenario, args.robot_id + 1, seed=args.seed)[args.robot_id]
+    driver = simulated_robot(scenario, start)
+    listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
+    with open_session("router" if listen else "client", listen=listen,
+                      connect=args.connect) as session:
+        bridge = BodyBridge(session, driver, args.robot_id, scenario, ticks=args.ticks,
+                            seed=args.seed, pheromone=args.pheromone == "on",
+                            keys=Keys(args.namespace), act_timeout_s=args.act_timeout)
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: bridge.stop_requested.set())
+        stats = bridge.run()
+    print(json.dumps(asdict(stats)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
