@@ -30,7 +30,8 @@ def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: 
     summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
                               run_config=run_config(run.brain_config, field_config),
                               wall_time_s=run.wall_time_s, mode="inprocess",
-                              complete=run.complete, extra={"rejections": {}})
+                              complete=run.complete,
+                              extra={"rejections": {}, "timing": "lockstep"})
     kinds, conc = run.field.snapshot()
     results.write_field(out, {"cell": field_config.cell_size, "width": run.world.scenario.width,
                               "height": run.world.scenario.height, "rows": kinds.shape[0],

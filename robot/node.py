@@ -127,22 +127,35 @@ class RobotNode:
             for sub in subs:
                 sub.undeclare()
 
-    def _newest_sense(self, payload: bytes) -> bytes:
-        """The latest of the senses waiting: a robot that fell behind a real-time world acts
-        on the present, not on a backlog (in lockstep there is never more than one)."""
+    def _newest_sense(self, payload: bytes) -> Sense | None:
+        """The latest valid sense waiting: a robot that fell behind a real-time world acts on
+        the present, not on a backlog (in lockstep there is never more than one valid one)."""
+        newest = self._decode_sense(payload)
         deferred = []
         while True:
             try:
                 kind, other = self._inbox.get_nowait()
             except queue.Empty:
                 break
-            if kind == "sense":
-                payload = other
-            else:
+            if kind != "sense":
                 deferred.append((kind, other))
+                continue
+            sense = self._decode_sense(other)
+            if sense is not None and (newest is None or sense.tick >= newest.tick):
+                newest = sense
         for item in deferred:
             self._inbox.put(item)
-        return payload
+        return newest
+
+    def _decode_sense(self, payload: bytes) -> Sense | None:
+        try:
+            sense = Sense.from_wire(payload)
+            if sense.robot != self.robot:
+                raise ProtocolError(f"sense for robot {sense.robot} on robot {self.robot}'s key")
+        except ProtocolError as exc:
+            self.rejections.reject("robot/sense", exc)
+            return None
+        return sense
 
     def save_checkpoint(self) -> None:
         if self.checkpoint is not None and self._last_tick >= 0:
@@ -152,13 +165,8 @@ class RobotNode:
         self._inbox.put(("stop", b""))
         self.finished = True
 
-    def _on_sense(self, payload: bytes) -> None:
-        try:
-            sense = Sense.from_wire(payload)
-            if sense.robot != self.robot:
-                raise ProtocolError(f"sense for robot {sense.robot} on robot {self.robot}'s key")
-        except ProtocolError as exc:
-            self.rejections.reject("robot/sense", exc)
+    def _on_sense(self, sense: Sense | None) -> None:
+        if sense is None:
             return
         self._last_tick = sense.tick
         if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
