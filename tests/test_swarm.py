@@ -254,7 +254,15 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
                                       str(tmp_path / "robots")], cwd=ROOT, env=env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                     for _ in range(2)]
-        time.sleep(6.0)
+        # Watch the world's status until the attached robots have captured a target.
+        captures = {"n": 0}
+        with open_session("client", connect=[f"tcp/127.0.0.1:{port}"]) as session:
+            sub = session.declare_subscriber(
+                Keys().world_status,
+                lambda s: captures.update(n=msgpack.unpackb(s.payload.to_bytes())
+                                          ["totals"].get("captures", 0)))
+            assert wait_until(lambda: captures["n"] >= 1, 60), "no capture in 60 s"
+            sub.undeclare()
         launch.proc.send_signal(signal.SIGINT)
         code, _, err = launch.wait(timeout=40)
         for robot in attached:
@@ -268,6 +276,7 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
     per_robot = {r["robot"]: r for r in load_summary(tmp_path)["per_robot"]}
     assert sorted(per_robot) == [0, 1]  # the world handed out ids 0 and 1
     assert all(r["ticks"] > 100 and r["distance"] > 10 for r in per_robot.values())
+    assert sum(r["captures"] for r in per_robot.values()) >= 1
 
 
 def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
