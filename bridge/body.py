@@ -31,7 +31,7 @@ from antnav.protocol import (
     pack,
 )
 from antnav.transport import Rejections
-from world.config import BodyConfig, WorldConfig
+from world.config import WorldConfig
 from world.scenario import Scenario
 
 from .driver import Driver
@@ -70,11 +70,8 @@ class BodyBridge:
             body.ir_exponent
 
     def info(self) -> dict:
-        b: BodyConfig = self.config.body
         return {"v": 1, "scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
-                "body": {"ir_max": b.ir_max, "light_max": b.light_max,
-                         "light_directions": list(b.sensor_directions), "max_turn": b.max_turn,
-                         "max_retrace": b.max_retrace},
+                "body": self.config.body.announce(),
                 "tick": self.stats.ticks, "robots": [self.robot], "seed": self.seed,
                 "pheromone": self.pheromone, "ticks": self.ticks, "run_config": {}}
 

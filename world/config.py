@@ -41,6 +41,12 @@ class BodyConfig:
     # chosen: the longest retrace the body accepts (the paper's brain asks for 10).
     max_retrace: int = 10
 
+    def announce(self) -> dict:
+        """What a brain is told of this body (``body`` in WorldInfo, docs/PROTOCOL.md)."""
+        return {"ir_max": self.ir_max, "light_max": self.light_max,
+                "light_directions": list(self.sensor_directions), "max_turn": self.max_turn,
+                "max_retrace": self.max_retrace}
+
 
 @dataclass(frozen=True)
 class WorldConfig:

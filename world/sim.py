@@ -325,12 +325,9 @@ class World:
 
     def info(self) -> dict:
         """What a robot (or a viewer) needs to know of this world."""
-        b = self.body_config
         return {"scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
-                "body": {"ir_max": b.ir_max, "light_max": b.light_max,
-                         "light_directions": list(b.sensor_directions),
-                         "max_turn": b.max_turn, "max_retrace": b.max_retrace},
-                "tick": self.tick, "robots": list(self._order)}
+                "body": self.body_config.announce(), "tick": self.tick,
+                "robots": list(self._order)}
 
     def snapshot(self) -> list[dict]:
         """Poses of every robot (for status and viewers)."""
