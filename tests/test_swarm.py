@@ -389,6 +389,6 @@ def test_realtime_keeps_its_rate_with_a_slow_robot(tmp_path):
     per_robot = {r["robot"]: r for r in summary["per_robot"]}
     assert per_robot[0]["missed_ticks"] <= 5      # a normal robot answers in time
     slow_robot = per_robot[9]
-    # A 60 ms decision every 25 ms tick: it answers about one tick in three.
+    # A 60 ms decision every 25 ms tick: every answer comes after its tick has passed.
     assert slow_robot["missed_ticks"] > slow_robot["ticks"] / 2
-    assert slow_robot["distance"] > 0             # it still moves, on its latest command
+    assert slow_robot["distance"] > 0             # it still moves, on its late commands
