@@ -50,6 +50,9 @@ class RulePopulation:
         # Normalisers of eq. 1: each term then lies in [0, 1] (SPEC-NOTES).
         self.max_o = body.ir_max * np.sqrt(config.ro_genes)
         self.max_a = body.light_max * np.sqrt(config.ra_genes)
+        self._halves = np.zeros((config.ro_genes + config.ra_genes, 2))
+        self._halves[:config.ro_genes, 0] = 1.0
+        self._halves[config.ro_genes:, 1] = 1.0
         self.randomise(np.arange(self.size), rng)
 
     # -- construction -------------------------------------------------------
@@ -66,13 +69,16 @@ class RulePopulation:
         self.refresh(slots)
 
     def refresh(self, slots: np.ndarray | None = None) -> None:
-        """Recompute the decoded consequents after genes changed."""
+        """Recompute what is derived from the genes (decoded consequents, the joint antecedent
+        matrix the competition uses) after genes changed."""
         if slots is None or not hasattr(self, "turn"):
             self.turn = decode_direction(self.rd)
             self.speed = decode_speed(self.rv)
+            self._antecedents = np.concatenate([self.ro, self.ra], axis=1)
         else:
             self.turn[slots] = decode_direction(self.rd[slots])
             self.speed[slots] = decode_speed(self.rv[slots])
+            self._antecedents[slots] = np.concatenate([self.ro[slots], self.ra[slots]], axis=1)
 
     def set_rule(self, slot: int, ro, ra, rd, rv) -> None:
         self.ro[slot], self.ra[slot], self.rd[slot], self.rv[slot] = ro, ra, rd, rv
@@ -83,16 +89,14 @@ class RulePopulation:
     def similarity(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0,
                    ca: float = 1.0) -> np.ndarray:
         """S(r) of eq. 1 for every rule: lower is a better match."""
-        do = self.ro - eo
-        da = self.ra - ea
-        do *= do
-        da *= da
-        so = np.sqrt(do.sum(axis=1))
-        sa = np.sqrt(da.sum(axis=1))
-        so *= cr / self.max_o
-        sa *= ca / self.max_a
-        so += sa
-        return so
+        d = self._antecedents - np.concatenate((eo, ea))
+        d *= d
+        # Both squared norms in one product with a 0/1 matrix. Genes and readings are
+        # integers, so every sum is exact and the result does not depend on summation order.
+        norms = np.sqrt(d @ self._halves)
+        s = norms[:, 0] * (cr / self.max_o)
+        s += norms[:, 1] * (ca / self.max_a)
+        return s
 
     def winner(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
         """Winner-takes-all (paper 3.1.2): the best match; ties go to the lowest index."""

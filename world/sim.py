@@ -198,8 +198,9 @@ class World:
                 if moved > 0.0:
                     r.history.append(start)
                     r.stats.distance += moved
-        self._refresh_readings()
-        self._detect_events()
+        xs, ys = self._positions()  # once per tick: pymunk's position getter is not free
+        self._refresh_readings(xs, ys)
+        self._detect_events(xs, ys)
         self.tick += 1
 
     # -- internals ----------------------------------------------------------
@@ -227,11 +228,10 @@ class World:
         r.stats.distance += path
         return True
 
-    def _detect_events(self) -> None:
+    def _detect_events(self, xs: np.ndarray, ys: np.ndarray) -> None:
         cfg = self.config
         if not self._order:
             return
-        xs, ys = self._positions()
         gaps = sensing.obstacle_gaps(self.geometry, xs, ys, self.body_config.radius)
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
         near = np.hypot(xs - targets[:, 0], ys - targets[:, 1]) < cfg.capture_radius
@@ -291,12 +291,14 @@ class World:
         return sensing.light(xs[rows], ys[rows], self._headings()[rows], targets[:, 0],
                              targets[:, 1], self.body_config)
 
-    def _refresh_readings(self) -> None:
+    def _refresh_readings(self, xs: np.ndarray | None = None,
+                          ys: np.ndarray | None = None) -> None:
         if not self._order:
             self._ir = np.zeros((0, 8), dtype=np.int64)
             self._light = np.zeros((0, 8), dtype=np.int64)
             return
-        xs, ys = self._positions()
+        if xs is None:
+            xs, ys = self._positions()
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
         self._ir, self._light = sensing.readings(self.geometry, xs, ys, self._headings(),
                                                  targets[:, 0], targets[:, 1], self.body_config)
