@@ -102,12 +102,17 @@ class Keys:
 
     @staticmethod
     def robot_of(key: str) -> int:
-        """The robot id in ``.../robot/<id>/...``; ProtocolError when absent or not an int."""
+        """The robot id of ``.../robot/<id>/<leaf>`` or ``.../alive/robot/<id>``, read from the
+        end of the key, so a namespace that itself contains ``robot`` cannot confuse it."""
         parts = str(key).split("/")
         try:
-            return int(parts[parts.index("robot") + 1])
-        except (ValueError, IndexError) as exc:
+            if len(parts) >= 2 and parts[-2] == "robot":
+                return int(parts[-1])
+            if len(parts) >= 3 and parts[-3] == "robot":
+                return int(parts[-2])
+        except ValueError as exc:
             raise ProtocolError(f"no robot id in key {key!r}") from exc
+        raise ProtocolError(f"no robot id in key {key!r}")
 
 
 # ---------------------------------------------------------------------------

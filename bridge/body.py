@@ -64,6 +64,7 @@ class BodyBridge:
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._target = 0
         self._in_collision = False
+        self._robot_alive = self._store_alive = False
         # A reading at or above this is a gap under collision_gap (the world's rule).
         body = config.body
         self._collision_ir = body.ir_max * (1 - config.collision_gap / body.ir_range) ** \
@@ -93,7 +94,13 @@ class BodyBridge:
         try:
             self._wait_until_ready()
             started = time.perf_counter()
+            status_pub.put(encode(Status(tick=0, ticks=self.ticks, state="running",
+                                         ticks_per_s=0.0, robots=[self.robot], totals={})))
             while self.stats.ticks < self.ticks and not self.stop_requested.is_set():
+                if not self._robot_alive:  # the brain went away: hold the body still
+                    log.warning("robot %d's brain is gone; waiting for it", self.robot)
+                    self._wait_until_ready()
+                    continue
                 self._tick(sense_pub)
             elapsed = time.perf_counter() - started
             status_pub.put(encode(Status(
@@ -102,15 +109,16 @@ class BodyBridge:
                 robots=[self.robot], totals={k_: v for k_, v in asdict(self.stats).items()
                                              if isinstance(v, int)})))
         finally:
-            for entity in declared:
-                entity.undeclare()
-            self.driver.close()
+            try:
+                self.driver.close()  # first: the motors stop whatever else fails
+            finally:
+                for entity in declared:
+                    entity.undeclare()
         return self.stats
 
     # -- the loop -----------------------------------------------------------
 
     def _wait_until_ready(self) -> None:
-        self._robot_alive = self._store_alive = False
         while not self.stop_requested.is_set() and not (
                 self._robot_alive and (self._store_alive or not self.pheromone)):
             self._handle(0.5)
@@ -143,9 +151,13 @@ class BodyBridge:
         else:
             self.stats.acts += 1
         self.stats.monotony += act.events.count("monotony")
-        if act.retrace:
-            self.driver.retrace(min(act.retrace, self.config.body.max_retrace))
-        self.driver.command(act.turn, act.speed_step)
+        # Clamp as the world does: the hardware only ever sees commands within its limits.
+        body = self.config.body
+        retrace = min(body.max_retrace, max(0, act.retrace))
+        if retrace:
+            self.driver.retrace(retrace)
+        self.driver.command(min(body.max_turn, max(-body.max_turn, act.turn)),
+                            min(1, max(-1, act.speed_step)))
         nx, ny, _ = self.driver.pose()
         self.stats.distance += math.hypot(nx - x, ny - y)
         self.stats.ticks += 1

@@ -6,11 +6,14 @@ import argparse
 import json
 import logging
 import queue
+import shutil
 import signal
 import sys
 import time
 from datetime import datetime
 from pathlib import Path
+
+import zenoh
 
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
@@ -82,8 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
-    out = args.out or default_out(scenario, args.seed)
+    # Absolute: the children run in the project folder, not in the caller's.
+    out = (args.out or default_out(scenario, args.seed)).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    stale = out / "robots"
+    if stale.exists():  # checkpoints of an earlier run here would change this one's results
+        shutil.rmtree(stale)
     pheromone = args.pheromone == "on"
     print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
           f"pheromone {args.pheromone}, {'in-process' if args.inprocess else 'distributed'}; "
@@ -100,6 +107,37 @@ def main(argv: list[str] | None = None) -> int:
               f"mean distance {_fmt(t['mean_distance'])}; {out / 'summary.json'}",
               file=sys.stderr)
     return code
+
+
+def _watch(session, keys: Keys, world, progress: Progress, interrupted: dict) -> None:
+    """Show the world's progress until it exits; on Ctrl-C ask it to stop, on a second (or
+    when it does not stop in time) kill it."""
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    sub = session.declare_subscriber(keys.world_status,
+                                     lambda s: inbox.put(s.payload.to_bytes()))
+    stop_sent = False
+    rejections = Rejections(log)
+    while world.alive:
+        if interrupted["count"] and not stop_sent:
+            progress.message("stopping: asking the world to finish and write results")
+            session.put(keys.world_control, encode_control("stop"))
+            stop_sent, stop_at = True, time.monotonic()
+        if interrupted["count"] > 1 or (stop_sent and
+                                        time.monotonic() - stop_at > STOP_GRACE_S):
+            progress.message("the world did not stop in time; killing every process")
+            world.process.kill()
+            break
+        try:
+            status = Status.from_wire(inbox.get(timeout=0.2))
+        except queue.Empty:
+            continue
+        except ProtocolError as exc:
+            rejections.reject("world/status", exc)
+            continue
+        progress.update(status.tick, status.ticks_per_s, status.totals,
+                        force=status.state == "finished")
+    progress.close()
+    sub.undeclare()
 
 
 def _fmt(value: float | None) -> str:
@@ -157,39 +195,22 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                     "--width", str(scenario.width), "--height", str(scenario.height),
                     "--cell-size", str(field_config.cell_size),
                     "--sigma-max", str(field_config.sigma_max),
-                    "--evaporation-rate", str(field_config.evaporation_rate), *level)
+                    "--evaporation-rate", str(field_config.evaporation_rate),
+                    "--evaporation-every", str(field_config.evaporation_every), *level)
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
         progress.message(f"world listening on {endpoint}; {robots + 2} processes started; "
                          f"attach more robots with: python -m robot --connect {endpoint}")
         keys = Keys()
-        with open_session("client", connect=[endpoint]) as session:
-            inbox: queue.SimpleQueue = queue.SimpleQueue()
-            sub = session.declare_subscriber(keys.world_status,
-                                             lambda s: inbox.put(s.payload.to_bytes()))
-            stop_sent = False
-            rejections = Rejections(log)
-            while world.alive:
-                if interrupted["count"] and not stop_sent:
-                    progress.message("stopping: asking the world to finish and write results")
-                    session.put(keys.world_control, encode_control("stop"))
-                    stop_sent, stop_at = True, time.monotonic()
-                if interrupted["count"] > 1 or (stop_sent and
-                                                time.monotonic() - stop_at > STOP_GRACE_S):
-                    progress.message("the world did not stop in time; killing every process")
-                    break
-                try:
-                    status = Status.from_wire(inbox.get(timeout=0.2))
-                except queue.Empty:
-                    continue
-                except ProtocolError as exc:
-                    rejections.reject("world/status", exc)
-                    continue
-                progress.update(status.tick, status.ticks_per_s, status.totals,
-                                force=status.state == "finished")
-            progress.close()
-            sub.undeclare()
+        try:
+            session = open_session("client", connect=[endpoint])
+        except zenoh.ZError as exc:  # the world died before it listened: its log says why
+            progress.message(f"could not reach the world at {endpoint}: {exc}")
+            session = None
+        if session is not None:
+            with session:
+                _watch(session, keys, world, progress, interrupted)
         code = procs.wait(world, timeout=STOP_GRACE_S)
     finally:
         procs.stop_all()

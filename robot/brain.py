@@ -241,6 +241,10 @@ class Brain:
         self.stats.deposits += 1
         return [batch]
 
+    def skip_deposit_numbers(self, first: int) -> None:
+        """Number the next deposit batch at least ``first`` (deposit seqs only ever grow)."""
+        self._seq = max(self._seq, int(first))
+
     # -- persistence (rule base and counters, for robots that come back) ---
 
     def state(self) -> dict:

@@ -35,9 +35,10 @@ from .config import BodyInfo, BrainConfig
 log = logging.getLogger(__name__)
 
 QUERY_TIMEOUT_S = 2.0
+SEQ_PER_TICK = 8  # above the brain's at most 3 marking actions per tick
 CHECKPOINT_EVERY = 200  # ticks between checkpoints of the rule base
 READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
-DEPOSIT_RETRIES = 5
+DEPOSIT_PATIENCE_S = 60.0  # how long a robot resends a deposit no store acknowledges
 
 
 def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
@@ -103,7 +104,7 @@ class RobotNode:
                                  lambda smp: put(("sense", smp.payload.to_bytes()))),
             s.declare_subscriber(k.world_status,
                                  lambda smp: put(("status", smp.payload.to_bytes()))),
-            s.liveliness().declare_subscriber(k.world_alive,
+            s.liveliness().declare_subscriber(k.world_alive, history=True,
                                               handler=lambda smp: put(("world", smp.kind))),
         ]
         self._act = s.declare_publisher(k.act(self.robot), express=True)
@@ -142,6 +143,8 @@ class RobotNode:
                 continue
             sense = self._decode_sense(other)
             if sense is not None and (newest is None or sense.tick >= newest.tick):
+                if newest is not None:  # events are sent once: the dropped ones' go along
+                    sense.events = newest.events + sense.events
                 newest = sense
         for item in deferred:
             self._inbox.put(item)
@@ -168,6 +171,10 @@ class RobotNode:
     def _on_sense(self, sense: Sense | None) -> None:
         if sense is None:
             return
+        if self._last_tick < 0:
+            # A robot that (re)starts mid-run numbers its deposits above any its earlier
+            # incarnation can have used (at most 3 batches a tick), so none is a "duplicate".
+            self.brain.skip_deposit_numbers(SEQ_PER_TICK * sense.tick)
         self._last_tick = sense.tick
         if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
             self.save_checkpoint()
@@ -208,7 +215,9 @@ class RobotNode:
 
     def _confirm_deposit(self, batch: Deposit, replies) -> None:
         """Wait for the store's acknowledgement, resending the batch if none comes."""
-        for attempt in range(DEPOSIT_RETRIES):
+        deadline = time.monotonic() + DEPOSIT_PATIENCE_S
+        attempt = 0
+        while True:
             for reply in replies:
                 if reply.ok is not None:
                     try:
@@ -216,11 +225,14 @@ class RobotNode:
                         return
                     except ProtocolError as exc:
                         self.rejections.reject("pheromone/deposit reply", exc)
+            if time.monotonic() > deadline:
+                break
+            attempt += 1
             log.warning("robot %d: deposit %d not acknowledged, resending", self.robot, batch.seq)
-            time.sleep(0.2 * (attempt + 1))  # no store may be there: give it time to come back
+            time.sleep(min(1.0, 0.1 * attempt))  # no store may be there: let it come back
             replies = self._deposit.get(payload=encode(batch))
-        log.error("robot %d: deposit %d lost after %d attempts", self.robot, batch.seq,
-                  DEPOSIT_RETRIES)
+        log.error("robot %d: deposit %d lost: no store acknowledged it in %.0f s", self.robot,
+                  batch.seq, DEPOSIT_PATIENCE_S)
 
     def _on_status(self, payload: bytes) -> None:
         try:

@@ -217,7 +217,8 @@ def test_a_store_that_starts_late_changes_nothing(tmp_path):
     procs = [start("world", "--listen", endpoint, "--scenario", "fig6b", "--robots", "2",
                    "--ticks", "300", "--seed", "4", "--out", str(out))]
     try:
-        procs += [start("robot", "--connect", endpoint, "--id", str(i)) for i in (0, 1)]
+        procs += [start("robot", "--connect", endpoint, "--id", str(i), "--no-checkpoint")
+                  for i in (0, 1)]
         time.sleep(3.0)
         procs.append(start("pheromone", "--connect", endpoint, "--width", "600",
                            "--height", "600"))

@@ -107,6 +107,7 @@ class WorldServer:
             self._wait_for_robots()
             started = time.perf_counter()
             self._started = started
+            self._publish_status("running", 0.0)
             while self.world.tick < self.options.ticks and not self.stop_requested.is_set():
                 self._tick()
             complete = self.world.tick >= self.options.ticks
@@ -216,19 +217,13 @@ class WorldServer:
             self._on_act(key, payload)
         elif kind == "alive":
             self._on_alive(key, payload)
-        elif kind == "info":
+        elif kind in ("info", "join"):
             with payload as query:
-                query.reply(query.key_expr, pack({"v": 1, **self.world.info(),
-                                                  "seed": self.world.seed,
-                                                  "pheromone": self.options.pheromone,
-                                                  "run_config": self.options.run_config,
-                                                  "ticks": self.options.ticks}))
-        elif kind == "join":
-            with payload as query:
-                rid = self._free_id()
-                self._reserved.add(rid)
-                log.info("robot id %d handed out", rid)
-                query.reply(query.key_expr, pack({"v": 1, "robot": rid}))
+                try:
+                    query.reply(query.key_expr, pack(self._info() if kind == "info"
+                                                     else self._join()))
+                except Exception as exc:  # a peer gone mid-reply must not stop the world
+                    self.rejections.reject(f"world/{kind}", exc)
         elif kind == "store":
             self.store_alive = payload == zenoh.SampleKind.PUT
             if not self.store_alive:
@@ -240,6 +235,17 @@ class WorldServer:
                     self.stop_requested.set()
             except ProtocolError as exc:
                 self.rejections.reject("world/control", exc)
+
+    def _info(self) -> dict:
+        return {"v": 1, **self.world.info(), "seed": self.world.seed,
+                "pheromone": self.options.pheromone, "run_config": self.options.run_config,
+                "ticks": self.options.ticks}
+
+    def _join(self) -> dict:
+        rid = self._free_id()
+        self._reserved.add(rid)
+        log.info("robot id %d handed out", rid)
+        return {"v": 1, "robot": rid}
 
     def _free_id(self) -> int:
         """The smallest robot id nobody holds, has held in this run, or was promised."""
