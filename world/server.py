@@ -9,6 +9,7 @@ block inside a callback).
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -318,7 +319,9 @@ class WorldServer:
                                                  if self.options.realtime_hz else "lockstep")})
         if self.options.out is not None:
             results.write_results(self.options.out, summary, self.world)
-            field = self._fetch_field()
+            field = self._fetch_field() if self.options.pheromone or self.store_alive else None
+            if field is None and not self.options.pheromone:
+                field = self._empty_field()  # nothing was deposited: no store needed to say so
             if field is not None:
                 results.write_field(self.options.out, field)
         self._publish_status("finished", summary["ticks_per_s"] or 0.0)
@@ -326,6 +329,14 @@ class WorldServer:
                  "complete" if complete else "stopped early")
         return summary
 
+
+    def _empty_field(self) -> dict:
+        cell = float(self.options.run_config.get("pheromone", {}).get("cell_size", 10.0))
+        w, h = self.world.scenario.width, self.world.scenario.height
+        rows, cols = math.ceil(h / cell), math.ceil(w / cell)
+        sigma = int(self.options.run_config.get("pheromone", {}).get("sigma_max", 40))
+        return {"cell": cell, "width": w, "height": h, "rows": rows, "cols": cols,
+                "sigma_max": sigma, "kinds": bytes(rows * cols), "conc": bytes(rows * cols)}
 
     def _fetch_field(self) -> dict | None:
         """The store's final field; in lockstep every deposit is acknowledged by now."""
