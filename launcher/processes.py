@@ -55,9 +55,6 @@ class Processes:
         log.debug("started %s (pid %d)", name, proc.pid)
         return child
 
-    def get(self, name: str) -> Child:
-        return next(c for c in self.children if c.name == name)
-
     def running(self) -> list[Child]:
         return [c for c in self.children if c.alive]
 
