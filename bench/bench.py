@@ -33,7 +33,7 @@ for _p in (ROOT, ROOT / "bench"):
         sys.path.insert(0, str(_p))
 
 import pymunk  # noqa: E402
-from floor import run_floor, sigint_deferred  # noqa: E402
+from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
 import world.sensing  # noqa: E402
 from launcher.inprocess import run_inprocess  # noqa: E402
@@ -428,16 +428,6 @@ def robot_list(text: str) -> list[int]:
             raise argparse.ArgumentTypeError(f"robot counts must be at least 1, got {value}")
         out.append(value)
     return sorted(set(out))
-
-
-def positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

@@ -343,7 +343,7 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
 # -- command line -----------------------------------------------------------------------
 
 
-def _positive(text: str) -> int:
+def positive(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -365,8 +365,8 @@ def _non_negative(text: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python bench/floor.py", description=__doc__.split("\n")[0])
-    p.add_argument("--robots", type=_positive, default=5, help="robot processes (default 5)")
-    p.add_argument("--ticks", type=_positive, default=1000, help="timed ticks (default 1000)")
+    p.add_argument("--robots", type=positive, default=5, help="robot processes (default 5)")
+    p.add_argument("--ticks", type=positive, default=1000, help="timed ticks (default 1000)")
     p.add_argument("--warmup", type=_non_negative, default=50,
                    help="ticks played before timing starts (default 50)")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",

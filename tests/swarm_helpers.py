@@ -86,6 +86,23 @@ class Launch:
                 os.kill(pid, signal.SIGKILL)
 
 
+def start_module(*args: str, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                 **kw) -> subprocess.Popen:
+    """``python -m <module> <args>`` from the project folder, as the launcher starts it."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env,
+                            stdin=subprocess.DEVNULL, stdout=stdout, stderr=stderr, **kw)
+
+
+def kill_all(procs) -> None:
+    """Kill and reap whatever of ``procs`` is still running (None entries are skipped)."""
+    for p in procs:
+        if p is not None and p.poll() is None:
+            p.kill()
+        if p is not None:
+            p.wait()
+
+
 def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

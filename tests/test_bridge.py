@@ -1,11 +1,9 @@
 """The brain, unchanged, against a body bridge with the simulated stand-in for a real robot."""
 
 import json
-import os
 import subprocess
-import sys
 
-from swarm_helpers import ROOT
+from swarm_helpers import kill_all, start_module
 
 from antnav.transport import free_port
 from bridge.simulated import SerialDriver, SimulatedDevice, simulated_robot
@@ -60,27 +58,17 @@ def test_unknown_command_gets_an_error_line_and_the_driver_refuses_it():
 def test_brain_runs_unchanged_against_the_bridge():
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-
-    def start(*args, **kw):
-        return subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env,
-                                stderr=subprocess.DEVNULL, **kw)
-
-    bridge = start("bridge", "--listen", endpoint, "--ticks", "400", "--scenario", "fig6b",
+    bridge = start_module("bridge", "--listen", endpoint, "--ticks", "400", "--scenario", "fig6b",
                    stdout=subprocess.PIPE, text=True)
-    others = [start("pheromone", "--connect", endpoint, "--width", "600", "--height", "600",
-                    stdout=subprocess.DEVNULL),
-              start("robot", "--connect", endpoint, "--id", "0", "--no-checkpoint",
-                    stdout=subprocess.DEVNULL)]
+    others = [start_module("pheromone", "--connect", endpoint, "--width", "600",
+                           "--height", "600"),
+              start_module("robot", "--connect", endpoint, "--id", "0", "--no-checkpoint")]
     try:
         out, _ = bridge.communicate(timeout=60)
         assert bridge.returncode == 0
         assert others[1].wait(timeout=15) == 0  # the brain stops when the bridge finishes
     finally:
-        for p in [bridge, *others]:
-            if p.poll() is None:
-                p.kill()
-            p.wait()
+        kill_all([bridge, *others])
     stats = json.loads(out.strip().splitlines()[-1])
     assert stats["ticks"] == 400 and stats["acts"] == 400 and stats["missed"] == 0
     assert stats["distance"] > 100  # it received readings and moved on its commands

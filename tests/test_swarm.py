@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import msgpack
 import pytest
-from swarm_helpers import Launch, alive, cmdline, load_summary, wait_until
+from swarm_helpers import (
+    ROOT,
+    Launch,
+    alive,
+    cmdline,
+    kill_all,
+    load_summary,
+    start_module,
+    wait_until,
+)
 
 from antnav.protocol import Keys
 from antnav.transport import free_port, open_session
@@ -74,8 +86,10 @@ def test_pheromone_off_runs_and_leaves_the_field_empty(tmp_path):
     assert code == 0, err
     summary = load_summary(tmp_path)
     assert summary["pheromone"] is False
-    field = (tmp_path / FIELD_FILE).read_text()
-    assert '"kinds":[[0' in field and "1" not in field.split('"kinds":')[1].split('"conc"')[0]
+    field = json.loads((tmp_path / FIELD_FILE).read_text())
+    assert field["rows"] == 60 and field["cols"] == 60
+    assert all(k == 0 for row in field["kinds"] for k in row)
+    assert all(c == 0 for row in field["conc"] for c in row)
 
 
 def test_ctrl_c_stops_every_process_and_writes_partial_results(tmp_path):
@@ -200,34 +214,20 @@ def test_killing_the_launcher_leaves_no_orphans(tmp_path):
 
 def test_a_store_that_starts_late_changes_nothing(tmp_path):
     """The world waits for the store before tick 0, so start-up order cannot change a run."""
-    import subprocess
-    import sys
-
-    from swarm_helpers import ROOT
-
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = tmp_path / "late"
-
-    def start(*args):
-        return subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-    procs = [start("world", "--listen", endpoint, "--scenario", "fig6b", "--robots", "2",
+    procs = [start_module("world", "--listen", endpoint, "--scenario", "fig6b", "--robots", "2",
                    "--ticks", "300", "--seed", "4", "--out", str(out))]
     try:
-        procs += [start("robot", "--connect", endpoint, "--id", str(i), "--no-checkpoint")
-                  for i in (0, 1)]
+        procs += [start_module("robot", "--connect", endpoint, "--id", str(i),
+                               "--no-checkpoint") for i in (0, 1)]
         time.sleep(3.0)
-        procs.append(start("pheromone", "--connect", endpoint, "--width", "600",
-                           "--height", "600"))
+        procs.append(start_module("pheromone", "--connect", endpoint, "--width", "600",
+                                  "--height", "600"))
         assert procs[0].wait(timeout=60) == 0
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.kill()
-            p.wait()
+        kill_all(procs)
     code, err, _ = run_to_end("--robots", "2", "--ticks", "300", "--scenario", "fig6b",
                               "--seed", "4", "--inprocess", "--out", str(tmp_path / "twin"))
     assert code == 0, err
@@ -238,22 +238,14 @@ def test_a_store_that_starts_late_changes_nothing(tmp_path):
 
 def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
     """launch.py --robots 0 runs a world with none; robots started by hand join it."""
-    import subprocess
-    import sys
-
-    from swarm_helpers import ROOT
-
     port = free_port()
     launch = Launch("--robots", "0", "--ticks", "1000000", "--scenario", "fig6b",
                     "--port", str(port), "--out", str(tmp_path))
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     attached = []
     try:
         assert wait_until(lambda: len(launch.children()) == 2, 30)  # world and store
-        attached = [subprocess.Popen([sys.executable, "-m", "robot", "--connect",
-                                      f"tcp/127.0.0.1:{port}", "--checkpoint-dir",
-                                      str(tmp_path / "robots")], cwd=ROOT, env=env,
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        attached = [start_module("robot", "--connect", f"tcp/127.0.0.1:{port}",
+                                 "--checkpoint-dir", str(tmp_path / "robots"))
                     for _ in range(2)]
         # Watch the world's status until the attached robots have captured a target.
         captures = {"n": 0}
@@ -269,9 +261,7 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
         for robot in attached:
             assert robot.wait(timeout=15) == 0  # they leave when the world finishes
     finally:
-        for robot in attached:
-            if robot.poll() is None:
-                robot.kill()
+        kill_all(attached)
         launch.close()
     assert code == 130, err
     per_robot = {r["robot"]: r for r in load_summary(tmp_path)["per_robot"]}
@@ -282,11 +272,6 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
 
 def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
     """examples/minimal_robot.py imports only zenoh and msgpack, not antnav."""
-    import subprocess
-    import sys
-
-    from swarm_helpers import ROOT
-
     example = ROOT / "examples" / "minimal_robot.py"
     assert "import antnav" not in example.read_text() and "from antnav" not in example.read_text()
     port = free_port()
@@ -302,8 +287,7 @@ def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
         code, _, err = launch.wait(timeout=60)
         assert robot.wait(timeout=15) == 0
     finally:
-        if robot is not None and robot.poll() is None:
-            robot.kill()
+        kill_all([robot])
         launch.close()
     assert code == 0, err
     summary = load_summary(tmp_path)
@@ -313,24 +297,17 @@ def test_a_robot_written_from_the_protocol_page_alone_joins(tmp_path):
 
 
 def test_a_robot_that_comes_back_resumes_its_rule_base(tmp_path):
-    import json
-    import subprocess
-    import sys
-
-    from swarm_helpers import ROOT
-
     port = free_port()
     launch = Launch("--robots", "0", "--ticks", "1000000", "--scenario", "fig6b",
                     "--port", str(port), "--out", str(tmp_path / "run"))
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     store = tmp_path / "robots"
     log = tmp_path / "robot.log"
 
     def robot():
-        return subprocess.Popen([sys.executable, "-m", "robot", "--connect",
-                                 f"tcp/127.0.0.1:{port}", "--id", "7", "--checkpoint-dir",
-                                 str(store), "--log-level", "INFO"], cwd=ROOT, env=env,
-                                stdout=subprocess.DEVNULL, stderr=open(log, "a"))
+        with open(log, "a") as err:  # the child keeps its own descriptor
+            return start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "7",
+                                "--checkpoint-dir", str(store), "--log-level", "INFO",
+                                stderr=err)
 
     first = second = None
     try:
@@ -347,15 +324,14 @@ def test_a_robot_that_comes_back_resumes_its_rule_base(tmp_path):
         assert wait_until(lambda: "resumed its rule base" in log.read_text(), 30)
         assert wait_until(lambda: json.loads(path.read_text())["tick"] > saved["tick"] + 200, 40)
         resumed = json.loads(path.read_text())["brain"]
-        # The restarted robot went on from the saved rules and counters, not from scratch.
-        assert resumed["stats"]["evolutions"] >= saved["brain"]["stats"]["evolutions"]
+        # The restarted robot went on from the saved counters, not from zero.
+        for counter, value in saved["brain"]["stats"].items():
+            assert resumed["stats"][counter] >= value, counter
         assert resumed["seq"] >= saved["brain"]["seq"]
         launch.proc.send_signal(signal.SIGINT)
         launch.wait(timeout=40)
     finally:
-        for p in (first, second):
-            if p is not None and p.poll() is None:
-                p.kill()
+        kill_all([first, second])
         launch.close()
     per_robot = {r["robot"]: r for r in load_summary(tmp_path / "run")["per_robot"]}
     assert list(per_robot) == [7]  # one identity, whose statistics span both processes
@@ -363,25 +339,16 @@ def test_a_robot_that_comes_back_resumes_its_rule_base(tmp_path):
 
 def test_realtime_keeps_its_rate_with_a_slow_robot(tmp_path):
     """--realtime 40: ticks at 40 Hz whatever the robots do; a slow robot misses ticks."""
-    import subprocess
-    import sys
-
-    from swarm_helpers import ROOT
-
     port = free_port()
     launch = Launch("--robots", "1", "--ticks", "200", "--scenario", "fig6b", "--realtime", "40",
                     "--port", str(port), "--out", str(tmp_path))
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     slow = None
     try:
-        slow = subprocess.Popen([sys.executable, "-m", "robot", "--connect",
-                                 f"tcp/127.0.0.1:{port}", "--id", "9", "--think-ms", "60",
-                                 "--no-checkpoint"], cwd=ROOT, env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        slow = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "9",
+                            "--think-ms", "60", "--no-checkpoint")
         code, _, err = launch.wait(timeout=60)
     finally:
-        if slow is not None and slow.poll() is None:
-            slow.kill()
+        kill_all([slow])
         launch.close()
     assert code == 0, err
     summary = load_summary(tmp_path)
