@@ -4,8 +4,8 @@ Example::
 
     python -m pheromone --connect tcp/127.0.0.1:7447 --width 1000 --height 800
 
-Exits 0 on SIGTERM or SIGINT after closing its session; 2 on a bad command line;
-1 when the session cannot be opened.
+Exits 0 on SIGTERM or SIGINT after closing its session; 2 on a bad command line or a
+state folder that cannot be loaded; 1 when the session cannot be opened.
 """
 
 from __future__ import annotations
@@ -16,12 +16,14 @@ import math
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from antnav.protocol import Keys
 from antnav.transport import exit_with_parent, open_session
 
 from .config import FieldConfig
 from .field import PheromoneField
+from .journal import FieldJournal, JournalError
 from .store import PheromoneStore
 
 log = logging.getLogger("pheromone")
@@ -54,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction lost per evaporation period, 0 = off (default, paper)")
     p.add_argument("--evaporation-every", type=int, default=defaults.evaporation_every,
                    help=f"evaporation period, ticks (default {defaults.evaporation_every})")
+    p.add_argument("--state-dir", type=Path, default=None,
+                   help="folder where the field is persisted (snapshot + log); a store "
+                        "started on a folder that holds a field resumes it (default: none)")
     p.add_argument("--log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"],
                    type=str.upper)
@@ -87,13 +92,24 @@ def main(argv: list[str] | None = None) -> int:
 
     log.info("config %s, arena %g x %g, namespace %r", config.to_dict(), args.width,
              args.height, args.namespace)
+    journal = None
+    if args.state_dir is not None:
+        journal = FieldJournal(args.state_dir, field)
+        try:
+            if journal.load():
+                log.warning("resumed the field from %s: horizon %d, %d records replayed, "
+                            "%d batches applied so far", args.state_dir, field.horizon,
+                            journal.replayed, field.deposits_applied)
+        except (JournalError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     try:
         session = open_session("client", connect=args.connect)
     except Exception as exc:  # zenoh.ZError and friends: nothing to serve without it
         log.error("cannot open a Zenoh session to %s: %s", args.connect, exc)
         return 1
     with session:
-        store = PheromoneStore(field, keys)
+        store = PheromoneStore(field, keys, journal=journal)
         store.serve(session, stop)
     return 0
 

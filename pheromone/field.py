@@ -211,7 +211,12 @@ class PheromoneField:
             raise ValueError("cannot deposit pheromone of kind none")
         if seq < 0:
             raise ValueError(f"seq must be >= 0, got {seq}")
-        idx = self.cells_of(points)
+        return self.deposit_cells(tick, robot, seq, code, self.cells_of(points))
+
+    def deposit_cells(self, tick: int, robot: int, seq: int, code: int,
+                      idx: np.ndarray) -> tuple[int, bool]:
+        """:meth:`deposit` of already resolved, distinct flat cell indices (a journal's
+        replay); ``code`` is KIND_ATTRACTIVE or KIND_REPULSIVE."""
         cells = int(idx.size)
         seen = self._seen.get(robot)
         if seen is None:
@@ -323,6 +328,56 @@ class PheromoneField:
         ya = np.asarray(ys, dtype=np.float64)
         idx = self._flat_indices(xa, ya)
         return self._kflat[idx], self._cflat[idx]
+
+    def advance_to(self, tick: int) -> None:
+        """Commit as a reading for ``tick`` would (a journal's replay of one)."""
+        if tick > self._horizon:
+            self._advance(tick)
+
+    # ------------------------------------------------------------------ state
+
+    def state(self) -> dict:
+        """Everything that decides this field's future, as plain msgpack-able values;
+        :meth:`restore` brings a field of the same geometry and config back to it."""
+        return {"kinds": self.kinds.tobytes(), "conc": self.conc.tobytes(),
+                "pending": [[t, r, s, c, np.asarray(i, dtype=np.int64).tobytes()]
+                            for t, r, s, c, i in self._pending],
+                "horizon": self._horizon, "evaporated_to": self._evaporated_to,
+                "seen": [[robot, s.low, sorted(s.above)] for robot, s in self._seen.items()],
+                "counters": self.stats()}
+
+    def restore(self, state: dict) -> None:
+        """Load a :meth:`state`. Raises ValueError when it does not fit this field."""
+        try:
+            kinds = np.frombuffer(state["kinds"], dtype=np.uint8)
+            conc = np.frombuffer(state["conc"], dtype=np.uint8)
+            if kinds.size != self.kinds.size or conc.size != self.conc.size:
+                raise ValueError(f"{kinds.size} cells saved, this field has {self.kinds.size}")
+            if (kinds > KIND_REPULSIVE).any() or (conc > self.sigma_max).any():
+                raise ValueError("cell kinds or concentrations out of range")
+            pending = []
+            for t, r, s, c, raw in state["pending"]:
+                idx = np.frombuffer(raw, dtype=np.int64).astype(np.intp)
+                if idx.size and (idx.min() < 0 or idx.max() >= self.kinds.size):
+                    raise ValueError("a pending batch marks cells outside the field")
+                pending.append((int(t), int(r), int(s), kind_code(int(c)), idx))
+            seen = {}
+            for robot, low, above in state["seen"]:
+                entry = seen[int(robot)] = _SeenSeqs()
+                entry.low, entry.above = int(low), {int(a) for a in above}
+            counters = state["counters"]
+            horizon, evaporated_to = int(state["horizon"]), int(state["evaporated_to"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"not a pheromone field state: {exc!r}") from None
+        self.kinds[:] = kinds.reshape(self.kinds.shape)
+        self.conc[:] = conc.reshape(self.conc.shape)
+        heapq.heapify(pending)
+        self._pending = pending
+        self._seen = seen
+        self._horizon, self._evaporated_to = horizon, evaporated_to
+        for name in ("deposits_applied", "cells_applied", "late", "duplicates", "late_reads",
+                     "evaporations"):
+            setattr(self, name, int(counters.get(name, 0)))
 
     # ------------------------------------------------------------------ views
 

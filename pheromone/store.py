@@ -36,7 +36,8 @@ from antnav.protocol import (
 )
 from antnav.transport import Rejections
 
-from .field import PheromoneField
+from .field import PheromoneField, kind_code
+from .journal import FieldJournal
 
 log = logging.getLogger(__name__)
 
@@ -63,9 +64,11 @@ class PheromoneStore:
     """
 
     def __init__(self, field: PheromoneField, keys: Keys,
-                 rejections: Rejections | None = None) -> None:
+                 rejections: Rejections | None = None,
+                 journal: FieldJournal | None = None) -> None:
         self.field = field
         self.keys = keys
+        self.journal = journal  # when set, every change is on disk before its reply
         self.rejections = rejections or Rejections(log)
         self.reads = 0
         self.deposits = 0
@@ -81,13 +84,19 @@ class PheromoneStore:
 
     def handle_read(self, payload: bytes | None) -> bytes:
         q = PheromoneQuery.from_wire(_require(payload))
+        horizon = self.field.horizon
         kind, conc = self.field.read(q.x, q.y, q.tick)
+        if self.journal is not None and self.field.horizon != horizon:
+            self.journal.record_commit(q.tick)
         self.reads += 1
         return encode(PheromoneReading(tick=q.tick, kind=kind, concentration=conc))
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         d = Deposit.from_wire(_require(payload))
         cells, duplicate = self.field.deposit(d.tick, d.robot, d.seq, d.kind, d.points)
+        if self.journal is not None and not duplicate:
+            self.journal.record_deposit(d.tick, d.robot, d.seq, kind_code(d.kind),
+                                        self.field.cells_of(d.points))
         self.deposits += 1
         return encode(DepositAck(robot=d.robot, seq=d.seq, cells=cells, duplicate=duplicate))
 
@@ -168,6 +177,8 @@ class PheromoneStore:
                 except queue.Empty:
                     break
                 self._answer_logged(key, query)
+            if self.journal is not None:
+                self.journal.close()
             log.info("stopped: %s", self.stats())
 
     def _answer_logged(self, key: str, query: zenoh.Query) -> None:
