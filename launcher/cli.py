@@ -18,11 +18,12 @@ import zenoh
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
 from pheromone.config import FieldConfig
+from world.checkpoint import CHECKPOINT_FILE
 from world.scenario import Scenario, ScenarioError, load_scenario
 
 from .inprocess import run_inprocess
 from .outputs import render_pheromone_png, run_config, write_inprocess_run
-from .processes import Processes
+from .processes import Child, Processes
 from .progress import Progress
 
 log = logging.getLogger("launch")
@@ -47,6 +48,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--realtime", type=float, default=None, metavar="HZ",
                    help="tick at a fixed wall-clock rate, applying each robot's latest command "
                         "(default: lockstep)")
+    p.add_argument("--checkpoint-every", type=int, default=1000, metavar="TICKS",
+                   help="ticks between the world's checkpoints, from which a crashed world "
+                        "is restarted (default 1000; 0: never)")
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
@@ -59,6 +63,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
         p.error("--ticks must be at least 1")
+    if args.checkpoint_every < 0:
+        p.error("--checkpoint-every must be >= 0")
     if not 0 <= args.port <= 65535:
         p.error("--port must lie in 0..65535")
     return args
@@ -88,9 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     # Absolute: the children run in the project folder, not in the caller's.
     out = (args.out or default_out(scenario, args.seed)).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    stale = out / "robots"
-    if stale.exists():  # checkpoints of an earlier run here would change this one's results
-        shutil.rmtree(stale)
+    # Checkpoints and state of an earlier run here would change this one's results.
+    for stale in (out / "robots", out / "store"):
+        if stale.exists():
+            shutil.rmtree(stale)
+    (out / CHECKPOINT_FILE).unlink(missing_ok=True)
     pheromone = args.pheromone == "on"
     print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
           f"pheromone {args.pheromone}, {'in-process' if args.inprocess else 'distributed'}; "
@@ -109,15 +117,53 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
-def _watch(session, keys: Keys, world, progress: Progress, interrupted: dict) -> None:
-    """Show the world's progress until it exits; on Ctrl-C ask it to stop, on a second (or
-    when it does not stop in time) kill it."""
+# chosen: a process that keeps dying is not restarted forever; 5 is far above what a
+# run meets by accident and still ends a crash loop within a minute.
+MAX_RESTARTS = 5
+
+
+class _Swarm:
+    """The world and the store of a distributed run, restarted when they die mid-run."""
+
+    def __init__(self, procs: Processes, world: Child, store: Child | None, out: Path,
+                 progress: Progress) -> None:
+        self.procs, self.world, self.store = procs, world, store
+        self.out, self.progress = out, progress
+
+    def supervise(self) -> None:
+        """Restart a dead store at once (its state folder brings the field back) and a dead
+        world from its checkpoint (robots wait for it). A world that ended by itself
+        (exit 0, a bad command line, no checkpoint yet) is left alone."""
+        if self.store is not None and not self.store.alive and self.world.alive:
+            code = self.store.process.returncode
+            if self.store.restarts < MAX_RESTARTS:
+                self.progress.message(f"the pheromone store died (exit {code}); restarting it")
+                self.store = self.procs.restart(self.store)
+            elif self.store.restarts == MAX_RESTARTS:
+                self.progress.message(f"the pheromone store died {MAX_RESTARTS + 1} times; "
+                                      f"not restarting it again")
+                self.store.restarts += 1
+        if not self.world.alive and self.world_should_restart():
+            code = self.world.process.returncode
+            self.progress.message(f"the world died (exit {code}); restarting it from its "
+                                  f"last checkpoint")
+            self.world = self.procs.restart(self.world, "--resume")
+
+    def world_should_restart(self) -> bool:
+        code = self.world.process.returncode
+        return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
+                and (self.out / CHECKPOINT_FILE).exists())
+
+
+def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: dict) -> None:
+    """Show the world's progress until it exits for good, restarting what dies; on Ctrl-C ask
+    the world to stop, on a second (or when it does not stop in time) kill it."""
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     sub = session.declare_subscriber(keys.world_status,
                                      lambda s: inbox.put(s.payload.to_bytes()))
     stop_sent = False
     rejections = Rejections(log)
-    while world.alive:
+    while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
         if interrupted["count"] and not stop_sent:
             progress.message("stopping: asking the world to finish and write results")
             session.put(keys.world_control, encode_control("stop"))
@@ -125,8 +171,10 @@ def _watch(session, keys: Keys, world, progress: Progress, interrupted: dict) ->
         if interrupted["count"] > 1 or (stop_sent and
                                         time.monotonic() - stop_at > STOP_GRACE_S):
             progress.message("the world did not stop in time; killing every process")
-            world.process.kill()
+            swarm.world.process.kill()
             break
+        if not stop_sent:
+            swarm.supervise()
         try:
             status = Status.from_wire(inbox.get(timeout=0.2))
         except queue.Empty:
@@ -190,13 +238,16 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
                             "--out", str(out), "--run-config", str(config_path), *level,
+                            "--checkpoint-every", str(args.checkpoint_every),
                             *(["--realtime", str(args.realtime)] if args.realtime else []))
-        procs.start("pheromone", "pheromone", "--connect", endpoint,
-                    "--width", str(scenario.width), "--height", str(scenario.height),
-                    "--cell-size", str(field_config.cell_size),
-                    "--sigma-max", str(field_config.sigma_max),
-                    "--evaporation-rate", str(field_config.evaporation_rate),
-                    "--evaporation-every", str(field_config.evaporation_every), *level)
+        store = procs.start("pheromone", "pheromone", "--connect", endpoint,
+                            "--state-dir", str(out / "store"),
+                            "--width", str(scenario.width), "--height", str(scenario.height),
+                            "--cell-size", str(field_config.cell_size),
+                            "--sigma-max", str(field_config.sigma_max),
+                            "--evaporation-rate", str(field_config.evaporation_rate),
+                            "--evaporation-every", str(field_config.evaporation_every),
+                            *level)
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
@@ -208,10 +259,11 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         except zenoh.ZError as exc:  # the world died before it listened: its log says why
             progress.message(f"could not reach the world at {endpoint}: {exc}")
             session = None
+        swarm = _Swarm(procs, world, store, out, progress)
         if session is not None:
             with session:
-                _watch(session, keys, world, progress, interrupted)
-        code = procs.wait(world, timeout=STOP_GRACE_S)
+                _watch(session, keys, swarm, progress, interrupted)
+        code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
     finally:
         procs.stop_all()
         signal.signal(signal.SIGINT, previous)
@@ -219,6 +271,10 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
     summary_path = out / "summary.json"
     if code != 0 or not summary_path.exists():
         print(f"error: the world exited with code {code}; see {out / 'logs'}", file=sys.stderr)
+        if summary_path.exists():
+            partial = json.loads(summary_path.read_text())
+            print(f"partial results up to tick {partial['ticks']} are in {summary_path}",
+                  file=sys.stderr)
         return 1, None
     summary = json.loads(summary_path.read_text())
     render_pheromone_png(out, scenario)

@@ -22,6 +22,9 @@ ROOT = Path(__file__).resolve().parents[1]
 class Child:
     name: str
     process: subprocess.Popen
+    module: str = ""
+    args: tuple[str, ...] = ()
+    restarts: int = 0
 
     @property
     def alive(self) -> bool:
@@ -50,10 +53,18 @@ class Processes:
                                 start_new_session=True)
         if stderr is not None:
             stderr.close()  # the child holds its own descriptor
-        child = Child(name, proc)
+        child = Child(name, proc, module, args)
         self.children.append(child)
         log.debug("started %s (pid %d)", name, proc.pid)
         return child
+
+    def restart(self, child: Child, *extra: str) -> Child:
+        """Start ``child``'s command again (with ``extra`` flags); the new child counts
+        one restart more. The dead one's log is appended to, not replaced."""
+        args = child.args + tuple(flag for flag in extra if flag not in child.args)
+        new = self.start(child.name, child.module, *args)
+        new.restarts = child.restarts + 1
+        return new
 
     def running(self) -> list[Child]:
         return [c for c in self.children if c.alive]

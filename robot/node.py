@@ -39,6 +39,7 @@ SEQ_PER_TICK = 8  # above the brain's at most 3 marking actions per tick
 CHECKPOINT_EVERY = 200  # ticks between checkpoints of the rule base
 READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
 DEPOSIT_PATIENCE_S = 60.0  # how long a robot resends a deposit no store acknowledges
+WORLD_PATIENCE_S = 30.0  # how long a robot waits for a world that went away to come back
 
 
 def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
@@ -112,16 +113,30 @@ class RobotNode:
         self._deposit = s.declare_querier(k.pheromone_deposit, timeout=QUERY_TIMEOUT_S)
         # Presence last: the world starts sending only once our subscriber exists.
         token = s.liveliness().declare_token(k.robot_alive(self.robot))
+        world_gone_at = None
         try:
             while not self.finished:
-                kind, payload = self._inbox.get()
+                try:
+                    kind, payload = self._inbox.get(timeout=1.0)
+                except queue.Empty:
+                    if world_gone_at is not None and \
+                            time.monotonic() - world_gone_at > WORLD_PATIENCE_S:
+                        log.warning("robot %d: the world did not come back in %.0f s; "
+                                    "stopping", self.robot, WORLD_PATIENCE_S)
+                        self.finished = True
+                    continue
                 if kind == "sense":
                     self._on_sense(self._newest_sense(payload))
                 elif kind == "status":
                     self._on_status(payload)
                 elif kind == "world" and payload == zenoh.SampleKind.DELETE:
-                    log.warning("robot %d: the world went away; stopping", self.robot)
-                    self.finished = True
+                    # It may be restarting from a checkpoint (launch.py does that): wait.
+                    log.warning("robot %d: the world went away; waiting for it", self.robot)
+                    world_gone_at = time.monotonic()
+                elif kind == "world" and payload == zenoh.SampleKind.PUT:
+                    if world_gone_at is not None:
+                        log.warning("robot %d: the world is back", self.robot)
+                    world_gone_at = None
         finally:
             self.save_checkpoint()
             token.undeclare()
@@ -130,7 +145,9 @@ class RobotNode:
 
     def _newest_sense(self, payload: bytes) -> Sense | None:
         """The latest valid sense waiting: a robot that fell behind a real-time world acts on
-        the present, not on a backlog (in lockstep there is never more than one valid one)."""
+        the present, not on a backlog (in lockstep there is never more than one valid one).
+        Latest by arrival, not by tick: a world restarted from a checkpoint counts from an
+        earlier tick than the senses its previous run left queued."""
         newest = self._decode_sense(payload)
         deferred = []
         while True:
@@ -142,7 +159,7 @@ class RobotNode:
                 deferred.append((kind, other))
                 continue
             sense = self._decode_sense(other)
-            if sense is not None and (newest is None or sense.tick >= newest.tick):
+            if sense is not None:
                 if newest is not None:  # events are sent once: the dropped ones' go along
                     sense.events = newest.events + sense.events
                 newest = sense

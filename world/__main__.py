@@ -13,6 +13,7 @@ from pathlib import Path
 from antnav.protocol import Keys
 from antnav.transport import exit_with_parent, open_session
 
+from .checkpoint import CheckpointError
 from .config import WorldConfig
 from .scenario import ScenarioError, load_scenario
 from .server import ServerOptions, WorldServer
@@ -38,6 +39,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--realtime", type=float, default=None, metavar="HZ",
                    help="tick at this wall-clock rate with each robot's latest command "
                         "(default: lockstep)")
+    p.add_argument("--checkpoint-every", type=int, default=ServerOptions.checkpoint_every,
+                   metavar="TICKS", help="write a checkpoint, the logs and a partial "
+                   "summary.json to --out every this many ticks (0: never; default %(default)s)")
+    p.add_argument("--resume", action="store_true",
+                   help="go on from the checkpoint in --out (a restarted world)")
     p.add_argument("--namespace", default="")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
@@ -46,6 +52,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots must be >= 0")
     if args.ticks is not None and args.ticks < 0:
         p.error("--ticks must be >= 0")
+    if args.checkpoint_every < 0:
+        p.error("--checkpoint-every must be >= 0")
+    if args.resume and args.out is None:
+        p.error("--resume needs --out, the folder that holds the checkpoint")
     if args.realtime is not None and not 0 < args.realtime <= 10_000:
         p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
@@ -60,20 +70,31 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    run_config = json.loads(args.run_config.read_text()) if args.run_config else {}
+    try:
+        run_config = json.loads(args.run_config.read_text()) if args.run_config else {}
+        if not isinstance(run_config, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as exc:
+        print(f"error: {args.run_config}: {exc}", file=sys.stderr)
+        return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
     world = World(scenario, WorldConfig(), seed=args.seed)
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,
-                            realtime_hz=args.realtime)
+                            realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
+                            resume=args.resume)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)
     with open_session("router" if listen else "client", listen=listen,
                       connect=args.connect) as session:
-        server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
+        try:
+            server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
+        except CheckpointError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: server.stop_requested.set())
         try:
@@ -81,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
         except TimeoutError as exc:
             logging.getLogger("world").error("%s", exc)
             return 1
+        except CheckpointError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         finally:
             server.close()
     return 0

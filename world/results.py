@@ -17,7 +17,10 @@ TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
 
 
 def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: dict,
-            wall_time_s: float, mode: str, complete: bool, extra: dict | None = None) -> dict:
+            wall_time_s: float, mode: str, complete: bool, partial: bool = False,
+            extra: dict | None = None) -> dict:
+    """The summary of ``world`` so far. ``partial``: written while the run goes on (at a
+    checkpoint), so the figures stop at ``ticks``; the final summary has it False."""
     ticks = world.tick
     result = {
         "scenario": world.scenario.name,
@@ -26,6 +29,7 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
         "ticks": ticks,
         "ticks_requested": ticks_requested,
         "complete": complete,
+        "partial": partial,
         "pheromone": pheromone,
         "mode": mode,
         "ticks_per_s": round(ticks / wall_time_s, 1) if wall_time_s > 0 else None,
@@ -38,16 +42,92 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
     return result
 
 
+EVENTS_HEADER = ["tick", "robot", "event"]
+TRAILS_HEADER = ["tick", "robot", "length"]
+
+
+def _trail_rows(rows):
+    return [(t, r, round(length, 6)) for t, r, length in rows]
+
+
+class ResultsLog:
+    """events.csv and trails.csv written as the run goes: :meth:`flush` appends the rows
+    the world logged since the last call and flushes them to the OS, so a crash loses
+    only what came after. The files end up byte-identical to :func:`write_results`'."""
+
+    def __init__(self, out_dir: Path, world: World) -> None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.world = world
+        self._events = open(out_dir / "events.csv", "a", newline="")
+        self._trails = open(out_dir / "trails.csv", "a", newline="")
+        self._event_writer = csv.writer(self._events)
+        self._trail_writer = csv.writer(self._trails)
+        for f, w, header in ((self._events, self._event_writer, EVENTS_HEADER),
+                             (self._trails, self._trail_writer, TRAILS_HEADER)):
+            if f.tell() == 0:
+                w.writerow(header)
+        self.events_written = len(world.event_log)
+        self.trails_written = len(world.trail_log)
+
+    @staticmethod
+    def resume(out_dir: Path, world: World, events: int, trails: int) -> None:
+        """Cut both logs back to their first ``events`` / ``trails`` rows (those of a
+        checkpoint) and load those rows into ``world``, which resumes from it."""
+        world.event_log = _cut_csv(out_dir / "events.csv", events,
+                                   lambda r: (int(r[0]), int(r[1]), r[2]))
+        world.trail_log = _cut_csv(out_dir / "trails.csv", trails,
+                                   lambda r: (int(r[0]), int(r[1]), float(r[2])))
+
+    def flush(self) -> None:
+        world = self.world
+        self._event_writer.writerows(world.event_log[self.events_written:])
+        self._trail_writer.writerows(_trail_rows(world.trail_log[self.trails_written:]))
+        self.events_written = len(world.event_log)
+        self.trails_written = len(world.trail_log)
+        self._events.flush()
+        self._trails.flush()
+
+    def close(self) -> None:
+        self.flush()
+        self._events.close()
+        self._trails.close()
+
+
+def _cut_csv(path: Path, rows: int, parse) -> list:
+    """The first ``rows`` data rows of ``path`` (parsed); the file is truncated after them.
+    Raises ValueError naming the file when it holds fewer."""
+    if rows == 0:
+        path.unlink(missing_ok=True)
+        return []
+    kept: list = []
+    with open(path, "r+", newline="") as f:
+        reader = csv.reader(iter(f.readline, ""))
+        next(reader, None)  # header
+        for row in reader:
+            kept.append(parse(row))
+            if len(kept) == rows:
+                break
+        if len(kept) < rows:
+            raise ValueError(f"{path}: {len(kept)} rows, the checkpoint counts {rows}")
+        f.truncate(f.tell())
+    return kept
+
+
+def write_summary(out_dir: Path, summary_dict: dict) -> None:
+    """summary.json, replaced atomically: a reader never sees half of one."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = out_dir / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary_dict, indent=2, sort_keys=False) + "\n")
+    tmp.replace(out_dir / "summary.json")
+
+
 def write_results(out_dir: Path, summary_dict: dict, world: World) -> None:
     """summary.json (written last, atomically: its presence means the run's files are whole),
     events.csv (tick, robot, event) and trails.csv (tick, robot, length of each intact trail)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_csv(out_dir / "events.csv", ["tick", "robot", "event"], world.event_log)
-    _write_csv(out_dir / "trails.csv", ["tick", "robot", "length"],
-               [(t, r, round(length, 6)) for t, r, length in world.trail_log])
-    tmp = out_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary_dict, indent=2, sort_keys=False) + "\n")
-    tmp.replace(out_dir / "summary.json")
+    _write_csv(out_dir / "events.csv", EVENTS_HEADER, world.event_log)
+    _write_csv(out_dir / "trails.csv", TRAILS_HEADER, _trail_rows(world.trail_log))
+    write_summary(out_dir, summary_dict)
 
 
 def _write_csv(path: Path, header: list[str], rows) -> None:

@@ -30,12 +30,16 @@ from antnav.protocol import (
 )
 from antnav.transport import Rejections
 
-from . import results
+from . import checkpoint, results
+from .checkpoint import CHECKPOINT_FILE, restore_world, world_state
 from .sim import World
 
 log = logging.getLogger(__name__)
 
 STALL_WARNING_S = 5.0
+# chosen: how long a resumed world waits for the robots of its checkpoint before it goes
+# on without the missing ones (they left, or died with it); a restart takes ~1-2 s.
+RESUME_GRACE_S = 10.0
 
 
 @dataclass
@@ -47,6 +51,11 @@ class ServerOptions:
     run_config: dict = field(default_factory=dict)
     realtime_hz: float | None = None  # None: lockstep
     start_timeout_s: float = 60.0
+    # chosen: a checkpoint (and the logs flushed, and a partial summary.json) every 1,000
+    # ticks: ~4 s of a 5-robot run; writing one costs ~1 ms. 0 turns checkpoints off.
+    checkpoint_every: int = 1000
+    # Go on from ``out``/world-checkpoint.msgpack when there is one (a restarted world).
+    resume: bool = False
 
 
 class WorldServer:
@@ -69,6 +78,15 @@ class WorldServer:
         self._reserved: set[int] = set()  # ids handed out by world/join
         self._latest: dict[int, Act] = {}  # real time: each robot's newest unapplied command
         self._next_deadline: float | None = None
+        self._results: results.ResultsLog | None = None
+        self._resume_state: dict | None = None
+        self.resumed_from: int | None = None  # the checkpoint's tick, when resumed
+        if options.resume and options.out is not None:
+            path = options.out / CHECKPOINT_FILE
+            if path.exists():
+                self._resume_state = checkpoint.load(path)  # CheckpointError: caller reports
+            else:
+                log.warning("no checkpoint in %s: starting from tick 0", options.out)
 
     # -- wiring -------------------------------------------------------------
 
@@ -102,7 +120,7 @@ class WorldServer:
 
     def run(self) -> dict:
         self._declare()
-        started = time.perf_counter()
+        started = self._started = time.perf_counter()
         complete = False
         try:
             self._wait_for_robots()
@@ -118,6 +136,50 @@ class WorldServer:
         return summary
 
     def _wait_for_robots(self) -> None:
+        state = self._resume_state
+        if state is not None:
+            self._wait_for_checkpointed_robots(state)
+        else:
+            self._wait_for_expected_robots()
+        self._started_ticking = True
+        out = self.options.out
+        if out is not None:
+            if state is None:  # a fresh run owns the folder's logs
+                results.ResultsLog.resume(out, self.world, 0, 0)
+            self._results = results.ResultsLog(out, self.world)
+            if state is None and self.options.checkpoint_every:
+                self._checkpoint()
+
+    def _wait_for_checkpointed_robots(self, state: dict) -> None:
+        """A restarted world: back to the checkpoint's tick, with the robots that are there."""
+        path = self.options.out / CHECKPOINT_FILE
+        try:
+            ids = {int(d["id"]) for d in state["robots"]}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise checkpoint.CheckpointError(f"{path}: no robot list ({exc!r})") from None
+        deadline = time.monotonic() + RESUME_GRACE_S
+        self._publish_status("waiting", 0.0)
+        while (not (ids <= self.alive and (self.store_alive or not self.options.pheromone))
+               and time.monotonic() < deadline and not self.stop_requested.is_set()):
+            self._handle(timeout=0.2)
+        try:
+            restore_world(self.world, state)
+            if self.options.out is not None:
+                results.ResultsLog.resume(self.options.out, self.world,
+                                          int(state["events_logged"]),
+                                          int(state["trails_logged"]))
+            self._reserved.update(int(r) for r in state.get("reserved", []))
+        except (KeyError, TypeError, ValueError, OSError) as exc:
+            raise checkpoint.CheckpointError(f"{path}: {exc}") from None
+        for rid in sorted(ids - self.alive):
+            self.world.remove_robot(rid)
+            log.warning("robot %d of the checkpoint is not back; going on without it", rid)
+        self._joining.update(self.alive - ids)
+        self.resumed_from = self.world.tick
+        log.warning("resumed from the checkpoint of tick %d with robots %s", self.world.tick,
+                    sorted(self.world.robots))
+
+    def _wait_for_expected_robots(self) -> None:
         expected = set(self.options.expected_robots)
         deadline = time.monotonic() + self.options.start_timeout_s
         self._publish_status("waiting", 0.0)
@@ -140,7 +202,6 @@ class WorldServer:
         # pymunk's results depend on insertion order, and runs must not.
         for rid in sorted(self.alive):
             self.world.add_robot(rid)
-        self._started_ticking = True
         log.info("all %d robots present, starting", len(expected))
 
     def _tick(self) -> None:
@@ -204,9 +265,22 @@ class WorldServer:
 
     def _after_step(self) -> None:
         world = self.world
+        every = self.options.checkpoint_every
+        if every and world.tick % every == 0 and self._results is not None:
+            self._checkpoint()
         if world.tick % world.config.status_every == 0:
             elapsed = time.perf_counter() - self._started
             self._publish_status("running", world.tick / elapsed if elapsed > 0 else 0.0)
+
+    def _checkpoint(self) -> None:
+        """Logs flushed, then the checkpoint, then a partial summary: a crash at any point
+        leaves a checkpoint whose log rows are all on disk."""
+        out = self.options.out
+        self._results.flush()
+        checkpoint.save(out / CHECKPOINT_FILE,
+                        world_state(self.world, extra={"reserved": sorted(self._reserved)}))
+        results.write_summary(out, self._summary(time.perf_counter() - self._started,
+                                                 complete=False, partial=True))
 
     def _handle(self, timeout: float) -> None:
         """Take one message from the inbox (waiting at most ``timeout``) and act on it."""
@@ -310,20 +384,31 @@ class WorldServer:
                                        robots=sorted(self.world.robots),
                                        totals=_int_totals(self.world.totals()))))
 
-    def _finish(self, wall: float, complete: bool) -> dict:
-        summary = results.summary(
+    def _summary(self, wall: float, complete: bool, partial: bool = False) -> dict:
+        extra = {"rejections": dict(self.rejections.counts),
+                 "timing": (f"realtime {self.options.realtime_hz:g} Hz"
+                            if self.options.realtime_hz else "lockstep")}
+        if self.resumed_from is not None:
+            extra["resumed_from_tick"] = self.resumed_from
+        return results.summary(
             self.world, ticks_requested=self.options.ticks, pheromone=self.options.pheromone,
             run_config=self.options.run_config, wall_time_s=wall, mode="distributed",
-            complete=complete, extra={"rejections": dict(self.rejections.counts),
-                                      "timing": (f"realtime {self.options.realtime_hz:g} Hz"
-                                                 if self.options.realtime_hz else "lockstep")})
-        if self.options.out is not None:
-            results.write_results(self.options.out, summary, self.world)
+            complete=complete, partial=partial, extra=extra)
+
+    def _finish(self, wall: float, complete: bool) -> dict:
+        summary = self._summary(wall, complete)
+        out = self.options.out
+        if out is not None:
             field = self._fetch_field() if self.options.pheromone or self.store_alive else None
             if field is None and not self.options.pheromone:
                 field = self._empty_field()  # nothing was deposited: no store needed to say so
             if field is not None:
-                results.write_field(self.options.out, field)
+                results.write_field(out, field)
+            if self._results is not None:
+                self._results.close()
+                results.write_summary(out, summary)  # last: the final one means all is whole
+            else:  # stopped before tick 0
+                results.write_results(out, summary, self.world)
         self._publish_status("finished", summary["ticks_per_s"] or 0.0)
         log.info("finished at tick %d (%s)", self.world.tick,
                  "complete" if complete else "stopped early")

@@ -1,0 +1,155 @@
+"""Processes that die mid-run: the store and the world are restarted and nothing is lost."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+from collections import Counter
+
+from swarm_helpers import Launch, alive, cmdline, load_summary, start_module, wait_until
+
+from world.checkpoint import CHECKPOINT_FILE
+from world.results import FIELD_FILE, comparable
+
+
+def _pid_of(launch: Launch, module: str) -> int | None:
+    for pid in launch.children():
+        args = cmdline(pid)
+        if len(args) > 2 and args[1:3] == ["-m", module]:
+            return pid
+    return None
+
+
+def _ticks_done(out) -> int:
+    try:
+        return json.loads((out / "summary.json").read_text())["ticks"]
+    except (OSError, ValueError, KeyError):
+        return -1
+
+
+def _finish(launch: Launch, timeout: float = 120.0) -> tuple[int, str]:
+    try:
+        code, _, err = launch.wait(timeout=timeout)
+    finally:
+        launch.close()
+    assert not [pid for pid in launch.seen_children if alive(pid)], "a child outlived the run"
+    return code, err
+
+
+def _kill(pid: int) -> None:
+    os.kill(pid, signal.SIGKILL)
+
+
+def test_killing_the_store_twice_loses_and_doubles_nothing(tmp_path):
+    """Lockstep runs are deterministic, so 'nothing lost, nothing applied twice' means: the
+    field, events and summary equal those of an undisturbed (in-process) run of the seed."""
+    common = ("--robots", "3", "--ticks", "2500", "--seed", "4", "--checkpoint-every", "500")
+    launch = Launch(*common, "--out", str(tmp_path / "dist"))
+    for at in (500, 1500):
+        assert wait_until(lambda at=at: _ticks_done(tmp_path / "dist") >= at, 60)
+        pid = _pid_of(launch, "pheromone")
+        assert pid is not None
+        _kill(pid)
+        assert wait_until(lambda pid=pid: (_pid_of(launch, "pheromone") or pid) != pid, 20)
+    code, err = _finish(launch)
+    assert code == 0, err
+    assert err.count("the pheromone store died") == 2
+
+    inproc = Launch(*common, "--inprocess", "--out", str(tmp_path / "inproc"))
+    code, err = _finish(inproc)
+    assert code == 0, err
+    a, b = load_summary(tmp_path / "dist"), load_summary(tmp_path / "inproc")
+    for s in (a, b):
+        s.pop("rejections", None)  # counted by the world server only
+    assert comparable(a) == comparable(b)
+    assert (tmp_path / "dist" / FIELD_FILE).read_text() == \
+        (tmp_path / "inproc" / FIELD_FILE).read_text()
+    assert (tmp_path / "dist" / "events.csv").read_text() == \
+        (tmp_path / "inproc" / "events.csv").read_text()
+    store_log = (tmp_path / "dist" / "logs" / "pheromone.log").read_text()
+    assert store_log.count("resumed the field from") == 2
+
+
+def _events(out) -> list[tuple[int, int, str]]:
+    with open(out / "events.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["tick", "robot", "event"]
+    return [(int(t), int(r), e) for t, r, e in rows[1:]]
+
+
+def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tmp_path):
+    out = tmp_path / "run"
+    launch = Launch("--robots", "3", "--ticks", "3000", "--seed", "2", "--checkpoint-every",
+                    "500", "--out", str(out))
+    assert wait_until(lambda: _ticks_done(out) >= 1000, 60)
+    partial = load_summary(out)
+    assert partial["partial"] and not partial["complete"]
+    pid = _pid_of(launch, "world")
+    _kill(pid)
+    code, err = _finish(launch)
+    assert code == 0, err
+    assert "the world died" in err
+    summary = load_summary(out)
+    assert summary["complete"] and not summary["partial"] and summary["ticks"] == 3000
+    resumed = summary["resumed_from_tick"]
+    assert resumed >= 1000 and resumed % 500 == 0
+    # The logs hold each event once: the rows after the checkpoint were cut, then rewritten.
+    events = _events(out)
+    assert [t for t, _, _ in events] == sorted(t for t, _, _ in events)
+    counts = Counter(e for _, _, e in events)
+    totals = summary["totals"]
+    assert counts["collision"] == totals["collisions"]
+    assert counts["capture"] == totals["captures"]
+    assert counts["monotony"] == totals["monotony"]
+    # Every robot kept going against the new world, none was left behind.
+    assert [r["ticks"] for r in summary["per_robot"]] == [3000, 3000, 3000]
+
+
+def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):
+    out = tmp_path / "run"
+    launch = Launch("--robots", "2", "--ticks", "100000", "--checkpoint-every", "500",
+                    "--out", str(out))
+    try:
+        assert wait_until(lambda: _ticks_done(out) >= 500, 60)
+        launch.children()
+        launch.proc.kill()  # SIGKILL: no chance to clean up
+        launch.proc.wait()
+        # The children notice, the world stops and writes what it has.
+        assert wait_until(lambda: not [p for p in launch.seen_children if alive(p)], 30)
+    finally:
+        launch.close()
+    summary = load_summary(out)
+    assert not summary["complete"] and 500 <= summary["ticks"] < 100000
+    assert all(t < summary["ticks"] for t, _, _ in _events(out))
+    assert (out / CHECKPOINT_FILE).exists()
+
+
+def test_a_bad_checkpoint_is_named_and_the_world_exits_2(tmp_path):
+    (tmp_path / CHECKPOINT_FILE).write_bytes(b"\x81\xa1v\x07 not a checkpoint")
+    proc = start_module("world", "--listen", "tcp/127.0.0.1:0", "--out", str(tmp_path),
+                        "--resume", stderr=-1, text=True)
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 2
+    assert CHECKPOINT_FILE in err
+
+
+def test_a_rerun_in_the_same_folder_starts_afresh(tmp_path):
+    """The logs are appended to as a run goes: a new run in an old folder must not add its
+    rows to the old ones, nor resume the old run's store or checkpoint."""
+    out = tmp_path / "run"
+    args = ("--robots", "2", "--ticks", "400", "--checkpoint-every", "200", "--out", str(out))
+    code, err = _finish(Launch(*args))
+    assert code == 0, err
+    first = (out / "events.csv").read_text(), (out / FIELD_FILE).read_text()
+    assert first[0].count("\n") > 1
+    code, err = _finish(Launch(*args))
+    assert code == 0, err
+    assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
+    assert "resumed_from_tick" not in load_summary(out)
+    assert "resumed" not in (out / "logs" / "pheromone.log").read_text()

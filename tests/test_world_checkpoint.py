@@ -1,0 +1,73 @@
+"""World checkpoints: a restored world is the saved one, and bad files are named."""
+
+from __future__ import annotations
+
+import random
+
+import msgpack
+import pytest
+
+from antnav.protocol import Act
+from world import checkpoint
+from world.checkpoint import CheckpointError, restore_world, world_state
+from world.config import WorldConfig
+from world.scenario import load_scenario
+from world.sim import World
+
+
+def _acts(world: World, rng: random.Random) -> dict[int, Act]:
+    return {rid: Act(tick=world.tick, robot=rid, turn=rng.uniform(-15, 15),
+                     speed_step=rng.choice((-1, 0, 1)),
+                     retrace=rng.randint(1, 10) if rng.random() < 0.03 else 0)
+            for rid in sorted(world.robots)}
+
+
+def _world(robots: int = 4) -> World:
+    w = World(load_scenario("fig4"), WorldConfig(), seed=3)
+    for rid in range(robots):
+        w.add_robot(rid)
+    return w
+
+
+def test_a_restored_world_senses_and_counts_what_the_saved_one_did(tmp_path):
+    w = _world()
+    rng = random.Random(1)
+    for _ in range(1500):
+        w.step(_acts(w, rng))
+    w.remove_robot(2)  # a departed robot's counters travel too
+    path = tmp_path / checkpoint.CHECKPOINT_FILE
+    checkpoint.save(path, world_state(w))
+    back = World(load_scenario("fig4"), WorldConfig(), seed=3)
+    restore_world(back, checkpoint.load(path))
+    assert back.tick == w.tick
+    assert back.senses() == w.senses()  # poses, readings, targets and pending events
+    assert back.all_stats() == w.all_stats()
+    assert back._contacts == w._contacts
+    for rid in w.robots:
+        assert list(back.robots[rid].history) == list(w.robots[rid].history)
+        assert back.robots[rid].trail_start == w.robots[rid].trail_start
+
+
+def test_a_checkpoint_of_another_world_is_refused(tmp_path):
+    w = _world(2)
+    state = msgpack.unpackb(msgpack.packb(world_state(w)), raw=False, strict_map_key=False)
+    with pytest.raises(ValueError, match="seed"):
+        restore_world(World(load_scenario("fig4"), WorldConfig(), seed=4), state)
+    with pytest.raises(ValueError, match="scenario"):
+        restore_world(World(load_scenario("fig6a"), WorldConfig(), seed=3), state)
+
+
+@pytest.mark.parametrize("content", [b"", b"\xc1\xc1\xc1", msgpack.packb([1, 2]),
+                                     msgpack.packb({"v": 99})])
+def test_unreadable_checkpoints_name_the_file(tmp_path, content):
+    path = tmp_path / checkpoint.CHECKPOINT_FILE
+    path.write_bytes(content)
+    with pytest.raises(CheckpointError, match=checkpoint.CHECKPOINT_FILE):
+        checkpoint.load(path)
+
+
+def test_a_checkpoint_with_wrong_fields_is_a_value_error(tmp_path):
+    state = world_state(_world(2))
+    state["robots"][0]["x"] = "left"
+    with pytest.raises(ValueError, match="not a world state"):
+        restore_world(World(load_scenario("fig4"), WorldConfig(), seed=3), state)

@@ -1,0 +1,123 @@
+"""World checkpoints: the whole simulated state at the end of a tick, in one msgpack file.
+
+The world server writes one every ``checkpoint_every`` ticks (and at tick 0); a world
+restarted with ``--resume`` loads it and goes on from that tick. What is saved is what the
+next ticks depend on: every body's pose, speed, target, counters, undo stack, collision
+and trail state, the events it has not yet been sent, the robots in contact, the robots
+that left, and how many rows of the events and trails logs belong to the saved tick (the
+rows after them are cut off on resume, so the logs hold each event once).
+
+The file is replaced atomically (written aside, then renamed): a kill during a write
+leaves the previous checkpoint whole.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from pathlib import Path
+
+import msgpack
+
+from antnav.protocol import Event, ProtocolError
+
+from .scenario import Pose
+from .sim import RobotStats, World
+
+CHECKPOINT_FILE = "world-checkpoint.msgpack"
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(Exception):
+    """A checkpoint that cannot be loaded; the message names the file and the problem."""
+
+
+def _stats_to_dict(s: RobotStats) -> dict:
+    return {"collisions": s.collisions, "captures": s.captures, "monotony": s.monotony,
+            "robot_contacts": s.robot_contacts, "trail_lengths": list(s.trail_lengths),
+            "distance": s.distance, "clamped_commands": s.clamped_commands, "ticks": s.ticks,
+            "missed_ticks": s.missed_ticks}
+
+
+def _stats_from_dict(d: dict) -> RobotStats:
+    return RobotStats(**{k: (list(map(float, v)) if k == "trail_lengths" else v)
+                         for k, v in d.items()})
+
+
+def world_state(world: World, extra: dict | None = None) -> dict:
+    """The state of ``world`` between two ticks, as plain values."""
+    robots = []
+    for rid in sorted(world.robots):
+        r = world.robots[rid]
+        x, y = r.body.position
+        robots.append({"id": rid, "x": float(x), "y": float(y), "heading": r.heading,
+                       "speed": r.speed, "target": r.target, "stats": _stats_to_dict(r.stats),
+                       "history": [list(p) for p in r.history], "in_collision": r.in_collision,
+                       "trail_start": r.trail_start,
+                       "events": [e.to_wire() for e in r.events]})
+    return {"v": CHECKPOINT_VERSION, "scenario": world.scenario.to_dict(), "seed": world.seed,
+            "config": world.config.to_dict(), "tick": world.tick, "robots": robots,
+            "departed": [[rid, _stats_to_dict(s)] for rid, s in sorted(world.departed.items())],
+            "contacts": sorted(list(pair) for pair in world._contacts),
+            "events_logged": len(world.event_log), "trails_logged": len(world.trail_log),
+            **(extra or {})}
+
+
+def restore_world(world: World, state: dict) -> None:
+    """Load ``state`` into a fresh ``world`` built from the same scenario, config and seed.
+
+    Raises ValueError when the state does not belong to this world.
+    """
+    if world.robots or world.tick:
+        raise ValueError("restore into a fresh world")
+    for name, mine in (("scenario", world.scenario.to_dict()), ("seed", world.seed),
+                       ("config", world.config.to_dict())):
+        if _plain(state.get(name)) != _plain(mine):
+            raise ValueError(f"saved for another {name}")
+    try:
+        for d in state["robots"]:  # in id order, as the run added them
+            r = world.add_robot(int(d["id"]), Pose(float(d["x"]), float(d["y"]),
+                                                   float(d["heading"])))
+            r.speed = float(d["speed"])
+            r.target = int(d["target"])
+            r.stats = _stats_from_dict(d["stats"])
+            r.history = deque((tuple(map(float, p)) for p in d["history"]),
+                              maxlen=world.body_config.max_retrace)
+            r.in_collision = bool(d["in_collision"])
+            r.trail_start = None if d["trail_start"] is None else float(d["trail_start"])
+            r.events = [Event.from_wire(e) for e in d["events"]]
+        world.departed = {int(rid): _stats_from_dict(s) for rid, s in state["departed"]}
+        world._contacts = {(int(a), int(b)) for a, b in state["contacts"]}
+        world.tick = int(state["tick"])
+    except (KeyError, TypeError, ValueError, ProtocolError) as exc:
+        raise ValueError(f"not a world state: {exc!r}") from None
+    world._refresh_readings()  # readings follow from poses and targets
+
+
+def _plain(value):
+    """Tuples and lists compare equal after a msgpack round trip."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def save(path: Path, state: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(msgpack.packb(state))
+        fh.flush()
+        os.fsync(fh.fileno())
+    tmp.replace(path)
+
+
+def load(path: Path) -> dict:
+    """The checkpoint at ``path``; CheckpointError naming the file when it is unusable."""
+    try:
+        state = msgpack.unpackb(path.read_bytes(), raw=False, strict_map_key=False)
+    except (OSError, ValueError, msgpack.UnpackException) as exc:
+        raise CheckpointError(f"{path}: not a readable world checkpoint ({exc})") from None
+    if not isinstance(state, dict) or state.get("v") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"{path}: not a version-{CHECKPOINT_VERSION} world checkpoint")
+    return state
