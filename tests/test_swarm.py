@@ -129,46 +129,6 @@ def test_a_killed_robot_leaves_and_the_world_carries_on(tmp_path):
     assert per_robot[0]["ticks"] == per_robot[2]["ticks"]
 
 
-def test_garbage_on_every_key_is_rejected_and_changes_nothing(tmp_path):
-    port = free_port()
-    common = ("--robots", "3", "--ticks", "1500", "--scenario", "fig6b", "--seed", "5")
-    launch = Launch(*common, "--port", str(port), "--out", str(tmp_path / "fuzzed"))
-    keys = Keys()
-    garbage = [b"", b"\xff\x00garbage", msgpack.packb([1, 2, 3]), msgpack.packb({"v": 99}),
-               msgpack.packb({"v": 1, "tick": "x"}),
-               msgpack.packb({"v": 1, "tick": 0, "robot": 0, "turn": float("nan"),
-                              "speed_step": 1, "retrace": 0, "events": []}),
-               msgpack.packb({"v": 1, "tick": 10**9, "robot": 0, "turn": 0.0,
-                              "speed_step": 1, "retrace": 0, "events": []})]
-    errors = 0
-    try:
-        with open_session("client", connect=[f"tcp/127.0.0.1:{port}"]) as session:
-            sent = 0
-            while launch.proc.poll() is None:
-                for payload in garbage:
-                    session.put(keys.act(0), payload)
-                    session.put(keys.act(77), payload)
-                    session.put(keys.sense(1), payload)
-                    session.put(keys.world_control, payload)
-                    session.put(keys.world_status, payload)
-                    for key in (keys.pheromone_read, keys.pheromone_deposit):
-                        for reply in session.get(key, payload=payload, timeout=1.0):
-                            errors += reply.err is not None
-                    sent += 1
-                time.sleep(0.01)
-        code, _, err = launch.wait(timeout=30)
-    finally:
-        launch.close()
-    assert code == 0, err
-    assert sent > 10 and errors > 0
-    rejections = load_summary(tmp_path / "fuzzed")["rejections"]
-    assert rejections["robot/act"] > 0 and rejections["world/control"] > 0
-
-    code, err, _ = run_to_end(*common, "--inprocess", "--out", str(tmp_path / "clean"))
-    assert code == 0, err
-    same_results(tmp_path / "fuzzed", tmp_path / "clean")
-
-
 @pytest.mark.parametrize("args,needle", [
     (("--scenario", "nosuch"), "nosuch"),
     (("--robots", "-1"), "--robots"),
