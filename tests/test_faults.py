@@ -8,8 +8,17 @@ import os
 import signal
 from collections import Counter
 
-from swarm_helpers import Launch, alive, cmdline, load_summary, start_module, wait_until
+from swarm_helpers import (
+    Launch,
+    alive,
+    cmdline,
+    kill_all,
+    load_summary,
+    start_module,
+    wait_until,
+)
 
+from antnav.transport import free_port
 from world.checkpoint import CHECKPOINT_FILE
 from world.results import FIELD_FILE, comparable
 
@@ -153,3 +162,23 @@ def test_a_rerun_in_the_same_folder_starts_afresh(tmp_path):
     assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
     assert "resumed_from_tick" not in load_summary(out)
     assert "resumed" not in (out / "logs" / "pheromone.log").read_text()
+
+
+def test_a_second_process_with_a_taken_id_is_counted_and_stalls_nothing(tmp_path):
+    out = tmp_path / "run"
+    port = free_port()
+    launch = Launch("--robots", "2", "--ticks", "2000", "--port", str(port), "--out", str(out))
+    impostor = None
+    try:
+        assert wait_until(lambda: _ticks_done(out) >= 0, 60)
+        impostor = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "1",
+                                "--no-checkpoint")
+        code, err = _finish(launch)
+    finally:
+        kill_all([impostor])
+        launch.close()
+    assert code == 0, err
+    summary = load_summary(out)
+    assert summary["complete"] and summary["robots"] == 2
+    assert summary["rejections"]["robot/act"] > 0  # its answers, or the other's, were refused
+    assert "rejected on robot/act: robot 1" in (out / "logs" / "world.log").read_text()

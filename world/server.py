@@ -349,7 +349,8 @@ class WorldServer:
             self.rejections.reject("robot/act", f"robot {act.robot} answered tick {act.tick} "
                                                 f"during tick {self.world.tick}")
         elif act.robot in self._acts:
-            self.rejections.reject("robot/act", f"second act from robot {act.robot}")
+            self.rejections.reject("robot/act", f"second act from robot {act.robot} this tick "
+                                                f"(two processes with the same id?)")
         else:
             self._acts[act.robot] = act
 
