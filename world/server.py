@@ -52,7 +52,7 @@ class ServerOptions:
     realtime_hz: float | None = None  # None: lockstep
     start_timeout_s: float = 60.0
     # chosen: a checkpoint (and the logs flushed, and a partial summary.json) every 1,000
-    # ticks: ~4 s of a 5-robot run; writing one costs ~1 ms. 0 turns checkpoints off.
+    # ticks: ~4 s of a 5-robot run; writing one (fsynced) costs ~5 ms. 0 turns them off.
     checkpoint_every: int = 1000
     # Go on from ``out``/world-checkpoint.msgpack when there is one (a restarted world).
     resume: bool = False
