@@ -11,31 +11,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from launcher.processes import children_of, cmdline  # noqa: F401 (tests import both here)
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def children_of(pid: int) -> list[int]:
-    """Direct children of ``pid``, read from /proc (no third-party dependency)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        # The command name may hold spaces; the parent pid is the 2nd field after ')'.
-        ppid = int(stat.rsplit(")", 1)[1].split()[1])
-        if ppid == pid:
-            found.append(int(entry.name))
-    return found
-
-
-def cmdline(pid: int) -> list[str]:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
-    except OSError:
-        return []
 
 
 def alive(pid: int) -> bool:
