@@ -92,8 +92,19 @@ class Keys:
     def pheromone_read(self) -> str:
         return f"{self.root}/pheromone/read"
 
+    def deposit(self, robot: int | str) -> str:
+        """Robot ``robot``'s deposits: one key per robot, so access control can grant each
+        robot its own (the store checks the body's robot against the key)."""
+        return f"{self.root}/robot/{robot}/deposit"
+
+    @property
+    def deposit_all(self) -> str:
+        return f"{self.root}/robot/*/deposit"
+
     @property
     def pheromone_deposit(self) -> str:
+        """The shared deposit key of the first protocol release, still answered for robots
+        written against it; no per-robot access rule can cover it, so ``--secure`` denies it."""
         return f"{self.root}/pheromone/deposit"
 
     @property

@@ -10,6 +10,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable
+from typing import Any
 
 import zenoh
 
@@ -19,8 +20,12 @@ DEFAULT_LEASE_MS = 1000  # ZENOH-NOTES: a frozen peer is noticed in ~0.75 s inst
 
 
 def zenoh_config(mode: str = "client", listen: list[str] | None = None,
-                 connect: list[str] | None = None) -> zenoh.Config:
-    """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES)."""
+                 connect: list[str] | None = None, settings: dict[str, Any] | None = None,
+                 connect_timeout_s: float = 10.0) -> zenoh.Config:
+    """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES).
+
+    ``settings`` maps further config paths to values (credentials, access control, TLS:
+    see :mod:`antnav.security`)."""
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
@@ -30,13 +35,16 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
     if connect:
         conf.insert_json5("connect/endpoints", json.dumps(connect))
         # Keep retrying while the hub starts, rather than failing at once.
-        conf.insert_json5("connect/timeout_ms", "10000")
+        conf.insert_json5("connect/timeout_ms", str(int(connect_timeout_s * 1000)))
+    for path, value in (settings or {}).items():
+        conf.insert_json5(path, json.dumps(value))
     return conf
 
 
 def open_session(mode: str = "client", listen: list[str] | None = None,
-                 connect: list[str] | None = None) -> zenoh.Session:
-    return zenoh.open(zenoh_config(mode, listen, connect))
+                 connect: list[str] | None = None, settings: dict[str, Any] | None = None,
+                 connect_timeout_s: float = 10.0) -> zenoh.Session:
+    return zenoh.open(zenoh_config(mode, listen, connect, settings, connect_timeout_s))
 
 
 PARENT_ENV = "ANTNAV_PARENT_PID"

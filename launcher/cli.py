@@ -16,10 +16,11 @@ from pathlib import Path
 import zenoh
 
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
-from antnav.transport import Rejections, free_port, open_session
+from antnav.transport import Rejections, open_session
 from pheromone.config import FieldConfig
 from world.scenario import Scenario, ScenarioError, load_scenario
 
+from . import exposure
 from .inprocess import run_inprocess
 from .outputs import render_pheromone_png, run_config, write_inprocess_run
 from .processes import Processes
@@ -50,7 +51,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
+    exposure.add_arguments(p)
     args = p.parse_args(argv)
+    exposure.check_arguments(p, args)
     if args.robots is not None and args.robots < 0:
         p.error("--robots must be at least 0 (0: a world that robots attach to)")
     if args.realtime is not None and (args.inprocess or not 0 < args.realtime <= 10_000):
@@ -168,8 +171,12 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
 
 def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
                      pheromone: bool, out: Path) -> tuple[int, dict | None]:
-    port = args.port or free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    try:
+        exposed = exposure.plan(args, robots, Keys(), out)
+    except exposure.ExposureError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2, None
+    endpoint = exposed.connect
     config_path = out / "run_config.json"
     config = run_config()
     config_path.write_text(json.dumps(config, indent=2) + "\n")
@@ -186,25 +193,26 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        world = procs.start("world", "world", "--listen", endpoint, "--scenario", scenario_arg,
+        world = procs.start("world", "world", *exposed.world_args(), "--scenario", scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
                             "--out", str(out), "--run-config", str(config_path), *level,
                             *(["--realtime", str(args.realtime)] if args.realtime else []))
-        procs.start("pheromone", "pheromone", "--connect", endpoint,
+        procs.start("pheromone", "pheromone", *exposed.store_args(),
                     "--width", str(scenario.width), "--height", str(scenario.height),
                     "--cell-size", str(field_config.cell_size),
                     "--sigma-max", str(field_config.sigma_max),
                     "--evaporation-rate", str(field_config.evaporation_rate),
                     "--evaporation-every", str(field_config.evaporation_every), *level)
         for rid in range(robots):
-            procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid),
+            procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
-        progress.message(f"world listening on {endpoint}; {robots + 2} processes started; "
-                         f"attach more robots with: python -m robot --connect {endpoint}")
+        progress.message(f"world listening on {exposed.listen}; {robots + 2} processes "
+                         f"started; attach more robots with: {exposed.attach_hint()}")
         keys = Keys()
         try:
-            session = open_session("client", connect=[endpoint])
+            session = open_session("client", connect=[endpoint],
+                                   settings=exposed.session_settings())
         except zenoh.ZError as exc:  # the world died before it listened: its log says why
             progress.message(f"could not reach the world at {endpoint}: {exc}")
             session = None

@@ -16,8 +16,10 @@ import math
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from antnav.protocol import Keys
+from antnav.security import STORE, load_credentials
 from antnav.transport import exit_with_parent, open_session
 
 from .config import FieldConfig
@@ -46,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=_positive, required=True, help="arena width, d.u.")
     p.add_argument("--height", type=_positive, required=True, help="arena height, d.u.")
     p.add_argument("--namespace", default="", help="run namespace (antnav/v1/<ns>/...)")
+    p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
+                   help="the store's credentials for a secured world (launch.py --secure)")
     p.add_argument("--cell-size", type=_positive, default=defaults.cell_size,
                    help=f"cell side, d.u. (default {defaults.cell_size:g})")
     p.add_argument("--sigma-max", type=int, default=defaults.sigma_max,
@@ -69,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                              evaporation_every=args.evaporation_every)
         keys = Keys(args.namespace)
         field = PheromoneField(args.width, args.height, config)
-    except ValueError as exc:
+        creds = load_credentials(args.credentials, STORE) if args.credentials else None
+    except ValueError as exc:  # SecurityError is one too
         parser.error(str(exc))  # exits 2 with the message
 
     logging.basicConfig(level=args.log_level, stream=sys.stderr,
@@ -88,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     log.info("config %s, arena %g x %g, namespace %r", config.to_dict(), args.width,
              args.height, args.namespace)
     try:
-        session = open_session("client", connect=args.connect)
+        session = open_session("client", connect=args.connect,
+                               settings=creds.zenoh_settings() if creds else None)
     except Exception as exc:  # zenoh.ZError and friends: nothing to serve without it
         log.error("cannot open a Zenoh session to %s: %s", args.connect, exc)
         return 1

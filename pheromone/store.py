@@ -1,6 +1,7 @@
 """The pheromone store: a thin Zenoh shell around :class:`~pheromone.field.PheromoneField`.
 
-Three queryables (``Keys.pheromone_read``, ``pheromone_deposit``, ``pheromone_field``)
+Queryables on ``Keys.pheromone_read``, ``deposit_all`` (each robot's own deposit key),
+``pheromone_deposit`` (the shared deposit key of the first release) and ``pheromone_field``,
 and a liveliness token (``Keys.pheromone_alive``). Zenoh callbacks do no work: they
 only push the query into a queue (ZENOH-NOTES: never block or call Zenoh inside a
 callback), and one loop thread answers every query. Single-threaded access to the
@@ -73,6 +74,7 @@ class PheromoneStore:
         self.errors = 0  # internal errors (bugs), distinct from rejected input
         self.handlers: dict[str, tuple[str, Handler]] = {
             keys.pheromone_read: ("read", self.handle_read),
+            keys.deposit_all: ("deposit", self.handle_deposit),
             keys.pheromone_deposit: ("deposit", self.handle_deposit),
             keys.pheromone_field: ("field", self.handle_field),
         }
@@ -90,6 +92,14 @@ class PheromoneStore:
         cells, duplicate = self.field.deposit(d.tick, d.robot, d.seq, d.kind, d.points)
         self.deposits += 1
         return encode(DepositAck(robot=d.robot, seq=d.seq, cells=cells, duplicate=duplicate))
+
+    def handle_robot_deposit(self, key: str, payload: bytes | None) -> bytes:
+        """A deposit asked on robot ``<id>``'s own key: the body must name that robot, or it
+        is someone depositing in another robot's name."""
+        d = Deposit.from_wire(_require(payload))
+        if Keys.robot_of(key) != d.robot:
+            raise ProtocolError(f"deposit for robot {d.robot} asked on {key}")
+        return self.handle_deposit(payload)
 
     def handle_field(self, payload: bytes | None) -> bytes:
         """The whole field, any payload. Pending batches are shown but not committed,
@@ -118,12 +128,18 @@ class PheromoneStore:
     def answer(self, key: str, query: zenoh.Query) -> None:
         """Finish one query that reached the queryable on ``key``: a reply, or an error
         reply with the reason. Replies carry ``key`` itself, since the asker may have
-        used a wildcard, which is no valid key for a reply."""
+        used a wildcard, which is no valid key for a reply; a deposit's reply carries the
+        robot's own key, which it must have asked on."""
         with query:
             where, handler = self.handlers[key]
             try:
                 payload = query.payload
-                reply = handler(None if payload is None else payload.to_bytes())
+                payload = None if payload is None else payload.to_bytes()
+                if key == self.keys.deposit_all:  # the reply goes on the robot's own key
+                    key = str(query.key_expr)
+                    reply = self.handle_robot_deposit(key, payload)
+                else:
+                    reply = handler(payload)
             except ValueError as exc:  # ProtocolError is a ValueError, so is bad geometry
                 self.rejections.reject(where, exc)
                 query.reply_err(error_payload(str(exc)))

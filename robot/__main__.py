@@ -8,7 +8,10 @@ import signal
 import sys
 from pathlib import Path
 
+import zenoh
+
 from antnav.protocol import Keys
+from antnav.security import ROBOT, SecurityError, load_credentials
 from antnav.transport import exit_with_parent, open_session
 
 from .checkpoint import CheckpointError
@@ -21,7 +24,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="Zenoh endpoint of the world, e.g. tcp/127.0.0.1:7447; repeatable")
     p.add_argument("--id", type=int, default=None,
                    help="this robot's id (>= 0); by default the world hands out a free one")
-    p.add_argument("--namespace", default="")
+    p.add_argument("--namespace", default=None, help="run namespace (default: none, or the "
+                   "credentials file's)")
+    p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
+                   help="this robot's credentials for a secured world (written by launch.py "
+                        "--secure); they fix its id")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="seconds to wait for the world to answer")
     p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/robots"),
@@ -44,12 +51,36 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=args.log_level.upper(),
                         format="%(asctime)s robot %(levelname)s %(message)s")
     log = logging.getLogger("robot")
+    try:
+        creds = load_credentials(args.credentials, ROBOT) if args.credentials else None
+    except SecurityError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if creds is not None:
+        if args.id is not None and args.id != creds.robot:
+            print(f"error: --id {args.id} but {args.credentials} is robot {creds.robot}'s",
+                  file=sys.stderr)
+            return 2
+        if args.namespace is not None and args.namespace != creds.namespace:
+            print(f"error: --namespace {args.namespace!r} but {args.credentials} is for "
+                  f"namespace {creds.namespace!r}", file=sys.stderr)
+            return 2
+        args.id, args.namespace = creds.robot, creds.namespace
     running: dict[str, RobotNode] = {}
     # Watch the launcher from the start: connecting to a hub that died can block.
     exit_with_parent(lambda: running["node"].stop() if "node" in running else None)
     try:
-        with open_session("client", connect=args.connect) as session:
-            keys = Keys(args.namespace)
+        session = open_session("client", connect=args.connect,
+                               settings=creds.zenoh_settings() if creds else None,
+                               connect_timeout_s=min(10.0, args.start_timeout))
+    except zenoh.ZError as exc:
+        log.error("could not connect to %s: %s", ", ".join(args.connect), exc)
+        log.error("(a world that does not accept %s refuses the link just like this)",
+                  f"{creds.user}'s password" if creds else "robots without --credentials")
+        return 1
+    try:
+        with session:
+            keys = Keys(args.namespace or "")
             rid = args.id if args.id is not None else request_id(session, keys,
                                                                   args.start_timeout)
             log.info("robot %d attaching", rid)

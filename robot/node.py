@@ -109,7 +109,7 @@ class RobotNode:
         ]
         self._act = s.declare_publisher(k.act(self.robot), express=True)
         self._read = s.declare_querier(k.pheromone_read, timeout=QUERY_TIMEOUT_S)
-        self._deposit = s.declare_querier(k.pheromone_deposit, timeout=QUERY_TIMEOUT_S)
+        self._deposit = s.declare_querier(k.deposit(self.robot), timeout=QUERY_TIMEOUT_S)
         # Presence last: the world starts sending only once our subscriber exists.
         token = s.liveliness().declare_token(k.robot_alive(self.robot))
         try:

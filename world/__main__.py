@@ -11,6 +11,7 @@ import threading
 from pathlib import Path
 
 from antnav.protocol import Keys
+from antnav.security import SecurityError, load_router_settings
 from antnav.transport import exit_with_parent, open_session
 
 from .config import WorldConfig
@@ -39,6 +40,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="tick at this wall-clock rate with each robot's latest command "
                         "(default: lockstep)")
     p.add_argument("--namespace", default="")
+    p.add_argument("--security", type=Path, default=None, metavar="FILE",
+                   help="the router's users, access control and TLS settings, as written by "
+                        "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
     args = p.parse_args(argv)
@@ -60,6 +64,11 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    try:
+        settings = load_router_settings(args.security) if args.security else None
+    except SecurityError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     run_config = json.loads(args.run_config.read_text()) if args.run_config else {}
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
@@ -72,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)
     with open_session("router" if listen else "client", listen=listen,
-                      connect=args.connect) as session:
+                      connect=args.connect, settings=settings) as session:
         server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: server.stop_requested.set())

@@ -1,0 +1,163 @@
+"""Where the world listens, and what the launcher's own processes need to reach it.
+
+By default the world listens on a loopback port only. ``--listen ENDPOINT`` exposes it (to
+robots on other hosts); a non-loopback endpoint then needs ``--secure`` (per-robot credentials
+and access control, :mod:`antnav.security`) or an explicit ``--insecure``. docs/SECURITY.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from antnav.protocol import Keys
+from antnav.security import Provisioned, SecurityError, TlsFiles, provision
+from antnav.transport import free_port
+
+PROTOCOLS = ("tcp", "tls")
+DEFAULT_SPARE_IDS = 4  # robots that may attach later, beyond --robots, with their own ids
+
+
+class ExposureError(ValueError):
+    """A --listen/--secure combination that cannot be run; the message says why."""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("network exposure and access control (docs/SECURITY.md)")
+    g.add_argument("--listen", default=None, metavar="ENDPOINT",
+                   help="where the world listens, e.g. tcp/0.0.0.0:7447 or tls/0.0.0.0:7447 "
+                        "(default: a loopback port, see --port); a non-loopback address "
+                        "needs --secure")
+    g.add_argument("--secure", action="store_true",
+                   help="require credentials: generate one user per robot id (--robots plus "
+                        "--spare-ids) and an access-control policy; files in OUT/security/")
+    g.add_argument("--spare-ids", type=int, default=DEFAULT_SPARE_IDS, metavar="K",
+                   help=f"with --secure, credentials for K more robot ids, for robots that "
+                        f"attach later (default {DEFAULT_SPARE_IDS})")
+    g.add_argument("--insecure", action="store_true",
+                   help="allow --listen on a non-loopback address without --secure: anyone "
+                        "who reaches the port can drive any robot")
+    g.add_argument("--tls-cert", type=Path, default=None, metavar="PEM",
+                   help="the world's TLS certificate, for a tls/ endpoint")
+    g.add_argument("--tls-key", type=Path, default=None, metavar="PEM",
+                   help="the private key of --tls-cert")
+    g.add_argument("--tls-ca", type=Path, default=None, metavar="PEM",
+                   help="the authority robots check --tls-cert against (default: the "
+                        "certificate itself, when self-signed)")
+
+
+def check_arguments(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``p.error`` (exit 2) on a combination that makes no sense."""
+    if args.listen is None and (args.tls_cert or args.tls_key or args.tls_ca):
+        p.error("--tls-cert/--tls-key/--tls-ca need --listen tls/HOST:PORT")
+    if args.inprocess and (args.listen or args.secure):
+        p.error("--listen and --secure need the distributed mode, not --inprocess")
+    if args.listen is not None and args.port:
+        p.error("give the port in --listen, not with --port as well")
+    if args.spare_ids < 0:
+        p.error("--spare-ids must be at least 0")
+    if args.listen is not None:
+        try:
+            proto, host, _ = parse_endpoint(args.listen)
+        except ExposureError as exc:
+            p.error(str(exc))
+        if proto == "tls" and not args.secure:
+            p.error("a tls/ endpoint needs --secure (TLS hides the traffic; the credentials "
+                    "are what keep strangers out)")
+        if proto == "tls" and not (args.tls_cert and args.tls_key):
+            p.error(f"--listen {args.listen} needs --tls-cert and --tls-key")
+        if proto != "tls" and (args.tls_cert or args.tls_key or args.tls_ca):
+            p.error("--tls-cert/--tls-key/--tls-ca need a tls/ endpoint in --listen")
+        if not is_loopback(host) and not args.secure and not args.insecure:
+            p.error(f"--listen {args.listen} exposes the world beyond this host: add "
+                    f"--secure (credentials and access control), or --insecure to accept "
+                    f"that anyone who reaches the port can drive any robot")
+
+
+def parse_endpoint(endpoint: str) -> tuple[str, str, int]:
+    """``proto/host:port`` (IPv6 hosts in brackets) as (proto, host, port)."""
+    proto, sep, address = endpoint.partition("/")
+    host, colon, port = address.rpartition(":")
+    if not sep or proto not in PROTOCOLS or not colon or not host or not port.isdigit() \
+            or not 0 <= int(port) <= 65535:
+        raise ExposureError(f"endpoint {endpoint!r} is not proto/host:port with proto one "
+                            f"of {PROTOCOLS}")
+    return proto, host.strip("[]"), int(port)
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: it may well resolve to a public address
+
+
+def _local_host(proto: str, host: str) -> str:
+    """The address the launcher's own processes use to reach a world listening on ``host``."""
+    try:
+        address = ipaddress.ip_address(host)
+    except ValueError:
+        return host
+    if not address.is_unspecified:
+        return f"[{host}]" if address.version == 6 else host
+    if proto == "tls":
+        return "localhost"  # a certificate names hosts; localhost is the usual local one
+    return "127.0.0.1" if address.version == 4 else "[::1]"
+
+
+@dataclass
+class Exposure:
+    listen: str  # the world's endpoint
+    connect: str  # what the launcher's processes connect to
+    security: Provisioned | None = None
+
+    def world_args(self) -> list[str]:
+        extra = ["--security", str(self.security.world)] if self.security else []
+        return ["--listen", self.listen, *extra]
+
+    def store_args(self) -> list[str]:
+        extra = ["--credentials", str(self.security.store)] if self.security else []
+        return ["--connect", self.connect, *extra]
+
+    def robot_args(self, rid: int) -> list[str]:
+        if self.security is None:
+            return ["--connect", self.connect, "--id", str(rid)]
+        return ["--connect", self.connect, "--credentials", str(self.security.robots[rid])]
+
+    def session_settings(self) -> dict[str, Any] | None:
+        """For the launcher's own session (the operator's credentials)."""
+        return self.security.operator_credentials().zenoh_settings() if self.security else None
+
+    def attach_hint(self) -> str:
+        if self.security is None:
+            return f"python -m robot --connect {self.connect}"
+        spare = sorted(self.security.robots)[-1] if self.security.robots else None
+        return (f"python -m robot --connect {self.connect} --credentials "
+                f"{self.security.folder}/robot-<id>.json (ids up to {spare})")
+
+
+def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposure:
+    """The endpoints (and, with --secure, the credentials) of one distributed run."""
+    if args.listen is None:
+        proto, host, port = "tcp", "127.0.0.1", args.port
+    else:
+        proto, host, port = parse_endpoint(args.listen)
+    port = port or free_port()
+    bracket = f"[{host}]" if ":" in host else host
+    exposure = Exposure(listen=f"{proto}/{bracket}:{port}",
+                        connect=f"{proto}/{_local_host(proto, host)}:{port}")
+    if args.secure:
+        tls = (TlsFiles(args.tls_cert.resolve(), args.tls_key.resolve(),
+                        args.tls_ca.resolve() if args.tls_ca else None)
+               if proto == "tls" else None)
+        try:
+            exposure.security = provision(out / "security", keys,
+                                          list(range(robots + args.spare_ids)), tls=tls)
+        except SecurityError as exc:
+            raise ExposureError(str(exc)) from exc
+    return exposure
