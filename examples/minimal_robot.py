@@ -6,8 +6,13 @@ obstacle, which is enough to show that a robot in any language can join an antna
 
     python launch.py --robots 0 --port 7447
     python examples/minimal_robot.py tcp/127.0.0.1:7447
+
+Against a world started with --secure, give it a robot's credentials file (docs/SECURITY.md):
+
+    python examples/minimal_robot.py tcp/HOST:7447 runs/.../security/robot-0.json
 """
 
+import base64
 import json
 import queue
 import sys
@@ -40,7 +45,7 @@ def decide(sense, directions):
     return turn, 1
 
 
-def connect(endpoint, patience_s=30.0):
+def connect(endpoint, creds=None, patience_s=30.0):
     """A client session to the world, retrying while the world is still starting."""
     deadline = time.monotonic() + patience_s
     while True:
@@ -48,6 +53,13 @@ def connect(endpoint, patience_s=30.0):
         conf.insert_json5("mode", json.dumps("client"))
         conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
         conf.insert_json5("scouting/multicast/enabled", "false")
+        if creds:  # a secured world: our user and password, and whom to trust for TLS
+            conf.insert_json5("transport/auth/usrpwd/user", json.dumps(creds["user"]))
+            conf.insert_json5("transport/auth/usrpwd/password", json.dumps(creds["password"]))
+            if creds.get("tls_root_ca_pem"):
+                ca = base64.b64encode(creds["tls_root_ca_pem"].encode()).decode()
+                conf.insert_json5("transport/link/tls/root_ca_certificate_base64",
+                                  json.dumps(ca))
         try:
             return zenoh.open(conf)
         except zenoh.ZError:
@@ -56,10 +68,12 @@ def connect(endpoint, patience_s=30.0):
             time.sleep(0.5)
 
 
-def main(endpoint):
+def main(endpoint, credentials_file=None):
     inbox = queue.SimpleQueue()
-    with connect(endpoint) as s:
-        me = ask(s, f"{ROOT}/world/join")["robot"]
+    creds = json.load(open(credentials_file)) if credentials_file else None
+    with connect(endpoint, creds) as s:
+        # Credentials are for one robot id; without them the world hands out a free one.
+        me = creds["robot"] if creds else ask(s, f"{ROOT}/world/join")["robot"]
         info = ask(s, f"{ROOT}/world/info")
         directions = info["body"]["light_directions"]
         s.declare_subscriber(f"{ROOT}/robot/{me}/sense",
@@ -87,4 +101,5 @@ def main(endpoint):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "tcp/127.0.0.1:7447")
+    main(sys.argv[1] if len(sys.argv) > 1 else "tcp/127.0.0.1:7447",
+         sys.argv[2] if len(sys.argv) > 2 else None)

@@ -127,7 +127,8 @@ class Exposure:
     def robot_args(self, rid: int) -> list[str]:
         if self.security is None:
             return ["--connect", self.connect, "--id", str(rid)]
-        return ["--connect", self.connect, "--credentials", str(self.security.robots[rid])]
+        return ["--connect", self.connect, "--id", str(rid),  # the id shows in ps
+                "--credentials", str(self.security.robots[rid])]
 
     def session_settings(self) -> dict[str, Any] | None:
         """For the launcher's own session (the operator's credentials)."""
