@@ -208,7 +208,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
         progress.message(f"world listening on {exposed.listen}; {robots + 2} processes "
-                         f"started; attach more robots with: {exposed.attach_hint()}")
+                         f"started; attach more robots with: {exposed.attach_hint(robots)}")
         keys = Keys()
         try:
             session = open_session("client", connect=[endpoint],

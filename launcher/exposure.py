@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import socket
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -134,12 +135,24 @@ class Exposure:
         """For the launcher's own session (the operator's credentials)."""
         return self.security.operator_credentials().zenoh_settings() if self.security else None
 
-    def attach_hint(self) -> str:
+    def attach_hint(self, started: int) -> str:
+        """How to attach one more robot, given that ids 0..started-1 are taken."""
+        proto, host, port = parse_endpoint(self.listen)
+        if not is_loopback(host):  # for robots on other hosts: this host's name
+            try:
+                unspecified = ipaddress.ip_address(host).is_unspecified
+            except ValueError:
+                unspecified = False
+            where = f"{proto}/{socket.gethostname() if unspecified else host}:{port}"
+        else:
+            where = self.connect
         if self.security is None:
-            return f"python -m robot --connect {self.connect}"
-        spare = sorted(self.security.robots)[-1] if self.security.robots else None
-        return (f"python -m robot --connect {self.connect} --credentials "
-                f"{self.security.folder}/robot-<id>.json (ids up to {spare})")
+            return f"python -m robot --connect {where}"
+        spare = sorted(rid for rid in self.security.robots if rid >= started)
+        if not spare:
+            return "no spare ids (--spare-ids 0)"
+        return (f"python -m robot --connect {where} --credentials "
+                f"{self.security.folder}/robot-<id>.json, <id> in {spare[0]}..{spare[-1]}")
 
 
 def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposure:

@@ -37,6 +37,7 @@ from antnav.security import (
 )
 from antnav.transport import free_port, open_session
 from launcher.cli import parse_args
+from launcher.exposure import parse_endpoint, plan
 from pheromone.config import FieldConfig
 from pheromone.field import PheromoneField
 from pheromone.store import PheromoneStore
@@ -125,6 +126,22 @@ def test_exposing_the_world_without_credentials_is_refused(argv, needle, capsys)
                                   ["--listen", "tcp/0.0.0.0:7447", "--insecure"]])
 def test_loopback_secured_or_explicitly_insecure_listening_is_accepted(argv):
     parse_args(argv)
+
+
+def test_endpoints_local_processes_reach_and_the_hint_for_other_hosts(tmp_path):
+    def planned(listen: str, secure: bool = False):
+        args = parse_args(["--listen", listen, "--spare-ids", "2"]
+                          + (["--secure"] if secure else ["--insecure"]))
+        return plan(args, 1, KEYS, tmp_path)
+
+    e = planned("tcp/0.0.0.0:7000", secure=True)
+    assert (e.listen, e.connect) == ("tcp/0.0.0.0:7000", "tcp/127.0.0.1:7000")
+    assert e.robot_args(2)[-1] == str(tmp_path / "security" / "robot-2.json")
+    assert f"tcp/{socket.gethostname()}:7000" in e.attach_hint(1) and "1..2" in e.attach_hint(1)
+    assert planned("tcp/[::]:7001").connect == "tcp/[::1]:7001"
+    assert planned("tcp/192.0.2.7:7002").connect == "tcp/192.0.2.7:7002"
+    assert planned("tcp/127.0.0.1:0").listen != "tcp/127.0.0.1:0"  # a free port, known
+    assert parse_endpoint("tls/[::1]:7447") == ("tls", "::1", 7447)
 
 
 def test_the_store_refuses_a_deposit_in_another_robots_name():
