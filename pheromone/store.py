@@ -99,6 +99,7 @@ class PheromoneStore:
         d = Deposit.from_wire(_require(payload))
         if Keys.robot_of(key) != d.robot:
             raise ProtocolError(f"deposit for robot {d.robot} asked on {key}")
+        # Decoded again, but every deposit goes through the one method that applies them.
         return self.handle_deposit(payload)
 
     def handle_field(self, payload: bytes | None) -> bytes:
