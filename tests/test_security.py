@@ -128,6 +128,21 @@ def test_loopback_secured_or_explicitly_insecure_listening_is_accepted(argv):
     parse_args(argv)
 
 
+def test_wrong_security_files_stop_a_process_with_a_clear_error(tmp_path, capsys):
+    import robot.__main__ as robot_main
+    import world.__main__ as world_main
+
+    p = provision(tmp_path / "security", KEYS, [0])
+    assert robot_main.main(["--connect", "tcp/127.0.0.1:9", "--credentials", str(p.store)]) == 2
+    assert "is for a store, not a robot" in capsys.readouterr().err
+    assert robot_main.main(["--connect", "tcp/127.0.0.1:9", "--id", "3",
+                            "--credentials", str(p.robots[0])]) == 2
+    assert "robot 0's" in capsys.readouterr().err
+    (p.folder / "users.txt").unlink()
+    assert world_main.main(["--security", str(p.world)]) == 2
+    assert "user dictionary" in capsys.readouterr().err
+
+
 def test_endpoints_local_processes_reach_and_the_hint_for_other_hosts(tmp_path):
     def planned(listen: str, secure: bool = False):
         args = parse_args(["--listen", listen, "--spare-ids", "2"]
