@@ -20,6 +20,9 @@ from typing import Any
 import msgpack
 
 PROTOCOL_VERSION = 1
+# Minor revision: additions that old peers may ignore (new keys, new optional fields).
+# 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls.
+PROTOCOL_MINOR = 1
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.
@@ -71,6 +74,23 @@ class Keys:
     @property
     def pheromone_alive(self) -> str:
         return f"{self.root}/alive/pheromone"
+
+    @property
+    def recorder_alive(self) -> str:
+        return f"{self.root}/alive/recorder"
+
+    @property
+    def world_scene(self) -> str:
+        return f"{self.root}/world/scene"
+
+    @property
+    def pheromone_deposits(self) -> str:
+        return f"{self.root}/pheromone/deposits"
+
+    @property
+    def everything(self) -> str:
+        """Every key of this run (a recorder's subscription)."""
+        return f"{self.root}/**"
 
     @property
     def world_info(self) -> str:
@@ -422,13 +442,75 @@ class Status:
                    totals=dict(totals))
 
 
+CONTROL_COMMANDS = ("stop", "pause", "resume")
+
+
 def decode_control(payload: bytes | dict) -> str:
-    """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick."""
-    return _str(_as_map(payload), "command", ("stop",))
+    """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick;
+    ``"pause"`` holds the world between two ticks until ``"resume"`` (protocol 1.1)."""
+    return _str(_as_map(payload), "command", CONTROL_COMMANDS)
 
 
 def encode_control(command: str) -> bytes:
     return pack({"v": PROTOCOL_VERSION, "command": command})
+
+
+@dataclass(slots=True)
+class ScenePose:
+    """One robot of a :class:`Scene`: where it is and which target it is after."""
+
+    robot: int
+    x: float
+    y: float
+    heading: float
+    speed: float
+    target: int
+
+    def to_wire(self) -> dict:
+        return {"robot": self.robot, "x": self.x, "y": self.y, "heading": self.heading,
+                "speed": self.speed, "target": self.target}
+
+    @classmethod
+    def from_wire(cls, d: Any) -> ScenePose:
+        if not isinstance(d, dict):
+            raise ProtocolError("a scene robot must be a map")
+        return cls(robot=_int(d, "robot", 0), x=_float(d, "x"), y=_float(d, "y"),
+                   heading=_float(d, "heading"), speed=_float(d, "speed"),
+                   target=_int(d, "target", 0))
+
+
+@dataclass(slots=True)
+class Scene:
+    """World -> viewers (``world/scene``, protocol 1.1): the poses of every robot present and
+    every robot's counters, published every few ticks and answered as a query."""
+
+    tick: int
+    ticks: int
+    state: str  # as Status.state
+    paused: bool
+    robots: list[ScenePose]
+    per_robot: list[dict]  # summary.json's per_robot rows, robots that left included
+    totals: dict
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "ticks": self.ticks,
+                "state": self.state, "paused": self.paused,
+                "robots": [r.to_wire() for r in self.robots],
+                "per_robot": self.per_robot, "totals": self.totals}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> Scene:
+        d = _as_map(payload)
+        robots, per_robot, totals = _get(d, "robots"), _get(d, "per_robot"), _get(d, "totals")
+        if not isinstance(robots, list) or not isinstance(per_robot, list) \
+                or not all(isinstance(r, dict) for r in per_robot) \
+                or not isinstance(totals, dict):
+            raise ProtocolError("'robots' and 'per_robot' must be lists, 'totals' a map")
+        return cls(tick=_int(d, "tick", 0), ticks=_int(d, "ticks", 0),
+                   state=_str(d, "state", ("waiting", "running", "finished")),
+                   paused=_bool(d, "paused"),
+                   robots=[ScenePose.from_wire(r) for r in robots],
+                   per_robot=list(per_robot), totals=dict(totals))
 
 
 def decode_map(payload: bytes | dict) -> dict:

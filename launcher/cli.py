@@ -50,6 +50,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
+    p.add_argument("--view", type=int, nargs="?", const=0, default=None, metavar="PORT",
+                   help="watch the run in the browser (page on 127.0.0.1, port PORT or a "
+                        "free one; docs/VIEWER.md)")
+    p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
+                   help="record every message of the run to an MCAP file (docs/VIEWER.md)")
     args = p.parse_args(argv)
     if args.robots is not None and args.robots < 0:
         p.error("--robots must be at least 0 (0: a world that robots attach to)")
@@ -61,6 +66,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--ticks must be at least 1")
     if not 0 <= args.port <= 65535:
         p.error("--port must lie in 0..65535")
+    if (args.view is not None or args.record is not None) and args.inprocess:
+        p.error("--view and --record watch the distributed run's messages: not with --inprocess")
+    if args.view is not None and not 0 <= args.view <= 65535:
+        p.error("--view PORT must lie in 0..65535")
+    if args.record is not None and args.record.suffix != ".mcap":
+        p.error(f"--record {args.record}: the file name must end in .mcap")
     return args
 
 
@@ -166,6 +177,24 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
 # -- distributed --------------------------------------------------------------
 
 
+def _start_viewer(args: argparse.Namespace, procs: Processes, endpoint: str, level: list[str],
+                  progress: Progress):
+    """The viewer process (``python -m viewer``) for --view and --record, or None."""
+    if args.view is None and args.record is None:
+        return None
+    extra = ["--record", str(args.record.resolve())] if args.record else []
+    if args.view is None:
+        extra.append("--no-serve")
+    else:
+        port = args.view or free_port()
+        extra += ["--port", str(port)]
+        progress.message(f"viewer: http://127.0.0.1:{port}/")
+    if args.record:
+        progress.message(f"recording to {args.record.resolve()}")
+    return procs.start("viewer", "viewer", "--connect", endpoint, "--exit-on-finish",
+                       *extra, *level)
+
+
 def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
                      pheromone: bool, out: Path) -> tuple[int, dict | None]:
     port = args.port or free_port()
@@ -190,7 +219,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
                             "--out", str(out), "--run-config", str(config_path), *level,
-                            *(["--realtime", str(args.realtime)] if args.realtime else []))
+                            *(["--realtime", str(args.realtime)] if args.realtime else []),
+                            *(["--wait-recorder"] if args.record else []))
         procs.start("pheromone", "pheromone", "--connect", endpoint,
                     "--width", str(scenario.width), "--height", str(scenario.height),
                     "--cell-size", str(field_config.cell_size),
@@ -200,6 +230,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", "--connect", endpoint, "--id", str(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
+        viewer = _start_viewer(args, procs, endpoint, level, progress)
         progress.message(f"world listening on {endpoint}; {robots + 2} processes started; "
                          f"attach more robots with: python -m robot --connect {endpoint}")
         keys = Keys()
@@ -212,6 +243,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             with session:
                 _watch(session, keys, world, progress, interrupted)
         code = procs.wait(world, timeout=STOP_GRACE_S)
+        if viewer is not None and code == 0:  # it fetches the final field, closes the file
+            procs.wait(viewer, timeout=10.0)
     finally:
         procs.stop_all()
         signal.signal(signal.SIGINT, previous)

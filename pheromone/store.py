@@ -71,6 +71,8 @@ class PheromoneStore:
         self.deposits = 0
         self.field_queries = 0
         self.errors = 0  # internal errors (bugs), distinct from rejected input
+        # Called with each newly applied deposit's payload (serve: pheromone/deposits).
+        self.on_deposit: Callable[[bytes], None] | None = None
         self.handlers: dict[str, tuple[str, Handler]] = {
             keys.pheromone_read: ("read", self.handle_read),
             keys.pheromone_deposit: ("deposit", self.handle_deposit),
@@ -89,6 +91,8 @@ class PheromoneStore:
         d = Deposit.from_wire(_require(payload))
         cells, duplicate = self.field.deposit(d.tick, d.robot, d.seq, d.kind, d.points)
         self.deposits += 1
+        if self.on_deposit is not None and not duplicate:
+            self.on_deposit(payload)
         return encode(DepositAck(robot=d.robot, seq=d.seq, cells=cells, duplicate=duplicate))
 
     def handle_field(self, payload: bytes | None) -> bytes:
@@ -146,6 +150,10 @@ class PheromoneStore:
         queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
                       for key in self.handlers]
         token = session.liveliness().declare_token(self.keys.pheromone_alive)
+        # Protocol 1.1: every accepted deposit, for viewers and recorders; nothing is sent
+        # when nobody listens.
+        relay = session.declare_publisher(self.keys.pheromone_deposits)
+        self.on_deposit = lambda p: relay.put(p) if relay.matching_status.matching else None
         log.info("serving %s (%d x %d cells of %g d.u.)", self.keys.root,
                  self.field.cols, self.field.rows, self.field.cell_size)
         if ready_event is not None:
@@ -159,6 +167,8 @@ class PheromoneStore:
                 self._answer_logged(key, query)
         finally:
             token.undeclare()
+            relay.undeclare()
+            self.on_deposit = None
             for q in queryables:
                 q.undeclare()
             # Finish what is still queued, so no asker waits for its timeout.

@@ -39,6 +39,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="tick at this wall-clock rate with each robot's latest command "
                         "(default: lockstep)")
     p.add_argument("--namespace", default="")
+    p.add_argument("--wait-recorder", action="store_true",
+                   help="tick 0 also waits for a recorder (python -m viewer --record)")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
     args = p.parse_args(argv)
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,
-                            realtime_hz=args.realtime)
+                            realtime_hz=args.realtime, wait_recorder=args.wait_recorder)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)

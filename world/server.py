@@ -19,9 +19,12 @@ from pathlib import Path
 import zenoh
 
 from antnav.protocol import (
+    PROTOCOL_MINOR,
     Act,
     Keys,
     ProtocolError,
+    Scene,
+    ScenePose,
     Status,
     decode_control,
     decode_map,
@@ -31,7 +34,7 @@ from antnav.protocol import (
 from antnav.transport import Rejections
 
 from . import results
-from .sim import World
+from .sim import World, summarise_stats
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +50,12 @@ class ServerOptions:
     run_config: dict = field(default_factory=dict)
     realtime_hz: float | None = None  # None: lockstep
     start_timeout_s: float = 60.0
+    # Recording (launch.py --record): tick 0 also waits for the recorder's token, so the
+    # recording holds the whole run. The world never waits for viewers once it ticks.
+    wait_recorder: bool = False
+    # chosen: a scene (poses and counters, for viewers) every 10 ticks: ~70 a second in a
+    # 5-robot lockstep run, more than a page draws; in real time every ~1/30 s.
+    scene_every: int = 10
 
 
 class WorldServer:
@@ -69,6 +78,11 @@ class WorldServer:
         self._reserved: set[int] = set()  # ids handed out by world/join
         self._latest: dict[int, Act] = {}  # real time: each robot's newest unapplied command
         self._next_deadline: float | None = None
+        self.paused = False  # world/control "pause": hold between two ticks until "resume"
+        self.recorder_alive = False
+        self._state = "waiting"
+        hz = options.realtime_hz
+        self._scene_every = max(1, int(hz // 30)) if hz else max(1, options.scene_every)
 
     # -- wiring -------------------------------------------------------------
 
@@ -87,9 +101,15 @@ class WorldServer:
                 handler=lambda smp: put(("store", "", smp.kind))),
             s.declare_queryable(k.world_info, lambda q: put(("info", "", q))),
             s.declare_queryable(k.world_join, lambda q: put(("join", "", q))),
+            s.declare_queryable(k.world_scene, lambda q: put(("scene", "", q))),
             s.liveliness().declare_token(k.world_alive),
         ]
+        if self.options.wait_recorder:
+            self._declared.append(s.liveliness().declare_subscriber(
+                k.recorder_alive, history=True,
+                handler=lambda smp: put(("recorder", "", smp.kind))))
         self._status = s.declare_publisher(k.world_status)
+        self._scene = s.declare_publisher(k.world_scene)
 
     def close(self) -> None:
         for entity in self._declared:
@@ -109,7 +129,11 @@ class WorldServer:
             started = time.perf_counter()
             self._started = started
             self._publish_status("running", 0.0)
+            self._publish_scene()
             while self.world.tick < self.options.ticks and not self.stop_requested.is_set():
+                if self.paused:
+                    self._hold()
+                    continue
                 self._tick()
             complete = self.world.tick >= self.options.ticks
         finally:
@@ -125,7 +149,8 @@ class WorldServer:
         def ready() -> bool:
             # With pheromone on, tick 0 waits for the store too: a read that finds no store
             # would give a robot no reading, and the run would depend on start-up order.
-            return expected <= self.alive and (self.store_alive or not self.options.pheromone)
+            return (expected <= self.alive and (self.store_alive or not self.options.pheromone)
+                    and (self.recorder_alive or not self.options.wait_recorder))
 
         while not ready() and not self.stop_requested.is_set():
             remaining = deadline - time.monotonic()
@@ -133,6 +158,8 @@ class WorldServer:
                 missing = [f"robot {r}" for r in sorted(expected - self.alive)]
                 if self.options.pheromone and not self.store_alive:
                     missing.append("the pheromone store")
+                if self.options.wait_recorder and not self.recorder_alive:
+                    missing.append("the recorder")
                 raise TimeoutError(f"{', '.join(missing)} did not come up within "
                                    f"{self.options.start_timeout_s:.0f} s")
             self._handle(timeout=min(remaining, 0.5))
@@ -207,6 +234,30 @@ class WorldServer:
         if world.tick % world.config.status_every == 0:
             elapsed = time.perf_counter() - self._started
             self._publish_status("running", world.tick / elapsed if elapsed > 0 else 0.0)
+        if world.tick % self._scene_every == 0:
+            self._publish_scene()
+
+    def _hold(self) -> None:
+        """Paused between two ticks: answer queries and notice robots, tick nothing."""
+        log.info("paused at tick %d", self.world.tick)
+        self._publish_scene(force=True)
+        while self.paused and not self.stop_requested.is_set():
+            self._handle(timeout=0.2)
+        self._next_deadline = None  # real time: the pause is no missed period
+        log.info("resumed at tick %d", self.world.tick)
+        self._publish_scene(force=True)
+
+    def _scene_now(self) -> Scene:
+        stats = summarise_stats(self.world.all_stats())
+        return Scene(tick=self.world.tick, ticks=self.options.ticks, state=self._state,
+                     paused=self.paused,
+                     robots=[ScenePose(**pose) for pose in self.world.snapshot()],
+                     per_robot=stats["per_robot"], totals=stats["totals"])
+
+    def _publish_scene(self, force: bool = False) -> None:
+        # Built only for someone listening: without a viewer a run pays nothing for it.
+        if force or self._scene.matching_status.matching:
+            self._scene.put(encode(self._scene_now()))
 
     def _handle(self, timeout: float) -> None:
         """Take one message from the inbox (waiting at most ``timeout``) and act on it."""
@@ -218,27 +269,33 @@ class WorldServer:
             self._on_act(key, payload)
         elif kind == "alive":
             self._on_alive(key, payload)
-        elif kind in ("info", "join"):
+        elif kind in ("info", "join", "scene"):
             with payload as query:
                 try:
-                    query.reply(query.key_expr, pack(self._info() if kind == "info"
-                                                     else self._join()))
+                    answer = {"info": self._info, "join": self._join,
+                              "scene": lambda: self._scene_now().to_wire()}[kind]()
+                    query.reply(query.key_expr, pack(answer))
                 except Exception as exc:  # a peer gone mid-reply must not stop the world
                     self.rejections.reject(f"world/{kind}", exc)
         elif kind == "store":
             self.store_alive = payload == zenoh.SampleKind.PUT
             if not self.store_alive:
                 log.warning("the pheromone store went away at tick %d", self.world.tick)
+        elif kind == "recorder":
+            self.recorder_alive = payload == zenoh.SampleKind.PUT
         elif kind == "control":
             try:
-                if decode_control(payload) == "stop":
+                command = decode_control(payload)
+                if command == "stop":
                     log.info("stop requested at tick %d", self.world.tick)
                     self.stop_requested.set()
+                else:
+                    self.paused = command == "pause"
             except ProtocolError as exc:
                 self.rejections.reject("world/control", exc)
 
     def _info(self) -> dict:
-        return {"v": 1, **self.world.info(), "seed": self.world.seed,
+        return {"v": 1, "minor": PROTOCOL_MINOR, **self.world.info(), "seed": self.world.seed,
                 "pheromone": self.options.pheromone, "run_config": self.options.run_config,
                 "ticks": self.options.ticks}
 
@@ -305,6 +362,7 @@ class WorldServer:
         return pub
 
     def _publish_status(self, state: str, ticks_per_s: float) -> None:
+        self._state = state
         self._status.put(encode(Status(tick=self.world.tick, ticks=self.options.ticks,
                                        state=state, ticks_per_s=round(ticks_per_s, 1),
                                        robots=sorted(self.world.robots),
@@ -324,6 +382,8 @@ class WorldServer:
                 field = self._empty_field()  # nothing was deposited: no store needed to say so
             if field is not None:
                 results.write_field(self.options.out, field)
+        self.paused, self._state = False, "finished"
+        self._publish_scene(force=True)  # before the status: a viewer may leave on that
         self._publish_status("finished", summary["ticks_per_s"] or 0.0)
         log.info("finished at tick %d (%s)", self.world.tick,
                  "complete" if complete else "stopped early")
