@@ -23,7 +23,7 @@ from .live import LiveSource
 from .model import ViewModel
 from .recorder import Recorder
 from .replay import RecordingError, ReplaySource, recorded_root
-from .web import make_app, serve
+from .web import close, make_app, serve
 
 log = logging.getLogger("viewer")
 
@@ -123,7 +123,7 @@ async def _run(args: argparse.Namespace, model: ViewModel, lock: threading.Lock,
     source.stop()
     await asyncio.to_thread(source.done.wait, 10.0)
     if runner is not None:
-        await runner.cleanup()
+        await close(runner)
     return 0
 
 

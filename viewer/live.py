@@ -127,6 +127,7 @@ class LiveSource:
         next_field = time.monotonic()
         finished_at: float | None = None
         world_was_alive = True  # _serve asked the world's info just before
+        last_state = ""
         while not self.stop_event.is_set():
             self._drain(timeout=0.05)
             with self.lock:
@@ -140,6 +141,8 @@ class LiveSource:
             while not self._commands.empty():
                 session.put(self.keys.world_control, encode_control(self._commands.get()))
             now = time.monotonic()
+            if state != last_state:  # paused, resumed, started: show the field as it is now
+                next_field, last_state = now, state
             if store and now >= next_field and state in ("running", "paused", "waiting"):
                 self._ask(session, self.keys.pheromone_field)
                 next_field = now + (period if state == "running" else 2.0)

@@ -32,6 +32,7 @@ class Source(Protocol):
 def make_app(model: ViewModel, lock: threading.Lock, source: Source,
              config: ViewerConfig = ViewerConfig()) -> web.Application:
     app = web.Application()
+    app["sockets"] = set()
     period = 1.0 / config.frame_hz
 
     async def index(_request: web.Request) -> web.FileResponse:
@@ -45,6 +46,7 @@ def make_app(model: ViewModel, lock: threading.Lock, source: Source,
     async def websocket(request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=10.0)
         await ws.prepare(request)
+        app["sockets"].add(ws)
         sent = {"info": -1, "field": -1}
 
         async def sender() -> None:
@@ -72,6 +74,7 @@ def make_app(model: ViewModel, lock: threading.Lock, source: Source,
                 except (ValueError, TypeError, AttributeError) as exc:
                     log.warning("bad command from the page: %s", exc)
         finally:
+            app["sockets"].discard(ws)
             task.cancel()
             try:
                 await task
@@ -88,9 +91,16 @@ def make_app(model: ViewModel, lock: threading.Lock, source: Source,
 
 async def serve(app: web.Application, port: int) -> tuple[web.AppRunner, str]:
     """Start ``app`` on 127.0.0.1:``port`` (0: a free one); returns the runner and its URL."""
-    runner = web.AppRunner(app, access_log=None)
+    runner = web.AppRunner(app, access_log=None, shutdown_timeout=2.0)
     await runner.setup()
     site = web.TCPSite(runner, HOST, port)
     await site.start()
     host, bound = runner.addresses[0][:2]
     return runner, f"http://{host}:{bound}/"
+
+
+async def close(runner: web.AppRunner) -> None:
+    """Stop serving; open pages are told (close code 1001, going away) rather than waited for."""
+    for ws in list(runner.app["sockets"]):
+        await ws.close(code=1001, message=b"viewer stopped")
+    await runner.cleanup()

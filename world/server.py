@@ -353,6 +353,7 @@ class WorldServer:
             if rid in self.world.robots:
                 self.world.remove_robot(rid)
                 log.warning("robot %d left at tick %d", rid, self.world.tick)
+                self._publish_scene()  # the last robot's leaving stops the ticks (and scenes)
 
     def _publisher(self, rid: int) -> zenoh.Publisher:
         pub = self._publishers.get(rid)

@@ -6,6 +6,7 @@
 const COLORS = ["#2e7d32", "#6a1b9a", "#00838f", "#ef6c00", "#5d4037", "#283593", "#ad1457",
                 "#827717", "#37474f", "#1565c0"];
 const view = { info: null, field: null, frame: null, frames: 0, socket: "connecting", ws: null };
+window.antnavView = view;
 
 function $(id) { return document.getElementById(id); }
 
@@ -110,6 +111,7 @@ function drawArena(f) {
   }
   const s = Math.min((canvas.width - 2 * m) / W, (canvas.height - 2 * m) / H);
   const X = (x) => m + x * s, Y = (y) => m + (H - y) * s;
+  view.toCanvas = (x, y) => [X(x), Y(y)];  // for tests that look at the pixels
   ctx.fillStyle = "#fdfdfb";
   ctx.fillRect(X(0), Y(H), W * s, H * s);
   if (view.field) {
@@ -130,22 +132,25 @@ function drawArena(f) {
     ctx.textBaseline = "middle"; ctx.fillText(`T${i + 1}`, X(t.x), Y(t.y));
   });
   const radius = (info.config && info.config.body && info.config.body.radius) || 35;
-  for (const r of f.robots) {
-    const color = COLORS[r.robot % COLORS.length];
+  for (const r of f.robots) {  // first every robot's line to its target, under all bodies
     const t = sc.targets[r.target];
-    if (t) {
-      ctx.setLineDash([4, 5]); ctx.strokeStyle = color; ctx.globalAlpha = 0.45; ctx.lineWidth = 1;
-      ctx.beginPath(); ctx.moveTo(X(r.x), Y(r.y)); ctx.lineTo(X(t.x), Y(t.y)); ctx.stroke();
-      ctx.setLineDash([]); ctx.globalAlpha = 1;
-    }
+    if (!t) continue;
+    ctx.setLineDash([4, 5]); ctx.strokeStyle = COLORS[r.robot % COLORS.length];
+    ctx.globalAlpha = 0.45; ctx.lineWidth = 1;
+    ctx.beginPath(); ctx.moveTo(X(r.x), Y(r.y)); ctx.lineTo(X(t.x), Y(t.y)); ctx.stroke();
+    ctx.setLineDash([]); ctx.globalAlpha = 1;
+  }
+  for (const r of f.robots) {
     ctx.beginPath(); ctx.arc(X(r.x), Y(r.y), radius * s, 0, 2 * Math.PI);
-    ctx.fillStyle = color; ctx.fill();
+    ctx.fillStyle = COLORS[r.robot % COLORS.length]; ctx.fill();
     const h = r.heading * Math.PI / 180;
     ctx.strokeStyle = "#fff"; ctx.lineWidth = 2.5;
     ctx.beginPath(); ctx.moveTo(X(r.x), Y(r.y));
     ctx.lineTo(X(r.x + 1.3 * radius * Math.cos(h)), Y(r.y + 1.3 * radius * Math.sin(h)));
     ctx.stroke();
-    ctx.fillStyle = "#111"; ctx.font = "bold 12px system-ui"; ctx.textAlign = "left";
+  }
+  ctx.fillStyle = "#111"; ctx.font = "bold 12px system-ui"; ctx.textAlign = "left";
+  for (const r of f.robots) {
     ctx.fillText(`${r.robot} → T${r.target + 1}`, X(r.x) + radius * s + 3, Y(r.y) - radius * s);
   }
 }
