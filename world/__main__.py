@@ -10,8 +10,10 @@ import sys
 import threading
 from pathlib import Path
 
+import zenoh
+
 from antnav.protocol import Keys
-from antnav.transport import exit_with_parent, open_session
+from antnav.transport import exit_with_parent, zenoh_config
 
 from .config import WorldConfig
 from .scenario import ScenarioError, load_scenario
@@ -73,8 +75,13 @@ def main(argv: list[str] | None = None) -> int:
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)
-    with open_session("router" if listen else "client", listen=listen,
-                      connect=args.connect) as session:
+    conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect)
+    if args.wait_recorder:
+        # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
+        # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
+        # few ms on a busy machine, where 2 lost a message now and then (measured).
+        conf.insert_json5("transport/link/tx/queue/size/data", "16")
+    with zenoh.open(conf) as session:
         server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: server.stop_requested.set())
