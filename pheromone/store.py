@@ -71,7 +71,7 @@ class PheromoneStore:
         self.deposits = 0
         self.field_queries = 0
         self.errors = 0  # internal errors (bugs), distinct from rejected input
-        # Called with each newly applied deposit's payload (serve: pheromone/deposits).
+        # Called with the payload of each deposit accepted (serve: pheromone/deposits).
         self.on_deposit: Callable[[bytes], None] | None = None
         self.handlers: dict[str, tuple[str, Handler]] = {
             keys.pheromone_read: ("read", self.handle_read),

@@ -34,7 +34,7 @@ def find_chromium() -> str | None:
 class Browser:
     """One headless Chromium with one page; ``close()`` ends it and removes its profile."""
 
-    def __init__(self, width: int = 1400, height: int = 860, timeout: float = 20.0) -> None:
+    def __init__(self, width: int = 1320, height: int = 900, timeout: float = 20.0) -> None:
         exe = find_chromium()
         if exe is None:
             raise RuntimeError("chromium not found: apt-get install -y chromium (.ci/run does)")
