@@ -1,6 +1,6 @@
 // antnav viewer page: frames arrive on a WebSocket; everything is drawn on two canvases.
-// What was last drawn is kept in window.antnavDrawn (and #drawn-state), so tests can
-// compare it with the world's own state.
+// What was last drawn is kept in window.antnavDrawn, so tests can compare it with the
+// world's own state.
 "use strict";
 
 const COLORS = ["#2e7d32", "#6a1b9a", "#00838f", "#ef6c00", "#5d4037", "#283593", "#ad1457",
@@ -80,8 +80,8 @@ function render() {
   drawArena(f);
   drawTable(f);
   drawPlot(f.series);
-  $("log").innerHTML = f.log.slice().reverse().map((l) =>
-    `<li>${l.time}${l.tick === null ? "" : " · tick " + l.tick} · ${escape(l.text)}</li>`).join("");
+  setHTML("log", f.log.slice().reverse().map((l) =>
+    `<li>${l.time}${l.tick === null ? "" : " · tick " + l.tick} · ${esc(l.text)}</li>`).join(""));
   const fld = view.field;
   $("field-info").textContent = fld ? `pheromone field ${fld.cols} × ${fld.rows} cells of ` +
     `${fld.cell} d.u.: ${fld.attractive} attractive, ${fld.repulsive} repulsive` : "";
@@ -94,7 +94,16 @@ function replayText(r) {
     (r.done ? " (end)" : "");
 }
 
-function escape(s) {
+const shown = {};
+function setHTML(id, html) {  // only touch the DOM when something changed
+  if (shown[id] === html) return;
+  shown[id] = html;
+  const el = id === "counters-body" ? $("counters").tBodies[0] :
+    id === "counters-foot" ? $("counters").tFoot : $(id);
+  el.innerHTML = html;
+}
+
+function esc(s) {
   return String(s).replace(/[&<>]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;" }[c]));
 }
 
@@ -164,12 +173,12 @@ function drawTable(f) {
       `<td>${r.robot_contacts}</td><td>${r.intact_trails}</td>` +
       `<td>${r.attractive_deposits}/${r.repulsive_deposits}</td></tr>`;
   });
-  $("counters").tBodies[0].innerHTML = rows.join("");
+  setHTML("counters-body", rows.join(""));
   const t = f.totals || {};
   const dep = f.per_robot.reduce((a, r) => [a[0] + r.attractive_deposits, a[1] + r.repulsive_deposits], [0, 0]);
-  $("counters").tFoot.innerHTML = `<tr><td>total</td><td></td><td>${t.captures ?? 0}</td>` +
+  setHTML("counters-foot", `<tr><td>total</td><td></td><td>${t.captures ?? 0}</td>` +
     `<td>${t.collisions ?? 0}</td><td>${t.monotony ?? 0}</td><td>${t.robot_contacts ?? 0}</td>` +
-    `<td>${t.intact_trails ?? 0}</td><td>${dep[0]}/${dep[1]}</td></tr>`;
+    `<td>${t.intact_trails ?? 0}</td><td>${dep[0]}/${dep[1]}</td></tr>`);
 }
 
 function drawPlot(series) {
@@ -216,7 +225,6 @@ function publishDrawn(f) {
     replay: f.replay,
   };
   window.antnavDrawn = drawn;
-  $("drawn-state").textContent = JSON.stringify(drawn);
 }
 
 $("pause").onclick = () => {
