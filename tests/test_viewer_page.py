@@ -11,9 +11,11 @@ import pytest
 from browser import Browser
 from swarm_helpers import Launch, kill_all, start_module, wait_until
 
-from antnav.protocol import Keys, Scene, encode_control
+from antnav.protocol import Keys, Scene, ScenePose, encode_control
 from antnav.transport import free_port, open_session
 from pheromone.store import decode_field
+from viewer.recorder import Recorder
+from world.scenario import load_scenario
 
 KEYS = Keys()
 
@@ -161,3 +163,38 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
         browser.screenshot(tmp_path / "unreachable.png")
     finally:
         kill_all([robot, world, viewer])
+
+
+def test_replay_plays_in_the_page_with_pause_and_speed(browser, tmp_path):
+    path = tmp_path / "made.mcap"
+    rec = Recorder(path)
+    info = {"v": 1, "scenario": load_scenario("fig6b").to_dict(),
+            "config": {"body": {"radius": 35.0}, "capture_radius": 50.0}}
+    rec.record(KEYS.world_info, info, at_ns=0)
+    for i in range(101):  # ten seconds of recording, a scene every 0.1 s
+        pose = ScenePose(robot=0, x=100.0 + 4 * i, y=300.0, heading=0.0, speed=4.0, target=0)
+        scene = Scene(tick=10 * i, ticks=1000, state="running", paused=False, robots=[pose],
+                      per_robot=[{"robot": 0, "captures": i // 10}], totals={"captures": i // 10})
+        rec.record(KEYS.world_scene, scene.to_wire(), at_ns=i * 100_000_000)
+    rec.close()
+    port = free_port()
+    url = f"http://127.0.0.1:{port}/"
+    viewer = start_module("viewer", "--replay", str(path), "--speed", "0.5", "--port", str(port))
+    try:
+        assert wait_until(lambda: page_up(url), timeout=30)
+        browser.goto(url)
+        browser.wait_drawn(lambda d: d["mode"] == "replay" and d["tick"] > 0, timeout=10)
+        assert browser.evaluate("document.getElementById('speed').value") == "0.5"
+        browser.evaluate("document.getElementById('pause').click()")
+        paused = browser.wait_drawn(lambda d: d["replay"]["paused"], timeout=5)
+        time.sleep(0.5)
+        assert browser.drawn()["tick"] == paused["tick"] < 1000
+        browser.evaluate("const s = document.getElementById('speed'); s.value = '50';"
+                         "s.dispatchEvent(new Event('change'))")
+        browser.evaluate("document.getElementById('pause').click()")
+        done = browser.wait_drawn(lambda d: d["replay"]["done"], timeout=10)
+        assert done["tick"] == 1000 and done["replay"]["speed"] == 50
+        assert done["robots"] == [{"robot": 0, "x": 500.0, "y": 300.0, "heading": 0.0,
+                                   "target": 0}]
+    finally:
+        kill_all([viewer])

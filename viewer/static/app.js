@@ -77,6 +77,12 @@ function render() {
   pause.disabled = gone || !(f.mode === "replay" || f.state === "running" ||
                              f.state === "paused");
   $("speed-box").hidden = f.mode !== "replay";
+  const speed = $("speed");
+  if (f.replay && document.activeElement !== speed) {
+    const value = String(f.replay.speed);
+    if (![...speed.options].some((o) => o.value === value)) speed.add(new Option(value));
+    speed.value = value;
+  }
   drawArena(f);
   drawTable(f);
   drawPlot(f.series);
