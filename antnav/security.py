@@ -156,11 +156,18 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
         _rule("store-in-presence", "ingress", ["liveliness_token"], [k.pheromone_alive]),
         _rule("store-out", "egress", ["query"],
               [k.pheromone_read, k.deposit_all, k.pheromone_field]),
+        # ... and relay the deposits it accepts to viewers. Its publisher sends only when it
+        # hears of a matching subscriber, and a recorder subscribes to the whole root, so the
+        # store hears of every subscriber declaration (names of keys, no data).
+        _rule("store-in-relay", "ingress", ["put"], [k.pheromone_deposits]),
+        _rule("store-out-interest", "egress", ["declare_subscriber"], [everything]),
         # The operator (launcher, viewers): see everything, and ask the world to stop.
         _rule("operator-in", "ingress",
               ["declare_subscriber", "query", "declare_liveliness_subscriber",
                "liveliness_query"], [everything]),
         _rule("operator-in-control", "ingress", ["put"], [k.world_control]),
+        # A recorder says it is there, so a recording world waits for it before tick 0.
+        _rule("operator-in-recorder", "ingress", ["liveliness_token"], [k.recorder_alive]),
         _rule("operator-out", "egress", ["put", "reply", "liveliness_token",
                                          "declare_subscriber", "declare_queryable"],
               [everything]),
@@ -169,9 +176,11 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
                 {"id": OPERATOR, "usernames": [OPERATOR]}]
     policies = [
         {"id": STORE, "subjects": [STORE], "rules": ["store-in", "store-in-presence",
-                                                     "store-out"]},
+                                                     "store-out", "store-in-relay",
+                                                     "store-out-interest"]},
         {"id": OPERATOR, "subjects": [OPERATOR],
-         "rules": ["operator-in", "operator-in-control", "operator-out"]},
+         "rules": ["operator-in", "operator-in-control", "operator-in-recorder",
+                   "operator-out"]},
     ]
     shared = ["robots-in", "robots-in-ask", "robots-in-watch", "robots-out",
               "robots-out-replies", "robots-out-presence", "robots-out-interest"]

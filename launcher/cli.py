@@ -16,7 +16,7 @@ from pathlib import Path
 import zenoh
 
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
-from antnav.transport import Rejections, open_session
+from antnav.transport import Rejections, free_port, open_session
 from pheromone.config import FieldConfig
 from world.checkpoint import CHECKPOINT_FILE
 from world.scenario import Scenario, ScenarioError, load_scenario
@@ -56,6 +56,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
     exposure.add_arguments(p)
+    p.add_argument("--view", type=int, nargs="?", const=0, default=None, metavar="PORT",
+                   help="watch the run in the browser (page on 127.0.0.1, port PORT or a "
+                        "free one; docs/VIEWER.md)")
+    p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
+                   help="record every message of the run to an MCAP file (docs/VIEWER.md)")
     args = p.parse_args(argv)
     exposure.check_arguments(p, args)
     if args.robots is not None and args.robots < 0:
@@ -70,6 +75,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--checkpoint-every must be >= 0")
     if not 0 <= args.port <= 65535:
         p.error("--port must lie in 0..65535")
+    if (args.view is not None or args.record is not None) and args.inprocess:
+        p.error("--view and --record watch the distributed run's messages: not with --inprocess")
+    if args.view is not None and not 0 <= args.view <= 65535:
+        p.error("--view PORT must lie in 0..65535")
+    if args.record is not None and args.record.suffix != ".mcap":
+        p.error(f"--record {args.record}: the file name must end in .mcap")
     return args
 
 
@@ -217,6 +228,26 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
 # -- distributed --------------------------------------------------------------
 
 
+def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.Exposure,
+                  level: list[str], progress: Progress):
+    """The viewer process (``python -m viewer``) for --view and --record, or None."""
+    if args.view is None and args.record is None:
+        return None
+    extra = ["--record", str(args.record.resolve())] if args.record else []
+    if args.view is None:
+        extra.append("--no-serve")
+    else:
+        port = args.view or free_port()
+        extra += ["--port", str(port)]
+        progress.message(f"viewer: http://127.0.0.1:{port}/")
+    if args.record:
+        progress.message(f"recording to {args.record.resolve()}")
+    if exposed.security is not None:  # it watches as the operator, who may read everything
+        extra += ["--credentials", str(exposed.security.operator)]
+    return procs.start("viewer", "viewer", "--connect", exposed.connect, "--exit-on-finish",
+                       *extra, *level)
+
+
 def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
                      pheromone: bool, out: Path) -> tuple[int, dict | None]:
     try:
@@ -246,7 +277,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
                             "--out", str(out), "--run-config", str(config_path), *level,
                             "--checkpoint-every", str(args.checkpoint_every),
-                            *(["--realtime", str(args.realtime)] if args.realtime else []))
+                            *(["--realtime", str(args.realtime)] if args.realtime else []),
+                            *(["--wait-recorder"] if args.record else []))
         store = procs.start("pheromone", "pheromone", *exposed.store_args(),
                             "--state-dir", str(out / "store"),
                             "--width", str(scenario.width), "--height", str(scenario.height),
@@ -258,6 +290,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
+        viewer = _start_viewer(args, procs, exposed, level, progress)
         progress.message(f"world listening on {exposed.listen}; {robots + 2} processes "
                          f"started; attach more robots with: {exposed.attach_hint(robots)}")
         keys = Keys()
@@ -272,6 +305,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             with session:
                 _watch(session, keys, swarm, progress, interrupted)
         code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
+        if viewer is not None and code == 0:  # it fetches the final field, closes the file
+            procs.wait(viewer, timeout=10.0)
     finally:
         procs.stop_all()
         signal.signal(signal.SIGINT, previous)

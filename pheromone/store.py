@@ -75,6 +75,8 @@ class PheromoneStore:
         self.deposits = 0
         self.field_queries = 0
         self.errors = 0  # internal errors (bugs), distinct from rejected input
+        # Called with the payload of each deposit accepted (serve: pheromone/deposits).
+        self.on_deposit: Callable[[bytes], None] | None = None
         self.handlers: dict[str, tuple[str, Handler]] = {
             keys.pheromone_read: ("read", self.handle_read),
             keys.deposit_all: ("deposit", self.handle_deposit),
@@ -100,6 +102,8 @@ class PheromoneStore:
             self.journal.record_deposit(d.tick, d.robot, d.seq, kind_code(d.kind),
                                         self.field.cells_of(d.points))
         self.deposits += 1
+        if self.on_deposit is not None and not duplicate:
+            self.on_deposit(payload)
         return encode(DepositAck(robot=d.robot, seq=d.seq, cells=cells, duplicate=duplicate))
 
     def handle_robot_deposit(self, key: str, payload: bytes | None) -> bytes:
@@ -172,6 +176,10 @@ class PheromoneStore:
         queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
                       for key in self.handlers]
         token = session.liveliness().declare_token(self.keys.pheromone_alive)
+        # Protocol 1.1: every accepted deposit, for viewers and recorders; nothing is sent
+        # when nobody listens.
+        relay = session.declare_publisher(self.keys.pheromone_deposits)
+        self.on_deposit = lambda p: relay.put(p) if relay.matching_status.matching else None
         log.info("serving %s (%d x %d cells of %g d.u.)", self.keys.root,
                  self.field.cols, self.field.rows, self.field.cell_size)
         if ready_event is not None:
@@ -185,6 +193,8 @@ class PheromoneStore:
                 self._answer_logged(key, query)
         finally:
             token.undeclare()
+            relay.undeclare()
+            self.on_deposit = None
             for q in queryables:
                 q.undeclare()
             # Finish what is still queued, so no asker waits for its timeout.

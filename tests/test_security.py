@@ -471,3 +471,29 @@ def test_the_minimal_robot_attaches_to_a_secured_world_with_its_credentials(tmp_
     assert code == 0, err
     (only,) = load_summary(tmp_path)["per_robot"]
     assert only["robot"] == 0 and only["ticks"] == 500
+
+
+def test_a_secured_run_records_as_much_as_an_open_one(tmp_path):
+    """The viewer/recorder watches a --secure run as the operator; the access rules must let
+    every channel through, the store's relay of accepted deposits included."""
+    from collections import Counter
+
+    from mcap.reader import make_reader
+
+    def channels(path: Path) -> Counter:
+        counts: Counter = Counter()
+        with open(path, "rb") as f:
+            for _schema, channel, _message in make_reader(f).iter_messages():
+                counts[channel.topic.rsplit("/", 1)[-1]] += 1
+        return counts
+
+    common = ("--robots", "2", "--ticks", "300", "--seed", "2")
+    for name, extra in (("open", ()), ("secure", ("--secure",))):
+        launch = Launch(*common, *extra, "--record", str(tmp_path / f"{name}.mcap"),
+                        "--out", str(tmp_path / name))
+        code, _, err = launch.wait(timeout=90)
+        launch.close()
+        assert code == 0, err
+    open_run, secure_run = channels(tmp_path / "open.mcap"), channels(tmp_path / "secure.mcap")
+    for channel in ("sense", "act", "scene", "deposits"):
+        assert secure_run[channel] == open_run[channel] > 0, channel

@@ -10,9 +10,11 @@ import sys
 import threading
 from pathlib import Path
 
+import zenoh
+
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
-from antnav.transport import exit_with_parent, open_session
+from antnav.transport import exit_with_parent, zenoh_config
 
 from .checkpoint import CheckpointError
 from .config import WorldConfig
@@ -49,6 +51,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--security", type=Path, default=None, metavar="FILE",
                    help="the router's users, access control and TLS settings, as written by "
                         "launch.py --secure (docs/SECURITY.md)")
+    p.add_argument("--wait-recorder", action="store_true",
+                   help="tick 0 also waits for a recorder (python -m viewer --record)")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
     args = p.parse_args(argv)
@@ -93,12 +97,18 @@ def main(argv: list[str] | None = None) -> int:
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
-                            resume=args.resume)
+                            resume=args.resume, wait_recorder=args.wait_recorder)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)
-    with open_session("router" if listen else "client", listen=listen,
-                      connect=args.connect, settings=settings) as session:
+    conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect,
+                        settings=settings)
+    if args.wait_recorder:
+        # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
+        # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
+        # few ms on a busy machine, where 2 lost a message now and then (measured).
+        conf.insert_json5("transport/link/tx/queue/size/data", "16")
+    with zenoh.open(conf) as session:
         try:
             server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
         except CheckpointError as exc:
