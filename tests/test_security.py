@@ -80,9 +80,11 @@ def test_a_robot_may_send_only_on_its_own_keys_and_everything_else_is_denied():
     assert ("ingress", "declare_queryable") not in g and ("ingress", "delete") not in g
     # Store and operator have their own users, robots' keys are not theirs to send on.
     store = _granted(acl, "store")
-    assert ("ingress", "put") not in store
+    assert store[("ingress", "put")] == {KEYS.pheromone_deposits}  # its relay for viewers
     assert store[("ingress", "liveliness_token")] == {KEYS.pheromone_alive}
-    assert _granted(acl, "operator")[("ingress", "put")] == {KEYS.world_control}
+    operator = _granted(acl, "operator")
+    assert operator[("ingress", "put")] == {KEYS.world_control}
+    assert operator[("ingress", "liveliness_token")] == {KEYS.recorder_alive}
 
 
 def test_provisioned_credentials_are_private_and_say_whose_they_are(tmp_path):
