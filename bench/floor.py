@@ -30,6 +30,7 @@ import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,28 @@ import msgpack  # noqa: E402
 import zenoh  # noqa: E402
 
 from antnav.protocol import Keys  # noqa: E402
-from antnav.transport import PARENT_ENV, exit_with_parent, free_port, open_session  # noqa: E402
+from antnav.transport import (  # noqa: E402
+    PARENT_ENV,
+    exit_with_parent,
+    free_port,
+    open_session,
+    zenoh_config,
+)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """How the floor's processes are wired; the defaults are antnav's own (the world is
+    the router hub, Python callbacks feed queues, each robot asks for its own reading)."""
+
+    topology: str = "hub"  # "hub": world is the router; "router": a router process of its own;
+    # "direct": hub as usual, but robots are peers with a link of their own to the store
+    handler: str = "callback"  # "channel": zenoh's FifoChannel + recv(), no Python callback
+    reads: str = "robot"  # "world": one batched read per tick by the world, none by robots
+
+    def args(self) -> list[str]:
+        return ["--topology", self.topology, "--handler", self.handler, "--reads", self.reads]
+
 
 QUERY_TIMEOUT_S = 2.0  # the robot node's own querier timeout (robot/node.py)
 TICK_TIMEOUT_S = 10.0  # the hub gives up when a tick's Acts take longer than this
@@ -82,13 +104,21 @@ def _finished() -> bytes:
 
 
 def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
-               start_timeout_s: float) -> dict[str, Any]:
+               start_timeout_s: float, variant: Variant) -> dict[str, Any]:
     """The hub: waits for the store and every robot, plays warmup + ticks lockstep ticks."""
     inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     put = inbox.put
-    with open_session("router", listen=[endpoint]) as s:
+    session = (open_session("router", listen=[endpoint]) if variant.topology != "router"
+               else open_session("client", connect=[endpoint]))
+    with session as s:
         # Callbacks only enqueue (ZENOH-NOTES); this thread does all the work.
-        acts = s.declare_subscriber(keys.act_all, lambda smp: put(("act", smp.payload.to_bytes())))
+        if variant.handler == "channel":  # acts wait in zenoh's own channel, no Python callback
+            acts = s.declare_subscriber(keys.act_all)
+        else:
+            acts = s.declare_subscriber(keys.act_all,
+                                        lambda smp: put(("act", smp.payload.to_bytes())))
+        batch_read = (s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+                      if variant.reads == "world" else None)
         alive = s.liveliness().declare_subscriber(
             f"{keys.root}/alive/**", history=True,
             handler=lambda smp: put(("alive", (str(smp.key_expr), smp.kind))))
@@ -123,9 +153,22 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
             for tick in range(warmup + ticks):
                 if tick == warmup:
                     started = time.perf_counter()
+                if batch_read is not None:  # one query for every robot's reading
+                    query = {"v": 1, "tick": tick, "robots": list(range(robots)),
+                             "x": [397.5] * robots, "y": [500.0] * robots}
+                    for reply in batch_read.get(payload=_pack(query)):
+                        if reply.ok is not None:
+                            msgpack.unpackb(reply.ok.payload.to_bytes())
+                            break
                 for rid, pub in enumerate(pubs):
                     pub.put(_sense(tick, rid))
                 answered: set[int] = set()
+                if variant.handler == "channel":
+                    while len(answered) < robots:
+                        act = msgpack.unpackb(acts.recv().payload.to_bytes())
+                        if act["tick"] == tick:
+                            answered.add(int(act["robot"]))
+                    continue
                 tick_deadline = time.monotonic() + TICK_TIMEOUT_S
                 while len(answered) < robots:
                     remaining = tick_deadline - time.monotonic()
@@ -148,6 +191,8 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
         finally:
             # Tell the others to go, and give them a moment to leave before closing the router.
             status.put(_finished())
+            for pub in pubs:  # channel robots wait on their sense key alone
+                pub.put(_finished())
             leave_by = time.monotonic() + 5.0
             while present & wanted and time.monotonic() < leave_by:
                 try:
@@ -172,12 +217,31 @@ def _follow_world(s: Any, keys: Keys, put: Any) -> list[Any]:
             s.liveliness().declare_subscriber(keys.world_alive, handler=on_world)]
 
 
-def robot_role(endpoint: str, keys: Keys, robot: int) -> None:
+def _session(role: str, endpoint: str, variant: Variant) -> Any:
+    """A robot's or the store's session. ``direct``: peers (gossip off, so robots do not
+    link to each other), the store listening on the hub's port + 1, robots linked to both."""
+    if variant.topology != "direct":
+        return open_session("client", connect=[endpoint])
+    host, port = endpoint.rsplit(":", 1)
+    store_at = f"{host}:{int(port) + 1}"
+    if role == "store":
+        conf = zenoh_config("peer", listen=[store_at], connect=[endpoint])
+    else:
+        conf = zenoh_config("peer", connect=[endpoint, store_at])
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    return zenoh.open(conf)
+
+
+def robot_role(endpoint: str, keys: Keys, robot: int, variant: Variant) -> None:
     """On each sense: one pheromone read (get, waiting for the reply), then one Act."""
     inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     put = inbox.put
     exit_with_parent(lambda: put(("stop", None)))
-    with open_session("client", connect=[endpoint]) as s:
+    if variant.handler == "channel":
+        exit_with_parent(lambda: os._exit(0))
+        _robot_channel(endpoint, keys, robot, variant)
+        return
+    with _session("robot", endpoint, variant) as s:
         declared = [s.declare_subscriber(keys.sense(robot),
                                          lambda smp: put(("sense", smp.payload.to_bytes()))),
                     *_follow_world(s, keys, put)]
@@ -192,11 +256,8 @@ def robot_role(endpoint: str, keys: Keys, robot: int) -> None:
                     break
                 sense = msgpack.unpackb(payload)
                 tick = sense["tick"]
-                query = {"v": 1, "tick": tick, "robot": robot, "x": sense["x"], "y": sense["y"]}
-                for reply in read.get(payload=_pack(query)):
-                    if reply.ok is not None:
-                        msgpack.unpackb(reply.ok.payload.to_bytes())
-                        break
+                if variant.reads == "robot":
+                    _read_one(read, tick, robot, sense)
                 act.put(_act(tick, robot))
         except queue.Empty:
             print(f"robot {robot}: idle for {IDLE_TIMEOUT_S:.0f} s; exiting", file=sys.stderr)
@@ -206,12 +267,42 @@ def robot_role(endpoint: str, keys: Keys, robot: int) -> None:
                 entity.undeclare()
 
 
-def store_role(endpoint: str, keys: Keys) -> None:
+def _read_one(read: Any, tick: int, robot: int, sense: dict[str, Any]) -> None:
+    query = {"v": 1, "tick": tick, "robot": robot, "x": sense["x"], "y": sense["y"]}
+    for reply in read.get(payload=_pack(query)):
+        if reply.ok is not None:
+            msgpack.unpackb(reply.ok.payload.to_bytes())
+            break
+
+
+def _robot_channel(endpoint: str, keys: Keys, robot: int, variant: Variant) -> None:
+    """The robot with senses waiting in zenoh's channel: ``recv()`` blocks without the GIL,
+    and no Python callback runs on zenoh's threads. It stops on a "finished" sense."""
+    with _session("robot", endpoint, variant) as s:
+        senses = s.declare_subscriber(keys.sense(robot))
+        act = s.declare_publisher(keys.act(robot), express=True)
+        read = s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        token = s.liveliness().declare_token(keys.robot_alive(robot))
+        try:
+            while True:
+                sense = msgpack.unpackb(senses.recv().payload.to_bytes())
+                if sense.get("state") == "finished":
+                    break
+                tick = sense["tick"]
+                if variant.reads == "robot":
+                    _read_one(read, tick, robot, sense)
+                act.put(_act(tick, robot))
+        finally:
+            for entity in (token, senses, act, read):
+                entity.undeclare()
+
+
+def store_role(endpoint: str, keys: Keys, variant: Variant) -> None:
     """Answers every pheromone read with a ~40-byte reading."""
     inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     put = inbox.put
     exit_with_parent(lambda: put(("stop", None)))
-    with open_session("client", connect=[endpoint]) as s:
+    with _session("store", endpoint, variant) as s:
         declared = [s.declare_queryable(keys.pheromone_read, lambda q: put(("query", q))),
                     *_follow_world(s, keys, put)]
         token = s.liveliness().declare_token(keys.pheromone_alive)
@@ -222,10 +313,13 @@ def store_role(endpoint: str, keys: Keys) -> None:
                     break
                 with query:  # finishes the query whatever happens (ZENOH-NOTES)
                     payload = query.payload
-                    tick = msgpack.unpackb(payload.to_bytes())["tick"] if payload else 0
-                    query.reply(keys.pheromone_read,
-                                _pack({"v": 1, "tick": tick, "kind": "attractive",
-                                       "concentration": 12}))
+                    q = msgpack.unpackb(payload.to_bytes()) if payload else {"tick": 0}
+                    one = {"v": 1, "tick": q["tick"], "kind": "attractive", "concentration": 12}
+                    if "robots" in q:  # the world's batched read: one reading per robot
+                        reply = {"v": 1, "tick": q["tick"], "readings": [one] * len(q["robots"])}
+                    else:
+                        reply = one
+                    query.reply(keys.pheromone_read, _pack(reply))
         except queue.Empty:
             print(f"store: idle for {IDLE_TIMEOUT_S:.0f} s; exiting", file=sys.stderr)
         finally:
@@ -275,7 +369,7 @@ def stop_processes(procs: list[subprocess.Popen], grace_s: float = 5.0) -> None:
 
 
 def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = None,
-              timeout_s: float | None = None) -> dict[str, Any]:
+              timeout_s: float | None = None, variant: Variant = Variant()) -> dict[str, Any]:
     """Spawn hub, store and ``robots`` robots; return the hub's result (``ticks_per_s``...).
 
     Each process's stdout/stderr go to files in ``log_dir`` (default: a temporary folder,
@@ -284,7 +378,7 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
     """
     if robots < 1 or ticks < 1 or warmup < 0:
         raise ValueError("need robots >= 1, ticks >= 1, warmup >= 0")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"  # direct: the store listens on its port + 1
     ns = f"benchfloor-{os.getpid()}-{uuid.uuid4().hex[:8]}"  # unique per run
     start_timeout = 60.0 + 0.5 * robots
     if timeout_s is None:
@@ -294,7 +388,7 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     env[PARENT_ENV] = str(os.getpid())  # children stop if we die
-    common = ["--endpoint", endpoint, "--namespace", ns]
+    common = ["--endpoint", endpoint, "--namespace", ns, *variant.args()]
     procs: list[subprocess.Popen] = []
 
     def spawn(name: str, *args: str) -> subprocess.Popen:
@@ -307,7 +401,15 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
         return p
 
     ok = False
+    router = None
     try:
+        if variant.topology == "router":
+            with open(logs / "router.err", "wb") as err:
+                router = subprocess.Popen(
+                    [sys.executable, "-m", "antnav.router", "--listen", endpoint,
+                     "--log-level", "WARNING"], cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                    stdout=err, stderr=err, start_new_session=True)
+            procs.append(router)
         world = spawn("world", "--role", "world", "--robots", str(robots), "--ticks", str(ticks),
                       "--warmup", str(warmup), "--start-timeout", str(start_timeout))
         spawn("store", "--role", "store")
@@ -326,9 +428,10 @@ def run_floor(robots: int, ticks: int, warmup: int = 50, log_dir: Path | None = 
         result: dict[str, Any] = json.loads(lines[-1])
         # The others leave on the hub's "finished"; give them a moment before stopping them.
         deadline = time.monotonic() + 5.0
-        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+        roles = [p for p in procs if p is not router]  # the router stays until stopped
+        while any(p.poll() is None for p in roles) and time.monotonic() < deadline:
             time.sleep(0.05)
-        result["stragglers"] = sum(p.poll() is None for p in procs)  # should be 0
+        result["stragglers"] = sum(p.poll() is None for p in roles)  # should be 0
         ok = True
         return result
     except KeyboardInterrupt:
@@ -369,6 +472,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ticks", type=positive, default=1000, help="timed ticks (default 1000)")
     p.add_argument("--warmup", type=_non_negative, default=50,
                    help="ticks played before timing starts (default 50)")
+    p.add_argument("--topology", choices=("hub", "router", "direct"), default="hub",
+                   help="hub: the world is the Zenoh router (antnav's way); router: a "
+                        "router process of its own, everyone its client; direct: robots "
+                        "and store are peers with links of their own")
+    p.add_argument("--handler", choices=("callback", "channel"), default="callback",
+                   help="callback: Python callbacks feed a queue (antnav's way); channel: "
+                        "zenoh's FifoChannel and recv()")
+    p.add_argument("--reads", choices=("robot", "world"), default="robot",
+                   help="robot: each robot asks for its reading (antnav's protocol); world: "
+                        "the world fetches all readings in one query per tick")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
                    help=argparse.SUPPRESS)
     p.add_argument("--endpoint", help=argparse.SUPPRESS)
@@ -376,9 +489,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--id", type=_non_negative, default=0, help=argparse.SUPPRESS)
     p.add_argument("--start-timeout", type=float, default=60.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    variant = Variant(args.topology, args.handler, args.reads)
     if args.role == "run":
         try:
-            print(json.dumps(run_floor(args.robots, args.ticks, args.warmup)), flush=True)
+            print(json.dumps(run_floor(args.robots, args.ticks, args.warmup,
+                                       variant=variant) | {"variant": variant.args()}),
+                  flush=True)
         except KeyboardInterrupt:
             print("interrupted; every process has been stopped", file=sys.stderr)
             return 130
@@ -391,12 +507,12 @@ def main(argv: list[str] | None = None) -> int:
     keys = Keys(args.namespace)
     if args.role == "world":
         result = world_role(args.endpoint, keys, args.robots, args.ticks, args.warmup,
-                            args.start_timeout)
+                            args.start_timeout, variant)
         print(json.dumps(result), flush=True)
     elif args.role == "robot":
-        robot_role(args.endpoint, keys, args.id)
+        robot_role(args.endpoint, keys, args.id, variant)
     else:
-        store_role(args.endpoint, keys)
+        store_role(args.endpoint, keys, variant)
     return 0
 
 
