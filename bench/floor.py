@@ -60,9 +60,16 @@ class Variant:
     # "direct": hub as usual, but robots are peers with a link of their own to the store
     handler: str = "callback"  # "channel": zenoh's FifoChannel + recv(), no Python callback
     reads: str = "robot"  # "world": one batched read per tick by the world, none by robots
+    consolidation: str = "auto"  # "none": replies handed over as they come (no waiting)
 
     def args(self) -> list[str]:
-        return ["--topology", self.topology, "--handler", self.handler, "--reads", self.reads]
+        return ["--topology", self.topology, "--handler", self.handler, "--reads", self.reads,
+                "--consolidation", self.consolidation]
+
+    def querier(self, session: Any, key: str) -> Any:
+        extra = ({"consolidation": zenoh.ConsolidationMode.NONE}
+                 if self.consolidation == "none" else {})
+        return session.declare_querier(key, timeout=QUERY_TIMEOUT_S, **extra)
 
 
 QUERY_TIMEOUT_S = 2.0  # the robot node's own querier timeout (robot/node.py)
@@ -117,7 +124,7 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
         else:
             acts = s.declare_subscriber(keys.act_all,
                                         lambda smp: put(("act", smp.payload.to_bytes())))
-        batch_read = (s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        batch_read = (variant.querier(s, keys.pheromone_read)
                       if variant.reads == "world" else None)
         alive = s.liveliness().declare_subscriber(
             f"{keys.root}/alive/**", history=True,
@@ -246,7 +253,7 @@ def robot_role(endpoint: str, keys: Keys, robot: int, variant: Variant) -> None:
                                          lambda smp: put(("sense", smp.payload.to_bytes()))),
                     *_follow_world(s, keys, put)]
         act = s.declare_publisher(keys.act(robot), express=True)
-        read = s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        read = variant.querier(s, keys.pheromone_read)
         # Presence last, as in the protocol: the hub only sends once our subscriber exists.
         token = s.liveliness().declare_token(keys.robot_alive(robot))
         try:
@@ -281,7 +288,7 @@ def _robot_channel(endpoint: str, keys: Keys, robot: int, variant: Variant) -> N
     with _session("robot", endpoint, variant) as s:
         senses = s.declare_subscriber(keys.sense(robot))
         act = s.declare_publisher(keys.act(robot), express=True)
-        read = s.declare_querier(keys.pheromone_read, timeout=QUERY_TIMEOUT_S)
+        read = variant.querier(s, keys.pheromone_read)
         token = s.liveliness().declare_token(keys.robot_alive(robot))
         try:
             while True:
@@ -482,6 +489,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reads", choices=("robot", "world"), default="robot",
                    help="robot: each robot asks for its reading (antnav's protocol); world: "
                         "the world fetches all readings in one query per tick")
+    p.add_argument("--consolidation", choices=("auto", "none"), default="auto",
+                   help="the robots' querier: auto (zenoh's default, antnav's way) or none")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
                    help=argparse.SUPPRESS)
     p.add_argument("--endpoint", help=argparse.SUPPRESS)
@@ -489,7 +498,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--id", type=_non_negative, default=0, help=argparse.SUPPRESS)
     p.add_argument("--start-timeout", type=float, default=60.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    variant = Variant(args.topology, args.handler, args.reads)
+    variant = Variant(args.topology, args.handler, args.reads, args.consolidation)
     if args.role == "run":
         try:
             print(json.dumps(run_floor(args.robots, args.ticks, args.warmup,
