@@ -142,9 +142,10 @@ class Brain:
             raise RuntimeError("decide() before observe()")
         cr, ca = pheromone_factors(reading if self.pheromone else None,
                                    self.config.pheromone_divisor)
-        eo = np.asarray(sense.ir[:self.config.ro_genes], dtype=np.float64)
-        ea = np.asarray(sense.light[:self.config.ra_genes], dtype=np.float64)
-        winner = self.rules.winner(eo, ea, cr, ca)
+        # One array of both readings (eo, ea), built from the lists at once.
+        inputs = np.array([*sense.ir[:self.config.ro_genes], *sense.light[:self.config.ra_genes]],
+                          dtype=np.float64)
+        winner = self.rules.joint_winner(inputs, cr, ca)
         turn = float(self.rules.turn[winner])
         self._usage[winner] += 1
         self._last_winner = winner

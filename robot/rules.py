@@ -89,7 +89,12 @@ class RulePopulation:
     def similarity(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0,
                    ca: float = 1.0) -> np.ndarray:
         """S(r) of eq. 1 for every rule: lower is a better match."""
-        d = self._antecedents - np.concatenate((eo, ea))
+        return self.joint_similarity(np.concatenate((eo, ea)), cr, ca)
+
+    def joint_similarity(self, reading: np.ndarray, cr: float = 1.0,
+                         ca: float = 1.0) -> np.ndarray:
+        """:meth:`similarity` with the obstacle and light readings as one vector (eo, ea)."""
+        d = self._antecedents - reading
         d *= d
         # Both squared norms in one product with a 0/1 matrix. Genes and readings are
         # integers, so every sum is exact and the result does not depend on summation order.
@@ -101,6 +106,10 @@ class RulePopulation:
     def winner(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
         """Winner-takes-all (paper 3.1.2): the best match; ties go to the lowest index."""
         return int(np.argmin(self.similarity(eo, ea, cr, ca)))
+
+    def joint_winner(self, reading: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
+        """:meth:`winner` with the readings as one vector (eo, ea)."""
+        return int(self.joint_similarity(reading, cr, ca).argmin())
 
     # -- persistence --------------------------------------------------------
 

@@ -89,22 +89,24 @@ def _nonzero(u: FloatArray) -> FloatArray:
 
 
 def _wall_hits(geometry: Geometry, ox: FloatArray, oy: FloatArray,
-               ux: FloatArray, uy: FloatArray) -> FloatArray:
+               ux: FloatArray, uy: FloatArray, sx: FloatArray, sy: FloatArray) -> FloatArray:
+    """Distance to the walls; ``sx``, ``sy`` are ``_nonzero(ux)``, ``_nonzero(uy)``."""
     # From inside the arena the ray leaves through the wall it moves towards on each axis.
-    tx = np.where(ux > 0, geometry.width - ox, ox) / np.abs(_nonzero(ux))
-    ty = np.where(uy > 0, geometry.height - oy, oy) / np.abs(_nonzero(uy))
+    tx = np.where(ux > 0, geometry.width - ox, ox) / np.abs(sx)
+    ty = np.where(uy > 0, geometry.height - oy, oy) / np.abs(sy)
     # An origin on or beyond a wall is inside the solid outside the arena: distance 0.
     inside = (ox > 0) & (ox < geometry.width) & (oy > 0) & (oy < geometry.height)
     return np.where(inside, np.minimum(tx, ty), 0.0)
 
 
 def _obstacle_hits(geometry: Geometry, ox: FloatArray, oy: FloatArray,
-                   ux: FloatArray, uy: FloatArray) -> FloatArray:
-    """Nearest obstacle hit per ray (slab method over (N, K, M)); inf when none."""
+                   sx: FloatArray, sy: FloatArray) -> FloatArray:
+    """Nearest obstacle hit per ray (slab method over (N, K, M)); inf when none.
+    ``sx``, ``sy`` are the ray directions through ``_nonzero``."""
     if len(geometry.obstacles) == 0:
         return np.full(ox.shape, np.inf)
-    ix = 1.0 / _nonzero(ux)[..., None]
-    iy = 1.0 / _nonzero(uy)[..., None]
+    ix = 1.0 / sx[..., None]
+    iy = 1.0 / sy[..., None]
     ox3, oy3 = ox[..., None], oy[..., None]
     ax, bx = (geometry._x0 - ox3) * ix, (geometry._x1 - ox3) * ix
     ay, by = (geometry._y0 - oy3) * iy, (geometry._y1 - oy3) * iy
@@ -177,7 +179,9 @@ def ray_distances(
 def _distances(geometry: Geometry, x: FloatArray, y: FloatArray, rays: tuple[FloatArray, ...],
                body: BodyConfig, neighbour_cull: bool) -> FloatArray:
     ox, oy, ux, uy = rays
-    d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy), _obstacle_hits(geometry, ox, oy, ux, uy))
+    sx, sy = _nonzero(ux), _nonzero(uy)
+    d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy, sx, sy),
+                   _obstacle_hits(geometry, ox, oy, sx, sy))
     reach = body.ir_range + 2.0 * body.radius
     d = np.minimum(d, _robot_hits(x, y, ox, oy, ux, uy, body.radius, reach, neighbour_cull))
     return np.where(d < body.ir_range, d, np.inf)

@@ -88,6 +88,7 @@ class World:
         self._ir = np.zeros((0, 8), dtype=np.int64)
         self._light = np.zeros((0, 8), dtype=np.int64)
         self._order: list[int] = []
+        self._xy: tuple[list[float], list[float]] = ([], [])  # positions, in _order
 
     # -- robots -------------------------------------------------------------
 
@@ -146,26 +147,26 @@ class World:
     def senses(self) -> dict[int, Sense]:
         """Every robot's readings at the start of this tick, with last movement's events."""
         out = {}
+        irs, lights = self._ir.tolist(), self._light.tolist()  # one conversion, not N
+        xs, ys = self._xy
         for i, rid in enumerate(self._order):
             r = self.robots[rid]
-            x, y = r.body.position
-            out[rid] = Sense(tick=self.tick, robot=rid, ir=self._ir[i].tolist(),
-                             light=self._light[i].tolist(), x=float(x), y=float(y),
-                             heading=r.heading, speed=r.speed, target=r.target,
-                             events=r.events)
+            out[rid] = Sense(tick=self.tick, robot=rid, ir=irs[i], light=lights[i],
+                             x=xs[i], y=ys[i], heading=r.heading, speed=r.speed,
+                             target=r.target, events=r.events)
         return out
 
     def step(self, acts: dict[int, Act]) -> None:
         """Apply this tick's commands (robot-id order), move, and detect the events."""
         cfg = self.body_config
         before = {}
-        for rid in self._order:
+        xs0, ys0 = self._xy
+        for i, rid in enumerate(self._order):
             r = self.robots[rid]
             r.events = []
             r.stats.ticks += 1
             act = acts.get(rid)
-            start = r.body.position
-            before[rid] = (float(start.x), float(start.y))
+            before[rid] = (xs0[i], ys0[i])
             if act is None:
                 r.body.velocity = (0.0, 0.0)
                 continue
@@ -188,17 +189,17 @@ class World:
         for _ in range(self.config.substeps):
             self._space.step(dt)
 
-        for rid in self._order:
-            r = self.robots[rid]
-            r.body.velocity = (0.0, 0.0)
+        # Velocities are left as they are: the next step sets every robot's before moving,
+        # and a body added meanwhile starts at rest.
+        xs, ys = self._positions()  # once per tick: pymunk's position getter is not free
+        for rid, x, y in zip(self._order, xs.tolist(), ys.tolist()):
             start = before[rid]
             if start is not None:
-                x, y = r.body.position
                 moved = math.hypot(x - start[0], y - start[1])
                 if moved > 0.0:
+                    r = self.robots[rid]
                     r.history.append(start)
                     r.stats.distance += moved
-        xs, ys = self._positions()  # once per tick: pymunk's position getter is not free
         self._refresh_readings(xs, ys)
         self._detect_events(xs, ys)
         self.tick += 1
@@ -263,7 +264,10 @@ class World:
             self._contacts = set()
             return
         gaps = sensing.robot_gaps(xs, ys, self.body_config.radius)
-        close = np.argwhere(np.triu(gaps < self.config.contact_gap, k=1))
+        touching = gaps < self.config.contact_gap
+        if not self._contacts and not touching.any():  # most ticks: nobody near anybody
+            return
+        close = np.argwhere(np.triu(touching, k=1))
         pairs = {(self._order[a], self._order[b]) for a, b in close}
         index = {rid: i for i, rid in enumerate(self._order)}
         for a, b in sorted(pairs - self._contacts):
@@ -296,9 +300,12 @@ class World:
         if not self._order:
             self._ir = np.zeros((0, 8), dtype=np.int64)
             self._light = np.zeros((0, 8), dtype=np.int64)
+            self._xy = ([], [])
             return
         if xs is None:
             xs, ys = self._positions()
+        # Positions as floats, for senses() and the next step: bodies move only in step().
+        self._xy = (xs.tolist(), ys.tolist())
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
         self._ir, self._light = sensing.readings(self.geometry, xs, ys, self._headings(),
                                                  targets[:, 0], targets[:, 1], self.body_config)
