@@ -108,8 +108,13 @@ class RobotNode:
                                               handler=lambda smp: put(("world", smp.kind))),
         ]
         self._act = s.declare_publisher(k.act(self.robot), express=True)
-        self._read = s.declare_querier(k.pheromone_read, timeout=QUERY_TIMEOUT_S)
-        self._deposit = s.declare_querier(k.pheromone_deposit, timeout=QUERY_TIMEOUT_S)
+        # No consolidation: one store answers, and its reply is handed over as it arrives
+        # (ZENOH-NOTES; bench/floor.py --consolidation none measured ~6 % more ticks/s).
+        none = zenoh.ConsolidationMode.NONE
+        self._read = s.declare_querier(k.pheromone_read, timeout=QUERY_TIMEOUT_S,
+                                       consolidation=none)
+        self._deposit = s.declare_querier(k.pheromone_deposit, timeout=QUERY_TIMEOUT_S,
+                                          consolidation=none)
         # Presence last: the world starts sending only once our subscriber exists.
         token = s.liveliness().declare_token(k.robot_alive(self.robot))
         try:
