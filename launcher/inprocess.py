@@ -13,11 +13,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from antnav.protocol import PheromoneReading
 from pheromone.config import FieldConfig
 from pheromone.field import PheromoneField
 from robot.brain import Brain
 from robot.config import BodyInfo, BrainConfig
+from robot.rules import joint_winners
 from world.config import WorldConfig
 from world.scenario import Scenario
 from world.sim import World
@@ -55,7 +58,7 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
         if should_stop():
             complete = False
             break
-        acts = {}
+        inputs, crs, cas, deciding = [], [], [], []
         for rid, sense in world.senses().items():
             brain = brains[rid]
             for batch in brain.observe(sense):
@@ -64,7 +67,20 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             if pheromone:
                 kind, concentration = field.read(sense.x, sense.y, sense.tick)
                 reading = PheromoneReading(sense.tick, kind, concentration)
-            acts[rid] = brain.decide(reading)
+            x, cr, ca = brain.competition_inputs(reading)
+            inputs.append(x)
+            crs.append(cr)
+            cas.append(ca)
+            deciding.append(brain)
+        # Every brain's competition in one array operation; the same winners as each brain's
+        # own decide() (robot.rules.joint_winners), which the distributed robots run.
+        acts = {}
+        if deciding:
+            winners = joint_winners([b.rules for b in deciding],
+                                    np.array(inputs, dtype=np.float64), np.array(crs),
+                                    np.array(cas))
+            for brain, winner in zip(deciding, winners):
+                acts[brain.robot] = brain.act_on(winner)
         world.step(acts)
         if progress is not None and world.tick % status_every == 0:
             elapsed = time.perf_counter() - started

@@ -137,15 +137,24 @@ class Brain:
 
     def decide(self, reading: PheromoneReading | None = None) -> Act:
         """The winner's consequents as the actuator command of this tick (paper 3.1.2)."""
+        inputs, cr, ca = self.competition_inputs(reading)
+        return self.act_on(self.rules.joint_winner(np.array(inputs, dtype=np.float64), cr, ca))
+
+    def competition_inputs(self, reading: PheromoneReading | None = None,
+                           ) -> tuple[list[float], float, float]:
+        """What this tick's competition needs: the readings (eo, ea) and CR, CA of eq. 4.
+        :meth:`decide` is ``act_on(winner of these)``; the split lets a caller holding many
+        brains find all winners at once (:func:`robot.rules.joint_winners`)."""
         sense = self._sense
         if sense is None:
             raise RuntimeError("decide() before observe()")
         cr, ca = pheromone_factors(reading if self.pheromone else None,
                                    self.config.pheromone_divisor)
-        # One array of both readings (eo, ea), built from the lists at once.
-        inputs = np.array([*sense.ir[:self.config.ro_genes], *sense.light[:self.config.ra_genes]],
-                          dtype=np.float64)
-        winner = self.rules.joint_winner(inputs, cr, ca)
+        return [*sense.ir[:self.config.ro_genes], *sense.light[:self.config.ra_genes]], cr, ca
+
+    def act_on(self, winner: int) -> Act:
+        """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""
+        sense = self._sense
         turn = float(self.rules.turn[winner])
         self._usage[winner] += 1
         self._last_winner = winner

@@ -28,6 +28,11 @@ IntArray = NDArray[np.int64]
 # slab method never computes 0 * inf; the error this introduces is far below 1e-6 d.u.
 _TINY = 1e-12
 
+# Up to this many robots every ray is tested against every disc (N, K, N): fewer numpy calls
+# than culling the pairs first (np.unique, reduceat, fancy indexing), with the same readings,
+# since a culled pair cannot be hit within ir_range and hits beyond it read 0.
+DENSE_UP_TO = 8
+
 
 class Geometry:
     """The static part of the world, as arrays: arena size and obstacle rectangles."""
@@ -137,7 +142,7 @@ def _robot_hits(xs: FloatArray, ys: FloatArray, ox: FloatArray, oy: FloatArray,
     n = xs.size
     if n < 2:
         return np.full(ox.shape, np.inf)
-    if not neighbour_cull:
+    if not neighbour_cull or n <= DENSE_UP_TO:
         # Dense (N, K, N): ray of robot i against every disc j, self masked out.
         t = _circle_times(ox[:, :, None] - xs[None, None, :], oy[:, :, None] - ys[None, None, :],
                           ux[:, :, None], uy[:, :, None], radius)
@@ -267,16 +272,17 @@ def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: floa
     x = np.asarray(xs, dtype=float).reshape(-1)
     y = np.asarray(ys, dtype=float).reshape(-1)
     gap = np.minimum(np.minimum(x, geometry.width - x), np.minimum(y, geometry.height - y))
-    obs = geometry.obstacles
-    if len(obs):
+    if len(geometry.obstacles):
         x2, y2 = x[:, None], y[:, None]
+        x0, y0, x1, y1 = geometry._x0[0], geometry._y0[0], geometry._x1[0], geometry._y1[0]
         # Signed point-rectangle distance over (N, M): Euclidean outside, minus depth inside.
-        dx = np.maximum(np.maximum(obs[:, 0] - x2, x2 - obs[:, 2]), 0.0)
-        dy = np.maximum(np.maximum(obs[:, 1] - y2, y2 - obs[:, 3]), 0.0)
-        depth = np.minimum(np.minimum(x2 - obs[:, 0], obs[:, 2] - x2),
-                           np.minimum(y2 - obs[:, 1], obs[:, 3] - y2))
-        inside = (dx == 0.0) & (dy == 0.0)
-        signed = np.where(inside, -depth, np.hypot(dx, dy))
+        # mx > 0 is how far the point lies left or right of the rectangle, mx <= 0 minus how
+        # deep it lies in its x range (likewise my): the depth inside is -max(mx, my).
+        mx = np.maximum(x0 - x2, x2 - x1)
+        my = np.maximum(y0 - y2, y2 - y1)
+        inside = (mx <= 0.0) & (my <= 0.0)
+        outside = np.hypot(np.maximum(mx, 0.0), np.maximum(my, 0.0))
+        signed = np.where(inside, np.maximum(mx, my), outside)
         gap = np.minimum(gap, signed.min(axis=1))
     return gap - radius
 
