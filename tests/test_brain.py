@@ -19,7 +19,7 @@ from antnav.protocol import (
 from robot import evolution
 from robot.brain import Brain, pheromone_factors
 from robot.config import BodyInfo, BrainConfig
-from robot.rules import RulePopulation, decode_direction, decode_speed
+from robot.rules import RulePopulation, decode_direction, decode_speed, joint_winners
 
 FIG3_RO = [900, 900, 900, 700, 90, 50]
 FIG3_RA = [0, 0, 20, 100, 350, 100, 20, 0]
@@ -365,3 +365,18 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
     path.write_text("{not json")
     with pytest.raises(checkpoint.CheckpointError, match=str(path)):
         checkpoint.load(Brain(3, seed=1), path)
+
+
+def test_joint_winners_are_each_populations_own_winners_bit_for_bit():
+    """The in-process runner's batched competition picks what each robot's decide() would."""
+    rng = np.random.default_rng(11)
+    pops = [RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(i)) for i in range(7)]
+    for _ in range(200):
+        readings = np.concatenate([rng.integers(0, 1024, (7, 6)), rng.integers(0, 501, (7, 8))],
+                                  axis=1).astype(np.float64)
+        readings[0] = pops[0]._antecedents[3]  # an exact match: similarity 0
+        cr = rng.choice([1.0, 1.5, 2.25], 7)
+        ca = rng.choice([1.0, 1.75, 3.0], 7)
+        expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
+        assert joint_winners(pops, readings, cr, ca) == expected
+        assert expected[0] == 3
