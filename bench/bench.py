@@ -35,6 +35,7 @@ for _p in (ROOT, ROOT / "bench"):
 import pymunk  # noqa: E402
 from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
+import launcher.inprocess  # noqa: E402
 import world.sensing  # noqa: E402
 from launcher.inprocess import run_inprocess  # noqa: E402
 from pheromone.field import PheromoneField  # noqa: E402
@@ -153,6 +154,10 @@ def instrumented() -> Iterator[dict[str, float]]:
                 patch(world.sensing, name, timer("sensing"))
         patch(Brain, "observe", timer("deciding"))
         patch(Brain, "decide", timer("deciding"))
+        # The in-process runner decides in three steps, the competition batched over brains.
+        patch(Brain, "competition_inputs", timer("deciding"))
+        patch(Brain, "act_on", timer("deciding"))
+        patch(launcher.inprocess, "joint_winners", timer("deciding"))
         patch(PheromoneField, "read", timer("pheromone"))
         patch(PheromoneField, "deposit", timer("pheromone"))
         patch(pymunk.Space, "step", timer("physics"))

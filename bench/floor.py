@@ -60,7 +60,7 @@ class Variant:
     # "direct": hub as usual, but robots are peers with a link of their own to the store
     handler: str = "callback"  # "channel": zenoh's FifoChannel + recv(), no Python callback
     reads: str = "robot"  # "world": one batched read per tick by the world, none by robots
-    consolidation: str = "auto"  # "none": replies handed over as they come (no waiting)
+    consolidation: str = "none"  # as robot/node.py; "auto": zenoh's default (waits for the end)
 
     def args(self) -> list[str]:
         return ["--topology", self.topology, "--handler", self.handler, "--reads", self.reads,
@@ -489,8 +489,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reads", choices=("robot", "world"), default="robot",
                    help="robot: each robot asks for its reading (antnav's protocol); world: "
                         "the world fetches all readings in one query per tick")
-    p.add_argument("--consolidation", choices=("auto", "none"), default="auto",
-                   help="the robots' querier: auto (zenoh's default, antnav's way) or none")
+    p.add_argument("--consolidation", choices=("auto", "none"), default="none",
+                   help="the robots' querier: none (replies as they arrive, antnav's way) or "
+                        "auto (zenoh's default)")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
                    help=argparse.SUPPRESS)
     p.add_argument("--endpoint", help=argparse.SUPPRESS)
