@@ -89,7 +89,8 @@ class BodyBridge:
             s.declare_queryable(k.world_join, lambda q: put(("join", q))),
             s.liveliness().declare_token(k.world_alive),
         ]
-        sense_pub = s.declare_publisher(k.sense(self.robot), express=True)
+        sense_pub = s.declare_publisher(k.sense(self.robot), express=True,  # BLOCK: as the world
+                                        congestion_control=zenoh.CongestionControl.BLOCK)
         status_pub = s.declare_publisher(k.world_status)
         try:
             self._wait_until_ready()

@@ -107,7 +107,9 @@ class RobotNode:
             s.liveliness().declare_subscriber(k.world_alive, history=True,
                                               handler=lambda smp: put(("world", smp.kind))),
         ]
-        self._act = s.declare_publisher(k.act(self.robot), express=True)
+        # BLOCK, not the default DROP: a dropped act would stall the world's tick for good.
+        self._act = s.declare_publisher(k.act(self.robot), express=True,
+                                        congestion_control=zenoh.CongestionControl.BLOCK)
         # No consolidation: one store answers, and its reply is handed over as it arrives
         # (ZENOH-NOTES; bench/floor.py --consolidation none measured ~6 % more ticks/s).
         none = zenoh.ConsolidationMode.NONE

@@ -300,7 +300,11 @@ class WorldServer:
     def _publisher(self, rid: int) -> zenoh.Publisher:
         pub = self._publishers.get(rid)
         if pub is None:
-            pub = self.session.declare_publisher(self.keys.sense(rid), express=True)
+            # BLOCK: with the default DROP a sense that waits more than ~1 ms for the link
+            # (a loaded machine, a router in between) is dropped, and the tick never ends.
+            pub = self.session.declare_publisher(
+                self.keys.sense(rid), express=True,
+                congestion_control=zenoh.CongestionControl.BLOCK)
             self._publishers[rid] = pub
         return pub
 
