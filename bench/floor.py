@@ -75,6 +75,9 @@ class Variant:
 QUERY_TIMEOUT_S = 2.0  # the robot node's own querier timeout (robot/node.py)
 TICK_TIMEOUT_S = 10.0  # the hub gives up when a tick's Acts take longer than this
 IDLE_TIMEOUT_S = 120.0  # robots and the store exit when nothing arrives for this long
+# Senses and acts as the world and robots send them: BLOCK, since with zenoh's default DROP a
+# message that waits ~1 ms for its link is lost (seen through a router on a loaded machine).
+BLOCK = zenoh.CongestionControl.BLOCK
 SENSE_BYTES = 200
 
 
@@ -131,7 +134,8 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
             handler=lambda smp: put(("alive", (str(smp.key_expr), smp.kind))))
         token = s.liveliness().declare_token(keys.world_alive)
         status = s.declare_publisher(keys.world_status)
-        pubs = [s.declare_publisher(keys.sense(rid), express=True) for rid in range(robots)]
+        pubs = [s.declare_publisher(keys.sense(rid), express=True, congestion_control=BLOCK)
+                for rid in range(robots)]
         present: set[str] = set()
         wanted = {keys.pheromone_alive} | {keys.robot_alive(rid) for rid in range(robots)}
 
@@ -252,7 +256,7 @@ def robot_role(endpoint: str, keys: Keys, robot: int, variant: Variant) -> None:
         declared = [s.declare_subscriber(keys.sense(robot),
                                          lambda smp: put(("sense", smp.payload.to_bytes()))),
                     *_follow_world(s, keys, put)]
-        act = s.declare_publisher(keys.act(robot), express=True)
+        act = s.declare_publisher(keys.act(robot), express=True, congestion_control=BLOCK)
         read = variant.querier(s, keys.pheromone_read)
         # Presence last, as in the protocol: the hub only sends once our subscriber exists.
         token = s.liveliness().declare_token(keys.robot_alive(robot))
@@ -287,7 +291,7 @@ def _robot_channel(endpoint: str, keys: Keys, robot: int, variant: Variant) -> N
     and no Python callback runs on zenoh's threads. It stops on a "finished" sense."""
     with _session("robot", endpoint, variant) as s:
         senses = s.declare_subscriber(keys.sense(robot))
-        act = s.declare_publisher(keys.act(robot), express=True)
+        act = s.declare_publisher(keys.act(robot), express=True, congestion_control=BLOCK)
         read = variant.querier(s, keys.pheromone_read)
         token = s.liveliness().declare_token(keys.robot_alive(robot))
         try:
