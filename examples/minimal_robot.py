@@ -66,7 +66,9 @@ def main(endpoint):
                              lambda sample: inbox.put(("sense", sample.payload.to_bytes())))
         s.declare_subscriber(f"{ROOT}/world/status",
                              lambda sample: inbox.put(("status", sample.payload.to_bytes())))
-        act = s.declare_publisher(f"{ROOT}/robot/{me}/act", express=True)
+        # BLOCK: a dropped act would leave the world waiting for it (docs/PROTOCOL.md).
+        act = s.declare_publisher(f"{ROOT}/robot/{me}/act", express=True,
+                                  congestion_control=zenoh.CongestionControl.BLOCK)
         token = s.liveliness().declare_token(f"{ROOT}/alive/robot/{me}")
         print(f"minimal robot {me} attached", file=sys.stderr)
         while True:
