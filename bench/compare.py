@@ -1,0 +1,59 @@
+"""Two checkouts of antnav, in-process speed, alternating runs: a fair A/B on a noisy machine.
+
+    git worktree add /tmp/antnav-old <commit>      # or any copy of an older version
+    python bench/compare.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
+
+Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1; runs
+of the two versions alternate, so load that drifts hits both alike. Prints the medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+_RUN = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from launcher.inprocess import run_inprocess
+from world.scenario import load_scenario
+robots, ticks = int(sys.argv[2]), int(sys.argv[3])
+run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True)
+print(json.dumps(ticks / run.wall_time_s))
+"""
+
+
+def ticks_per_s(root: Path, robots: int, ticks: int) -> float:
+    done = subprocess.run([sys.executable, "-c", _RUN, str(root), str(robots), str(ticks)],
+                          capture_output=True, text=True, check=True)
+    return float(json.loads(done.stdout))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python bench/compare.py", description=__doc__.split("\n")[0])
+    p.add_argument("old", type=Path, help="checkout A (e.g. the version before a change)")
+    p.add_argument("new", type=Path, help="checkout B")
+    p.add_argument("--robots", type=int, default=5)
+    p.add_argument("--ticks", type=int, default=3000)
+    p.add_argument("--runs", type=int, default=9, help="runs of each version (default 9)")
+    args = p.parse_args(argv)
+    for root in (args.old, args.new):
+        if not (root / "launcher" / "inprocess.py").is_file():
+            p.error(f"{root} is not an antnav checkout")
+    samples: dict[Path, list[float]] = {args.old: [], args.new: []}
+    for _ in range(args.runs):
+        for root, values in samples.items():
+            values.append(ticks_per_s(root.resolve(), args.robots, args.ticks))
+    for root, values in samples.items():
+        median = statistics.median(values)
+        print(f"{root}: median {median:,.0f} ticks/s = {median * args.robots:,.0f} robot-steps/s "
+              f"({args.robots} robots; samples {', '.join(f'{v:.0f}' for v in values)})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
