@@ -89,7 +89,12 @@ class RulePopulation:
     def similarity(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0,
                    ca: float = 1.0) -> np.ndarray:
         """S(r) of eq. 1 for every rule: lower is a better match."""
-        d = self._antecedents - np.concatenate((eo, ea))
+        return self.joint_similarity(np.concatenate((eo, ea)), cr, ca)
+
+    def joint_similarity(self, reading: np.ndarray, cr: float = 1.0,
+                         ca: float = 1.0) -> np.ndarray:
+        """:meth:`similarity` with the obstacle and light readings as one vector (eo, ea)."""
+        d = self._antecedents - reading
         d *= d
         # Both squared norms in one product with a 0/1 matrix. Genes and readings are
         # integers, so every sum is exact and the result does not depend on summation order.
@@ -101,6 +106,10 @@ class RulePopulation:
     def winner(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
         """Winner-takes-all (paper 3.1.2): the best match; ties go to the lowest index."""
         return int(np.argmin(self.similarity(eo, ea, cr, ca)))
+
+    def joint_winner(self, reading: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
+        """:meth:`winner` with the readings as one vector (eo, ea)."""
+        return int(self.joint_similarity(reading, cr, ca).argmin())
 
     # -- persistence --------------------------------------------------------
 
@@ -117,3 +126,20 @@ class RulePopulation:
             raise ValueError("rule state does not match this population's shape")
         self.ro, self.ra, self.rd, self.rv = ro, ra, rd, rv
         self.refresh()
+
+
+def joint_winners(populations: list[RulePopulation], readings: np.ndarray, cr: np.ndarray,
+                  ca: np.ndarray) -> list[int]:
+    """:meth:`RulePopulation.joint_winner` of many same-shaped populations in one pass over a
+    (populations, rules, genes) array: row i of ``readings``, ``cr`` and ``ca`` belong to
+    ``populations[i]``. Bit for bit the same winners, since every step is the same
+    element-wise operation and the sums are of integers (exact in any order)."""
+    first = populations[0]
+    d = np.stack([p._antecedents for p in populations]) - readings[:, None, :]
+    d *= d
+    norms = np.sqrt(d @ first._halves)
+    max_o = np.array([p.max_o for p in populations])
+    max_a = np.array([p.max_a for p in populations])
+    s = norms[..., 0] * (cr / max_o)[:, None]
+    s += norms[..., 1] * (ca / max_a)[:, None]
+    return s.argmin(axis=1).tolist()

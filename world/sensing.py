@@ -28,6 +28,11 @@ IntArray = NDArray[np.int64]
 # slab method never computes 0 * inf; the error this introduces is far below 1e-6 d.u.
 _TINY = 1e-12
 
+# Up to this many robots every ray is tested against every disc (N, K, N): fewer numpy calls
+# than culling the pairs first (np.unique, reduceat, fancy indexing), with the same readings,
+# since a culled pair cannot be hit within ir_range and hits beyond it read 0.
+DENSE_UP_TO = 8
+
 
 class Geometry:
     """The static part of the world, as arrays: arena size and obstacle rectangles."""
@@ -89,22 +94,24 @@ def _nonzero(u: FloatArray) -> FloatArray:
 
 
 def _wall_hits(geometry: Geometry, ox: FloatArray, oy: FloatArray,
-               ux: FloatArray, uy: FloatArray) -> FloatArray:
+               ux: FloatArray, uy: FloatArray, sx: FloatArray, sy: FloatArray) -> FloatArray:
+    """Distance to the walls; ``sx``, ``sy`` are ``_nonzero(ux)``, ``_nonzero(uy)``."""
     # From inside the arena the ray leaves through the wall it moves towards on each axis.
-    tx = np.where(ux > 0, geometry.width - ox, ox) / np.abs(_nonzero(ux))
-    ty = np.where(uy > 0, geometry.height - oy, oy) / np.abs(_nonzero(uy))
+    tx = np.where(ux > 0, geometry.width - ox, ox) / np.abs(sx)
+    ty = np.where(uy > 0, geometry.height - oy, oy) / np.abs(sy)
     # An origin on or beyond a wall is inside the solid outside the arena: distance 0.
     inside = (ox > 0) & (ox < geometry.width) & (oy > 0) & (oy < geometry.height)
     return np.where(inside, np.minimum(tx, ty), 0.0)
 
 
 def _obstacle_hits(geometry: Geometry, ox: FloatArray, oy: FloatArray,
-                   ux: FloatArray, uy: FloatArray) -> FloatArray:
-    """Nearest obstacle hit per ray (slab method over (N, K, M)); inf when none."""
+                   sx: FloatArray, sy: FloatArray) -> FloatArray:
+    """Nearest obstacle hit per ray (slab method over (N, K, M)); inf when none.
+    ``sx``, ``sy`` are the ray directions through ``_nonzero``."""
     if len(geometry.obstacles) == 0:
         return np.full(ox.shape, np.inf)
-    ix = 1.0 / _nonzero(ux)[..., None]
-    iy = 1.0 / _nonzero(uy)[..., None]
+    ix = 1.0 / sx[..., None]
+    iy = 1.0 / sy[..., None]
     ox3, oy3 = ox[..., None], oy[..., None]
     ax, bx = (geometry._x0 - ox3) * ix, (geometry._x1 - ox3) * ix
     ay, by = (geometry._y0 - oy3) * iy, (geometry._y1 - oy3) * iy
@@ -135,7 +142,7 @@ def _robot_hits(xs: FloatArray, ys: FloatArray, ox: FloatArray, oy: FloatArray,
     n = xs.size
     if n < 2:
         return np.full(ox.shape, np.inf)
-    if not neighbour_cull:
+    if not neighbour_cull or n <= DENSE_UP_TO:
         # Dense (N, K, N): ray of robot i against every disc j, self masked out.
         t = _circle_times(ox[:, :, None] - xs[None, None, :], oy[:, :, None] - ys[None, None, :],
                           ux[:, :, None], uy[:, :, None], radius)
@@ -177,7 +184,9 @@ def ray_distances(
 def _distances(geometry: Geometry, x: FloatArray, y: FloatArray, rays: tuple[FloatArray, ...],
                body: BodyConfig, neighbour_cull: bool) -> FloatArray:
     ox, oy, ux, uy = rays
-    d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy), _obstacle_hits(geometry, ox, oy, ux, uy))
+    sx, sy = _nonzero(ux), _nonzero(uy)
+    d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy, sx, sy),
+                   _obstacle_hits(geometry, ox, oy, sx, sy))
     reach = body.ir_range + 2.0 * body.radius
     d = np.minimum(d, _robot_hits(x, y, ox, oy, ux, uy, body.radius, reach, neighbour_cull))
     return np.where(d < body.ir_range, d, np.inf)
@@ -263,16 +272,17 @@ def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: floa
     x = np.asarray(xs, dtype=float).reshape(-1)
     y = np.asarray(ys, dtype=float).reshape(-1)
     gap = np.minimum(np.minimum(x, geometry.width - x), np.minimum(y, geometry.height - y))
-    obs = geometry.obstacles
-    if len(obs):
+    if len(geometry.obstacles):
         x2, y2 = x[:, None], y[:, None]
+        x0, y0, x1, y1 = geometry._x0[0], geometry._y0[0], geometry._x1[0], geometry._y1[0]
         # Signed point-rectangle distance over (N, M): Euclidean outside, minus depth inside.
-        dx = np.maximum(np.maximum(obs[:, 0] - x2, x2 - obs[:, 2]), 0.0)
-        dy = np.maximum(np.maximum(obs[:, 1] - y2, y2 - obs[:, 3]), 0.0)
-        depth = np.minimum(np.minimum(x2 - obs[:, 0], obs[:, 2] - x2),
-                           np.minimum(y2 - obs[:, 1], obs[:, 3] - y2))
-        inside = (dx == 0.0) & (dy == 0.0)
-        signed = np.where(inside, -depth, np.hypot(dx, dy))
+        # mx > 0 is how far the point lies left or right of the rectangle, mx <= 0 minus how
+        # deep it lies in its x range (likewise my): the depth inside is -max(mx, my).
+        mx = np.maximum(x0 - x2, x2 - x1)
+        my = np.maximum(y0 - y2, y2 - y1)
+        inside = (mx <= 0.0) & (my <= 0.0)
+        outside = np.hypot(np.maximum(mx, 0.0), np.maximum(my, 0.0))
+        signed = np.where(inside, np.maximum(mx, my), outside)
         gap = np.minimum(gap, signed.min(axis=1))
     return gap - radius
 
