@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 import json
 import os
 import signal
@@ -181,4 +182,5 @@ def test_a_second_process_with_a_taken_id_is_counted_and_stalls_nothing(tmp_path
     summary = load_summary(out)
     assert summary["complete"] and summary["robots"] == 2
     assert summary["rejections"]["robot/act"] > 0  # its answers, or the other's, were refused
-    assert "rejected on robot/act: robot 1" in (out / "logs" / "world.log").read_text()
+    world_log = (out / "logs" / "world.log").read_text()
+    assert re.search(r"rejected on robot/act: .*robot 1\b", world_log), world_log
