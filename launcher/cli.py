@@ -291,7 +291,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),
                         "--checkpoint-dir", str(out / "robots"), *level)
         viewer = _start_viewer(args, procs, exposed, level, progress)
-        progress.message(f"world listening on {exposed.listen}; {robots + 2} processes "
+        progress.message(f"world listening on {exposed.listen}; {len(procs.children)} processes "
                          f"started; attach more robots with: {exposed.attach_hint(robots)}")
         keys = Keys()
         try:
