@@ -206,12 +206,17 @@ class PheromoneField:
         Raises ValueError on an unknown kind, a kind of none, or NaN points, before
         anything is recorded.
         """
+        return self.deposit_cells(tick, robot, seq, *self.resolve(kind, seq, points))
+
+    def resolve(self, kind: str | int, seq: int,
+                points: Sequence[Sequence[float]] | np.ndarray) -> tuple[int, np.ndarray]:
+        """A batch's kind code and distinct flat cells, validated as :meth:`deposit` does."""
         code = kind_code(kind)
         if code == KIND_NONE:
             raise ValueError("cannot deposit pheromone of kind none")
         if seq < 0:
             raise ValueError(f"seq must be >= 0, got {seq}")
-        return self.deposit_cells(tick, robot, seq, code, self.cells_of(points))
+        return code, self.cells_of(points)
 
     def deposit_cells(self, tick: int, robot: int, seq: int, code: int,
                       idx: np.ndarray) -> tuple[int, bool]:

@@ -37,7 +37,7 @@ from antnav.protocol import (
 )
 from antnav.transport import Rejections
 
-from .field import PheromoneField, kind_code
+from .field import PheromoneField
 from .journal import FieldJournal
 
 log = logging.getLogger(__name__)
@@ -97,10 +97,10 @@ class PheromoneStore:
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         d = Deposit.from_wire(_require(payload))
-        cells, duplicate = self.field.deposit(d.tick, d.robot, d.seq, d.kind, d.points)
+        code, idx = self.field.resolve(d.kind, d.seq, d.points)
+        cells, duplicate = self.field.deposit_cells(d.tick, d.robot, d.seq, code, idx)
         if self.journal is not None and not duplicate:
-            self.journal.record_deposit(d.tick, d.robot, d.seq, kind_code(d.kind),
-                                        self.field.cells_of(d.points))
+            self.journal.record_deposit(d.tick, d.robot, d.seq, code, idx)
         self.deposits += 1
         if self.on_deposit is not None and not duplicate:
             self.on_deposit(payload)
