@@ -21,8 +21,9 @@ import msgpack
 
 PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
-# 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls.
-PROTOCOL_MINOR = 1
+# 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
+# 1.2 added pheromone/read_all and the optional ``reading`` of a Sense.
+PROTOCOL_MINOR = 2
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.
@@ -35,6 +36,7 @@ WORLD_EVENTS = (COLLISION, CAPTURE, CONTACT)
 BRAIN_EVENTS = (MONOTONY,)
 
 MAX_DEPOSIT_POINTS = 100_000
+MAX_BATCH_ROBOTS = 100_000
 _NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
 
 
@@ -111,6 +113,11 @@ class Keys:
     @property
     def pheromone_read(self) -> str:
         return f"{self.root}/pheromone/read"
+
+    @property
+    def pheromone_read_all(self) -> str:
+        """(1.2) Every robot's reading of one tick in one query (the world asks it)."""
+        return f"{self.root}/pheromone/read_all"
 
     def deposit(self, robot: int | str) -> str:
         """Robot ``robot``'s deposits: one key per robot, so access control can grant each
@@ -275,12 +282,19 @@ class Sense:
     speed: float
     target: int
     events: list[Event] = field(default_factory=list)
+    # (1.2) The pheromone reading of this tick, when the world fetched it for the robot;
+    # absent: the robot asks pheromone/read itself.
+    reading: PheromoneReading | None = None
 
     def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+        wire = {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
                 "ir": self.ir, "light": self.light, "x": self.x, "y": self.y,
                 "heading": self.heading, "speed": self.speed, "target": self.target,
                 "events": [e.to_wire() for e in self.events]}
+        if self.reading is not None:
+            wire["reading"] = {"kind": self.reading.kind,
+                               "concentration": self.reading.concentration}
+        return wire
 
     @classmethod
     def from_wire(cls, payload: bytes | dict) -> Sense:
@@ -293,7 +307,18 @@ class Sense:
                    light=_int_list(d, "light", 8, 0, LIGHT_MAX),
                    x=_float(d, "x"), y=_float(d, "y"), heading=_float(d, "heading"),
                    speed=_float(d, "speed"), target=_int(d, "target", 0),
-                   events=[Event.from_wire(e) for e in events])
+                   events=[Event.from_wire(e) for e in events],
+                   reading=_sense_reading(d))
+
+
+def _sense_reading(d: dict) -> PheromoneReading | None:
+    if "reading" not in d:
+        return None
+    r = d["reading"]
+    if not isinstance(r, dict):
+        raise ProtocolError("field 'reading' must be a map")
+    return PheromoneReading(tick=_int(d, "tick", 0), kind=_str(r, "kind", PHEROMONE_KINDS),
+                            concentration=_int(r, "concentration", 0, 255))
 
 
 @dataclass(slots=True)
@@ -367,6 +392,59 @@ class PheromoneReading:
         d = _as_map(payload)
         return cls(tick=_int(d, "tick", 0), kind=_str(d, "kind", PHEROMONE_KINDS),
                    concentration=_int(d, "concentration", 0, 255))
+
+
+@dataclass(slots=True)
+class PheromoneBatchQuery:
+    """World -> store (query on ``pheromone/read_all``, 1.2): every robot's sensor of ``tick``
+    at once, ``robots[i]`` at (``x[i]``, ``y[i]``)."""
+
+    tick: int
+    robots: list[int]
+    x: list[float]
+    y: list[float]
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robots": self.robots,
+                "x": self.x, "y": self.y}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> PheromoneBatchQuery:
+        d = _as_map(payload)
+        robots, xs, ys = _get(d, "robots"), _get(d, "x"), _get(d, "y")
+        if not all(isinstance(v, list) for v in (robots, xs, ys)) \
+                or not len(robots) == len(xs) == len(ys) or len(robots) > MAX_BATCH_ROBOTS:
+            raise ProtocolError(f"'robots', 'x' and 'y' must be lists of one length "
+                                f"(at most {MAX_BATCH_ROBOTS})")
+        for rid in robots:
+            if isinstance(rid, bool) or not isinstance(rid, int) or rid < 0:
+                raise ProtocolError(f"robot ids must be integers >= 0, got {rid!r}")
+        return cls(tick=_int(d, "tick", 0), robots=list(robots),
+                   x=[_num(v, "x") for v in xs], y=[_num(v, "y") for v in ys])
+
+
+@dataclass(slots=True)
+class PheromoneBatchReading:
+    """Store -> world (reply, 1.2): ``kinds[i]`` and ``concentrations[i]`` for ``robots[i]``."""
+
+    tick: int
+    kinds: list[str]
+    concentrations: list[int]
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "kinds": self.kinds,
+                "concentrations": self.concentrations}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> PheromoneBatchReading:
+        d = _as_map(payload)
+        kinds, conc = _get(d, "kinds"), _get(d, "concentrations")
+        if not isinstance(kinds, list) or not isinstance(conc, list) or len(kinds) != len(conc):
+            raise ProtocolError("'kinds' and 'concentrations' must be lists of one length")
+        if any(k not in PHEROMONE_KINDS for k in kinds) or any(
+                isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= 255 for c in conc):
+            raise ProtocolError("kinds must be pheromone kinds, concentrations in [0, 255]")
+        return cls(tick=_int(d, "tick", 0), kinds=list(kinds), concentrations=list(conc))
 
 
 @dataclass(slots=True)

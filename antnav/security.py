@@ -152,10 +152,10 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
               [k.act_all, k.deposit_all, k.world_info, k.pheromone_read]),
         # The store: serve the pheromone queries (every robot's deposit key) and say it is up.
         _rule("store-in", "ingress", ["declare_queryable", "reply"],
-              [k.pheromone_read, k.deposit_all, k.pheromone_field]),
+              [k.pheromone_read, k.pheromone_read_all, k.deposit_all, k.pheromone_field]),
         _rule("store-in-presence", "ingress", ["liveliness_token"], [k.pheromone_alive]),
         _rule("store-out", "egress", ["query"],
-              [k.pheromone_read, k.deposit_all, k.pheromone_field]),
+              [k.pheromone_read, k.pheromone_read_all, k.deposit_all, k.pheromone_field]),
         # ... and relay the deposits it accepts to viewers. Its publisher sends only when it
         # hears of a matching subscriber, and a recorder subscribes to the whole root, so the
         # store hears of every subscriber declaration (names of keys, no data).

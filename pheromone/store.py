@@ -28,6 +28,8 @@ from antnav.protocol import (
     Deposit,
     DepositAck,
     Keys,
+    PheromoneBatchQuery,
+    PheromoneBatchReading,
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
@@ -37,7 +39,7 @@ from antnav.protocol import (
 )
 from antnav.transport import Rejections
 
-from .field import PheromoneField
+from .field import KIND_NAMES, PheromoneField
 from .journal import FieldJournal
 
 log = logging.getLogger(__name__)
@@ -79,6 +81,7 @@ class PheromoneStore:
         self.on_deposit: Callable[[bytes], None] | None = None
         self.handlers: dict[str, tuple[str, Handler]] = {
             keys.pheromone_read: ("read", self.handle_read),
+            keys.pheromone_read_all: ("read_all", self.handle_read_all),
             keys.deposit_all: ("deposit", self.handle_deposit),
             keys.pheromone_deposit: ("deposit", self.handle_deposit),
             keys.pheromone_field: ("field", self.handle_field),
@@ -94,6 +97,19 @@ class PheromoneStore:
             self.journal.record_commit(q.tick)
         self.reads += 1
         return encode(PheromoneReading(tick=q.tick, kind=kind, concentration=conc))
+
+    def handle_read_all(self, payload: bytes | None) -> bytes:
+        """Every robot's reading of one tick (1.2): the same cells and commits as one
+        ``handle_read`` per robot, in one message."""
+        q = PheromoneBatchQuery.from_wire(_require(payload))
+        horizon = self.field.horizon
+        kinds, conc = self.field.read_many(q.x, q.y, q.tick)
+        if self.journal is not None and self.field.horizon != horizon:
+            self.journal.record_commit(q.tick)
+        self.reads += len(q.robots)
+        return encode(PheromoneBatchReading(tick=q.tick,
+                                            kinds=[KIND_NAMES[k] for k in kinds.tolist()],
+                                            concentrations=conc.tolist()))
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         d = Deposit.from_wire(_require(payload))

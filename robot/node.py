@@ -1,8 +1,9 @@
 """The robot process: a thin Zenoh shell around :class:`robot.brain.Brain`.
 
 Per tick: receive ``Sense``, let the brain observe it, send its deposit batches
-and the pheromone reading query together, wait for the acknowledgements and the
-reading, let the brain decide, publish ``Act``. The brain never sees Zenoh.
+and (unless the Sense brought the reading) the pheromone reading query together, wait
+for the acknowledgements and the reading, let the brain decide, publish ``Act``.
+The brain never sees Zenoh.
 """
 
 from __future__ import annotations
@@ -204,11 +205,11 @@ class RobotNode:
             self.save_checkpoint()
         deposits = self.brain.observe(sense)
         query = reading_replies = None
-        if self.brain.pheromone:
+        if self.brain.pheromone and sense.reading is None:  # else the world brought it (1.2)
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))
         pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
-        reading = None
+        reading = sense.reading if self.brain.pheromone else None
         if query is not None:
             reading = self._collect_reading(reading_replies, query)
         for batch, replies in pending:

@@ -19,6 +19,7 @@ from antnav.protocol import (
     Act,
     Deposit,
     Keys,
+    PheromoneBatchQuery,
     PheromoneQuery,
     ProtocolError,
     Sense,
@@ -227,6 +228,8 @@ def test_fuzzing_every_key_during_a_run_changes_nothing(tmp_path):
             return _decodes(decode_control, payload) is None
         if key == keys.pheromone_read:
             return _decodes(PheromoneQuery.from_wire, payload) is None
+        if key == keys.pheromone_read_all:
+            return _decodes(PheromoneBatchQuery.from_wire, payload) is None
         if key == keys.pheromone_deposit or key.endswith("/deposit"):
             deposit = _decodes(Deposit.from_wire, payload)
             return deposit is None or (key != keys.pheromone_deposit
@@ -235,8 +238,8 @@ def test_fuzzing_every_key_during_a_run_changes_nothing(tmp_path):
 
     put_keys = [keys.act(0), keys.act(2), keys.act(77), keys.sense(1), keys.world_status,
                 keys.world_control, "antnav/v1/robot/x/act", "antnav/v1/robot/1/act/extra"]
-    get_keys = [keys.pheromone_read, keys.pheromone_deposit, keys.deposit(0), keys.deposit(2),
-                keys.pheromone_field, keys.world_info]
+    get_keys = [keys.pheromone_read, keys.pheromone_read_all, keys.pheromone_deposit,
+                keys.deposit(0), keys.deposit(2), keys.pheromone_field, keys.world_info]
     # Drawn before the run, so hypothesis's own work does not compete with it for the CPU;
     # sent over and over while the run lasts.
     cases: list[tuple[str, bytes]] = []

@@ -119,3 +119,40 @@ def test_a_corrupt_log_record_is_an_error_not_a_silent_loss(tmp_path):
     log_file.write_bytes(bytes(data) + b"\x92\xa1x\x01")
     with pytest.raises(JournalError, match="field-log-0"):
         FieldJournal(tmp_path, PheromoneField(300, 200)).load()
+
+
+def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path):
+    """pheromone/read_all (protocol 1.2): the world asks every robot's reading of a tick at
+    once; the answers, the commits and the journal must be those of one read per robot."""
+    from antnav.protocol import (
+        PheromoneBatchQuery,
+        PheromoneBatchReading,
+        PheromoneReading,
+        ProtocolError,
+    )
+
+    rng = random.Random(11)
+    single, _ = _store(tmp_path / "single")
+    batched, _ = _store(tmp_path / "batched")
+    for tick in range(60):
+        xs = [rng.uniform(-20, 320) for _ in range(4)]
+        ys = [rng.uniform(-20, 220) for _ in range(4)]
+        each = [PheromoneReading.from_wire(single.handle_read(encode(PheromoneQuery(
+            tick=tick, robot=r, x=xs[r], y=ys[r])))) for r in range(4)]
+        batch = PheromoneBatchReading.from_wire(batched.handle_read_all(encode(
+            PheromoneBatchQuery(tick=tick, robots=[0, 1, 2, 3], x=xs, y=ys))))
+        assert batch.kinds == [r.kind for r in each]
+        assert batch.concentrations == [r.concentration for r in each]
+        kinds = [rng.choice([ATTRACTIVE, REPULSIVE]) for _ in range(4)]
+        for store in (single, batched):
+            for r in range(4):
+                store.handle_deposit(encode(Deposit(tick=tick, robot=r, seq=tick * 8,
+                                                    kind=kinds[r],
+                                                    points=[(xs[r] + 3, ys[r] - 2)])))
+    cells = single.field.snapshot(commit=False), batched.field.snapshot(commit=False)
+    assert all(np.array_equal(a, b) for a, b in zip(*cells))
+    revived, _ = _store(tmp_path / "batched")  # its commits are journaled too
+    _same(batched.field, revived.field)
+    with pytest.raises(ProtocolError):
+        batched.handle_read_all(encode(PheromoneBatchQuery(tick=1, robots=[0], x=[1.0, 2.0],
+                                                           y=[1.0])))

@@ -157,3 +157,18 @@ def test_keys_and_namespaces():
         Keys.robot_of("antnav/v1/robot/x/act")
     with pytest.raises(ValueError):
         Keys("bad namespace!")
+
+
+def test_a_sense_may_bring_its_reading_and_a_bad_one_is_refused():
+    from antnav.protocol import PheromoneReading
+    base = dict(tick=7, robot=2, ir=[0] * 8, light=[1] * 8, x=1.0, y=2.0, heading=3.0,
+                speed=2.0, target=1)
+    with_reading = Sense(**base, reading=PheromoneReading(tick=7, kind="repulsive",
+                                                          concentration=12))
+    assert Sense.from_wire(encode(with_reading)) == with_reading
+    assert "reading" not in Sense(**base).to_wire()  # 1.1 robots see the Sense they know
+    wire = with_reading.to_wire()
+    for bad in ({"kind": "sticky", "concentration": 1}, {"kind": "none", "concentration": 300},
+                "repulsive"):
+        with pytest.raises(ProtocolError, match="reading|kind|concentration"):
+            Sense.from_wire(msgpack.packb({**wire, "reading": bad}))

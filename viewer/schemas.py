@@ -30,7 +30,8 @@ SCHEMAS: dict[str, dict] = {
     "antnav.Sense": _obj("antnav.Sense", {
         "v": _INT, "tick": _INT, "robot": _INT, "ir": _INTS8, "light": _INTS8, "x": _NUM,
         "y": _NUM, "heading": _NUM, "speed": _NUM, "target": _INT,
-        "events": {"type": "array", "items": _EVENT}}),
+        "events": {"type": "array", "items": _EVENT}},
+        {"reading": {"type": "object", "properties": {"kind": _STR, "concentration": _INT}}}),
     "antnav.Act": _obj("antnav.Act", {
         "v": _INT, "tick": _INT, "robot": _INT, "turn": _NUM, "speed_step": _INT,
         "retrace": _INT, "events": {"type": "array", "items": _STR}}),

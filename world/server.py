@@ -22,6 +22,9 @@ from antnav.protocol import (
     PROTOCOL_MINOR,
     Act,
     Keys,
+    PheromoneBatchQuery,
+    PheromoneBatchReading,
+    PheromoneReading,
     ProtocolError,
     Scene,
     ScenePose,
@@ -88,6 +91,7 @@ class WorldServer:
         self._latest: dict[int, Act] = {}  # real time: each robot's newest unapplied command
         self._next_deadline: float | None = None
         self._results: results.ResultsLog | None = None
+        self.reading_fallbacks = 0  # ticks whose readings robots had to ask for themselves
         self._resume_state: dict | None = None
         self.resumed_from: int | None = None  # the checkpoint's tick, when resumed
         if options.resume and options.out is not None:
@@ -127,6 +131,8 @@ class WorldServer:
                 k.recorder_alive, history=True,
                 handler=lambda smp: put(("recorder", "", smp.kind))))
         self._status = s.declare_publisher(k.world_status)
+        self._read_all = s.declare_querier(k.pheromone_read_all, timeout=2.0,
+                                           consolidation=zenoh.ConsolidationMode.NONE)
         self._scene = s.declare_publisher(k.world_scene)
 
     def close(self) -> None:
@@ -244,6 +250,8 @@ class WorldServer:
             self._handle(timeout=0.2)
             return
         senses = world.senses()
+        if self.options.pheromone and not self.options.realtime_hz:
+            self._attach_readings(senses)
         for rid, sense in senses.items():
             self._publisher(rid).put(encode(sense))
         self._waiting = set(senses)
@@ -262,6 +270,34 @@ class WorldServer:
             return  # a stop during the wait leaves the tick unplayed rather than half-played
         world.step(self._acts)
         self._after_step()
+
+    def _attach_readings(self, senses: dict) -> None:
+        """Every robot's pheromone reading of this tick in one query (protocol 1.2), sent
+        inside its Sense: one round trip a tick instead of one per robot. Every deposit of
+        earlier ticks is acknowledged by now (robots act only after their acks), so the
+        readings are those the robots would get asking themselves. Without an answer (no
+        store, one restarting, one older than 1.2) the senses go without, and each robot
+        asks pheromone/read itself, with its own patience."""
+        order = list(senses)
+        query = PheromoneBatchQuery(tick=self.world.tick, robots=order,
+                                    x=[senses[r].x for r in order],
+                                    y=[senses[r].y for r in order])
+        for reply in self._read_all.get(payload=encode(query)):
+            if reply.ok is None:
+                continue
+            try:
+                batch = PheromoneBatchReading.from_wire(reply.ok.payload.to_bytes())
+                if batch.tick != query.tick or len(batch.kinds) != len(order):
+                    raise ProtocolError(f"a batch of {len(batch.kinds)} readings for tick "
+                                        f"{batch.tick}, asked {len(order)} for {query.tick}")
+            except ProtocolError as exc:
+                self.rejections.reject("pheromone/read_all reply", exc)
+                continue
+            for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
+                senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
+                                                       concentration=conc)
+            return
+        self.reading_fallbacks += 1
 
     def _realtime_wait(self, tick: int) -> None:
         """Real time: the tick lasts its period whatever the robots do; each robot's latest
