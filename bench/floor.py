@@ -54,12 +54,13 @@ from antnav.transport import (  # noqa: E402
 @dataclass(frozen=True)
 class Variant:
     """How the floor's processes are wired; the defaults are antnav's own (the world is
-    the router hub, Python callbacks feed queues, each robot asks for its own reading)."""
+    the router hub, Python callbacks feed queues, the world fetches every reading of a tick
+    in one query, as protocol 1.2 does)."""
 
     topology: str = "hub"  # "hub": world is the router; "router": a router process of its own;
     # "direct": hub as usual, but robots are peers with a link of their own to the store
     handler: str = "callback"  # "channel": zenoh's FifoChannel + recv(), no Python callback
-    reads: str = "robot"  # "world": one batched read per tick by the world, none by robots
+    reads: str = "world"  # one batched read per tick by the world; "robot": one per robot
     consolidation: str = "none"  # as robot/node.py; "auto": zenoh's default (waits for the end)
 
     def args(self) -> list[str]:
@@ -490,9 +491,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--handler", choices=("callback", "channel"), default="callback",
                    help="callback: Python callbacks feed a queue (antnav's way); channel: "
                         "zenoh's FifoChannel and recv()")
-    p.add_argument("--reads", choices=("robot", "world"), default="robot",
-                   help="robot: each robot asks for its reading (antnav's protocol); world: "
-                        "the world fetches all readings in one query per tick")
+    p.add_argument("--reads", choices=("robot", "world"), default="world",
+                   help="world: the world fetches all readings in one query per tick "
+                        "(antnav's protocol since 1.2); robot: each robot asks for its own")
     p.add_argument("--consolidation", choices=("auto", "none"), default="none",
                    help="the robots' querier: none (replies as they arrive, antnav's way) or "
                         "auto (zenoh's default)")
