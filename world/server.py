@@ -512,6 +512,9 @@ class WorldServer:
         self.paused, self._state = False, "finished"
         self._publish_scene(force=True)  # before the status: a viewer may leave on that
         self._publish_status("finished", summary["ticks_per_s"] or 0.0)
+        if self.reading_fallbacks:
+            log.warning("%d ticks went without batched readings (no store answered "
+                        "pheromone/read_all); robots asked for theirs", self.reading_fallbacks)
         log.info("finished at tick %d (%s)", self.world.tick,
                  "complete" if complete else "stopped early")
         return summary
