@@ -55,11 +55,14 @@ class ResultsLog:
     the world logged since the last call and flushes them to the OS, so a crash loses
     only what came after. The files end up byte-identical to :func:`write_results`'."""
 
-    def __init__(self, out_dir: Path, world: World) -> None:
+    def __init__(self, out_dir: Path, world: World, fresh: bool = True) -> None:
+        """``fresh``: a new run, which owns the folder's logs; otherwise the logs are
+        appended to (after :meth:`resume` cut them back to a checkpoint)."""
         out_dir.mkdir(parents=True, exist_ok=True)
         self.world = world
-        self._events = open(out_dir / "events.csv", "a", newline="")
-        self._trails = open(out_dir / "trails.csv", "a", newline="")
+        mode = "w" if fresh else "a"
+        self._events = open(out_dir / "events.csv", mode, newline="")
+        self._trails = open(out_dir / "trails.csv", mode, newline="")
         self._event_writer = csv.writer(self._events)
         self._trail_writer = csv.writer(self._trails)
         for f, w, header in ((self._events, self._event_writer, EVENTS_HEADER),

@@ -174,9 +174,7 @@ class WorldServer:
         self._started_ticking = True
         out = self.options.out
         if out is not None:
-            if state is None:  # a fresh run owns the folder's logs
-                results.ResultsLog.resume(out, self.world, 0, 0)
-            self._results = results.ResultsLog(out, self.world)
+            self._results = results.ResultsLog(out, self.world, fresh=state is None)
             if state is None and self.options.checkpoint_every:
                 self._checkpoint()
 
@@ -189,8 +187,8 @@ class WorldServer:
             raise checkpoint.CheckpointError(f"{path}: no robot list ({exc!r})") from None
         deadline = time.monotonic() + RESUME_GRACE_S
         self._publish_status("waiting", 0.0)
-        while (not (ids <= self.alive and (self.store_alive or not self.options.pheromone))
-               and time.monotonic() < deadline and not self.stop_requested.is_set()):
+        while (not self._ready(ids) and time.monotonic() < deadline
+               and not self.stop_requested.is_set()):
             self._handle(timeout=0.2)
         try:
             restore_world(self.world, state)
@@ -209,18 +207,19 @@ class WorldServer:
         log.warning("resumed from the checkpoint of tick %d with robots %s", self.world.tick,
                     sorted(self.world.robots))
 
+    def _ready(self, robots: set[int]) -> bool:
+        """Everyone the first tick needs is up. With pheromone on that includes the store: a
+        read that finds no store would give a robot no reading, and the run would depend on
+        start-up order; with a recording, the recorder."""
+        return (robots <= self.alive and (self.store_alive or not self.options.pheromone)
+                and (self.recorder_alive or not self.options.wait_recorder))
+
     def _wait_for_expected_robots(self) -> None:
         expected = set(self.options.expected_robots)
         deadline = time.monotonic() + self.options.start_timeout_s
         self._publish_status("waiting", 0.0)
 
-        def ready() -> bool:
-            # With pheromone on, tick 0 waits for the store too: a read that finds no store
-            # would give a robot no reading, and the run would depend on start-up order.
-            return (expected <= self.alive and (self.store_alive or not self.options.pheromone)
-                    and (self.recorder_alive or not self.options.wait_recorder))
-
-        while not ready() and not self.stop_requested.is_set():
+        while not self._ready(expected) and not self.stop_requested.is_set():
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 missing = [f"robot {r}" for r in sorted(expected - self.alive)]
