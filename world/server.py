@@ -15,6 +15,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
@@ -92,6 +93,9 @@ class WorldServer:
         self._next_deadline: float | None = None
         self._results: results.ResultsLog | None = None
         self.reading_fallbacks = 0  # ticks whose readings robots had to ask for themselves
+        # The batched read of the next tick, asked as soon as the bodies have moved (so the
+        # store answers while the world senses): (tick, robots, replies).
+        self._next_reads: tuple[int, list[int], PheromoneBatchQuery, Any] | None = None
         self._resume_state: dict | None = None
         self.resumed_from: int | None = None  # the checkpoint's tick, when resumed
         if options.resume and options.out is not None:
@@ -249,7 +253,7 @@ class WorldServer:
             self._handle(timeout=0.2)
             return
         senses = world.senses()
-        if self.options.pheromone and not self.options.realtime_hz:
+        if self._batch_reads():
             self._attach_readings(senses)
         for rid, sense in senses.items():
             self._publisher(rid).put(encode(sense))
@@ -267,8 +271,23 @@ class WorldServer:
                 waiting_since = time.monotonic()
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
-        world.step(self._acts)
+        world.step(self._acts, on_moved=self._ask_readings if self._batch_reads() else None)
         self._after_step()
+
+    def _batch_reads(self) -> bool:
+        return self.options.pheromone and not self.options.realtime_hz
+
+    def _ask_readings(self, robots: list[int], xs: list[float], ys: list[float]) -> None:
+        """Ask the store for every reading of the coming tick (protocol 1.2). Positions are
+        final once the bodies have moved, and every deposit of this tick is acknowledged
+        (robots act only after their acks), so the answer is what the robots would get
+        asking themselves at the start of the next tick."""
+        tick = self.world.tick + 1
+        if tick >= self.options.ticks:
+            return  # the last tick was played: no reads left to ask
+        query = PheromoneBatchQuery(tick=tick, robots=list(robots), x=xs, y=ys)
+        self._next_reads = (tick, query.robots, query,
+                            self._read_all.get(payload=encode(query)))
 
     def _attach_readings(self, senses: dict) -> None:
         """Every robot's pheromone reading of this tick in one query (protocol 1.2), sent
@@ -278,10 +297,15 @@ class WorldServer:
         store, one restarting, one older than 1.2) the senses go without, and each robot
         asks pheromone/read itself, with its own patience."""
         order = list(senses)
-        query = PheromoneBatchQuery(tick=self.world.tick, robots=order,
-                                    x=[senses[r].x for r in order],
-                                    y=[senses[r].y for r in order])
-        for reply in self._read_all.get(payload=encode(query)):
+        asked, self._next_reads = self._next_reads, None
+        if asked is not None and asked[0] == self.world.tick and asked[1] == order:
+            query, replies = asked[2], asked[3]  # asked while the world sensed (_ask_readings)
+        else:  # the first tick, or robots joined or left since: ask now
+            query = PheromoneBatchQuery(tick=self.world.tick, robots=order,
+                                        x=[senses[r].x for r in order],
+                                        y=[senses[r].y for r in order])
+            replies = self._read_all.get(payload=encode(query))
+        for reply in replies:
             if reply.ok is None:
                 continue
             try:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -156,8 +157,14 @@ class World:
                              target=r.target, events=r.events)
         return out
 
-    def step(self, acts: dict[int, Act]) -> None:
-        """Apply this tick's commands (robot-id order), move, and detect the events."""
+    def step(self, acts: dict[int, Act],
+             on_moved: Callable[[list[int], list[float], list[float]], None] | None = None,
+             ) -> None:
+        """Apply this tick's commands (robot-id order), move, and detect the events.
+
+        ``on_moved(robots, xs, ys)``, if given, is called with the new positions as soon as
+        the bodies have moved, before sensing and event detection: a server can start
+        fetching what depends on positions alone (the pheromone readings) meanwhile."""
         cfg = self.body_config
         before = {}
         xs0, ys0 = self._xy
@@ -192,7 +199,10 @@ class World:
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
         xs, ys = self._positions()  # once per tick: pymunk's position getter is not free
-        for rid, x, y in zip(self._order, xs.tolist(), ys.tolist()):
+        xl, yl = xs.tolist(), ys.tolist()
+        if on_moved is not None:
+            on_moved(self._order, xl, yl)
+        for rid, x, y in zip(self._order, xl, yl):
             start = before[rid]
             if start is not None:
                 moved = math.hypot(x - start[0], y - start[1])
