@@ -22,8 +22,9 @@ import msgpack
 PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
 # 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
-# 1.2 added pheromone/read_all and the optional ``reading`` of a Sense.
-PROTOCOL_MINOR = 2
+# 1.2 added pheromone/read_all and the optional ``reading`` of a Sense;
+# 1.3 added ``run`` (the run's id) to world/info.
+PROTOCOL_MINOR = 3
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.

@@ -15,21 +15,31 @@ class CheckpointError(ValueError):
     """A checkpoint file that cannot be used; the message names the file and the problem."""
 
 
+class OtherRunCheckpoint(CheckpointError):
+    """A sound checkpoint, learnt in another run than the world's: not to be resumed."""
+
+
 def path_for(directory: Path, robot: int) -> Path:
     return directory / f"robot-{robot}.json"
 
 
-def save(brain: Brain, path: Path, tick: int) -> None:
-    """Written to a temporary file and renamed, so a crash never leaves half a checkpoint."""
+def save(brain: Brain, path: Path, tick: int, run: str | None = None) -> None:
+    """Written to a temporary file and renamed, so a crash never leaves half a checkpoint.
+    ``run`` is the world's run id (world/info, protocol 1.3), when it sent one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps({"format": FORMAT, "robot": brain.robot, "tick": tick,
-                               "brain": brain.state()}))
+                               "run": run, "brain": brain.state()}))
     os.replace(tmp, path)
 
 
-def load(brain: Brain, path: Path) -> dict:
-    """Restore ``brain`` from ``path``; returns the checkpoint's header (robot, tick)."""
+def load(brain: Brain, path: Path, run: str | None = None) -> dict:
+    """Restore ``brain`` from ``path``; returns the checkpoint's header (robot, tick).
+
+    Raises :class:`OtherRunCheckpoint`, leaving ``brain`` untouched, when both the checkpoint
+    and the world name their run and the runs differ: a rule base learnt under another seed,
+    scenario or start is not this run's. A world or checkpoint without a run id (before
+    protocol 1.3) is taken at its word."""
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
@@ -40,8 +50,12 @@ def load(brain: Brain, path: Path) -> dict:
     if doc.get("robot") != brain.robot:
         raise CheckpointError(f"checkpoint {path}: belongs to robot {doc.get('robot')}, "
                               f"not {brain.robot}")
+    saved_run = doc.get("run")
+    if run is not None and saved_run is not None and saved_run != run:
+        raise OtherRunCheckpoint(f"checkpoint {path}: learnt in run {saved_run}, "
+                                 f"not in this world's run {run}")
     try:
         brain.load_state(doc["brain"])
     except (KeyError, TypeError, ValueError) as exc:
         raise CheckpointError(f"checkpoint {path}: bad brain state: {exc}") from exc
-    return {"robot": doc["robot"], "tick": doc.get("tick")}
+    return {"robot": doc["robot"], "tick": doc.get("tick"), "run": saved_run}

@@ -90,11 +90,18 @@ class RobotNode:
         self.think_s = think_s  # an artificial delay per decision, to test timing
         self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
                                                                                   robot)
+        run = info.get("run")
+        self.run_id = run if isinstance(run, str) else None
         if self.checkpoint is not None and self.checkpoint.exists():
-            header = checkpoint.load(self.brain, self.checkpoint)
-            log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
-                        "evolutions so far)", robot, self.checkpoint, header["tick"],
-                        self.brain.stats.evolutions)
+            try:
+                header = checkpoint.load(self.brain, self.checkpoint, run=self.run_id)
+                log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
+                            "evolutions so far)", robot, self.checkpoint, header["tick"],
+                            self.brain.stats.evolutions)
+            except checkpoint.OtherRunCheckpoint as exc:
+                # A folder reused across runs: this run starts from nothing, as the paper's
+                # robots do; the old file is replaced at the first save.
+                log.warning("robot %d starts with a fresh rule base: %s", robot, exc)
         self._last_tick = -1
         self.finished = False
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -187,7 +194,7 @@ class RobotNode:
 
     def save_checkpoint(self) -> None:
         if self.checkpoint is not None and self._last_tick >= 0:
-            checkpoint.save(self.brain, self.checkpoint, self._last_tick)
+            checkpoint.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id)
 
     def stop(self) -> None:
         self._inbox.put(("stop", b""))

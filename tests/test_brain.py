@@ -1,5 +1,6 @@
 """The navigation system against the paper's equations, worked by hand."""
 
+import json
 import math
 
 import numpy as np
@@ -356,7 +357,7 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
     path = checkpoint.path_for(tmp_path, 3)
     checkpoint.save(a, path, tick=5)
     b = Brain(3, seed=42)
-    assert checkpoint.load(b, path) == {"robot": 3, "tick": 5}
+    assert checkpoint.load(b, path) == {"robot": 3, "tick": 5, "run": None}
     assert b.rules.state() == a.rules.state() and b.stats == a.stats
     assert b.state()["seq"] == a.state()["seq"] == 1
     assert b.rng.random() == a.rng.random()
@@ -365,6 +366,57 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
     path.write_text("{not json")
     with pytest.raises(checkpoint.CheckpointError, match=str(path)):
         checkpoint.load(Brain(3, seed=1), path)
+
+
+def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
+    from robot import checkpoint
+
+    a = Brain(3, seed=1)
+    drive(a, 5)
+    a.observe(sense(5, events=[collision()]))
+    a.decide(None)
+    path = checkpoint.path_for(tmp_path, 3)
+    checkpoint.save(a, path, tick=5, run="run-a")
+    fresh = Brain(3, seed=1)
+    untouched = fresh.state()
+    with pytest.raises(checkpoint.OtherRunCheckpoint, match="run-a"):
+        checkpoint.load(fresh, path, run="run-b")
+    assert fresh.state() == untouched
+    assert checkpoint.load(fresh, path, run="run-a")["run"] == "run-a"
+    assert fresh.rules.state() == a.rules.state()
+    # Either side without a run id (a world or a file from before protocol 1.3): taken as is.
+    assert checkpoint.load(Brain(3, seed=1), path)["tick"] == 5
+    checkpoint.save(a, path, tick=6)
+    assert checkpoint.load(Brain(3, seed=1), path, run="run-b")["tick"] == 6
+
+
+def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, caplog):
+    """A folder reused across runs (python -m robot's default runs/robots) must not carry a
+    rule base into another run: that run would not be the one its seed names."""
+    from robot import checkpoint
+    from robot.node import RobotNode
+    from world.scenario import load_scenario
+    from world.sim import World
+
+    info = {"seed": 1, "pheromone": True, "body": World(load_scenario("fig4")).info()["body"]}
+    old = RobotNode(None, 3, info={**info, "run": "old"}, checkpoint_dir=tmp_path)
+    drive(old.brain, 5)
+    old.brain.observe(sense(5, events=[collision()]))
+    old.brain.decide(None)
+    old._last_tick = 5
+    old.save_checkpoint()
+    learnt = old.brain.rules.state()
+    assert learnt != Brain(3, seed=1).rules.state()
+
+    with caplog.at_level("WARNING", logger="robot.node"):
+        new = RobotNode(None, 3, info={**info, "run": "new"}, checkpoint_dir=tmp_path)
+    assert new.brain.rules.state() == Brain(3, seed=1).rules.state()
+    assert "fresh rule base" in caplog.text
+    same = RobotNode(None, 3, info={**info, "run": "old"}, checkpoint_dir=tmp_path)
+    assert same.brain.rules.state() == learnt
+    new._last_tick = 7
+    new.save_checkpoint()  # the new run's file replaces the old one
+    assert json.loads(checkpoint.path_for(tmp_path, 3).read_text())["run"] == "new"
 
 
 def test_joint_winners_are_each_populations_own_winners_bit_for_bit():

@@ -21,6 +21,7 @@ from swarm_helpers import (
 
 from antnav.transport import free_port
 from world.checkpoint import CHECKPOINT_FILE
+from world.checkpoint import load as load_world_checkpoint
 from world.results import FIELD_FILE, comparable
 
 
@@ -115,6 +116,11 @@ def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tm
     assert counts["monotony"] == totals["monotony"]
     # Every robot kept going against the new world, none was left behind.
     assert [r["ticks"] for r in summary["per_robot"]] == [3000, 3000, 3000]
+    # The resumed world is the same run: its id went through the checkpoint, so robots that
+    # restart later may still resume their rule bases.
+    run = load_world_checkpoint(out / CHECKPOINT_FILE)["run"]
+    assert {json.loads(p.read_text())["run"] for p in (out / "robots").glob("robot-*.json")} \
+        == {run}
 
 
 def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):

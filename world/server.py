@@ -13,6 +13,7 @@ import math
 import queue
 import threading
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -104,6 +105,11 @@ class WorldServer:
                 self._resume_state = checkpoint.load(path)  # CheckpointError: caller reports
             else:
                 log.warning("no checkpoint in %s: starting from tick 0", options.out)
+        # Names this run in world/info (1.3), so a robot's saved rule base is resumed only in
+        # the run it was learnt in, never in a later run that reuses the robot's folder. A
+        # world resumed from a checkpoint is the same run.
+        saved_run = (self._resume_state or {}).get("run")
+        self.run_id = saved_run if isinstance(saved_run, str) and saved_run else uuid.uuid4().hex
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.recorder_alive = False
         self._state = "waiting"
@@ -388,7 +394,8 @@ class WorldServer:
         out = self.options.out
         self._results.flush()
         checkpoint.save(out / CHECKPOINT_FILE,
-                        world_state(self.world, extra={"reserved": sorted(self._reserved)}))
+                        world_state(self.world, extra={"reserved": sorted(self._reserved),
+                                                     "run": self.run_id}))
         results.write_summary(out, self._summary(time.perf_counter() - self._started,
                                                  complete=False, partial=True))
 
@@ -428,7 +435,8 @@ class WorldServer:
                 self.rejections.reject("world/control", exc)
 
     def _info(self) -> dict:
-        return {"v": 1, "minor": PROTOCOL_MINOR, **self.world.info(), "seed": self.world.seed,
+        return {"v": 1, "minor": PROTOCOL_MINOR, **self.world.info(), "run": self.run_id,
+                "seed": self.world.seed,
                 "pheromone": self.options.pheromone, "run_config": self.options.run_config,
                 "ticks": self.options.ticks}
 
