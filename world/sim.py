@@ -22,6 +22,7 @@ from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, S
 
 from . import sensing
 from .config import WorldConfig
+from .kernels import CompiledSensing
 from .scenario import Pose, Scenario, ScenarioError, free_start_poses
 
 
@@ -83,6 +84,8 @@ class World:
         self.event_log: list[tuple[int, int, str]] = []
         self.trail_log: list[tuple[int, int, float]] = []  # (tick, robot, length) per intact trail
         self.geometry = sensing.Geometry.from_scenario(scenario)
+        # Compiled sensing and event geometry, bit for bit world.sensing's (the reference).
+        self._sensing = CompiledSensing(self.geometry, self.body_config)
         self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
         self._space = self._build_space()
         self._contacts: set[tuple[int, int]] = set()
@@ -243,9 +246,9 @@ class World:
         cfg = self.config
         if not self._order:
             return
-        gaps = sensing.obstacle_gaps(self.geometry, xs, ys, self.body_config.radius)
+        gaps = self._sensing.obstacle_gaps(xs, ys)
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
-        near = np.hypot(xs - targets[:, 0], ys - targets[:, 1]) < cfg.capture_radius
+        near = self._sensing.near_targets(xs, ys, targets[:, 0], targets[:, 1], cfg.capture_radius)
         recaptured = []
         for i, rid in enumerate(self._order):
             r = self.robots[rid]
@@ -273,12 +276,10 @@ class World:
         if len(self._order) < 2:
             self._contacts = set()
             return
-        gaps = sensing.robot_gaps(xs, ys, self.body_config.radius)
-        touching = gaps < self.config.contact_gap
-        if not self._contacts and not touching.any():  # most ticks: nobody near anybody
+        close = self._sensing.touching_pairs(xs, ys, self.config.contact_gap)
+        if not self._contacts and not len(close):  # most ticks: nobody near anybody
             return
-        close = np.argwhere(np.triu(touching, k=1))
-        pairs = {(self._order[a], self._order[b]) for a, b in close}
+        pairs = {(self._order[a], self._order[b]) for a, b in close.tolist()}
         index = {rid: i for i, rid in enumerate(self._order)}
         for a, b in sorted(pairs - self._contacts):
             for me, other in ((a, b), (b, a)):
@@ -302,8 +303,9 @@ class World:
 
     def _light_for(self, rows: list[int], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         targets = self._targets[[self.robots[self._order[i]].target for i in rows]]
-        return sensing.light(xs[rows], ys[rows], self._headings()[rows], targets[:, 0],
-                             targets[:, 1], self.body_config)
+        # Light depends on the robot's own pose and target only, so a subset reads the same.
+        return self._sensing.readings(xs[rows], ys[rows], self._headings()[rows],
+                                      targets[:, 0], targets[:, 1])[1]
 
     def _refresh_readings(self, xs: np.ndarray | None = None,
                           ys: np.ndarray | None = None) -> None:
@@ -317,8 +319,8 @@ class World:
         # Positions as floats, for senses() and the next step: bodies move only in step().
         self._xy = (xs.tolist(), ys.tolist())
         targets = self._targets[[self.robots[rid].target for rid in self._order]]
-        self._ir, self._light = sensing.readings(self.geometry, xs, ys, self._headings(),
-                                                 targets[:, 0], targets[:, 1], self.body_config)
+        self._ir, self._light = self._sensing.readings(xs, ys, self._headings(),
+                                                       targets[:, 0], targets[:, 1])
 
     def _reorder(self) -> None:
         self._order = sorted(self.robots)

@@ -1,0 +1,274 @@
+"""Compiled sensing and event geometry: world/sensing.py's arithmetic as numba loops.
+
+world/sensing.py is the reference: readable numpy, one array operation per step. A world
+tick there is ~90 small numpy calls, and at a handful of robots their call overhead is most
+of the tick. Here each function is one compiled loop over robots x sensors x (walls,
+obstacles, other robots) doing the same operations on the same float64 values in the same
+order, so the results are the same bits (tests/test_kernels.py checks it against the
+reference):
+
+- no ``fastmath``: LLVM then neither reorders nor contracts a * b + c into an FMA, and
+  +, -, *, /, sqrt are exactly rounded, so each value equals numpy's element-wise one;
+- ``hypot`` is libm's in both (numpy's npy_hypot and numba's math.hypot call it);
+- trigonometry stays in numpy (the caller passes cos/sin of the sensor angles): numpy may
+  use its own SIMD cos/sin, which need not match libm's;
+- ``x ** 2.0`` and ``x ** 1.0`` are numpy's fast paths (square, copy), i.e. exactly x * x
+  and x; other exponents would go through pow, so :func:`exact_exponent` tells the caller
+  to use the reference then;
+- minimum / maximum / clip follow numpy's rules (the first operand on ties).
+
+``cache=True`` keeps the machine code next to this file (or in numba's user-wide cache when
+that is read-only), so a world process compiles once per installation, not at every start.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import sensing
+from .config import BodyConfig
+
+# The same constants as the reference.
+_TINY = sensing._TINY
+_LIGHT_APART = 1e-6  # world.sensing._light: a target this close is dead ahead
+
+
+def _compile(fn):
+    # nogil: a caller may sense in one thread while another waits on the network.
+    return numba.njit(cache=True, nogil=True)(fn)
+
+
+def exact_exponent(e: float) -> bool:
+    """Whether the kernels reproduce numpy's ``x ** e`` bit for bit (its square/copy paths)."""
+    return e in (1.0, 2.0)
+
+
+@_compile
+def _min(a, b):
+    return a if a <= b else b
+
+
+@_compile
+def _max(a, b):
+    return a if a >= b else b
+
+
+@_compile
+def _power(x, e):
+    # Only the exponents exact_exponent() admits reach here.
+    return x * x if e == 2.0 else x
+
+
+@_compile
+def _nonzero(u):
+    return math.copysign(_TINY, u) if abs(u) < _TINY else u
+
+
+@_compile
+def _circle_time(wx, wy, ux, uy, r2):
+    b = wx * ux + wy * uy
+    c = wx * wx + wy * wy - r2
+    disc = b * b - c
+    t = -b - math.sqrt(_max(disc, 0.0))
+    if c <= 0.0:
+        return 0.0
+    if disc >= 0.0 and t >= 0.0:
+        return t
+    return math.inf
+
+
+@_compile
+def readings(xs, ys, cos_angles, sin_angles, target_xs, target_ys, width, height, obstacles,
+             radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
+             light_exponent, dense_up_to):
+    """(ir, light) int64 arrays (N, K), as world.sensing.readings. ``cos_angles`` and
+    ``sin_angles`` are (N, 2K): cos/sin of the sensor mount angles (columns 0..K-1) and of
+    the look angles (K..2K-1), in radians."""
+    n = cos_angles.shape[0]
+    k = cos_angles.shape[1] // 2
+    m = obstacles.shape[0]
+    ir = np.empty((n, k), dtype=np.int64)
+    light = np.empty((n, k), dtype=np.int64)
+    reach = ir_range + 2.0 * radius
+    reach2 = reach * reach
+    r2 = radius * radius
+    cull = n > dense_up_to
+    for i in range(n):
+        for s in range(k):
+            ox = xs[i] + radius * cos_angles[i, s]
+            oy = ys[i] + radius * sin_angles[i, s]
+            ux = cos_angles[i, k + s]
+            uy = sin_angles[i, k + s]
+            sx = _nonzero(ux)
+            sy = _nonzero(uy)
+            # Walls: from inside, the ray leaves through the wall it moves towards.
+            tx = (width - ox if ux > 0 else ox) / abs(sx)
+            ty = (height - oy if uy > 0 else oy) / abs(sy)
+            inside = ox > 0 and ox < width and oy > 0 and oy < height
+            d = _min(tx, ty) if inside else 0.0
+            # Obstacles: slab method, nearest hit.
+            if m:
+                ix = 1.0 / sx
+                iy = 1.0 / sy
+                best = math.inf
+                for j in range(m):
+                    ax = (obstacles[j, 0] - ox) * ix
+                    bx = (obstacles[j, 2] - ox) * ix
+                    ay = (obstacles[j, 1] - oy) * iy
+                    by = (obstacles[j, 3] - oy) * iy
+                    t_near = _max(_min(ax, bx), _min(ay, by))
+                    t_far = _min(_max(ax, bx), _max(ay, by))
+                    if t_near <= t_far and t_far >= 0.0:
+                        best = _min(best, _max(t_near, 0.0))
+                d = _min(d, best)
+            # Other robots' discs: every pair up to dense_up_to robots, else only pairs
+            # whose centres lie within reach (the reference's culling, the same pairs).
+            best = math.inf
+            if n >= 2:
+                for j in range(n):
+                    if j == i:
+                        continue
+                    if cull:
+                        dx = xs[i] - xs[j]
+                        dy = ys[i] - ys[j]
+                        if not dx * dx + dy * dy < reach2:
+                            continue
+                    best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
+            d = _min(d, best)
+            if not d < ir_range:
+                d = math.inf
+            frac = _min(_max(1.0 - d / ir_range, 0.0), 1.0)
+            ir[i, s] = np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
+            # Light from the robot's own target, no occlusion.
+            vx = target_xs[i] - ox
+            vy = target_ys[i] - oy
+            dist = math.hypot(vx, vy)
+            cos_phi = (vx * ux + vy * uy) / dist if dist > _LIGHT_APART else 1.0
+            gain = _power(_max(cos_phi, 0.0), light_exponent)
+            q = dist / light_half_distance
+            value = light_max * gain / (1.0 + q * q)
+            light[i, s] = np.int64(_min(_max(np.rint(value), 0.0), light_max))
+    return ir, light
+
+
+@_compile
+def obstacle_gaps(xs, ys, width, height, obstacles, radius):
+    """(N,) rim-to-nearest-wall-or-obstacle distances, as world.sensing.obstacle_gaps."""
+    n = xs.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        x = xs[i]
+        y = ys[i]
+        gap = _min(_min(x, width - x), _min(y, height - y))
+        if obstacles.shape[0]:
+            best = math.inf
+            for j in range(obstacles.shape[0]):
+                mx = _max(obstacles[j, 0] - x, x - obstacles[j, 2])
+                my = _max(obstacles[j, 1] - y, y - obstacles[j, 3])
+                if mx <= 0.0 and my <= 0.0:
+                    signed = _max(mx, my)
+                else:
+                    signed = math.hypot(_max(mx, 0.0), _max(my, 0.0))
+                best = _min(best, signed)
+            gap = _min(gap, best)
+        out[i] = gap - radius
+    return out
+
+
+@_compile
+def _touching(xs, ys, a, b, diameter, contact_gap):
+    dx = xs[a] - xs[b]
+    dy = ys[a] - ys[b]
+    # hypot(dx, dy) >= |dx| even rounded, so this skips only pairs that the exact test
+    # would reject too, and most pairs cost no hypot.
+    if abs(dx) - diameter >= contact_gap or abs(dy) - diameter >= contact_gap:
+        return False
+    return math.hypot(dx, dy) - diameter < contact_gap
+
+
+@_compile
+def touching_pairs(xs, ys, radius, contact_gap):
+    """(P, 2) index pairs a < b, row-major, whose rim-to-rim distance (world.sensing.robot_gaps)
+    is under ``contact_gap``."""
+    n = xs.shape[0]
+    diameter = 2.0 * radius
+    count = 0
+    for a in range(n):
+        for b in range(a + 1, n):
+            if _touching(xs, ys, a, b, diameter, contact_gap):
+                count += 1
+    out = np.empty((count, 2), dtype=np.int64)
+    if count == 0:
+        return out
+    count = 0
+    for a in range(n):
+        for b in range(a + 1, n):
+            if _touching(xs, ys, a, b, diameter, contact_gap):
+                out[count, 0] = a
+                out[count, 1] = b
+                count += 1
+    return out
+
+
+@_compile
+def near_targets(xs, ys, target_xs, target_ys, capture_radius):
+    """(N,) bool: each robot's centre within ``capture_radius`` of its own target."""
+    n = xs.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        out[i] = math.hypot(xs[i] - target_xs[i], ys[i] - target_ys[i]) < capture_radius
+    return out
+
+
+def _c(a: np.ndarray) -> np.ndarray:
+    # One array type per argument, so each kernel compiles (and caches) one specialisation.
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+class CompiledSensing:
+    """world.sensing's readings and event geometry for one arena and body, compiled.
+
+    Falls back to the numpy reference for the readings when the body's exponents are ones
+    the kernels cannot reproduce exactly (see :func:`exact_exponent`)."""
+
+    def __init__(self, geometry: sensing.Geometry, body: BodyConfig) -> None:
+        self.geometry = geometry
+        self.body = body
+        self.exact = exact_exponent(body.ir_exponent) and exact_exponent(body.light_exponent)
+        # Mount angles then look angles: one radians/cos/sin call each per tick.
+        self._angles = np.array([*body.sensor_mounts, *body.sensor_directions],
+                                dtype=np.float64)[None, :]
+        self._obstacles = np.ascontiguousarray(geometry.obstacles, dtype=np.float64)
+        self._constants = (float(geometry.width), float(geometry.height), self._obstacles,
+                           float(body.radius), float(body.ir_range), float(body.ir_max),
+                           float(body.ir_exponent), float(body.light_max),
+                           float(body.light_half_distance), float(body.light_exponent),
+                           sensing.DENSE_UP_TO)
+
+    def readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
+                 target_xs: np.ndarray, target_ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ir, light) as :func:`world.sensing.readings`; float64 (N,) arrays in."""
+        if not self.exact:
+            return sensing.readings(self.geometry, xs, ys, headings, target_xs, target_ys,
+                                    self.body)
+        angles = np.radians(headings[:, None] + self._angles)
+        return readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), _c(target_xs),
+                        _c(target_ys), *self._constants)
+
+    def obstacle_gaps(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """As :func:`world.sensing.obstacle_gaps`."""
+        g = self.geometry
+        return obstacle_gaps(_c(xs), _c(ys), g.width, g.height, self._obstacles,
+                             float(self.body.radius))
+
+    def touching_pairs(self, xs: np.ndarray, ys: np.ndarray, contact_gap: float) -> np.ndarray:
+        """Pairs (a, b), a < b, with :func:`world.sensing.robot_gaps` under ``contact_gap``."""
+        return touching_pairs(_c(xs), _c(ys), float(self.body.radius), float(contact_gap))
+
+    def near_targets(self, xs: np.ndarray, ys: np.ndarray, target_xs: np.ndarray,
+                     target_ys: np.ndarray, capture_radius: float) -> np.ndarray:
+        """hypot(xs - target_xs, ys - target_ys) < capture_radius, as bools."""
+        return near_targets(_c(xs), _c(ys), _c(target_xs), _c(target_ys), float(capture_radius))
