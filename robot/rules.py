@@ -130,16 +130,13 @@ class RulePopulation:
 
 def joint_winners(populations: list[RulePopulation], readings: np.ndarray, cr: np.ndarray,
                   ca: np.ndarray) -> list[int]:
-    """:meth:`RulePopulation.joint_winner` of many same-shaped populations in one pass over a
-    (populations, rules, genes) array: row i of ``readings``, ``cr`` and ``ca`` belong to
-    ``populations[i]``. Bit for bit the same winners, since every step is the same
-    element-wise operation and the sums are of integers (exact in any order)."""
-    first = populations[0]
-    d = np.stack([p._antecedents for p in populations]) - readings[:, None, :]
-    d *= d
-    norms = np.sqrt(d @ first._halves)
-    max_o = np.array([p.max_o for p in populations])
-    max_a = np.array([p.max_a for p in populations])
-    s = norms[..., 0] * (cr / max_o)[:, None]
-    s += norms[..., 1] * (ca / max_a)[:, None]
-    return s.argmin(axis=1).tolist()
+    """:meth:`RulePopulation.joint_winner` of many same-shaped populations: row i of
+    ``readings``, ``cr`` and ``ca`` belong to ``populations[i]``. Bit for bit the same
+    winners, from a compiled loop (robot/compiled.py, imported here so that robot processes,
+    which never call this, never load numba)."""
+    from .compiled import winner
+
+    readings = np.ascontiguousarray(readings, dtype=np.float64)
+    return [winner(p._antecedents, readings[i], p.config.ro_genes, float(cr[i]) / p.max_o,
+                   float(ca[i]) / p.max_a)
+            for i, p in enumerate(populations)]
