@@ -81,12 +81,13 @@ def _circle_time(wx, wy, ux, uy, r2):
 
 
 @_compile
-def readings(xs, ys, cos_angles, sin_angles, target_xs, target_ys, width, height, obstacles,
+def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
              radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
              light_exponent, dense_up_to):
-    """(ir, light) int64 arrays (N, K), as world.sensing.readings. ``cos_angles`` and
-    ``sin_angles`` are (N, 2K): cos/sin of the sensor mount angles (columns 0..K-1) and of
-    the look angles (K..2K-1), in radians."""
+    """(ir, light) int64 arrays (N, K), as world.sensing.readings; robot i's target is
+    ``targets[target_of[i]]`` (targets is (T, 2)). ``cos_angles`` and ``sin_angles`` are
+    (N, 2K): cos/sin of the sensor mount angles (columns 0..K-1) and of the look angles
+    (K..2K-1), in radians."""
     n = cos_angles.shape[0]
     k = cos_angles.shape[1] // 2
     m = obstacles.shape[0]
@@ -143,8 +144,8 @@ def readings(xs, ys, cos_angles, sin_angles, target_xs, target_ys, width, height
             frac = _min(_max(1.0 - d / ir_range, 0.0), 1.0)
             ir[i, s] = np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
             # Light from the robot's own target, no occlusion.
-            vx = target_xs[i] - ox
-            vy = target_ys[i] - oy
+            vx = targets[target_of[i], 0] - ox
+            vy = targets[target_of[i], 1] - oy
             dist = math.hypot(vx, vy)
             cos_phi = (vx * ux + vy * uy) / dist if dist > _LIGHT_APART else 1.0
             gain = _power(_max(cos_phi, 0.0), light_exponent)
@@ -214,13 +215,20 @@ def touching_pairs(xs, ys, radius, contact_gap):
 
 
 @_compile
-def near_targets(xs, ys, target_xs, target_ys, capture_radius):
-    """(N,) bool: each robot's centre within ``capture_radius`` of its own target."""
+def events(xs, ys, targets, target_of, width, height, obstacles, radius, collision_gap,
+           capture_radius, contact_gap):
+    """What a tick's event detection needs, in one call: (colliding, near, touching) with
+    ``colliding[i]`` obstacle_gaps < collision_gap, ``near[i]`` robot i's centre within
+    ``capture_radius`` of its target, ``touching`` as :func:`touching_pairs`."""
     n = xs.shape[0]
-    out = np.empty(n, dtype=np.bool_)
+    gaps = obstacle_gaps(xs, ys, width, height, obstacles, radius)
+    colliding = np.empty(n, dtype=np.bool_)
+    near = np.empty(n, dtype=np.bool_)
     for i in range(n):
-        out[i] = math.hypot(xs[i] - target_xs[i], ys[i] - target_ys[i]) < capture_radius
-    return out
+        colliding[i] = gaps[i] < collision_gap
+        t = target_of[i]
+        near[i] = math.hypot(xs[i] - targets[t, 0], ys[i] - targets[t, 1]) < capture_radius
+    return colliding, near, touching_pairs(xs, ys, radius, contact_gap)
 
 
 def _c(a: np.ndarray) -> np.ndarray:
@@ -249,14 +257,17 @@ class CompiledSensing:
                            sensing.DENSE_UP_TO)
 
     def readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
-                 target_xs: np.ndarray, target_ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(ir, light) as :func:`world.sensing.readings`; float64 (N,) arrays in."""
+                 targets: np.ndarray, target_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ir, light) as :func:`world.sensing.readings`, robot i's target being
+        ``targets[target_of[i]]``; float64 (N,) poses, (T, 2) targets, (N,) int indices."""
+        targets = _c(targets)
+        target_of = np.ascontiguousarray(target_of, dtype=np.int64)
         if not self.exact:
-            return sensing.readings(self.geometry, xs, ys, headings, target_xs, target_ys,
-                                    self.body)
-        angles = np.radians(headings[:, None] + self._angles)
-        return readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), _c(target_xs),
-                        _c(target_ys), *self._constants)
+            return sensing.readings(self.geometry, xs, ys, headings, targets[target_of, 0],
+                                    targets[target_of, 1], self.body)
+        angles = np.radians(_c(headings)[:, None] + self._angles)
+        return readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), targets, target_of,
+                        *self._constants)
 
     def obstacle_gaps(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """As :func:`world.sensing.obstacle_gaps`."""
@@ -268,7 +279,13 @@ class CompiledSensing:
         """Pairs (a, b), a < b, with :func:`world.sensing.robot_gaps` under ``contact_gap``."""
         return touching_pairs(_c(xs), _c(ys), float(self.body.radius), float(contact_gap))
 
-    def near_targets(self, xs: np.ndarray, ys: np.ndarray, target_xs: np.ndarray,
-                     target_ys: np.ndarray, capture_radius: float) -> np.ndarray:
-        """hypot(xs - target_xs, ys - target_ys) < capture_radius, as bools."""
-        return near_targets(_c(xs), _c(ys), _c(target_xs), _c(target_ys), float(capture_radius))
+    def events(self, xs: np.ndarray, ys: np.ndarray, targets: np.ndarray,
+               target_of: np.ndarray, collision_gap: float, capture_radius: float,
+               contact_gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(colliding, near, touching) for World._detect_events: obstacle_gaps <
+        collision_gap, centre within capture_radius of ``targets[target_of[i]]``, and
+        :meth:`touching_pairs`."""
+        g = self.geometry
+        return events(_c(xs), _c(ys), _c(targets), np.ascontiguousarray(target_of, np.int64),
+                      g.width, g.height, self._obstacles, float(self.body.radius),
+                      float(collision_gap), float(capture_radius), float(contact_gap))

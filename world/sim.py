@@ -92,6 +92,7 @@ class World:
         self._ir = np.zeros((0, 8), dtype=np.int64)
         self._light = np.zeros((0, 8), dtype=np.int64)
         self._order: list[int] = []
+        self._bodies: list[RobotBody] = []  # self.robots' values, in _order
         self._xy: tuple[list[float], list[float]] = ([], [])  # positions, in _order
 
     # -- robots -------------------------------------------------------------
@@ -153,11 +154,11 @@ class World:
         out = {}
         irs, lights = self._ir.tolist(), self._light.tolist()  # one conversion, not N
         xs, ys = self._xy
-        for i, rid in enumerate(self._order):
-            r = self.robots[rid]
-            out[rid] = Sense(tick=self.tick, robot=rid, ir=irs[i], light=lights[i],
-                             x=xs[i], y=ys[i], heading=r.heading, speed=r.speed,
-                             target=r.target, events=r.events)
+        tick = self.tick
+        for i, r in enumerate(self._bodies):
+            out[r.id] = Sense(tick=tick, robot=r.id, ir=irs[i], light=lights[i],
+                              x=xs[i], y=ys[i], heading=r.heading, speed=r.speed,
+                              target=r.target, events=r.events)
         return out
 
     def step(self, acts: dict[int, Act],
@@ -169,31 +170,31 @@ class World:
         the bodies have moved, before sensing and event detection: a server can start
         fetching what depends on positions alone (the pheromone readings) meanwhile."""
         cfg = self.body_config
-        before = {}
+        min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
+        set_velocity = _SET_VELOCITY
         xs0, ys0 = self._xy
-        for i, rid in enumerate(self._order):
-            r = self.robots[rid]
+        before = list(zip(xs0, ys0))  # in _order; None where the robot did not move
+        for i, r in enumerate(self._bodies):
             r.events = []
             r.stats.ticks += 1
-            act = acts.get(rid)
-            before[rid] = (xs0[i], ys0[i])
+            act = acts.get(r.id)
             if act is None:
-                r.body.velocity = (0.0, 0.0)
+                set_velocity(r.body, (0.0, 0.0))
                 continue
             turn, speed_step, retrace = self._clamp(r, act)
-            if MONOTONY in act.events:
+            if act.events and MONOTONY in act.events:
                 r.stats.monotony += 1
                 r.trail_start = None
-                self.event_log.append((self.tick, rid, MONOTONY))
+                self.event_log.append((self.tick, r.id, MONOTONY))
             moved_back = self._retrace(r, retrace) if retrace else False
             r.heading = (r.heading - turn) % 360.0  # + turn is clockwise
-            r.speed = min(cfg.max_speed, max(cfg.min_speed, r.speed + speed_step * cfg.speed_step))
+            r.speed = min(max_speed, max(min_speed, r.speed + speed_step * speed_step_size))
             if moved_back:
-                r.body.velocity = (0.0, 0.0)
-                before[rid] = None  # a retrace is not a movement; the undo stack is already popped
+                set_velocity(r.body, (0.0, 0.0))
+                before[i] = None  # a retrace is not a movement; the undo stack is already popped
             else:
                 h = math.radians(r.heading)
-                r.body.velocity = (r.speed * math.cos(h), r.speed * math.sin(h))
+                set_velocity(r.body, (r.speed * math.cos(h), r.speed * math.sin(h)))
 
         dt = 1.0 / self.config.substeps
         for _ in range(self.config.substeps):
@@ -201,18 +202,16 @@ class World:
 
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
-        xs, ys = self._positions()  # once per tick: pymunk's position getter is not free
-        xl, yl = xs.tolist(), ys.tolist()
+        xl, yl = self._position_lists()  # once per tick: pymunk's position getter is not free
         if on_moved is not None:
             on_moved(self._order, xl, yl)
-        for rid, x, y in zip(self._order, xl, yl):
-            start = before[rid]
+        for r, x, y, start in zip(self._bodies, xl, yl, before):
             if start is not None:
                 moved = math.hypot(x - start[0], y - start[1])
                 if moved > 0.0:
-                    r = self.robots[rid]
                     r.history.append(start)
                     r.stats.distance += moved
+        xs, ys = np.array(xl), np.array(yl)
         self._refresh_readings(xs, ys)
         self._detect_events(xs, ys)
         self.tick += 1
@@ -221,9 +220,13 @@ class World:
 
     def _clamp(self, r: RobotBody, act: Act) -> tuple[float, int, int]:
         cfg = self.body_config
-        turn = min(cfg.max_turn, max(-cfg.max_turn, act.turn))
-        speed_step = min(1, max(-1, act.speed_step))
-        retrace = min(cfg.max_retrace, max(0, act.retrace))
+        turn, speed_step, retrace = act.turn, act.speed_step, act.retrace
+        if -cfg.max_turn <= turn <= cfg.max_turn and -1 <= speed_step <= 1 \
+                and 0 <= retrace <= cfg.max_retrace:
+            return turn, speed_step, retrace  # the usual case: nothing to clamp
+        turn = min(cfg.max_turn, max(-cfg.max_turn, turn))
+        speed_step = min(1, max(-1, speed_step))
+        retrace = min(cfg.max_retrace, max(0, retrace))
         if (turn, speed_step, retrace) != (act.turn, act.speed_step, act.retrace):
             r.stats.clamped_commands += 1
         return turn, speed_step, retrace
@@ -246,19 +249,19 @@ class World:
         cfg = self.config
         if not self._order:
             return
-        gaps = self._sensing.obstacle_gaps(xs, ys)
-        targets = self._targets[[self.robots[rid].target for rid in self._order]]
-        near = self._sensing.near_targets(xs, ys, targets[:, 0], targets[:, 1], cfg.capture_radius)
+        colliding_now, near, close = self._sensing.events(
+            xs, ys, self._targets, self._target_indices(), cfg.collision_gap,
+            cfg.capture_radius, cfg.contact_gap)
         recaptured = []
-        for i, rid in enumerate(self._order):
-            r = self.robots[rid]
-            colliding = bool(gaps[i] < cfg.collision_gap)
+        for i, (r, colliding, reached) in enumerate(zip(self._bodies, colliding_now.tolist(),
+                                                        near.tolist())):
+            rid = r.id
             if colliding and not r.in_collision:
                 r.stats.collisions += 1
                 r.trail_start = None
                 self._event(r, i, COLLISION)
             r.in_collision = colliding
-            if near[i]:
+            if reached:
                 r.stats.captures += 1
                 if r.trail_start is not None:
                     length = r.stats.distance - r.trail_start
@@ -270,13 +273,13 @@ class World:
                 recaptured.append(i)
         if recaptured:
             self._light[recaptured] = self._light_for(recaptured, xs, ys)
-        self._detect_contacts(xs, ys)
+        self._detect_contacts(close)
 
-    def _detect_contacts(self, xs: np.ndarray, ys: np.ndarray) -> None:
+    def _detect_contacts(self, close: np.ndarray) -> None:
+        """Contact events for the pairs (indices into _order, a < b) touching now."""
         if len(self._order) < 2:
             self._contacts = set()
             return
-        close = self._sensing.touching_pairs(xs, ys, self.config.contact_gap)
         if not self._contacts and not len(close):  # most ticks: nobody near anybody
             return
         pairs = {(self._order[a], self._order[b]) for a, b in close.tolist()}
@@ -293,19 +296,24 @@ class World:
                               target=target, other=other))
         self.event_log.append((self.tick, r.id, kind))
 
+    def _position_lists(self) -> tuple[list[float], list[float]]:
+        positions = [_GET_POSITION(r.body) for r in self._bodies]
+        return [p[0] for p in positions], [p[1] for p in positions]
+
     def _positions(self) -> tuple[np.ndarray, np.ndarray]:
-        pos = np.array([tuple(self.robots[rid].body.position) for rid in self._order],
-                       dtype=np.float64).reshape(-1, 2)
-        return pos[:, 0], pos[:, 1]
+        xl, yl = self._position_lists()
+        return np.array(xl, dtype=np.float64), np.array(yl, dtype=np.float64)
 
     def _headings(self) -> np.ndarray:
-        return np.array([self.robots[rid].heading for rid in self._order], dtype=np.float64)
+        return np.array([r.heading for r in self._bodies], dtype=np.float64)
+
+    def _target_indices(self) -> np.ndarray:
+        return np.array([r.target for r in self._bodies], dtype=np.int64)
 
     def _light_for(self, rows: list[int], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-        targets = self._targets[[self.robots[self._order[i]].target for i in rows]]
         # Light depends on the robot's own pose and target only, so a subset reads the same.
         return self._sensing.readings(xs[rows], ys[rows], self._headings()[rows],
-                                      targets[:, 0], targets[:, 1])[1]
+                                      self._targets, self._target_indices()[rows])[1]
 
     def _refresh_readings(self, xs: np.ndarray | None = None,
                           ys: np.ndarray | None = None) -> None:
@@ -318,12 +326,12 @@ class World:
             xs, ys = self._positions()
         # Positions as floats, for senses() and the next step: bodies move only in step().
         self._xy = (xs.tolist(), ys.tolist())
-        targets = self._targets[[self.robots[rid].target for rid in self._order]]
-        self._ir, self._light = self._sensing.readings(xs, ys, self._headings(),
-                                                       targets[:, 0], targets[:, 1])
+        self._ir, self._light = self._sensing.readings(xs, ys, self._headings(), self._targets,
+                                                       self._target_indices())
 
     def _reorder(self) -> None:
         self._order = sorted(self.robots)
+        self._bodies = [self.robots[rid] for rid in self._order]
 
     def _is_free(self, x: float, y: float) -> bool:
         radius = self.body_config.radius
@@ -358,6 +366,11 @@ class World:
 
     def totals(self) -> dict:
         return summarise_stats(self.all_stats())["totals"]
+
+
+# pymunk's property accessors without its __setattr__ wrapper (a Python frame per call).
+_SET_VELOCITY = pymunk.Body.velocity.fset
+_GET_POSITION = pymunk.Body.position.fget
 
 
 def _box(body: pymunk.Body, x0: float, y0: float, x1: float, y1: float) -> pymunk.Poly:
