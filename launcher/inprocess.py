@@ -13,8 +13,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from antnav.protocol import PheromoneReading
 from pheromone.config import FieldConfig
 from pheromone.field import PheromoneField
@@ -76,9 +74,7 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
         # own decide() (robot.rules.joint_winners), which the distributed robots run.
         acts = {}
         if deciding:
-            winners = joint_winners([b.rules for b in deciding],
-                                    np.array(inputs, dtype=np.float64), np.array(crs),
-                                    np.array(cas))
+            winners = joint_winners([b.rules for b in deciding], inputs, crs, cas)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
         world.step(acts)

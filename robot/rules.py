@@ -9,6 +9,8 @@ expression over all rules.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .config import BodyInfo, BrainConfig
@@ -128,15 +130,14 @@ class RulePopulation:
         self.refresh()
 
 
-def joint_winners(populations: list[RulePopulation], readings: np.ndarray, cr: np.ndarray,
-                  ca: np.ndarray) -> list[int]:
+def joint_winners(populations: list[RulePopulation], readings: Sequence, cr: Sequence[float],
+                  ca: Sequence[float]) -> list[int]:
     """:meth:`RulePopulation.joint_winner` of many same-shaped populations: row i of
-    ``readings``, ``cr`` and ``ca`` belong to ``populations[i]``. Bit for bit the same
-    winners, from a compiled loop (robot/compiled.py, imported here so that robot processes,
-    which never call this, never load numba)."""
+    ``readings`` (an array or lists), ``cr`` and ``ca`` belong to ``populations[i]``. Bit for
+    bit the same winners, from a compiled loop (robot/compiled.py, imported here so that
+    robot processes, which never call this, never load numba)."""
     from .compiled import winner
 
-    readings = np.ascontiguousarray(readings, dtype=np.float64)
-    return [winner(p._antecedents, readings[i], p.config.ro_genes, float(cr[i]) / p.max_o,
-                   float(ca[i]) / p.max_a)
-            for i, p in enumerate(populations)]
+    rows = np.asarray(readings, dtype=np.float64)
+    return [winner(p._antecedents, row, p.config.ro_genes, c / p.max_o, a / p.max_a)
+            for p, row, c, a in zip(populations, rows, cr, ca)]
