@@ -81,18 +81,18 @@ def _circle_time(wx, wy, ux, uy, r2):
 
 
 @_compile
-def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
-             radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
-             light_exponent, dense_up_to):
-    """(ir, light) int64 arrays (N, K), as world.sensing.readings; robot i's target is
-    ``targets[target_of[i]]`` (targets is (T, 2)). ``cos_angles`` and ``sin_angles`` are
+def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
+                 radius, ir_range, light_max, light_half_distance, light_exponent, dense_up_to):
+    """Before rounding: (distances, light values), float (N, K), as
+    world.sensing.ray_distances and world.sensing.light_values. Robot i's target is
+    ``targets[target_of[i]]`` (targets is (T, 2)); ``cos_angles`` and ``sin_angles`` are
     (N, 2K): cos/sin of the sensor mount angles (columns 0..K-1) and of the look angles
     (K..2K-1), in radians."""
     n = cos_angles.shape[0]
     k = cos_angles.shape[1] // 2
     m = obstacles.shape[0]
-    ir = np.empty((n, k), dtype=np.int64)
-    light = np.empty((n, k), dtype=np.int64)
+    distances = np.empty((n, k))
+    values = np.empty((n, k))
     reach = ir_range + 2.0 * radius
     reach2 = reach * reach
     r2 = radius * radius
@@ -139,10 +139,7 @@ def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, 
                             continue
                     best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
             d = _min(d, best)
-            if not d < ir_range:
-                d = math.inf
-            frac = _min(_max(1.0 - d / ir_range, 0.0), 1.0)
-            ir[i, s] = np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
+            distances[i, s] = d if d < ir_range else math.inf
             # Light from the robot's own target, no occlusion.
             vx = targets[target_of[i], 0] - ox
             vy = targets[target_of[i], 1] - oy
@@ -150,8 +147,27 @@ def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, 
             cos_phi = (vx * ux + vy * uy) / dist if dist > _LIGHT_APART else 1.0
             gain = _power(_max(cos_phi, 0.0), light_exponent)
             q = dist / light_half_distance
-            value = light_max * gain / (1.0 + q * q)
-            light[i, s] = np.int64(_min(_max(np.rint(value), 0.0), light_max))
+            values[i, s] = light_max * gain / (1.0 + q * q)
+    return distances, values
+
+
+@_compile
+def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
+             radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
+             light_exponent, dense_up_to):
+    """(ir, light) int64 arrays (N, K), as world.sensing.readings: :func:`raw_readings`
+    rounded as world.sensing.proximity_reading and world.sensing.light round them."""
+    distances, values = raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of,
+                                     width, height, obstacles, radius, ir_range, light_max,
+                                     light_half_distance, light_exponent, dense_up_to)
+    n, k = distances.shape
+    ir = np.empty((n, k), dtype=np.int64)
+    light = np.empty((n, k), dtype=np.int64)
+    for i in range(n):
+        for s in range(k):
+            frac = _min(_max(1.0 - distances[i, s] / ir_range, 0.0), 1.0)
+            ir[i, s] = np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
+            light[i, s] = np.int64(_min(_max(np.rint(values[i, s]), 0.0), light_max))
     return ir, light
 
 
@@ -268,6 +284,15 @@ class CompiledSensing:
         angles = np.radians(_c(headings)[:, None] + self._angles)
         return readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), targets, target_of,
                         *self._constants)
+
+    def raw_readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
+                     targets: np.ndarray, target_of: np.ndarray,
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, light values) before rounding, for tests: see :func:`raw_readings`."""
+        angles = np.radians(_c(headings)[:, None] + self._angles)
+        c = self._constants
+        return raw_readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), _c(targets),
+                            np.ascontiguousarray(target_of, dtype=np.int64), *c[:5], *c[7:])
 
     def obstacle_gaps(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """As :func:`world.sensing.obstacle_gaps`."""

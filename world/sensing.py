@@ -251,6 +251,19 @@ def light(
 
 def _light(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
            target_ys: ArrayLike, body: BodyConfig) -> IntArray:
+    value = _light_values(x, rays, target_xs, target_ys, body)
+    return np.clip(np.rint(value), 0, body.light_max).astype(np.int64)
+
+
+def light_values(xs: ArrayLike, ys: ArrayLike, headings: ArrayLike, target_xs: ArrayLike,
+                 target_ys: ArrayLike, body: BodyConfig) -> FloatArray:
+    """:func:`light` before rounding and clipping (for checking other implementations)."""
+    x, y, h = _poses(xs, ys, headings)
+    return _light_values(x, sensor_rays(x, y, h, body), target_xs, target_ys, body)
+
+
+def _light_values(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
+                  target_ys: ArrayLike, body: BodyConfig) -> FloatArray:
     tx = np.asarray(target_xs, dtype=float).reshape(-1)
     ty = np.asarray(target_ys, dtype=float).reshape(-1)
     if tx.shape != x.shape or ty.shape != x.shape:
@@ -263,8 +276,7 @@ def _light(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
     apart = d > 1e-6
     cos_phi = np.where(apart, (vx * ux + vy * uy) / np.where(apart, d, 1.0), 1.0)
     gain = np.maximum(cos_phi, 0.0) ** body.light_exponent
-    value = body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
-    return np.clip(np.rint(value), 0, body.light_max).astype(np.int64)
+    return body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
 
 
 def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
