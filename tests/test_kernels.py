@@ -162,3 +162,41 @@ def test_robot_processes_do_not_load_numba() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, cwd=ROOT, timeout=60, check=True)
     assert done.stdout.strip() == "False"
+
+
+_SHORT_RUN = ("from launcher.inprocess import run_inprocess; "
+              "from world.scenario import load_scenario; "
+              "r = run_inprocess(load_scenario('fig4'), 3, 200, 1, True); "
+              "print(sorted(r.world.totals().items()))")
+
+
+def _short_run(extra_env: dict[str, str]) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **extra_env}
+    return subprocess.Popen([sys.executable, "-c", _SHORT_RUN], env=env, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_processes_compiling_into_one_empty_cache_at_once_agree(tmp_path: Path) -> None:
+    """Two world processes starting together with an empty cache both compile and write it
+    (numba writes through temporary files and renames); a third then loads it."""
+    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [_short_run(env) for _ in range(2)]
+    outs = [p.communicate(timeout=180) for p in runs]
+    assert [p.returncode for p in runs] == [0, 0], [err for _, err in outs]
+    assert list(tmp_path.rglob("*.nbi")), "nothing was cached"
+    third = _short_run(env)
+    out, err = third.communicate(timeout=180)
+    assert third.returncode == 0, err
+    assert outs[0][0] == outs[1][0] == out
+
+
+def test_no_writable_cache_still_runs(tmp_path: Path) -> None:
+    """With no usable cache directory numba refuses cache=True; the kernels then compile
+    without one (and say so once) instead of failing the import."""
+    env = {"NUMBA_CACHE_LOCATOR_CLASSES": "_UserProvidedCacheLocator",
+           "NUMBA_CACHE_DIR": str(tmp_path / "file" / "dir")}
+    (tmp_path / "file").write_text("a file where the cache directory would go")
+    run = _short_run(env)
+    out, err = run.communicate(timeout=180)
+    assert run.returncode == 0, err
+    assert "no writable numba cache" in err and "('collisions'" in out

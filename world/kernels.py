@@ -23,6 +23,8 @@ that is read-only), so a world process compiles once per installation, not at ev
 
 from __future__ import annotations
 
+import functools
+import logging
 import math
 
 import numba
@@ -31,14 +33,29 @@ import numpy as np
 from . import sensing
 from .config import BodyConfig
 
+log = logging.getLogger(__name__)
+
 # The same constants as the reference.
 _TINY = sensing._TINY
 _LIGHT_APART = 1e-6  # world.sensing._light: a target this close is dead ahead
 
 
 def _compile(fn):
-    # nogil: a caller may sense in one thread while another waits on the network.
-    return numba.njit(cache=True, nogil=True)(fn)
+    """njit with an on-disk cache; without one when no cache directory is writable (numba
+    then refuses cache=True): the world still runs, compiling its kernels at every start.
+    nogil: a caller may sense in one thread while another waits on the network."""
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+        log.debug("%s", exc)
+        _warn_uncached()
+        return numba.njit(nogil=True)(fn)
+
+
+@functools.lru_cache(maxsize=1)
+def _warn_uncached() -> None:  # once per process, not once per kernel
+    log.warning("no writable numba cache directory: the world's kernels compile at every "
+                "start (a few seconds); set NUMBA_CACHE_DIR to a writable directory")
 
 
 def exact_exponent(e: float) -> bool:
