@@ -129,6 +129,12 @@ def test_event_geometry_is_the_reference(arena: str, n: int) -> None:
         assert touching.shape == (len(expected), 2)
         np.testing.assert_array_equal(touching, expected)
         np.testing.assert_array_equal(compiled.touching_pairs(x, y, 2.0), expected)
+        # The per-tick call is both at once.
+        h = rng.uniform(0.0, 360.0, n)
+        both = compiled.tick(x, y, h, targets, target_of, 2.0, 50.0, 2.0)
+        apart = (*compiled.readings(x, y, h, targets, target_of), colliding, near, touching)
+        for got, want in zip(both, apart, strict=True):
+            np.testing.assert_array_equal(got, want)
 
 
 def test_other_exponents_fall_back_to_the_reference() -> None:

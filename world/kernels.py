@@ -264,6 +264,20 @@ def events(xs, ys, targets, target_of, width, height, obstacles, radius, collisi
     return colliding, near, touching_pairs(xs, ys, radius, contact_gap)
 
 
+@_compile
+def tick(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
+         radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance, light_exponent,
+         dense_up_to, collision_gap, capture_radius, contact_gap):
+    """:func:`readings` and :func:`events` of the same poses in one call (ir, light,
+    colliding, near, touching): what a world tick needs, for one call's overhead."""
+    ir, light = readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height,
+                         obstacles, radius, ir_range, ir_max, ir_exponent, light_max,
+                         light_half_distance, light_exponent, dense_up_to)
+    colliding, near, touching = events(xs, ys, targets, target_of, width, height, obstacles,
+                                       radius, collision_gap, capture_radius, contact_gap)
+    return ir, light, colliding, near, touching
+
+
 def _c(a: np.ndarray) -> np.ndarray:
     # One array type per argument, so each kernel compiles (and caches) one specialisation.
     return np.ascontiguousarray(a, dtype=np.float64)
@@ -301,6 +315,20 @@ class CompiledSensing:
         angles = np.radians(_c(headings)[:, None] + self._angles)
         return readings(_c(xs), _c(ys), np.cos(angles), np.sin(angles), targets, target_of,
                         *self._constants)
+
+    def tick(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray, targets: np.ndarray,
+             target_of: np.ndarray, collision_gap: float, capture_radius: float,
+             contact_gap: float) -> tuple[np.ndarray, ...]:
+        """(ir, light, colliding, near, touching): :meth:`readings` and :meth:`events` of the
+        same poses at once."""
+        if not self.exact:
+            return (*self.readings(xs, ys, headings, targets, target_of),
+                    *self.events(xs, ys, targets, target_of, collision_gap, capture_radius,
+                                 contact_gap))
+        angles = np.radians(_c(headings)[:, None] + self._angles)
+        return tick(_c(xs), _c(ys), np.cos(angles), np.sin(angles), _c(targets),
+                    np.ascontiguousarray(target_of, dtype=np.int64), *self._constants,
+                    float(collision_gap), float(capture_radius), float(contact_gap))
 
     def raw_readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
                      targets: np.ndarray, target_of: np.ndarray,

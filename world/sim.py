@@ -211,9 +211,17 @@ class World:
                 if moved > 0.0:
                     r.history.append(start)
                     r.stats.distance += moved
-        xs, ys = np.array(xl), np.array(yl)
-        self._refresh_readings(xs, ys)
-        self._detect_events(xs, ys)
+        xs, ys = np.array(xl, dtype=np.float64), np.array(yl, dtype=np.float64)
+        if self._order:
+            # The tick's readings and event geometry in one compiled call.
+            self._xy = (xs.tolist(), ys.tolist())
+            cfg = self.config
+            self._ir, self._light, colliding, near, close = self._sensing.tick(
+                xs, ys, self._headings(), self._targets, self._target_indices(),
+                cfg.collision_gap, cfg.capture_radius, cfg.contact_gap)
+            self._detect_events(xs, ys, colliding, near, close)
+        else:
+            self._refresh_readings(xs, ys)
         self.tick += 1
 
     # -- internals ----------------------------------------------------------
@@ -245,13 +253,10 @@ class World:
         r.stats.distance += path
         return True
 
-    def _detect_events(self, xs: np.ndarray, ys: np.ndarray) -> None:
-        cfg = self.config
-        if not self._order:
-            return
-        colliding_now, near, close = self._sensing.events(
-            xs, ys, self._targets, self._target_indices(), cfg.collision_gap,
-            cfg.capture_radius, cfg.contact_gap)
+    def _detect_events(self, xs: np.ndarray, ys: np.ndarray, colliding_now: np.ndarray,
+                       near: np.ndarray, close: np.ndarray) -> None:
+        """Events of this tick's movement from CompiledSensing.tick's geometry: whether each
+        robot collides, is near its target, and the touching pairs."""
         recaptured = []
         for i, (r, colliding, reached) in enumerate(zip(self._bodies, colliding_now.tolist(),
                                                         near.tolist())):
