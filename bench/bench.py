@@ -36,10 +36,10 @@ import pymunk  # noqa: E402
 from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
 import launcher.inprocess  # noqa: E402
-import world.sensing  # noqa: E402
 from launcher.inprocess import run_inprocess  # noqa: E402
 from pheromone.field import PheromoneField  # noqa: E402
 from robot.brain import Brain  # noqa: E402
+from world.kernels import CompiledSensing  # noqa: E402
 from world.scenario import (  # noqa: E402
     Rect,
     Scenario,
@@ -54,9 +54,9 @@ FIG4_MAX_ROBOTS = 50  # above this, the tiled 3 x 3 arena (fig4 has no room for 
 SEED = 1  # launch.py's default seed: the in-process and distributed runs do the same work
 SAMPLE_EVERY_S = 0.2
 CATEGORIES = ("sensing", "deciding", "pheromone", "physics")
-# The world.sensing entry points world/sim.py may call (``readings`` is proximity and light
-# sharing their rays); those present are timed, and nesting is counted once.
-SENSING_FUNCTIONS = ("proximity", "light", "readings", "obstacle_gaps", "robot_gaps")
+# What World calls to sense and to find the events' geometry: the compiled kernels
+# (world/kernels.py; they fall back to world.sensing themselves, counted once when nested).
+SENSING_METHODS = ("tick", "readings", "events", "obstacle_gaps", "touching_pairs")
 
 
 def log(msg: str) -> None:
@@ -148,10 +148,8 @@ def instrumented() -> Iterator[dict[str, float]]:
         return setup
 
     try:
-        # world/sim.py calls sensing.proximity(...) through the module: patch the module.
-        for name in SENSING_FUNCTIONS:
-            if name in world.sensing.__dict__:
-                patch(world.sensing, name, timer("sensing"))
+        for name in SENSING_METHODS:
+            patch(CompiledSensing, name, timer("sensing"))
         patch(Brain, "observe", timer("deciding"))
         patch(Brain, "decide", timer("deciding"))
         # The in-process runner decides in three steps, the competition batched over brains.

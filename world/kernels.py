@@ -302,6 +302,11 @@ class CompiledSensing:
                            float(body.ir_exponent), float(body.light_max),
                            float(body.light_half_distance), float(body.light_exponent),
                            sensing.DENSE_UP_TO)
+        # Load (or compile) the kernels now, not in the first ticks: with no robots they
+        # do nothing else. A cold cache makes this take seconds once per installation.
+        none = np.zeros(0)
+        self.tick(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64), 0.0, 0.0, 0.0)
+        self.readings(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64))
 
     def readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
                  targets: np.ndarray, target_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
