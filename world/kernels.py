@@ -114,7 +114,22 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
     reach2 = reach * reach
     r2 = radius * radius
     cull = n > dense_up_to
+    near = np.empty(n, dtype=np.int64)
     for i in range(n):
+        # The discs robot i's rays are tested against: every other one up to dense_up_to
+        # robots, else those whose centres lie within reach (the reference's culling: the
+        # same pairs, in the same order).
+        count = 0
+        for j in range(n):
+            if j == i:
+                continue
+            if cull:
+                dx = xs[i] - xs[j]
+                dy = ys[i] - ys[j]
+                if not dx * dx + dy * dy < reach2:
+                    continue
+            near[count] = j
+            count += 1
         for s in range(k):
             ox = xs[i] + radius * cos_angles[i, s]
             oy = ys[i] + radius * sin_angles[i, s]
@@ -142,19 +157,11 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
                     if t_near <= t_far and t_far >= 0.0:
                         best = _min(best, _max(t_near, 0.0))
                 d = _min(d, best)
-            # Other robots' discs: every pair up to dense_up_to robots, else only pairs
-            # whose centres lie within reach (the reference's culling, the same pairs).
+            # Other robots' discs.
             best = math.inf
-            if n >= 2:
-                for j in range(n):
-                    if j == i:
-                        continue
-                    if cull:
-                        dx = xs[i] - xs[j]
-                        dy = ys[i] - ys[j]
-                        if not dx * dx + dy * dy < reach2:
-                            continue
-                    best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
+            for jj in range(count):
+                j = near[jj]
+                best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
             d = _min(d, best)
             distances[i, s] = d if d < ir_range else math.inf
             # Light from the robot's own target, no occlusion.
