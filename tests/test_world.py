@@ -203,3 +203,25 @@ def test_add_robot_uses_the_scenario_start_pose_for_its_id():
     world = World(arena(starts=starts))
     r = world.add_robot(1)
     assert tuple(r.body.position) == (800.0, 200.0) and r.heading == 90.0
+
+
+def test_on_moved_gets_the_new_positions_in_robot_order():
+    world = World(arena())
+    for rid in (2, 0, 1):
+        world.add_robot(rid)
+    seen = []
+
+    def on_moved(robots, xs, ys):
+        # Called once the bodies have moved, still within the step.
+        seen.append((list(robots), list(xs), list(ys), world.tick))
+
+    before = {s["robot"]: (s["x"], s["y"]) for s in world.snapshot()}
+    world.step({rid: act(world, rid) for rid in (0, 1, 2)}, on_moved=on_moved)
+    after = world.snapshot()
+    assert len(seen) == 1
+    robots, xs, ys, tick = seen[0]
+    assert robots == [0, 1, 2] and tick == 0
+    assert [(s["x"], s["y"]) for s in after] == list(zip(xs, ys))
+    assert all((x, y) != before[rid] for rid, x, y in zip(robots, xs, ys))
+    senses = world.senses()
+    assert [(senses[r].x, senses[r].y) for r in robots] == list(zip(xs, ys))
