@@ -15,7 +15,8 @@ reference):
 - ``x ** 2.0`` and ``x ** 1.0`` are numpy's fast paths (square, copy), i.e. exactly x * x
   and x; other exponents would go through pow, so :func:`exact_exponent` tells the caller
   to use the reference then;
-- minimum / maximum / clip follow numpy's rules (the first operand on ties).
+- minimum / maximum / clip follow numpy's rules (the first operand on ties; NaN, where
+  they would differ, does not arise from finite poses).
 
 ``cache=True`` keeps the machine code next to this file (or in numba's user-wide cache when
 that is read-only), so a world process compiles once per installation, not at every start.
