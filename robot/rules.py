@@ -9,6 +9,8 @@ expression over all rules.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .config import BodyInfo, BrainConfig
@@ -128,18 +130,14 @@ class RulePopulation:
         self.refresh()
 
 
-def joint_winners(populations: list[RulePopulation], readings: np.ndarray, cr: np.ndarray,
-                  ca: np.ndarray) -> list[int]:
-    """:meth:`RulePopulation.joint_winner` of many same-shaped populations in one pass over a
-    (populations, rules, genes) array: row i of ``readings``, ``cr`` and ``ca`` belong to
-    ``populations[i]``. Bit for bit the same winners, since every step is the same
-    element-wise operation and the sums are of integers (exact in any order)."""
-    first = populations[0]
-    d = np.stack([p._antecedents for p in populations]) - readings[:, None, :]
-    d *= d
-    norms = np.sqrt(d @ first._halves)
-    max_o = np.array([p.max_o for p in populations])
-    max_a = np.array([p.max_a for p in populations])
-    s = norms[..., 0] * (cr / max_o)[:, None]
-    s += norms[..., 1] * (ca / max_a)[:, None]
-    return s.argmin(axis=1).tolist()
+def joint_winners(populations: list[RulePopulation], readings: Sequence, cr: Sequence[float],
+                  ca: Sequence[float]) -> list[int]:
+    """:meth:`RulePopulation.joint_winner` of many same-shaped populations: row i of
+    ``readings`` (an array or lists), ``cr`` and ``ca`` belong to ``populations[i]``. Bit for
+    bit the same winners, from a compiled loop (robot/compiled.py, imported here so that
+    robot processes, which never call this, never load numba)."""
+    from .compiled import winner
+
+    rows = np.asarray(readings, dtype=np.float64)
+    return [winner(p._antecedents, row, p.config.ro_genes, c / p.max_o, a / p.max_a)
+            for p, row, c, a in zip(populations, rows, cr, ca)]
