@@ -157,6 +157,10 @@ class Keys:
 # Field checks: small, explicit, and they say what is wrong.
 
 
+# Exact types, for the fast paths' one-call checks (bool is not int here, as below).
+_INT, _FLOAT = frozenset((int,)), frozenset((float,))
+
+
 def _get(d: dict, name: str) -> Any:
     if name not in d:
         raise ProtocolError(f"missing field {name!r}")
@@ -299,6 +303,10 @@ class Sense:
     @classmethod
     def from_wire(cls, payload: bytes | dict) -> Sense:
         d = _as_map(payload)
+        sense = _fast_sense(d)
+        if sense is not None:
+            return sense
+        # Not the common shape: the field by field checks accept it or say what is wrong.
         events = _get(d, "events")
         if not isinstance(events, list):
             raise ProtocolError("field 'events' must be a list")
@@ -309,6 +317,40 @@ class Sense:
                    speed=_float(d, "speed"), target=_int(d, "target", 0),
                    events=[Event.from_wire(e) for e in events],
                    reading=_sense_reading(d))
+
+
+def _fast_sense(d: dict) -> Sense | None:
+    """The Sense of the shape every world sends (exact ints and floats, no events), checked in
+    a few C-level calls; None for anything else, which :meth:`Sense.from_wire` then checks
+    field by field. It accepts a subset of what those checks accept, with the same values,
+    so it changes no result and no rejection, only the cost (robot per-tick handling)."""
+    try:
+        tick, robot, ir, light = d["tick"], d["robot"], d["ir"], d["light"]
+        x, y, heading, speed = d["x"], d["y"], d["heading"], d["speed"]
+        target, events = d["target"], d["events"]
+    except KeyError:
+        return None
+    if not (type(ir) is list and type(light) is list and len(ir) == 8 and len(light) == 8
+            and _INT.issuperset(map(type, (tick, robot, target, *ir, *light)))
+            and _FLOAT.issuperset(map(type, (x, y, heading, speed)))
+            and tick >= 0 and robot >= 0 and target >= 0
+            and min(ir) >= 0 and max(ir) <= IR_MAX and min(light) >= 0
+            and max(light) <= LIGHT_MAX and events == []
+            and math.isfinite(x) and math.isfinite(y) and math.isfinite(heading)
+            and math.isfinite(speed)):
+        return None
+    reading = None
+    if "reading" in d:
+        r = d["reading"]
+        if type(r) is not dict:
+            return None
+        kind, conc = r.get("kind"), r.get("concentration")
+        if type(kind) is not str or kind not in PHEROMONE_KINDS or type(conc) is not int \
+                or not 0 <= conc <= 255:
+            return None
+        reading = PheromoneReading(tick=tick, kind=kind, concentration=conc)
+    return Sense(tick=tick, robot=robot, ir=ir, light=light, x=x, y=y, heading=heading,
+                 speed=speed, target=target, events=[], reading=reading)
 
 
 def _sense_reading(d: dict) -> PheromoneReading | None:
@@ -416,10 +458,18 @@ class PheromoneBatchQuery:
                 or not len(robots) == len(xs) == len(ys) or len(robots) > MAX_BATCH_ROBOTS:
             raise ProtocolError(f"'robots', 'x' and 'y' must be lists of one length "
                                 f"(at most {MAX_BATCH_ROBOTS})")
+        tick = _int(d, "tick", 0)
+        # The shape the world sends (exact ints and finite floats), checked in a few C-level
+        # calls per list; anything else gets the checks one by one below, which accept a
+        # superset of it with the same values, or say what is wrong.
+        if _INT.issuperset(map(type, robots)) and _FLOAT.issuperset(map(type, xs)) \
+                and _FLOAT.issuperset(map(type, ys)) and (not robots or min(robots) >= 0) \
+                and math.isfinite(sum(xs)) and math.isfinite(sum(ys)):
+            return cls(tick=tick, robots=robots, x=xs, y=ys)
         for rid in robots:
             if isinstance(rid, bool) or not isinstance(rid, int) or rid < 0:
                 raise ProtocolError(f"robot ids must be integers >= 0, got {rid!r}")
-        return cls(tick=_int(d, "tick", 0), robots=list(robots),
+        return cls(tick=tick, robots=list(robots),
                    x=[_num(v, "x") for v in xs], y=[_num(v, "y") for v in ys])
 
 
