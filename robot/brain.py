@@ -155,7 +155,8 @@ class Brain:
     def act_on(self, winner: int) -> Act:
         """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""
         sense = self._sense
-        turn = float(self.rules.turn[winner])
+        rules = self.rules
+        turn = rules.turn.item(winner)  # Python scalars straight from the arrays, as float()/int()
         self._usage[winner] += 1
         self._last_winner = winner
         if len(self._turns) == self._turns.maxlen:
@@ -163,7 +164,7 @@ class Brain:
         self._turns.append(turn)
         self._turn_sum += turn
         return Act(tick=sense.tick, robot=self.robot, turn=turn,
-                   speed_step=int(self.rules.speed[winner]), retrace=self._retrace,
+                   speed_step=rules.speed.item(winner), retrace=self._retrace,
                    events=self._pending_events)
 
     # -- events -------------------------------------------------------------
