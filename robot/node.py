@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import logging
 import queue
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
@@ -41,6 +43,7 @@ CHECKPOINT_EVERY = 200  # ticks between checkpoints of the rule base
 READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
 DEPOSIT_PATIENCE_S = 60.0  # how long a robot resends a deposit no store acknowledges
 WORLD_PATIENCE_S = 30.0  # how long a robot waits for a world that went away to come back
+SENSE_QUEUE = 100_000  # senses zenoh holds for the tick thread (a lockstep world sends one)
 
 
 def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
@@ -98,12 +101,20 @@ class RobotNode:
         self._last_tick = -1
         self.finished = False
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._tick_error: Exception | None = None
 
     def run(self) -> None:
+        """Serve ticks until the world finishes (or goes for good) or :meth:`stop`.
+
+        Senses wait in zenoh's own channel and a tick thread takes them from there: one
+        thread hand-off per tick instead of two (a Python callback thread, then a queue),
+        about 10 % of a robot's CPU per tick (docs/PERFORMANCE.md). This thread keeps the
+        rare events (status, the world's presence, stop) and signals, and ends the tick
+        thread by undeclaring the sense subscriber, which closes that channel."""
         s, k, put = self.session, self.keys, self._inbox.put
+        senses = s.declare_subscriber(k.sense(self.robot),
+                                      zenoh.handlers.FifoChannel(SENSE_QUEUE))
         subs = [
-            s.declare_subscriber(k.sense(self.robot),
-                                 lambda smp: put(("sense", smp.payload.to_bytes()))),
             s.declare_subscriber(k.world_status,
                                  lambda smp: put(("status", smp.payload.to_bytes()))),
             s.liveliness().declare_subscriber(k.world_alive, history=True,
@@ -119,6 +130,9 @@ class RobotNode:
                                        consolidation=none)
         self._deposit = s.declare_querier(k.deposit(self.robot), timeout=QUERY_TIMEOUT_S,
                                           consolidation=none)
+        ticker = threading.Thread(target=self._tick_loop, args=(senses.handler,),
+                                  name=f"robot-{self.robot}-ticks", daemon=True)
+        ticker.start()
         # Presence last: the world starts sending only once our subscriber exists.
         token = s.liveliness().declare_token(k.robot_alive(self.robot))
         world_gone_at = None
@@ -133,9 +147,7 @@ class RobotNode:
                                     "stopping", self.robot, WORLD_PATIENCE_S)
                         self.finished = True
                     continue
-                if kind == "sense":
-                    self._on_sense(self._newest_sense(payload))
-                elif kind == "status":
+                if kind == "status":
                     self._on_status(payload)
                 elif kind == "world" and payload == zenoh.SampleKind.DELETE:
                     # It may be restarting from a checkpoint (launch.py does that): wait.
@@ -146,33 +158,50 @@ class RobotNode:
                         log.warning("robot %d: the world is back", self.robot)
                     world_gone_at = None
         finally:
+            senses.undeclare()  # the tick thread finishes the tick it is in, then returns
+            ticker.join()
             self.save_checkpoint()
             token.undeclare()
             for sub in subs:
                 sub.undeclare()
+        if self._tick_error is not None:
+            raise self._tick_error
 
-    def _newest_sense(self, payload: bytes) -> Sense | None:
-        """The latest valid sense waiting: a robot that fell behind a real-time world acts on
-        the present, not on a backlog (in lockstep there is never more than one valid one).
-        Latest by arrival, not by tick: a world restarted from a checkpoint counts from an
-        earlier tick than the senses its previous run left queued."""
-        newest = self._decode_sense(payload)
-        deferred = []
-        while True:
+    def _tick_loop(self, senses: zenoh.handlers.Handler) -> None:
+        """The tick thread: the only one touching the brain while :meth:`run` runs."""
+        def more() -> bytes | None:
             try:
-                kind, other = self._inbox.get_nowait()
-            except queue.Empty:
-                break
-            if kind != "sense":
-                deferred.append((kind, other))
-                continue
+                sample = senses.try_recv()
+            except zenoh.ZError:  # undeclared: nothing more
+                return None
+            return None if sample is None else sample.payload.to_bytes()
+
+        try:
+            while True:
+                try:
+                    sample = senses.recv()
+                except zenoh.ZError:  # run() undeclared the subscriber: the run is over
+                    return
+                self._on_sense(self._newest_sense(sample.payload.to_bytes(), more))
+        except Exception as exc:  # a bug: end the run as an exception in run() would have
+            self._tick_error = exc
+            self.finished = True
+            self._inbox.put(("ticks", b""))
+
+    def _newest_sense(self, payload: bytes,
+                      more: Callable[[], bytes | None] = lambda: None) -> Sense | None:
+        """The latest valid sense waiting (``more`` gives the next one waiting, or None): a
+        robot that fell behind a real-time world acts on the present, not on a backlog (in
+        lockstep there is never more than one valid one). Latest by arrival, not by tick: a
+        world restarted from a checkpoint counts from an earlier tick than the senses its
+        previous run left queued."""
+        newest = self._decode_sense(payload)
+        while (other := more()) is not None:
             sense = self._decode_sense(other)
             if sense is not None:
                 if newest is not None:  # events are sent once: the dropped ones' go along
                     sense.events = newest.events + sense.events
                 newest = sense
-        for item in deferred:
-            self._inbox.put(item)
         return newest
 
     def _decode_sense(self, payload: bytes) -> Sense | None:
