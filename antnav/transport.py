@@ -47,6 +47,19 @@ def open_session(mode: str = "client", listen: list[str] | None = None,
     return zenoh.open(zenoh_config(mode, listen, connect, settings, connect_timeout_s))
 
 
+# zenoh's runtimes (rx, tx, accept) handed over to its one "app" thread: a client process
+# that sends and receives a few messages a tick then pays no wake-ups between zenoh threads
+# (robot CPU per tick -10 to -15 %, docs/PERFORMANCE.md). Read by zenoh when it first starts
+# a runtime; a ZENOH_RUNTIME already in the environment wins.
+RUNTIME_ENV = "ZENOH_RUNTIME"
+ONE_THREAD_RUNTIME = "(rx: (handover: app), tx: (handover: app), acc: (handover: app))"
+
+
+def use_one_zenoh_thread() -> None:
+    """Run this process's zenoh on one thread (call before the first session opens)."""
+    os.environ.setdefault(RUNTIME_ENV, ONE_THREAD_RUNTIME)
+
+
 PARENT_ENV = "ANTNAV_PARENT_PID"
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
-from antnav.transport import exit_with_parent, open_session
+from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
 
 from .config import FieldConfig
 from .field import PheromoneField
@@ -107,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         except (JournalError, OSError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+    use_one_zenoh_thread()
     try:
         session = open_session("client", connect=args.connect,
                                settings=creds.zenoh_settings() if creds else None)

@@ -12,7 +12,7 @@ import zenoh
 
 from antnav.protocol import Keys
 from antnav.security import ROBOT, SecurityError, load_credentials
-from antnav.transport import exit_with_parent, open_session
+from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
 
 from .checkpoint import CheckpointError
 from .node import RobotNode, request_id
@@ -69,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     running: dict[str, RobotNode] = {}
     # Watch the launcher from the start: connecting to a hub that died can block.
     exit_with_parent(lambda: running["node"].stop() if "node" in running else None)
+    use_one_zenoh_thread()
     try:
         session = open_session("client", connect=args.connect,
                                settings=creds.zenoh_settings() if creds else None,
