@@ -304,9 +304,12 @@ class Sense:
     def from_wire(cls, payload: bytes | dict) -> Sense:
         d = _as_map(payload)
         sense = _fast_sense(d)
-        if sense is not None:
-            return sense
         # Not the common shape: the field by field checks accept it or say what is wrong.
+        return sense if sense is not None else cls.checked(d)
+
+    @classmethod
+    def checked(cls, d: dict) -> Sense:
+        """A decoded map checked field by field (what :meth:`from_wire` falls back to)."""
         events = _get(d, "events")
         if not isinstance(events, list):
             raise ProtocolError("field 'events' must be a list")

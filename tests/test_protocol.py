@@ -21,6 +21,7 @@ from antnav.protocol import (
     Sense,
     Status,
     decode_control,
+    decode_map,
     encode,
     encode_control,
 )
@@ -172,3 +173,60 @@ def test_a_sense_may_bring_its_reading_and_a_bad_one_is_refused():
                 "repulsive"):
         with pytest.raises(ProtocolError, match="reading|kind|concentration"):
             Sense.from_wire(msgpack.packb({**wire, "reading": bad}))
+
+
+# -- the fast paths of the per-tick decoders agree with the field-by-field checks ----------
+
+FAST_SENSE = dict(v=PROTOCOL_VERSION, tick=7, robot=2, ir=[0, 5, 1023, 0, 0, 0, 0, 9],
+                  light=[1, 0, 500, 3, 0, 0, 0, 0], x=1.5, y=2.0, heading=3.0, speed=2.0,
+                  target=1, events=[], reading={"kind": "attractive", "concentration": 12})
+EDGE_VALUES = st.sampled_from([0, -1, 1, 255, 256, 500, 501, 1023, 1024, 2**64 - 1, True, False,
+                               0.0, 1.5, -0.0, math.inf, -math.inf, math.nan, 1e308, None, "x",
+                               [], [0] * 8, [0.0] * 8, [True] * 8, [0] * 7, [1024] * 8,
+                               {"kind": "none", "concentration": 0},
+                               {"kind": "attractive", "concentration": 256},
+                               {"kind": 1, "concentration": 0}, {}])
+
+
+def _outcome(decode, d):
+    try:
+        return decode(d)
+    except ProtocolError:
+        return "rejected"
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.dictionaries(st.sampled_from(sorted(FAST_SENSE)), EDGE_VALUES, max_size=4),
+       st.lists(st.sampled_from(sorted(FAST_SENSE)), max_size=2))
+def test_the_fast_sense_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
+    d = {**FAST_SENSE, **changes, "v": PROTOCOL_VERSION}
+    for key in dropped:
+        d.pop(key, None)
+    payload = msgpack.packb(d)
+    fast = _outcome(Sense.from_wire, payload)
+    assert fast == _outcome(lambda p: Sense.checked(decode_map(p)), payload)
+    if fast != "rejected":
+        assert [type(v) for v in (fast.x, fast.y, fast.heading, fast.speed)] == [float] * 4
+
+
+def test_the_fast_sense_decoder_gives_the_checked_values():
+    assert Sense.from_wire(msgpack.packb(FAST_SENSE)) == Sense.checked(dict(FAST_SENSE))
+    assert Sense.from_wire(encode(SENSE)) == SENSE  # events: the checks' path
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from([0, 3, -1, True, 1.0, 2**64 - 1]), max_size=4),
+       st.lists(st.sampled_from([0.0, 1.5, 1e308, math.inf, math.nan, 1, True, "x"]),
+                max_size=4))
+def test_the_fast_batch_read_decoder_agrees_with_the_checks(robots, xs):
+    from antnav.protocol import PheromoneBatchQuery
+    ys = list(reversed(xs))
+    payload = msgpack.packb({"v": PROTOCOL_VERSION, "tick": 3, "robots": robots[:len(xs)],
+                             "x": xs, "y": ys})
+    got = _outcome(PheromoneBatchQuery.from_wire, payload)
+    n = len(xs)
+    ok = len(robots) >= n and all(type(r) is int and r >= 0 for r in robots[:n]) \
+        and all(type(v) in (int, float) and math.isfinite(v) for v in xs)
+    assert (got != "rejected") == ok
+    if ok:
+        assert got.x == [float(v) for v in xs] and got.robots == robots[:n]
