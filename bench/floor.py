@@ -47,6 +47,7 @@ from antnav.transport import (  # noqa: E402
     exit_with_parent,
     free_port,
     open_session,
+    use_one_zenoh_thread,
     zenoh_config,
 )
 
@@ -59,13 +60,16 @@ class Variant:
 
     topology: str = "hub"  # "hub": world is the router; "router": a router process of its own;
     # "direct": hub as usual, but robots are peers with a link of their own to the store
-    handler: str = "callback"  # "channel": zenoh's FifoChannel + recv(), no Python callback
+    # "antnav": robots take senses from zenoh's FifoChannel, world and store use callbacks
+    # feeding a queue (as antnav's processes do); "callback" or "channel": everyone that way
+    handler: str = "antnav"
     reads: str = "world"  # one batched read per tick by the world; "robot": one per robot
     consolidation: str = "none"  # as robot/node.py; "auto": zenoh's default (waits for the end)
+    threads: str = "one"  # zenoh on one thread per process, as antnav's; "default": zenoh's
 
     def args(self) -> list[str]:
         return ["--topology", self.topology, "--handler", self.handler, "--reads", self.reads,
-                "--consolidation", self.consolidation]
+                "--consolidation", self.consolidation, "--threads", self.threads]
 
     def querier(self, session: Any, key: str) -> Any:
         extra = ({"consolidation": zenoh.ConsolidationMode.NONE}
@@ -249,7 +253,7 @@ def robot_role(endpoint: str, keys: Keys, robot: int, variant: Variant) -> None:
     inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     put = inbox.put
     exit_with_parent(lambda: put(("stop", None)))
-    if variant.handler == "channel":
+    if variant.handler in ("channel", "antnav"):
         exit_with_parent(lambda: os._exit(0))
         _robot_channel(endpoint, keys, robot, variant)
         return
@@ -485,15 +489,19 @@ def main(argv: list[str] | None = None) -> int:
                    help="hub: the world is the Zenoh router (antnav's way); router: a "
                         "router process of its own, everyone its client; direct: robots "
                         "and store are peers with links of their own")
-    p.add_argument("--handler", choices=("callback", "channel"), default="callback",
-                   help="callback: Python callbacks feed a queue (antnav's way); channel: "
-                        "zenoh's FifoChannel and recv()")
+    p.add_argument("--handler", choices=("antnav", "callback", "channel"), default="antnav",
+                   help="antnav: robots recv() senses from zenoh's FifoChannel, world and "
+                        "store use Python callbacks feeding a queue (antnav's way); callback "
+                        "or channel: every process that way")
     p.add_argument("--reads", choices=("robot", "world"), default="world",
                    help="world: the world fetches all readings in one query per tick "
                         "(antnav's protocol since 1.2); robot: each robot asks for its own")
     p.add_argument("--consolidation", choices=("auto", "none"), default="none",
                    help="the robots' querier: none (replies as they arrive, antnav's way) or "
                         "auto (zenoh's default)")
+    p.add_argument("--threads", choices=("one", "default"), default="one",
+                   help="one: every process runs zenoh on one thread (antnav's way, "
+                        "antnav.transport.use_one_zenoh_thread); default: zenoh's own runtimes")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
                    help=argparse.SUPPRESS)
     p.add_argument("--endpoint", help=argparse.SUPPRESS)
@@ -501,7 +509,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--id", type=_non_negative, default=0, help=argparse.SUPPRESS)
     p.add_argument("--start-timeout", type=float, default=60.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    variant = Variant(args.topology, args.handler, args.reads, args.consolidation)
+    variant = Variant(args.topology, args.handler, args.reads, args.consolidation, args.threads)
     if args.role == "run":
         try:
             print(json.dumps(run_floor(args.robots, args.ticks, args.warmup,
@@ -516,6 +524,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not args.endpoint:
         p.error(f"--role {args.role} needs --endpoint")
+    if variant.threads == "one":
+        use_one_zenoh_thread()
     keys = Keys(args.namespace)
     if args.role == "world":
         result = world_role(args.endpoint, keys, args.robots, args.ticks, args.warmup,

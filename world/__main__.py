@@ -14,7 +14,7 @@ import zenoh
 
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
-from antnav.transport import exit_with_parent, zenoh_config
+from antnav.transport import exit_with_parent, use_one_zenoh_thread, zenoh_config
 
 from .checkpoint import CheckpointError
 from .config import WorldConfig
@@ -108,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
         # few ms on a busy machine, where 2 lost a message now and then (measured).
         conf.insert_json5("transport/link/tx/queue/size/data", "16")
+    # The hub too: 50 robots' senses and acts through one zenoh thread cost the world ~20 %
+    # less CPU per tick than through zenoh's several runtimes (docs/PERFORMANCE.md).
+    use_one_zenoh_thread()
     with zenoh.open(conf) as session:
         try:
             server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
