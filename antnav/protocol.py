@@ -393,12 +393,35 @@ class Act:
     @classmethod
     def from_wire(cls, payload: bytes | dict) -> Act:
         d = _as_map(payload)
+        act = _fast_act(d)
+        return act if act is not None else cls.checked(d)
+
+    @classmethod
+    def checked(cls, d: dict) -> Act:
+        """A decoded map checked field by field (what :meth:`from_wire` falls back to)."""
         events = _get(d, "events")
         if not isinstance(events, list) or any(e not in BRAIN_EVENTS for e in events):
             raise ProtocolError(f"field 'events' must be a list of {BRAIN_EVENTS}")
         return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
                    turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
                    retrace=_int(d, "retrace"), events=list(events))
+
+
+def _fast_act(d: dict) -> Act | None:
+    """The Act of the shape every robot sends (exact ints, a float turn, no events), checked in
+    a few C-level calls; None for anything else, which :meth:`Act.checked` then accepts or
+    refuses with the reason. Accepts a subset of what those checks accept, with the same
+    values (the world's per-act handling, 50 a tick at 50 robots)."""
+    try:
+        tick, robot, turn = d["tick"], d["robot"], d["turn"]
+        speed_step, retrace, events = d["speed_step"], d["retrace"], d["events"]
+    except KeyError:
+        return None
+    if not (_INT.issuperset(map(type, (tick, robot, speed_step, retrace))) and type(turn) is float
+            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)):
+        return None
+    return Act(tick=tick, robot=robot, turn=turn, speed_step=speed_step, retrace=retrace,
+               events=[])
 
 
 @dataclass(slots=True)

@@ -214,6 +214,33 @@ def test_the_fast_sense_decoder_gives_the_checked_values():
     assert Sense.from_wire(encode(SENSE)) == SENSE  # events: the checks' path
 
 
+FAST_ACT = dict(v=PROTOCOL_VERSION, tick=7, robot=2, turn=-3.0, speed_step=1, retrace=0,
+                events=[])
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.dictionaries(st.sampled_from(sorted(FAST_ACT)),
+                       EDGE_VALUES | st.sampled_from([["monotony"], ["capture"], -3, 15.0]),
+                       max_size=3),
+       st.lists(st.sampled_from(sorted(FAST_ACT)), max_size=2))
+def test_the_fast_act_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
+    d = {**FAST_ACT, **changes, "v": PROTOCOL_VERSION}
+    for key in dropped:
+        d.pop(key, None)
+    payload = msgpack.packb(d)
+    fast = _outcome(Act.from_wire, payload)
+    checked = _outcome(lambda p: Act.checked(decode_map(p)), payload)
+    assert fast == checked
+    if fast != "rejected":
+        assert type(fast.turn) is float and fast.turn == checked.turn
+
+
+def test_the_fast_act_decoder_gives_the_checked_values():
+    assert Act.from_wire(msgpack.packb(FAST_ACT)) == Act.checked(dict(FAST_ACT))
+    act = Act(tick=3, robot=1, turn=2.0, speed_step=-1, retrace=2, events=["monotony"])
+    assert Act.from_wire(encode(act)) == act  # events: the checks' path
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.sampled_from([0, 3, -1, True, 1.0, 2**64 - 1]), max_size=4),
        st.lists(st.sampled_from([0.0, 1.5, 1e308, math.inf, math.nan, 1, True, "x"]),
