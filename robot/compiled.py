@@ -10,23 +10,12 @@ same order, exactly rounded (no fastmath, so no FMA contraction).
 
 from __future__ import annotations
 
-import logging
 import math
 
-import numba
+from antnav.jit import njit_cached
 
 
-def _compile(fn):
-    # Without a writable cache directory numba refuses cache=True: compile at every start.
-    try:
-        return numba.njit(cache=True, nogil=True)(fn)
-    except RuntimeError:
-        logging.getLogger(__name__).warning("no writable numba cache: compiling %s",
-                                            fn.__name__)
-        return numba.njit(nogil=True)(fn)
-
-
-@_compile
+@njit_cached
 def winner(antecedents, reading, obstacle_genes, obstacle_weight, light_weight):
     """Index of the lowest S(r) (eq. 1), the first on ties: ``antecedents`` (rules, genes) is
     (RO | RA), ``reading`` (eo | ea), the weights CR / max_o and CA / max_a."""

@@ -347,13 +347,18 @@ def test_offspring_replace_the_rules_least_similar_to_the_event():
     assert set(slots.tolist()) == least_similar
 
 
+def _learnt(brain: Brain) -> Brain:
+    """``brain`` after five plain ticks and a collision: rules, counters and seq moved on."""
+    drive(brain, 5)
+    brain.observe(sense(5, events=[collision()]))
+    brain.decide(None)
+    return brain
+
+
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
     from robot import checkpoint
 
-    a = Brain(3, seed=1)
-    drive(a, 5)
-    a.observe(sense(5, events=[collision()]))
-    a.decide(None)
+    a = _learnt(Brain(3, seed=1))
     path = checkpoint.path_for(tmp_path, 3)
     checkpoint.save(a, path, tick=5)
     b = Brain(3, seed=42)
@@ -371,10 +376,7 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
 def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
     from robot import checkpoint
 
-    a = Brain(3, seed=1)
-    drive(a, 5)
-    a.observe(sense(5, events=[collision()]))
-    a.decide(None)
+    a = _learnt(Brain(3, seed=1))
     path = checkpoint.path_for(tmp_path, 3)
     checkpoint.save(a, path, tick=5, run="run-a")
     fresh = Brain(3, seed=1)
@@ -400,9 +402,7 @@ def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, capl
 
     info = {"seed": 1, "pheromone": True, "body": World(load_scenario("fig4")).info()["body"]}
     old = RobotNode(None, 3, info={**info, "run": "old"}, checkpoint_dir=tmp_path)
-    drive(old.brain, 5)
-    old.brain.observe(sense(5, events=[collision()]))
-    old.brain.decide(None)
+    _learnt(old.brain)
     old._last_tick = 5
     old.save_checkpoint()
     learnt = old.brain.rules.state()

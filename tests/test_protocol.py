@@ -195,27 +195,29 @@ def _outcome(decode, d):
         return "rejected"
 
 
+FAST_ACT = dict(v=PROTOCOL_VERSION, tick=7, robot=2, turn=-3.0, speed_step=1, retrace=0,
+                events=[])
+# Per message: its common shape, and the fields that must come out as floats.
+FAST = {Sense: (FAST_SENSE, ("x", "y", "heading", "speed")), Act: (FAST_ACT, ("turn",))}
+
+
+def _fast_agrees_with_checks(cls, changes: dict, dropped: list) -> None:
+    base, floats = FAST[cls]
+    d = {**base, **changes, "v": PROTOCOL_VERSION}
+    for key in dropped:
+        d.pop(key, None)
+    payload = msgpack.packb(d)
+    fast = _outcome(cls.from_wire, payload)
+    assert fast == _outcome(lambda p: cls.checked(decode_map(p)), payload)
+    if fast != "rejected":
+        assert [type(getattr(fast, name)) for name in floats] == [float] * len(floats)
+
+
 @settings(max_examples=400, deadline=None)
 @given(st.dictionaries(st.sampled_from(sorted(FAST_SENSE)), EDGE_VALUES, max_size=4),
        st.lists(st.sampled_from(sorted(FAST_SENSE)), max_size=2))
 def test_the_fast_sense_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
-    d = {**FAST_SENSE, **changes, "v": PROTOCOL_VERSION}
-    for key in dropped:
-        d.pop(key, None)
-    payload = msgpack.packb(d)
-    fast = _outcome(Sense.from_wire, payload)
-    assert fast == _outcome(lambda p: Sense.checked(decode_map(p)), payload)
-    if fast != "rejected":
-        assert [type(v) for v in (fast.x, fast.y, fast.heading, fast.speed)] == [float] * 4
-
-
-def test_the_fast_sense_decoder_gives_the_checked_values():
-    assert Sense.from_wire(msgpack.packb(FAST_SENSE)) == Sense.checked(dict(FAST_SENSE))
-    assert Sense.from_wire(encode(SENSE)) == SENSE  # events: the checks' path
-
-
-FAST_ACT = dict(v=PROTOCOL_VERSION, tick=7, robot=2, turn=-3.0, speed_step=1, retrace=0,
-                events=[])
+    _fast_agrees_with_checks(Sense, changes, dropped)
 
 
 @settings(max_examples=400, deadline=None)
@@ -224,21 +226,15 @@ FAST_ACT = dict(v=PROTOCOL_VERSION, tick=7, robot=2, turn=-3.0, speed_step=1, re
                        max_size=3),
        st.lists(st.sampled_from(sorted(FAST_ACT)), max_size=2))
 def test_the_fast_act_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
-    d = {**FAST_ACT, **changes, "v": PROTOCOL_VERSION}
-    for key in dropped:
-        d.pop(key, None)
-    payload = msgpack.packb(d)
-    fast = _outcome(Act.from_wire, payload)
-    checked = _outcome(lambda p: Act.checked(decode_map(p)), payload)
-    assert fast == checked
-    if fast != "rejected":
-        assert type(fast.turn) is float and fast.turn == checked.turn
+    _fast_agrees_with_checks(Act, changes, dropped)
 
 
-def test_the_fast_act_decoder_gives_the_checked_values():
+def test_the_fast_decoders_give_the_checked_values():
+    assert Sense.from_wire(msgpack.packb(FAST_SENSE)) == Sense.checked(dict(FAST_SENSE))
+    assert Sense.from_wire(encode(SENSE)) == SENSE  # events: the checks' path
     assert Act.from_wire(msgpack.packb(FAST_ACT)) == Act.checked(dict(FAST_ACT))
     act = Act(tick=3, robot=1, turn=2.0, speed_step=-1, retrace=2, events=["monotony"])
-    assert Act.from_wire(encode(act)) == act  # events: the checks' path
+    assert Act.from_wire(encode(act)) == act
 
 
 @settings(max_examples=300, deadline=None)

@@ -24,39 +24,18 @@ that is read-only), so a world process compiles once per installation, not at ev
 
 from __future__ import annotations
 
-import functools
-import logging
 import math
 
-import numba
 import numpy as np
+
+from antnav.jit import njit_cached
 
 from . import sensing
 from .config import BodyConfig
 
-log = logging.getLogger(__name__)
-
 # The same constants as the reference.
 _TINY = sensing._TINY
 _LIGHT_APART = 1e-6  # world.sensing._light: a target this close is dead ahead
-
-
-def _compile(fn):
-    """njit with an on-disk cache; without one when no cache directory is writable (numba
-    then refuses cache=True): the world still runs, compiling its kernels at every start.
-    nogil: a caller may sense in one thread while another waits on the network."""
-    try:
-        return numba.njit(cache=True, nogil=True)(fn)
-    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
-        log.debug("%s", exc)
-        _warn_uncached()
-        return numba.njit(nogil=True)(fn)
-
-
-@functools.lru_cache(maxsize=1)
-def _warn_uncached() -> None:  # once per process, not once per kernel
-    log.warning("no writable numba cache directory: the world's kernels compile at every "
-                "start (a few seconds); set NUMBA_CACHE_DIR to a writable directory")
 
 
 def exact_exponent(e: float) -> bool:
@@ -64,28 +43,28 @@ def exact_exponent(e: float) -> bool:
     return e in (1.0, 2.0)
 
 
-@_compile
+@njit_cached
 def _min(a, b):
     return a if a <= b else b
 
 
-@_compile
+@njit_cached
 def _max(a, b):
     return a if a >= b else b
 
 
-@_compile
+@njit_cached
 def _power(x, e):
     # Only the exponents exact_exponent() admits reach here.
     return x * x if e == 2.0 else x
 
 
-@_compile
+@njit_cached
 def _nonzero(u):
     return math.copysign(_TINY, u) if abs(u) < _TINY else u
 
 
-@_compile
+@njit_cached
 def _circle_time(wx, wy, ux, uy, r2):
     b = wx * ux + wy * uy
     c = wx * wx + wy * wy - r2
@@ -98,7 +77,7 @@ def _circle_time(wx, wy, ux, uy, r2):
     return math.inf
 
 
-@_compile
+@njit_cached
 def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
                  radius, ir_range, light_max, light_half_distance, light_exponent, dense_up_to):
     """Before rounding: (distances, light values), float (N, K), as
@@ -176,7 +155,7 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
     return distances, values
 
 
-@_compile
+@njit_cached
 def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
              radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
              light_exponent, dense_up_to):
@@ -196,7 +175,7 @@ def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, 
     return ir, light
 
 
-@_compile
+@njit_cached
 def obstacle_gaps(xs, ys, width, height, obstacles, radius):
     """(N,) rim-to-nearest-wall-or-obstacle distances, as world.sensing.obstacle_gaps."""
     n = xs.shape[0]
@@ -220,7 +199,7 @@ def obstacle_gaps(xs, ys, width, height, obstacles, radius):
     return out
 
 
-@_compile
+@njit_cached
 def _touching(xs, ys, a, b, diameter, contact_gap):
     dx = xs[a] - xs[b]
     dy = ys[a] - ys[b]
@@ -231,7 +210,7 @@ def _touching(xs, ys, a, b, diameter, contact_gap):
     return math.hypot(dx, dy) - diameter < contact_gap
 
 
-@_compile
+@njit_cached
 def touching_pairs(xs, ys, radius, contact_gap):
     """(P, 2) index pairs a < b, row-major, whose rim-to-rim distance (world.sensing.robot_gaps)
     is under ``contact_gap``."""
@@ -255,7 +234,7 @@ def touching_pairs(xs, ys, radius, contact_gap):
     return out
 
 
-@_compile
+@njit_cached
 def events(xs, ys, targets, target_of, width, height, obstacles, radius, collision_gap,
            capture_radius, contact_gap):
     """What a tick's event detection needs, in one call: (colliding, near, touching) with
@@ -272,7 +251,7 @@ def events(xs, ys, targets, target_of, width, height, obstacles, radius, collisi
     return colliding, near, touching_pairs(xs, ys, radius, contact_gap)
 
 
-@_compile
+@njit_cached
 def tick(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
          radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance, light_exponent,
          dense_up_to, collision_gap, capture_radius, contact_gap):
