@@ -334,6 +334,25 @@ class PheromoneField:
         idx = self._flat_indices(xa, ya)
         return self._kflat[idx], self._cflat[idx]
 
+    def read_list(self, xs: Sequence[float], ys: Sequence[float], tick: int,
+                  ) -> tuple[list[str], list[int]]:
+        """:meth:`read_many` as kind names and ints, point by point in plain Python as
+        :meth:`read` (the same cells: :meth:`cell_of` equals the vectorised clamping). For
+        the few points of a tick's batched read, cheaper than numpy's per-call cost,
+        which in a store woken once a tick is paid with cold caches."""
+        if tick > self._horizon:
+            self._advance(tick)
+        elif tick < self._horizon:
+            self.late_reads += 1
+        cols, kflat, cflat, cell_of = self.cols, self._kflat, self._cflat, self.cell_of
+        kinds, concentrations = [], []
+        for x, y in zip(xs, ys):
+            row, col = cell_of(x, y)
+            i = row * cols + col
+            kinds.append(KIND_NAMES[kflat[i]])
+            concentrations.append(int(cflat[i]))
+        return kinds, concentrations
+
     def advance_to(self, tick: int) -> None:
         """Commit as a reading for ``tick`` would (a journal's replay of one)."""
         if tick > self._horizon:

@@ -46,6 +46,12 @@ log = logging.getLogger(__name__)
 
 Handler = Callable[[bytes | None], bytes]
 
+# Batched reads of up to this many robots go point by point in plain Python
+# (PheromoneField.read_list), beyond it through numpy (read_many): measured equal at ~15
+# points in a hot loop (5 points: 2.8 against 7.7 µs), and the store answers with cold
+# caches, where numpy costs more.
+SMALL_BATCH = 16
+
 
 def error_payload(reason: str) -> bytes:
     """The payload of an error reply: a versioned map with the reason."""
@@ -103,13 +109,17 @@ class PheromoneStore:
         ``handle_read`` per robot, in one message."""
         q = PheromoneBatchQuery.from_wire(_require(payload))
         horizon = self.field.horizon
-        kinds, conc = self.field.read_many(q.x, q.y, q.tick)
+        if len(q.x) <= SMALL_BATCH:
+            kind_names, concentrations = self.field.read_list(q.x, q.y, q.tick)
+        else:
+            kinds, conc = self.field.read_many(q.x, q.y, q.tick)
+            kind_names = [KIND_NAMES[k] for k in kinds.tolist()]
+            concentrations = conc.tolist()
         if self.journal is not None and self.field.horizon != horizon:
             self.journal.record_commit(q.tick)
         self.reads += len(q.robots)
-        return encode(PheromoneBatchReading(tick=q.tick,
-                                            kinds=[KIND_NAMES[k] for k in kinds.tolist()],
-                                            concentrations=conc.tolist()))
+        return encode(PheromoneBatchReading(tick=q.tick, kinds=kind_names,
+                                            concentrations=concentrations))
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         d = Deposit.from_wire(_require(payload))

@@ -89,6 +89,10 @@ def test_scalar_and_vectorised_indexing_agree(points):
     xs, ys = zip(*points)
     kinds, conc = f.read_many(xs, ys, 0)
     assert kinds.shape == conc.shape == (len(points),)
+    # The store's plain-Python path for small batches reads the same cells.
+    Depositor(f)(0, "attractive", points[::2])
+    kinds, conc = f.read_many(xs, ys, 1)
+    assert f.read_list(xs, ys, 1) == ([KIND_NAMES[k] for k in kinds.tolist()], conc.tolist())
 
 
 # ---------------------------------------------------------------------------

@@ -121,9 +121,13 @@ def test_a_corrupt_log_record_is_an_error_not_a_silent_loss(tmp_path):
         FieldJournal(tmp_path, PheromoneField(300, 200)).load()
 
 
-def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path):
+@pytest.mark.parametrize("robots", [4, 40])  # the store's plain-Python and numpy paths
+def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path, robots):
     """pheromone/read_all (protocol 1.2): the world asks every robot's reading of a tick at
     once; the answers, the commits and the journal must be those of one read per robot."""
+    from pheromone.store import SMALL_BATCH
+
+    assert (robots <= SMALL_BATCH) == (robots == 4)
     from antnav.protocol import (
         PheromoneBatchQuery,
         PheromoneBatchReading,
@@ -135,17 +139,17 @@ def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path):
     single, _ = _store(tmp_path / "single")
     batched, _ = _store(tmp_path / "batched")
     for tick in range(60):
-        xs = [rng.uniform(-20, 320) for _ in range(4)]
-        ys = [rng.uniform(-20, 220) for _ in range(4)]
+        xs = [rng.uniform(-20, 320) for _ in range(robots)]
+        ys = [rng.uniform(-20, 220) for _ in range(robots)]
         each = [PheromoneReading.from_wire(single.handle_read(encode(PheromoneQuery(
-            tick=tick, robot=r, x=xs[r], y=ys[r])))) for r in range(4)]
+            tick=tick, robot=r, x=xs[r], y=ys[r])))) for r in range(robots)]
         batch = PheromoneBatchReading.from_wire(batched.handle_read_all(encode(
-            PheromoneBatchQuery(tick=tick, robots=[0, 1, 2, 3], x=xs, y=ys))))
+            PheromoneBatchQuery(tick=tick, robots=list(range(robots)), x=xs, y=ys))))
         assert batch.kinds == [r.kind for r in each]
         assert batch.concentrations == [r.concentration for r in each]
-        kinds = [rng.choice([ATTRACTIVE, REPULSIVE]) for _ in range(4)]
+        kinds = [rng.choice([ATTRACTIVE, REPULSIVE]) for _ in range(robots)]
         for store in (single, batched):
-            for r in range(4):
+            for r in range(robots):
                 store.handle_deposit(encode(Deposit(tick=tick, robot=r, seq=tick * 8,
                                                     kind=kinds[r],
                                                     points=[(xs[r] + 3, ys[r] - 2)])))
