@@ -95,8 +95,8 @@ class WorldServer:
         self._results: results.ResultsLog | None = None
         self.reading_fallbacks = 0  # ticks whose readings robots had to ask for themselves
         # The batched read of the next tick, asked as soon as the bodies have moved (so the
-        # store answers while the world senses): (tick, robots, replies).
-        self._next_reads: tuple[int, list[int], PheromoneBatchQuery, Any] | None = None
+        # store answers while the world senses): (query, replies).
+        self._next_reads: tuple[PheromoneBatchQuery, Any] | None = None
         self._resume_state: dict | None = None
         self.resumed_from: int | None = None  # the checkpoint's tick, when resumed
         if options.resume and options.out is not None:
@@ -292,8 +292,7 @@ class WorldServer:
         if tick >= self.options.ticks:
             return  # the last tick was played: no reads left to ask
         query = PheromoneBatchQuery(tick=tick, robots=list(robots), x=xs, y=ys)
-        self._next_reads = (tick, query.robots, query,
-                            self._read_all.get(payload=encode(query)))
+        self._next_reads = (query, self._read_all.get(payload=encode(query)))
 
     def _attach_readings(self, senses: dict) -> None:
         """Every robot's pheromone reading of this tick in one query (protocol 1.2), sent
@@ -304,8 +303,8 @@ class WorldServer:
         asks pheromone/read itself, with its own patience."""
         order = list(senses)
         asked, self._next_reads = self._next_reads, None
-        if asked is not None and asked[0] == self.world.tick and asked[1] == order:
-            query, replies = asked[2], asked[3]  # asked while the world sensed (_ask_readings)
+        if asked is not None and asked[0].tick == self.world.tick and asked[0].robots == order:
+            query, replies = asked  # asked while the world sensed (_ask_readings)
         else:  # the first tick, or robots joined or left since: ask now
             query = PheromoneBatchQuery(tick=self.world.tick, robots=order,
                                         x=[senses[r].x for r in order],

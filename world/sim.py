@@ -214,7 +214,7 @@ class World:
         xs, ys = np.array(xl, dtype=np.float64), np.array(yl, dtype=np.float64)
         if self._order:
             # The tick's readings and event geometry in one compiled call.
-            self._xy = (xs.tolist(), ys.tolist())
+            self._xy = (xl, yl)
             cfg = self.config
             self._ir, self._light, colliding, near, close = self._sensing.tick(
                 xs, ys, self._headings(), self._targets, self._target_indices(),
