@@ -23,8 +23,9 @@ PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
 # 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
 # 1.2 added pheromone/read_all and the optional ``reading`` of a Sense;
-# 1.3 added ``run`` (the run's id) to world/info.
-PROTOCOL_MINOR = 3
+# 1.3 added ``run`` (the run's id) to world/info;
+# 1.4 added the optional ``cause`` of an Act that reports monotony.
+PROTOCOL_MINOR = 4
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.
@@ -35,6 +36,8 @@ PHEROMONE_KINDS = (NONE, ATTRACTIVE, REPULSIVE)
 COLLISION, CAPTURE, CONTACT, MONOTONY = "collision", "capture", "contact", "monotony"
 WORLD_EVENTS = (COLLISION, CAPTURE, CONTACT)
 BRAIN_EVENTS = (MONOTONY,)
+# (1.4) Why the brain declared monotony: no capture for long, or turning in circles.
+MONOTONY_CAUSES = ("timeout", "circling")
 
 MAX_DEPOSIT_POINTS = 100_000
 MAX_BATCH_ROBOTS = 100_000
@@ -374,8 +377,10 @@ class Act:
     ``turn`` is degrees, positive clockwise, in [-15, 15]; ``speed_step`` is -1
     (slow down one step) or +1 (speed up one step); ``retrace`` is how many of
     the last movements the body undoes, backwards, before anything else (0 for
-    none); ``events`` lists brain-side events of this tick (``"monotony"``).
-    Out-of-range numbers are clamped by the world and counted, not rejected.
+    none); ``events`` lists brain-side events of this tick (``"monotony"``), and
+    ``cause`` (1.4, optional: sent only with a monotony event) says why: ``"timeout"``
+    or ``"circling"``. Out-of-range numbers are clamped by the world and counted, not
+    rejected.
     """
 
     tick: int
@@ -384,11 +389,15 @@ class Act:
     speed_step: int
     retrace: int = 0
     events: list[str] = field(default_factory=list)
+    cause: str = ""
 
     def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+        wire = {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
                 "turn": self.turn, "speed_step": self.speed_step,
                 "retrace": self.retrace, "events": self.events}
+        if self.cause:
+            wire["cause"] = self.cause
+        return wire
 
     @classmethod
     def from_wire(cls, payload: bytes | dict) -> Act:
@@ -402,9 +411,13 @@ class Act:
         events = _get(d, "events")
         if not isinstance(events, list) or any(e not in BRAIN_EVENTS for e in events):
             raise ProtocolError(f"field 'events' must be a list of {BRAIN_EVENTS}")
+        cause = d.get("cause", "")
+        if cause != "" and (cause not in MONOTONY_CAUSES or MONOTONY not in events):
+            raise ProtocolError(f"field 'cause' must be one of {MONOTONY_CAUSES}, "
+                                "and only with a monotony event")
         return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
                    turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
-                   retrace=_int(d, "retrace"), events=list(events))
+                   retrace=_int(d, "retrace"), events=list(events), cause=cause)
 
 
 def _fast_act(d: dict) -> Act | None:
@@ -418,7 +431,8 @@ def _fast_act(d: dict) -> Act | None:
     except KeyError:
         return None
     if not (_INT.issuperset(map(type, (tick, robot, speed_step, retrace))) and type(turn) is float
-            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)):
+            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)
+            and "cause" not in d):
         return None
     return Act(tick=tick, robot=robot, turn=turn, speed_step=speed_step, retrace=retrace,
                events=[])

@@ -286,6 +286,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--sigma-max", str(field_config.sigma_max),
                             "--evaporation-rate", str(field_config.evaporation_rate),
                             "--evaporation-every", str(field_config.evaporation_every),
+                            "--deposit-increment", field_config.deposit_increment,
+                            "--sense-radius", str(field_config.sense_radius),
                             *level)
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),

@@ -59,6 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction lost per evaporation period, 0 = off (default, paper)")
     p.add_argument("--evaporation-every", type=int, default=defaults.evaporation_every,
                    help=f"evaporation period, ticks (default {defaults.evaporation_every})")
+    p.add_argument("--deposit-increment", choices=["cell", "point"],
+                   default=defaults.deposit_increment,
+                   help="+1 per cell a marking action covers, or per point of it "
+                        f"(default {defaults.deposit_increment}; docs/CONFIG.md)")
+    p.add_argument("--sense-radius", type=float, default=defaults.sense_radius,
+                   help="the pheromone sensor reads the cells within this radius, d.u.; "
+                        f"0 = the cell under the centre (default {defaults.sense_radius:g})")
     p.add_argument("--state-dir", type=Path, default=None,
                    help="folder where the field is persisted (snapshot + log); a store "
                         "started on a folder that holds a field resumes it (default: none)")
@@ -74,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = FieldConfig(cell_size=args.cell_size, sigma_max=args.sigma_max,
                              evaporation_rate=args.evaporation_rate,
-                             evaporation_every=args.evaporation_every)
+                             evaporation_every=args.evaporation_every,
+                             deposit_increment=args.deposit_increment,
+                             sense_radius=args.sense_radius)
         keys = Keys(args.namespace)
         field = PheromoneField(args.width, args.height, config)
         creds = load_credentials(args.credentials, STORE) if args.credentials else None

@@ -25,6 +25,17 @@ class FieldConfig:
     evaporation_rate: float = 0.0
     # chosen: the evaporation period in ticks; only used when evaporation_rate > 0.
     evaporation_every: int = 100
+    # reading (paper 3.2): the concentration "is incremented by one each time the respective
+    # position receives a pheromone deposit". "cell": a marking action (a retrace, the points
+    # before a capture, an intact trail) adds 1 once to each distinct cell it covers (our first
+    # reading: concentration counts trails); "point": every point of it adds 1 to the cell
+    # under it (a slow robot marks a cell several times).
+    deposit_increment: str = "cell"
+    # reading (paper 3.2): "the sensor reads the type and concentration of artificial pheromone
+    # available at the current position". 0: the cell under the robot's centre; r > 0: every
+    # cell whose centre lies within r d.u. of the robot's centre (35 = the body's footprint),
+    # repulsive prevailing as in the overlay rule, at the highest concentration of that kind.
+    sense_radius: float = 0.0
 
     def __post_init__(self) -> None:
         # Validated here so a bad command line fails at start, not in the middle of a run.
@@ -40,6 +51,12 @@ class FieldConfig:
                 or self.evaporation_every < 1:
             raise ValueError(f"evaporation_every must be an integer >= 1, "
                              f"got {self.evaporation_every}")
+
+        if self.deposit_increment not in ("cell", "point"):
+            raise ValueError(f"deposit_increment must be cell or point, "
+                             f"got {self.deposit_increment!r}")
+        if not (math.isfinite(self.sense_radius) and self.sense_radius >= 0.0):
+            raise ValueError(f"sense_radius must be a finite number >= 0, got {self.sense_radius}")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -131,6 +131,9 @@ class PheromoneField:
         self._horizon = 0  # every batch with tick < horizon has been applied
         self._seen: dict[int, _SeenSeqs] = {}
 
+        self._per_point = config.deposit_increment == "point"
+        self._sense_radius = float(config.sense_radius)
+
         self._evaporating = config.evaporation_rate > 0.0
         self._evaporate_every = int(config.evaporation_every)
         self._evaporated_to = 0  # the last evaporation boundary applied (a tick)
@@ -175,7 +178,8 @@ class PheromoneField:
         return row * self.cols + col
 
     def cells_of(self, points: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
-        """Sorted distinct flat cell indices (``row * cols + col``) under ``points``.
+        """Sorted distinct flat cell indices (``row * cols + col``) under ``points``; with
+        ``deposit_increment = "point"``, one index per point (sorted, repeats kept).
 
         The whole (n, 2) array goes through each numpy operation once: a 10-point
         batch is dominated by per-call overhead, not by the arithmetic.
@@ -191,7 +195,8 @@ class PheromoneField:
         np.maximum(q, 0.0, out=q)
         np.minimum(q, self._upper, out=q)
         qi = q.astype(np.intp)
-        return np.unique(qi[:, 1] * self.cols + qi[:, 0])
+        flat = qi[:, 1] * self.cols + qi[:, 0]
+        return np.sort(flat) if self._per_point else np.unique(flat)
 
     # ------------------------------------------------------------------ deposits
 
@@ -238,6 +243,9 @@ class PheromoneField:
 
     def _apply(self, code: int, idx: np.ndarray) -> None:
         """Apply one deposit of ``code`` to each (distinct) flat cell in ``idx``."""
+        if self._per_point:
+            self._apply_counted(code, idx)
+            return
         k, c, sigma = self._kflat, self._cflat, self.sigma_max
         ks = k[idx]
         cs = c[idx]
@@ -250,6 +258,25 @@ class PheromoneField:
         else:  # repulsive: increments repulsive cells, replaces anything else
             c[idx] = np.where(ks == KIND_REPULSIVE, cs + (cs < sigma), 1)
             k[idx] = KIND_REPULSIVE
+        self.deposits_applied += 1
+        self.cells_applied += int(idx.size)
+
+    def _apply_counted(self, code: int, idx: np.ndarray) -> None:
+        """:meth:`_apply` where a cell listed n times receives n deposits in a row: on its
+        own kind c -> min(c + n, sigma); a repulsive run on anything else -> min(n, sigma)
+        (the first replaces, the rest add); an attractive run on repulsive changes nothing."""
+        cells, counts = np.unique(idx, return_counts=True)
+        k, c, sigma = self._kflat, self._cflat, self.sigma_max
+        ks = k[cells]
+        cs = c[cells].astype(np.int64)
+        if code == KIND_ATTRACTIVE:
+            grown = np.where(ks == KIND_ATTRACTIVE, cs + counts,
+                             np.where(ks == KIND_NONE, counts, cs))
+            k[cells] = np.where(ks == KIND_NONE, KIND_ATTRACTIVE, ks)
+        else:
+            grown = np.where(ks == KIND_REPULSIVE, cs + counts, counts)
+            k[cells] = KIND_REPULSIVE
+        c[cells] = np.minimum(grown, sigma).astype(np.uint8)
         self.deposits_applied += 1
         self.cells_applied += int(idx.size)
 
@@ -318,9 +345,33 @@ class PheromoneField:
             self._advance(tick)
         elif tick < self._horizon:
             self.late_reads += 1
+        if self._sense_radius > 0.0:
+            return self._read_footprint(x, y)
         row, col = self.cell_of(x, y)
         i = row * self.cols + col
         return KIND_NAMES[self._kflat[i]], int(self._cflat[i])
+
+    def _read_footprint(self, x: float, y: float) -> tuple[str, int]:
+        """The reading over every cell whose centre lies within ``sense_radius`` of (x, y),
+        and the cell under (x, y) itself: repulsive prevails, at its highest concentration;
+        else attractive at its highest; else none."""
+        row, col = self.cell_of(x, y)
+        cs, r = self.cell_size, self._sense_radius
+        c0, c1 = max(0, math.floor((x - r) / cs)), min(self.cols - 1, math.floor((x + r) / cs))
+        r0, r1 = max(0, math.floor((y - r) / cs)), min(self.rows - 1, math.floor((y + r) / cs))
+        c0, c1 = min(c0, col), max(c1, col)
+        r0, r1 = min(r0, row), max(r1, row)
+        kinds = self.kinds[r0:r1 + 1, c0:c1 + 1]
+        conc = self.conc[r0:r1 + 1, c0:c1 + 1]
+        dx = (np.arange(c0, c1 + 1) + 0.5) * cs - x
+        dy = (np.arange(r0, r1 + 1) + 0.5) * cs - y
+        inside = dy[:, None] ** 2 + dx[None, :] ** 2 <= r * r
+        inside[row - r0, col - c0] = True
+        for code in (KIND_REPULSIVE, KIND_ATTRACTIVE):
+            mask = inside & (kinds == code)
+            if mask.any():
+                return KIND_NAMES[code], int(conc[mask].max())
+        return NONE, 0
 
     def read_many(self, xs: Iterable[float] | np.ndarray, ys: Iterable[float] | np.ndarray,
                   tick: int) -> tuple[np.ndarray, np.ndarray]:
@@ -331,6 +382,10 @@ class PheromoneField:
             self.late_reads += 1
         xa = np.asarray(xs, dtype=np.float64)
         ya = np.asarray(ys, dtype=np.float64)
+        if self._sense_radius > 0.0:
+            pairs = [self._read_footprint(x, y) for x, y in zip(xa.tolist(), ya.tolist())]
+            return (np.array([KIND_CODES[k] for k, _ in pairs], dtype=np.uint8),
+                    np.array([c for _, c in pairs], dtype=np.uint8))
         idx = self._flat_indices(xa, ya)
         return self._kflat[idx], self._cflat[idx]
 
@@ -344,6 +399,9 @@ class PheromoneField:
             self._advance(tick)
         elif tick < self._horizon:
             self.late_reads += 1
+        if self._sense_radius > 0.0:
+            pairs = [self._read_footprint(x, y) for x, y in zip(xs, ys)]
+            return [k for k, _ in pairs], [c for _, c in pairs]
         cols, kflat, cflat, cell_of = self.cols, self._kflat, self._cflat, self.cell_of
         kinds, concentrations = [], []
         for x, y in zip(xs, ys):

@@ -46,6 +46,8 @@ class BrainStats:
     collisions: int = 0
     captures: int = 0
     monotony: int = 0
+    monotony_timeout: int = 0  # monotony by cause: no capture for monotony_steps ...
+    monotony_circling: int = 0  # ... or the turn sum over the window reached the threshold
     intact_trails: int = 0
     trail_length_sum: float = 0.0
     deposits: int = 0
@@ -90,6 +92,7 @@ class Brain:
         self._usage = np.zeros(config.population, dtype=np.int64)
         self._strength = np.zeros(config.population, dtype=np.float64)
         self._last_winner = -1
+        self._last_turn = 0.0  # the turn of the rule that acted last (eq. 2, relative reflex)
         self._last_light = 0.0
         self._turns: deque[float] = deque(maxlen=config.monotony_turn_window)
         self._turn_sum = 0.0
@@ -101,6 +104,7 @@ class Brain:
         self._tick = -1
         self._sense: Sense | None = None
         self._pending_events: list[str] = []
+        self._cause = ""
         self._retrace = 0
 
     # -- one tick -----------------------------------------------------------
@@ -110,6 +114,7 @@ class Brain:
         self._tick = sense.tick
         self._sense = sense
         self._pending_events = []
+        self._cause = ""
         self._retrace = 0
         deposits: list[Deposit] = []
         light = float(sum(sense.light))
@@ -131,8 +136,9 @@ class Brain:
                 deposits += self._on_capture(event)
             # A robot-robot contact triggers nothing (paper 3.1.3).
 
-        if self._monotonous():
-            self._on_monotony()
+        cause = self._monotony_cause()
+        if cause:
+            self._on_monotony(cause)
         return deposits
 
     def decide(self, reading: PheromoneReading | None = None) -> Act:
@@ -159,13 +165,16 @@ class Brain:
         turn = rules.turn.item(winner)  # Python scalars straight from the arrays, as float()/int()
         self._usage[winner] += 1
         self._last_winner = winner
-        if len(self._turns) == self._turns.maxlen:
-            self._turn_sum -= self._turns[0]
-        self._turns.append(turn)
-        self._turn_sum += turn
+        self._last_turn = turn
+        turns = self._turns
+        if turns.maxlen:
+            if len(turns) == turns.maxlen:
+                self._turn_sum -= turns[0]
+            turns.append(turn)
+            self._turn_sum += turn
         return Act(tick=sense.tick, robot=self.robot, turn=turn,
                    speed_step=rules.speed.item(winner), retrace=self._retrace,
-                   events=self._pending_events)
+                   events=self._pending_events, cause=self._cause)
 
     # -- events -------------------------------------------------------------
 
@@ -173,9 +182,13 @@ class Brain:
         self.stats.collisions += 1
         ir = np.asarray(event.ir, dtype=np.float64)
         left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # SPEC-NOTES: "left collision"
-        self._evolve(event, evolution.collision_direction_error(self.rules.turn, left),
-                     rate=self.config.procreation_reset)
+        acted = self._last_turn if self.config.reflex == "relative" else None
+        error = evolution.collision_direction_error(self.rules.turn, left, acted,
+                                                    self.body.max_turn)
+        self._evolve(event, error, rate=self.config.procreation_reset)
         self.consecutive_captures = 0
+        if self.config.monotony_timer_reset == "event":
+            self._steps_since_capture = 0  # a collision is an event: not monotony (3.1.3.1.3)
         # Retrace the last movements backwards, marking each point repulsive (paper 3.2).
         path = list(reversed(self._recent))[: self.body.max_retrace]
         self._retrace = min(self.config.retrace_steps, self.body.max_retrace, len(path))
@@ -204,19 +217,31 @@ class Brain:
         self._reset_stretch()
         return deposits
 
-    def _monotonous(self) -> bool:
+    def _monotony_cause(self) -> str:
+        """"timeout", "circling" or "" (no monotony this tick); the timeout is tested first."""
         if self._steps_since_capture >= self.config.monotony_steps:
-            return True
-        return (len(self._turns) == self._turns.maxlen
-                and abs(self._turn_sum) >= self.config.monotony_turn_threshold)
+            return "timeout"
+        turns = self._turns
+        if turns.maxlen and len(turns) == turns.maxlen \
+                and abs(self._turn_sum) >= self.config.monotony_turn_threshold:
+            return "circling"
+        return ""
 
-    def _on_monotony(self) -> None:
+    def _on_monotony(self, cause: str) -> None:
+        config = self.config
         self.stats.monotony += 1
+        if cause == "timeout":
+            self.stats.monotony_timeout += 1
+        else:
+            self.stats.monotony_circling += 1
         self.stats.evolutions += 1
         self.consecutive_captures = 0
-        count = evolution.offspring_count(self.config.procreation_reset, self.config.population)
-        evolution.replace_monotonous(self.rules, self._usage, self._strength, count, self.rng)
+        count = config.monotony_replace_count \
+            or evolution.offspring_count(config.procreation_reset, config.population)
+        evolution.replace_monotonous(self.rules, self._usage, self._strength, count, self.rng,
+                                     negative_only=config.monotony_replace_scope == "negative")
         self._pending_events.append(MONOTONY)
+        self._cause = cause
         self._steps_since_capture = 0
         self._break_trajectory()
 
@@ -265,7 +290,7 @@ class Brain:
 
     def load_state(self, state: dict) -> None:
         self.rules.load_state(state["rules"])
-        self.stats = BrainStats(**state["stats"])
+        self.stats = BrainStats(**state["stats"])  # counters added later default to 0
         self.consecutive_captures = int(state["consecutive_captures"])
         self._seq = int(state["seq"])
         self.rng.bit_generator.state = state["rng"]

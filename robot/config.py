@@ -8,6 +8,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+# The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "monotony_timer_reset": ("capture", "event"),
+    "monotony_replace_scope": ("acted", "negative"),
+    "replacement": ("least_similar", "parents", "worst"),
+    "reflex": ("absolute", "relative"),
+}
+
 
 @dataclass(frozen=True)
 class BrainConfig:
@@ -31,9 +39,34 @@ class BrainConfig:
     mutation_sigma: float = 0.1
     # chosen: monotony after this many steps without a capture ("a long time").
     monotony_steps: int = 1500
-    # chosen: monotony when abs(sum of the last `monotony_turn_window` turns) reaches the threshold.
+    # reading (paper 3.1.3.1.3): monotony is navigation "that do not produce collision or target
+    # capture events". "capture": the timer restarts at captures and monotony only (our first
+    # reading); "event": a collision restarts it too, as that sentence says.
+    monotony_timer_reset: str = "capture"
+    # chosen: monotony when abs(sum of the last `monotony_turn_window` turns) reaches the
+    # threshold (paper 3.1.3: "the sum of direction adjustments of previous iterations exceeds a
+    # predefined threshold"); a window of 0 turns this test off.
     monotony_turn_window: int = 50
     monotony_turn_threshold: float = 360.0
+    # reading (paper 3.1.3.2.2): "just those with worst evaluation are modified". Which rules:
+    # "acted": the worst of the rules that acted in the stretch, up to the count below (in a
+    # typical stretch only a couple acted, so all of them go); "negative": only those whose
+    # strength (light gained while they acted) is negative.
+    monotony_replace_scope: str = "acted"
+    # chosen: at most this many rules replaced at a monotony event; 0 means the procreation
+    # reset rate of the population (10 % of 100 = 10).
+    monotony_replace_count: int = 0
+    # reading (paper 3.1.3.2.1): offspring "replace their corresponding parents".
+    # "least_similar": the rules least similar to the event (our first reading, docs/CONFIG.md);
+    # "parents": each offspring replaces its antecedent parent (the literal reading);
+    # "worst": the rules worst evaluated by the sum of their three ranks (antecedent
+    # similarity, direction error, speed pattern).
+    replacement: str = "least_similar"
+    # reading (paper 3.1.3.1.1, eq. 2): "the output proposed by the selected rule be altered by a
+    # fixed amount of 15". "absolute": T(r) = |RD(r) -/+ 15| as eq. 2 prints it; "relative":
+    # the reflex turn is the turn of the rule that acted at the collision, +/- 15, clipped to the
+    # turn range, and T(r) is each rule's distance from it.
+    reflex: str = "absolute"
     # paper 3.2: the robot retraces its last 10 movements after a collision, marking them.
     retrace_steps: int = 10
     # paper 3.2: the 10 points before a capture are marked attractive.
@@ -48,6 +81,14 @@ class BrainConfig:
             raise ValueError("procreation rates must be at least 1 %")
         if not 0.0 <= self.mutation_rate <= 1.0:
             raise ValueError("mutation_rate must lie in [0, 1]")
+        for name, allowed in _CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, "
+                                 f"got {getattr(self, name)!r}")
+        if self.monotony_turn_window < 0 or self.monotony_replace_count < 0:
+            raise ValueError("monotony_turn_window and monotony_replace_count must be >= 0")
+        if self.monotony_steps < 1:
+            raise ValueError("monotony_steps must be at least 1")
 
     def to_dict(self) -> dict:
         return asdict(self)

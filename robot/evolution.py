@@ -53,9 +53,22 @@ def one_point_crossover(genes: np.ndarray, parents: np.ndarray,
     return np.stack([first, second], axis=1).reshape(-1, length)
 
 
-def collision_direction_error(turn: np.ndarray, left_collision: bool) -> np.ndarray:
-    """T(r) of eq. 2: distance of each rule's turn from the reflex away from the obstacle."""
-    return np.abs(turn - TURN_REFLEX) if left_collision else np.abs(turn + TURN_REFLEX)
+def collision_direction_error(turn: np.ndarray, left_collision: bool,
+                              acted_turn: float | None = None,
+                              max_turn: float = TURN_REFLEX) -> np.ndarray:
+    """T(r) of eq. 2: distance of each rule's turn from the reflex away from the obstacle.
+
+    With ``acted_turn`` None, the reflex is the absolute +15 (left collision) or -15, as eq. 2
+    prints it. With ``acted_turn`` the turn of the rule that acted at the collision, the reflex
+    is that turn altered by 15 away from the obstacle ("the output proposed by the selected
+    rule be altered by a fixed amount of 15"), clipped to the turn range.
+    """
+    if acted_turn is None:
+        reflex = TURN_REFLEX if left_collision else -TURN_REFLEX
+    else:
+        shifted = acted_turn + (TURN_REFLEX if left_collision else -TURN_REFLEX)
+        reflex = min(max_turn, max(-max_turn, shifted))
+    return np.abs(turn - reflex)
 
 
 def capture_direction_error(turn: np.ndarray, alpha: float) -> np.ndarray:
@@ -111,7 +124,12 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
                           config.mutation_rate, rng)
     order = rng.permutation(count)  # new consequents are paired with new antecedents at random
 
-    slots = _replacement_slots(count, similarity)
+    if config.replacement == "parents":
+        slots = _parent_slots(antecedent_parents.reshape(-1)[:count], similarity)
+    elif config.replacement == "worst":
+        slots = _worst_slots(count, similarity, direction_error, slow_down_distance(pop.rv))
+    else:
+        slots = _replacement_slots(count, similarity)
     n_ro = config.ro_genes
     pop.ro[slots] = new_antecedents[:, :n_ro]
     pop.ra[slots] = new_antecedents[:, n_ro:]
@@ -122,7 +140,8 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
 
 
 def replace_monotonous(pop: RulePopulation, usage: np.ndarray, strength: np.ndarray,
-                       count: int, rng: np.random.Generator) -> np.ndarray:
+                       count: int, rng: np.random.Generator,
+                       negative_only: bool = False) -> np.ndarray:
     """Monotony (3.1.3.2.2): the rules that acted during the stretch are ranked, the worst
     replaced by random rules.
 
@@ -131,9 +150,11 @@ def replace_monotonous(pop: RulePopulation, usage: np.ndarray, strength: np.ndar
     example of monotony is rules "moving the robot consistently away from the
     target"; those have the most negative strength. Ties go to the rule that
     acted more, then to the lower slot. At most ``count`` rules, and only rules
-    that acted (``usage`` > 0), are replaced.
+    that acted (``usage`` > 0), are replaced; with ``negative_only``, only those whose
+    strength is below zero (the rules that took the robot away from the light).
     """
-    acted = np.flatnonzero(usage)
+    acted = np.flatnonzero((usage > 0) & (strength < 0)) if negative_only \
+        else np.flatnonzero(usage)
     order = acted[np.lexsort((-usage[acted], strength[acted]))]
     slots = np.sort(order[:count])
     pop.randomise(slots, rng)
@@ -151,6 +172,34 @@ def _replacement_slots(count: int, similarity: np.ndarray) -> np.ndarray:
     relevant to the situation lets the knowledge base grow where it is used.
     """
     return np.argsort(similarity, kind="stable")[::-1][:count].copy()
+
+
+def _parent_slots(parents: np.ndarray, similarity: np.ndarray) -> np.ndarray:
+    """The literal reading: each offspring replaces its antecedent parent. A parent drawn
+    twice gives way to the most similar rule not yet replaced, so ``len(parents)`` distinct
+    rules are replaced (as before 091f2f7, when this was the only reading)."""
+    taken: list[int] = []
+    seen: set[int] = set()
+    fallback = iter(np.argsort(similarity, kind="stable").tolist())
+    for parent in parents.tolist():
+        while parent in seen:
+            parent = next(fallback)
+        seen.add(parent)
+        taken.append(parent)
+    return np.array(taken, dtype=np.int64)
+
+
+def _worst_slots(count: int, similarity: np.ndarray, direction_error: np.ndarray,
+                 speed_error: np.ndarray) -> np.ndarray:
+    """The ``count`` rules worst evaluated for this event: the highest sum of their ranks in
+    the three evaluations (ties: the higher slot)."""
+    n = len(similarity)
+    total = np.zeros(n, dtype=np.float64)
+    for errors in (similarity, direction_error, speed_error):
+        ranks = np.empty(n, dtype=np.float64)
+        ranks[np.argsort(errors, kind="stable")] = np.arange(n)
+        total += ranks
+    return np.argsort(total, kind="stable")[::-1][:count].copy()
 
 
 def _mutate_integers(genes: np.ndarray, pop: RulePopulation,

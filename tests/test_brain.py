@@ -432,3 +432,124 @@ def test_joint_winners_are_each_populations_own_winners_bit_for_bit():
         expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
         assert joint_winners(pops, readings, cr, ca) == expected
         assert expected[0] == 3
+
+
+# -- readings of the text that are options (docs/CONFIG.md) -----------------------------
+
+
+def test_relative_reflex_alters_the_acting_rules_turn_by_15():
+    turns = np.array([-15.0, -3.0, 0.0, 15.0])
+    # The rule that acted turned -10: a left collision asks for -10 + 15 = +5.
+    assert evolution.collision_direction_error(turns, True, -10.0).tolist() == [20, 8, 5, 10]
+    # +10 on a right collision asks for -5; +12 on a left one is clipped to the range: +15.
+    assert evolution.collision_direction_error(turns, False, 10.0).tolist() == [10, 2, 5, 20]
+    assert evolution.collision_direction_error(turns, True, 12.0).tolist() == [30, 18, 15, 0]
+
+
+def test_relative_reflex_takes_the_turn_of_the_rule_that_acted():
+    brain = Brain(0, seed=2, config=BrainConfig(reflex="relative"))
+    brain.rules.rd[:] = [0, 0, 0, 0, 0, 1, 0, 1, 0]  # every rule turns -10
+    brain.rules.refresh()
+    drive(brain, 3)
+    brain.rules.rd[0] = [1, 1, 1, 0, 0, 0, 1, 0, 1]  # +5: the reflex's own target on the left
+    brain.rules.refresh()
+    errors = []
+    original = evolution.collision_direction_error
+    evolution.collision_direction_error = lambda *a: errors.append(original(*a)) or errors[-1]
+    try:
+        brain.observe(sense(3, events=[collision()]))  # left collision (left sensors higher)
+    finally:
+        evolution.collision_direction_error = original
+    assert errors[0][0] == 0.0 and set(errors[0][1:].tolist()) == {15.0}
+
+
+def test_monotony_timer_restarts_at_collisions_only_when_asked():
+    def monotony_ticks(reset):
+        brain = Brain(0, seed=5, config=BrainConfig(monotony_steps=30,
+                                                    monotony_timer_reset=reset))
+        flagged = []
+        for t in range(55):
+            brain.observe(sense(t, events=[collision()] if t == 20 else []))
+            if brain.decide(None).events:
+                flagged.append(t)
+        return flagged
+
+    assert monotony_ticks("capture") == [29]  # 30 steps since the start, collision or not
+    assert monotony_ticks("event") == [50]  # 30 steps after the collision at tick 20
+
+
+def test_monotony_reports_its_cause_and_circling_can_be_turned_off():
+    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80))
+    brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]  # every rule turns +15
+    brain.rules.refresh()
+    acts = []
+    for t in range(81):
+        brain.observe(sense(t))
+        acts.append(brain.decide(None))
+    flagged = [(a.tick, a.cause) for a in acts if a.events]
+    assert flagged == [(50, "circling")]
+    assert (brain.stats.monotony_circling, brain.stats.monotony_timeout) == (1, 0)
+
+    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80, monotony_turn_window=0))
+    brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]
+    brain.rules.refresh()
+    causes = []
+    for t in range(81):
+        brain.observe(sense(t))
+        act = brain.decide(None)
+        if act.events:
+            causes.append((t, act.cause))
+    assert causes == [(79, "timeout")]
+
+
+def test_monotony_can_replace_only_rules_that_lost_light():
+    pop = make_population(5)
+    usage = np.array([0, 7, 4, 3, 1])
+    strength = np.array([-50.0, 20.0, 0.0, -5.0, -9.0])  # rule 0 never acted
+    slots = evolution.replace_monotonous(pop, usage, strength, 10, np.random.default_rng(0),
+                                         negative_only=True)
+    assert slots.tolist() == [3, 4]
+    slots = evolution.replace_monotonous(pop, usage, strength, 10, np.random.default_rng(0))
+    assert slots.tolist() == [1, 2, 3, 4]
+
+
+def test_monotony_replace_count_caps_the_rules_replaced():
+    brain = Brain(0, seed=5, config=BrainConfig(monotony_steps=30, monotony_replace_count=1))
+    before = brain.rules.state()
+    for t in range(30):
+        brain.observe(sense(t, x=100.0 - t))  # moving away: every acting rule loses light?
+        brain.decide(None)
+    after = brain.rules.state()
+    assert brain.stats.monotony == 1
+    assert sum(a != b for a, b in zip(before["ro"], after["ro"])) <= 1
+
+
+@pytest.mark.parametrize("replacement", ["least_similar", "parents", "worst"])
+def test_every_replacement_reading_replaces_count_distinct_rules(replacement):
+    config = BrainConfig(replacement=replacement)
+    pop = RulePopulation(config, BodyInfo(), np.random.default_rng(5))
+    eo = np.array([1000, 1000, 1000, 0, 0, 0], dtype=float)
+    ea = np.zeros(8)
+    error = evolution.collision_direction_error(pop.turn, True)
+    similarity = pop.similarity(eo, ea).copy()
+    rv_error = evolution.slow_down_distance(pop.rv)
+    slots = evolution.evolve(pop, eo, ea, error, 10, np.random.default_rng(6))
+    assert len(set(slots.tolist())) == 10
+    if replacement == "least_similar":
+        assert set(slots.tolist()) == set(np.argsort(similarity)[-10:].tolist())
+    elif replacement == "worst":
+        ranks = sum(np.argsort(np.argsort(e, kind="stable"), kind="stable")
+                    for e in (similarity, error, rv_error))
+        assert set(slots.tolist()) == set(np.argsort(ranks, kind="stable")[::-1][:10].tolist())
+    else:
+        # The parents were drawn by similarity: the replaced rules are mostly the most similar.
+        assert similarity[slots].mean() < similarity.mean()
+
+
+def test_brain_config_names_the_allowed_readings():
+    with pytest.raises(ValueError, match="replacement must be one of least_similar, parents"):
+        BrainConfig(replacement="parent")
+    with pytest.raises(ValueError, match="reflex"):
+        BrainConfig(reflex="absolut")
+    with pytest.raises(ValueError, match="monotony_turn_window"):
+        BrainConfig(monotony_turn_window=-1)

@@ -411,8 +411,11 @@ def test_long_jump_in_time_is_cheap():
 
 def test_config_validation_and_to_dict():
     assert FieldConfig().to_dict() == {"cell_size": 10.0, "sigma_max": 40,
-                                       "evaporation_rate": 0.0, "evaporation_every": 100}
+                                       "evaporation_rate": 0.0, "evaporation_every": 100,
+                                       "deposit_increment": "cell", "sense_radius": 0.0}
     for bad in ({"cell_size": 0.0}, {"cell_size": math.nan}, {"sigma_max": 0},
+                {"deposit_increment": "points"}, {"sense_radius": -1.0},
+                {"sense_radius": math.inf},
                 {"sigma_max": 256}, {"evaporation_rate": -0.1}, {"evaporation_rate": 1.5},
                 {"evaporation_every": 0}):
         with pytest.raises(ValueError):
@@ -445,3 +448,44 @@ def test_render_writes_a_png(tmp_path):
     assert 5_000 < len(data) < 2_000_000
     width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     assert 300 <= width <= 2000 and 200 <= height <= 2000
+
+
+# ---------------------------------------------------------------------------
+# Readings of the text that are options (docs/CONFIG.md)
+
+
+def test_point_increment_counts_every_point_of_a_batch():
+    f = make(deposit_increment="point")
+    d = Depositor(f)
+    d(0, A, [(5.0, 5.0), (6.0, 5.0), (7.0, 5.0), (15.0, 5.0)])  # 3 points in cell 0, 1 in 1
+    assert f.read(5.0, 5.0, 1) == (A, 3)
+    assert f.read(15.0, 5.0, 1) == (A, 1)
+    d(1, R, [(5.0, 5.0), (6.0, 5.0)])  # repulsive run on attractive: replaces, then adds
+    d(1, A, [(15.0, 5.0)] * 50)  # capped at sigma_max
+    assert f.read(5.0, 5.0, 2) == (R, 2)
+    assert f.read(15.0, 5.0, 2) == (A, 40)
+    d(2, A, [(5.0, 5.0)] * 5)  # attractive on repulsive: nothing
+    assert f.read(5.0, 5.0, 3) == (R, 2)
+
+
+def test_cell_increment_is_the_default_and_counts_a_batch_once():
+    f = make()
+    Depositor(f)(0, A, [(5.0, 5.0), (6.0, 5.0), (7.0, 5.0)])
+    assert f.read(5.0, 5.0, 1) == (A, 1)
+
+
+def test_footprint_sensing_reads_the_strongest_cell_repulsive_first():
+    f = make(sense_radius=15.0)
+    d = Depositor(f)
+    d(0, A, [(35.0, 25.0)] * 1)
+    for tick in range(1, 4):
+        d(tick, A, [(45.0, 25.0)])  # attractive 3 one cell further
+    assert f.read(25.0, 25.0, 5) == (A, 1)  # the cell at 45 is 20 from 25: outside 15
+    assert f.read(30.0, 25.0, 5) == (A, 3)  # now both centres lie within 15
+    d(5, R, [(15.0, 25.0)])
+    assert f.read(31.0, 25.0, 6) == (A, 3)  # the repulsive cell's centre is 16 away
+    assert f.read(25.0, 25.0, 6) == (R, 1)  # repulsive prevails over the stronger attractive
+    assert f.read_list([25.0, 31.0], [25.0, 25.0], 6) == ([R, A], [1, 3])
+    kinds, conc = f.read_many([25.0, 31.0], [25.0, 25.0], 6)
+    assert kinds.tolist() == [KIND_REPULSIVE, KIND_ATTRACTIVE] and conc.tolist() == [1, 3]
+    assert make(sense_radius=15.0).read(-50.0, 500.0, 0) == ("none", 0)  # outside: border cell

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from antnav.protocol import (
+    MONOTONY,
     PROTOCOL_VERSION,
     Act,
     Deposit,
@@ -24,6 +25,7 @@ from antnav.protocol import (
     decode_map,
     encode,
     encode_control,
+    pack,
 )
 
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
@@ -253,3 +255,16 @@ def test_the_fast_batch_read_decoder_agrees_with_the_checks(robots, xs):
     assert (got != "rejected") == ok
     if ok:
         assert got.x == [float(v) for v in xs] and got.robots == robots[:n]
+
+
+def test_act_monotony_cause_round_trips_and_is_checked():
+    act = Act(tick=3, robot=1, turn=2.0, speed_step=1, events=[MONOTONY], cause="circling")
+    wire = act.to_wire()
+    assert wire["cause"] == "circling"
+    assert Act.from_wire(pack(wire)) == act
+    plain = Act(tick=3, robot=1, turn=2.0, speed_step=1)
+    assert "cause" not in plain.to_wire() and Act.from_wire(pack(plain.to_wire())).cause == ""
+    for bad in ({**wire, "cause": "boredom"}, {**wire, "events": [], "cause": "timeout"},
+                {**wire, "cause": 1}):
+        with pytest.raises(ProtocolError, match="cause"):
+            Act.from_wire(pack(bad))

@@ -34,7 +34,8 @@ SCHEMAS: dict[str, dict] = {
         {"reading": {"type": "object", "properties": {"kind": _STR, "concentration": _INT}}}),
     "antnav.Act": _obj("antnav.Act", {
         "v": _INT, "tick": _INT, "robot": _INT, "turn": _NUM, "speed_step": _INT,
-        "retrace": _INT, "events": {"type": "array", "items": _STR}}),
+        "retrace": _INT, "events": {"type": "array", "items": _STR}},
+        {"cause": _STR}),
     "antnav.Status": _obj("antnav.Status", {
         "v": _INT, "tick": _INT, "ticks": _INT, "state": _STR, "ticks_per_s": _NUM,
         "robots": {"type": "array", "items": _INT}, "totals": {"type": "object"}}),

@@ -33,6 +33,8 @@ class RobotStats:
     collisions: int = 0
     captures: int = 0
     monotony: int = 0
+    monotony_timeout: int = 0  # monotony by the cause its robot reported (protocol 1.4)
+    monotony_circling: int = 0
     robot_contacts: int = 0
     trail_lengths: list[float] = field(default_factory=list)
     distance: float = 0.0
@@ -50,7 +52,9 @@ class RobotStats:
 
     def to_dict(self) -> dict:
         return {"collisions": self.collisions, "captures": self.captures,
-                "monotony": self.monotony, "intact_trails": self.intact_trails,
+                "monotony": self.monotony, "monotony_timeout": self.monotony_timeout,
+                "monotony_circling": self.monotony_circling,
+                "intact_trails": self.intact_trails,
                 "mean_distance": self.mean_distance, "robot_contacts": self.robot_contacts,
                 "distance": self.distance, "clamped_commands": self.clamped_commands,
                 "ticks": self.ticks, "missed_ticks": self.missed_ticks}
@@ -184,6 +188,10 @@ class World:
             turn, speed_step, retrace = self._clamp(r, act)
             if act.events and MONOTONY in act.events:
                 r.stats.monotony += 1
+                if act.cause == "timeout":
+                    r.stats.monotony_timeout += 1
+                elif act.cause == "circling":
+                    r.stats.monotony_circling += 1
                 r.trail_start = None
                 self.event_log.append((self.tick, r.id, MONOTONY))
             moved_back = self._retrace(r, retrace) if retrace else False
@@ -390,7 +398,8 @@ def summarise_stats(stats: dict[int, RobotStats]) -> dict:
     per_robot = [{"robot": rid, **s.to_dict()} for rid, s in sorted(stats.items())]
     lengths = [length for s in stats.values() for length in s.trail_lengths]
     totals = {key: sum(s[key] for s in per_robot)
-              for key in ("collisions", "captures", "monotony", "intact_trails",
+              for key in ("collisions", "captures", "monotony", "monotony_timeout",
+                          "monotony_circling", "intact_trails",
                           "robot_contacts", "clamped_commands", "missed_ticks")}
     totals["mean_distance"] = sum(lengths) / len(lengths) if lengths else None
     totals["distance"] = sum(s.distance for s in stats.values())
