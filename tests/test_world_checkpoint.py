@@ -22,22 +22,28 @@ def _acts(world: World, rng: random.Random) -> dict[int, Act]:
             for rid in sorted(world.robots)}
 
 
-def _world(robots: int = 4) -> World:
-    w = World(load_scenario("fig4"), WorldConfig(), seed=3)
+def _world(robots: int = 4, config: WorldConfig = WorldConfig()) -> World:
+    w = World(load_scenario("fig4"), config, seed=3)
     for rid in range(robots):
         w.add_robot(rid)
     return w
 
 
-def test_a_restored_world_senses_and_counts_what_the_saved_one_did(tmp_path):
-    w = _world()
+@pytest.mark.parametrize("retrace_mode", ["jump", "ticks"])
+def test_a_restored_world_senses_and_counts_what_the_saved_one_did(tmp_path, retrace_mode):
+    config = WorldConfig(retrace_mode=retrace_mode)
+    w = _world(config=config)
     rng = random.Random(1)
     for _ in range(1500):
         w.step(_acts(w, rng))
+    if retrace_mode == "ticks":  # saved in the middle of a retrace
+        w.step({rid: Act(tick=w.tick, robot=rid, turn=0.0, speed_step=0, retrace=10)
+                for rid in sorted(w.robots)})
+        assert all(w.retracing(rid) for rid in w.robots)
     w.remove_robot(2)  # a departed robot's counters travel too
     path = tmp_path / checkpoint.CHECKPOINT_FILE
     checkpoint.save(path, world_state(w))
-    back = World(load_scenario("fig4"), WorldConfig(), seed=3)
+    back = World(load_scenario("fig4"), config, seed=3)
     restore_world(back, checkpoint.load(path))
     assert back.tick == w.tick
     assert back.senses() == w.senses()  # poses, readings, targets and pending events
@@ -46,6 +52,15 @@ def test_a_restored_world_senses_and_counts_what_the_saved_one_did(tmp_path):
     for rid in w.robots:
         assert list(back.robots[rid].history) == list(w.robots[rid].history)
         assert back.robots[rid].trail_start == w.robots[rid].trail_start
+        assert back.robots[rid].retrace_left == w.robots[rid].retrace_left
+    for _ in range(5):  # the rest of a retrace goes on after the restore
+        acts = _acts(w, rng)
+        w.step(acts)
+        back.step(acts)
+    # (positions may part by rounding where bodies touch: docs/RELIABILITY.md)
+    for rid in w.robots:
+        assert back.robots[rid].retrace_left == w.robots[rid].retrace_left
+        assert back.robots[rid].stats.retrace_ticks == w.robots[rid].stats.retrace_ticks
 
 
 def test_a_checkpoint_of_another_world_is_refused(tmp_path):

@@ -36,7 +36,9 @@ def _stats_to_dict(s: RobotStats) -> dict:
     return {"collisions": s.collisions, "captures": s.captures, "monotony": s.monotony,
             "robot_contacts": s.robot_contacts, "trail_lengths": list(s.trail_lengths),
             "distance": s.distance, "clamped_commands": s.clamped_commands, "ticks": s.ticks,
-            "missed_ticks": s.missed_ticks}
+            "missed_ticks": s.missed_ticks, "retrace_ticks": s.retrace_ticks,
+            "speed_sum": s.speed_sum, "pheromone_ticks": s.pheromone_ticks,
+            "pheromone_sum": s.pheromone_sum}
 
 
 def _stats_from_dict(d: dict) -> RobotStats:
@@ -53,7 +55,7 @@ def world_state(world: World, extra: dict | None = None) -> dict:
         robots.append({"id": rid, "x": float(x), "y": float(y), "heading": r.heading,
                        "speed": r.speed, "target": r.target, "stats": _stats_to_dict(r.stats),
                        "history": [list(p) for p in r.history], "in_collision": r.in_collision,
-                       "trail_start": r.trail_start,
+                       "trail_start": r.trail_start, "retrace_left": r.retrace_left,
                        "events": [e.to_wire() for e in r.events]})
     return {"v": CHECKPOINT_VERSION, "scenario": world.scenario.to_dict(), "seed": world.seed,
             "config": world.config.to_dict(), "tick": world.tick, "robots": robots,
@@ -81,8 +83,11 @@ def restore_world(world: World, state: dict) -> None:
             r.speed = float(d["speed"])
             r.target = int(d["target"])
             r.stats = _stats_from_dict(d["stats"])
-            r.history = deque((tuple(map(float, p)) for p in d["history"]),
+            # (x, y, heading, speed); a checkpoint from before headings were kept has
+            # (x, y): the heading and speed of now stand in (only "ticks" retraces use them).
+            r.history = deque((_history_entry(p, r.heading, r.speed) for p in d["history"]),
                               maxlen=world.body_config.max_retrace)
+            r.retrace_left = int(d.get("retrace_left", 0))
             r.in_collision = bool(d["in_collision"])
             r.trail_start = None if d["trail_start"] is None else float(d["trail_start"])
             r.events = [Event.from_wire(e) for e in d["events"]]
@@ -92,6 +97,15 @@ def restore_world(world: World, state: dict) -> None:
     except (KeyError, TypeError, ValueError, ProtocolError) as exc:
         raise ValueError(f"not a world state: {exc!r}") from None
     world._refresh_readings()  # readings follow from poses and targets
+
+
+def _history_entry(p: list, heading: float, speed: float) -> tuple[float, ...]:
+    entry = tuple(map(float, p))
+    if len(entry) == 2:
+        return (*entry, heading, speed)
+    if len(entry) != 4:
+        raise ValueError(f"a history entry of {len(entry)} values")
+    return entry
 
 
 def _plain(value):

@@ -48,6 +48,10 @@ class BodyConfig:
                 "max_retrace": self.max_retrace}
 
 
+CAPTURE_MODES = ("centre", "light")
+RETRACE_MODES = ("jump", "ticks")
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     body: BodyConfig = field(default_factory=BodyConfig)
@@ -55,6 +59,17 @@ class WorldConfig:
     collision_gap: float = 2.0
     # chosen: a capture is the robot centre within 50 d.u. of its current target's centre.
     capture_radius: float = 50.0
+    # Reading 9 (issue 12), paper 3.1.3.1.2: "The evaluation of D(r) (consequent RD) is given
+    # by the sensor that detected the capture". chosen: "centre" (today's: the centre within
+    # capture_radius of the target). "light": a capture when any light sensor's reading of
+    # the current target reaches capture_light_threshold, i.e. a light sensor detects it.
+    capture_mode: str = "centre"
+    # chosen: 424, what each front light sensor (+-10 degrees) of a robot facing its target
+    # reads at a centre distance of capture_radius = 50 under the default light model
+    # (light_half_distance 200, light_exponent 1): "light" then captures a robot heading for
+    # the target where "centre" does. Another light model wants its own value
+    # (world.sensing.facing_light_reading, tools/light_table.py).
+    capture_light_threshold: int = 424
     # chosen: two robots are in contact when their bodies are closer than this gap.
     contact_gap: float = 2.0
     # chosen: physics substeps per tick, so contact impulses push bodies back out of walls
@@ -62,6 +77,23 @@ class WorldConfig:
     substeps: int = 4
     # chosen: publish progress every this many ticks.
     status_every: int = 100
+    # Reading 4 (issue 12), paper 3.2: "Immediately after the collision, the robot repeats
+    # backwardly the last 10 movements, marking each discrete point of the trajectory
+    # (performed just before the collision) with repulsive pheromone." chosen: "jump"
+    # (today's: the body is put back along its undo stack in one tick, heading unchanged).
+    # "ticks": one tick per undone movement, driven through the physics (other robots still
+    # block it), heading and speed restored to what they were before that movement; the
+    # robot's turn and speed commands are ignored while the retrace lasts.
+    retrace_mode: str = "jump"
+
+    def __post_init__(self) -> None:
+        if self.capture_mode not in CAPTURE_MODES:
+            raise ValueError(f"capture_mode {self.capture_mode!r}: one of {CAPTURE_MODES}")
+        if self.retrace_mode not in RETRACE_MODES:
+            raise ValueError(f"retrace_mode {self.retrace_mode!r}: one of {RETRACE_MODES}")
+        if not 0 < self.capture_light_threshold <= self.body.light_max:
+            raise ValueError(f"capture_light_threshold {self.capture_light_threshold}: "
+                             f"needs 1..light_max ({self.body.light_max})")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -39,6 +39,10 @@ class RobotStats:
     clamped_commands: int = 0
     ticks: int = 0
     missed_ticks: int = 0  # real time: ticks that passed without this robot's answer
+    retrace_ticks: int = 0  # retrace_mode "ticks": ticks spent driving a retrace
+    speed_sum: float = 0.0  # commanded speed summed over ticks (0 on a tick without a command)
+    pheromone_ticks: int = 0  # ticks whose pheromone reading under the robot was above 0
+    pheromone_sum: int = 0  # the concentrations of those readings, summed
 
     @property
     def intact_trails(self) -> int:
@@ -48,12 +52,27 @@ class RobotStats:
     def mean_distance(self) -> float | None:
         return sum(self.trail_lengths) / len(self.trail_lengths) if self.trail_lengths else None
 
+    @property
+    def mean_speed(self) -> float | None:
+        return self.speed_sum / self.ticks if self.ticks else None
+
+    @property
+    def pheromone_share(self) -> float:
+        return self.pheromone_ticks / self.ticks if self.ticks else 0.0
+
+    @property
+    def pheromone_mean_concentration(self) -> float | None:
+        return self.pheromone_sum / self.pheromone_ticks if self.pheromone_ticks else None
+
     def to_dict(self) -> dict:
         return {"collisions": self.collisions, "captures": self.captures,
                 "monotony": self.monotony, "intact_trails": self.intact_trails,
                 "mean_distance": self.mean_distance, "robot_contacts": self.robot_contacts,
                 "distance": self.distance, "clamped_commands": self.clamped_commands,
-                "ticks": self.ticks, "missed_ticks": self.missed_ticks}
+                "ticks": self.ticks, "missed_ticks": self.missed_ticks,
+                "retrace_ticks": self.retrace_ticks, "mean_speed": self.mean_speed,
+                "pheromone_share": self.pheromone_share,
+                "pheromone_mean_concentration": self.pheromone_mean_concentration}
 
 
 @dataclass
@@ -65,7 +84,9 @@ class RobotBody:
     speed: float
     target: int = 0
     stats: RobotStats = field(default_factory=RobotStats)
-    history: deque = field(default_factory=deque)  # positions before each movement (undo stack)
+    # (x, y, heading, speed) before each movement: the undo stack a retrace pops.
+    history: deque = field(default_factory=deque)
+    retrace_left: int = 0  # retrace_mode "ticks": movements still to undo, one per tick
     in_collision: bool = False
     trail_start: float | None = None  # odometer at the last capture while the trail is intact
     events: list[Event] = field(default_factory=list)  # detected in the last step, sent next tick
@@ -86,6 +107,7 @@ class World:
         self.geometry = sensing.Geometry.from_scenario(scenario)
         # Compiled sensing and event geometry, bit for bit world.sensing's (the reference).
         self._sensing = CompiledSensing(self.geometry, self.body_config)
+        self._light_capture = config.capture_mode == "light"
         self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
         self._space = self._build_space()
         self._contacts: set[tuple[int, int]] = set()
@@ -172,27 +194,52 @@ class World:
         cfg = self.body_config
         min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
         set_velocity = _SET_VELOCITY
+        ticks_mode = self.config.retrace_mode == "ticks"
         xs0, ys0 = self._xy
-        before = list(zip(xs0, ys0))  # in _order; None where the robot did not move
+        # In _order: the pose before this tick's movement (the undo stack's next entry), or
+        # None where the robot does not make a movement (a retrace is none).
+        before: list[tuple[float, float, float, float] | None] = [None] * len(xs0)
+        retracing: list[tuple[int, float, float, float, float]] = []  # i, from, to
         for i, r in enumerate(self._bodies):
             r.events = []
             r.stats.ticks += 1
             act = acts.get(r.id)
-            if act is None:
+            if act is None and not r.retrace_left:
+                # No command: held still (where others push it, that is a movement too).
+                before[i] = (xs0[i], ys0[i], r.heading, r.speed)
                 set_velocity(r.body, (0.0, 0.0))
                 continue
-            turn, speed_step, retrace = self._clamp(r, act)
-            if act.events and MONOTONY in act.events:
+            turn, speed_step, retrace = self._clamp(r, act) if act is not None else (0.0, 0, 0)
+            if act is not None and act.events and MONOTONY in act.events:
                 r.stats.monotony += 1
                 r.trail_start = None
                 self.event_log.append((self.tick, r.id, MONOTONY))
-            moved_back = self._retrace(r, retrace) if retrace else False
+            if ticks_mode:
+                if retrace:  # a new collision's request replaces what was left of a retrace
+                    r.retrace_left = retrace
+                if r.retrace_left and r.history:
+                    # One undone movement: drive back to where it started, with the heading
+                    # and speed it started with; this tick's turn and speed are ignored.
+                    px, py, r.heading, r.speed = r.history.pop()
+                    r.retrace_left -= 1
+                    r.stats.retrace_ticks += 1
+                    r.stats.speed_sum += r.speed
+                    x0, y0 = xs0[i], ys0[i]
+                    set_velocity(r.body, (px - x0, py - y0))  # reaches it in one tick
+                    retracing.append((i, x0, y0, px, py))
+                    continue
+                r.retrace_left = 0  # nothing left to undo: the robot drives as usual
+                moved_back = False
+            else:
+                moved_back = self._retrace(r, retrace) if retrace else False
+            start = (xs0[i], ys0[i], r.heading, r.speed)
             r.heading = (r.heading - turn) % 360.0  # + turn is clockwise
             r.speed = min(max_speed, max(min_speed, r.speed + speed_step * speed_step_size))
+            r.stats.speed_sum += r.speed
             if moved_back:
-                set_velocity(r.body, (0.0, 0.0))
-                before[i] = None  # a retrace is not a movement; the undo stack is already popped
+                set_velocity(r.body, (0.0, 0.0))  # the undo stack is already popped
             else:
+                before[i] = start
                 h = math.radians(r.heading)
                 set_velocity(r.body, (r.speed * math.cos(h), r.speed * math.sin(h)))
 
@@ -203,6 +250,8 @@ class World:
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
         xl, yl = self._position_lists()  # once per tick: pymunk's position getter is not free
+        if retracing:
+            self._end_retrace_ticks(retracing, xl, yl)
         if on_moved is not None:
             on_moved(self._order, xl, yl)
         for r, x, y, start in zip(self._bodies, xl, yl, before):
@@ -219,12 +268,50 @@ class World:
             self._ir, self._light, colliding, near, close = self._sensing.tick(
                 xs, ys, self._headings(), self._targets, self._target_indices(),
                 cfg.collision_gap, cfg.capture_radius, cfg.contact_gap)
+            if self._light_capture:
+                # A light sensor detects the capture: the readings just computed (those of
+                # the current target) at or above the threshold.
+                near = self._light.max(axis=1) >= cfg.capture_light_threshold
             self._detect_events(xs, ys, colliding, near, close)
         else:
             self._refresh_readings(xs, ys)
         self.tick += 1
 
+    def note_readings(self, concentrations: dict[int, int]) -> None:
+        """The pheromone concentration under each robot this tick (robot id -> reading's
+        concentration), for the diagnostics: how often a robot stands on pheromone and how
+        strong it is there. The world does not own the field: the in-process runner and the
+        server (from its batched ``pheromone/read_all``) pass what the robots are given."""
+        robots = self.robots
+        for rid, concentration in concentrations.items():
+            if concentration > 0 and rid in robots:
+                stats = robots[rid].stats
+                stats.pheromone_ticks += 1
+                stats.pheromone_sum += concentration
+
+    def retracing(self, robot_id: int) -> bool:
+        """Whether the robot is in the middle of a retrace (retrace_mode "ticks"): its next
+        ticks' turn and speed commands are ignored until it is over."""
+        r = self.robots[robot_id]
+        return bool(r.retrace_left and r.history)
+
     # -- internals ----------------------------------------------------------
+
+    def _end_retrace_ticks(self, retracing: list[tuple[int, float, float, float, float]],
+                           xl: list[float], yl: list[float]) -> None:
+        """After the physics of a tick in which these robots drove back one movement: the
+        odometer counts the path driven; a body that was not blocked stands exactly where
+        the movement started (the integration's rounding aside)."""
+        for i, x0, y0, px, py in retracing:
+            r = self._bodies[i]
+            x, y = xl[i], yl[i]
+            if abs(x - px) < _RETRACE_SNAP and abs(y - py) < _RETRACE_SNAP:
+                r.body.position = (px, py)
+                x, y = xl[i], yl[i] = px, py
+            r.stats.distance += math.hypot(x - x0, y - y0)
+            if not r.history:
+                r.retrace_left = 0
+
 
     def _clamp(self, r: RobotBody, act: Act) -> tuple[float, int, int]:
         cfg = self.body_config
@@ -246,7 +333,7 @@ class World:
         x, y = r.body.position
         path = 0.0
         for _ in range(min(steps, len(r.history))):
-            px, py = r.history.pop()
+            px, py = r.history.pop()[:2]
             path += math.hypot(x - px, y - py)
             x, y = px, py
         r.body.position = (x, y)
@@ -373,6 +460,10 @@ class World:
         return summarise_stats(self.all_stats())["totals"]
 
 
+# A retracing body this close to the point it drove back to is put on it exactly: the
+# physics' substeps leave rounding error, and a retrace repeats the recorded points.
+_RETRACE_SNAP = 1e-6
+
 # pymunk's property accessors without its __setattr__ wrapper (a Python frame per call).
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _GET_POSITION = pymunk.Body.position.fget
@@ -394,6 +485,13 @@ def summarise_stats(stats: dict[int, RobotStats]) -> dict:
                           "robot_contacts", "clamped_commands", "missed_ticks")}
     totals["mean_distance"] = sum(lengths) / len(lengths) if lengths else None
     totals["distance"] = sum(s.distance for s in stats.values())
+    totals["retrace_ticks"] = sum(s.retrace_ticks for s in stats.values())
+    ticks = sum(s.ticks for s in stats.values())
+    on = sum(s.pheromone_ticks for s in stats.values())
+    totals["mean_speed"] = sum(s.speed_sum for s in stats.values()) / ticks if ticks else None
+    totals["pheromone_share"] = on / ticks if ticks else 0.0
+    totals["pheromone_mean_concentration"] = (
+        sum(s.pheromone_sum for s in stats.values()) / on if on else None)
     return {"totals": totals, "per_robot": per_robot}
 
 
