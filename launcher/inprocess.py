@@ -57,6 +57,7 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             complete = False
             break
         inputs, crs, cas, deciding = [], [], [], []
+        concentrations = {}  # the readings under the robots, for the world's diagnostics
         for rid, sense in world.senses().items():
             brain = brains[rid]
             for batch in brain.observe(sense):
@@ -65,6 +66,7 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             if pheromone:
                 kind, concentration = field.read(sense.x, sense.y, sense.tick)
                 reading = PheromoneReading(sense.tick, kind, concentration)
+                concentrations[rid] = concentration
             x, cr, ca = brain.competition_inputs(reading)
             inputs.append(x)
             crs.append(cr)
@@ -72,6 +74,8 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             deciding.append(brain)
         # Every brain's competition in one array operation; the same winners as each brain's
         # own decide() (robot.rules.joint_winners), which the distributed robots run.
+        if concentrations:
+            world.note_readings(concentrations)
         acts = {}
         if deciding:
             winners = joint_winners([b.rules for b in deciding], inputs, crs, cas)

@@ -69,6 +69,12 @@ def test_five_robots_are_seven_processes_and_reproduce_the_inprocess_run(tmp_pat
     assert summary["complete"] and summary["ticks"] == 400 and summary["mode"] == "distributed"
     assert [r["robot"] for r in summary["per_robot"]] == [0, 1, 2, 3, 4]
     assert (tmp_path / "dist" / "pheromone.png").stat().st_size > 1000
+    # The world's diagnostics, compared with the in-process run below like every figure:
+    # the robots stood on pheromone now and then (the world saw the store's batched reads).
+    totals = summary["totals"]
+    assert 0 < totals["pheromone_share"] < 1 and totals["pheromone_mean_concentration"] >= 1
+    assert 0.5 <= totals["mean_speed"] <= 4.0
+    assert all("pheromone_share" in r and "mean_speed" in r for r in summary["per_robot"])
 
     code, err, _ = run_to_end(*common, "--out", str(tmp_path / "again"))
     assert code == 0, err
@@ -86,6 +92,8 @@ def test_pheromone_off_runs_and_leaves_the_field_empty(tmp_path):
     assert code == 0, err
     summary = load_summary(tmp_path)
     assert summary["pheromone"] is False
+    assert summary["totals"]["pheromone_share"] == 0.0
+    assert summary["totals"]["pheromone_mean_concentration"] is None
     field = json.loads((tmp_path / FIELD_FILE).read_text())
     assert field["rows"] == 60 and field["cols"] == 60
     assert all(k == 0 for row in field["kinds"] for k in row)

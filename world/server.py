@@ -324,6 +324,8 @@ class WorldServer:
             for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
                 senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
                                                        concentration=conc)
+            # The world's diagnostics (time on pheromone) from the readings the robots get.
+            self.world.note_readings(dict(zip(order, batch.concentrations)))
             return
         self.reading_fallbacks += 1
 
