@@ -206,3 +206,53 @@ def test_no_writable_cache_still_runs(tmp_path: Path) -> None:
     out, err = run.communicate(timeout=180)
     assert run.returncode == 0, err
     assert "no writable numba cache" in err and "('collisions'" in out
+
+
+# Issue 12, readings 7 and 10: the light model's fall-off and angular width are options
+# (BodyConfig.light_half_distance, light_exponent); each value must reach the readings
+# exactly, compiled (exponents 1 and 2) or through the reference (any other).
+LIGHT_MODELS = [(1500.0, 1.0), (200.0, 2.0), (1500.0, 2.0), (200.0, 4.0), (1500.0, 3.0),
+                (700.0, 0.5)]
+
+
+@pytest.mark.parametrize("half, exponent", LIGHT_MODELS)
+def test_light_options_reach_the_readings_as_the_reference_computes_them(half, exponent):
+    body = replace(BODY, light_half_distance=half, light_exponent=exponent)
+    geometry = ARENAS["obstacles"]
+    compiled = CompiledSensing(geometry, body)
+    assert compiled.exact == exact_exponent(exponent)
+    rng = np.random.default_rng(int(half + 10 * exponent))
+    targets = np.array([[150.0, 650.0], [850.0, 150.0]])
+    x, y, h = _tricky_poses(rng, geometry, 7)
+    target_of = rng.integers(0, len(targets), 7)
+    ir_ref, light_ref = _reference(geometry, x, y, h, targets, target_of, body)
+    ir, light = compiled.readings(x, y, h, targets, target_of)
+    np.testing.assert_array_equal(light, light_ref)
+    np.testing.assert_array_equal(ir, ir_ref)
+    ir, light, *_ = compiled.tick(x, y, h, targets, target_of, 2.0, 50.0, 2.0)
+    np.testing.assert_array_equal(light, light_ref)
+    np.testing.assert_array_equal(ir, ir_ref)
+    # ... and they are not the default model's readings: the value did reach them.
+    default = _reference(geometry, x, y, h, targets, target_of)[1]
+    assert not np.array_equal(light, default)
+
+
+def test_a_world_reads_light_with_its_bodys_model() -> None:
+    from world.config import WorldConfig
+    from world.scenario import Pose
+    from world.sim import World
+
+    scenario = BUILTIN_SCENARIOS["fig6b"]
+    target = scenario.targets[0]
+    pose = Pose(target.x - 300.0, target.y, 0.0)  # facing target 0, 300 d.u. away
+    seen = {}
+    for half, exponent in [(200.0, 1.0), (1500.0, 1.0), (200.0, 4.0)]:
+        body = replace(BODY, light_half_distance=half, light_exponent=exponent)
+        world = World(scenario, WorldConfig(body=body))
+        world.add_robot(0, pose)
+        seen[half, exponent] = world.senses()[0].light
+        want = sensing.light([pose.x], [pose.y], [pose.heading], [target.x], [target.y], body)
+        assert seen[half, exponent] == want[0].tolist()
+    # Slower fall-off brightens every lit sensor; a narrower lobe darkens the side ones.
+    assert seen[1500.0, 1.0][2] > seen[200.0, 1.0][2]
+    assert seen[200.0, 4.0][1] < seen[200.0, 1.0][1]

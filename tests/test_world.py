@@ -225,3 +225,149 @@ def test_on_moved_gets_the_new_positions_in_robot_order():
     assert all((x, y) != before[rid] for rid, x, y in zip(robots, xs, ys))
     senses = world.senses()
     assert [(senses[r].x, senses[r].y) for r in robots] == list(zip(xs, ys))
+
+
+# -- issue 12, reading 4: retrace_mode "ticks" ---------------------------------------------
+
+def _drive_a_wiggly_path(world, r, moves=12):
+    """Moves with turns and speed changes; the pose (x, y, heading, speed) before each."""
+    poses = []
+    for k in range(moves):
+        poses.append((*r.body.position, r.heading, r.speed))
+        world.step({0: act(world, turn=(-7.0, 4.0, 11.0)[k % 3], speed_step=(1, -1, 0)[k % 3])})
+    return poses
+
+
+def test_ticks_retrace_goes_back_one_movement_a_tick_undoing_turns_and_ignoring_acts():
+    world = World(arena(), WorldConfig(retrace_mode="ticks"))
+    r = world.add_robot(0, Pose(400.0, 500.0, 30.0))
+    poses = _drive_a_wiggly_path(world, r)
+    odometer = r.stats.distance
+    points = [p[:2] for p in poses] + [tuple(r.body.position)]
+    driven = [math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(points, points[1:])]
+    # The act asking for the retrace, then acts that would turn hard and speed up: ignored.
+    world.step({0: act(world, turn=15.0, speed_step=1, retrace=10)})
+    for k in range(1, 11):
+        x, y, heading, speed = poses[-k]
+        assert tuple(r.body.position) == (x, y)  # exactly back at the point, one a tick
+        assert (r.heading, r.speed) == (heading, speed)  # as it was before that movement
+        assert r.stats.retrace_ticks == k
+        assert world.retracing(0) == (k < 10)
+        assert world.senses()[0].heading == heading  # what the brain is told
+        if k < 10:
+            world.step({0: act(world, turn=-15.0, speed_step=1)})
+    assert tuple(r.body.position) == poses[2][:2] and r.heading == poses[2][2]
+    assert r.stats.distance == pytest.approx(odometer + sum(driven[2:]))  # the path back
+    # Over: the next act drives as usual from the restored heading and speed.
+    world.step({0: act(world, turn=5.0, speed_step=0)})
+    assert r.heading == pytest.approx((poses[2][2] - 5.0) % 360.0)
+    assert r.stats.retrace_ticks == 10
+
+
+def test_ticks_retrace_of_a_short_history_stops_when_it_runs_out():
+    world = World(arena(), WorldConfig(retrace_mode="ticks"))
+    r = world.add_robot(0, Pose(400.0, 500.0, 0.0))
+    poses = _drive_a_wiggly_path(world, r, moves=3)
+    world.step({0: act(world, speed_step=0, retrace=10)})
+    world.step({0: act(world, speed_step=0)})
+    world.step({0: act(world, speed_step=0)})
+    assert tuple(r.body.position) == poses[0][:2] and r.heading == poses[0][2]
+    assert not world.retracing(0) and r.stats.retrace_ticks == 3
+    world.step({0: act(world, turn=0.0, speed_step=0)})  # nothing left: it moves as usual
+    assert r.body.position.x > poses[0][0]
+
+
+def test_ticks_retrace_is_driven_through_the_physics_so_robots_block_it():
+    world = World(arena(), WorldConfig(retrace_mode="ticks"))
+    r = world.add_robot(0, Pose(400.0, 500.0, 0.0))
+    for _ in range(10):
+        world.step({0: act(world, speed_step=0)})  # 2 d.u. a step along +x, to 420
+    # Robot 1 comes up behind, along the same line, into the path being retraced.
+    other = world.add_robot(1, Pose(400.0 - 2 * 35.0 - 10.0, 500.0, 0.0))
+    world.step({0: act(world, speed_step=0, retrace=10), 1: act(world, 1, speed_step=0)})
+    events = []
+    for _ in range(9):
+        events += [e.kind for e in world.senses()[0].events]
+        world.step({0: act(world, speed_step=0), 1: act(world, 1, speed_step=0)})
+    assert CONTACT in events and r.stats.retrace_ticks == 10
+    # It did not drive through robot 1, nor jump onto it: it stopped short of 400.
+    assert r.body.position.x > 401.0
+    assert r.body.position.x - other.body.position.x > 2 * 35.0 - 1.0
+
+
+def test_jump_retrace_keeps_the_heading_and_ignores_nothing():
+    world = World(arena())  # the default
+    assert world.config.retrace_mode == "jump"
+    r = world.add_robot(0, Pose(400.0, 500.0, 30.0))
+    poses = _drive_a_wiggly_path(world, r)
+    heading = r.heading
+    world.step({0: act(world, turn=15.0, speed_step=0, retrace=10)})
+    assert tuple(r.body.position) == pytest.approx(poses[2][:2])  # in one tick
+    assert r.heading == (heading - 15.0) % 360.0  # the act's turn applies, nothing undone
+    assert r.stats.retrace_ticks == 0 and not world.retracing(0)
+
+
+def test_unknown_modes_are_refused_naming_the_choices():
+    with pytest.raises(ValueError, match="retrace_mode 'back'.*jump"):
+        WorldConfig(retrace_mode="back")
+    with pytest.raises(ValueError, match="capture_mode 'near'.*light"):
+        WorldConfig(capture_mode="near")
+    with pytest.raises(ValueError, match="capture_light_threshold 501"):
+        WorldConfig(capture_light_threshold=501)
+
+
+# -- issue 12, reading 9: capture_mode "light" ---------------------------------------------
+
+def _light_after_one_step(config, start):
+    world = World(arena(targets=((700.0, 500.0), (100.0, 100.0))), config)
+    world.add_robot(0, start)
+    world.step({0: act(world, speed_step=-1)})
+    return world
+
+
+def test_light_capture_fires_at_the_threshold_and_not_below():
+    start = Pose(520.0, 500.0, 0.0)  # facing target 0, 180 d.u. ahead: far beyond 50
+    probe = _light_after_one_step(WorldConfig(), start)
+    assert not probe.robots[0].events  # "centre": no capture this far out
+    brightest = max(probe.senses()[0].light)
+    at = _light_after_one_step(WorldConfig(capture_mode="light",
+                                           capture_light_threshold=brightest), start)
+    (event,) = at.robots[0].events
+    assert event.kind == CAPTURE and event.target == 0 and max(event.light) == brightest
+    assert at.robots[0].target == 1 and at.robots[0].stats.captures == 1
+    above = _light_after_one_step(WorldConfig(capture_mode="light",
+                                              capture_light_threshold=brightest + 1), start)
+    assert not above.robots[0].events and above.robots[0].target == 0
+
+
+def test_light_capture_default_threshold_is_a_front_reading_at_the_capture_radius():
+    config = WorldConfig(capture_mode="light")
+    world = World(arena(targets=((700.0, 500.0),)), config)
+    world.add_robot(0, Pose(700.0 - config.capture_radius, 500.0, 0.0))
+    light = world.senses()[0].light
+    assert light[2] == light[3] == config.capture_light_threshold
+
+
+# -- issue 12: world-side diagnostics ------------------------------------------------------
+
+def test_diagnostics_mean_speed_and_time_on_pheromone():
+    world = World(arena())
+    r = world.add_robot(0, Pose(400.0, 500.0, 0.0))
+    for step, concentration in zip((1, 1, -1, 0), (0, 3, 5, 0)):  # speeds 2.5, 3, 2.5, 2.5
+        world.note_readings({0: concentration, 7: 9})  # an unknown robot is ignored
+        world.step({0: act(world, speed_step=step)})
+    d = summarise_stats(world.all_stats())
+    (mine,) = d["per_robot"]
+    assert mine["mean_speed"] == pytest.approx(10.5 / 4)
+    assert mine["pheromone_share"] == 0.5 and mine["pheromone_mean_concentration"] == 4.0
+    assert d["totals"]["pheromone_share"] == 0.5 and d["totals"]["retrace_ticks"] == 0
+    assert r.stats.pheromone_ticks == 2
+
+
+def test_diagnostics_without_pheromone_are_zero_share_and_no_concentration():
+    world = World(arena())
+    world.add_robot(0, Pose(400.0, 500.0, 0.0))
+    run(world, 5)
+    totals = summarise_stats(world.all_stats())["totals"]
+    assert totals["pheromone_share"] == 0.0 and totals["pheromone_mean_concentration"] is None
+    assert totals["mean_speed"] == pytest.approx((2.5 + 3 + 3.5 + 4 + 4) / 5)
