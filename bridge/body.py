@@ -136,7 +136,11 @@ class BodyBridge:
             events.append(Event(COLLISION, ir, light))
             self.stats.collisions += 1
         self._in_collision = colliding
-        if math.hypot(x - target.x, y - target.y) < self.config.capture_radius:
+        if self.config.capture_mode == "light":  # a light sensor detects it (the world's rule)
+            reached = max(light) >= self.config.capture_light_threshold
+        else:
+            reached = math.hypot(x - target.x, y - target.y) < self.config.capture_radius
+        if reached:
             events.append(Event(CAPTURE, ir, light, target=self._target))
             self.stats.captures += 1
             self._target = (self._target + 1) % len(self.scenario.targets)

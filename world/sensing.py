@@ -279,6 +279,19 @@ def _light_values(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayL
     return body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
 
 
+def facing_light_readings(distance: float, body: BodyConfig) -> list[int]:
+    """The K light readings of a robot facing its target, centre to centre ``distance``
+    away (what docs/CONFIG.md tabulates for the light model's options)."""
+    return light([0.0], [0.0], [0.0], [float(distance)], [0.0], body)[0].tolist()
+
+
+def facing_light_reading(distance: float, body: BodyConfig) -> int:
+    """The brightest reading of a robot facing its target ``distance`` away: with the
+    default sensor layout, that of each front sensor. ``capture_light_threshold`` for a
+    light capture at the distance of a centre capture is this at ``capture_radius``."""
+    return max(facing_light_readings(distance, body))
+
+
 def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
     """(N,) distance from each robot's rim to the nearest wall or obstacle; negative on overlap."""
     x = np.asarray(xs, dtype=float).reshape(-1)

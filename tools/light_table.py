@@ -1,0 +1,53 @@
+"""The eight light readings of a robot facing its target, per light model (issue 12,
+readings 7 and 10), as docs/CONFIG.md shows them, and the capture_light_threshold that
+captures a robot heading for its target at the centre-capture distance under each model.
+
+    python tools/light_table.py [--distances 100 300 700] [--half 200 1500] [--exponent 1 4]
+
+Readings come from world.sensing (the reference the compiled kernels equal bit for bit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from world.config import BodyConfig, WorldConfig  # noqa: E402
+from world.sensing import facing_light_reading, facing_light_readings  # noqa: E402
+
+
+def table(distances: list[float], halves: list[float], exponents: list[float]) -> str:
+    radius = WorldConfig().capture_radius
+    rows = ["| `light_half_distance` | `light_exponent` | distance (d.u.) | readings 0..7 "
+            "(0 left, 2-3 front, 5 right, 6-7 rear) |", "|---|---|---|---|"]
+    thresholds = []
+    for half in halves:
+        for exponent in exponents:
+            body = replace(BodyConfig(), light_half_distance=half, light_exponent=exponent)
+            for d in distances:
+                readings = ", ".join(str(v) for v in facing_light_readings(d, body))
+                rows.append(f"| {half:g} | {exponent:g} | {d:g} | {readings} |")
+            thresholds.append(f"| {half:g} | {exponent:g} | "
+                              f"{facing_light_reading(radius, body)} |")
+    return "\n".join([*rows, "", f"Front reading at the capture radius ({radius:g} d.u.), "
+                      "i.e. the `capture_light_threshold` matching a centre capture:", "",
+                      "| `light_half_distance` | `light_exponent` | reading |", "|---|---|---|",
+                      *thresholds])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--distances", type=float, nargs="+", default=[100.0, 300.0, 700.0])
+    parser.add_argument("--half", type=float, nargs="+", default=[200.0, 1500.0])
+    parser.add_argument("--exponent", type=float, nargs="+", default=[1.0, 4.0])
+    args = parser.parse_args(argv)
+    print(table(args.distances, args.half, args.exponent))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
