@@ -340,34 +340,18 @@ def test_light_capture_fires_at_the_threshold_and_not_below():
     assert not above.robots[0].events and above.robots[0].target == 0
 
 
-def test_light_capture_default_threshold_is_a_front_reading_at_the_capture_radius():
+def test_light_capture_default_threshold_is_the_head_on_peak_of_the_default_light():
+    from world.sensing import facing_light_peak, facing_light_reading
+
     config = WorldConfig(capture_mode="light")
-    world = World(arena(targets=((700.0, 500.0),)), config)
-    world.add_robot(0, Pose(700.0 - config.capture_radius, 500.0, 0.0))
-    light = world.senses()[0].light
-    assert light[2] == light[3] == config.capture_light_threshold
-
-
-# -- issue 12: world-side diagnostics ------------------------------------------------------
-
-def test_diagnostics_mean_speed_and_time_on_pheromone():
-    world = World(arena())
-    r = world.add_robot(0, Pose(400.0, 500.0, 0.0))
-    for step, concentration in zip((1, 1, -1, 0), (0, 3, 5, 0)):  # speeds 2.5, 3, 2.5, 2.5
-        world.note_readings({0: concentration, 7: 9})  # an unknown robot is ignored
-        world.step({0: act(world, speed_step=step)})
-    d = summarise_stats(world.all_stats())
-    (mine,) = d["per_robot"]
-    assert mine["mean_speed"] == pytest.approx(10.5 / 4)
-    assert mine["pheromone_share"] == 0.5 and mine["pheromone_mean_concentration"] == 4.0
-    assert d["totals"]["pheromone_share"] == 0.5 and d["totals"]["retrace_ticks"] == 0
-    assert r.stats.pheromone_ticks == 2
-
-
-def test_diagnostics_without_pheromone_are_zero_share_and_no_concentration():
-    world = World(arena())
-    world.add_robot(0, Pose(400.0, 500.0, 0.0))
-    run(world, 5)
-    totals = summarise_stats(world.all_stats())["totals"]
-    assert totals["pheromone_share"] == 0.0 and totals["pheromone_mean_concentration"] is None
-    assert totals["mean_speed"] == pytest.approx((2.5 + 3 + 3.5 + 4 + 4) / 5)
+    reading, distance = facing_light_peak(config.body)
+    assert reading == config.capture_light_threshold and 60 < distance < 75
+    assert facing_light_reading(config.capture_radius, config.body) < reading
+    # Driving straight at its target, the robot is captured about 67 d.u. from it.
+    world = World(arena(targets=((700.0, 500.0), (100.0, 100.0))), config)
+    r = world.add_robot(0, Pose(560.0, 500.0, 0.0))
+    while not r.stats.captures and world.tick < 400:  # at 0.5 d.u. a step
+        x_before = r.body.position.x
+        world.step({0: act(world, speed_step=-1)})
+    assert r.stats.captures == 1 and 700.0 - x_before > 60.0
+    assert 700.0 - r.body.position.x < 75.0

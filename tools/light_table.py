@@ -1,6 +1,6 @@
 """The eight light readings of a robot facing its target, per light model (issue 12,
 readings 7 and 10), as docs/CONFIG.md shows them, and the capture_light_threshold that
-captures a robot heading for its target at the centre-capture distance under each model.
+captures a robot driving straight at its target nearest to it under each model.
 
     python tools/light_table.py [--distances 100 300 700] [--half 200 1500] [--exponent 1 4]
 
@@ -17,7 +17,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from world.config import BodyConfig, WorldConfig  # noqa: E402
-from world.sensing import facing_light_reading, facing_light_readings  # noqa: E402
+from world.sensing import (  # noqa: E402
+    facing_light_peak,
+    facing_light_reading,
+    facing_light_readings,
+)
 
 
 def table(distances: list[float], halves: list[float], exponents: list[float]) -> str:
@@ -31,11 +35,15 @@ def table(distances: list[float], halves: list[float], exponents: list[float]) -
             for d in distances:
                 readings = ", ".join(str(v) for v in facing_light_readings(d, body))
                 rows.append(f"| {half:g} | {exponent:g} | {d:g} | {readings} |")
+            peak, at = facing_light_peak(body)
             thresholds.append(f"| {half:g} | {exponent:g} | "
-                              f"{facing_light_reading(radius, body)} |")
-    return "\n".join([*rows, "", f"Front reading at the capture radius ({radius:g} d.u.), "
-                      "i.e. the `capture_light_threshold` matching a centre capture:", "",
-                      "| `light_half_distance` | `light_exponent` | reading |", "|---|---|---|",
+                              f"{facing_light_reading(radius, body)} | {peak} at {at:g} |")
+    return "\n".join([*rows, "", "The `capture_light_threshold` for each model: the front "
+                      f"reading at the centre capture's {radius:g} d.u., and the peak a robot "
+                      "driving straight at its target reaches (where a light capture at it "
+                      "happens head-on):", "",
+                      "| `light_half_distance` | `light_exponent` | "
+                      f"reading at {radius:g} | peak at distance |", "|---|---|---|---|",
                       *thresholds])
 
 

@@ -64,12 +64,15 @@ class WorldConfig:
     # capture_radius of the target). "light": a capture when any light sensor's reading of
     # the current target reaches capture_light_threshold, i.e. a light sensor detects it.
     capture_mode: str = "centre"
-    # chosen: 424, what each front light sensor (+-10 degrees) of a robot facing its target
-    # reads at a centre distance of capture_radius = 50 under the default light model
-    # (light_half_distance 200, light_exponent 1): "light" then captures a robot heading for
-    # the target where "centre" does. Another light model wants its own value
-    # (world.sensing.facing_light_reading, tools/light_table.py).
-    capture_light_threshold: int = 424
+    # chosen: 456, the brightest reading a front sensor of a robot driving straight at its
+    # target gets under the default light model (light_half_distance 200, light_exponent 1),
+    # at a centre distance of about 67. The reading rises, peaks and falls again on the way
+    # in (close up the front sensors see the target off their axes): 424, the reading at
+    # the centre capture's 50, is first reached about 110 away, and no threshold above 456
+    # is ever reached head-on. So 456 captures nearest to capture_radius; a sensor pointing
+    # straight at the target reaches it about 97 from the centre. Another light model wants
+    # its own value: world.sensing.facing_light_peak, tools/light_table.py.
+    capture_light_threshold: int = 456
     # chosen: two robots are in contact when their bodies are closer than this gap.
     contact_gap: float = 2.0
     # chosen: physics substeps per tick, so contact impulses push bodies back out of walls

@@ -287,9 +287,22 @@ def facing_light_readings(distance: float, body: BodyConfig) -> list[int]:
 
 def facing_light_reading(distance: float, body: BodyConfig) -> int:
     """The brightest reading of a robot facing its target ``distance`` away: with the
-    default sensor layout, that of each front sensor. ``capture_light_threshold`` for a
-    light capture at the distance of a centre capture is this at ``capture_radius``."""
+    default sensor layout, that of each front sensor."""
     return max(facing_light_readings(distance, body))
+
+
+def facing_light_peak(body: BodyConfig, step: float = 0.5,
+                      farthest: float = 3000.0) -> tuple[int, float]:
+    """(reading, centre distance): the brightest light reading a robot driving straight at
+    its target ever gets, and where. Close up the front sensors see the target off their
+    axes, so the reading rises, peaks and falls again on the way in: no higher threshold
+    is ever reached head-on, and a light capture at this one happens nearest the target."""
+    distances = np.arange(body.radius + step, farthest, step)
+    n = distances.size
+    values = light(np.zeros(n), np.zeros(n), np.zeros(n), distances, np.zeros(n),
+                   body).max(axis=1)
+    best = int(np.argmax(values))
+    return int(values[best]), float(distances[best])
 
 
 def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
