@@ -97,6 +97,10 @@ class WorldServer:
         # The batched read of the next tick, asked as soon as the bodies have moved (so the
         # store answers while the world senses): (query, replies).
         self._next_reads: tuple[PheromoneBatchQuery, Any] | None = None
+        # A tick whose batched read went unanswered, asked again for the world's own
+        # diagnostics (time on pheromone) once the robots have acted.
+        self._late_query: PheromoneBatchQuery | None = None
+        self.readings_unseen = 0  # ticks whose readings the diagnostics never got
         self._resume_state: dict | None = None
         self.resumed_from: int | None = None  # the checkpoint's tick, when resumed
         if options.resume and options.out is not None:
@@ -277,6 +281,7 @@ class WorldServer:
                 waiting_since = time.monotonic()
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
+        self._note_late_readings()
         world.step(self._acts, on_moved=self._ask_readings if self._batch_reads() else None)
         self._after_step()
 
@@ -310,24 +315,47 @@ class WorldServer:
                                         x=[senses[r].x for r in order],
                                         y=[senses[r].y for r in order])
             replies = self._read_all.get(payload=encode(query))
+        batch = self._batch_reply(query, replies)
+        if batch is None:
+            self.reading_fallbacks += 1
+            self._late_query = query
+            return
+        for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
+            senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
+                                                   concentration=conc)
+        # The world's diagnostics (time on pheromone) from the readings the robots get.
+        self.world.note_readings(dict(zip(order, batch.concentrations)))
+
+    def _batch_reply(self, query: PheromoneBatchQuery, replies) -> PheromoneBatchReading | None:
+        """The store's answer to ``query`` among ``replies``, or None."""
         for reply in replies:
             if reply.ok is None:
                 continue
             try:
                 batch = PheromoneBatchReading.from_wire(reply.ok.payload.to_bytes())
-                if batch.tick != query.tick or len(batch.kinds) != len(order):
+                if batch.tick != query.tick or len(batch.kinds) != len(query.robots):
                     raise ProtocolError(f"a batch of {len(batch.kinds)} readings for tick "
-                                        f"{batch.tick}, asked {len(order)} for {query.tick}")
+                                        f"{batch.tick}, asked {len(query.robots)} for "
+                                        f"{query.tick}")
             except ProtocolError as exc:
                 self.rejections.reject("pheromone/read_all reply", exc)
                 continue
-            for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
-                senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
-                                                       concentration=conc)
-            # The world's diagnostics (time on pheromone) from the readings the robots get.
-            self.world.note_readings(dict(zip(order, batch.concentrations)))
+            return batch
+        return None
+
+    def _note_late_readings(self) -> None:
+        """The readings of a tick whose batched read the robots did without, asked again
+        now that they have acted: the store that answered them is up (one restarted
+        meanwhile included), and nothing has read the next tick yet, so the answer is what
+        the robots got. Rare (a store away or restarting), so a blocking round trip."""
+        query, self._late_query = self._late_query, None
+        if query is None:
             return
-        self.reading_fallbacks += 1
+        batch = self._batch_reply(query, self._read_all.get(payload=encode(query)))
+        if batch is None:
+            self.readings_unseen += 1
+            return
+        self.world.note_readings(dict(zip(query.robots, batch.concentrations)))
 
     def _realtime_wait(self, tick: int) -> None:
         """Real time: the tick lasts its period whatever the robots do; each robot's latest
@@ -522,6 +550,8 @@ class WorldServer:
                             if self.options.realtime_hz else "lockstep")}
         if self.resumed_from is not None:
             extra["resumed_from_tick"] = self.resumed_from
+        if self.readings_unseen:  # pheromone_share and its concentration miss these ticks
+            extra["pheromone_readings_unseen"] = self.readings_unseen
         return results.summary(
             self.world, ticks_requested=self.options.ticks, pheromone=self.options.pheromone,
             run_config=self.options.run_config, wall_time_s=wall, mode="distributed",
@@ -547,6 +577,9 @@ class WorldServer:
         if self.reading_fallbacks:
             log.warning("%d ticks went without batched readings (no store answered "
                         "pheromone/read_all); robots asked for theirs", self.reading_fallbacks)
+        if self.readings_unseen:
+            log.warning("%d ticks' pheromone readings are missing from pheromone_share (the "
+                        "store answered neither batched read)", self.readings_unseen)
         log.info("finished at tick %d (%s)", self.world.tick,
                  "complete" if complete else "stopped early")
         return summary
