@@ -279,6 +279,32 @@ def _light_values(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayL
     return body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
 
 
+def facing_light_readings(distance: float, body: BodyConfig) -> list[int]:
+    """The K light readings of a robot facing its target, centre to centre ``distance``
+    away (what docs/CONFIG.md tabulates for the light model's options)."""
+    return light([0.0], [0.0], [0.0], [float(distance)], [0.0], body)[0].tolist()
+
+
+def facing_light_reading(distance: float, body: BodyConfig) -> int:
+    """The brightest reading of a robot facing its target ``distance`` away: with the
+    default sensor layout, that of each front sensor."""
+    return max(facing_light_readings(distance, body))
+
+
+def facing_light_peak(body: BodyConfig, step: float = 0.5,
+                      farthest: float = 3000.0) -> tuple[int, float]:
+    """(reading, centre distance): the brightest light reading a robot driving straight at
+    its target ever gets, and where. Close up the front sensors see the target off their
+    axes, so the reading rises, peaks and falls again on the way in: no higher threshold
+    is ever reached head-on, and a light capture at this one happens nearest the target."""
+    distances = np.arange(body.radius + step, farthest, step)
+    n = distances.size
+    values = light(np.zeros(n), np.zeros(n), np.zeros(n), distances, np.zeros(n),
+                   body).max(axis=1)
+    best = int(np.argmax(values))
+    return int(values[best]), float(distances[best])
+
+
 def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
     """(N,) distance from each robot's rim to the nearest wall or obstacle; negative on overlap."""
     x = np.asarray(xs, dtype=float).reshape(-1)
