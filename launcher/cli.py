@@ -15,9 +15,9 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.profiles import DEFAULT, Profile, ProfileError, load_profile
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
-from pheromone.config import FieldConfig
 from world.checkpoint import CHECKPOINT_FILE
 from world.scenario import Scenario, ScenarioError, load_scenario
 
@@ -41,6 +41,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--ticks", type=int, default=None,
                    help="ticks (iterations) to run (default: the scenario's)")
     p.add_argument("--seed", type=int, default=1, help="run seed (default 1)")
+    p.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
+                   help="the reconstruction's values: a built-in profile (default, legacy, "
+                        "literal) or a profile file (docs/CONFIG.md; default %(default)s)")
     p.add_argument("--pheromone", choices=("on", "off"), default="on")
     p.add_argument("--out", type=Path, default=None,
                    help="results folder (default: a new folder under runs/)")
@@ -103,6 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    try:
+        profile = load_profile(args.profile)
+    except ProfileError as exc:
+        print(f"error: --profile {exc}", file=sys.stderr)
+        return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
     # Absolute: the children run in the project folder, not in the caller's.
@@ -115,12 +123,14 @@ def main(argv: list[str] | None = None) -> int:
     (out / CHECKPOINT_FILE).unlink(missing_ok=True)
     pheromone = args.pheromone == "on"
     print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
-          f"pheromone {args.pheromone}, {'in-process' if args.inprocess else 'distributed'}; "
-          f"results in {out}", file=sys.stderr)
+          f"pheromone {args.pheromone}, profile {profile.name}, "
+          f"{'in-process' if args.inprocess else 'distributed'}; results in {out}",
+          file=sys.stderr)
     if args.inprocess:
-        code, summary = _run_inprocess(scenario, robots, ticks, args.seed, pheromone, out)
+        code, summary = _run_inprocess(scenario, robots, ticks, args.seed, pheromone, out,
+                                       profile)
     else:
-        code, summary = _run_distributed(args, scenario, robots, ticks, pheromone, out)
+        code, summary = _run_distributed(args, scenario, robots, ticks, pheromone, out, profile)
     if summary is not None:
         t = summary["totals"]
         print(f"done: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
@@ -210,18 +220,19 @@ def _fmt(value: float | None) -> str:
 
 
 def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
-                   out: Path) -> tuple[int, dict]:
+                   out: Path, profile: Profile) -> tuple[int, dict]:
     progress = Progress(ticks)
     stop = {"now": False}
     previous = signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))
     try:
-        run = run_inprocess(scenario, robots, ticks, seed, pheromone,
+        run = run_inprocess(scenario, robots, ticks, seed, pheromone, profile.world,
+                            profile.brain, profile.field,
                             progress=lambda t, tps, tot: progress.update(t, tps, tot),
                             should_stop=lambda: stop["now"])
     finally:
         signal.signal(signal.SIGINT, previous)
         progress.close()
-    summary = write_inprocess_run(run, out, ticks=ticks, pheromone=pheromone)
+    summary = write_inprocess_run(run, out, ticks=ticks, pheromone=pheromone, profile=profile)
     return (0 if run.complete else 130), summary
 
 
@@ -249,7 +260,7 @@ def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.
 
 
 def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
-                     pheromone: bool, out: Path) -> tuple[int, dict | None]:
+                     pheromone: bool, out: Path, profile: Profile) -> tuple[int, dict | None]:
     try:
         exposed = exposure.plan(args, robots, Keys(), out)
     except exposure.ExposureError as exc:
@@ -257,9 +268,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         return 2, None
     endpoint = exposed.connect
     config_path = out / "run_config.json"
-    config = run_config()
-    config_path.write_text(json.dumps(config, indent=2) + "\n")
-    field_config = FieldConfig(**config["pheromone"])
+    # The world, the store and (through world/info) the robots take their values from it.
+    config_path.write_text(json.dumps(run_config(profile), indent=2) + "\n")
     scenario_arg = str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() \
         else args.scenario
     level = ["--log-level", args.log_level]
@@ -282,10 +292,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         store = procs.start("pheromone", "pheromone", *exposed.store_args(),
                             "--state-dir", str(out / "store"),
                             "--width", str(scenario.width), "--height", str(scenario.height),
-                            "--cell-size", str(field_config.cell_size),
-                            "--sigma-max", str(field_config.sigma_max),
-                            "--evaporation-rate", str(field_config.evaporation_rate),
-                            "--evaporation-every", str(field_config.evaporation_every),
+                            "--run-config", str(config_path),
                             *level)
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),

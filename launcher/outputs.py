@@ -8,8 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pheromone.config import FieldConfig
-from robot.config import BrainConfig
+from antnav.profiles import DEFAULT, Profile, load_profile
 from world import results
 from world.scenario import Scenario
 
@@ -18,17 +17,28 @@ from .inprocess import InProcessRun
 log = logging.getLogger(__name__)
 
 
-def run_config(brain: BrainConfig = BrainConfig(), field: FieldConfig = FieldConfig()) -> dict:
-    """The configuration robots and store use, recorded in summary.json (the world adds its own)."""
-    return {"brain": brain.to_dict(), "pheromone": field.to_dict()}
+def run_config(profile: Profile | None = None) -> dict:
+    """The run's configuration as the world, store and robots take it (``run_config.json``,
+    world/info) and summary.json records it: the profile's name, source and hash, and every
+    value (``world`` holds the body; default: the ``default`` profile)."""
+    profile = profile or load_profile(DEFAULT)
+    return {"profile": profile.record(), "world": profile.world.to_dict(),
+            "brain": profile.brain.to_dict(), "pheromone": profile.field.to_dict()}
 
 
 def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: bool,
-                        render: bool = True) -> dict:
-    """summary.json, events.csv, trails.csv, pheromone_field.json (and pheromone.png)."""
+                        render: bool = True, profile: Profile | None = None) -> dict:
+    """summary.json, events.csv, trails.csv, pheromone_field.json (and pheromone.png).
+    ``profile``: the one the run's configs came from (recorded; it must match them)."""
     field_config = run.field.config
+    if profile is not None and (profile.world, profile.brain, profile.field) != (
+            run.world.config, run.brain_config, field_config):
+        raise ValueError(f"the run's configuration is not that of profile {profile.name!r}")
+    config = run_config(profile) if profile is not None else {
+        "profile": None, "brain": run.brain_config.to_dict(),
+        "pheromone": field_config.to_dict()}
     summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
-                              run_config=run_config(run.brain_config, field_config),
+                              run_config=config,
                               wall_time_s=run.wall_time_s, mode="inprocess",
                               complete=run.complete,
                               extra={"rejections": {}, "timing": "lockstep"})

@@ -11,6 +11,7 @@ state folder that cannot be loaded; 1 when the session cannot be opened.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 import signal
@@ -18,6 +19,7 @@ import sys
 import threading
 from pathlib import Path
 
+from antnav.configs import ProfileError, config_from_dict
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
 from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
@@ -51,13 +53,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--namespace", default="", help="run namespace (antnav/v1/<ns>/...)")
     p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
                    help="the store's credentials for a secured world (launch.py --secure)")
-    p.add_argument("--cell-size", type=_positive, default=defaults.cell_size,
+    p.add_argument("--run-config", type=Path, default=None, metavar="FILE",
+                   help="JSON whose 'pheromone' table gives every FieldConfig value, as "
+                        "launch.py writes it (run_config.json); the flags below override it")
+    # Flags default to None: "not given", so that they override --run-config only when given.
+    p.add_argument("--cell-size", type=_positive, default=None,
                    help=f"cell side, d.u. (default {defaults.cell_size:g})")
-    p.add_argument("--sigma-max", type=int, default=defaults.sigma_max,
+    p.add_argument("--sigma-max", type=int, default=None,
                    help=f"maximum concentration (default {defaults.sigma_max}, paper)")
-    p.add_argument("--evaporation-rate", type=float, default=defaults.evaporation_rate,
+    p.add_argument("--evaporation-rate", type=float, default=None,
                    help="fraction lost per evaporation period, 0 = off (default, paper)")
-    p.add_argument("--evaporation-every", type=int, default=defaults.evaporation_every,
+    p.add_argument("--evaporation-every", type=int, default=None,
                    help=f"evaporation period, ticks (default {defaults.evaporation_every})")
     p.add_argument("--state-dir", type=Path, default=None,
                    help="folder where the field is persisted (snapshot + log); a store "
@@ -68,13 +74,29 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _field_config(args: argparse.Namespace) -> FieldConfig:
+    values = {}
+    if args.run_config is not None:
+        try:
+            values = json.loads(args.run_config.read_text()).get("pheromone", {})
+        except (OSError, ValueError, AttributeError) as exc:
+            raise ValueError(f"--run-config {args.run_config}: {exc}") from None
+    flags = {"cell_size": args.cell_size, "sigma_max": args.sigma_max,
+             "evaporation_rate": args.evaporation_rate,
+             "evaporation_every": args.evaporation_every}
+    values = {**values, **{k: v for k, v in flags.items() if v is not None}}
+    try:
+        return config_from_dict(FieldConfig, values, str(args.run_config or "flags"),
+                                "pheromone")
+    except ProfileError as exc:
+        raise ValueError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        config = FieldConfig(cell_size=args.cell_size, sigma_max=args.sigma_max,
-                             evaporation_rate=args.evaporation_rate,
-                             evaporation_every=args.evaporation_every)
+        config = _field_config(args)
         keys = Keys(args.namespace)
         field = PheromoneField(args.width, args.height, config)
         creds = load_credentials(args.credentials, STORE) if args.credentials else None

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.configs import ProfileError
 from antnav.protocol import Keys
 from antnav.security import ROBOT, SecurityError, load_credentials
 from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
@@ -95,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     except (TimeoutError, CheckpointError) as exc:
         log.error("%s", exc)
         return 1
+    except ProfileError as exc:  # the world's run config holds values this robot refuses
+        log.error("%s", exc)
+        return 2
     except KeyboardInterrupt:
         return 0
     return 0

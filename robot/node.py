@@ -17,6 +17,7 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.configs import config_from_dict
 from antnav.protocol import (
     Deposit,
     DepositAck,
@@ -86,7 +87,10 @@ class RobotNode:
         self.keys = keys
         self.rejections = Rejections(log)
         info = info if info is not None else fetch_world_info(session, keys, start_timeout_s)
-        brain_config = BrainConfig(**info.get("run_config", {}).get("brain", {}))
+        # The run's brain config (the launcher's profile), checked key by key: a world that
+        # sends a key this robot does not know is a clear error, not a silent default.
+        brain_config = config_from_dict(BrainConfig, info.get("run_config", {}).get("brain", {}),
+                                        "world/info run_config", "brain")
         self.brain = Brain(robot, int(info["seed"]), brain_config,
                            BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
         self.missed_readings = 0

@@ -12,12 +12,13 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.configs import ProfileError, config_from_dict
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
 from antnav.transport import exit_with_parent, use_one_zenoh_thread, zenoh_config
 
 from .checkpoint import CheckpointError
-from .config import WorldConfig
+from .config import BodyConfig, WorldConfig
 from .scenario import ScenarioError, load_scenario
 from .server import ServerOptions, WorldServer
 from .sim import World
@@ -69,6 +70,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
+def _world_config(data: dict | None, where: str) -> WorldConfig:
+    """The run's WorldConfig (and body) from the run config's ``world`` (the launcher writes
+    the profile's there); without one, the dataclass defaults."""
+    if data is None:
+        return WorldConfig()
+    if not isinstance(data, dict) or not isinstance(data.get("body", {}), dict):
+        raise ProfileError(f"{where}: [world] must be a table with a [body] table")
+    data = dict(data)
+    body = config_from_dict(BodyConfig, data.pop("body", {}), where, "body")
+    return config_from_dict(WorldConfig, {**data, "body": body}, where, "world")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
@@ -90,9 +103,14 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         print(f"error: {args.run_config}: {exc}", file=sys.stderr)
         return 2
+    try:
+        world_config = _world_config(run_config.get("world"), str(args.run_config))
+    except ProfileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
-    world = World(scenario, WorldConfig(), seed=args.seed)
+    world = World(scenario, world_config, seed=args.seed)
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,

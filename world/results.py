@@ -34,7 +34,11 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
         "mode": mode,
         "ticks_per_s": round(ticks / wall_time_s, 1) if wall_time_s > 0 else None,
         "wall_time_s": round(wall_time_s, 3),
-        "config": {"world": world.config.to_dict(), **run_config},
+        # The profile the values came from ({name, source, hash}; None: none named).
+        "profile": run_config.get("profile"),
+        # Every value: world (with its body), brain, pheromone. The world's own are the truth.
+        "config": {"world": world.config.to_dict(),
+                   **{k: v for k, v in run_config.items() if k not in ("profile", "world")}},
         **summarise_stats(world.all_stats()),
     }
     if extra:
