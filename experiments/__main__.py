@@ -1,4 +1,5 @@
-"""``python -m experiments reproduce table2|table3|table4|all``: the paper's experiments."""
+"""``python -m experiments reproduce table2|table3|table4|all``: the paper's experiments;
+``python -m experiments calibrate``: reconstruction variants on the pheromone-off arm."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ import os
 import sys
 from pathlib import Path
 
+from antnav.profiles import DEFAULT, ProfileError, load_profile
+
+from . import calibrate
 from .paper import TABLES
 from .report import write_report
 from .runner import execute, plan
@@ -25,7 +29,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="runs in parallel (default: the number of cores)")
     r.add_argument("--out", type=Path, default=Path("runs/experiments"),
                    help="folder for runs, report.md and figures (default runs/experiments)")
+    r.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
+                   help="the reconstruction's values: built-in profile or file (default "
+                        "%(default)s; docs/CONFIG.md)")
+    calibrate.add_parser(sub)
     args = p.parse_args(argv)
+    if args.command == "calibrate":
+        calibrate.check_args(p, args)
+        return args
     if args.seeds < 2:
         p.error("--seeds must be at least 2 (a test needs two runs per arm)")
     if not 0 < args.scale <= 100:
@@ -37,11 +48,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.command == "calibrate":
+        return calibrate.main(args)
+    try:
+        profile = load_profile(args.profile)
+    except ProfileError as exc:
+        print(f"error: --profile {exc}", file=sys.stderr)
+        return 2
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
-    specs = plan(tables, args.seeds, args.scale, args.out)
+    specs = plan(tables, args.seeds, args.scale, args.out, profile)
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
-          f"scale {args.scale:g}, {args.jobs} jobs; output in {args.out}", file=sys.stderr)
+          f"scale {args.scale:g}, profile {profile.name}, {args.jobs} jobs; output in "
+          f"{args.out}", file=sys.stderr)
     try:
         timing = execute(specs, args.jobs)
     except KeyboardInterrupt:
@@ -49,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 130
     (args.out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
-    report = write_report(args.out, specs, args.scale, timing)
+    report = write_report(args.out, specs, args.scale, timing, profile)
     print(f"report: {report}", file=sys.stderr)
     return 0
 

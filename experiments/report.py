@@ -7,6 +7,9 @@ import json
 import statistics
 from pathlib import Path
 
+from antnav.profiles import Profile
+
+from .curves import PAPER_CLAIMS, curve_table, mean_curve, plot_curves
 from .paper import COLUMNS, LABELS, TABLES
 from .runner import RunSpec
 from .stats import compare, verdict
@@ -28,8 +31,12 @@ def _cell(column: str, value: float | None) -> str:
     return _fmt(value, 2 if column == "mean_distance" else 0)
 
 
-def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None) -> Path:
+def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None,
+                 profile: Profile) -> Path:
     lines = ["# antnav: the paper's experiments, reproduced", ""]
+    lines += [f"Profile **{profile.name}** ({profile.source}; values hash "
+              f"`{profile.values_hash()}`): {profile.description or 'no description'}. Every "
+              "run's summary.json holds the profile and all its values.", ""]
     seeds = sorted({s.seed for s in specs})
     lines += [f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} per arm), iterations × {scale:g} "
               "of the paper's, every run in-process from random rules. Each table shows our runs, "
@@ -86,7 +93,26 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
                   "the figure used above."]
     lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
               f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
+    lines += _curves_section(out, name, specs)
     return lines
+
+
+def _curves_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
+    """Events per 5,000 iterations for both arms, beside what the paper says of learning."""
+    ticks = specs[0].ticks
+    curves = {}
+    for pheromone, arm in ((False, "off"), (True, "on")):
+        curve = mean_curve([s.out for s in specs if s.pheromone == pheromone], ticks)
+        if curve is not None:
+            curves[arm] = curve
+    if not curves:
+        return []
+    path = plot_curves(out / f"{name}_curves.png", TABLES[name].title.split(":")[0], curves)
+    return ["### Learning curves", "",
+            "Events per 5,000 iterations (all robots of a run, mean over seeds; a shorter last "
+            "interval is scaled to 5,000), and the mean length of the intact trails completed "
+            "in each interval (all seeds pooled).", "", PAPER_CLAIMS[name], "",
+            *curve_table(curves), "", f"![learning curves]({path.name})", ""]
 
 
 def _compare(runs: dict, column: str):

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
+from antnav.profiles import Profile
+
 from .paper import TABLES
 
 
@@ -23,6 +25,8 @@ class RunSpec:
     seed: int
     pheromone: bool
     out: Path
+    profile: Profile
+    variant: str = ""  # a calibration variant's name (labels only)
 
     @property
     def work(self) -> int:
@@ -31,24 +35,28 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        return f"{self.table} {'on ' if self.pheromone else 'off'} seed {self.seed}"
+        run = f"{self.table} {'on ' if self.pheromone else 'off'} seed {self.seed}"
+        return f"{self.variant}: {run}" if self.variant else run
 
 
-def plan(tables: list[str], seeds: int, scale: float, out: Path) -> list[RunSpec]:
+def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
+         arms: tuple[bool, ...] = (True, False), variant: str = "") -> list[RunSpec]:
+    """Every (table, seed, arm) run under ``profile``; ``arms``: pheromone on, off or both."""
     specs = []
     for name in tables:
         table = TABLES[name]
         ticks = max(1, round(table.ticks * scale))
         for seed in range(1, seeds + 1):
-            for pheromone in (True, False):
+            for pheromone in arms:
                 run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
                 specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
-                                     run_dir))
+                                     run_dir, profile, variant))
     return specs
 
 
 def is_done(spec: RunSpec) -> bool:
-    """A finished run of exactly this spec is on disk (summary.json is written last)."""
+    """A finished run of exactly this spec and profile values is on disk (summary.json is
+    written last): a changed profile value never reuses an old run."""
     path = spec.out / "summary.json"
     if not path.exists():
         return False
@@ -58,7 +66,8 @@ def is_done(spec: RunSpec) -> bool:
         return False
     return (s.get("complete") is True and s.get("ticks") == spec.ticks
             and s.get("seed") == spec.seed and s.get("pheromone") == spec.pheromone
-            and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots)
+            and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots
+            and (s.get("profile") or {}).get("hash") == spec.profile.values_hash())
 
 
 def run_one(spec: RunSpec) -> tuple[RunSpec, float]:
@@ -68,14 +77,19 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float]:
     from world.scenario import load_scenario
 
     started = time.perf_counter()
+    p = spec.profile
     run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
-                        spec.pheromone)
-    write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False)
+                        spec.pheromone, p.world, p.brain, p.field)
+    write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False,
+                        profile=p)
     return spec, time.perf_counter() - started
 
 
-def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr) -> dict:
-    """Run what is not done yet, largest first; print runs done, left and time left."""
+def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
+            keep_going: bool = False) -> dict:
+    """Run what is not done yet, largest first; print runs done, left and time left.
+    ``keep_going``: a run that fails is reported and recorded (``failed``: label -> error),
+    and the others go on; otherwise the first failure ends the experiment."""
     todo = sorted((s for s in specs if not is_done(s)), key=lambda s: -s.work)
     skipped = len(specs) - len(todo)
     if skipped:
@@ -83,13 +97,21 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr) -> dic
     total_work = sum(s.work for s in todo)
     done_work, done = 0, 0
     started = time.perf_counter()
+    failed: dict[str, str] = {}
     if todo:
         # Spawned workers: no forked copies of whatever this process has opened.
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = [pool.submit(run_one, spec) for spec in todo]
+            futures = {pool.submit(run_one, spec): spec for spec in todo}
             for future in as_completed(futures):
-                spec, seconds = future.result()
+                try:
+                    spec, seconds = future.result()
+                except Exception as exc:
+                    if not keep_going:
+                        raise
+                    spec, seconds = futures[future], float("nan")
+                    failed[spec.label] = f"{type(exc).__name__}: {exc}"
+                    stream.write(f"FAILED {spec.label}: {failed[spec.label]}\n")
                 done += 1
                 done_work += spec.work
                 elapsed = time.perf_counter() - started
@@ -101,7 +123,8 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr) -> dic
     wall = time.perf_counter() - started
     return {"runs": len(specs), "ran": len(todo), "skipped": skipped, "wall_time_s": wall,
             "robot_steps": total_work,
-            "robot_steps_per_s": total_work / wall if wall > 0 and todo else None}
+            "robot_steps_per_s": total_work / wall if wall > 0 and todo else None,
+            "failed": failed}
 
 
 def _clock(seconds: float) -> str:

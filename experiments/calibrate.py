@@ -1,0 +1,339 @@
+"""``python -m experiments calibrate``: readings of the paper, compared on the pheromone-off arm.
+
+Each variant is the base profile with a few values overridden (a variants file, TOML)::
+
+    [[variant]]
+    name = "monotony-timeout-only"
+    reading = "3.1.3.1.3: monotony is navigation 'that do not produce collision or target ..."
+    [variant.brain]
+    monotony_turn_threshold = 1e9
+
+Every variant runs the pheromone-OFF arm of Tables 2, 3 and 4 (the on arm is never run nor
+shown here: the reconstruction is chosen without looking at the effect it is to test), at
+``--scale`` of the paper's iterations, ``--seeds`` seeds each, in parallel and resumable. The
+report (calibration.md, calibration.json) ranks the variants by one distance to the paper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import statistics
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from antnav.profiles import TABLES as PROFILE_TABLES
+from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
+
+from .curves import PAPER_CLAIMS, curve_table, mean_curve
+from .paper import TABLES
+from .runner import RunSpec, execute, is_done, plan
+
+BASE = "base"
+DEFAULT_BASE = "legacy"
+CELLS = ("collisions", "captures", "monotony")  # the paper's three columns of every table
+# Events compared on a log scale: a mean of 0 events would be an infinite distance, so our
+# means are floored at half an event (one event in two seeds) before the logarithm.
+FLOOR = 0.5
+# Diagnostics a run's summary.json may carry in totals (skipped quietly when absent).
+DIAGNOSTICS = ("monotony_timeout", "monotony_circling", "mean_speed", "pheromone_share",
+               "pheromone_mean_concentration")
+VARIANT_KEYS = ("name", "reading", *PROFILE_TABLES)
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str
+    reading: str
+    overrides: dict = field(hash=False, compare=False)
+    profile: Profile
+
+
+def add_parser(sub) -> None:
+    c = sub.add_parser("calibrate", help="compare reconstruction variants on the pheromone-off "
+                       "arm of Tables 2-4 against the paper")
+    c.add_argument("--variants", type=Path, default=None, metavar="FILE",
+                   help="TOML file of [[variant]] tables (name, reading, [variant.brain] ...); "
+                        "without it only the base runs")
+    c.add_argument("--base", default=DEFAULT_BASE, metavar="PROFILE",
+                   help="profile the variants override (default %(default)s)")
+    c.add_argument("--seeds", type=int, default=5, help="seeds per variant (default 5)")
+    c.add_argument("--scale", type=float, default=1 / 3,
+                   help="multiplies the paper's iteration counts (default 1/3)")
+    c.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="runs in parallel (default: the number of cores)")
+    c.add_argument("--out", type=Path, default=Path("runs/calibration"),
+                   help="folder for runs, calibration.md and .json (default runs/calibration)")
+    c.add_argument("--only", default=None, metavar="NAME,...",
+                   help="run only these variants (the base always runs)")
+
+
+def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.seeds < 1:
+        p.error("--seeds must be at least 1")
+    if not 0 < args.scale <= 100:
+        p.error("--scale must lie in (0, 100]")
+    if args.jobs < 1:
+        p.error("--jobs must be at least 1")
+
+
+def load_variants(path: Path | None, base: Profile) -> list[Variant]:
+    """The base (no overrides) first, then the file's variants in its order."""
+    variants = [Variant(BASE, f"the base profile {base.name!r} as it is", {}, base)]
+    if path is None:
+        return variants
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProfileError(f"{path}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{path}: not valid TOML: {exc}") from None
+    extra = [k for k in data if k != "variant"]
+    if extra or not isinstance(data.get("variant", []), list):
+        raise ProfileError(f"{path}: expected only [[variant]] tables, found {extra or data}")
+    for i, entry in enumerate(data.get("variant", []), start=1):
+        where = f"{path}: variant {i}"
+        name = entry.get("name")
+        if not isinstance(name, str) or not _NAME.fullmatch(name):
+            raise ProfileError(f"{where}: name must be a word of letters, digits and _.+- "
+                               f"(it names a folder), got {name!r}")
+        where = f"{path}: variant {name!r}"
+        unknown = [k for k in entry if k not in VARIANT_KEYS]
+        if unknown:
+            raise ProfileError(f"{where}: unknown key {unknown[0]!r}; a variant holds "
+                               f"{', '.join(VARIANT_KEYS)}")
+        reading = entry.get("reading", "")
+        if not isinstance(reading, str):
+            raise ProfileError(f"{where}: reading must be a string")
+        overrides = {t: entry[t] for t in PROFILE_TABLES if t in entry}
+        if any(v.name == name for v in variants):
+            if name == BASE and not any(overrides.values()):
+                variants[0] = Variant(BASE, reading or variants[0].reading, {}, base)
+                continue
+            raise ProfileError(f"{where}: the name is used twice"
+                               + (" (base is the base profile, with no overrides)"
+                                  if name == BASE else ""))
+        profile = apply_overrides(base, overrides, name=f"{base.name}+{name}",
+                                  description=reading, where=where)
+        variants.append(Variant(name, reading, overrides, profile))
+    return variants
+
+
+def select(variants: list[Variant], only: str | None) -> list[Variant]:
+    if not only:
+        return variants
+    names = [n.strip() for n in only.split(",") if n.strip()]
+    known = [v.name for v in variants]
+    for n in names:
+        if n not in known:
+            raise ProfileError(f"--only {n}: no such variant; the variants are "
+                               f"{', '.join(known)}")
+    return [v for v in variants if v.name == BASE or v.name in names]
+
+
+def paper_scaled(table: str, ticks: int) -> dict[str, float]:
+    """The paper's off-arm means per column, scaled to our iterations (events per iteration
+    compared: a run of a third of the paper's length should see a third of its events)."""
+    paper = TABLES[table]
+    return {c: paper.mean(False, c) * ticks / paper.ticks for c in CELLS}
+
+
+def distance(ours: dict[tuple[str, str], float], paper: dict[tuple[str, str], float]) -> float:
+    """Mean over the cells of |ln(ours / paper)|, ours floored at FLOOR events."""
+    return sum(abs(math.log(max(ours[k], FLOOR) / paper[k])) for k in paper) / len(paper)
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        base = load_profile(args.base)
+        variants = select(load_variants(args.variants, base), args.only)
+    except ProfileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    specs: dict[str, list[RunSpec]] = {}
+    for v in variants:
+        folder = args.out / "variants" / v.name
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "profile.toml").write_text(v.profile.to_toml())
+        # Only the pheromone-off arm: the on arm is never run while choosing the profile.
+        specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
+                             arms=(False,), variant=v.name)
+    every = [s for group in specs.values() for s in group]
+    print(f"calibrate: {len(variants)} variants of profile {base.name} x {len(TABLES)} tables "
+          f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
+          f"{args.jobs} jobs; output in {args.out}", file=sys.stderr)
+    try:
+        timing = execute(every, args.jobs, keep_going=True)
+    except KeyboardInterrupt:
+        print("interrupted: finished runs are kept; run the same command to resume",
+              file=sys.stderr)
+        return 130
+    results = summarise(variants, specs, timing.get("failed", {}))
+    ticks = {s.table: s.ticks for s in specs[BASE]}
+    doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds, "floor": FLOOR,
+           "tables": {t: {"ticks": ticks[t], "paper_ticks": TABLES[t].ticks,
+                          "paper_off_scaled": paper_scaled(t, ticks[t])} for t in TABLES},
+           "timing": timing, "variants": results}
+    (args.out / "calibration.json").write_text(json.dumps(doc, indent=2) + "\n")
+    report = args.out / "calibration.md"
+    report.write_text(render(doc, variants, specs))
+    best = next((r for r in results if r["distance"] is not None), None)
+    print(f"report: {report}" + (f"; closest: {best['name']} (distance {best['distance']:.3f})"
+                                 if best else ""), file=sys.stderr)
+    return 1 if any(r["failed"] for r in results) else 0
+
+
+def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
+              failed: dict[str, str]) -> list[dict]:
+    """Per variant: the nine cells (mean, sd, every seed), diagnostics, distance; sorted by
+    distance, failed variants (no distance) last."""
+    results = []
+    for v in variants:
+        cells, diagnostics, problems = {}, {}, {}
+        ours, paper = {}, {}
+        for table in TABLES:
+            runs = [s for s in specs[v.name] if s.table == table]
+            totals = []
+            for s in runs:
+                if is_done(s):
+                    totals.append(json.loads((s.out / "summary.json").read_text())["totals"])
+                else:
+                    problems[s.label] = failed.get(s.label, "no complete summary.json")
+            scaled = paper_scaled(table, runs[0].ticks)
+            cells[table] = {}
+            for c in CELLS:
+                values = [t[c] for t in totals]
+                mean = statistics.fmean(values) if values else None
+                sd = statistics.stdev(values) if len(values) > 1 else None
+                cells[table][c] = {"mean": mean, "sd": sd, "values": values,
+                                   "paper_scaled": scaled[c],
+                                   "log_ratio": None if mean is None else
+                                   math.log(max(mean, FLOOR) / scaled[c])}
+                if mean is not None:
+                    ours[(table, c)], paper[(table, c)] = mean, scaled[c]
+            present = {k: [t[k] for t in totals if t.get(k) is not None] for k in DIAGNOSTICS}
+            diagnostics[table] = {k: statistics.fmean(vals) for k, vals in present.items()
+                                  if vals}
+        complete = not problems and len(ours) == len(TABLES) * len(CELLS)
+        results.append({"name": v.name, "reading": v.reading, "overrides": v.overrides,
+                        "profile_hash": v.profile.values_hash(),
+                        "distance": distance(ours, paper) if complete else None,
+                        "failed": problems, "cells": cells, "diagnostics": diagnostics})
+    results.sort(key=lambda r: (r["distance"] is None, r["distance"] or 0.0))
+    return results
+
+
+# -- the report -----------------------------------------------------------------
+
+
+def _short(table: str) -> str:
+    return {"table2": "T2", "table3": "T3", "table4": "T4"}[table]
+
+
+def _num(value: float) -> str:
+    return f"{value:.1f}" if abs(value) < 10 else f"{value:.0f}"
+
+
+def _cell(cell: dict) -> str:
+    if cell["mean"] is None:
+        return "—"
+    sd = "" if cell["sd"] is None else f" ± {_num(cell['sd'])}"
+    return f"{_num(cell['mean'])}{sd}"
+
+
+def _overrides(overrides: dict) -> str:
+    parts = [f"{t}.{k} = {json.dumps(v)}" for t, kv in overrides.items() for k, v in kv.items()]
+    return ", ".join(f"`{p}`" for p in parts) or "none"
+
+
+def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) -> str:
+    results, timing = doc["variants"], doc["timing"]
+    tables = doc["tables"]
+    lines = ["# antnav: calibration of the reconstruction on the pheromone-off arm", "",
+             f"Base profile **{doc['base']['name']}** ({doc['base']['source']}, values hash "
+             f"`{doc['base']['hash']}`); {len(results)} variants, {doc['seeds']} seeds each, "
+             f"iterations × {doc['scale']:.4g} of the paper's "
+             + "(" + ", ".join(f"{_short(t)} {v['ticks']:,} of {v['paper_ticks']:,}"
+                               for t, v in tables.items()) + ").", "",
+             "Only the pheromone-**off** arm of Tables 2, 3 and 4 is run: the reconstruction is "
+             "chosen without looking at the pheromone effect it is meant to test.", "",
+             "Events are compared per iteration: the paper's off-arm means (3 runs each) are "
+             f"scaled by our iterations over the paper's (× {doc['scale']:.4g}). Each cell is "
+             "our mean over seeds ± the standard deviation between seeds. The **distance** is "
+             "the mean over the nine cells (collisions, captures, monotony × 3 tables) of "
+             "|ln(ours / paper scaled)|: 0 is the paper exactly, 0.41 is a factor of 1.5 in "
+             f"every cell. A mean of 0 events is floored at {FLOOR:g} events before the "
+             "logarithm. Variants are sorted by distance; failed ones come last, without one.",
+             ""]
+    lines += [f"{timing['runs']} runs ({timing['skipped']} resumed from disk), "
+              f"{timing['ran']} run in {timing['wall_time_s'] / 60:.1f} min"
+              + (f", {timing['robot_steps_per_s']:,.0f} robot-steps/s"
+                 if timing.get("robot_steps_per_s") else "") + ".", ""]
+    header = ["#", "variant", "distance"] + [f"{_short(t)} {c}" for t in tables for c in CELLS]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines.append("| | **paper (scaled)** | | " + " | ".join(
+        _num(tables[t]["paper_off_scaled"][c]) for t in tables for c in CELLS) + " |")
+    for rank, r in enumerate(results, start=1):
+        d = "**failed**" if r["distance"] is None else f"{r['distance']:.3f}"
+        lines.append(f"| {rank} | {r['name']} | {d} | " + " | ".join(
+            _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
+    lines += ["", "## Variants: the reading each tests", "",
+              "| variant | reading | overrides of the base |", "|---|---|---|"]
+    for r in results:
+        reading = " ".join(r["reading"].split()).replace("|", "\\|") or "—"
+        lines.append(f"| {r['name']} | {reading} | {_overrides(r['overrides'])} |")
+    failed = [r for r in results if r["failed"]]
+    if failed:
+        lines += ["", "## Failures", ""]
+        for r in failed:
+            for label, error in r["failed"].items():
+                lines.append(f"- {label}: {error}")
+    lines += _diagnostics(results, tables)
+    lines += _curves(results, specs, tables)
+    return "\n".join(lines) + "\n"
+
+
+def _diagnostics(results: list[dict], tables: dict) -> list[str]:
+    shown = [k for k in DIAGNOSTICS
+             if any(k in r["diagnostics"].get(t, {}) for r in results for t in tables)]
+    if not shown:
+        return []
+    header = ["variant"] + [f"{_short(t)} {k}" for t in tables for k in shown]
+    lines = ["", "## Diagnostics (mean over seeds)", "",
+             "`monotony_timeout` / `monotony_circling`: monotony events by cause; "
+             "`mean_speed`: d.u. per step; `pheromone_share`: share of robot-ticks on "
+             "pheromone (CR or CA above 1); `pheromone_mean_concentration`: the mean "
+             "concentration sensed.", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in results:
+        cells = []
+        for t in tables:
+            for k in shown:
+                v = r["diagnostics"].get(t, {}).get(k)
+                cells.append("—" if v is None else f"{v:.3g}")
+        lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _curves(results: list[dict], specs: dict[str, list[RunSpec]], tables: dict) -> list[str]:
+    lines = ["", "## Learning curves (pheromone off)", "",
+             "Events per 5,000 iterations (all robots of a run, mean over seeds; a shorter "
+             "last interval is scaled to 5,000) and the mean length of the intact trails "
+             "completed in each interval. " + PAPER_CLAIMS["table4"], ""]
+    for r in results:
+        lines += ["<details>", f"<summary>{r['name']}</summary>", ""]
+        for t in tables:
+            done = [s.out for s in specs[r["name"]] if s.table == t and is_done(s)]
+            curve = mean_curve(done, tables[t]["ticks"])
+            if curve is None:
+                continue
+            lines += [f"**{TABLES[t].title}**", "", *curve_table({"off": curve}), ""]
+        lines += ["</details>", ""]
+    return lines
