@@ -65,6 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction lost per evaporation period, 0 = off (default, paper)")
     p.add_argument("--evaporation-every", type=int, default=None,
                    help=f"evaporation period, ticks (default {defaults.evaporation_every})")
+    p.add_argument("--deposit-increment", choices=["cell", "point"], default=None,
+                   help="+1 per cell a marking action covers, or per point of it "
+                        f"(default {defaults.deposit_increment}; docs/CONFIG.md)")
+    p.add_argument("--sense-radius", type=float, default=None,
+                   help="the pheromone sensor reads the cells within this radius, d.u.; "
+                        f"0 = the cell under the centre (default {defaults.sense_radius:g})")
     p.add_argument("--state-dir", type=Path, default=None,
                    help="folder where the field is persisted (snapshot + log); a store "
                         "started on a folder that holds a field resumes it (default: none)")
@@ -83,7 +89,8 @@ def _field_config(args: argparse.Namespace) -> FieldConfig:
             raise ValueError(f"--run-config {args.run_config}: {exc}") from None
     flags = {"cell_size": args.cell_size, "sigma_max": args.sigma_max,
              "evaporation_rate": args.evaporation_rate,
-             "evaporation_every": args.evaporation_every}
+             "evaporation_every": args.evaporation_every,
+             "deposit_increment": args.deposit_increment, "sense_radius": args.sense_radius}
     values = {**values, **{k: v for k, v in flags.items() if v is not None}}
     try:
         return config_from_dict(FieldConfig, values, str(args.run_config or "flags"),
