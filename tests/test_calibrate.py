@@ -1,0 +1,159 @@
+"""Calibration: only the pheromone-off arm runs, it resumes, and the distance is as specified."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from antnav.profiles import apply_overrides, load_profile
+from experiments.calibrate import FLOOR, distance, paper_scaled
+from experiments.curves import BIN, mean_curve
+from experiments.paper import TABLES
+from experiments.runner import is_done, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+SCALE = "0.005"  # 750, 200 and 250 ticks: seconds for 18 runs
+
+VARIANTS = """
+[[variant]]
+name = "short-timer"
+reading = "3.1.3.1.3: 'a long time' read as 100 steps"
+[variant.brain]
+monotony_steps = 100
+
+[[variant]]
+name = "fast"
+reading = "speeds from 1.0"
+[variant.body]
+min_speed = 1.0
+"""
+
+
+def calibrate(out: Path, variants: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "experiments", "calibrate", "--variants",
+                           str(variants), "--seeds", "2", "--scale", SCALE, "--jobs", "2",
+                           "--out", str(out), *extra],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def calibration(tmp_path_factory):
+    out = tmp_path_factory.mktemp("calibration")
+    variants = out / "variants.toml"
+    variants.write_text(VARIANTS)
+    done = calibrate(out, variants)
+    assert done.returncode == 0, done.stderr
+    return out, variants, done
+
+
+def test_only_the_pheromone_off_arm_runs_and_is_reported(calibration):
+    out, _, done = calibration
+    summaries = sorted(out.glob("variants/*/runs/*/*/summary.json"))
+    assert len(summaries) == 3 * 3 * 2  # base + 2 variants, 3 tables, 2 seeds
+    for path in summaries:
+        s = json.loads(path.read_text())
+        assert s["pheromone"] is False and path.parent.name.startswith("off-seed")
+    assert not list(out.glob("variants/*/runs/*/on-*"))
+    report = (out / "calibration.md").read_text()
+    assert "pheromone on" not in report.lower() and "| on" not in report
+    assert "pheromone off = 18 runs" in done.stderr
+
+
+def test_the_report_holds_every_variant_with_its_nine_cells_and_distance(calibration):
+    out, _, _ = calibration
+    doc = json.loads((out / "calibration.json").read_text())
+    results = doc["variants"]
+    assert {r["name"] for r in results} == {"base", "short-timer", "fast"}
+    distances = [r["distance"] for r in results]
+    assert distances == sorted(distances)
+    for r in results:
+        ours, paper = {}, {}
+        for table in TABLES:
+            ticks = doc["tables"][table]["ticks"]
+            assert ticks == round(TABLES[table].ticks * float(SCALE))
+            for column in ("collisions", "captures", "monotony"):
+                values = [json.loads((out / "variants" / r["name"] / "runs" / table /
+                                      f"off-seed{seed:02d}" / "summary.json").read_text()
+                                     )["totals"][column] for seed in (1, 2)]
+                cell = r["cells"][table][column]
+                assert cell["values"] == values
+                assert cell["mean"] == pytest.approx(sum(values) / 2)
+                assert cell["paper_scaled"] == pytest.approx(
+                    TABLES[table].mean(False, column) * ticks / TABLES[table].ticks)
+                ours[(table, column)], paper[(table, column)] = cell["mean"], cell["paper_scaled"]
+        assert r["distance"] == pytest.approx(distance(ours, paper))
+    report = (out / "calibration.md").read_text()
+    for r in results:
+        assert f"| {r['name']} | {r['distance']:.3f} |" in report
+    assert "paper (scaled)" in report and "short-timer" in report
+    assert "3.1.3.1.3: 'a long time' read as 100 steps" in report
+    assert "Learning curves" in report
+    profile = load_profile(out / "variants" / "short-timer" / "profile.toml")
+    assert profile.brain.monotony_steps == 100  # the variant's whole profile, ready to promote
+
+
+def test_calibration_resumes_and_reruns_only_changed_variants(calibration):
+    out, variants, _ = calibration
+    again = calibrate(out, variants)
+    assert again.returncode == 0, again.stderr
+    assert "resuming: 18 of 18 runs already done" in again.stderr
+    variants.write_text(VARIANTS.replace("min_speed = 1.0", "min_speed = 1.5"))
+    changed = calibrate(out, variants, "--only", "fast")
+    assert changed.returncode == 0, changed.stderr
+    # --only keeps the base; only the changed variant's 6 runs are redone.
+    assert "resuming: 6 of 12 runs already done" in changed.stderr
+    assert "fast: table2 off seed 1" in changed.stderr and "base:" not in changed.stderr
+    names = {r["name"] for r in json.loads((out / "calibration.json").read_text())["variants"]}
+    assert names == {"base", "fast"}
+
+
+def test_a_run_is_done_only_under_the_same_profile_values(calibration):
+    out, _, _ = calibration
+    legacy = load_profile("legacy")
+    spec = plan(["table4"], 1, float(SCALE), out / "variants" / "base", legacy,
+                arms=(False,))[0]
+    assert is_done(spec)
+    other = apply_overrides(legacy, {"brain": {"mutation_rate": 0.03}})
+    assert not is_done(plan(["table4"], 1, float(SCALE), out / "variants" / "base", other,
+                            arms=(False,))[0])
+
+
+def test_learning_curves_count_every_event_of_a_run(calibration):
+    out, _, _ = calibration
+    run = out / "variants" / "base" / "runs" / "table2" / "off-seed01"
+    totals = json.loads((run / "summary.json").read_text())["totals"]
+    ticks = round(TABLES["table2"].ticks * float(SCALE))
+    curve = mean_curve([run], ticks)
+    for column in ("collisions", "captures", "monotony", "intact_trails"):
+        counted = sum(rate * (end - start) / BIN
+                      for rate, (start, end) in zip(curve.rates[column], curve.bins))
+        assert counted == pytest.approx(totals[column])
+
+
+def test_the_distance_on_a_worked_example():
+    # Three cells: a factor 2 above the paper, exactly the paper, and 0 events (floored to
+    # 0.5) against a paper of 2: (ln 2 + 0 + ln 4) / 3 = ln 8 / 3 = ln 2.
+    ours = {("t", "a"): 20.0, ("t", "b"): 7.0, ("t", "c"): 0.0}
+    paper = {("t", "a"): 10.0, ("t", "b"): 7.0, ("t", "c"): 2.0}
+    assert FLOOR == 0.5
+    assert distance(ours, paper) == pytest.approx(math.log(2))
+    assert distance(paper, paper) == 0.0
+    # The paper's means scaled to our iterations: Table 2 off at a third of 150,000.
+    assert paper_scaled("table2", 50_000)["captures"] == pytest.approx((446 + 489 + 548) / 9)
+
+
+def test_bad_variants_exit_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[variant]]\nname = "x"\n[variant.brain]\nmonotony_stepz = 3\n')
+    done = calibrate(tmp_path / "out", bad)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1
+    assert "variant 'x'" in done.stderr and "did you mean 'monotony_steps'" in done.stderr
+    bad.write_text(VARIANTS)
+    done = calibrate(tmp_path / "out", bad, "--only", "nosuch")
+    assert done.returncode == 2 and "--only nosuch: no such variant" in done.stderr
