@@ -23,6 +23,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     r = sub.add_parser("reproduce", help="run a table's experiment and write its report")
     r.add_argument("table", choices=[*TABLES, "all"])
     r.add_argument("--seeds", type=int, default=10, help="seeds per arm (default 10)")
+    r.add_argument("--first-seed", type=int, default=1,
+                   help="seeds run from this one (default 1; a fresh set: e.g. 11)")
     r.add_argument("--scale", type=float, default=1.0,
                    help="multiplies the paper's iteration counts (default 1.0)")
     r.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
@@ -43,6 +45,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--scale must lie in (0, 100]")
     if args.jobs < 1:
         p.error("--jobs must be at least 1")
+    if args.first_seed < 0:
+        p.error("--first-seed must be >= 0")
     return args
 
 
@@ -57,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
-    specs = plan(tables, args.seeds, args.scale, args.out, profile)
+    specs = plan(tables, args.seeds, args.scale, args.out, profile, first_seed=args.first_seed)
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
           f"scale {args.scale:g}, profile {profile.name}, {args.jobs} jobs; output in "
           f"{args.out}", file=sys.stderr)

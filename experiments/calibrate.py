@@ -64,6 +64,8 @@ def add_parser(sub) -> None:
     c.add_argument("--base", default=DEFAULT_BASE, metavar="PROFILE",
                    help="profile the variants override (default %(default)s)")
     c.add_argument("--seeds", type=int, default=5, help="seeds per variant (default 5)")
+    c.add_argument("--first-seed", type=int, default=1,
+                   help="seeds run from this one (default 1; fresh seeds for a check: e.g. 11)")
     c.add_argument("--scale", type=float, default=1 / 3,
                    help="multiplies the paper's iteration counts (default 1/3)")
     c.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
@@ -81,6 +83,8 @@ def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         p.error("--scale must lie in (0, 100]")
     if args.jobs < 1:
         p.error("--jobs must be at least 1")
+    if args.first_seed < 0:
+        p.error("--first-seed must be >= 0")
 
 
 def load_variants(path: Path | None, base: Profile) -> list[Variant]:
@@ -164,7 +168,7 @@ def main(args: argparse.Namespace) -> int:
         (folder / "profile.toml").write_text(v.profile.to_toml())
         # Only the pheromone-off arm: the on arm is never run while choosing the profile.
         specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
-                             arms=(False,), variant=v.name)
+                             arms=(False,), variant=v.name, first_seed=args.first_seed)
     every = [s for group in specs.values() for s in group]
     print(f"calibrate: {len(variants)} variants of profile {base.name} x {len(TABLES)} tables "
           f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
@@ -177,7 +181,8 @@ def main(args: argparse.Namespace) -> int:
         return 130
     results = summarise(variants, specs, timing.get("failed", {}))
     ticks = {s.table: s.ticks for s in specs[BASE]}
-    doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds, "floor": FLOOR,
+    doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds,
+           "first_seed": args.first_seed, "floor": FLOOR,
            "tables": {t: {"ticks": ticks[t], "paper_ticks": TABLES[t].ticks,
                           "paper_off_scaled": paper_scaled(t, ticks[t])} for t in TABLES},
            "timing": timing, "variants": results}
@@ -258,7 +263,8 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
     tables = doc["tables"]
     lines = ["# antnav: calibration of the reconstruction on the pheromone-off arm", "",
              f"Base profile **{doc['base']['name']}** ({doc['base']['source']}, values hash "
-             f"`{doc['base']['hash']}`); {len(results)} variants, {doc['seeds']} seeds each, "
+             f"`{doc['base']['hash']}`); {len(results)} variants, {doc['seeds']} seeds each "
+             f"({doc['first_seed']}..{doc['first_seed'] + doc['seeds'] - 1}), "
              f"iterations × {doc['scale']:.4g} of the paper's "
              + "(" + ", ".join(f"{_short(t)} {v['ticks']:,} of {v['paper_ticks']:,}"
                                for t, v in tables.items()) + ").", "",

@@ -40,13 +40,15 @@ class RunSpec:
 
 
 def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
-         arms: tuple[bool, ...] = (True, False), variant: str = "") -> list[RunSpec]:
-    """Every (table, seed, arm) run under ``profile``; ``arms``: pheromone on, off or both."""
+         arms: tuple[bool, ...] = (True, False), variant: str = "",
+         first_seed: int = 1) -> list[RunSpec]:
+    """Every (table, seed, arm) run under ``profile``, seeds first_seed .. first_seed +
+    seeds - 1; ``arms``: pheromone on, off or both."""
     specs = []
     for name in tables:
         table = TABLES[name]
         ticks = max(1, round(table.ticks * scale))
-        for seed in range(1, seeds + 1):
+        for seed in range(first_seed, first_seed + seeds):
             for pheromone in arms:
                 run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
                 specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
