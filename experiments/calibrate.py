@@ -190,6 +190,7 @@ def main(args: argparse.Namespace) -> int:
     report = args.out / "calibration.md"
     report.write_text(render(doc, variants, specs))
     best = next((r for r in results if r["distance"] is not None), None)
+    print(timing_line(timing), file=sys.stderr)
     print(f"report: {report}" + (f"; closest: {best['name']} (distance {best['distance']:.3f})"
                                  if best else ""), file=sys.stderr)
     return 1 if any(r["failed"] for r in results) else 0
@@ -258,6 +259,19 @@ def _overrides(overrides: dict) -> str:
     return ", ".join(f"`{p}`" for p in parts) or "none"
 
 
+def timing_line(timing: dict) -> str:
+    """How long the runs took: wall time, and CPU time, which another user of the machine
+    does not inflate (CPU time / jobs: the wall time on that many idle cores)."""
+    line = (f"{timing['runs']} runs ({timing['skipped']} resumed from disk); {timing['ran']} "
+            f"ran in {timing['wall_time_s'] / 60:.1f} min")
+    if timing.get("robot_steps_per_s"):
+        line += f", {timing['robot_steps_per_s']:,.0f} robot-steps/s"
+    if timing.get("cpu_s"):
+        line += (f"; {timing['cpu_s'] / 60:.1f} CPU-minutes, "
+                 f"{timing['cpu_s'] / 60 / timing['jobs']:.1f} min on {timing['jobs']} idle cores")
+    return line + "."
+
+
 def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) -> str:
     results, timing = doc["variants"], doc["timing"]
     tables = doc["tables"]
@@ -278,10 +292,7 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
              f"every cell. A mean of 0 events is floored at {FLOOR:g} events before the "
              "logarithm. Variants are sorted by distance; failed ones come last, without one.",
              ""]
-    lines += [f"{timing['runs']} runs ({timing['skipped']} resumed from disk), "
-              f"{timing['ran']} run in {timing['wall_time_s'] / 60:.1f} min"
-              + (f", {timing['robot_steps_per_s']:,.0f} robot-steps/s"
-                 if timing.get("robot_steps_per_s") else "") + ".", ""]
+    lines += [timing_line(timing), ""]
     header = ["#", "variant", "distance"] + [f"{_short(t)} {c}" for t in tables for c in CELLS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines.append("| | **paper (scaled)** | | " + " | ".join(

@@ -45,7 +45,9 @@ def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | N
               "Mann–Whitney U test of on against off.", ""]
     if timing:
         lines += [f"This experiment ran {timing['ran']} runs ({timing['skipped']} resumed from "
-                  f"disk) in {timing['wall_time_s'] / 60:.1f} min.", ""]
+                  f"disk) in {timing['wall_time_s'] / 60:.1f} min"
+                  + (f" ({timing['cpu_s'] / 60:.1f} CPU-minutes)" if timing.get("cpu_s") else "")
+                  + ".", ""]
     for name in dict.fromkeys(s.table for s in specs):
         lines += _table_section(out, name, [s for s in specs if s.table == name])
     path = out / "report.md"

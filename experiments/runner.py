@@ -72,19 +72,20 @@ def is_done(spec: RunSpec) -> bool:
             and (s.get("profile") or {}).get("hash") == spec.profile.values_hash())
 
 
-def run_one(spec: RunSpec) -> tuple[RunSpec, float]:
-    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture)."""
+def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
+    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture).
+    Returns the spec, its wall time and its CPU time (which a busy machine does not inflate)."""
     from launcher.inprocess import run_inprocess
     from launcher.outputs import write_inprocess_run
     from world.scenario import load_scenario
 
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     p = spec.profile
     run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
                         spec.pheromone, p.world, p.brain, p.field)
     write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False,
                         profile=p)
-    return spec, time.perf_counter() - started
+    return spec, time.perf_counter() - started, time.process_time() - cpu
 
 
 def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
@@ -100,6 +101,7 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
     done_work, done = 0, 0
     started = time.perf_counter()
     failed: dict[str, str] = {}
+    cpu_s = 0.0
     if todo:
         # Spawned workers: no forked copies of whatever this process has opened.
         context = multiprocessing.get_context("spawn")
@@ -107,7 +109,8 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
             futures = {pool.submit(run_one, spec): spec for spec in todo}
             for future in as_completed(futures):
                 try:
-                    spec, seconds = future.result()
+                    spec, seconds, cpu = future.result()
+                    cpu_s += cpu
                 except Exception as exc:
                     if not keep_going:
                         raise
@@ -126,7 +129,8 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
     return {"runs": len(specs), "ran": len(todo), "skipped": skipped, "wall_time_s": wall,
             "robot_steps": total_work,
             "robot_steps_per_s": total_work / wall if wall > 0 and todo else None,
-            "failed": failed}
+            # CPU seconds of the runs: / jobs, the wall time on as many idle cores.
+            "cpu_s": cpu_s, "jobs": jobs, "failed": failed}
 
 
 def _clock(seconds: float) -> str:
