@@ -32,6 +32,7 @@ from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
 
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
 from .paper import TABLES
+from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
 from .runner import RunSpec, execute, is_done, plan
 
 BASE = "base"
@@ -41,8 +42,7 @@ CELLS = ("collisions", "captures", "monotony")  # the paper's three columns of e
 # means are floored at half an event (one event in two seeds) before the logarithm.
 FLOOR = 0.5
 # Diagnostics a run's summary.json may carry in totals (skipped quietly when absent).
-DIAGNOSTICS = ("monotony_timeout", "monotony_circling", "mean_speed", "pheromone_share",
-               "pheromone_mean_concentration")
+DIAGNOSTICS = tuple(REPORT_DIAGNOSTICS)
 VARIANT_KEYS = ("name", "reading", *PROFILE_TABLES)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 

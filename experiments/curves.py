@@ -92,8 +92,14 @@ def curve_table(curves: dict[str, Curve]) -> list[str]:
     return lines
 
 
-def plot_curves(path: Path, title: str, curves: dict[str, Curve]) -> Path:
-    """Four panels (collisions, captures, monotony, intact trails), one line per curve."""
+# Where the paper says learning settles (Figure 6b: "about 24,000 iterations"), marked on plots.
+SETTLED = {"table4": 24_000}
+
+
+def plot_curves(path: Path, title: str, curves: dict[str, Curve], ticks: int,
+                settled: int | None = None) -> Path:
+    """Four panels (collisions, captures, monotony, intact trails), one line per curve;
+    ``settled``: a dashed line where the paper says behaviours settle."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -110,6 +116,10 @@ def plot_curves(path: Path, title: str, curves: dict[str, Curve]) -> Path:
         ax.set_xlabel("iteration", fontsize=8)
         ax.set_ylabel(f"per {BIN:,} iterations", fontsize=8)
         ax.set_ylim(bottom=0)
+        ax.set_xlim(0, ticks)
+        if settled is not None and settled < ticks:
+            ax.axvline(settled, color="grey", ls="--", lw=1,
+                       label=f"paper: settled by ~{settled:,}")
         ax.tick_params(labelsize=7)
         if k == 0:
             ax.legend(fontsize=7)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from antnav.profiles import Profile
 
-from .curves import PAPER_CLAIMS, curve_table, mean_curve, plot_curves
+from .curves import PAPER_CLAIMS, SETTLED, curve_table, mean_curve, plot_curves
 from .paper import COLUMNS, LABELS, TABLES
 from .runner import RunSpec
 from .stats import compare, verdict
@@ -95,8 +95,34 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
                   "the figure used above."]
     lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
               f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
+    lines += _diagnostics_section(runs)
     lines += _curves_section(out, name, specs)
     return lines
+
+
+# Diagnostics a run's totals may hold (older runs do not: skipped quietly).
+DIAGNOSTICS = {"monotony_timeout": "monotony by timeout", "monotony_circling":
+               "monotony by circling", "mean_speed": "mean speed (d.u./step)",
+               "pheromone_share": "share of ticks on pheromone",
+               "pheromone_mean_concentration": "mean concentration sensed"}
+
+
+def _diagnostics_section(runs: dict) -> list[str]:
+    """Per arm, the mean over seeds of each diagnostic the runs recorded."""
+    shown = [k for k in DIAGNOSTICS if any(t.get(k) is not None for t in runs.values())]
+    if not shown:
+        return []
+    lines = ["### Diagnostics (mean over seeds)", "",
+             "| pheromone | " + " | ".join(DIAGNOSTICS[k] for k in shown) + " |",
+             "|" + "---|" * (len(shown) + 1)]
+    for pheromone, arm in ((False, "off"), (True, "on")):
+        cells = []
+        for k in shown:
+            values = [t[k] for (ph, _), t in runs.items() if ph == pheromone
+                      and t.get(k) is not None]
+            cells.append(f"{statistics.fmean(values):.3g}" if values else "—")
+        lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+    return lines + [""]
 
 
 def _curves_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
@@ -109,7 +135,8 @@ def _curves_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
             curves[arm] = curve
     if not curves:
         return []
-    path = plot_curves(out / f"{name}_curves.png", TABLES[name].title.split(":")[0], curves)
+    path = plot_curves(out / f"{name}_curves.png", TABLES[name].title.split(":")[0], curves,
+                       ticks, SETTLED.get(name))
     return ["### Learning curves", "",
             "Events per 5,000 iterations (all robots of a run, mean over seeds; a shorter last "
             "interval is scaled to 5,000), and the mean length of the intact trails completed "

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from antnav.profiles import load_profile
 from experiments.paper import COLUMNS, TABLES
 from experiments.stats import compare, verdict
 
@@ -59,6 +60,7 @@ def test_every_run_is_on_disk_and_the_report_matches_them(experiment):
                 assert summary["scenario"] == table.scenario
                 assert summary["ticks"] == round(table.ticks * 0.005)
                 assert summary["pheromone"] is (arm == "on")
+                assert summary["profile"] == load_profile("default").record()
                 totals.append(summary["totals"])
                 for column, cell in zip(COLUMNS, rows[(arm, seed)]):
                     value = summary["totals"][column]
@@ -69,10 +71,12 @@ def test_every_run_is_on_disk_and_the_report_matches_them(experiment):
                 expected = sum(values) / len(values) if values else None
                 assert number(cell) == (None if expected is None else pytest.approx(expected,
                                                                                     abs=0.01))
-        for figure in (f"{name}_field.png", f"{name}_distance.png"):
+        for figure in (f"{name}_field.png", f"{name}_distance.png", f"{name}_curves.png"):
             assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"({name}_field.png)" in report
     assert "Mann–Whitney" in report and "verdict" in report
+    assert "Profile **default** (built-in default" in report
+    assert report.count("### Learning curves") == 3 and "24,000 iterations" in report
 
 
 def test_an_experiment_resumes_without_redoing_finished_runs(experiment):
