@@ -76,6 +76,13 @@ class Profile:
         """What summary.json keeps of the profile beside its values."""
         return {"name": self.name, "source": self.source, "hash": self.values_hash()}
 
+    def run_config(self) -> dict[str, Any]:
+        """The run's configuration as the world, store and robots take it (run_config.json,
+        world/info) and summary.json records it: this profile's record and every value
+        (``world`` holding its ``body``, as WorldConfig.to_dict() gives it)."""
+        return {"profile": self.record(), "world": self.world.to_dict(),
+                "brain": self.brain.to_dict(), "pheromone": self.field.to_dict()}
+
     def to_toml(self) -> str:
         """This profile as a file that loads back to the same values."""
         lines = [f"name = {toml_value(self.name)}",

@@ -9,6 +9,7 @@ import signal
 import sys
 from dataclasses import asdict
 
+from antnav.profiles import DEFAULT, ProfileError, load_profile
 from antnav.protocol import Keys
 from antnav.transport import open_session
 from world.scenario import ScenarioError, free_start_poses, load_scenario
@@ -29,6 +30,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--ticks", type=int, default=10_000)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--pheromone", choices=("on", "off"), default="on")
+    p.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
+                   help="the run's values (docs/CONFIG.md): the body's world rules, the "
+                        "simulated body, and the brain config robots take (default %(default)s)")
     p.add_argument("--driver", choices=("simulated",), default="simulated",
                    help="the body; add yours in bridge/__main__.py (see docs/HIL.md)")
     p.add_argument("--act-timeout", type=float, default=1.0,
@@ -50,15 +54,21 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    try:
+        profile = load_profile(args.profile)
+    except ProfileError as exc:
+        print(f"error: --profile {exc}", file=sys.stderr)
+        return 2
     # Your hardware goes here: a driver object with the methods of bridge.driver.Driver.
     start = free_start_poses(scenario, args.robot_id + 1, seed=args.seed)[args.robot_id]
-    driver = simulated_robot(scenario, start)
+    driver = simulated_robot(scenario, start, profile.body)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     with open_session("router" if listen else "client", listen=listen,
                       connect=args.connect) as session:
         bridge = BodyBridge(session, driver, args.robot_id, scenario, ticks=args.ticks,
                             seed=args.seed, pheromone=args.pheromone == "on",
-                            keys=Keys(args.namespace), act_timeout_s=args.act_timeout)
+                            keys=Keys(args.namespace), act_timeout_s=args.act_timeout,
+                            config=profile.world, run_config=profile.run_config())
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: bridge.stop_requested.set())
         stats = bridge.run()

@@ -53,10 +53,12 @@ class BridgeStats:
 class BodyBridge:
     def __init__(self, session: zenoh.Session, driver: Driver, robot: int, scenario: Scenario,
                  *, ticks: int, seed: int, pheromone: bool, keys: Keys = Keys(),
-                 config: WorldConfig = WorldConfig(), act_timeout_s: float = 1.0) -> None:
+                 config: WorldConfig = WorldConfig(), act_timeout_s: float = 1.0,
+                 run_config: dict | None = None) -> None:
         self.session, self.driver, self.robot, self.keys = session, driver, robot, keys
         self.scenario, self.ticks, self.seed, self.pheromone = scenario, ticks, seed, pheromone
         self.config = config
+        self.run_config = run_config or {}  # what the brain takes from world/info
         self.act_timeout_s = act_timeout_s
         self.stats = BridgeStats()
         self.rejections = Rejections(log)
@@ -74,7 +76,7 @@ class BodyBridge:
         return {"v": 1, "scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
                 "body": self.config.body.announce(),
                 "tick": self.stats.ticks, "robots": [self.robot], "seed": self.seed,
-                "pheromone": self.pheromone, "ticks": self.ticks, "run_config": {}}
+                "pheromone": self.pheromone, "ticks": self.ticks, "run_config": self.run_config}
 
     def run(self) -> BridgeStats:
         s, k, put = self.session, self.keys, self._inbox.put

@@ -125,10 +125,11 @@ class SerialDriver:
             self._port.close()
 
 
-def simulated_robot(scenario: Scenario, start: Pose) -> SerialDriver:
+def simulated_robot(scenario: Scenario, start: Pose, body: BodyConfig = BodyConfig()
+                    ) -> SerialDriver:
     """A simulated robot on its own thread, and the driver connected to it."""
     ours, theirs = socket.socketpair()
-    device = SimulatedDevice(scenario, start)
+    device = SimulatedDevice(scenario, start, body)
     threading.Thread(target=device.serve, args=(theirs,), name="simulated-robot",
                      daemon=True).start()
     return SerialDriver(ours.makefile("rw", newline="\n"))

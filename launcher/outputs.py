@@ -21,9 +21,7 @@ def run_config(profile: Profile | None = None) -> dict:
     """The run's configuration as the world, store and robots take it (``run_config.json``,
     world/info) and summary.json records it: the profile's name, source and hash, and every
     value (``world`` holds the body; default: the ``default`` profile)."""
-    profile = profile or load_profile(DEFAULT)
-    return {"profile": profile.record(), "world": profile.world.to_dict(),
-            "brain": profile.brain.to_dict(), "pheromone": profile.field.to_dict()}
+    return (profile or load_profile(DEFAULT)).run_config()
 
 
 def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: bool,
