@@ -327,7 +327,9 @@ def _diagnostics(results: list[dict], tables: dict) -> list[str]:
              "`monotony_timeout` / `monotony_circling`: monotony events by cause; "
              "`mean_speed`: d.u. per step; `pheromone_share`: share of robot-ticks on "
              "pheromone (CR or CA above 1); `pheromone_mean_concentration`: the mean "
-             "concentration sensed.", "",
+             "concentration sensed; `steering_share`: of the ticks whose target lay more "
+             "than 15 degrees off the heading, the share on which the robot turned towards "
+             "it (random rules: about 0.5).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in results:
         cells = []

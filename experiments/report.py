@@ -104,7 +104,8 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
 DIAGNOSTICS = {"monotony_timeout": "monotony by timeout", "monotony_circling":
                "monotony by circling", "mean_speed": "mean speed (d.u./step)",
                "pheromone_share": "share of ticks on pheromone",
-               "pheromone_mean_concentration": "mean concentration sensed"}
+               "pheromone_mean_concentration": "mean concentration sensed",
+               "steering_share": "share of turns towards an off-axis target"}
 
 
 def _diagnostics_section(runs: dict) -> list[str]:

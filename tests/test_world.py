@@ -355,3 +355,19 @@ def test_light_capture_default_threshold_is_the_head_on_peak_of_the_default_ligh
         world.step({0: act(world, speed_step=-1)})
     assert r.stats.captures == 1 and 700.0 - x_before > 60.0
     assert 700.0 - r.body.position.x < 75.0
+
+
+def test_steering_diagnostic_counts_turns_towards_the_target():
+    from world.scenario import load_scenario
+
+    world = World(load_scenario("fig6b"), seed=1)
+    robot = world.add_robot(0)
+    tx, ty = world.scenario.targets[robot.target].x, world.scenario.targets[robot.target].y
+    x, y = robot.body.position
+    # Face 90 degrees to the right of the target: it lies to the left, a left turn (< 0) is towards.
+    robot.heading = (math.degrees(math.atan2(ty - y, tx - x)) - 90.0) % 360.0
+    world.step({0: Act(tick=0, robot=0, turn=-5.0, speed_step=0)})
+    world.step({0: Act(tick=1, robot=0, turn=5.0, speed_step=0)})
+    stats = world.robots[0].stats
+    assert (stats.steering_ticks, stats.steering_toward) == (2, 1)
+    assert world.totals()["steering_share"] == 0.5

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 from collections import deque
+from dataclasses import asdict
 from pathlib import Path
 
 import msgpack
@@ -33,12 +34,10 @@ class CheckpointError(Exception):
 
 
 def _stats_to_dict(s: RobotStats) -> dict:
-    return {"collisions": s.collisions, "captures": s.captures, "monotony": s.monotony,
-            "robot_contacts": s.robot_contacts, "trail_lengths": list(s.trail_lengths),
-            "distance": s.distance, "clamped_commands": s.clamped_commands, "ticks": s.ticks,
-            "missed_ticks": s.missed_ticks, "retrace_ticks": s.retrace_ticks,
-            "speed_sum": s.speed_sum, "pheromone_ticks": s.pheromone_ticks,
-            "pheromone_sum": s.pheromone_sum}
+    # Every counter, so that one added to RobotStats is checkpointed without a change here.
+    d = asdict(s)
+    d["trail_lengths"] = list(s.trail_lengths)
+    return d
 
 
 def _stats_from_dict(d: dict) -> RobotStats:

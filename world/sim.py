@@ -45,6 +45,11 @@ class RobotStats:
     speed_sum: float = 0.0  # commanded speed summed over ticks (0 on a tick without a command)
     pheromone_ticks: int = 0  # ticks whose pheromone reading under the robot was above 0
     pheromone_sum: int = 0  # the concentrations of those readings, summed
+    # Ticks on which the current target lay more than STEERING_CONE degrees off the heading,
+    # and how many of them the commanded turn went towards it: a robot that has learnt to seek
+    # targets turns towards them; random rules do so about half the time.
+    steering_ticks: int = 0
+    steering_toward: int = 0
 
     @property
     def intact_trails(self) -> int:
@@ -57,6 +62,10 @@ class RobotStats:
     @property
     def mean_speed(self) -> float | None:
         return self.speed_sum / self.ticks if self.ticks else None
+
+    @property
+    def steering_share(self) -> float | None:
+        return self.steering_toward / self.steering_ticks if self.steering_ticks else None
 
     @property
     def pheromone_share(self) -> float:
@@ -76,6 +85,7 @@ class RobotStats:
                 "ticks": self.ticks, "missed_ticks": self.missed_ticks,
                 "retrace_ticks": self.retrace_ticks, "mean_speed": self.mean_speed,
                 "pheromone_share": self.pheromone_share,
+                "steering_share": self.steering_share,
                 "pheromone_mean_concentration": self.pheromone_mean_concentration}
 
 
@@ -241,6 +251,8 @@ class World:
             else:
                 moved_back = self._retrace(r, retrace) if retrace else False
             start = (xs0[i], ys0[i], r.heading, r.speed)
+            if act is not None:
+                self._note_steering(r, xs0[i], ys0[i], turn)
             r.heading = (r.heading - turn) % 360.0  # + turn is clockwise
             r.speed = min(max_speed, max(min_speed, r.speed + speed_step * speed_step_size))
             r.stats.speed_sum += r.speed
@@ -296,6 +308,16 @@ class World:
                 stats = robots[rid].stats
                 stats.pheromone_ticks += 1
                 stats.pheromone_sum += concentration
+
+    def _note_steering(self, r: RobotBody, x: float, y: float, turn: float) -> None:
+        """Count whether this tick's turn goes towards the target (the steering diagnostic)."""
+        tx, ty = self._targets[r.target].tolist()
+        off = (math.degrees(math.atan2(ty - y, tx - x)) - r.heading + 180.0) % 360.0 - 180.0
+        if abs(off) > STEERING_CONE:
+            r.stats.steering_ticks += 1
+            # off > 0: the target is to the left (counter-clockwise); a left turn is negative.
+            if (off > 0.0 and turn < 0.0) or (off < 0.0 and turn > 0.0):
+                r.stats.steering_toward += 1
 
     def retracing(self, robot_id: int) -> bool:
         """Whether the robot is in the middle of a retrace (retrace_mode "ticks"): its next
@@ -468,6 +490,10 @@ class World:
         return summarise_stats(self.all_stats())["totals"]
 
 
+# The steering diagnostic counts ticks whose target lies more than this off the heading
+# (degrees): nearer the axis, going straight is as good as turning.
+STEERING_CONE = 15.0
+
 # A retracing body this close to the point it drove back to is put on it exactly: the
 # physics' substeps leave rounding error, and a retrace repeats the recorded points.
 _RETRACE_SNAP = 1e-6
@@ -499,6 +525,9 @@ def summarise_stats(stats: dict[int, RobotStats]) -> dict:
     on = sum(s.pheromone_ticks for s in stats.values())
     totals["mean_speed"] = sum(s.speed_sum for s in stats.values()) / ticks if ticks else None
     totals["pheromone_share"] = on / ticks if ticks else 0.0
+    steering = sum(s.steering_ticks for s in stats.values())
+    totals["steering_share"] = (sum(s.steering_toward for s in stats.values()) / steering
+                                if steering else None)
     totals["pheromone_mean_concentration"] = (
         sum(s.pheromone_sum for s in stats.values()) / on if on else None)
     return {"totals": totals, "per_robot": per_robot}
