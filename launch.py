@@ -3,7 +3,8 @@
 
 import sys
 
+from antnav.console import run_main
 from launcher.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "launch"))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import os
@@ -14,14 +15,24 @@ from typing import Any
 
 import zenoh
 
+from .protocol import Keys, ProtocolError, decode_map
+
 log = logging.getLogger(__name__)
 
 DEFAULT_LEASE_MS = 1000  # ZENOH-NOTES: a frozen peer is noticed in ~0.75 s instead of ~10 s.
+# chosen: how long every process waits for its peers at start: the world for its robots,
+# store and recorder, and every client for the hub it connects to. One figure for all, so
+# no client gives up on a world the launcher still waits for (a cold first start under load
+# compiles the world's kernels for tens of seconds). docs/HIL.md.
+START_TIMEOUT_S = 60.0
+# chosen: a client retries a hub that is not up yet every 0.1 s at first, then every 0.5 s
+# at most (zenoh's default, 1 s doubling to 4 s, lost up to 4 s of every start).
+CONNECT_RETRY = "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}"
 
 
 def zenoh_config(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
-                 connect_timeout_s: float = 10.0) -> zenoh.Config:
+                 connect_timeout_s: float = START_TIMEOUT_S) -> zenoh.Config:
     """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES).
 
     ``settings`` maps further config paths to values (credentials, access control, TLS:
@@ -36,6 +47,7 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
         conf.insert_json5("connect/endpoints", json.dumps(connect))
         # Keep retrying while the hub starts, rather than failing at once.
         conf.insert_json5("connect/timeout_ms", str(int(connect_timeout_s * 1000)))
+        conf.insert_json5("connect/retry", CONNECT_RETRY)
     for path, value in (settings or {}).items():
         conf.insert_json5(path, json.dumps(value))
     return conf
@@ -43,7 +55,7 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
 
 def open_session(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
-                 connect_timeout_s: float = 10.0) -> zenoh.Session:
+                 connect_timeout_s: float = START_TIMEOUT_S) -> zenoh.Session:
     return zenoh.open(zenoh_config(mode, listen, connect, settings, connect_timeout_s))
 
 
@@ -82,6 +94,38 @@ def exit_with_parent(stop: Callable[[], None], interval_s: float = 0.5,
         os._exit(1)
 
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or ``localhost``) reaches this host only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False  # a host name: it may well resolve to a public address
+
+
+def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
+    """Ask the world who we are talking to, retrying until it answers or ``timeout_s`` passes."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.world_info, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    return decode_map(reply.ok.payload.to_bytes())
+                except ProtocolError as exc:
+                    log.warning("bad world info: %s", exc)
+        time.sleep(0.2)
+    raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
+
+
+def world_name(info: dict) -> str:
+    """A world, as its world/info names it: run id, scenario, seed, length."""
+    run, scenario = info.get("run"), info.get("scenario")
+    name = scenario.get("name", "?") if isinstance(scenario, dict) else "?"
+    return (f"run {run if isinstance(run, str) else '?'} (scenario {name}, "
+            f"seed {info.get('seed', '?')}, {info.get('ticks', '?')} ticks)")
 
 
 def free_port() -> int:

@@ -10,16 +10,19 @@ import shutil
 import signal
 import sys
 import time
+import uuid
 from datetime import datetime
 from pathlib import Path
 
 import zenoh
 
+from antnav.console import add_log_level
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
 from pheromone.config import FieldConfig
 from world.checkpoint import CHECKPOINT_FILE
-from world.scenario import Scenario, ScenarioError, load_scenario
+from world.config import BodyConfig
+from world.scenario import Scenario, ScenarioError, free_start_poses, load_scenario
 
 from . import exposure
 from .inprocess import run_inprocess
@@ -54,7 +57,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "is restarted (default 1000; 0: never)")
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
-    p.add_argument("--log-level", default="WARNING", help="log level of every process")
+    add_log_level(p, "WARNING")
     exposure.add_arguments(p)
     p.add_argument("--view", type=int, nargs="?", const=0, default=None, metavar="PORT",
                    help="watch the run in the browser (page on 127.0.0.1, port PORT or a "
@@ -94,9 +97,35 @@ def default_out(scenario: Scenario, seed: int) -> Path:
     return out
 
 
+def arena_room(scenario: Scenario, robots: int, seed: int) -> int:
+    """How many of ``robots`` the arena has start poses for: the world places them so."""
+    return len(free_start_poses(scenario, robots, BodyConfig().radius, seed, partial=True))
+
+
+def _check_outputs(out: Path, record: Path | None) -> str | None:
+    """Why the results folder or the recording cannot be written (None: they can), found
+    before any process starts rather than by a process that dies of it."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        return f"--out {out}: a file of that name is in the way; name a folder"
+    except OSError as exc:
+        return f"--out {out}: cannot create the results folder ({exc.strerror})"
+    if record is not None:
+        existed = record.exists()
+        try:
+            with open(record, "ab"):
+                pass
+        except OSError as exc:
+            return f"--record {record}: cannot write the recording ({exc.strerror})"
+        if not existed:
+            record.unlink()
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    logging.basicConfig(level=args.log_level.upper(),
+    logging.basicConfig(level=args.log_level,
                         format="%(asctime)s launch %(levelname)s %(message)s")
     try:
         scenario = load_scenario(args.scenario)
@@ -105,9 +134,18 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
+    room = arena_room(scenario, robots, args.seed)
+    if room < robots:
+        print(f"error: the {scenario.name} arena holds {room} robots (a {BodyConfig().radius:g} "
+              f"d.u. body each, kept apart; seed {args.seed}), not {robots}: ask for at most "
+              f"{room} with --robots, or use a larger scenario", file=sys.stderr)
+        return 2
     # Absolute: the children run in the project folder, not in the caller's.
     out = (args.out or default_out(scenario, args.seed)).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    problem = _check_outputs(out, args.record.resolve() if args.record else None)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     # Checkpoints and state of an earlier run here would change this one's results.
     for stale in (out / "robots", out / "store"):
         if stale.exists():
@@ -123,7 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         code, summary = _run_distributed(args, scenario, robots, ticks, pheromone, out)
     if summary is not None:
         t = summary["totals"]
-        print(f"done: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
+        ended = ("done" if summary["complete"] else
+                 f"stopped early at tick {summary['ticks']} of {ticks}")
+        print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
               f"collisions {t['collisions']}, captures {t['captures']}, "
               f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
               f"mean distance {_fmt(t['mean_distance'])}; {out / 'summary.json'}",
@@ -137,12 +177,14 @@ MAX_RESTARTS = 5
 
 
 class _Swarm:
-    """The world and the store of a distributed run, restarted when they die mid-run."""
+    """The world and the store of a distributed run, restarted when they die mid-run, and the
+    viewer, whose failure ends the run (a recording world waits for it)."""
 
     def __init__(self, procs: Processes, world: Child, store: Child | None, out: Path,
-                 progress: Progress) -> None:
+                 progress: Progress, viewer: Child | None = None) -> None:
         self.procs, self.world, self.store = procs, world, store
-        self.out, self.progress = out, progress
+        self.out, self.progress, self.viewer = out, progress, viewer
+        self.failure: str | None = None  # why the launcher ended the run, if it did
 
     def supervise(self) -> None:
         """Restart a dead store at once (its state folder brings the field back) and a dead
@@ -163,23 +205,62 @@ class _Swarm:
                                   f"last checkpoint")
             self.world = self.procs.restart(self.world, "--resume")
 
+    def viewer_failed(self) -> bool:
+        """Whether the viewer died with an error (its reason kept in ``failure``)."""
+        viewer = self.viewer
+        if viewer is None or viewer.alive or viewer.process.returncode == 0:
+            return False
+        self.failure = (f"the viewer failed: {last_error(self.procs.log_of(viewer))}"
+                        if self.failure is None else self.failure)
+        return True
+
     def world_should_restart(self) -> bool:
         code = self.world.process.returncode
         return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
                 and (self.out / CHECKPOINT_FILE).exists())
 
 
-def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: dict) -> None:
+def last_error(log_file: Path | None) -> str:
+    """The last ``error:`` line a process wrote to its log: the one line that says why."""
+    try:
+        lines = log_file.read_text(errors="replace").splitlines() if log_file else []
+    except OSError:
+        lines = []
+    for line in reversed(lines):
+        if line.startswith("error: "):
+            return f"{line[len('error: '):]} ({log_file})"
+    return f"see {log_file}"
+
+
+def _connect(exposed: exposure.Exposure, swarm: _Swarm, interrupted: dict):
+    """The launcher's session to its world, tried while the world runs: a short run may end
+    before the launcher gets in, and then its results say all there is (None)."""
+    while swarm.world.alive and not interrupted["count"] and not swarm.viewer_failed():
+        try:
+            return open_session("client", connect=[exposed.connect],
+                                settings=exposed.session_settings(), connect_timeout_s=0.5)
+        except zenoh.ZError as exc:
+            log.debug("world not reachable yet: %s", exc)
+    return None
+
+
+def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: dict,
+           own_robots: int) -> None:
     """Show the world's progress until it exits for good, restarting what dies; on Ctrl-C ask
-    the world to stop, on a second (or when it does not stop in time) kill it."""
+    the world to stop, on a second (or when it does not stop in time) kill it. Robots that
+    attach by hand (ids from ``own_robots`` on) are announced as they come and go."""
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     sub = session.declare_subscriber(keys.world_status,
-                                     lambda s: inbox.put(s.payload.to_bytes()))
+                                     lambda s: inbox.put(("status", s.payload.to_bytes())))
+    alive = session.liveliness().declare_subscriber(
+        keys.robot_alive_all, history=True,
+        handler=lambda s: inbox.put(("alive", (str(s.key_expr), s.kind))))
     stop_sent = False
     rejections = Rejections(log)
     while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
-        if interrupted["count"] and not stop_sent:
-            progress.message("stopping: asking the world to finish and write results")
+        if (interrupted["count"] or swarm.viewer_failed()) and not stop_sent:
+            progress.message(f"stopping{': ' + swarm.failure if swarm.failure else ''}; "
+                             f"asking the world to finish and write results")
             session.put(keys.world_control, encode_control("stop"))
             stop_sent, stop_at = True, time.monotonic()
         if interrupted["count"] > 1 or (stop_sent and
@@ -190,16 +271,32 @@ def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: 
         if not stop_sent:
             swarm.supervise()
         try:
-            status = Status.from_wire(inbox.get(timeout=0.2))
+            kind, payload = inbox.get(timeout=0.2)
         except queue.Empty:
             continue
+        if kind == "alive":
+            _announce(progress, payload, own_robots)
+            continue
+        try:
+            status = Status.from_wire(payload)
         except ProtocolError as exc:
             rejections.reject("world/status", exc)
             continue
         progress.update(status.tick, status.ticks_per_s, status.totals,
                         force=status.state == "finished")
     progress.close()
+    alive.undeclare()
     sub.undeclare()
+
+
+def _announce(progress: Progress, alive: tuple[str, zenoh.SampleKind], own_robots: int) -> None:
+    key, kind = alive
+    try:
+        rid = Keys.robot_of(key)
+    except ProtocolError:
+        return
+    if rid >= own_robots:
+        progress.message(f"robot {rid} {'attached' if kind == zenoh.SampleKind.PUT else 'left'}")
 
 
 def _fmt(value: float | None) -> str:
@@ -255,7 +352,6 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
     except exposure.ExposureError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2, None
-    endpoint = exposed.connect
     config_path = out / "run_config.json"
     config = run_config()
     config_path.write_text(json.dumps(config, indent=2) + "\n")
@@ -271,16 +367,19 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         interrupted["count"] += 1
 
     previous = signal.signal(signal.SIGINT, on_sigint)
+    # Every process of this run checks the world it reaches is this run's (world/info).
+    run_id = uuid.uuid4().hex
     try:
         world = procs.start("world", "world", *exposed.world_args(), "--scenario", scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(args.seed), "--pheromone", args.pheromone,
                             "--out", str(out), "--run-config", str(config_path), *level,
                             "--checkpoint-every", str(args.checkpoint_every),
+                            "--run-id", run_id,
                             *(["--realtime", str(args.realtime)] if args.realtime else []),
                             *(["--wait-recorder"] if args.record else []))
         store = procs.start("pheromone", "pheromone", *exposed.store_args(),
-                            "--state-dir", str(out / "store"),
+                            "--run", run_id, "--state-dir", str(out / "store"),
                             "--width", str(scenario.width), "--height", str(scenario.height),
                             "--cell-size", str(field_config.cell_size),
                             "--sigma-max", str(field_config.sigma_max),
@@ -288,22 +387,20 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--evaporation-every", str(field_config.evaporation_every),
                             *level)
         for rid in range(robots):
-            procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid),
+            procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid), "--run", run_id,
                         "--checkpoint-dir", str(out / "robots"), *level)
         viewer = _start_viewer(args, procs, exposed, level, progress)
-        progress.message(f"world listening on {exposed.listen}; {len(procs.children)} processes "
-                         f"started; attach more robots with: {exposed.attach_hint(robots)}")
-        keys = Keys()
-        try:
-            session = open_session("client", connect=[endpoint],
-                                   settings=exposed.session_settings())
-        except zenoh.ZError as exc:  # the world died before it listened: its log says why
-            progress.message(f"could not reach the world at {endpoint}: {exc}")
-            session = None
-        swarm = _Swarm(procs, world, store, out, progress)
+        swarm = _Swarm(procs, world, store, out, progress, viewer)
+        session = _connect(exposed, swarm, interrupted)
         if session is not None:
+            progress.message(f"world listening on {exposed.listen}; {len(procs.children)} "
+                             f"processes started; "
+                             f"{'waiting for robots: ' if robots == 0 else 'attach more with: '}"
+                             f"{exposed.attach_hint(robots)}")
             with session:
-                _watch(session, keys, swarm, progress, interrupted)
+                _watch(session, Keys(), swarm, progress, interrupted, robots)
+        elif swarm.world.alive:  # stopped (Ctrl-C, a failed viewer) before it got in
+            swarm.world.process.send_signal(signal.SIGTERM)
         code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
         if viewer is not None and code == 0:  # it fetches the final field, closes the file
             procs.wait(viewer, timeout=10.0)
@@ -311,9 +408,13 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         procs.stop_all()
         signal.signal(signal.SIGINT, previous)
         progress.close()
+    if swarm.failure is not None:
+        print(f"error: {swarm.failure}", file=sys.stderr)
+        return 1, None
     summary_path = out / "summary.json"
     if code != 0 or not summary_path.exists():
-        print(f"error: the world exited with code {code}; see {out / 'logs'}", file=sys.stderr)
+        print(f"error: the world failed (exit {code}): {last_error(procs.log_of(swarm.world))}",
+              file=sys.stderr)
         if summary_path.exists():
             partial = json.loads(summary_path.read_text())
             print(f"partial results up to tick {partial['ticks']} are in {summary_path}",

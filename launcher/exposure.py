@@ -8,6 +8,7 @@ and access control, :mod:`antnav.security`) or an explicit ``--insecure``. docs/
 from __future__ import annotations
 
 import argparse
+import errno
 import ipaddress
 import socket
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from typing import Any
 
 from antnav.protocol import Keys
 from antnav.security import Provisioned, SecurityError, TlsFiles, provision
-from antnav.transport import free_port
+from antnav.transport import free_port, is_loopback
 
 PROTOCOLS = ("tcp", "tls")
 DEFAULT_SPARE_IDS = 4  # robots that may attach later, beyond --robots, with their own ids
@@ -89,15 +90,6 @@ def parse_endpoint(endpoint: str) -> tuple[str, str, int]:
     return proto, host.strip("[]"), int(port)
 
 
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False  # a host name: it may well resolve to a public address
-
-
 def _local_host(proto: str, host: str) -> str:
     """The address the launcher's own processes use to reach a world listening on ``host``."""
     try:
@@ -116,9 +108,12 @@ class Exposure:
     listen: str  # the world's endpoint
     connect: str  # what the launcher's processes connect to
     security: Provisioned | None = None
+    insecure: bool = False  # --insecure: a non-loopback endpoint without credentials
 
     def world_args(self) -> list[str]:
         extra = ["--security", str(self.security.world)] if self.security else []
+        if self.insecure:
+            extra.append("--insecure")
         return ["--listen", self.listen, *extra]
 
     def store_args(self) -> list[str]:
@@ -155,16 +150,35 @@ class Exposure:
                 f"{self.security.folder}/robot-<id>.json, <id> in {spare[0]}..{spare[-1]}")
 
 
+def check_port_free(host: str, port: int) -> None:
+    """ExposureError when ``host:port`` cannot be listened on, before any process starts:
+    a second run on a busy port would otherwise join its robots to the first run's world."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        # As zenoh binds: a port whose old connections linger in TIME_WAIT is free.
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise ExposureError(f"port {port} on {host} is in use (another run?): pick "
+                                    f"another port, or leave --port out for a free one") from None
+            raise ExposureError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+
+
 def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposure:
     """The endpoints (and, with --secure, the credentials) of one distributed run."""
     if args.listen is None:
         proto, host, port = "tcp", "127.0.0.1", args.port
     else:
         proto, host, port = parse_endpoint(args.listen)
+    if port:
+        check_port_free(host, port)
     port = port or free_port()
     bracket = f"[{host}]" if ":" in host else host
     exposure = Exposure(listen=f"{proto}/{bracket}:{port}",
-                        connect=f"{proto}/{_local_host(proto, host)}:{port}")
+                        connect=f"{proto}/{_local_host(proto, host)}:{port}",
+                        insecure=args.insecure)
     if args.secure:
         tls = (TlsFiles(args.tls_cert.resolve(), args.tls_key.resolve(),
                         args.tls_ca.resolve() if args.tls_ca else None)

@@ -66,6 +66,10 @@ class Processes:
         new.restarts = child.restarts + 1
         return new
 
+    def log_of(self, child: Child) -> Path | None:
+        """The file ``child`` writes its output to (None without a log folder)."""
+        return None if self.log_dir is None else self.log_dir / f"{child.name}.log"
+
     def running(self) -> list[Child]:
         return [c for c in self.children if c.alive]
 

@@ -18,9 +18,17 @@ import sys
 import threading
 from pathlib import Path
 
+from antnav.console import no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
-from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
+from antnav.transport import (
+    START_TIMEOUT_S,
+    exit_with_parent,
+    fetch_world_info,
+    open_session,
+    use_one_zenoh_thread,
+    world_name,
+)
 
 from .config import FieldConfig
 from .field import PheromoneField
@@ -62,6 +70,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state-dir", type=Path, default=None,
                    help="folder where the field is persisted (snapshot + log); a store "
                         "started on a folder that holds a field resumes it (default: none)")
+    p.add_argument("--run", default=None, metavar="RUN_ID",
+                   help="serve only the world of this run (its id in world/info; launch.py "
+                        "gives its own), so a store never joins another run's world")
+    p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S,
+                   help="seconds to wait for the hub (and, with --run, the world's answer)")
     p.add_argument("--log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"],
                    type=str.upper)
@@ -110,15 +123,28 @@ def main(argv: list[str] | None = None) -> int:
     use_one_zenoh_thread()
     try:
         session = open_session("client", connect=args.connect,
-                               settings=creds.zenoh_settings() if creds else None)
+                               settings=creds.zenoh_settings() if creds else None,
+                               connect_timeout_s=args.start_timeout)
     except Exception as exc:  # zenoh.ZError and friends: nothing to serve without it
-        log.error("cannot open a Zenoh session to %s: %s", args.connect, exc)
+        log.debug("zenoh: %s", exc)
+        print(f"error: pheromone store: "
+              f"{no_world(args.connect, args.start_timeout, args.credentials)}", file=sys.stderr)
         return 1
     with session:
+        if args.run is not None:
+            try:
+                info = fetch_world_info(session, keys, args.start_timeout)
+            except TimeoutError as exc:
+                print(f"error: pheromone store: {exc}", file=sys.stderr)
+                return 1
+            if info.get("run") != args.run:
+                print(f"error: pheromone store: the world at {', '.join(args.connect)} is "
+                      f"{world_name(info)}, not run {args.run}", file=sys.stderr)
+                return 1
         store = PheromoneStore(field, keys, journal=journal)
         store.serve(session, stop)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "pheromone"))

@@ -10,9 +10,17 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.console import add_log_level, no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import ROBOT, SecurityError, load_credentials
-from antnav.transport import exit_with_parent, open_session, use_one_zenoh_thread
+from antnav.transport import (
+    START_TIMEOUT_S,
+    exit_with_parent,
+    fetch_world_info,
+    open_session,
+    use_one_zenoh_thread,
+    world_name,
+)
 
 from .checkpoint import CheckpointError
 from .node import RobotNode, request_id
@@ -29,16 +37,22 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
                    help="this robot's credentials for a secured world (written by launch.py "
                         "--secure); they fix its id")
-    p.add_argument("--start-timeout", type=float, default=60.0,
-                   help="seconds to wait for the world to answer")
+    p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S,
+                   help="seconds to wait for the world to let this robot in and answer; "
+                        "then it gives up with the likely cause (default %(default)g)")
+    p.add_argument("--run", default=None, metavar="RUN_ID",
+                   help="join only the world of this run (its id in world/info; launch.py "
+                        "gives it to its own robots)")
     p.add_argument("--checkpoint-dir", type=Path, default=Path("runs/robots"),
                    help="where the robot keeps its rule base (robot-<id>.json); a robot that "
                         "comes back with the same id resumes from it (default runs/robots)")
     p.add_argument("--no-checkpoint", action="store_true", help="neither load nor save one")
     p.add_argument("--think-ms", type=float, default=0.0,
                    help="an artificial delay per decision, to emulate a slow robot (testing)")
-    p.add_argument("--log-level", default="WARNING")
+    add_log_level(p, "WARNING")
     args = p.parse_args(argv)
+    if args.start_timeout <= 0:
+        p.error("--start-timeout must be > 0")
     if args.id is not None and args.id < 0:
         p.error("--id must be >= 0")
     if args.think_ms < 0:
@@ -73,19 +87,33 @@ def main(argv: list[str] | None = None) -> int:
     try:
         session = open_session("client", connect=args.connect,
                                settings=creds.zenoh_settings() if creds else None,
-                               connect_timeout_s=min(10.0, args.start_timeout))
+                               connect_timeout_s=args.start_timeout)
     except zenoh.ZError as exc:
-        log.error("could not connect to %s: %s", ", ".join(args.connect), exc)
-        log.error("(a world that does not accept %s refuses the link just like this)",
-                  f"{creds.user}'s password" if creds else "robots without --credentials")
+        log.debug("zenoh: %s", exc)
+        print(f"error: {no_world(args.connect, args.start_timeout, args.credentials)}",
+              file=sys.stderr)
         return 1
+    where = ", ".join(args.connect)
     try:
         with session:
             keys = Keys(args.namespace or "")
+            try:
+                info = fetch_world_info(session, keys, args.start_timeout)
+            except TimeoutError:
+                print(f"error: connected to {where}, but no world answered within "
+                      f"{args.start_timeout:g} s: a router with no world behind it, or a "
+                      f"world in another --namespace?", file=sys.stderr)
+                return 1
+            if args.run is not None and info.get("run") != args.run:
+                print(f"error: the world at {where} is {world_name(info)}, not run "
+                      f"{args.run}: another run is using this address", file=sys.stderr)
+                return 1
             rid = args.id if args.id is not None else request_id(session, keys,
                                                                   args.start_timeout)
-            log.info("robot %d attaching", rid)
-            node = RobotNode(session, rid, keys, start_timeout_s=args.start_timeout,
+            print(f"robot {rid}: joined {world_name(info)} at {where}", file=sys.stderr,
+                  flush=True)
+            node = RobotNode(session, rid, keys, info=info,
+                             start_timeout_s=args.start_timeout,
                              checkpoint_dir=None if args.no_checkpoint else args.checkpoint_dir,
                              think_s=args.think_ms / 1000.0)
             running["node"] = node
@@ -93,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, lambda *_: node.stop())
             node.run()
     except (TimeoutError, CheckpointError) as exc:
-        log.error("%s", exc)
+        print(f"error: robot: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 0
@@ -101,4 +129,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "robot"))

@@ -29,7 +29,7 @@ from antnav.protocol import (
     decode_map,
     encode,
 )
-from antnav.transport import Rejections
+from antnav.transport import Rejections, fetch_world_info
 
 from . import checkpoint
 from .brain import Brain
@@ -44,20 +44,6 @@ READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store a
 DEPOSIT_PATIENCE_S = 60.0  # how long a robot resends a deposit no store acknowledges
 WORLD_PATIENCE_S = 30.0  # how long a robot waits for a world that went away to come back
 SENSE_QUEUE = 100_000  # senses zenoh holds for the tick thread (a lockstep world sends one)
-
-
-def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
-    """Ask the world who we are talking to, retrying until it answers or ``timeout_s`` passes."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in session.get(keys.world_info, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    return decode_map(reply.ok.payload.to_bytes())
-                except ProtocolError as exc:
-                    log.warning("bad world info: %s", exc)
-        time.sleep(0.2)
-    raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
 
 
 def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:

@@ -12,9 +12,16 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
-from antnav.transport import exit_with_parent, use_one_zenoh_thread, zenoh_config
+from antnav.transport import (
+    START_TIMEOUT_S,
+    exit_with_parent,
+    is_loopback,
+    use_one_zenoh_thread,
+    zenoh_config,
+)
 
 from .checkpoint import CheckpointError
 from .config import WorldConfig
@@ -53,9 +60,25 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--wait-recorder", action="store_true",
                    help="tick 0 also waits for a recorder (python -m viewer --record)")
-    p.add_argument("--start-timeout", type=float, default=60.0)
-    p.add_argument("--log-level", default="INFO")
+    p.add_argument("--insecure", action="store_true",
+                   help="allow --listen on a non-loopback address without --security: "
+                        "anyone who reaches the port can drive any robot")
+    p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S,
+                   help="seconds to wait for the robots, store and recorder "
+                        "(default %(default)g)")
+    p.add_argument("--run-id", default=None,
+                   help="this run's id in world/info (default: a new one; launch.py gives "
+                        "its own, so only its processes join this world)")
+    add_log_level(p, "INFO")
     args = p.parse_args(argv)
+    for endpoint in args.listen or ():
+        address = endpoint_address(endpoint)
+        if address is None:
+            p.error(f"--listen {endpoint!r} is not proto/host:port")
+        if not is_loopback(address[0]) and args.security is None and not args.insecure:
+            p.error(f"--listen {endpoint} exposes the world beyond this host: add --security "
+                    f"(launch.py --secure writes one), or --insecure to accept that anyone "
+                    f"who reaches the port can drive any robot")
     if args.robots is not None and args.robots < 0:
         p.error("--robots must be >= 0")
     if args.ticks is not None and args.ticks < 0:
@@ -92,12 +115,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
-    world = World(scenario, WorldConfig(), seed=args.seed)
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
-                            resume=args.resume, wait_recorder=args.wait_recorder)
+                            resume=args.resume, wait_recorder=args.wait_recorder,
+                            run_id=args.run_id)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)
@@ -111,7 +134,18 @@ def main(argv: list[str] | None = None) -> int:
     # The hub too: 50 robots' senses and acts through one zenoh thread cost the world ~20 %
     # less CPU per tick than through zenoh's several runtimes (docs/PERFORMANCE.md).
     use_one_zenoh_thread()
-    with zenoh.open(conf) as session:
+    try:
+        session = zenoh.open(conf)
+    except zenoh.ZError as exc:  # a busy port, most often: another world listens there
+        where = ", ".join(listen or args.connect)
+        print(f"error: the world cannot {'listen on' if listen else 'connect to'} {where}: "
+              f"{zenoh_reason(exc)}; is another run using it? Pick another port",
+              file=sys.stderr)
+        return 2
+    with session:
+        # Listening first, compiling second: the kernels' first compilation (an empty numba
+        # cache) takes seconds, during which robots can already connect.
+        world = World(scenario, WorldConfig(), seed=args.seed)
         try:
             server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
         except CheckpointError as exc:
@@ -133,4 +167,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "world"))

@@ -473,13 +473,15 @@ def free_start_poses(
     clearance: float = START_CLEARANCE,
     capture_radius: float = _CAPTURE_RADIUS,
     max_tries: int = 200_000,
+    partial: bool = False,
 ) -> list[Pose]:
     """``n`` collision-free start poses: the scenario's own first, then seeded random ones.
 
     Extra poses keep ``clearance`` from walls, obstacles and every other pose, and their disc
     stays outside every target's capture circle (centre farther than capture_radius + radius).
     The same arguments always give the same poses. Raises :class:`ScenarioError` when the
-    scenario's starts overlap at this radius or no room is found within ``max_tries`` samples.
+    scenario's starts overlap at this radius or no room is found within ``max_tries`` samples
+    (with ``partial``, returns the poses found instead: how many robots the arena holds).
     """
     if n < 0:
         raise ValueError(f"n={n} must be non-negative")
@@ -502,6 +504,8 @@ def free_start_poses(
     tries = 0
     while len(poses) < n:
         if tries >= max_tries:
+            if partial:
+                return poses
             raise ScenarioError(
                 f"scenario {scenario.name!r}: found room for only {len(poses)} of {n} robots "
                 f"(radius {radius:g}, clearance {clearance:g}) after {max_tries} samples"

@@ -70,6 +70,9 @@ class ServerOptions:
     # chosen: a scene (poses and counters, for viewers) every 10 ticks: ~70 a second in a
     # 5-robot lockstep run, more than a page draws; in real time every ~1/30 s.
     scene_every: int = 10
+    # The run's id in world/info; None: a new one. launch.py gives its own, which its robots,
+    # store and viewer check, so they never join another run's world by mistake.
+    run_id: str | None = None
 
 
 class WorldServer:
@@ -109,7 +112,8 @@ class WorldServer:
         # the run it was learnt in, never in a later run that reuses the robot's folder. A
         # world resumed from a checkpoint is the same run.
         saved_run = (self._resume_state or {}).get("run")
-        self.run_id = saved_run if isinstance(saved_run, str) and saved_run else uuid.uuid4().hex
+        self.run_id = (saved_run if isinstance(saved_run, str) and saved_run
+                       else options.run_id or uuid.uuid4().hex)
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.recorder_alive = False
         self._state = "waiting"
