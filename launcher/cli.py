@@ -349,6 +349,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                      pheromone: bool, out: Path) -> tuple[int, dict | None]:
     try:
         exposed = exposure.plan(args, robots, Keys(), out)
+        _, host, port = exposure.parse_endpoint(exposed.listen)
+        exposure.check_port_free(host, port)
     except exposure.ExposureError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2, None

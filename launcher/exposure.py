@@ -172,8 +172,6 @@ def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposu
         proto, host, port = "tcp", "127.0.0.1", args.port
     else:
         proto, host, port = parse_endpoint(args.listen)
-    if port:
-        check_port_free(host, port)
     port = port or free_port()
     bracket = f"[{host}]" if ":" in host else host
     exposure = Exposure(listen=f"{proto}/{bracket}:{port}",

@@ -6,6 +6,33 @@ import sys
 import time
 from typing import TextIO
 
+WIDTH = 79  # an 80-column terminal, with the cursor's column to spare: the line never wraps
+
+
+def clock(seconds: float) -> str:
+    """``m:ss`` (``h:mm:ss`` from an hour on)."""
+    s = int(round(seconds))
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
+def progress_line(tick: int, total: int, ticks_per_s: float, elapsed_s: float,
+                  totals: dict) -> str:
+    """``tick 1200/150000 1% 720/s 0:02 left 3:27 | capt 3 coll 41 mono 2 trails 0``,
+    shortened to :data:`WIDTH` columns when the counts grow large."""
+    pct = 100.0 * tick / total if total else 100.0
+    left = clock((total - tick) / ticks_per_s) if ticks_per_s > 0 else "?"
+    count = totals.get
+    line = (f"tick {tick}/{total} {pct:.0f}% {ticks_per_s:.0f}/s {clock(elapsed_s)} "
+            f"left {left} |")
+    for name, key in (("capt", "captures"), ("coll", "collisions"), ("mono", "monotony"),
+                      ("trails", "intact_trails")):
+        more = f" {name} {count(key, 0)}"
+        if len(line) + len(more) > WIDTH:
+            break  # the counters that do not fit are left out, not cut in half
+        line += more
+    return line
+
 
 class Progress:
     def __init__(self, total_ticks: int, stream: TextIO = sys.stderr,
@@ -17,17 +44,16 @@ class Progress:
         self.interval = interval_s if self.tty else 5.0
         self._last = 0.0
         self._width = 0
+        self._started: float | None = None  # the first report: the run's first tick
 
     def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
         now = time.monotonic()
+        if self._started is None:
+            self._started = now
         if not force and now - self._last < self.interval:
             return
         self._last = now
-        pct = 100.0 * tick / self.total if self.total else 100.0
-        count = totals.get
-        line = (f"tick {tick:>7}/{self.total} ({pct:5.1f}%)  {ticks_per_s:8.1f} ticks/s  "
-                f"captures {count('captures', 0):>5}  collisions {count('collisions', 0):>5}  "
-                f"monotony {count('monotony', 0):>4}  intact {count('intact_trails', 0):>4}")
+        line = progress_line(tick, self.total, ticks_per_s, now - self._started, totals)
         if self.tty:
             self.stream.write("\r" + line.ljust(self._width))
             self._width = len(line)

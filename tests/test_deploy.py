@@ -117,7 +117,7 @@ def test_robots_on_other_hosts_run_the_swarm_and_reproduce_the_inprocess_run(hos
         world = hosts.start("hub", "world", "--listen", world_at, "--scenario", "fig4",
                             "--robots", str(robots), "--ticks", ticks, "--seed", seed,
                             "--out", str(out), "--run-config", str(config_path),
-                            "--start-timeout", "60")
+                            "--start-timeout", "60", "--insecure")  # a netns of its own
         procs.append(world)
         procs.append(hosts.start("hub", "pheromone", "--connect", world_at,
                                  "--width", str(arena.width), "--height", str(arena.height),
