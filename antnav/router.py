@@ -17,6 +17,7 @@ import signal
 import sys
 import threading
 
+from .console import add_log_level, run_main, zenoh_reason
 from .transport import exit_with_parent, open_session
 
 log = logging.getLogger("router")
@@ -30,7 +31,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(repeatable)")
     p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
                    help="another router (or the world) to link to (repeatable)")
-    p.add_argument("--log-level", default="INFO")
+    add_log_level(p, "INFO")
     return p.parse_args(argv)
 
 
@@ -45,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         session = open_session("router", listen=args.listen, connect=args.connect)
     except Exception as exc:  # zenoh.ZError and friends: a bad or busy endpoint
-        log.error("cannot open a router on %s: %s", args.listen, exc)
+        print(f"error: cannot open a router on {', '.join(args.listen)}: {zenoh_reason(exc)}",
+              file=sys.stderr)
         return 1
     with session:
         log.info("routing on %s%s", args.listen,
@@ -56,4 +58,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "router"))

@@ -9,6 +9,9 @@ import signal
 import sys
 from dataclasses import asdict
 
+import zenoh
+
+from antnav.console import add_log_level, run_main, zenoh_reason
 from antnav.protocol import Keys
 from antnav.transport import open_session
 from world.scenario import ScenarioError, free_start_poses, load_scenario
@@ -34,7 +37,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--act-timeout", type=float, default=1.0,
                    help="seconds to wait for the brain's command before coasting")
     p.add_argument("--namespace", default="")
-    p.add_argument("--log-level", default="WARNING")
+    add_log_level(p, "WARNING")
     args = p.parse_args(argv)
     if args.robot_id < 0 or args.ticks < 1:
         p.error("--robot-id must be >= 0 and --ticks >= 1")
@@ -54,8 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     start = free_start_poses(scenario, args.robot_id + 1, seed=args.seed)[args.robot_id]
     driver = simulated_robot(scenario, start)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
-    with open_session("router" if listen else "client", listen=listen,
-                      connect=args.connect) as session:
+    try:
+        session = open_session("router" if listen else "client", listen=listen,
+                               connect=args.connect)
+    except zenoh.ZError as exc:  # a busy port, or no hub to join
+        where = ", ".join(listen or args.connect)
+        print(f"error: the bridge cannot {'listen on' if listen else 'connect to'} {where}: "
+              f"{zenoh_reason(exc)}", file=sys.stderr)
+        return 2 if listen else 1
+    with session:
         bridge = BodyBridge(session, driver, args.robot_id, scenario, ticks=args.ticks,
                             seed=args.seed, pheromone=args.pheromone == "on",
                             keys=Keys(args.namespace), act_timeout_s=args.act_timeout)
@@ -67,4 +77,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "bridge"))

@@ -9,14 +9,22 @@ import re
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
 from antnav.console import run_main, zenoh_reason
+from antnav.protocol import Keys, Scene
 from antnav.transport import free_port
 from launcher.progress import WIDTH, progress_line
-from tests.swarm_helpers import ROOT, Launch, kill_all, start_module
+from tests.swarm_helpers import ROOT, Launch, kill_all, start_module, wait_until
+from viewer.model import ViewModel
+from viewer.recorder import Recorder
+from viewer.replay import ReplaySource
+from world.scenario import load_scenario
+
+KEYS = Keys()
 
 # What must never reach a user's terminal: Python's or zenoh's (Rust's) insides, or the
 # old alarms of runs that went well.
@@ -229,3 +237,66 @@ def test_an_interrupted_inprocess_run_says_it_stopped_early(tmp_path):
     assert code == 130
     assert "stopped early at tick" in err and "done:" not in err
     assert json.loads(summary.read_text())["complete"] is False
+
+
+def _recording(path, scenes: int = 50):
+    rec = Recorder(path)
+    rec.record(KEYS.world_info, {"v": 1, "scenario": load_scenario("fig6b").to_dict()}, at_ns=0)
+    for i in range(scenes):  # a scene every 0.1 s of recording
+        scene = Scene(tick=10 * i, ticks=10 * scenes, state="running", paused=False, robots=[],
+                      per_robot=[], totals={})
+        rec.record(KEYS.world_scene, scene.to_wire(), at_ns=i * 100_000_000)
+    rec.close()
+    return path
+
+
+def _replay(path, **kw):
+    lock = threading.Lock()
+    model = ViewModel(KEYS, mode="replay", source=str(path))
+    source = ReplaySource(path, model, lock, KEYS, speed=1000.0, **kw)
+    source.start()
+    return source, model, lock
+
+
+def _state(model, lock) -> dict:
+    with lock:
+        return dict(model.replay)
+
+
+def test_a_replay_waits_for_a_page_then_plays_and_restarts(tmp_path):
+    source, model, lock = _replay(_recording(tmp_path / "r.mcap"))
+    try:
+        time.sleep(0.5)  # at speed 1000 the whole file would be over by now
+        state = _state(model, lock)  # only what lies at its first instant is shown
+        assert state["position_s"] == 0 and state["messages"] == 2 and state["waiting"]
+        source.command("page")
+        assert wait_until(lambda: _state(model, lock)["done"], timeout=10)
+        with lock:
+            assert model.scene.tick == 490
+        source.command("pause")  # a restart keeps the pause: the page's Play goes on
+        source.command("restart")
+        assert wait_until(lambda: _state(model, lock)["position_s"] == 0, timeout=10)
+        time.sleep(0.3)
+        state = _state(model, lock)
+        assert state["position_s"] == 0 and state["messages"] == 2 and not state["done"]
+        with lock:
+            assert model.scene.tick == 0
+        source.command("resume")
+        assert wait_until(lambda: _state(model, lock)["done"], timeout=10)
+    finally:
+        source.stop()
+        assert source.done.wait(10)
+
+
+def test_a_replay_started_paused_plays_only_on_play(tmp_path):
+    source, model, lock = _replay(_recording(tmp_path / "r.mcap"), start_paused=True)
+    try:
+        source.command("page")
+        time.sleep(0.5)
+        state = _state(model, lock)
+        assert state["paused"] and state["position_s"] == 0 and state["messages"] == 2
+        source.command("resume")
+        assert wait_until(lambda: _state(model, lock)["done"], timeout=10)
+    finally:
+        source.stop()
+        assert source.done.wait(10)

@@ -15,6 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
+from antnav.console import add_log_level, run_main
 from antnav.protocol import PREFIX, Keys
 from antnav.security import OPERATOR, SecurityError, load_credentials
 from antnav.transport import exit_with_parent
@@ -38,6 +39,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     src.add_argument("--replay", type=Path, default=None, metavar="FILE.mcap",
                      help="play a recording back instead")
     p.add_argument("--speed", type=float, default=1.0, help="replay speed (default 1)")
+    p.add_argument("--start-paused", action="store_true",
+                   help="replay: open paused, and play when the page's Play is pressed "
+                        "(default: play once a page opens)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every message of the run to this MCAP file")
     p.add_argument("--port", type=int, default=8765,
@@ -49,8 +53,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
                    help="operator credentials for a secured world (OUT/security/operator.json "
                         "of launch.py --secure; docs/SECURITY.md)")
-    p.add_argument("--log-level", default="INFO")
+    add_log_level(p, "INFO")
     args = p.parse_args(argv)
+    if args.start_paused and args.replay is None:
+        p.error("--start-paused is for --replay")
     if args.replay is not None and (args.record or args.no_serve):
         p.error("--replay plays a recording in the page; it takes neither --record "
                 "nor --no-serve")
@@ -76,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
             root = recorded_root(args.replay)
             keys = Keys(root[len(PREFIX) + 1:] if root.startswith(PREFIX + "/") else "")
             model = ViewModel(keys, config, mode="replay", source=str(args.replay))
-            source = ReplaySource(args.replay, model, lock, keys, speed=args.speed)
+            source = ReplaySource(args.replay, model, lock, keys, speed=args.speed,
+                                  start_paused=args.start_paused)
         except (RecordingError, ValueError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
@@ -119,7 +126,8 @@ async def _run(args: argparse.Namespace, model: ViewModel, lock: threading.Lock,
             print(f"error: cannot serve the page on 127.0.0.1:{args.port}: {exc.strerror}",
                   file=sys.stderr)
             return 2
-        what = f"replaying {args.replay}" if args.replay else f"world {model.source}"
+        when = "paused" if args.start_paused else "once the page opens"
+        what = f"replaying {args.replay} {when}" if args.replay else f"world {model.source}"
         print(f"viewer: {url} ({what})", flush=True)
     source.start()
     live_done = getattr(source, "exit_on_finish", False) or args.no_serve
@@ -138,4 +146,4 @@ async def _run(args: argparse.Namespace, model: ViewModel, lock: threading.Lock,
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "viewer"))

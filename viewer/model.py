@@ -96,6 +96,13 @@ class ViewModel:
         self.messages = 0
         self._sense = keys.root + "/robot/"
 
+    def reset(self) -> None:
+        """Back to having seen nothing (a replay that restarts). The versions go on rising,
+        so pages take the info and field again."""
+        info_version, field_version = self.info_version, self.field_version
+        self.__init__(self.keys, self.config, self.mode, self.source)
+        self.info_version, self.field_version = info_version + 1, field_version + 1
+
     # -- input ----------------------------------------------------------------
 
     def ingest(self, key: str, message: dict) -> None:

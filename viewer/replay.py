@@ -1,4 +1,7 @@
-"""Play an MCAP recording back into the same page, at a chosen speed, with pause."""
+"""Play an MCAP recording back into the same page, at a chosen speed, with pause and restart.
+
+The replay starts when a page first asks for the state (nothing is played to nobody), or stays
+paused until the page's Play with ``start_paused``."""
 
 from __future__ import annotations
 
@@ -47,13 +50,15 @@ class ReplaySource:
     """Feeds a recording's messages to the model, paced by their log times / speed."""
 
     def __init__(self, path: Path, model: ViewModel, lock: threading.Lock,
-                 keys: Keys = Keys(), speed: float = 1.0) -> None:
+                 keys: Keys = Keys(), speed: float = 1.0, start_paused: bool = False) -> None:
         self.messages = read_messages(path)
         self.model = model
         self.lock = lock
         self.keys = keys
         self.speed = speed
-        self.paused = False
+        self.paused = start_paused
+        self.watched = False  # a page has asked for the state: the replay may run
+        self._restart = False
         self.stop_event = threading.Event()
         self.done = threading.Event()
         self._wake = threading.Event()
@@ -73,7 +78,11 @@ class ReplaySource:
         self._wake.set()
 
     def command(self, command: str, value: float | None = None) -> None:
-        if command == "pause":
+        if command == "page":  # a page is watching (web.py): play from now on
+            self.watched = True
+        elif command == "restart":
+            self._restart = True
+        elif command == "pause":
             self.paused = True
         elif command == "resume":
             self.paused = False
@@ -83,6 +92,7 @@ class ReplaySource:
 
     def _publish_state(self, position_s: float, index: int) -> None:
         self.model.replay = {"speed": self.speed, "paused": self.paused,
+                             "waiting": not self.watched,
                              "position_s": round(position_s, 3),
                              "duration_s": round(self.duration_s, 3),
                              "messages": index, "total": len(self.messages),
@@ -95,12 +105,19 @@ class ReplaySource:
             self.done.set()
 
     def _play(self) -> None:
+        """Until stopped: the messages in log-time order, paced by speed; at the end it waits
+        (for a restart, or the stop)."""
         position = 0.0  # seconds of recording played
         index = 0
         last = time.monotonic()
-        while index < len(self.messages) and not self.stop_event.is_set():
+        while not self.stop_event.is_set():
             now = time.monotonic()
-            if not self.paused:
+            if self._restart:
+                self._restart, position, index = False, 0.0, 0
+                with self.lock:
+                    self.model.reset()
+                    self.model.connected = self.model.world_alive = True
+            elif not self.paused and self.watched and index < len(self.messages):
                 position += (now - last) * self.speed
             last = now
             with self.lock:
@@ -109,13 +126,12 @@ class ReplaySource:
                     topic, _, message = self.messages[index]
                     self._feed(topic, message)
                     index += 1
+                if index >= len(self.messages):
+                    position = self.duration_s
                 self._publish_state(position, index)
-            self._wake.wait(0.02)
+            self._wake.wait(0.02 if index < len(self.messages) else 0.2)
             self._wake.clear()
-        with self.lock:
-            self._publish_state(self.duration_s if index >= len(self.messages) else position,
-                                index)
-        log.info("replay done: %d messages", index)
+        log.info("replay stopped after %d messages", index)
 
     def _feed(self, topic: str, message: dict) -> None:
         if topic.startswith(self.keys.root + "/alive/"):

@@ -39,6 +39,7 @@ def make_app(model: ViewModel, lock: threading.Lock, source: Source,
         return web.FileResponse(STATIC / "index.html")
 
     async def state(_request: web.Request) -> web.Response:
+        source.command("page")  # someone watches (a replay waits for that)
         with lock:
             frame = model.frame()
         return web.json_response(frame)
@@ -47,6 +48,7 @@ def make_app(model: ViewModel, lock: threading.Lock, source: Source,
         ws = web.WebSocketResponse(heartbeat=10.0)
         await ws.prepare(request)
         app["sockets"].add(ws)
+        source.command("page")
         sent = {"info": -1, "field": -1}
 
         async def sender() -> None:

@@ -77,6 +77,7 @@ function render() {
   pause.disabled = gone || !(f.mode === "replay" || f.state === "running" ||
                              f.state === "paused");
   $("speed-box").hidden = f.mode !== "replay";
+  $("restart").hidden = f.mode !== "replay";
   const speed = $("speed");
   if (f.replay && document.activeElement !== speed) {
     const value = String(f.replay.speed);
@@ -238,6 +239,9 @@ $("pause").onclick = () => {
   if (!f || !view.ws) return;
   const paused = f.mode === "replay" ? f.replay && f.replay.paused : f.state === "paused";
   view.ws.send(JSON.stringify({ command: paused ? "resume" : "pause" }));
+};
+$("restart").onclick = () => {
+  if (view.ws) view.ws.send(JSON.stringify({ command: "restart" }));
 };
 $("speed").onchange = (e) => {
   if (view.ws) view.ws.send(JSON.stringify({ command: "speed", value: Number(e.target.value) }));
