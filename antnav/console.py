@@ -66,20 +66,28 @@ def port_accepts(endpoint: str, timeout_s: float = 1.0) -> bool | None:
         return False
 
 
-def no_world(endpoints: list[str], waited_s: float, credentials: Path | None) -> str:
+def listening(endpoints: list[str]) -> bool:
+    """Whether something accepts connections at any of ``endpoints`` now."""
+    return any(port_accepts(e) for e in endpoints)
+
+
+def no_world(endpoints: list[str], waited_s: float, credentials: Path | None,
+             listened: bool = False) -> str:
     """The one line a client says when no world let it in within ``waited_s``: what was
-    found at the address, and the likely causes."""
+    found at the address (``listened``: something did when the client began), and the
+    likely causes."""
     where = ", ".join(endpoints)
-    found = [port_accepts(e) for e in endpoints]
-    if not any(found):
+    if not (listened or listening(endpoints)):
         return (f"no world at {where} after {waited_s:.0f} s: nothing listens there. Start "
                 f"one (python launch.py --robots 0 --port PORT), or check the address")
     if credentials is None:
         return (f"the world at {where} did not let this process in within {waited_s:.0f} s: "
                 f"a --secure world needs --credentials (OUT/security/robot-<id>.json of "
                 f"launch.py --secure), or it is not an antnav world")
-    return (f"the world at {where} refused the credentials in {credentials} within "
-            f"{waited_s:.0f} s: they may be another run's (each --secure run makes new ones)")
+    tls = " or, on tls/, a certificate they do not trust;" if "tls/" in where else ""
+    return (f"the world at {where} did not let this process in with the credentials in "
+            f"{credentials} within {waited_s:.0f} s: another run's credentials (each --secure "
+            f"run makes new ones),{tls} or a wrong file")
 
 
 def _crash_log(prog: str) -> Path:

@@ -380,8 +380,11 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--run-id", run_id,
                             *(["--realtime", str(args.realtime)] if args.realtime else []),
                             *(["--wait-recorder"] if args.record else []))
-        store = procs.start("pheromone", "pheromone", *exposed.store_args(),
-                            "--run", run_id, "--state-dir", str(out / "store"),
+        # A --secure run's credentials are its own: no other run's world lets its store in
+        # (and the store's access rules do not include world/info).
+        store_run = [] if exposed.security else ["--run", run_id]
+        store = procs.start("pheromone", "pheromone", *exposed.store_args(), *store_run,
+                            "--state-dir", str(out / "store"),
                             "--width", str(scenario.width), "--height", str(scenario.height),
                             "--cell-size", str(field_config.cell_size),
                             "--sigma-max", str(field_config.sigma_max),

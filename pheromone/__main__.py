@@ -18,7 +18,7 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.console import no_world, run_main
+from antnav.console import listening, no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
 from antnav.transport import (
@@ -121,14 +121,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
     use_one_zenoh_thread()
+    listened = listening(args.connect)  # a world that ends meanwhile was still there
     try:
         session = open_session("client", connect=args.connect,
                                settings=creds.zenoh_settings() if creds else None,
                                connect_timeout_s=args.start_timeout)
     except Exception as exc:  # zenoh.ZError and friends: nothing to serve without it
         log.debug("zenoh: %s", exc)
-        print(f"error: pheromone store: "
-              f"{no_world(args.connect, args.start_timeout, args.credentials)}", file=sys.stderr)
+        reason = no_world(args.connect, args.start_timeout, args.credentials, listened)
+        print(f"error: pheromone store: {reason}", file=sys.stderr)
         return 1
     with session:
         if args.run is not None:

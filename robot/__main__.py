@@ -10,7 +10,7 @@ from pathlib import Path
 
 import zenoh
 
-from antnav.console import add_log_level, no_world, run_main
+from antnav.console import add_log_level, listening, no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import ROBOT, SecurityError, load_credentials
 from antnav.transport import (
@@ -84,14 +84,15 @@ def main(argv: list[str] | None = None) -> int:
     # Watch the launcher from the start: connecting to a hub that died can block.
     exit_with_parent(lambda: running["node"].stop() if "node" in running else None)
     use_one_zenoh_thread()
+    listened = listening(args.connect)  # a world that ends meanwhile was still there
     try:
         session = open_session("client", connect=args.connect,
                                settings=creds.zenoh_settings() if creds else None,
                                connect_timeout_s=args.start_timeout)
     except zenoh.ZError as exc:
         log.debug("zenoh: %s", exc)
-        print(f"error: {no_world(args.connect, args.start_timeout, args.credentials)}",
-              file=sys.stderr)
+        reason = no_world(args.connect, args.start_timeout, args.credentials, listened)
+        print(f"error: {reason}", file=sys.stderr)
         return 1
     where = ", ".join(args.connect)
     try:

@@ -268,10 +268,12 @@ def test_wrong_or_no_credentials_are_refused_and_valid_ones_join(tmp_path):
             robots.append(start_module("robot", "--connect", endpoint, "--start-timeout", "3",
                                        "--no-checkpoint", *args, stderr=subprocess.PIPE,
                                        text=True))
-        for (name, _), robot in zip(attempts.items(), robots):
+        for (name, _), robot, needle in zip(attempts.items(), robots,
+                                            ("with the credentials in", "needs --credentials")):
             _, err = robot.communicate(timeout=30)
             assert robot.returncode == 1, name
-            assert "could not connect" in err, (name, err)
+            assert "did not let this process in" in err and needle in err, (name, err)
+            assert "Traceback" not in err and ".rs:" not in err, (name, err)
         operator = load_credentials(security / "operator.json")
         with open_session("client", connect=[endpoint],
                           settings=operator.zenoh_settings()) as session:
@@ -304,9 +306,11 @@ class Attacker(threading.Thread):
                                                                   self.senses + 1))
             token = s.liveliness().declare_token(KEYS.robot_alive(2))
             forged = False
-            started = time.monotonic()
+            running_at = None  # robot 2 is held up until a second after the world ticks
             while self.launch.proc.poll() is None:
-                if token is not None and time.monotonic() - started > 1.0:
+                if running_at is None and seen and seen[-1].state == "running":
+                    running_at = time.monotonic()
+                if token is not None and running_at and time.monotonic() - running_at > 1.0:
                     token.undeclare()  # a world that took it waits for robot 2 meanwhile
                     token = None
                 tick = seen[-1].tick if seen else 0
@@ -445,7 +449,7 @@ def test_a_tls_run_completes_and_an_untrusting_robot_is_refused(tmp_path):
                                 "--credentials", str(untrusting), "--start-timeout", "3",
                                 "--no-checkpoint", stderr=subprocess.PIPE, text=True)
         _, err = stranger.communicate(timeout=30)
-        assert stranger.returncode == 1 and "could not connect" in err, err
+        assert stranger.returncode == 1 and "did not let this process in" in err, err
         code, _, err = launch.wait(timeout=90)
     finally:
         kill_all([stranger])

@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             server.run()
         except TimeoutError as exc:
-            logging.getLogger("world").error("%s", exc)
+            print(f"error: {exc}; their logs say why", file=sys.stderr)
             return 1
         except CheckpointError as exc:
             print(f"error: {exc}", file=sys.stderr)
