@@ -210,7 +210,7 @@ class _Swarm:
         viewer = self.viewer
         if viewer is None or viewer.alive or viewer.process.returncode == 0:
             return False
-        self.failure = (f"the viewer failed: {last_error(self.procs.log_of(viewer))}"
+        self.failure = (f"the viewer failed: {self.procs.last_error(viewer)}"
                         if self.failure is None else self.failure)
         return True
 
@@ -218,18 +218,6 @@ class _Swarm:
         code = self.world.process.returncode
         return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
                 and (self.out / CHECKPOINT_FILE).exists())
-
-
-def last_error(log_file: Path | None) -> str:
-    """The last ``error:`` line a process wrote to its log: the one line that says why."""
-    try:
-        lines = log_file.read_text(errors="replace").splitlines() if log_file else []
-    except OSError:
-        lines = []
-    for line in reversed(lines):
-        if line.startswith("error: "):
-            return f"{line[len('error: '):]} ({log_file})"
-    return f"see {log_file}"
 
 
 def _connect(exposed: exposure.Exposure, swarm: _Swarm, interrupted: dict):
@@ -259,8 +247,7 @@ def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: 
     rejections = Rejections(log)
     while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
         if (interrupted["count"] or swarm.viewer_failed()) and not stop_sent:
-            progress.message(f"stopping{': ' + swarm.failure if swarm.failure else ''}; "
-                             f"asking the world to finish and write results")
+            progress.message("stopping: asking the world to finish and write results")
             session.put(keys.world_control, encode_control("stop"))
             stop_sent, stop_at = True, time.monotonic()
         if interrupted["count"] > 1 or (stop_sent and
@@ -418,7 +405,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         return 1, None
     summary_path = out / "summary.json"
     if code != 0 or not summary_path.exists():
-        print(f"error: the world failed (exit {code}): {last_error(procs.log_of(swarm.world))}",
+        print(f"error: the world failed (exit {code}): {procs.last_error(swarm.world)}",
               file=sys.stderr)
         if summary_path.exists():
             partial = json.loads(summary_path.read_text())

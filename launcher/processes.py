@@ -70,6 +70,19 @@ class Processes:
         """The file ``child`` writes its output to (None without a log folder)."""
         return None if self.log_dir is None else self.log_dir / f"{child.name}.log"
 
+    def last_error(self, child: Child) -> str:
+        """The last ``error:`` line ``child`` wrote to its log (every antnav process ends a
+        failure with one), and where the log is; or only where it is."""
+        path = self.log_of(child)
+        try:
+            lines = path.read_text(errors="replace").splitlines() if path else []
+        except OSError:
+            lines = []
+        for line in reversed(lines):
+            if line.startswith("error: "):
+                return f"{line[len('error: '):]} ({path})"
+        return f"see {path}"
+
     def running(self) -> list[Child]:
         return [c for c in self.children if c.alive]
 
