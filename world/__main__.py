@@ -123,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
                             run_id=args.run_id)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
+    # From the start: a stop during start-up (compiling) still ends in results, not a kill.
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop_requested.set())
     exit_with_parent(stop_requested.set)
     conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect,
                         settings=settings)
@@ -137,10 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         session = zenoh.open(conf)
     except zenoh.ZError as exc:  # a busy port, most often: another world listens there
-        where = ", ".join(listen or args.connect)
+        where, reason = ", ".join(listen or args.connect), zenoh_reason(exc)
+        hint = "; another run may be using it: pick another port" if "in use" in reason else ""
         print(f"error: the world cannot {'listen on' if listen else 'connect to'} {where}: "
-              f"{zenoh_reason(exc)}; is another run using it? Pick another port",
-              file=sys.stderr)
+              f"{reason}{hint}", file=sys.stderr)
         return 2
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
@@ -151,12 +154,11 @@ def main(argv: list[str] | None = None) -> int:
         except CheckpointError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda *_: server.stop_requested.set())
         try:
             server.run()
         except TimeoutError as exc:
-            print(f"error: {exc}; their logs say why", file=sys.stderr)
+            print(f"error: {exc}: are they running, and pointed at this world? (launch.py "
+                  f"logs its own in OUT/logs)", file=sys.stderr)
             return 1
         except CheckpointError as exc:
             print(f"error: {exc}", file=sys.stderr)
