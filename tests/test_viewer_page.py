@@ -165,7 +165,7 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
         kill_all([robot, world, viewer])
 
 
-def test_replay_plays_in_the_page_with_pause_and_speed(browser, tmp_path):
+def test_replay_plays_in_the_page_with_pause_speed_and_restart(browser, tmp_path):
     path = tmp_path / "made.mcap"
     rec = Recorder(path)
     info = {"v": 1, "scenario": load_scenario("fig6b").to_dict(),
@@ -196,5 +196,12 @@ def test_replay_plays_in_the_page_with_pause_and_speed(browser, tmp_path):
         assert done["tick"] == 1000 and done["replay"]["speed"] == 50
         assert done["robots"] == [{"robot": 0, "x": 500.0, "y": 300.0, "heading": 0.0,
                                    "target": 0}]
+        # Paused, then Restart: back at the recording's first instant, and it stays there.
+        browser.evaluate("document.getElementById('pause').click()")
+        browser.wait_drawn(lambda d: d["replay"]["paused"], timeout=5)
+        assert browser.evaluate("document.getElementById('restart').hidden") is False
+        browser.evaluate("document.getElementById('restart').click()")
+        again = browser.wait_drawn(lambda d: d["replay"]["position_s"] == 0, timeout=10)
+        assert again["tick"] == 0 and not again["replay"]["done"]
     finally:
         kill_all([viewer])
