@@ -396,6 +396,9 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
         if viewer is not None and code == 0:  # it fetches the final field, closes the file
             procs.wait(viewer, timeout=10.0)
+        procs.terminate_all()  # what is left (the store) stops while the field is drawn
+        if code == 0 and (out / "summary.json").exists():
+            render_pheromone_png(out, scenario)
     finally:
         procs.stop_all()
         signal.signal(signal.SIGINT, previous)
@@ -413,5 +416,4 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                   file=sys.stderr)
         return 1, None
     summary = json.loads(summary_path.read_text())
-    render_pheromone_png(out, scenario)
     return (0 if summary["complete"] else 130), summary

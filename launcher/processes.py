@@ -92,10 +92,14 @@ class Processes:
         except subprocess.TimeoutExpired:
             return None
 
-    def stop_all(self, grace_s: float = 5.0) -> None:
-        """SIGTERM everything still running, then SIGKILL whatever ignores it."""
+    def terminate_all(self) -> None:
+        """SIGTERM everything still running, without waiting for it."""
         for child in self.running():
             child.process.send_signal(signal.SIGTERM)
+
+    def stop_all(self, grace_s: float = 5.0) -> None:
+        """SIGTERM everything still running, then SIGKILL whatever ignores it."""
+        self.terminate_all()
         deadline = time.monotonic() + grace_s
         for child in self.children:
             remaining = max(0.0, deadline - time.monotonic())
