@@ -102,6 +102,32 @@ def arena_room(scenario: Scenario, robots: int, seed: int) -> int:
     return len(free_start_poses(scenario, robots, BodyConfig().radius, seed, partial=True))
 
 
+# measured: a robot process's peak resident memory (docs/PERFORMANCE.md, "peak RSS per robot").
+ROBOT_RSS_MB = 53
+
+
+def available_memory_mb() -> float | None:
+    """MemAvailable of /proc/meminfo (None where there is none)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _check_machine(robots: int) -> str | None:
+    """Why this machine cannot hold ``robots`` robot processes (None: it can)."""
+    available = available_memory_mb()
+    needed = robots * ROBOT_RSS_MB
+    if available is not None and needed > available:
+        return (f"{robots} robot processes need ~{needed / 1024:.1f} GB ({ROBOT_RSS_MB} MB "
+                f"each); this machine has {available / 1024:.1f} GB available: ask for fewer "
+                f"with --robots, or run them in one process with --inprocess")
+    return None
+
+
 def _check_outputs(out: Path, record: Path | None) -> str | None:
     """Why the results folder or the recording cannot be written (None: they can), found
     before any process starts rather than by a process that dies of it."""
@@ -134,6 +160,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
+    problem = None if args.inprocess else _check_machine(robots)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     room = arena_room(scenario, robots, args.seed)
     if room < robots:
         print(f"error: the {scenario.name} arena holds {room} robots (a {BodyConfig().radius:g} "

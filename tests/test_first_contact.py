@@ -104,12 +104,12 @@ def test_an_unknown_log_level_names_the_levels():
 
 @pytest.mark.parametrize("mode", [[], ["--inprocess"]])
 def test_more_robots_than_the_arena_holds_is_refused_with_the_real_numbers(tmp_path, mode):
-    code, output = run("launch.py", "--robots", "1000", "--ticks", "10", *mode,
+    code, output = run("launch.py", "--robots", "100", "--ticks", "10", *mode,
                        "--out", str(tmp_path))
     assert code == 2
     line = one_error_line(output)
     holds = int(re.search(r"holds (\d+) robots", line).group(1))
-    assert 0 < holds < 1000 and "not 1000" in line
+    assert 0 < holds < 100 and "not 100" in line
     assert not (tmp_path / "logs").exists()
     # The figure is the real one: that many fit, one more does not.
     assert run("launch.py", "--robots", str(holds + 1), "--ticks", "1", "--inprocess",
@@ -300,3 +300,11 @@ def test_a_replay_started_paused_plays_only_on_play(tmp_path):
     finally:
         source.stop()
         assert source.done.wait(10)
+
+
+def test_more_robot_processes_than_the_memory_holds_is_refused_before_the_start(tmp_path):
+    code, output = run("launch.py", "--robots", "100000", "--out", str(tmp_path))
+    assert code == 2
+    line = one_error_line(output)
+    assert "100000 robot processes need" in line and "GB available" in line
+    assert "--inprocess" in line and not (tmp_path / "logs").exists()
