@@ -308,3 +308,23 @@ def test_more_robot_processes_than_the_memory_holds_is_refused_before_the_start(
     line = one_error_line(output)
     assert "100000 robot processes need" in line and "GB available" in line
     assert "--inprocess" in line and not (tmp_path / "logs").exists()
+
+
+def test_a_world_without_robots_says_it_waits_and_announces_who_attaches(tmp_path):
+    port = free_port()
+    launch = Launch("--robots", "0", "--ticks", "20", "--port", str(port),
+                    "--pheromone", "off", "--out", str(tmp_path))
+    robot = None
+    try:
+        err = lambda: os.pread(launch._err.fileno(), 1 << 16, 0).decode()  # noqa: E731
+        assert wait_until(lambda: "waiting for robots: python -m robot --connect" in err(), 60)
+        robot = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--no-checkpoint",
+                             stderr=subprocess.PIPE, text=True)
+        code, _, out = launch.wait(timeout=60)
+        _, robot_err = robot.communicate(timeout=30)
+    finally:
+        kill_all([robot])
+        launch.close()
+    assert code == 0, out
+    assert "robot 0 attached" in out and "done: 20 ticks" in out
+    assert "robot 0: joined run" in robot_err and "scenario fig4" in robot_err
