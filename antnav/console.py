@@ -115,6 +115,6 @@ def run_main(main: Callable[[], int], prog: str) -> int:
         else:
             sys.stderr.write(text)
             where = "traceback above, in this log"
-        reason = zenoh_reason(exc) or type(exc).__name__
+        reason = type(exc).__name__ + (f": {zenoh_reason(exc)}" if str(exc) else "")
         print(f"error: {prog} failed: {reason} ({where})", file=sys.stderr)
         return 1
