@@ -278,8 +278,12 @@ def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: 
     while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
         if (interrupted["count"] or swarm.viewer_failed()) and not stop_sent:
             progress.message("stopping: asking the world to finish and write results")
+            stop_sent, stop_at, asked_at = True, time.monotonic(), 0.0
+        if stop_sent and time.monotonic() - asked_at > 1.0:
+            # Again every second: a world still starting (compiling) has no control
+            # subscriber yet, and a put nobody subscribes to is dropped.
             session.put(keys.world_control, encode_control("stop"))
-            stop_sent, stop_at = True, time.monotonic()
+            asked_at = time.monotonic()
         if interrupted["count"] > 1 or (stop_sent and
                                         time.monotonic() - stop_at > STOP_GRACE_S):
             progress.message("the world did not stop in time; killing every process")
