@@ -106,18 +106,30 @@ def is_loopback(host: str) -> bool:
         return False  # a host name: it may well resolve to a public address
 
 
-def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
-    """Ask the world who we are talking to, retrying until it answers or ``timeout_s`` passes."""
+def ask_world(session: zenoh.Session, key: str, timeout_s: float,
+              valid: Callable[[dict], bool] = lambda _: True) -> dict:
+    """The first valid map the world answers on ``key``, asking again until ``timeout_s``
+    passes (a world still starting has no queryable yet); TimeoutError then."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        for reply in session.get(keys.world_info, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    return decode_map(reply.ok.payload.to_bytes())
-                except ProtocolError as exc:
-                    log.warning("bad world info: %s", exc)
+        for reply in session.get(key, timeout=1.0):
+            if reply.ok is None:
+                continue
+            try:
+                answer = decode_map(reply.ok.payload.to_bytes())
+            except ProtocolError as exc:
+                log.warning("bad reply on %s: %s", key, exc)
+                continue
+            if valid(answer):
+                return answer
+            log.warning("bad reply on %s: %r", key, answer)
         time.sleep(0.2)
-    raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
+    raise TimeoutError(f"no world answered on {key} within {timeout_s:.0f} s")
+
+
+def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
+    """Ask the world who we are talking to (world/info)."""
+    return ask_world(session, keys.world_info, timeout_s)
 
 
 def world_name(info: dict) -> str:

@@ -26,10 +26,9 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
-    decode_map,
     encode,
 )
-from antnav.transport import Rejections, fetch_world_info
+from antnav.transport import Rejections, ask_world, fetch_world_info
 
 from . import checkpoint
 from .brain import Brain
@@ -48,19 +47,9 @@ SENSE_QUEUE = 100_000  # senses zenoh holds for the tick thread (a lockstep worl
 
 def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
     """A free robot id from the world (``world/join``), for robots attaching without one."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in session.get(keys.world_join, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    d = decode_map(reply.ok.payload.to_bytes())
-                    if isinstance(d.get("robot"), int) and d["robot"] >= 0:
-                        return d["robot"]
-                    log.warning("bad join reply: %r", d)
-                except ProtocolError as exc:
-                    log.warning("bad join reply: %s", exc)
-        time.sleep(0.2)
-    raise TimeoutError(f"no world answered on {keys.world_join} within {timeout_s:.0f} s")
+    answer = ask_world(session, keys.world_join, timeout_s,
+                       lambda d: isinstance(d.get("robot"), int) and d["robot"] >= 0)
+    return answer["robot"]
 
 
 class RobotNode:
