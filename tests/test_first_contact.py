@@ -328,3 +328,9 @@ def test_a_world_without_robots_says_it_waits_and_announces_who_attaches(tmp_pat
     assert code == 0, out
     assert "robot 0 attached" in out and "done: 20 ticks" in out
     assert "robot 0: joined run" in robot_err and "scenario fig4" in robot_err
+
+
+def test_a_bridge_on_a_busy_port_is_one_line(busy_port):
+    code, output = run("-m", "bridge", "--listen", f"tcp/127.0.0.1:{busy_port}")
+    assert code == 2
+    assert "the bridge cannot listen on" in one_error_line(output)
