@@ -40,7 +40,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                      help="play a recording back instead")
     p.add_argument("--speed", type=float, default=1.0, help="replay speed (default 1)")
     p.add_argument("--start-paused", action="store_true",
-                   help="replay: open paused, and play when the page's Play is pressed "
+                   help="replay: open paused on the first instant; the page's Resume plays it "
                         "(default: play once a page opens)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every message of the run to this MCAP file")

@@ -1,7 +1,7 @@
 """Play an MCAP recording back into the same page, at a chosen speed, with pause and restart.
 
 The replay starts when a page first asks for the state (nothing is played to nobody), or stays
-paused until the page's Play with ``start_paused``."""
+paused until the page's Resume with ``start_paused``."""
 
 from __future__ import annotations
 
