@@ -38,7 +38,7 @@ def config_from_dict(cls: type, data: dict, where: str, table: str) -> Any:
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as exc:
-        raise ProfileError(_rejected(cls, kwargs, where, table, exc)) from None
+        raise ProfileError(_rejected(cls, kwargs, data, where, table, exc)) from None
 
 
 def check_names(where: str, table: str, data: dict, known, nested: tuple[str, ...] = ()
@@ -115,7 +115,8 @@ def _convert(value, hint) -> tuple[bool, Any]:
     return True, value  # a type we do not know how to check: the dataclass decides
 
 
-def _rejected(cls: type, kwargs: dict, where: str, table: str, exc: Exception) -> str:
+def _rejected(cls: type, kwargs: dict, given: dict, where: str, table: str,
+              exc: Exception) -> str:
     """The one-line message for values the dataclass's own validation refused: name the key
     that fails alone over the defaults, or every key set when only their combination does."""
     for key, value in kwargs.items():
@@ -125,7 +126,7 @@ def _rejected(cls: type, kwargs: dict, where: str, table: str, exc: Exception) -
             cls(**{key: value, **{k: v for k, v in kwargs.items()
                                   if dataclasses.is_dataclass(v)}})
         except (ValueError, TypeError) as alone:
-            return f"{where}: [{table}] {key} = {_show(value)}: {_one_line(alone)}"
+            return f"{where}: [{table}] {key} = {_show(given[key])}: {_one_line(alone)}"
     keys = ", ".join(k for k, v in kwargs.items() if not dataclasses.is_dataclass(v))
     return f"{where}: [{table}] ({keys}): {_one_line(exc)}"
 
