@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,13 +12,13 @@ from pathlib import Path
 import pytest
 
 from antnav.profiles import apply_overrides, load_profile
-from experiments.calibrate import FLOOR, distance, paper_scaled
+from experiments.calibrate import FLOOR, distance, load_variants, paper_scaled, render, summarise
 from experiments.curves import BIN, mean_curve
 from experiments.paper import TABLES
 from experiments.runner import is_done, plan
 
 ROOT = Path(__file__).resolve().parents[1]
-SCALE = "0.005"  # 750, 200 and 250 ticks: seconds for 18 runs
+SCALE = "0.002"  # 300, 80 and 100 ticks: seconds for 18 runs
 
 VARIANTS = """
 [[variant]]
@@ -157,3 +158,25 @@ def test_bad_variants_exit_2_with_one_line(tmp_path):
     bad.write_text(VARIANTS)
     done = calibrate(tmp_path / "out", bad, "--only", "nosuch")
     assert done.returncode == 2 and "--only nosuch: no such variant" in done.stderr
+
+
+def test_a_variant_with_a_missing_run_is_listed_last_as_failed(calibration, tmp_path):
+    out, variants, _ = calibration
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    base = load_profile("legacy")
+    chosen = load_variants(variants, base)
+    specs = {v.name: plan(list(TABLES), 2, float(SCALE), copy / "variants" / v.name,
+                          v.profile, arms=(False,), variant=v.name) for v in chosen}
+    lost = specs["short-timer"][0]
+    (lost.out / "summary.json").unlink()
+    results = summarise(chosen, specs, {lost.label: "RuntimeError: boom"})
+    assert [r["name"] for r in results][-1] == "short-timer"
+    failed = results[-1]
+    assert failed["distance"] is None and failed["failed"] == {lost.label: "RuntimeError: boom"}
+    assert all(r["distance"] is not None for r in results[:-1])
+    report = render({"variants": results, "tables": json.loads(
+        (out / "calibration.json").read_text())["tables"], "timing": {
+        "runs": 18, "skipped": 0, "ran": 18, "wall_time_s": 1.0}, "base": base.record(),
+        "seeds": 2, "first_seed": 1, "scale": float(SCALE)}, chosen, specs)
+    assert "| short-timer | **failed** |" in report and "RuntimeError: boom" in report
