@@ -73,7 +73,8 @@ def add_parser(sub) -> None:
     c.add_argument("--out", type=Path, default=Path("runs/calibration"),
                    help="folder for runs, calibration.md and .json (default runs/calibration)")
     c.add_argument("--only", default=None, metavar="NAME,...",
-                   help="run only these variants (the base always runs)")
+                   help="run only these variants (and the base); the report still lists "
+                        "every variant of the file")
 
 
 def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -103,6 +104,8 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
         raise ProfileError(f"{path}: expected only [[variant]] tables, found {extra or data}")
     for i, entry in enumerate(data.get("variant", []), start=1):
         where = f"{path}: variant {i}"
+        if not isinstance(entry, dict):
+            raise ProfileError(f"{where}: expected a [[variant]] table, got {entry!r}")
         name = entry.get("name")
         if not isinstance(name, str) or not _NAME.fullmatch(name):
             raise ProfileError(f"{where}: name must be a word of letters, digits and _.+- "
@@ -130,6 +133,7 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
 
 
 def select(variants: list[Variant], only: str | None) -> list[Variant]:
+    """The variants to run: those named (and the base), or all."""
     if not only:
         return variants
     names = [n.strip() for n in only.split(",") if n.strip()]
@@ -156,7 +160,8 @@ def distance(ours: dict[tuple[str, str], float], paper: dict[tuple[str, str], fl
 def main(args: argparse.Namespace) -> int:
     try:
         base = load_profile(args.base)
-        variants = select(load_variants(args.variants, base), args.only)
+        variants = load_variants(args.variants, base)
+        chosen = {v.name for v in select(variants, args.only)}
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -169,8 +174,9 @@ def main(args: argparse.Namespace) -> int:
         # Only the pheromone-off arm: the on arm is never run while choosing the profile.
         specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
                              arms=(False,), variant=v.name, first_seed=args.first_seed)
-    every = [s for group in specs.values() for s in group]
-    print(f"calibrate: {len(variants)} variants of profile {base.name} x {len(TABLES)} tables "
+    # --only runs a subset; the report still shows every variant whose runs are on disk.
+    every = [s for name, group in specs.items() if name in chosen for s in group]
+    print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
           f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
           f"{args.jobs} jobs; output in {args.out}", file=sys.stderr)
     try:
@@ -179,7 +185,9 @@ def main(args: argparse.Namespace) -> int:
         print("interrupted: finished runs are kept; run the same command to resume",
               file=sys.stderr)
         return 130
-    results = summarise(variants, specs, timing.get("failed", {}))
+    not_run = {s.label: "not run (not in --only)" for name, group in specs.items()
+               if name not in chosen for s in group}
+    results = summarise(variants, specs, {**not_run, **timing.get("failed", {})})
     ticks = {s.table: s.ticks for s in specs[BASE]}
     doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds,
            "first_seed": args.first_seed, "floor": FLOOR,
@@ -193,7 +201,7 @@ def main(args: argparse.Namespace) -> int:
     print(timing_line(timing), file=sys.stderr)
     print(f"report: {report}" + (f"; closest: {best['name']} (distance {best['distance']:.3f})"
                                  if best else ""), file=sys.stderr)
-    return 1 if any(r["failed"] for r in results) else 0
+    return 1 if timing.get("failed") else 0
 
 
 def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
@@ -308,7 +316,7 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
         lines.append(f"| {r['name']} | {reading} | {_overrides(r['overrides'])} |")
     failed = [r for r in results if r["failed"]]
     if failed:
-        lines += ["", "## Failures", ""]
+        lines += ["", "## Failed or missing runs", ""]
         for r in failed:
             for label, error in r["failed"].items():
                 lines.append(f"- {label}: {error}")

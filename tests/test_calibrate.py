@@ -109,8 +109,10 @@ def test_calibration_resumes_and_reruns_only_changed_variants(calibration):
     # --only keeps the base; only the changed variant's 6 runs are redone.
     assert "resuming: 6 of 12 runs already done" in changed.stderr
     assert "fast: table2 off seed 1" in changed.stderr and "base:" not in changed.stderr
-    names = {r["name"] for r in json.loads((out / "calibration.json").read_text())["variants"]}
-    assert names == {"base", "fast"}
+    # The report still shows every variant whose runs are on disk.
+    results = json.loads((out / "calibration.json").read_text())["variants"]
+    assert {r["name"] for r in results} == {"base", "short-timer", "fast"}
+    assert all(r["distance"] is not None for r in results)
 
 
 def test_a_run_is_done_only_under_the_same_profile_values(calibration):
