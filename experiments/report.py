@@ -114,7 +114,7 @@ def _diagnostics_section(runs: dict) -> list[str]:
     if not shown:
         return []
     lines = ["### Diagnostics (mean over seeds)", "",
-             "| pheromone | " + " | ".join(DIAGNOSTICS[k] for k in shown) + " |",
+             "| arm | " + " | ".join(DIAGNOSTICS[k] for k in shown) + " |",
              "|" + "---|" * (len(shown) + 1)]
     for pheromone, arm in ((False, "off"), (True, "on")):
         cells = []
@@ -122,7 +122,7 @@ def _diagnostics_section(runs: dict) -> list[str]:
             values = [t[k] for (ph, _), t in runs.items() if ph == pheromone
                       and t.get(k) is not None]
             cells.append(f"{statistics.fmean(values):.3g}" if values else "—")
-        lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+        lines.append(f"| pheromone {arm} | " + " | ".join(cells) + " |")
     return lines + [""]
 
 
