@@ -27,10 +27,9 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
-    decode_map,
     encode,
 )
-from antnav.transport import Rejections
+from antnav.transport import Rejections, ask_world, fetch_world_info
 
 from . import checkpoint
 from .brain import Brain
@@ -47,35 +46,11 @@ WORLD_PATIENCE_S = 30.0  # how long a robot waits for a world that went away to 
 SENSE_QUEUE = 100_000  # senses zenoh holds for the tick thread (a lockstep world sends one)
 
 
-def fetch_world_info(session: zenoh.Session, keys: Keys, timeout_s: float) -> dict:
-    """Ask the world who we are talking to, retrying until it answers or ``timeout_s`` passes."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in session.get(keys.world_info, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    return decode_map(reply.ok.payload.to_bytes())
-                except ProtocolError as exc:
-                    log.warning("bad world info: %s", exc)
-        time.sleep(0.2)
-    raise TimeoutError(f"no world answered on {keys.world_info} within {timeout_s:.0f} s")
-
-
 def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
     """A free robot id from the world (``world/join``), for robots attaching without one."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in session.get(keys.world_join, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    d = decode_map(reply.ok.payload.to_bytes())
-                    if isinstance(d.get("robot"), int) and d["robot"] >= 0:
-                        return d["robot"]
-                    log.warning("bad join reply: %r", d)
-                except ProtocolError as exc:
-                    log.warning("bad join reply: %s", exc)
-        time.sleep(0.2)
-    raise TimeoutError(f"no world answered on {keys.world_join} within {timeout_s:.0f} s")
+    answer = ask_world(session, keys.world_join, timeout_s,
+                       lambda d: isinstance(d.get("robot"), int) and d["robot"] >= 0)
+    return answer["robot"]
 
 
 class RobotNode:
