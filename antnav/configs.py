@@ -21,6 +21,20 @@ class ProfileError(ValueError):
     """A profile (or an override of one, or a run config) that cannot be used; one line."""
 
 
+def default_run_config() -> dict[str, Any]:
+    """The built-in ``default`` profile as a run config (``world`` holding ``body``), read from
+    its TOML without importing any component: what a world or store started by hand, with no
+    ``--run-config``, runs (the launcher always passes one)."""
+    import tomllib
+    from importlib import resources
+
+    tables = tomllib.loads((resources.files("antnav") / "profiles" / "default.toml")
+                           .read_text(encoding="utf-8"))
+    return {"profile": {"name": tables.get("name", "default"), "source": "built-in default"},
+            "world": {**tables.get("world", {}), "body": tables.get("body", {})},
+            "brain": tables.get("brain", {}), "pheromone": tables.get("pheromone", {})}
+
+
 def config_from_dict(cls: type, data: dict, where: str, table: str) -> Any:
     """An instance of the config dataclass ``cls`` from ``data`` (TOML, JSON, msgpack), each
     value checked against the field's type. A nested config field (WorldConfig's body) is

@@ -19,7 +19,7 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.configs import ProfileError, config_from_dict
+from antnav.configs import ProfileError, config_from_dict, default_run_config
 from antnav.console import listening, no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
@@ -94,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _field_config(args: argparse.Namespace) -> FieldConfig:
-    values = {}
+    values = default_run_config()["pheromone"]  # started by hand: the default profile's
     if args.run_config is not None:
         try:
             values = json.loads(args.run_config.read_text()).get("pheromone", {})

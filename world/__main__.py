@@ -12,7 +12,7 @@ from pathlib import Path
 
 import zenoh
 
-from antnav.configs import ProfileError, config_from_dict
+from antnav.configs import ProfileError, config_from_dict, default_run_config
 from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
@@ -120,7 +120,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
-        run_config = json.loads(args.run_config.read_text()) if args.run_config else {}
+        # Started by hand without one: the default profile, which robots then take from
+        # world/info as they would from a launcher's run.
+        run_config = json.loads(args.run_config.read_text()) if args.run_config \
+            else default_run_config()
         if not isinstance(run_config, dict):
             raise ValueError("not a JSON object")
     except (OSError, ValueError) as exc:
