@@ -23,8 +23,11 @@ PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
 # 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
 # 1.2 added pheromone/read_all and the optional ``reading`` of a Sense;
-# 1.3 added ``run`` (the run's id) to world/info.
-PROTOCOL_MINOR = 3
+# 1.3 added ``run`` (the run's id) to world/info;
+# 1.4 added each robot's own read key robot/<id>/read, world/tick (the world's tick, which the
+# store paces reads and deposits by), robot/<id>/error (why an Act was refused) and the limits
+# on a store's reads and deposits (docs/PROTOCOL.md, "The store's tick guarantee").
+PROTOCOL_MINOR = 4
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.
@@ -38,11 +41,27 @@ BRAIN_EVENTS = (MONOTONY,)
 
 MAX_DEPOSIT_POINTS = 100_000
 MAX_BATCH_ROBOTS = 100_000
+# An Act's events: each brain event at most once a tick (the world counts one per Act).
+MAX_ACT_EVENTS = len(BRAIN_EVENTS)
 _NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
 
 
 class ProtocolError(ValueError):
     """A payload that does not follow this protocol; the message says why."""
+
+
+# (1.4) Why a well-formed request for a tick was refused, as the ``code`` of its error reply:
+# AHEAD: the world has not reached that tick yet (a robot may ask again shortly); BEHIND: the
+# tick is over for the store, an answer would not be that tick's (asking again cannot help).
+AHEAD, BEHIND = "ahead", "behind"
+
+
+class TickRefused(ProtocolError):
+    """A request for a tick the store cannot answer as that tick; ``code`` is AHEAD or BEHIND."""
+
+    def __init__(self, reason: str, code: str) -> None:
+        super().__init__(reason)
+        self.code = code
 
 
 class Keys:
@@ -119,6 +138,26 @@ class Keys:
     def pheromone_read_all(self) -> str:
         """(1.2) Every robot's reading of one tick in one query (the world asks it)."""
         return f"{self.root}/pheromone/read_all"
+
+    def read(self, robot: int | str) -> str:
+        """(1.4) Robot ``robot``'s pheromone reads: the store checks the body's robot against
+        the key, and access control can give each robot its own."""
+        return f"{self.root}/robot/{robot}/read"
+
+    @property
+    def read_all_robots(self) -> str:
+        """Every robot's read key (the store's queryable)."""
+        return f"{self.root}/robot/*/read"
+
+    def error(self, robot: int | str) -> str:
+        """(1.4) Where the world tells robot ``robot`` why it refused one of its Acts."""
+        return f"{self.root}/robot/{robot}/error"
+
+    @property
+    def world_tick(self) -> str:
+        """(1.4) The tick the world is playing, put when its Senses go out without batched
+        readings; the store refuses reads and deposits for ticks beyond it."""
+        return f"{self.root}/world/tick"
 
     def deposit(self, robot: int | str) -> str:
         """Robot ``robot``'s deposits: one key per robot, so access control can grant each
@@ -227,13 +266,42 @@ def _as_map(payload: bytes | dict) -> dict:
     if not isinstance(obj, dict):
         raise ProtocolError(f"payload must be a map, got {type(obj).__name__}")
     version = obj.get("v")
-    if version != PROTOCOL_VERSION:
+    # Exactly the integer 1: not 1.0, not True (both == 1 in Python).
+    if type(version) is not int or version != PROTOCOL_VERSION:
         raise ProtocolError(f"schema version {version!r}, expected {PROTOCOL_VERSION}")
     return obj
 
 
 def pack(obj: dict) -> bytes:
     return msgpack.packb(obj, use_bin_type=True)
+
+
+def error_payload(reason: str, code: str | None = None) -> bytes:
+    """The payload of an error reply: a versioned map with the reason, and (1.4) the ``code``
+    of a :class:`TickRefused`."""
+    body = {"v": PROTOCOL_VERSION, "error": reason}
+    if code is not None:
+        body["code"] = code
+    return pack(body)
+
+
+def decode_error(payload: bytes) -> tuple[str, str | None]:
+    """(reason, code) of an error reply's payload; anything unreadable is its own reason."""
+    try:
+        d = _as_map(payload)
+    except ProtocolError as exc:
+        return f"unreadable error reply ({exc})", None
+    reason, code = d.get("error"), d.get("code")
+    return (reason if isinstance(reason, str) else repr(reason),
+            code if isinstance(code, str) else None)
+
+
+def check_any_query(payload: bytes | None) -> None:
+    """The payload of a query that takes "any" payload (world/info, world/join, world/scene,
+    pheromone/field): none, or a map of this version. Anything else (another version,
+    garbage) raises ProtocolError, which the queryable answers with an error reply."""
+    if payload is not None and len(payload):
+        _as_map(payload)
 
 
 # ---------------------------------------------------------------------------
@@ -400,8 +468,10 @@ class Act:
     def checked(cls, d: dict) -> Act:
         """A decoded map checked field by field (what :meth:`from_wire` falls back to)."""
         events = _get(d, "events")
-        if not isinstance(events, list) or any(e not in BRAIN_EVENTS for e in events):
-            raise ProtocolError(f"field 'events' must be a list of {BRAIN_EVENTS}")
+        if not isinstance(events, list) or len(events) > MAX_ACT_EVENTS \
+                or any(type(e) is not str or e not in BRAIN_EVENTS for e in events) \
+                or len(set(events)) != len(events):
+            raise ProtocolError(f"field 'events' must list each of {BRAIN_EVENTS} at most once")
         return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
                    turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
                    retrace=_int(d, "retrace"), events=list(events))
@@ -422,6 +492,51 @@ def _fast_act(d: dict) -> Act | None:
         return None
     return Act(tick=tick, robot=robot, turn=turn, speed_step=speed_step, retrace=retrace,
                events=[])
+
+
+@dataclass(slots=True)
+class ActRefused:
+    """World -> robot (``robot/<id>/error``, 1.4): an Act of this robot was refused, and why.
+    ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
+    ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
+    corrected one for the same tick."""
+
+    tick: int
+    robot: int
+    reason: str
+    detail: str
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+                "reason": self.reason, "error": self.detail}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> ActRefused:
+        d = _as_map(payload)
+        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
+                   reason=_str(d, "reason", ACT_REFUSALS), detail=_str(d, "error"))
+
+
+# Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
+# the detail names the field), "wrong_key" (its robot is not the key's), "unknown_robot" (not
+# in the world), "wrong_tick" (not the tick being played), "duplicate" (a second Act of the
+# tick).
+ACT_REFUSALS = ("malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplicate")
+
+
+@dataclass(slots=True)
+class WorldTick:
+    """World -> store (``world/tick``, 1.4): the tick the world is playing. The store refuses
+    reads and deposits for later ticks (the world's batched read says the same)."""
+
+    tick: int
+
+    def to_wire(self) -> dict:
+        return {"v": PROTOCOL_VERSION, "tick": self.tick}
+
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> WorldTick:
+        return cls(tick=_int(_as_map(payload), "tick", 0))
 
 
 @dataclass(slots=True)

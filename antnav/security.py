@@ -138,24 +138,32 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
     router forwards to it. Rules on exact keys (not wildcards) are also the fast ones."""
     k, everything = keys, f"{keys.root}/**"
     rules = [
-        # Every robot: watch the world's presence, hear the run's status, read the field.
+        # Every robot: watch the world's presence, hear the run's status, ask who the world
+        # is. Reads go on each robot's own key (protocol 1.4); the shared pheromone/read of
+        # earlier revisions is denied, as the shared deposit key is: no rule tells robots apart
+        # on it.
         _rule("robots-in", "ingress", ["declare_subscriber"], [k.world_status]),
-        _rule("robots-in-ask", "ingress", ["query"], [k.world_info, k.pheromone_read]),
+        _rule("robots-in-ask", "ingress", ["query"], [k.world_info]),
         _rule("robots-in-watch", "ingress",
               ["declare_liveliness_subscriber", "liveliness_query"], [k.world_alive]),
         _rule("robots-out", "egress", ["put"], [k.world_status]),
-        _rule("robots-out-replies", "egress", ["reply"], [k.world_info, k.pheromone_read]),
+        _rule("robots-out-replies", "egress", ["reply"], [k.world_info]),
         _rule("robots-out-presence", "egress", ["liveliness_token"], [k.world_alive]),
         # A publisher or querier sends only where someone declared interest, so a robot must
         # hear of the world's subscriber and the queryables (declarations carry no data).
         _rule("robots-out-interest", "egress", ["declare_subscriber", "declare_queryable"],
-              [k.act_all, k.deposit_all, k.world_info, k.pheromone_read]),
-        # The store: serve the pheromone queries (every robot's deposit key) and say it is up.
+              [k.act_all, k.deposit_all, k.read_all_robots, k.world_info]),
+        # The store: serve the pheromone queries (every robot's read and deposit keys) and say
+        # it is up; hear the world's tick (1.4), which nobody else may say.
         _rule("store-in", "ingress", ["declare_queryable", "reply"],
-              [k.pheromone_read, k.pheromone_read_all, k.deposit_all, k.pheromone_field]),
+              [k.pheromone_read, k.read_all_robots, k.pheromone_read_all, k.deposit_all,
+               k.pheromone_field]),
         _rule("store-in-presence", "ingress", ["liveliness_token"], [k.pheromone_alive]),
         _rule("store-out", "egress", ["query"],
-              [k.pheromone_read, k.pheromone_read_all, k.deposit_all, k.pheromone_field]),
+              [k.pheromone_read, k.read_all_robots, k.pheromone_read_all, k.deposit_all,
+               k.pheromone_field]),
+        _rule("store-in-tick", "ingress", ["declare_subscriber"], [k.world_tick]),
+        _rule("store-out-tick", "egress", ["put"], [k.world_tick]),
         # ... and relay the deposits it accepts to viewers. Its publisher sends only when it
         # hears of a matching subscriber, and a recorder subscribes to the whole root, so the
         # store hears of every subscriber declaration (names of keys, no data).
@@ -177,7 +185,8 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
     policies = [
         {"id": STORE, "subjects": [STORE], "rules": ["store-in", "store-in-presence",
                                                      "store-out", "store-in-relay",
-                                                     "store-out-interest"]},
+                                                     "store-out-interest", "store-in-tick",
+                                                     "store-out-tick"]},
         {"id": OPERATOR, "subjects": [OPERATOR],
          "rules": ["operator-in", "operator-in-control", "operator-in-recorder",
                    "operator-out"]},
@@ -188,12 +197,13 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
         user = robot_user(rid)
         own = [
             _rule(f"{user}-in", "ingress", ["put"], [k.act(rid)]),
-            _rule(f"{user}-in-subscribe", "ingress", ["declare_subscriber"], [k.sense(rid)]),
-            _rule(f"{user}-in-ask", "ingress", ["query"], [k.deposit(rid)]),
+            _rule(f"{user}-in-subscribe", "ingress", ["declare_subscriber"],
+                  [k.sense(rid), k.error(rid)]),
+            _rule(f"{user}-in-ask", "ingress", ["query"], [k.deposit(rid), k.read(rid)]),
             _rule(f"{user}-in-presence", "ingress", ["liveliness_token"],
                   [k.robot_alive(rid)]),
-            _rule(f"{user}-out", "egress", ["put"], [k.sense(rid)]),
-            _rule(f"{user}-out-replies", "egress", ["reply"], [k.deposit(rid)]),
+            _rule(f"{user}-out", "egress", ["put"], [k.sense(rid), k.error(rid)]),
+            _rule(f"{user}-out-replies", "egress", ["reply"], [k.deposit(rid), k.read(rid)]),
         ]
         rules += own
         subjects.append({"id": user, "usernames": [user]})

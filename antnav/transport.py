@@ -16,7 +16,15 @@ import zenoh
 
 log = logging.getLogger(__name__)
 
-DEFAULT_LEASE_MS = 1000  # ZENOH-NOTES: a frozen peer is noticed in ~0.75 s instead of ~10 s.
+# The link lease is a network timeout, not a departure policy (ZENOH-NOTES): a 1 s lease made
+# a 3 s SIGSTOP, a Wi-Fi gap or a flood starving keep-alives close links and drop robots. A
+# killed process is seen at once anyway (its TCP link closes); who has left is the world's
+# call (liveliness plus --presence-grace, docs/RELIABILITY.md). 10 s is zenoh's own default.
+DEFAULT_LEASE_MS = 10_000
+# The lockstep traffic (Sense, Act, reads, deposits, their replies, world/tick) goes ahead of
+# everything else on a link (status, scenes, viewers, anything a stranger floods). All of it
+# at one priority: a deposit must not overtake the world's tick or batched read it follows.
+LOCKSTEP_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH
 
 
 def zenoh_config(mode: str = "client", listen: list[str] | None = None,

@@ -52,6 +52,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--checkpoint-every", type=int, default=1000, metavar="TICKS",
                    help="ticks between the world's checkpoints, from which a crashed world "
                         "is restarted (default 1000; 0: never)")
+    p.add_argument("--presence-grace", type=float, default=None, metavar="S",
+                   help="seconds a robot whose presence went may take to come back before it "
+                        "is declared gone (python -m world --presence-grace; default 5)")
+    p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
+                   help="lockstep: a robot silent for S seconds coasts for that tick "
+                        "(python -m world --tick-deadline; default: wait for every act)")
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     p.add_argument("--log-level", default="WARNING", help="log level of every process")
@@ -278,6 +284,10 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--out", str(out), "--run-config", str(config_path), *level,
                             "--checkpoint-every", str(args.checkpoint_every),
                             *(["--realtime", str(args.realtime)] if args.realtime else []),
+                            *(["--presence-grace", str(args.presence_grace)]
+                              if args.presence_grace is not None else []),
+                            *(["--tick-deadline", str(args.tick_deadline)]
+                              if args.tick_deadline is not None else []),
                             *(["--wait-recorder"] if args.record else []))
         store = procs.start("pheromone", "pheromone", *exposed.store_args(),
                             "--state-dir", str(out / "store"),

@@ -24,6 +24,8 @@ import numpy as np
 import zenoh
 
 from antnav.protocol import (
+    AHEAD,
+    BEHIND,
     PROTOCOL_VERSION,
     Deposit,
     DepositAck,
@@ -33,8 +35,12 @@ from antnav.protocol import (
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
+    TickRefused,
+    WorldTick,
+    check_any_query,
     decode_map,
     encode,
+    error_payload,
     pack,
 )
 from antnav.transport import Rejections
@@ -51,11 +57,7 @@ Handler = Callable[[bytes | None], bytes]
 # points in a hot loop (5 points: 2.8 against 7.7 µs), and the store answers with cold
 # caches, where numpy costs more.
 SMALL_BATCH = 16
-
-
-def error_payload(reason: str) -> bytes:
-    """The payload of an error reply: a versioned map with the reason."""
-    return pack({"v": PROTOCOL_VERSION, "error": reason})
+TICK = "world/tick"  # the inbox's tag for the world's tick announcements (not a queryable)
 
 
 def _require(payload: bytes | None) -> bytes:
@@ -81,11 +83,17 @@ class PheromoneStore:
         self.rejections = rejections or Rejections(log)
         self.reads = 0
         self.deposits = 0
+        # (1.4) The newest tick a world said it plays (world/tick, or its batched read): reads
+        # and deposits for later ticks are refused, so nobody can pull anyone's held-back
+        # deposits forward. A field resumed from its journal was read up to its horizon.
+        self.world_tick = field.horizon
+        self.refusals: dict[str, int] = {AHEAD: 0, BEHIND: 0}
         self.field_queries = 0
         self.errors = 0  # internal errors (bugs), distinct from rejected input
         # Called with the payload of each deposit accepted (serve: pheromone/deposits).
         self.on_deposit: Callable[[bytes], None] | None = None
         self.handlers: dict[str, tuple[str, Handler]] = {
+            keys.read_all_robots: ("read", self.handle_read),
             keys.pheromone_read: ("read", self.handle_read),
             keys.pheromone_read_all: ("read_all", self.handle_read_all),
             keys.deposit_all: ("deposit", self.handle_deposit),
@@ -95,8 +103,33 @@ class PheromoneStore:
 
     # ------------------------------------------------------------------ handlers
 
-    def handle_read(self, payload: bytes | None) -> bytes:
+    def world_at(self, tick: int) -> None:
+        """A world plays ``tick`` (world/tick, 1.4): reads and deposits up to it are allowed."""
+        if tick > self.world_tick:
+            self.world_tick = tick
+
+    def handle_world_tick(self, payload: bytes) -> None:
+        self.world_at(WorldTick.from_wire(payload).tick)
+
+    def _refuse(self, reason: str, code: str) -> None:
+        self.refusals[code] += 1
+        raise TickRefused(reason, code)
+
+    def _check_read(self, tick: int) -> None:
+        """A robot's read for ``tick`` is answered as that tick, or refused (1.4)."""
+        if tick > self.world_tick:
+            self._refuse(f"read for tick {tick}: the world is at tick {self.world_tick}", AHEAD)
+        if tick < self.field.horizon:
+            self._refuse(f"read for tick {tick} after a read for tick {self.field.horizon}: "
+                         f"it would see deposits of later ticks", BEHIND)
+
+    def handle_read(self, payload: bytes | None, robot: int | None = None) -> bytes:
+        """A robot's read; ``robot`` is the id of the key it came on (robot/<id>/read), None
+        on the shared key of earlier releases."""
         q = PheromoneQuery.from_wire(_require(payload))
+        if robot is not None and q.robot != robot:
+            raise ProtocolError(f"read for robot {q.robot} asked on robot {robot}'s key")
+        self._check_read(q.tick)
         horizon = self.field.horizon
         kind, conc = self.field.read(q.x, q.y, q.tick)
         if self.journal is not None and self.field.horizon != horizon:
@@ -106,8 +139,11 @@ class PheromoneStore:
 
     def handle_read_all(self, payload: bytes | None) -> bytes:
         """Every robot's reading of one tick (1.2): the same cells and commits as one
-        ``handle_read`` per robot, in one message."""
+        ``handle_read`` per robot, in one message. The world asks it (under ``--secure`` nobody
+        else may), so its tick is the world's: it may be behind the horizon (a world resumed
+        from a checkpoint; counted in ``late_reads``), and it moves the world's tick on."""
         q = PheromoneBatchQuery.from_wire(_require(payload))
+        self.world_at(q.tick)
         horizon = self.field.horizon
         if len(q.x) <= SMALL_BATCH:
             kind_names, concentrations = self.field.read_list(q.x, q.y, q.tick)
@@ -123,6 +159,9 @@ class PheromoneStore:
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         d = Deposit.from_wire(_require(payload))
+        if d.tick > self.world_tick:
+            self._refuse(f"deposit for tick {d.tick}: the world is at tick {self.world_tick}",
+                         AHEAD)
         code, idx = self.field.resolve(d.kind, d.seq, d.points)
         cells, duplicate = self.field.deposit_cells(d.tick, d.robot, d.seq, code, idx)
         if self.journal is not None and not duplicate:
@@ -144,6 +183,7 @@ class PheromoneStore:
     def handle_field(self, payload: bytes | None) -> bytes:
         """The whole field, any payload. Pending batches are shown but not committed,
         so looking at the field mid-run does not change what the current tick reads."""
+        check_any_query(payload)
         self.field_queries += 1
         return pack(self.field_map())
 
@@ -160,6 +200,8 @@ class PheromoneStore:
     def stats(self) -> dict[str, Any]:
         return {**self.field.stats(), "reads": self.reads, "deposits": self.deposits,
                 "field_queries": self.field_queries, "errors": self.errors,
+                "world_tick": self.world_tick, "refused_ahead": self.refusals[AHEAD],
+                "refused_behind": self.refusals[BEHIND],
                 "rejected": self.rejections.total,
                 "rejections": dict(self.rejections.counts)}
 
@@ -178,18 +220,21 @@ class PheromoneStore:
                 if key == self.keys.deposit_all:  # the reply goes on the robot's own key
                     key = str(query.key_expr)
                     reply = self.handle_robot_deposit(key, payload)
+                elif key == self.keys.read_all_robots:
+                    key = str(query.key_expr)
+                    reply = self.handle_read(payload, robot=Keys.robot_of(key))
                 else:
                     reply = handler(payload)
             except ValueError as exc:  # ProtocolError is a ValueError, so is bad geometry
                 self.rejections.reject(where, exc)
-                query.reply_err(error_payload(str(exc)))
+                query.reply_err(error_payload(str(exc), getattr(exc, "code", None)))
                 return
             except Exception as exc:  # a bug must not take the store down
                 self.errors += 1
                 log.exception("internal error answering %s", where)
                 query.reply_err(error_payload(f"internal error: {exc.__class__.__name__}"))
                 return
-            query.reply(key, reply)
+            query.reply(key, reply)  # at the query's priority (zenoh gives replies that)
 
     def serve(self, session: zenoh.Session, stop_event: threading.Event,
               ready_event: threading.Event | None = None, poll_s: float = 0.1) -> None:
@@ -201,6 +246,10 @@ class PheromoneStore:
         # The callbacks only enqueue: no work, no blocking, no Zenoh call inside them.
         queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
                       for key in self.handlers]
+        # (1.4) The world's tick, through the same inbox, so it is taken in arrival order with
+        # the queries. Declared before the token: a world that sees the store can pace it.
+        queryables.append(session.declare_subscriber(
+            self.keys.world_tick, lambda smp: inbox.put((TICK, smp.payload.to_bytes()))))
         token = session.liveliness().declare_token(self.keys.pheromone_alive)
         # Protocol 1.1: every accepted deposit, for viewers and recorders; nothing is sent
         # when nobody listens.
@@ -235,6 +284,12 @@ class PheromoneStore:
             log.info("stopped: %s", self.stats())
 
     def _answer_logged(self, key: str, query: zenoh.Query) -> None:
+        if key == TICK:
+            try:
+                self.handle_world_tick(query)
+            except ProtocolError as exc:
+                self.rejections.reject("world/tick", exc)
+            return
         try:
             self.answer(key, query)
         except Exception:  # e.g. the session closing under a reply

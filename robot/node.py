@@ -18,6 +18,8 @@ from pathlib import Path
 import zenoh
 
 from antnav.protocol import (
+    BEHIND,
+    ActRefused,
     Deposit,
     DepositAck,
     Keys,
@@ -26,10 +28,11 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
+    decode_error,
     decode_map,
     encode,
 )
-from antnav.transport import Rejections
+from antnav.transport import LOCKSTEP_PRIORITY, Rejections
 
 from . import checkpoint
 from .brain import Brain
@@ -93,6 +96,15 @@ class RobotNode:
         self.think_s = think_s  # an artificial delay per decision, to test timing
         self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
                                                                                   robot)
+        # (1.4) Reads on the robot's own key, which the store checks; a world of an earlier
+        # revision has a store that knows only the shared one.
+        minor = info.get("minor")
+        self._read_key = keys.read(robot) if isinstance(minor, int) and minor >= 4 \
+            else keys.pheromone_read
+        self.acts_refused = 0  # Acts the world refused (it said why on robot/<id>/error)
+        # The last Sense answered and the Act it got: a Sense sent again (the world does after
+        # our link came back) is answered with the same Act, not decided a second time.
+        self._answered: tuple[Sense, bytes] | None = None
         run = info.get("run")
         self.run_id = run if isinstance(run, str) else None
         if self.checkpoint is not None and self.checkpoint.exists():
@@ -126,17 +138,20 @@ class RobotNode:
                                  lambda smp: put(("status", smp.payload.to_bytes()))),
             s.liveliness().declare_subscriber(k.world_alive, history=True,
                                               handler=lambda smp: put(("world", smp.kind))),
+            s.declare_subscriber(k.error(self.robot),
+                                 lambda smp: put(("error", smp.payload.to_bytes()))),
         ]
         # BLOCK, not the default DROP: a dropped act would stall the world's tick for good.
         self._act = s.declare_publisher(k.act(self.robot), express=True,
+                                        priority=LOCKSTEP_PRIORITY,
                                         congestion_control=zenoh.CongestionControl.BLOCK)
         # No consolidation: one store answers, and its reply is handed over as it arrives
         # (ZENOH-NOTES; bench/floor.py --consolidation none measured ~6 % more ticks/s).
         none = zenoh.ConsolidationMode.NONE
-        self._read = s.declare_querier(k.pheromone_read, timeout=QUERY_TIMEOUT_S,
-                                       consolidation=none)
+        self._read = s.declare_querier(self._read_key, timeout=QUERY_TIMEOUT_S,
+                                       consolidation=none, priority=LOCKSTEP_PRIORITY)
         self._deposit = s.declare_querier(k.deposit(self.robot), timeout=QUERY_TIMEOUT_S,
-                                          consolidation=none)
+                                          consolidation=none, priority=LOCKSTEP_PRIORITY)
         ticker = threading.Thread(target=self._tick_loop, args=(senses.handler,),
                                   name=f"robot-{self.robot}-ticks", daemon=True)
         ticker.start()
@@ -156,6 +171,8 @@ class RobotNode:
                     continue
                 if kind == "status":
                     self._on_status(payload)
+                elif kind == "error":
+                    self._on_refusal(payload)
                 elif kind == "world" and payload == zenoh.SampleKind.DELETE:
                     # It may be restarting from a checkpoint (launch.py does that): wait.
                     log.warning("robot %d: the world went away; waiting for it", self.robot)
@@ -232,10 +249,15 @@ class RobotNode:
     def _on_sense(self, sense: Sense | None) -> None:
         if sense is None:
             return
+        answered = self._answered
+        if answered is not None and sense.tick == answered[0].tick and sense == answered[0]:
+            self._act.put(answered[1])  # sent again: our Act may have been lost on the way
+            return
         if self._last_tick < 0:
             # A robot that (re)starts mid-run numbers its deposits above any its earlier
-            # incarnation can have used (at most 3 batches a tick), so none is a "duplicate".
-            self.brain.skip_deposit_numbers(SEQ_PER_TICK * sense.tick)
+            # incarnation can have used (at most 3 batches a tick, and that incarnation may
+            # have deposited for this very tick), so none is a "duplicate".
+            self.brain.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
         self._last_tick = sense.tick
         if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
             self.save_checkpoint()
@@ -252,7 +274,9 @@ class RobotNode:
             self._confirm_deposit(batch, replies)
         if self.think_s:
             time.sleep(self.think_s)
-        self._act.put(encode(self.brain.decide(reading)))
+        act = encode(self.brain.decide(reading))
+        self._answered = (sense, act)
+        self._act.put(act)
 
     def _collect_reading(self, replies, query: PheromoneQuery) -> PheromoneReading | None:
         """The store's reading; asked again while no store answers (it may be restarting),
@@ -265,6 +289,14 @@ class RobotNode:
                         return PheromoneReading.from_wire(reply.ok.payload.to_bytes())
                     except ProtocolError as exc:
                         self.rejections.reject("pheromone/read reply", exc)
+                elif reply.err is not None:
+                    reason, code = decode_error(reply.err.payload.to_bytes())
+                    if code == BEHIND:  # that tick is over for the store: asking again won't do
+                        self.missed_readings += 1
+                        log.warning("robot %d: no pheromone reading at tick %d: %s", self.robot,
+                                    query.tick, reason)
+                        return None
+                    self.rejections.reject("pheromone/read", reason)
             if time.monotonic() > deadline:
                 break
             time.sleep(0.05)
@@ -294,6 +326,18 @@ class RobotNode:
             replies = self._deposit.get(payload=encode(batch))
         log.error("robot %d: deposit %d lost: no store acknowledged it in %.0f s", self.robot,
                   batch.seq, DEPOSIT_PATIENCE_S)
+
+    def _on_refusal(self, payload: bytes) -> None:
+        """The world refused one of our Acts and says why (1.4): a bug on our side, logged
+        (at most once per 5 s, with the count) rather than silently stalling the tick."""
+        try:
+            refused = ActRefused.from_wire(payload)
+        except ProtocolError as exc:
+            self.rejections.reject("robot/error", exc)
+            return
+        self.acts_refused += 1
+        self.rejections.reject("act refused by the world",
+                               f"{refused.reason} at tick {refused.tick}: {refused.detail}")
 
     def _on_status(self, payload: bytes) -> None:
         try:

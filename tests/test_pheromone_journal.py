@@ -26,6 +26,7 @@ def _traffic(store: PheromoneStore, ticks: range, rng: random.Random, robots: in
              acked: list | None = None) -> None:
     """A lockstep-like pattern: each robot reads for the tick, then deposits a batch or two."""
     for tick in ticks:
+        store.world_at(tick)
         for robot in range(robots):
             store.handle_read(encode(PheromoneQuery(tick=tick, robot=robot,
                                                     x=rng.uniform(0, 300),
@@ -141,6 +142,7 @@ def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path, robots)
     for tick in range(60):
         xs = [rng.uniform(-20, 320) for _ in range(robots)]
         ys = [rng.uniform(-20, 220) for _ in range(robots)]
+        single.world_at(tick)
         each = [PheromoneReading.from_wire(single.handle_read(encode(PheromoneQuery(
             tick=tick, robot=r, x=xs[r], y=ys[r])))) for r in range(robots)]
         batch = PheromoneBatchReading.from_wire(batched.handle_read_all(encode(

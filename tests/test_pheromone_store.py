@@ -23,6 +23,7 @@ from antnav.protocol import (
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
+    WorldTick,
     decode_map,
     encode,
     pack,
@@ -72,6 +73,7 @@ def store() -> PheromoneStore:
 
 
 def test_handlers_round_trip(store):
+    store.world_at(3)
     ack = DepositAck.from_wire(store.handle_deposit(deposit(2, 1, 0, "repulsive",
                                                             [(5.0, 5.0), (6.0, 6.0)])))
     assert (ack.robot, ack.seq, ack.cells, ack.duplicate) == (1, 0, 1, False)
@@ -97,8 +99,9 @@ def test_handlers_reject_malformed(store):
 
 
 def test_field_query_does_not_commit(store):
+    store.world_at(4)
     store.handle_deposit(deposit(4, 0, 0, "attractive", [(5.0, 5.0)]))
-    d = decode_field(store.handle_field(b"anything"))
+    d = decode_field(store.handle_field(None))
     assert d["kinds"][0, 0] == KIND_ATTRACTIVE  # shown...
     # ...but a reading of tick 4 still does not see a deposit of tick 4.
     assert PheromoneReading.from_wire(store.handle_read(query(5.0, 5.0, 4))).kind == "none"
@@ -116,6 +119,15 @@ def ask(session: zenoh.Session, key: str, payload: bytes | None) -> tuple[bool, 
     if reply.ok is not None:
         return True, reply.ok.payload.to_bytes()
     return False, reply.err.payload.to_bytes()
+
+
+def wait_for(predicate, timeout: float = TIMEOUT) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return False
 
 
 def ask_ok(session: zenoh.Session, key: str, payload: bytes | None) -> bytes:
@@ -157,6 +169,12 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     # Lockstep: not visible at its own tick, visible at the next.
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 0)))
     assert r.kind == "none"
+    # Tick 1 is refused until the world says it plays it (1.4): a put, which may reach the
+    # store after a query sent later (a robot asks again, as this does).
+    ok, data = ask(session, keys.pheromone_read, query(15.0, 5.0, 1))
+    assert not ok and decode_map(data)["code"] == "ahead"
+    session.put(keys.world_tick, encode(WorldTick(tick=1)))
+    assert wait_for(lambda: ask(session, keys.pheromone_read, query(15.0, 5.0, 1))[0])
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 1)))
     assert (r.tick, r.kind, r.concentration) == (1, "attractive", 1)
     ack = DepositAck.from_wire(ask_ok(session, keys.pheromone_deposit, deposit(
@@ -180,12 +198,18 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     assert d["kinds"][0, 1] == d["kinds"][0, 2] == KIND_ATTRACTIVE
     assert int(np.count_nonzero(d["kinds"])) == 2
     stats = d["stats"]
-    rejected = len(MALFORMED["read"]) + len(MALFORMED["deposit"]) + 3
+    refused_ahead = stats["refused_ahead"]
+    assert refused_ahead >= 1 and stats["world_tick"] == 1
+    rejected = len(MALFORMED["read"]) + len(MALFORMED["deposit"]) + 3 + refused_ahead
     assert stats["rejected"] == rejected and stats["duplicates"] == 1
-    assert stats["rejections"] == {"read": len(MALFORMED["read"]) + 2,
+    assert stats["rejections"] == {"read": len(MALFORMED["read"]) + 2 + refused_ahead,
                                    "deposit": len(MALFORMED["deposit"]) + 1}
-    # Any payload works for the field, garbage included.
-    assert ask(session, keys.pheromone_field, b"\xff\x00")[0]
+    # The field takes no payload or one of this version; anything else is refused.
+    assert ask(session, keys.pheromone_field, pack({"v": 1}))[0]
+    for payload in (b"\xff\x00", pack({"v": 2}), pack({"v": 1.0})):
+        ok, data = ask(session, keys.pheromone_field, payload)
+        assert not ok and "version" in decode_map(data)["error"] or "msgpack" in data.decode(
+            errors="replace")
 
 
 def test_store_in_process(router):

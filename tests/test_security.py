@@ -69,14 +69,17 @@ def test_a_robot_may_send_only_on_its_own_keys_and_everything_else_is_denied():
     g = _granted(acl, robot_user(1))
     assert g[("ingress", "put")] == {KEYS.act(1)}
     assert g[("ingress", "liveliness_token")] == {KEYS.robot_alive(1)}
-    assert g[("ingress", "query")] == {KEYS.deposit(1), KEYS.world_info, KEYS.pheromone_read}
-    assert g[("ingress", "declare_subscriber")] == {KEYS.sense(1), KEYS.world_status}
-    assert g[("egress", "put")] == {KEYS.sense(1), KEYS.world_status}
-    assert g[("egress", "reply")] == {KEYS.deposit(1), KEYS.world_info, KEYS.pheromone_read}
+    assert g[("ingress", "query")] == {KEYS.deposit(1), KEYS.read(1), KEYS.world_info}
+    assert g[("ingress", "declare_subscriber")] == {KEYS.sense(1), KEYS.error(1),
+                                                    KEYS.world_status}
+    assert g[("egress", "put")] == {KEYS.sense(1), KEYS.error(1), KEYS.world_status}
+    assert g[("egress", "reply")] == {KEYS.deposit(1), KEYS.read(1), KEYS.world_info}
     # Nothing it may send names another robot; it may not join, control, or serve anything.
     sent = set().union(*(keys for (flow, _), keys in g.items() if flow == "ingress"))
     assert not [k for k in sent if "/robot/0/" in k or "/robot/2/" in k or k.endswith("/0")]
     assert KEYS.world_join not in sent and KEYS.world_control not in sent
+    # Nor may it say which tick the world plays, or ask the world's batched read (1.4).
+    assert KEYS.world_tick not in sent and KEYS.pheromone_read_all not in sent
     assert ("ingress", "declare_queryable") not in g and ("ingress", "delete") not in g
     # Store and operator have their own users, robots' keys are not theirs to send on.
     store = _granted(acl, "store")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import signal
 import sys
 import threading
@@ -53,6 +54,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--wait-recorder", action="store_true",
                    help="tick 0 also waits for a recorder (python -m viewer --record)")
+    p.add_argument("--presence-grace", type=float, default=ServerOptions.presence_grace_s,
+                   metavar="S", help="seconds a robot whose presence went stays in the world "
+                   "before it is declared gone; back within it, it never left (default "
+                   "%(default)s; 0: at once)")
+    p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
+                   help="lockstep: a robot with no act after S seconds coasts for the tick and "
+                        "misses it; summary.json then marks the run (default: wait for every "
+                        "act, so the run depends only on its seed)")
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--log-level", default="INFO")
     args = p.parse_args(argv)
@@ -64,6 +73,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--checkpoint-every must be >= 0")
     if args.resume and args.out is None:
         p.error("--resume needs --out, the folder that holds the checkpoint")
+    if not (math.isfinite(args.presence_grace) and args.presence_grace >= 0):
+        p.error("--presence-grace must be a finite number of seconds >= 0")
+    if args.tick_deadline is not None and not (math.isfinite(args.tick_deadline)
+                                               and args.tick_deadline > 0):
+        p.error("--tick-deadline must be a finite number of seconds > 0")
     if args.realtime is not None and not 0 < args.realtime <= 10_000:
         p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
@@ -97,7 +111,9 @@ def main(argv: list[str] | None = None) -> int:
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
-                            resume=args.resume, wait_recorder=args.wait_recorder)
+                            resume=args.resume, wait_recorder=args.wait_recorder,
+                            presence_grace_s=args.presence_grace,
+                            tick_deadline_s=args.tick_deadline)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     exit_with_parent(stop_requested.set)

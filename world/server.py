@@ -21,8 +21,10 @@ from typing import Any
 import zenoh
 
 from antnav.protocol import (
+    ACT_REFUSALS,
     PROTOCOL_MINOR,
     Act,
+    ActRefused,
     Keys,
     PheromoneBatchQuery,
     PheromoneBatchReading,
@@ -31,12 +33,15 @@ from antnav.protocol import (
     Scene,
     ScenePose,
     Status,
+    WorldTick,
+    check_any_query,
     decode_control,
     decode_map,
     encode,
+    error_payload,
     pack,
 )
-from antnav.transport import Rejections
+from antnav.transport import LOCKSTEP_PRIORITY, Rejections
 
 from . import checkpoint, results
 from .checkpoint import CHECKPOINT_FILE, restore_world, world_state
@@ -48,6 +53,12 @@ STALL_WARNING_S = 5.0
 # chosen: how long a resumed world waits for the robots of its checkpoint before it goes
 # on without the missing ones (they left, or died with it); a restart takes ~1-2 s.
 RESUME_GRACE_S = 10.0
+# At most this many refusals a robot is told of per tick (robot/<id>/error): a robot's garbage
+# must not turn the world into an amplifier.
+ERRORS_PER_TICK = 3
+# How often a tick whose Senses went without batched readings says its tick to the store
+# again (world/tick) while it waits: a store that just came back learns where the world is.
+TICK_REPEAT_S = 0.5
 
 
 @dataclass
@@ -70,6 +81,17 @@ class ServerOptions:
     # chosen: a scene (poses and counters, for viewers) every 10 ticks: ~70 a second in a
     # 5-robot lockstep run, more than a page draws; in real time every ~1/30 s.
     scene_every: int = 10
+    # chosen: how long a robot whose presence went (its link closed: killed, or a network gap
+    # or freeze beyond the 10 s lease) stays in the world before it is declared gone. One that
+    # comes back within it (zenoh clients reconnect by themselves in ~1-2 s) never left: it is
+    # sent its Sense again and the run goes on as if nothing happened. 5 s covers a Wi-Fi
+    # reconnection; a lockstep world waits for the robot meanwhile. 0: gone at once.
+    presence_grace_s: float = 5.0
+    # Lockstep: after this many seconds without a robot's Act the robot coasts for the tick
+    # (turn 0, speed kept, no retrace) and the tick counts as missed for it; summary.json then
+    # records the run as timed. None (the default): wait as long as it takes, so a run depends
+    # on nothing but its seed.
+    tick_deadline_s: float | None = None
 
 
 class WorldServer:
@@ -94,6 +116,11 @@ class WorldServer:
         self._next_deadline: float | None = None
         self._results: results.ResultsLog | None = None
         self.reading_fallbacks = 0  # ticks whose readings robots had to ask for themselves
+        self.act_refusals: dict[str, int] = dict.fromkeys(ACT_REFUSALS, 0)
+        self._errors_told: dict[int, tuple[int, int]] = {}  # robot -> (tick, refusals told)
+        self._gone: dict[int, float] = {}  # robot -> when its presence went (in the grace)
+        self._sent: dict[int, bytes] = {}  # this tick's Senses, for a robot that comes back
+        self.deadline_misses = 0  # (robot, tick) pairs that coasted past tick_deadline_s
         # The batched read of the next tick, asked as soon as the bodies have moved (so the
         # store answers while the world senses): (query, replies).
         self._next_reads: tuple[PheromoneBatchQuery, Any] | None = None
@@ -142,7 +169,10 @@ class WorldServer:
                 handler=lambda smp: put(("recorder", "", smp.kind))))
         self._status = s.declare_publisher(k.world_status)
         self._read_all = s.declare_querier(k.pheromone_read_all, timeout=2.0,
-                                           consolidation=zenoh.ConsolidationMode.NONE)
+                                           consolidation=zenoh.ConsolidationMode.NONE,
+                                           priority=LOCKSTEP_PRIORITY)
+        self._tick_pub = s.declare_publisher(k.world_tick, priority=LOCKSTEP_PRIORITY,
+                                             congestion_control=zenoh.CongestionControl.BLOCK)
         self._scene = s.declare_publisher(k.world_scene)
 
     def close(self) -> None:
@@ -259,26 +289,52 @@ class WorldServer:
             self._handle(timeout=0.2)
             return
         senses = world.senses()
-        if self._batch_reads():
-            self._attach_readings(senses)
-        for rid, sense in senses.items():
-            self._publisher(rid).put(encode(sense))
+        batched = self._batch_reads() and self._attach_readings(senses)
+        if self.options.pheromone and not batched:
+            self._say_tick()  # the store then accepts this tick's reads and deposits (1.4)
+        self._sent = {rid: encode(sense) for rid, sense in senses.items()}
+        for rid, payload in self._sent.items():
+            self._publisher(rid).put(payload)
         self._waiting = set(senses)
         self._acts: dict[int, Act] = {}
         if self.options.realtime_hz:
             self._realtime_wait(tick)
             return
-        waiting_since = time.monotonic()
+        started = warned = said = time.monotonic()
+        deadline = self.options.tick_deadline_s
         while self._waiting - self._acts.keys() and not self.stop_requested.is_set():
-            self._handle(timeout=0.5)
-            if time.monotonic() - waiting_since > STALL_WARNING_S:
-                log.warning("tick %d: still waiting for robots %s", tick,
-                            sorted(self._waiting - self._acts.keys()))
-                waiting_since = time.monotonic()
+            self._handle(timeout=0.5 if deadline is None else
+                         max(0.0, min(0.5, started + deadline - time.monotonic())))
+            now = time.monotonic()
+            if deadline is not None and now - started >= deadline:
+                self._coast_missing(tick)
+                break
+            if self.options.pheromone and not batched and now - said > TICK_REPEAT_S:
+                self._say_tick()
+                said = now
+            if now - warned > STALL_WARNING_S:
+                log.warning("tick %d: still waiting for robots %s%s", tick,
+                            sorted(self._waiting - self._acts.keys()),
+                            "" if deadline is not None else
+                            " (python -m world --tick-deadline S ends such waits)")
+                warned = now
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
         world.step(self._acts, on_moved=self._ask_readings if self._batch_reads() else None)
         self._after_step()
+
+    def _coast_missing(self, tick: int) -> None:
+        """The tick deadline passed: every robot still silent coasts and misses the tick."""
+        for rid in sorted(self._waiting - self._acts.keys()):
+            if rid in self.world.robots:
+                self.world.robots[rid].stats.missed_ticks += 1
+                self._acts[rid] = Act(tick=tick, robot=rid, turn=0.0, speed_step=0)
+                self.deadline_misses += 1
+                log.warning("tick %d: no act from robot %d within the %g s deadline; it "
+                            "coasts", tick, rid, self.options.tick_deadline_s)
+
+    def _say_tick(self) -> None:
+        self._tick_pub.put(encode(WorldTick(tick=self.world.tick)))
 
     def _batch_reads(self) -> bool:
         return self.options.pheromone and not self.options.realtime_hz
@@ -294,7 +350,7 @@ class WorldServer:
         query = PheromoneBatchQuery(tick=tick, robots=list(robots), x=xs, y=ys)
         self._next_reads = (query, self._read_all.get(payload=encode(query)))
 
-    def _attach_readings(self, senses: dict) -> None:
+    def _attach_readings(self, senses: dict) -> bool:
         """Every robot's pheromone reading of this tick in one query (protocol 1.2), sent
         inside its Sense: one round trip a tick instead of one per robot. Every deposit of
         earlier ticks is acknowledged by now (robots act only after their acks), so the
@@ -324,8 +380,9 @@ class WorldServer:
             for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
                 senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
                                                        concentration=conc)
-            return
+            return True
         self.reading_fallbacks += 1
+        return False
 
     def _realtime_wait(self, tick: int) -> None:
         """Real time: the tick lasts its period whatever the robots do; each robot's latest
@@ -400,6 +457,8 @@ class WorldServer:
 
     def _handle(self, timeout: float) -> None:
         """Take one message from the inbox (waiting at most ``timeout``) and act on it."""
+        if self._gone:
+            self._expire_gone()
         try:
             kind, key, payload = self._inbox.get(timeout=timeout)
         except queue.Empty:
@@ -411,6 +470,13 @@ class WorldServer:
         elif kind in ("info", "join", "scene"):
             with payload as query:
                 try:
+                    asked = query.payload
+                    check_any_query(None if asked is None else asked.to_bytes())
+                except ProtocolError as exc:  # another version (or garbage): say so
+                    self.rejections.reject(f"world/{kind}", exc)
+                    query.reply_err(error_payload(str(exc)))
+                    return
+                try:
                     answer = {"info": self._info, "join": self._join,
                               "scene": lambda: self._scene_now().to_wire()}[kind]()
                     query.reply(query.key_expr, pack(answer))
@@ -418,6 +484,8 @@ class WorldServer:
                     self.rejections.reject(f"world/{kind}", exc)
         elif kind == "store":
             self.store_alive = payload == zenoh.SampleKind.PUT
+            if self.store_alive and self._started_ticking and self.options.pheromone:
+                self._say_tick()  # a store that comes back learns where the world is
             if not self.store_alive:
                 log.warning("the pheromone store went away at tick %d", self.world.tick)
         elif kind == "recorder":
@@ -451,16 +519,39 @@ class WorldServer:
                  | set(self.options.expected_robots))
         return next(i for i in range(len(taken) + 1) if i not in taken)
 
+    def _refuse_act(self, key: str, reason: str, detail: str) -> None:
+        """Count a refused Act by reason and tell the robot of the key why (1.4), at most
+        ERRORS_PER_TICK times a tick; a key that names no robot gets no answer."""
+        self.act_refusals[reason] += 1
+        self.rejections.reject("robot/act", detail)
+        try:
+            rid = Keys.robot_of(key)
+        except ProtocolError:
+            return
+        tick = self.world.tick
+        told_tick, told = self._errors_told.get(rid, (tick, 0))
+        told = told if told_tick == tick else 0
+        if told >= ERRORS_PER_TICK:
+            return
+        self._errors_told[rid] = (tick, told + 1)
+        self.session.put(self.keys.error(rid), encode(ActRefused(tick=tick, robot=rid,
+                                                                 reason=reason,
+                                                                 detail=detail)))
+
     def _on_act(self, key: str, payload: bytes) -> None:
         try:
             act = Act.from_wire(payload)
-            if Keys.robot_of(key) != act.robot:
-                raise ProtocolError(f"act for robot {act.robot} published on {key}")
         except ProtocolError as exc:
-            self.rejections.reject("robot/act", exc)
+            self._refuse_act(key, "malformed", str(exc))
             return
-        if act.robot not in self.world.robots:
-            self.rejections.reject("robot/act", f"unknown robot {act.robot}")
+        try:
+            wrong_key = Keys.robot_of(key) != act.robot
+        except ProtocolError:
+            wrong_key = True
+        if wrong_key:
+            self._refuse_act(key, "wrong_key", f"act for robot {act.robot} published on {key}")
+        elif act.robot not in self.world.robots:
+            self._refuse_act(key, "unknown_robot", f"unknown robot {act.robot}")
         elif self.options.realtime_hz and act.tick <= self.world.tick:
             # Real time: a late answer is still the robot's latest command.
             if act.tick == self.world.tick:
@@ -469,11 +560,13 @@ class WorldServer:
             if previous is None or act.tick >= previous.tick:
                 self._latest[act.robot] = act
         elif act.tick != self.world.tick:
-            self.rejections.reject("robot/act", f"robot {act.robot} answered tick {act.tick} "
+            self._refuse_act(key, "wrong_tick", f"robot {act.robot} answered tick {act.tick} "
                                                 f"during tick {self.world.tick}")
         elif act.robot in self._acts:
-            self.rejections.reject("robot/act", f"second act from robot {act.robot} this tick "
-                                                f"(two processes with the same id?)")
+            if act == self._acts[act.robot]:
+                return  # the same Act again (resent for a Sense sent twice): nothing new
+            self._refuse_act(key, "duplicate", f"second act from robot {act.robot} this tick "
+                                               f"(two processes with the same id?)")
         else:
             self._acts[act.robot] = act
 
@@ -485,16 +578,41 @@ class WorldServer:
             return
         if kind == zenoh.SampleKind.PUT:
             self.alive.add(rid)
-            if self._started_ticking and rid not in self.world.robots:
+            if rid in self._gone:  # back within the grace: it never left
+                gone_for = time.monotonic() - self._gone.pop(rid)
+                log.warning("robot %d is back after %.1f s at tick %d", rid, gone_for,
+                            self.world.tick)
+                if rid in self._waiting and rid not in self._acts and rid in self._sent:
+                    # What was sent while its link was down is lost: send it again (a robot
+                    # that had answered it answers with the same Act, which is no duplicate).
+                    self._publisher(rid).put(self._sent[rid])
+            elif self._started_ticking and rid not in self.world.robots:
                 self._joining.add(rid)
         else:
             self.alive.discard(rid)
             self._joining.discard(rid)
-            self._waiting.discard(rid)
             if rid in self.world.robots:
-                self.world.remove_robot(rid)
-                log.warning("robot %d left at tick %d", rid, self.world.tick)
-                self._publish_scene()  # the last robot's leaving stops the ticks (and scenes)
+                grace = self.options.presence_grace_s
+                if grace > 0:
+                    self._gone[rid] = time.monotonic()
+                    log.warning("robot %d's presence went at tick %d; it leaves unless it is "
+                                "back within %g s", rid, self.world.tick, grace)
+                else:
+                    self._depart(rid)
+
+    def _expire_gone(self) -> None:
+        now, grace = time.monotonic(), self.options.presence_grace_s
+        for rid, since in list(self._gone.items()):
+            if now - since >= grace:
+                del self._gone[rid]
+                self._depart(rid)
+
+    def _depart(self, rid: int) -> None:
+        self._waiting.discard(rid)
+        if rid in self.world.robots:
+            self.world.remove_robot(rid)
+            log.warning("robot %d left at tick %d", rid, self.world.tick)
+            self._publish_scene()  # the last robot's leaving stops the ticks (and scenes)
 
     def _publisher(self, rid: int) -> zenoh.Publisher:
         pub = self._publishers.get(rid)
@@ -502,7 +620,7 @@ class WorldServer:
             # BLOCK: with the default DROP a sense that waits more than ~1 ms for the link
             # (a loaded machine, a router in between) is dropped, and the tick never ends.
             pub = self.session.declare_publisher(
-                self.keys.sense(rid), express=True,
+                self.keys.sense(rid), express=True, priority=LOCKSTEP_PRIORITY,
                 congestion_control=zenoh.CongestionControl.BLOCK)
             self._publishers[rid] = pub
         return pub
@@ -516,8 +634,14 @@ class WorldServer:
 
     def _summary(self, wall: float, complete: bool, partial: bool = False) -> dict:
         extra = {"rejections": dict(self.rejections.counts),
+                 "act_refusals": dict(self.act_refusals),
                  "timing": (f"realtime {self.options.realtime_hz:g} Hz"
                             if self.options.realtime_hz else "lockstep")}
+        if self.options.tick_deadline_s is not None and not self.options.realtime_hz:
+            # A run where the deadline fired depends on timing, not only on its seed.
+            extra["tick_deadline"] = {"seconds": self.options.tick_deadline_s,
+                                      "missed": self.deadline_misses,
+                                      "fired": self.deadline_misses > 0}
         if self.resumed_from is not None:
             extra["resumed_from_tick"] = self.resumed_from
         return results.summary(
