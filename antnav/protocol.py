@@ -178,6 +178,30 @@ class Keys:
     def pheromone_field(self) -> str:
         return f"{self.root}/pheromone/field"
 
+    def size_limits(self) -> list[tuple[str, tuple[str, ...], int]]:
+        """(1.4) The largest payload the hub lets in on each key: (key expression, message
+        kinds, bytes). Each is well above the largest valid message (an Act is ~100 bytes, a
+        Deposit of MAX_DEPOSIT_POINTS points ~1.9 MB), so only garbage is dropped, at the
+        router, before any process decodes it (docs/PROTOCOL.md, "Size limits")."""
+        small, deposit = 4 * 1024, 2 * 1024 * 1024
+        return [
+            (self.act_all, ("put",), small),
+            (self.world_control, ("put",), small),
+            (self.world_tick, ("put",), small),
+            (self.read_all_robots, ("query",), small),
+            (self.pheromone_read, ("query",), small),
+            (self.world_info, ("query",), small),
+            (self.world_join, ("query",), small),
+            (self.world_scene, ("query",), small),
+            (self.pheromone_field, ("query",), small),
+            (f"{self.root}/robot/*/sense", ("put",), 64 * 1024),
+            (f"{self.root}/robot/*/error", ("put",), small),
+            (self.deposit_all, ("query",), deposit),
+            (self.pheromone_deposit, ("query",), deposit),
+            (self.pheromone_deposits, ("put",), deposit),
+            (self.pheromone_read_all, ("query",), 16 * 1024 * 1024),
+        ]
+
     @staticmethod
     def robot_of(key: str) -> int:
         """The robot id of ``.../robot/<id>/<leaf>`` or ``.../alive/robot/<id>``, read from the

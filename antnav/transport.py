@@ -49,6 +49,15 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
     return conf
 
 
+def size_filters(limits: list[tuple[str, tuple[str, ...], int]]) -> list[dict]:
+    """zenoh ``low_pass_filter`` rules for a hub: what comes in on a key above its size limit
+    is dropped at the router (``Keys.size_limits``), so oversize garbage costs no process
+    behind it anything."""
+    return [{"id": f"size-{i}", "flows": ["ingress"], "messages": list(messages),
+             "key_exprs": [key], "size_limit": limit}
+            for i, (key, messages, limit) in enumerate(limits)]
+
+
 def open_session(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
                  connect_timeout_s: float = 10.0) -> zenoh.Session:

@@ -18,6 +18,7 @@ from pathlib import Path
 import zenoh
 
 from antnav.protocol import (
+    AHEAD,
     BEHIND,
     ActRefused,
     Deposit,
@@ -283,6 +284,7 @@ class RobotNode:
         for up to READ_PATIENCE_S, since a missing reading would change the run."""
         deadline = time.monotonic() + READ_PATIENCE_S
         while True:
+            pause = 0.05  # no store answered: it may be restarting
             for reply in replies:
                 if reply.ok is not None:
                     try:
@@ -296,10 +298,13 @@ class RobotNode:
                         log.warning("robot %d: no pheromone reading at tick %d: %s", self.robot,
                                     query.tick, reason)
                         return None
-                    self.rejections.reject("pheromone/read", reason)
+                    if code == AHEAD:  # our Sense overtook the world's word to the store
+                        pause = 0.002
+                    else:
+                        self.rejections.reject("pheromone/read", reason)
             if time.monotonic() > deadline:
                 break
-            time.sleep(0.05)
+            time.sleep(pause)
             replies = self._read.get(payload=encode(query))
         self.missed_readings += 1
         log.warning("robot %d: no pheromone reading at tick %d (%d missed)", self.robot,

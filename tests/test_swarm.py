@@ -110,8 +110,10 @@ def test_ctrl_c_stops_every_process_and_writes_partial_results(tmp_path):
 
 
 def test_a_killed_robot_leaves_and_the_world_carries_on(tmp_path):
+    # A robot whose presence went is waited for --presence-grace seconds (default 5) in case
+    # it comes back; this one does not.
     launch = Launch("--robots", "3", "--ticks", "1000000", "--scenario", "fig6b",
-                    "--out", str(tmp_path))
+                    "--presence-grace", "0.5", "--out", str(tmp_path))
     try:
         assert wait_until(lambda: len(launch.children()) == 5, 30)
         # The world has started ticking with every robot once it wrote its tick-0 checkpoint.

@@ -2,6 +2,14 @@
 
     python tools/chaos.py --robots 5 --ticks 20000 --every 3 --store-kills 2
 
+With ``--peer`` it instead runs one lockstep run with one bad, slow or noisy peer
+(tools/peers.py) and compares it with the clean in-process run of the seed:
+
+    python tools/chaos.py --peer flood --seconds 10    # garbage on every key, >= 20 MB/s
+    python tools/chaos.py --peer freeze --seconds 3    # robot 1 SIGSTOPped, then SIGCONTed
+    python tools/chaos.py --peer bad-act               # a robot whose Acts are refused twice
+    python tools/chaos.py --peer reads                 # reads for ticks out of order
+
 Starts ``launch.py``, then every few seconds SIGKILLs a random robot process and starts it
 again (it rejoins with its checkpointed rule base); the pheromone store is SIGKILLed
 ``--store-kills`` times and the world ``--world-kills`` times (launch.py restarts both).
@@ -25,8 +33,134 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from antnav.transport import free_port  # noqa: E402
+from antnav.protocol import Keys  # noqa: E402
+from antnav.transport import free_port, open_session  # noqa: E402
 from launcher.processes import children_of, cmdline  # noqa: E402
+from tools.peers import BadActor, Flooder, TickReader, freeze  # noqa: E402
+from world.results import FIELD_FILE, comparable  # noqa: E402
+
+PEERS = ("flood", "freeze", "bad-act", "reads")
+
+
+def _launch(args: list[str], err) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, str(ROOT / "launch.py"), *args], cwd=ROOT,
+                            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=err, text=True)
+
+
+def _wait(predicate, timeout: float, proc: subprocess.Popen) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _robot_pid(launcher: int, robot: int) -> int:
+    for pid in children_of(launcher):
+        cl = cmdline(pid)
+        if cl[1:3] == ["-m", "robot"] and "--id" in cl and cl[cl.index("--id") + 1] == str(robot):
+            return pid
+    raise RuntimeError(f"no process for robot {robot}")
+
+
+def _results(out: Path) -> tuple[dict, str, str]:
+    return (json.loads((out / "summary.json").read_text()), (out / "events.csv").read_text(),
+            (out / FIELD_FILE).read_text())
+
+
+def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int = 5,
+             seconds: float = 10.0, extra: tuple[str, ...] = (), timeout: float = 180.0
+             ) -> dict:
+    """One distributed lockstep run with ``peer`` misbehaving in it, and (but for bad-act,
+    whose extra robot changes the run) the clean in-process run of the seed. Returns what
+    happened: the summaries, whether the results are equal, the world's log, the peer."""
+    out = Path(out).resolve()
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    common = ["--robots", str(robots), "--ticks", str(ticks), "--seed", str(seed),
+              "--scenario", "fig6b"]
+    report: dict = {"peer": peer}
+    err = tempfile.TemporaryFile("w+")
+    dist = out / "dist"
+    launch = _launch([*common, "--port", str(port), "--out", str(dist),
+                      "--checkpoint-every", "100", *extra], err)
+    thing = None
+    try:
+        if not _wait(lambda: ticks_done(dist) >= 100, 60, launch):
+            raise RuntimeError("the run did not reach tick 100")
+        started = time.monotonic()
+        if peer == "flood":
+            thing = Flooder(endpoint, Keys(), range(robots + 1), seconds)
+            thing.start()
+            thing.join(seconds + 30)
+            report["flood"] = {"seconds": round(thing.elapsed, 2), "puts": thing.puts,
+                               "queries": thing.queries, "megabytes": thing.sent_bytes / 1e6,
+                               "mb_per_s": round(thing.rate_mb_s, 1)}
+        elif peer == "freeze":
+            pid = _robot_pid(launch.pid, 1)
+            freeze(pid, seconds)
+            report["frozen"] = {"pid": pid, "seconds": seconds}
+        elif peer == "bad-act":
+            thing = BadActor(endpoint, Keys(), robots)
+            thing.start()
+        elif peer == "reads":
+            with open_session("client", connect=[endpoint]) as session:
+                thing = TickReader(session, Keys())
+                thing.out_of_order(ticks_done(dist))
+            report["answers"] = thing.answers
+        else:
+            raise ValueError(f"no such peer {peer!r}: one of {PEERS}")
+        report["peer_seconds"] = round(time.monotonic() - started, 2)
+        launch.wait(timeout=timeout)
+        if thing is not None and peer == "bad-act":
+            thing.join(10)
+            report["refusals"] = [(r.reason, r.detail) for r in thing.refusals]
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+            launch.wait()
+        for pid in children_of(launch.pid):
+            os.kill(pid, signal.SIGKILL)
+    err.seek(0)
+    report["exit"] = launch.returncode
+    report["launcher_err"] = err.read()
+    report["world_log"] = (dist / "logs" / "world.log").read_text()
+    report["summary"], events, field = _results(dist)
+    if peer != "bad-act":
+        clean = out / "clean"
+        ref = _launch([*common, "--inprocess", "--out", str(clean)], subprocess.DEVNULL)
+        ref.wait(timeout=timeout)
+        report["clean"], clean_events, clean_field = _results(clean)
+        report["same_totals"] = report["summary"]["totals"] == report["clean"]["totals"]
+        report["same_results"] = (comparable(report["summary"]) == comparable(report["clean"])
+                                  and events == clean_events and field == clean_field)
+    report["departures"] = [line for line in report["world_log"].splitlines()
+                            if " left at tick" in line or "presence went" in line]
+    return report
+
+
+def peer_main(args: argparse.Namespace) -> int:
+    report = peer_run(args.peer, args.out, robots=args.robots, ticks=args.ticks,
+                      seed=args.seed, seconds=args.seconds)
+    summary = report["summary"]
+    print(f"--- {args.peer} report ---")
+    for key in ("flood", "frozen", "answers", "refusals", "peer_seconds"):
+        if key in report:
+            print(f"{key}: {json.dumps(report[key], default=str)}")
+    print(f"launch.py exit {report['exit']}; ticks {summary['ticks']}/"
+          f"{summary['ticks_requested']}, complete {summary['complete']}")
+    print("departures seen by the world:", report["departures"] or "none")
+    print("totals:", json.dumps(summary["totals"]))
+    print("act refusals:", json.dumps(summary.get("act_refusals", {})))
+    if "clean" in report:
+        print("clean in-process totals:", json.dumps(report["clean"]["totals"]))
+        print(f"same totals: {report['same_totals']}; same results (summary, events, field): "
+              f"{report['same_results']}")
+    ok = report["exit"] == 0 and summary["complete"] and report.get("same_results", True)
+    return 0 if ok else 1
 
 
 def ticks_done(out: Path) -> int:
@@ -47,7 +181,20 @@ def main(argv: list[str] | None = None) -> int:
                    help="times the world is SIGKILLed (launch.py restarts it from its checkpoint)")
     p.add_argument("--seed", type=int, default=1, help="seed of the run and of the chaos")
     p.add_argument("--out", type=Path, default=ROOT / "runs" / "chaos")
+    p.add_argument("--peer", choices=PEERS, default=None,
+                   help="instead: one run with this misbehaving peer, against the clean run")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="--peer flood: how long it floods (default 10); freeze: how long "
+                        "robot 1 stays stopped (default 3)")
     args = p.parse_args(argv)
+    if args.peer is not None:
+        if args.seconds is None:
+            args.seconds = 3.0 if args.peer == "freeze" else 10.0
+        if args.robots == p.get_default("robots"):
+            args.robots = 3
+        if args.ticks == p.get_default("ticks"):
+            args.ticks = 6000 if args.peer == "flood" else 3000
+        return peer_main(args)
     rng = random.Random(args.seed)
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"

@@ -15,7 +15,12 @@ import zenoh
 
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
-from antnav.transport import exit_with_parent, use_one_zenoh_thread, zenoh_config
+from antnav.transport import (
+    exit_with_parent,
+    size_filters,
+    use_one_zenoh_thread,
+    zenoh_config,
+)
 
 from .checkpoint import CheckpointError
 from .config import WorldConfig
@@ -119,6 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     exit_with_parent(stop_requested.set)
     conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect,
                         settings=settings)
+    # Oversize payloads on the run's keys are dropped as they come in (protocol 1.4).
+    conf.insert_json5("low_pass_filter",
+                      json.dumps(size_filters(Keys(args.namespace).size_limits())))
     if args.wait_recorder:
         # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
         # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a

@@ -14,6 +14,9 @@ from .sim import World, summarise_stats
 
 # Fields that depend on the machine, not on the seed; comparisons of runs leave them out.
 TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
+# What a distributed world counts of its peers' traffic (refused messages): no in-process run
+# has it, and it says nothing of the run itself.
+TRANSPORT_FIELDS = ("rejections", "act_refusals")
 
 
 def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: dict,
@@ -157,5 +160,6 @@ def write_field(out_dir: Path, field: dict) -> None:
 
 
 def comparable(summary_dict: dict) -> dict:
-    """The summary without its timing fields: equal for equal seeds."""
-    return {k: v for k, v in summary_dict.items() if k not in TIMING_FIELDS}
+    """The summary without its timing and transport fields: equal for equal seeds."""
+    return {k: v for k, v in summary_dict.items()
+            if k not in TIMING_FIELDS and k not in TRANSPORT_FIELDS}

@@ -171,7 +171,10 @@ class WorldServer:
         self._read_all = s.declare_querier(k.pheromone_read_all, timeout=2.0,
                                            consolidation=zenoh.ConsolidationMode.NONE,
                                            priority=LOCKSTEP_PRIORITY)
+        # Express as the Senses are: sent at once, so it reaches the store before the reads
+        # and deposits the Senses cause (a batched put came after them now and then).
         self._tick_pub = s.declare_publisher(k.world_tick, priority=LOCKSTEP_PRIORITY,
+                                             express=True,
                                              congestion_control=zenoh.CongestionControl.BLOCK)
         self._scene = s.declare_publisher(k.world_scene)
 
