@@ -184,18 +184,21 @@ class Keys:
         Deposit of MAX_DEPOSIT_POINTS points ~1.9 MB), so only garbage is dropped, at the
         router, before any process decodes it (docs/PROTOCOL.md, "Size limits")."""
         small, deposit = 4 * 1024, 2 * 1024 * 1024
+        world_only = 0  # only the world's own session publishes these: from anyone, garbage
         return [
             (self.act_all, ("put",), small),
             (self.world_control, ("put",), small),
-            (self.world_tick, ("put",), small),
+            (self.world_tick, ("put",), world_only),
+            (f"{self.root}/robot/*/sense", ("put",), world_only),
+            (f"{self.root}/robot/*/error", ("put",), world_only),
+            (self.world_status, ("put",), world_only),
+            (self.world_scene, ("put",), world_only),
             (self.read_all_robots, ("query",), small),
             (self.pheromone_read, ("query",), small),
             (self.world_info, ("query",), small),
             (self.world_join, ("query",), small),
             (self.world_scene, ("query",), small),
             (self.pheromone_field, ("query",), small),
-            (f"{self.root}/robot/*/sense", ("put",), 64 * 1024),
-            (f"{self.root}/robot/*/error", ("put",), small),
             (self.deposit_all, ("query",), deposit),
             (self.pheromone_deposit, ("query",), deposit),
             (self.pheromone_deposits, ("put",), deposit),

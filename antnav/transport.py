@@ -58,6 +58,20 @@ def size_filters(limits: list[tuple[str, tuple[str, ...], int]]) -> list[dict]:
             for i, (key, messages, limit) in enumerate(limits)]
 
 
+# Payloads above this (no lockstep message comes near it) lose their sender's priority and
+# congestion control at the hub: sent at the lowest data priority, dropped rather than waited
+# for when a link is full. A stranger's BLOCKing 200 KB puts then cannot make the hub's one
+# network thread wait on a busy link while the lockstep traffic queues behind them.
+LARGE_PAYLOAD = 64 * 1024
+
+
+def large_payload_qos(threshold: int = LARGE_PAYLOAD) -> list[dict]:
+    """zenoh ``qos/network`` overwrite rules for a hub (see LARGE_PAYLOAD)."""
+    return [{"id": "large-payloads", "flows": ["ingress"], "messages": ["put", "query"],
+             "key_exprs": ["**"], "payload_size": f"{threshold + 1}..",
+             "overwrite": {"priority": "data_low", "congestion_control": "drop"}}]
+
+
 def open_session(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
                  connect_timeout_s: float = 10.0) -> zenoh.Session:

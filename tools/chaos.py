@@ -94,11 +94,15 @@ def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int
         started = time.monotonic()
         if peer == "flood":
             thing = Flooder(endpoint, Keys(), range(robots + 1), seconds)
+            first = ticks_done(dist)
             thing.start()
             thing.join(seconds + 30)
             report["flood"] = {"seconds": round(thing.elapsed, 2), "puts": thing.puts,
-                               "queries": thing.queries, "megabytes": thing.sent_bytes / 1e6,
-                               "mb_per_s": round(thing.rate_mb_s, 1)}
+                               "queries": thing.queries,
+                               "megabytes": round(thing.sent_bytes / 1e6, 1),
+                               "mb_per_s": round(thing.rate_mb_s, 1),
+                               # checkpointed ticks (every 100) as it began and ended
+                               "ticks_during": [first, ticks_done(dist)]}
         elif peer == "freeze":
             pid = _robot_pid(launch.pid, 1)
             freeze(pid, seconds)

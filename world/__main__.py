@@ -17,6 +17,7 @@ from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
 from antnav.transport import (
     exit_with_parent,
+    large_payload_qos,
     size_filters,
     use_one_zenoh_thread,
     zenoh_config,
@@ -127,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     # Oversize payloads on the run's keys are dropped as they come in (protocol 1.4).
     conf.insert_json5("low_pass_filter",
                       json.dumps(size_filters(Keys(args.namespace).size_limits())))
+    conf.insert_json5("qos/network", json.dumps(large_payload_qos()))
     if args.wait_recorder:
         # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
         # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
