@@ -17,12 +17,16 @@ import pytest
 import zenoh
 
 from antnav.protocol import (
+    AHEAD,
+    BEHIND,
     Deposit,
     DepositAck,
     Keys,
+    PheromoneBatchQuery,
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
+    TickRefused,
     WorldTick,
     decode_map,
     encode,
@@ -288,3 +292,59 @@ def test_bad_command_line_exits_non_zero(argv):
                             capture_output=True, text=True, timeout=30)
     assert result.returncode != 0
     assert "error" in result.stderr
+
+
+# ---------------------------------------------------------------------------
+# The tick guarantee (protocol 1.4), whatever the order of requests
+
+
+def _refused(code: str, handler, *args) -> str:
+    with pytest.raises(TickRefused) as info:
+        handler(*args)
+    assert info.value.code == code
+    return str(info.value)
+
+
+def test_the_store_answers_a_tick_only_as_that_tick(store):
+    store.world_at(5)
+    store.handle_deposit(deposit(4, 0, 0, "attractive", [(5.0, 5.0)]))
+    # Ahead of the world: a read would commit deposits of ticks nobody has finished.
+    assert "the world is at tick 5" in _refused(AHEAD, store.handle_read, query(5.0, 5.0, 6))
+    assert store.field.pending == 1  # nothing was pulled forward
+    _refused(AHEAD, store.handle_read, query(5.0, 5.0, 10**12))
+    _refused(AHEAD, store.handle_deposit, deposit(6, 0, 1, "attractive", [(5.0, 5.0)]))
+    assert PheromoneReading.from_wire(store.handle_read(query(5.0, 5.0, 5))).kind == \
+        "attractive"
+    # Behind the horizon: the answer would hold deposits of later ticks.
+    assert "after a read for tick 5" in _refused(BEHIND, store.handle_read,
+                                                  query(5.0, 5.0, 4))
+    # A robot's read on its own key names that robot.
+    with pytest.raises(ProtocolError, match="read for robot 0 asked on robot 2's key"):
+        store.handle_read(query(5.0, 5.0, 5, robot=0), 2)
+    store.handle_read(query(5.0, 5.0, 5, robot=2), 2)
+    stats = store.stats()
+    assert (stats["refused_ahead"], stats["refused_behind"], stats["world_tick"]) == (3, 1, 5)
+
+
+def test_the_worlds_batched_read_moves_the_store_on_and_may_go_back(store):
+    """read_all is the world's: its tick is the world's (a world resumed from a checkpoint
+    reads ticks the store has passed; counted as late reads)."""
+    ask = encode(PheromoneBatchQuery(tick=7, robots=[0], x=[5.0], y=[5.0]))
+    store.handle_read_all(ask)
+    assert store.world_tick == 7
+    store.handle_deposit(deposit(7, 0, 0, "attractive", [(5.0, 5.0)]))
+    store.handle_read_all(encode(PheromoneBatchQuery(tick=3, robots=[0], x=[5.0], y=[5.0])))
+    assert store.world_tick == 7 and store.field.late_reads == 1
+    store.handle_world_tick(encode(WorldTick(tick=9)))
+    assert store.world_tick == 9
+    store.handle_world_tick(encode(WorldTick(tick=2)))  # never backwards
+    assert store.world_tick == 9
+    with pytest.raises(ProtocolError):
+        store.handle_world_tick(b"\x00garbage")
+
+
+def test_the_field_query_refuses_another_version(store):
+    for bad in (pack({"v": 2}), b"\xc1", pack({"v": 1.0})):
+        with pytest.raises(ProtocolError):
+            store.handle_field(bad)
+    decode_field(store.handle_field(pack({"v": 1})))

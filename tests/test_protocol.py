@@ -9,8 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from antnav.protocol import (
+    AHEAD,
     PROTOCOL_VERSION,
     Act,
+    ActRefused,
     Deposit,
     DepositAck,
     Event,
@@ -20,10 +22,15 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
+    WorldTick,
+    check_any_query,
     decode_control,
+    decode_error,
     decode_map,
     encode,
     encode_control,
+    error_payload,
+    pack,
 )
 
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
@@ -41,6 +48,8 @@ MESSAGES = [
     DepositAck(robot=3, seq=12, cells=2, duplicate=True),
     Status(tick=100, ticks=1000, state="running", ticks_per_s=712.5, robots=[0, 1],
            totals={"captures": 3}),
+    ActRefused(tick=7, robot=3, reason="malformed", detail="field 'speed_step' must be ..."),
+    WorldTick(tick=7),
 ]
 
 
@@ -79,6 +88,12 @@ def wire(message, **changes):
     (wire(MESSAGES[1], speed_step=True), "integer"),
     (wire(MESSAGES[1], events=["dance"]), "events"),
     (wire(MESSAGES[1], tick=-1), "outside"),
+    # 1.4: exactly the integer 1, each brain event at most once.
+    (wire(MESSAGES[1], v=1.0), "schema version"),
+    (wire(MESSAGES[1], v=True), "schema version"),
+    (wire(MESSAGES[1], events=["monotony", "monotony"]), "at most once"),
+    (wire(MESSAGES[1], events=["monotony"] * 200_000), "at most once"),
+    (wire(MESSAGES[1], events=[1]), "events"),
 ])
 def test_bad_acts_are_rejected_with_a_reason(payload, reason):
     with pytest.raises(ProtocolError, match=reason):
@@ -95,6 +110,29 @@ def test_bad_acts_are_rejected_with_a_reason(payload, reason):
 def test_bad_senses_are_rejected_with_a_reason(changes, reason):
     with pytest.raises(ProtocolError, match=reason):
         Sense.from_wire(wire(SENSE, **changes))
+
+
+def test_an_act_takes_what_the_world_applies():
+    """docs/PROTOCOL.md: speed_step -1, 0 or +1 (others clamped by the world), any finite turn
+    and integer retrace (clamped), no events or "monotony" once."""
+    for changes in ({"speed_step": 0}, {"speed_step": 7}, {"turn": 90}, {"retrace": 99},
+                    {"events": []}):
+        Act.from_wire(wire(MESSAGES[1], **changes))
+
+
+def test_queries_that_take_any_payload_take_none_or_this_version():
+    for ok in (None, b"", pack({"v": 1}), pack({"v": 1, "later": "addition"})):
+        check_any_query(ok)
+    for bad, reason in ((pack({"v": 2}), "schema version"), (pack({"v": 1.0}), "schema version"),
+                        (b"\xc1", "not msgpack"), (pack([1]), "map")):
+        with pytest.raises(ProtocolError, match=reason):
+            check_any_query(bad)
+
+
+def test_error_replies_carry_a_reason_and_maybe_a_code():
+    assert decode_error(error_payload("late", AHEAD)) == ("late", AHEAD)
+    assert decode_error(error_payload("bad")) == ("bad", None)
+    assert decode_error(b"\xc1")[1] is None
 
 
 def test_deposit_limits():

@@ -72,8 +72,8 @@ def _results(out: Path) -> tuple[dict, str, str]:
 
 
 def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int = 5,
-             seconds: float = 10.0, extra: tuple[str, ...] = (), timeout: float = 180.0
-             ) -> dict:
+             seconds: float = 10.0, extra: tuple[str, ...] = (), timeout: float = 180.0,
+             rate_mb_s: float | None = None) -> dict:
     """One distributed lockstep run with ``peer`` misbehaving in it, and (but for bad-act,
     whose extra robot changes the run) the clean in-process run of the seed. Returns what
     happened: the summaries, whether the results are equal, the world's log, the peer."""
@@ -93,7 +93,7 @@ def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int
             raise RuntimeError("the run did not reach tick 100")
         started = time.monotonic()
         if peer == "flood":
-            thing = Flooder(endpoint, Keys(), range(robots + 1), seconds)
+            thing = Flooder(endpoint, Keys(), range(robots + 1), seconds, rate_mb_s=rate_mb_s)
             first = ticks_done(dist)
             thing.start()
             thing.join(seconds + 30)
@@ -148,7 +148,7 @@ def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int
 
 def peer_main(args: argparse.Namespace) -> int:
     report = peer_run(args.peer, args.out, robots=args.robots, ticks=args.ticks,
-                      seed=args.seed, seconds=args.seconds)
+                      seed=args.seed, seconds=args.seconds, rate_mb_s=args.rate)
     summary = report["summary"]
     print(f"--- {args.peer} report ---")
     for key in ("flood", "frozen", "answers", "refusals", "peer_seconds"):
@@ -190,6 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=None,
                    help="--peer flood: how long it floods (default 10); freeze: how long "
                         "robot 1 stays stopped (default 3)")
+    p.add_argument("--rate", type=float, default=None, metavar="MB/S",
+                   help="--peer flood: at most this many MB/s (default: as fast as it goes)")
     args = p.parse_args(argv)
     if args.peer is not None:
         if args.seconds is None:

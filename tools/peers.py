@@ -52,14 +52,17 @@ def every_key(keys: Keys, robots: range) -> list[str]:
 
 class Flooder(threading.Thread):
     """Garbage on every key for ``seconds``: random bytes of 1 byte to ``max_size``, put with
-    congestion control BLOCK, so ``sent_bytes`` counts what the hub actually took in. Every
-    ``query_every`` puts, a garbage query to ``<root>/**`` (not waited for)."""
+    congestion control BLOCK, so ``sent_bytes`` counts what the hub actually took in, at most
+    ``rate_mb_s`` (None: as fast as it goes). Every ``query_every`` puts, a garbage query to
+    ``<root>/**`` (not waited for)."""
 
     def __init__(self, endpoint: str, keys: Keys, robots: range, seconds: float,
-                 max_size: int = 200_000, query_every: int = 20, seed: int = 0) -> None:
+                 max_size: int = 200_000, query_every: int = 20, seed: int = 0,
+                 rate_mb_s: float | None = None) -> None:
         super().__init__(name="flooder", daemon=True)
         self.endpoint, self.keys, self.robots = endpoint, keys, robots
         self.seconds, self.max_size, self.query_every = seconds, max_size, query_every
+        self.limit = rate_mb_s
         self.rng = random.Random(seed)
         self.sent_bytes = self.puts = self.queries = 0
         self.elapsed = 0.0
@@ -87,6 +90,10 @@ class Flooder(threading.Thread):
                 self.sent_bytes += len(payload)
                 self.puts += 1
                 i += 1
+                if self.limit:  # ahead of the rate: wait until it is due
+                    due = start + self.sent_bytes / (self.limit * 1e6)
+                    if due > time.monotonic():
+                        time.sleep(due - time.monotonic())
                 if i % self.query_every == 0:
                     s.get(everything, handler=lambda _reply: None, payload=pool[i % 7],
                           timeout=0.5)

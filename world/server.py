@@ -527,6 +527,8 @@ class WorldServer:
         ERRORS_PER_TICK times a tick; a key that names no robot gets no answer."""
         self.act_refusals[reason] += 1
         self.rejections.reject("robot/act", detail)
+        if self.session is None:  # a server driven without zenoh (tests): only counted
+            return
         try:
             rid = Keys.robot_of(key)
         except ProtocolError:

@@ -1,0 +1,127 @@
+"""One bad, slow or noisy peer cannot stall, split or reshape a run (tools/chaos.py --peer):
+each test is one short lockstep run with one misbehaving peer in it, against the clean
+in-process run of the same seed."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tools.chaos import peer_run  # noqa: E402
+
+
+def _ok(report: dict) -> dict:
+    assert report["exit"] == 0, report["launcher_err"]
+    summary = report["summary"]
+    assert summary["complete"], summary
+    return summary
+
+
+def test_a_flood_on_every_key_changes_nothing_and_the_run_keeps_going(tmp_path):
+    """Garbage of up to 200 KB on every key, and garbage queries to everything, for 3 s at
+    50 MB/s (tools/chaos.py --peer flood does 10 s, as fast as it goes)."""
+    report = peer_run("flood", tmp_path, robots=3, ticks=2500, seconds=3.0, rate_mb_s=50)
+    _ok(report)
+    flood = report["flood"]
+    assert flood["mb_per_s"] > 20, flood  # the issue's target rate, from one client
+    assert flood["ticks_during"][1] > flood["ticks_during"][0], flood  # no stall
+    assert report["departures"] == []  # nobody's presence went
+    assert report["same_results"]  # summary, events and field: the clean run's
+    assert report["summary"]["act_refusals"]["malformed"] > 0  # it did reach the world
+
+
+def test_a_robot_frozen_for_3_s_is_not_declared_gone(tmp_path):
+    report = peer_run("freeze", tmp_path, robots=3, ticks=1500, seconds=3.0)
+    _ok(report)
+    assert report["departures"] == []
+    assert report["same_results"]
+
+
+def test_a_refused_act_is_answered_and_a_tick_deadline_ends_a_silent_robot(tmp_path):
+    """Robot 3 sends a malformed Act twice: the first time it corrects itself on the world's
+    answer; the second time it stays silent, and --tick-deadline 1 lets the run go on."""
+    report = peer_run("bad-act", tmp_path, robots=3, ticks=1500,
+                      extra=("--tick-deadline", "1"))
+    summary = _ok(report)
+    assert [reason for reason, _ in report["refusals"]] == ["malformed", "malformed"]
+    assert all("speed_step" in detail for _, detail in report["refusals"])
+    assert summary["act_refusals"]["malformed"] == 2
+    assert summary["tick_deadline"] == {"seconds": 1.0, "missed": 1, "fired": True}
+    per_robot = {r["robot"]: r for r in summary["per_robot"]}
+    assert per_robot[3]["missed_ticks"] == 1
+    assert all(per_robot[r]["missed_ticks"] == 0 for r in (0, 1, 2))
+
+
+def test_reads_out_of_order_are_refused_and_change_nothing(tmp_path):
+    report = peer_run("reads", tmp_path, robots=3, ticks=1000)
+    _ok(report)
+    answers = report["answers"]
+    for name in ("ahead", "far ahead", "far ahead, shared key", "deposit ahead"):
+        assert answers[name][0] == "error" and answers[name][2] == "ahead", (name, answers)
+    assert answers["behind"][0] == "error" and answers["behind"][2] == "behind"
+    assert answers["another robot's name"][:2] == \
+        ("error", "read for robot 10 asked on robot 9's key")
+    assert report["same_results"]  # nobody's held-back deposits were pulled forward
+
+
+# -- the world's side, without zenoh -------------------------------------------------------
+
+
+class _Session:
+    """Records what the world puts (robot/<id>/error) instead of sending it."""
+
+    def __init__(self) -> None:
+        self.puts: list[tuple[str, bytes]] = []
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.puts.append((key, payload))
+
+
+def _world():
+    from world.config import WorldConfig
+    from world.scenario import load_scenario
+    from world.server import ServerOptions, WorldServer
+    from world.sim import World
+
+    world = World(load_scenario("fig4"), WorldConfig(), seed=1)
+    for rid in range(3):
+        world.add_robot(rid)
+    server = WorldServer(_Session(), world, ServerOptions(ticks=10, expected_robots=[0, 1, 2],
+                                                          pheromone=True))
+    server._acts = {}
+    return server
+
+
+def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key():
+    import msgpack
+
+    from antnav.protocol import Act, ActRefused, Keys, encode, pack
+
+    server, keys = _world(), Keys()
+    good = Act(tick=0, robot=1, turn=1.0, speed_step=1)
+    bad = dict(good.to_wire(), speed_step=1.5)
+    server._on_act(keys.act(1), pack(bad))                                    # malformed
+    server._on_act(keys.act(2), encode(good))                                 # wrong_key
+    server._on_act(keys.act(7), encode(Act(tick=0, robot=7, turn=0.0, speed_step=1)))
+    server._on_act(keys.act(1), encode(Act(tick=3, robot=1, turn=0.0, speed_step=1)))
+    server._on_act(keys.act(1), encode(good))                                 # accepted
+    server._on_act(keys.act(1), encode(good))      # the same again: a resend, not counted
+    server._on_act(keys.act(1), encode(Act(tick=0, robot=1, turn=2.0, speed_step=1)))
+    assert server._acts == {1: good}
+    assert server.act_refusals == {"malformed": 1, "wrong_key": 1, "unknown_robot": 1,
+                                   "wrong_tick": 1, "duplicate": 1}
+    told = [(key, ActRefused.from_wire(p)) for key, p in server.session.puts]
+    assert [(key, r.reason) for key, r in told] == [
+        (keys.error(1), "malformed"), (keys.error(2), "wrong_key"),
+        (keys.error(7), "unknown_robot"), (keys.error(1), "wrong_tick"),
+        (keys.error(1), "duplicate")]
+    assert "speed_step" in told[0][1].detail
+    # Garbage is told at most 3 times a tick per robot: the world is no amplifier.
+    for _ in range(10):
+        server._on_act(keys.act(0), msgpack.packb({"v": 1}))
+    assert sum(key == keys.error(0) for key, _ in server.session.puts) == 3
+    summary = server._summary(1.0, complete=False)
+    assert summary["act_refusals"]["malformed"] == 11 and "tick_deadline" not in summary
