@@ -93,7 +93,7 @@ def main(endpoint, credentials_file=None):
                     break
                 continue
             if info["pheromone"]:  # the pheromone sensor: read it, even if we ignore it
-                ask(s, f"{ROOT}/pheromone/read",
+                ask(s, f"{ROOT}/robot/{me}/read",
                     msgpack.packb({"v": 1, "tick": message["tick"], "robot": me,
                                    "x": message["x"], "y": message["y"]}))
             turn, speed_step = decide(message, directions)
