@@ -14,9 +14,9 @@ from .sim import World, summarise_stats
 
 # Fields that depend on the machine, not on the seed; comparisons of runs leave them out.
 TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
-# What a distributed world counts of its peers' traffic (refused messages): no in-process run
-# has it, and it says nothing of the run itself.
-TRANSPORT_FIELDS = ("rejections", "act_refusals")
+# What a distributed world counts of its peers' traffic (refused messages) and how it treats
+# their presence: no in-process run has it, and it changes nothing the run computes.
+TRANSPORT_FIELDS = ("rejections", "act_refusals", "presence_grace_s")
 
 
 def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: dict,

@@ -640,6 +640,7 @@ class WorldServer:
     def _summary(self, wall: float, complete: bool, partial: bool = False) -> dict:
         extra = {"rejections": dict(self.rejections.counts),
                  "act_refusals": dict(self.act_refusals),
+                 "presence_grace_s": self.options.presence_grace_s,
                  "timing": (f"realtime {self.options.realtime_hz:g} Hz"
                             if self.options.realtime_hz else "lockstep")}
         if self.options.tick_deadline_s is not None and not self.options.realtime_hz:
