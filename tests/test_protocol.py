@@ -291,3 +291,25 @@ def test_the_fast_batch_read_decoder_agrees_with_the_checks(robots, xs):
     assert (got != "rejected") == ok
     if ok:
         assert got.x == [float(v) for v in xs] and got.robots == robots[:n]
+
+
+def test_the_size_limits_in_protocol_md_are_those_the_hub_applies():
+    """docs/PROTOCOL.md's table and Keys.size_limits cannot drift apart."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "PROTOCOL.md").read_text()
+    table = text[text.index("| key | message | limit |"):]
+    documented = set()
+    units = {"B": 1, "KiB": 1024, "MiB": 1024 * 1024}
+    for row in table.splitlines()[2:]:
+        if not row.strip().startswith("|"):
+            break
+        keys_cell, message, limit = (c.strip() for c in row.strip().strip("|").split("|"))
+        m = re.match(r"(\d+)\s*(B|KiB|MiB)?", limit)
+        size = int(m.group(1)) * units[m.group(2) or "B"]
+        for key in re.findall(r"`([^`]+)`", keys_cell):
+            documented.add((f"antnav/v1/{key}", message, size))
+    applied = {(key, message, size) for key, messages, size in Keys().size_limits()
+               for message in messages}
+    assert documented == applied
