@@ -27,10 +27,13 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
+    WorldTick,
+    check_any_query,
     encode,
+    error_payload,
     pack,
 )
-from antnav.transport import Rejections
+from antnav.transport import LOCKSTEP_PRIORITY, Rejections
 from world.config import WorldConfig
 from world.scenario import Scenario
 
@@ -92,6 +95,11 @@ class BodyBridge:
         sense_pub = s.declare_publisher(k.sense(self.robot), express=True,  # BLOCK: as the world
                                         congestion_control=zenoh.CongestionControl.BLOCK)
         status_pub = s.declare_publisher(k.world_status)
+        # Protocol 1.4: the store answers reads and deposits only up to the tick the world
+        # says it plays; express, as the Senses, so it reaches the store before their reads.
+        self._tick_pub = s.declare_publisher(k.world_tick, express=True,
+                                             priority=LOCKSTEP_PRIORITY,
+                                             congestion_control=zenoh.CongestionControl.BLOCK)
         try:
             self._wait_until_ready()
             started = time.perf_counter()
@@ -142,6 +150,8 @@ class BodyBridge:
             self._target = (self._target + 1) % len(self.scenario.targets)
             target = self.scenario.targets[self._target]
             light = self.driver.light((target.x, target.y))
+        if self.pheromone:
+            self._tick_pub.put(encode(WorldTick(tick=tick)))
         sense_pub.put(encode(Sense(tick=tick, robot=self.robot, ir=ir, light=light, x=x, y=y,
                                    heading=heading, speed=self.driver.speed(),
                                    target=self._target, events=events)))
@@ -194,5 +204,12 @@ class BodyBridge:
             self._store_alive = payload == zenoh.SampleKind.PUT
         elif kind in ("info", "join"):
             with payload as query:
+                try:  # no payload or one of this version (1.4)
+                    asked = query.payload
+                    check_any_query(None if asked is None else asked.to_bytes())
+                except ProtocolError as exc:
+                    self.rejections.reject(f"world/{kind}", exc)
+                    query.reply_err(error_payload(str(exc)))
+                    return
                 reply = self.info() if kind == "info" else {"v": 1, "robot": self.robot}
                 query.reply(query.key_expr, pack(reply))
