@@ -77,6 +77,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
         p.error("--ticks must be at least 1")
+    if args.presence_grace is not None and not 0 <= args.presence_grace < float("inf"):
+        p.error("--presence-grace must be a finite number of seconds >= 0")
+    if args.tick_deadline is not None and not 0 < args.tick_deadline < float("inf"):
+        p.error("--tick-deadline must be a finite number of seconds > 0")
     if args.checkpoint_every < 0:
         p.error("--checkpoint-every must be >= 0")
     if not 0 <= args.port <= 65535:

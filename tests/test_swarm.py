@@ -140,6 +140,9 @@ def test_a_killed_robot_leaves_and_the_world_carries_on(tmp_path):
     (("--pheromone", "maybe"), "--pheromone"),
     (("--ticks", "-5"), "--ticks"),
     (("--bogus",), "--bogus"),
+    (("--presence-grace", "-1"), "--presence-grace"),
+    (("--tick-deadline", "0"), "--tick-deadline"),
+    (("--tick-deadline", "nan"), "--tick-deadline"),
 ])
 def test_bad_flags_exit_non_zero_naming_the_problem(args, needle):
     launch = Launch(*args, "--ticks", "10") if "--ticks" not in args else Launch(*args)
