@@ -134,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
         # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
         # few ms on a busy machine, where 2 lost a message now and then (measured).
         conf.insert_json5("transport/link/tx/queue/size/data", "16")
+        # The lockstep messages (Sense, Act) go at their own priority (protocol 1.4), whose
+        # queue is another: the same room for it (a secured recorded run lost a tick's two
+        # Senses with the default, on a busy machine).
+        conf.insert_json5("transport/link/tx/queue/size/interactive_high", "16")
     # The hub too: 50 robots' senses and acts through one zenoh thread cost the world ~20 %
     # less CPU per tick than through zenoh's several runtimes (docs/PERFORMANCE.md).
     use_one_zenoh_thread()
