@@ -307,9 +307,12 @@ class Attacker(threading.Thread):
                                                                   self.senses + 1))
             token = s.liveliness().declare_token(KEYS.robot_alive(2))
             forged = False
-            started = time.monotonic()
+            started = None  # when the run was first seen running (a busy machine starts late)
             while self.launch.proc.poll() is None:
-                if token is not None and time.monotonic() - started > 1.0:
+                if started is None and seen and seen[-1].state == "running":
+                    started = time.monotonic()
+                if token is not None and started is not None \
+                        and time.monotonic() - started > 1.0:
                     token.undeclare()  # a world that took it waits for robot 2 meanwhile
                     token = None
                 tick = seen[-1].tick if seen else 0
