@@ -24,10 +24,11 @@ PROTOCOL_VERSION = 1
 # 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
 # 1.2 added pheromone/read_all and the optional ``reading`` of a Sense;
 # 1.3 added ``run`` (the run's id) to world/info;
-# 1.4 added each robot's own read key robot/<id>/read, world/tick (the world's tick, which the
+# 1.4 added the optional ``cause`` of an Act that reports monotony;
+# 1.5 added each robot's own read key robot/<id>/read, world/tick (the world's tick, which the
 # store paces reads and deposits by), robot/<id>/error (why an Act was refused) and the limits
 # on a store's reads and deposits (docs/PROTOCOL.md, "The store's tick guarantee").
-PROTOCOL_MINOR = 4
+PROTOCOL_MINOR = 5
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Pheromone kinds as they appear on the wire.
@@ -38,6 +39,8 @@ PHEROMONE_KINDS = (NONE, ATTRACTIVE, REPULSIVE)
 COLLISION, CAPTURE, CONTACT, MONOTONY = "collision", "capture", "contact", "monotony"
 WORLD_EVENTS = (COLLISION, CAPTURE, CONTACT)
 BRAIN_EVENTS = (MONOTONY,)
+# (1.4) Why the brain declared monotony: no capture for long, or turning in circles.
+MONOTONY_CAUSES = ("timeout", "circling")
 
 MAX_DEPOSIT_POINTS = 100_000
 MAX_BATCH_ROBOTS = 100_000
@@ -50,7 +53,7 @@ class ProtocolError(ValueError):
     """A payload that does not follow this protocol; the message says why."""
 
 
-# (1.4) Why a well-formed request for a tick was refused, as the ``code`` of its error reply:
+# (1.5) Why a well-formed request for a tick was refused, as the ``code`` of its error reply:
 # AHEAD: the world has not reached that tick yet (a robot may ask again shortly); BEHIND: the
 # tick is over for the store, an answer would not be that tick's (asking again cannot help).
 AHEAD, BEHIND = "ahead", "behind"
@@ -140,7 +143,7 @@ class Keys:
         return f"{self.root}/pheromone/read_all"
 
     def read(self, robot: int | str) -> str:
-        """(1.4) Robot ``robot``'s pheromone reads: the store checks the body's robot against
+        """(1.5) Robot ``robot``'s pheromone reads: the store checks the body's robot against
         the key, and access control can give each robot its own."""
         return f"{self.root}/robot/{robot}/read"
 
@@ -150,12 +153,12 @@ class Keys:
         return f"{self.root}/robot/*/read"
 
     def error(self, robot: int | str) -> str:
-        """(1.4) Where the world tells robot ``robot`` why it refused one of its Acts."""
+        """(1.5) Where the world tells robot ``robot`` why it refused one of its Acts."""
         return f"{self.root}/robot/{robot}/error"
 
     @property
     def world_tick(self) -> str:
-        """(1.4) The tick the world is playing, put when its Senses go out without batched
+        """(1.5) The tick the world is playing, put when its Senses go out without batched
         readings; the store refuses reads and deposits for ticks beyond it."""
         return f"{self.root}/world/tick"
 
@@ -179,7 +182,7 @@ class Keys:
         return f"{self.root}/pheromone/field"
 
     def size_limits(self) -> list[tuple[str, tuple[str, ...], int]]:
-        """(1.4) The largest payload the hub lets in on each key: (key expression, message
+        """(1.5) The largest payload the hub lets in on each key: (key expression, message
         kinds, bytes). Each is well above the largest valid message (an Act is ~100 bytes, a
         Deposit of MAX_DEPOSIT_POINTS points ~1.9 MB), so only garbage is dropped, at the
         router, before any process decodes it (docs/PROTOCOL.md, "Size limits")."""
@@ -304,7 +307,7 @@ def pack(obj: dict) -> bytes:
 
 
 def error_payload(reason: str, code: str | None = None) -> bytes:
-    """The payload of an error reply: a versioned map with the reason, and (1.4) the ``code``
+    """The payload of an error reply: a versioned map with the reason, and (1.5) the ``code``
     of a :class:`TickRefused`."""
     body = {"v": PROTOCOL_VERSION, "error": reason}
     if code is not None:
@@ -469,8 +472,10 @@ class Act:
     ``turn`` is degrees, positive clockwise, in [-15, 15]; ``speed_step`` is -1
     (slow down one step) or +1 (speed up one step); ``retrace`` is how many of
     the last movements the body undoes, backwards, before anything else (0 for
-    none); ``events`` lists brain-side events of this tick (``"monotony"``).
-    Out-of-range numbers are clamped by the world and counted, not rejected.
+    none); ``events`` lists brain-side events of this tick (``"monotony"``), and
+    ``cause`` (1.4, optional: sent only with a monotony event) says why: ``"timeout"``
+    or ``"circling"``. Out-of-range numbers are clamped by the world and counted, not
+    rejected.
     """
 
     tick: int
@@ -479,11 +484,15 @@ class Act:
     speed_step: int
     retrace: int = 0
     events: list[str] = field(default_factory=list)
+    cause: str = ""
 
     def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
+        wire = {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
                 "turn": self.turn, "speed_step": self.speed_step,
                 "retrace": self.retrace, "events": self.events}
+        if self.cause:
+            wire["cause"] = self.cause
+        return wire
 
     @classmethod
     def from_wire(cls, payload: bytes | dict) -> Act:
@@ -499,9 +508,13 @@ class Act:
                 or any(type(e) is not str or e not in BRAIN_EVENTS for e in events) \
                 or len(set(events)) != len(events):
             raise ProtocolError(f"field 'events' must list each of {BRAIN_EVENTS} at most once")
+        cause = d.get("cause", "")
+        if cause != "" and (cause not in MONOTONY_CAUSES or MONOTONY not in events):
+            raise ProtocolError(f"field 'cause' must be one of {MONOTONY_CAUSES}, "
+                                "and only with a monotony event")
         return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
                    turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
-                   retrace=_int(d, "retrace"), events=list(events))
+                   retrace=_int(d, "retrace"), events=list(events), cause=cause)
 
 
 def _fast_act(d: dict) -> Act | None:
@@ -515,7 +528,8 @@ def _fast_act(d: dict) -> Act | None:
     except KeyError:
         return None
     if not (_INT.issuperset(map(type, (tick, robot, speed_step, retrace))) and type(turn) is float
-            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)):
+            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)
+            and "cause" not in d):
         return None
     return Act(tick=tick, robot=robot, turn=turn, speed_step=speed_step, retrace=retrace,
                events=[])
@@ -523,7 +537,7 @@ def _fast_act(d: dict) -> Act | None:
 
 @dataclass(slots=True)
 class ActRefused:
-    """World -> robot (``robot/<id>/error``, 1.4): an Act of this robot was refused, and why.
+    """World -> robot (``robot/<id>/error``, 1.5): an Act of this robot was refused, and why.
     ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
     ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
     corrected one for the same tick."""
@@ -553,7 +567,7 @@ ACT_REFUSALS = ("malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplic
 
 @dataclass(slots=True)
 class WorldTick:
-    """World -> store (``world/tick``, 1.4): the tick the world is playing. The store refuses
+    """World -> store (``world/tick``, 1.5): the tick the world is playing. The store refuses
     reads and deposits for later ticks (the world's batched read says the same)."""
 
     tick: int

@@ -56,10 +56,12 @@ class BridgeStats:
 class BodyBridge:
     def __init__(self, session: zenoh.Session, driver: Driver, robot: int, scenario: Scenario,
                  *, ticks: int, seed: int, pheromone: bool, keys: Keys = Keys(),
-                 config: WorldConfig = WorldConfig(), act_timeout_s: float = 1.0) -> None:
+                 config: WorldConfig = WorldConfig(), act_timeout_s: float = 1.0,
+                 run_config: dict | None = None) -> None:
         self.session, self.driver, self.robot, self.keys = session, driver, robot, keys
         self.scenario, self.ticks, self.seed, self.pheromone = scenario, ticks, seed, pheromone
         self.config = config
+        self.run_config = run_config or {}  # what the brain takes from world/info
         self.act_timeout_s = act_timeout_s
         self.stats = BridgeStats()
         self.rejections = Rejections(log)
@@ -77,7 +79,7 @@ class BodyBridge:
         return {"v": 1, "scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
                 "body": self.config.body.announce(),
                 "tick": self.stats.ticks, "robots": [self.robot], "seed": self.seed,
-                "pheromone": self.pheromone, "ticks": self.ticks, "run_config": {}}
+                "pheromone": self.pheromone, "ticks": self.ticks, "run_config": self.run_config}
 
     def run(self) -> BridgeStats:
         s, k, put = self.session, self.keys, self._inbox.put
@@ -95,7 +97,7 @@ class BodyBridge:
         sense_pub = s.declare_publisher(k.sense(self.robot), express=True,  # BLOCK: as the world
                                         congestion_control=zenoh.CongestionControl.BLOCK)
         status_pub = s.declare_publisher(k.world_status)
-        # Protocol 1.4: the store answers reads and deposits only up to the tick the world
+        # Protocol 1.5: the store answers reads and deposits only up to the tick the world
         # says it plays; express, as the Senses, so it reaches the store before their reads.
         self._tick_pub = s.declare_publisher(k.world_tick, express=True,
                                              priority=LOCKSTEP_PRIORITY,
@@ -144,7 +146,11 @@ class BodyBridge:
             events.append(Event(COLLISION, ir, light))
             self.stats.collisions += 1
         self._in_collision = colliding
-        if math.hypot(x - target.x, y - target.y) < self.config.capture_radius:
+        if self.config.capture_mode == "light":  # a light sensor detects it (the world's rule)
+            reached = max(light) >= self.config.capture_light_threshold
+        else:
+            reached = math.hypot(x - target.x, y - target.y) < self.config.capture_radius
+        if reached:
             events.append(Event(CAPTURE, ir, light, target=self._target))
             self.stats.captures += 1
             self._target = (self._target + 1) % len(self.scenario.targets)
@@ -204,7 +210,7 @@ class BodyBridge:
             self._store_alive = payload == zenoh.SampleKind.PUT
         elif kind in ("info", "join"):
             with payload as query:
-                try:  # no payload or one of this version (1.4)
+                try:  # no payload or one of this version (1.5)
                     asked = query.payload
                     check_any_query(None if asked is None else asked.to_bytes())
                 except ProtocolError as exc:

@@ -7,6 +7,9 @@ import json
 import statistics
 from pathlib import Path
 
+from antnav.profiles import Profile
+
+from .curves import PAPER_CLAIMS, SETTLED, curve_table, mean_curve, plot_curves
 from .paper import COLUMNS, LABELS, TABLES
 from .runner import RunSpec
 from .stats import compare, verdict
@@ -28,8 +31,12 @@ def _cell(column: str, value: float | None) -> str:
     return _fmt(value, 2 if column == "mean_distance" else 0)
 
 
-def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None) -> Path:
+def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None,
+                 profile: Profile) -> Path:
     lines = ["# antnav: the paper's experiments, reproduced", ""]
+    lines += [f"Profile **{profile.name}** ({profile.source}; values hash "
+              f"`{profile.values_hash()}`): {profile.description or 'no description'}. Every "
+              "run's summary.json holds the profile and all its values.", ""]
     seeds = sorted({s.seed for s in specs})
     lines += [f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} per arm), iterations × {scale:g} "
               "of the paper's, every run in-process from random rules. Each table shows our runs, "
@@ -38,7 +45,9 @@ def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | N
               "Mann–Whitney U test of on against off.", ""]
     if timing:
         lines += [f"This experiment ran {timing['ran']} runs ({timing['skipped']} resumed from "
-                  f"disk) in {timing['wall_time_s'] / 60:.1f} min.", ""]
+                  f"disk) in {timing['wall_time_s'] / 60:.1f} min"
+                  + (f" ({timing['cpu_s'] / 60:.1f} CPU-minutes)" if timing.get("cpu_s") else "")
+                  + ".", ""]
     for name in dict.fromkeys(s.table for s in specs):
         lines += _table_section(out, name, [s for s in specs if s.table == name])
     path = out / "report.md"
@@ -86,7 +95,54 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
                   "the figure used above."]
     lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
               f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
+    lines += _diagnostics_section(runs)
+    lines += _curves_section(out, name, specs)
     return lines
+
+
+# Diagnostics a run's totals may hold (older runs do not: skipped quietly).
+DIAGNOSTICS = {"monotony_timeout": "monotony by timeout", "monotony_circling":
+               "monotony by circling", "mean_speed": "mean speed (d.u./step)",
+               "pheromone_share": "share of ticks on pheromone",
+               "pheromone_mean_concentration": "mean concentration sensed",
+               "steering_share": "share of turns towards an off-axis target"}
+
+
+def _diagnostics_section(runs: dict) -> list[str]:
+    """Per arm, the mean over seeds of each diagnostic the runs recorded."""
+    shown = [k for k in DIAGNOSTICS if any(t.get(k) is not None for t in runs.values())]
+    if not shown:
+        return []
+    lines = ["### Diagnostics (mean over seeds)", "",
+             "| pheromone | " + " | ".join(DIAGNOSTICS[k] for k in shown) + " |",
+             "|" + "---|" * (len(shown) + 1)]
+    for pheromone, arm in ((False, "off"), (True, "on")):
+        cells = []
+        for k in shown:
+            values = [t[k] for (ph, _), t in runs.items() if ph == pheromone
+                      and t.get(k) is not None]
+            cells.append(f"{statistics.fmean(values):.3g}" if values else "—")
+        lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def _curves_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
+    """Events per 5,000 iterations for both arms, beside what the paper says of learning."""
+    ticks = specs[0].ticks
+    curves = {}
+    for pheromone, arm in ((False, "off"), (True, "on")):
+        curve = mean_curve([s.out for s in specs if s.pheromone == pheromone], ticks)
+        if curve is not None:
+            curves[arm] = curve
+    if not curves:
+        return []
+    path = plot_curves(out / f"{name}_curves.png", TABLES[name].title.split(":")[0], curves,
+                       ticks, SETTLED.get(name))
+    return ["### Learning curves", "",
+            "Events per 5,000 iterations (all robots of a run, mean over seeds; a shorter last "
+            "interval is scaled to 5,000), and the mean length of the intact trails completed "
+            "in each interval (all seeds pooled).", "", PAPER_CLAIMS[name], "",
+            *curve_table(curves), "", f"![learning curves]({path.name})", ""]
 
 
 def _compare(runs: dict, column: str):

@@ -83,7 +83,7 @@ class PheromoneStore:
         self.rejections = rejections or Rejections(log)
         self.reads = 0
         self.deposits = 0
-        # (1.4) The newest tick a world said it plays (world/tick, or its batched read): reads
+        # (1.5) The newest tick a world said it plays (world/tick, or its batched read): reads
         # and deposits for later ticks are refused, so nobody can pull anyone's held-back
         # deposits forward. A field resumed from its journal was read up to its horizon.
         self.world_tick = field.horizon
@@ -104,7 +104,7 @@ class PheromoneStore:
     # ------------------------------------------------------------------ handlers
 
     def world_at(self, tick: int) -> None:
-        """A world plays ``tick`` (world/tick, 1.4): reads and deposits up to it are allowed."""
+        """A world plays ``tick`` (world/tick, 1.5): reads and deposits up to it are allowed."""
         if tick > self.world_tick:
             self.world_tick = tick
 
@@ -116,7 +116,7 @@ class PheromoneStore:
         raise TickRefused(reason, code)
 
     def _check_read(self, tick: int) -> None:
-        """A robot's read for ``tick`` is answered as that tick, or refused (1.4)."""
+        """A robot's read for ``tick`` is answered as that tick, or refused (1.5)."""
         if tick > self.world_tick:
             self._refuse(f"read for tick {tick}: the world is at tick {self.world_tick}", AHEAD)
         if tick < self.field.horizon:
@@ -246,7 +246,7 @@ class PheromoneStore:
         # The callbacks only enqueue: no work, no blocking, no Zenoh call inside them.
         queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
                       for key in self.handlers]
-        # (1.4) The world's tick, through the same inbox, so it is taken in arrival order with
+        # (1.5) The world's tick, through the same inbox, so it is taken in arrival order with
         # the queries. Declared before the token: a world that sees the store can pace it.
         queryables.append(session.declare_subscriber(
             self.keys.world_tick, lambda smp: inbox.put((TICK, smp.payload.to_bytes()))))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.configs import config_from_dict
 from antnav.protocol import (
     AHEAD,
     BEHIND,
@@ -90,17 +91,20 @@ class RobotNode:
         self.keys = keys
         self.rejections = Rejections(log)
         info = info if info is not None else fetch_world_info(session, keys, start_timeout_s)
-        brain_config = BrainConfig(**info.get("run_config", {}).get("brain", {}))
+        # The run's brain config (the launcher's profile), checked key by key: a world that
+        # sends a key this robot does not know is a clear error, not a silent default.
+        brain_config = config_from_dict(BrainConfig, info.get("run_config", {}).get("brain", {}),
+                                        "world/info run_config", "brain")
         self.brain = Brain(robot, int(info["seed"]), brain_config,
                            BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
         self.missed_readings = 0
         self.think_s = think_s  # an artificial delay per decision, to test timing
         self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
                                                                                   robot)
-        # (1.4) Reads on the robot's own key, which the store checks; a world of an earlier
+        # (1.5) Reads on the robot's own key, which the store checks; a world of an earlier
         # revision has a store that knows only the shared one.
         minor = info.get("minor")
-        self._read_key = keys.read(robot) if isinstance(minor, int) and minor >= 4 \
+        self._read_key = keys.read(robot) if isinstance(minor, int) and minor >= 5 \
             else keys.pheromone_read
         self.acts_refused = 0  # Acts the world refused (it said why on robot/<id>/error)
         # The last Sense answered and the Act it got: a Sense sent again (the world does after
@@ -333,7 +337,7 @@ class RobotNode:
                   batch.seq, DEPOSIT_PATIENCE_S)
 
     def _on_refusal(self, payload: bytes) -> None:
-        """The world refused one of our Acts and says why (1.4): a bug on our side, logged
+        """The world refused one of our Acts and says why (1.5): a bug on our side, logged
         (at most once per 5 s, with the count) rather than silently stalling the tick."""
         try:
             refused = ActRefused.from_wire(payload)

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from antnav.protocol import (
     AHEAD,
+    MONOTONY,
     PROTOCOL_VERSION,
     Act,
     ActRefused,
@@ -88,7 +89,7 @@ def wire(message, **changes):
     (wire(MESSAGES[1], speed_step=True), "integer"),
     (wire(MESSAGES[1], events=["dance"]), "events"),
     (wire(MESSAGES[1], tick=-1), "outside"),
-    # 1.4: exactly the integer 1, each brain event at most once.
+    # 1.5: exactly the integer 1, each brain event at most once.
     (wire(MESSAGES[1], v=1.0), "schema version"),
     (wire(MESSAGES[1], v=True), "schema version"),
     (wire(MESSAGES[1], events=["monotony", "monotony"]), "at most once"),
@@ -313,3 +314,16 @@ def test_the_size_limits_in_protocol_md_are_those_the_hub_applies():
     applied = {(key, message, size) for key, messages, size in Keys().size_limits()
                for message in messages}
     assert documented == applied
+
+
+def test_act_monotony_cause_round_trips_and_is_checked():
+    act = Act(tick=3, robot=1, turn=2.0, speed_step=1, events=[MONOTONY], cause="circling")
+    wire = act.to_wire()
+    assert wire["cause"] == "circling"
+    assert Act.from_wire(pack(wire)) == act
+    plain = Act(tick=3, robot=1, turn=2.0, speed_step=1)
+    assert "cause" not in plain.to_wire() and Act.from_wire(pack(plain.to_wire())).cause == ""
+    for bad in ({**wire, "cause": "boredom"}, {**wire, "events": [], "cause": "timeout"},
+                {**wire, "cause": 1}):
+        with pytest.raises(ProtocolError, match="cause"):
+            Act.from_wire(pack(bad))

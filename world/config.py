@@ -48,6 +48,10 @@ class BodyConfig:
                 "max_retrace": self.max_retrace}
 
 
+CAPTURE_MODES = ("centre", "light")
+RETRACE_MODES = ("jump", "ticks")
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     body: BodyConfig = field(default_factory=BodyConfig)
@@ -55,6 +59,20 @@ class WorldConfig:
     collision_gap: float = 2.0
     # chosen: a capture is the robot centre within 50 d.u. of its current target's centre.
     capture_radius: float = 50.0
+    # Reading 9 (issue 12), paper 3.1.3.1.2: "The evaluation of D(r) (consequent RD) is given
+    # by the sensor that detected the capture". chosen: "centre" (today's: the centre within
+    # capture_radius of the target). "light": a capture when any light sensor's reading of
+    # the current target reaches capture_light_threshold, i.e. a light sensor detects it.
+    capture_mode: str = "centre"
+    # chosen: 456, the brightest reading a front sensor of a robot driving straight at its
+    # target gets under the default light model (light_half_distance 200, light_exponent 1),
+    # at a centre distance of about 67. The reading rises, peaks and falls again on the way
+    # in (close up the front sensors see the target off their axes): 424, the reading at
+    # the centre capture's 50, is first reached about 110 away, and no threshold above 456
+    # is ever reached head-on. So 456 captures nearest to capture_radius; a sensor pointing
+    # straight at the target reaches it about 97 from the centre. Another light model wants
+    # its own value: world.sensing.facing_light_peak, tools/light_table.py.
+    capture_light_threshold: int = 456
     # chosen: two robots are in contact when their bodies are closer than this gap.
     contact_gap: float = 2.0
     # chosen: physics substeps per tick, so contact impulses push bodies back out of walls
@@ -62,6 +80,23 @@ class WorldConfig:
     substeps: int = 4
     # chosen: publish progress every this many ticks.
     status_every: int = 100
+    # Reading 4 (issue 12), paper 3.2: "Immediately after the collision, the robot repeats
+    # backwardly the last 10 movements, marking each discrete point of the trajectory
+    # (performed just before the collision) with repulsive pheromone." chosen: "jump"
+    # (today's: the body is put back along its undo stack in one tick, heading unchanged).
+    # "ticks": one tick per undone movement, driven through the physics (other robots still
+    # block it), heading and speed restored to what they were before that movement; the
+    # robot's turn and speed commands are ignored while the retrace lasts.
+    retrace_mode: str = "jump"
+
+    def __post_init__(self) -> None:
+        if self.capture_mode not in CAPTURE_MODES:
+            raise ValueError(f"capture_mode {self.capture_mode!r}: one of {CAPTURE_MODES}")
+        if self.retrace_mode not in RETRACE_MODES:
+            raise ValueError(f"retrace_mode {self.retrace_mode!r}: one of {RETRACE_MODES}")
+        if not 0 < self.capture_light_threshold <= self.body.light_max:
+            raise ValueError(f"capture_light_threshold {self.capture_light_threshold}: "
+                             f"needs 1..light_max ({self.body.light_max})")
 
     def to_dict(self) -> dict:
         return asdict(self)
