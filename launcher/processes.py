@@ -66,6 +66,23 @@ class Processes:
         new.restarts = child.restarts + 1
         return new
 
+    def log_of(self, child: Child) -> Path | None:
+        """The file ``child`` writes its output to (None without a log folder)."""
+        return None if self.log_dir is None else self.log_dir / f"{child.name}.log"
+
+    def last_error(self, child: Child) -> str:
+        """The last ``error:`` line ``child`` wrote to its log (every antnav process ends a
+        failure with one), and where the log is; or only where it is."""
+        path = self.log_of(child)
+        try:
+            lines = path.read_text(errors="replace").splitlines() if path else []
+        except OSError:
+            lines = []
+        for line in reversed(lines):
+            if line.startswith("error: "):
+                return f"{line[len('error: '):]} ({path})"
+        return f"see {path}"
+
     def running(self) -> list[Child]:
         return [c for c in self.children if c.alive]
 
@@ -75,10 +92,14 @@ class Processes:
         except subprocess.TimeoutExpired:
             return None
 
-    def stop_all(self, grace_s: float = 5.0) -> None:
-        """SIGTERM everything still running, then SIGKILL whatever ignores it."""
+    def terminate_all(self) -> None:
+        """SIGTERM everything still running, without waiting for it."""
         for child in self.running():
             child.process.send_signal(signal.SIGTERM)
+
+    def stop_all(self, grace_s: float = 5.0) -> None:
+        """SIGTERM everything still running, then SIGKILL whatever ignores it."""
+        self.terminate_all()
         deadline = time.monotonic() + grace_s
         for child in self.children:
             remaining = max(0.0, deadline - time.monotonic())

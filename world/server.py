@@ -92,6 +92,9 @@ class ServerOptions:
     # records the run as timed. None (the default): wait as long as it takes, so a run depends
     # on nothing but its seed.
     tick_deadline_s: float | None = None
+    # The run's id in world/info; None: a new one. launch.py gives its own, which its robots,
+    # store and viewer check, so they never join another run's world by mistake.
+    run_id: str | None = None
 
 
 class WorldServer:
@@ -140,7 +143,8 @@ class WorldServer:
         # the run it was learnt in, never in a later run that reuses the robot's folder. A
         # world resumed from a checkpoint is the same run.
         saved_run = (self._resume_state or {}).get("run")
-        self.run_id = saved_run if isinstance(saved_run, str) and saved_run else uuid.uuid4().hex
+        self.run_id = (saved_run if isinstance(saved_run, str) and saved_run
+                       else options.run_id or uuid.uuid4().hex)
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.recorder_alive = False
         self._state = "waiting"
