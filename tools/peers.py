@@ -91,9 +91,9 @@ class Flooder(threading.Thread):
                 self.puts += 1
                 i += 1
                 if self.limit:  # ahead of the rate: wait until it is due
-                    due = start + self.sent_bytes / (self.limit * 1e6)
-                    if due > time.monotonic():
-                        time.sleep(due - time.monotonic())
+                    delay = start + self.sent_bytes / (self.limit * 1e6) - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
                 if i % self.query_every == 0:
                     s.get(everything, handler=lambda _reply: None, payload=pool[i % 7],
                           timeout=0.5)
