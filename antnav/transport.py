@@ -19,7 +19,15 @@ from .protocol import Keys, ProtocolError, decode_map
 
 log = logging.getLogger(__name__)
 
-DEFAULT_LEASE_MS = 1000  # ZENOH-NOTES: a frozen peer is noticed in ~0.75 s instead of ~10 s.
+# The link lease is a network timeout, not a departure policy (ZENOH-NOTES): a 1 s lease made
+# a 3 s SIGSTOP, a Wi-Fi gap or a flood starving keep-alives close links and drop robots. A
+# killed process is seen at once anyway (its TCP link closes); who has left is the world's
+# call (liveliness plus --presence-grace, docs/RELIABILITY.md). 10 s is zenoh's own default.
+DEFAULT_LEASE_MS = 10_000
+# The lockstep traffic (Sense, Act, reads, deposits, their replies, world/tick) goes ahead of
+# everything else on a link (status, scenes, viewers, anything a stranger floods). All of it
+# at one priority: a deposit must not overtake the world's tick or batched read it follows.
+LOCKSTEP_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH
 # chosen: how long every process waits for its peers at start: the world for its robots,
 # store and recorder, and every client for the hub it connects to. One figure for all, so
 # no client gives up on a world the launcher still waits for (a cold first start under load
@@ -51,6 +59,29 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
     for path, value in (settings or {}).items():
         conf.insert_json5(path, json.dumps(value))
     return conf
+
+
+def size_filters(limits: list[tuple[str, tuple[str, ...], int]]) -> list[dict]:
+    """zenoh ``low_pass_filter`` rules for a hub: what comes in on a key above its size limit
+    is dropped at the router (``Keys.size_limits``), so oversize garbage costs no process
+    behind it anything."""
+    return [{"id": f"size-{i}", "flows": ["ingress"], "messages": list(messages),
+             "key_exprs": [key], "size_limit": limit}
+            for i, (key, messages, limit) in enumerate(limits)]
+
+
+# Payloads above this (no lockstep message comes near it) lose their sender's priority and
+# congestion control at the hub: sent at the lowest data priority, dropped rather than waited
+# for when a link is full. A stranger's BLOCKing 200 KB puts then cannot make the hub's one
+# network thread wait on a busy link while the lockstep traffic queues behind them.
+LARGE_PAYLOAD = 64 * 1024
+
+
+def large_payload_qos(threshold: int = LARGE_PAYLOAD) -> list[dict]:
+    """zenoh ``qos/network`` overwrite rules for a hub (see LARGE_PAYLOAD)."""
+    return [{"id": "large-payloads", "flows": ["ingress"], "messages": ["put", "query"],
+             "key_exprs": ["**"], "payload_size": f"{threshold + 1}..",
+             "overwrite": {"priority": "data_low", "congestion_control": "drop"}}]
 
 
 def open_session(mode: str = "client", listen: list[str] | None = None,

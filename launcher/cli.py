@@ -58,6 +58,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--checkpoint-every", type=int, default=1000, metavar="TICKS",
                    help="ticks between the world's checkpoints, from which a crashed world "
                         "is restarted (default 1000; 0: never)")
+    p.add_argument("--presence-grace", type=float, default=None, metavar="S",
+                   help="seconds a robot whose presence went may take to come back before it "
+                        "is declared gone (python -m world --presence-grace; default 5)")
+    p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
+                   help="lockstep: a robot silent for S seconds coasts for that tick "
+                        "(python -m world --tick-deadline; default: wait for every act)")
     p.add_argument("--port", type=int, default=0,
                    help="loopback port the world listens on (default: a free one)")
     add_log_level(p, "WARNING")
@@ -77,6 +83,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
         p.error("--ticks must be at least 1")
+    if args.presence_grace is not None and not 0 <= args.presence_grace < float("inf"):
+        p.error("--presence-grace must be a finite number of seconds >= 0")
+    if args.tick_deadline is not None and not 0 < args.tick_deadline < float("inf"):
+        p.error("--tick-deadline must be a finite number of seconds > 0")
     if args.checkpoint_every < 0:
         p.error("--checkpoint-every must be >= 0")
     if not 0 <= args.port <= 65535:
@@ -410,6 +420,10 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                             "--checkpoint-every", str(args.checkpoint_every),
                             "--run-id", run_id,
                             *(["--realtime", str(args.realtime)] if args.realtime else []),
+                            *(["--presence-grace", str(args.presence_grace)]
+                              if args.presence_grace is not None else []),
+                            *(["--tick-deadline", str(args.tick_deadline)]
+                              if args.tick_deadline is not None else []),
                             *(["--wait-recorder"] if args.record else []))
         # A --secure run's credentials are its own: no other run's world lets its store in
         # (and the store's access rules do not include world/info).

@@ -17,12 +17,17 @@ import pytest
 import zenoh
 
 from antnav.protocol import (
+    AHEAD,
+    BEHIND,
     Deposit,
     DepositAck,
     Keys,
+    PheromoneBatchQuery,
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
+    TickRefused,
+    WorldTick,
     decode_map,
     encode,
     pack,
@@ -72,6 +77,7 @@ def store() -> PheromoneStore:
 
 
 def test_handlers_round_trip(store):
+    store.world_at(3)
     ack = DepositAck.from_wire(store.handle_deposit(deposit(2, 1, 0, "repulsive",
                                                             [(5.0, 5.0), (6.0, 6.0)])))
     assert (ack.robot, ack.seq, ack.cells, ack.duplicate) == (1, 0, 1, False)
@@ -97,8 +103,9 @@ def test_handlers_reject_malformed(store):
 
 
 def test_field_query_does_not_commit(store):
+    store.world_at(4)
     store.handle_deposit(deposit(4, 0, 0, "attractive", [(5.0, 5.0)]))
-    d = decode_field(store.handle_field(b"anything"))
+    d = decode_field(store.handle_field(None))
     assert d["kinds"][0, 0] == KIND_ATTRACTIVE  # shown...
     # ...but a reading of tick 4 still does not see a deposit of tick 4.
     assert PheromoneReading.from_wire(store.handle_read(query(5.0, 5.0, 4))).kind == "none"
@@ -116,6 +123,15 @@ def ask(session: zenoh.Session, key: str, payload: bytes | None) -> tuple[bool, 
     if reply.ok is not None:
         return True, reply.ok.payload.to_bytes()
     return False, reply.err.payload.to_bytes()
+
+
+def wait_for(predicate, timeout: float = TIMEOUT) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return False
 
 
 def ask_ok(session: zenoh.Session, key: str, payload: bytes | None) -> bytes:
@@ -157,6 +173,12 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     # Lockstep: not visible at its own tick, visible at the next.
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 0)))
     assert r.kind == "none"
+    # Tick 1 is refused until the world says it plays it (1.5): a put, which may reach the
+    # store after a query sent later (a robot asks again, as this does).
+    ok, data = ask(session, keys.pheromone_read, query(15.0, 5.0, 1))
+    assert not ok and decode_map(data)["code"] == "ahead"
+    session.put(keys.world_tick, encode(WorldTick(tick=1)))
+    assert wait_for(lambda: ask(session, keys.pheromone_read, query(15.0, 5.0, 1))[0])
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 1)))
     assert (r.tick, r.kind, r.concentration) == (1, "attractive", 1)
     ack = DepositAck.from_wire(ask_ok(session, keys.pheromone_deposit, deposit(
@@ -180,12 +202,18 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     assert d["kinds"][0, 1] == d["kinds"][0, 2] == KIND_ATTRACTIVE
     assert int(np.count_nonzero(d["kinds"])) == 2
     stats = d["stats"]
-    rejected = len(MALFORMED["read"]) + len(MALFORMED["deposit"]) + 3
+    refused_ahead = stats["refused_ahead"]
+    assert refused_ahead >= 1 and stats["world_tick"] == 1
+    rejected = len(MALFORMED["read"]) + len(MALFORMED["deposit"]) + 3 + refused_ahead
     assert stats["rejected"] == rejected and stats["duplicates"] == 1
-    assert stats["rejections"] == {"read": len(MALFORMED["read"]) + 2,
+    assert stats["rejections"] == {"read": len(MALFORMED["read"]) + 2 + refused_ahead,
                                    "deposit": len(MALFORMED["deposit"]) + 1}
-    # Any payload works for the field, garbage included.
-    assert ask(session, keys.pheromone_field, b"\xff\x00")[0]
+    # The field takes no payload or one of this version; anything else is refused.
+    assert ask(session, keys.pheromone_field, pack({"v": 1}))[0]
+    for payload in (b"\xff\x00", pack({"v": 2}), pack({"v": 1.0})):
+        ok, data = ask(session, keys.pheromone_field, payload)
+        assert not ok and "version" in decode_map(data)["error"] or "msgpack" in data.decode(
+            errors="replace")
 
 
 def test_store_in_process(router):
@@ -264,3 +292,59 @@ def test_bad_command_line_exits_non_zero(argv):
                             capture_output=True, text=True, timeout=30)
     assert result.returncode != 0
     assert "error" in result.stderr
+
+
+# ---------------------------------------------------------------------------
+# The tick guarantee (protocol 1.5), whatever the order of requests
+
+
+def _refused(code: str, handler, *args) -> str:
+    with pytest.raises(TickRefused) as info:
+        handler(*args)
+    assert info.value.code == code
+    return str(info.value)
+
+
+def test_the_store_answers_a_tick_only_as_that_tick(store):
+    store.world_at(5)
+    store.handle_deposit(deposit(4, 0, 0, "attractive", [(5.0, 5.0)]))
+    # Ahead of the world: a read would commit deposits of ticks nobody has finished.
+    assert "the world is at tick 5" in _refused(AHEAD, store.handle_read, query(5.0, 5.0, 6))
+    assert store.field.pending == 1  # nothing was pulled forward
+    _refused(AHEAD, store.handle_read, query(5.0, 5.0, 10**12))
+    _refused(AHEAD, store.handle_deposit, deposit(6, 0, 1, "attractive", [(5.0, 5.0)]))
+    assert PheromoneReading.from_wire(store.handle_read(query(5.0, 5.0, 5))).kind == \
+        "attractive"
+    # Behind the horizon: the answer would hold deposits of later ticks.
+    assert "after a read for tick 5" in _refused(BEHIND, store.handle_read,
+                                                  query(5.0, 5.0, 4))
+    # A robot's read on its own key names that robot.
+    with pytest.raises(ProtocolError, match="read for robot 0 asked on robot 2's key"):
+        store.handle_read(query(5.0, 5.0, 5, robot=0), 2)
+    store.handle_read(query(5.0, 5.0, 5, robot=2), 2)
+    stats = store.stats()
+    assert (stats["refused_ahead"], stats["refused_behind"], stats["world_tick"]) == (3, 1, 5)
+
+
+def test_the_worlds_batched_read_moves_the_store_on_and_may_go_back(store):
+    """read_all is the world's: its tick is the world's (a world resumed from a checkpoint
+    reads ticks the store has passed; counted as late reads)."""
+    ask = encode(PheromoneBatchQuery(tick=7, robots=[0], x=[5.0], y=[5.0]))
+    store.handle_read_all(ask)
+    assert store.world_tick == 7
+    store.handle_deposit(deposit(7, 0, 0, "attractive", [(5.0, 5.0)]))
+    store.handle_read_all(encode(PheromoneBatchQuery(tick=3, robots=[0], x=[5.0], y=[5.0])))
+    assert store.world_tick == 7 and store.field.late_reads == 1
+    store.handle_world_tick(encode(WorldTick(tick=9)))
+    assert store.world_tick == 9
+    store.handle_world_tick(encode(WorldTick(tick=2)))  # never backwards
+    assert store.world_tick == 9
+    with pytest.raises(ProtocolError):
+        store.handle_world_tick(b"\x00garbage")
+
+
+def test_the_field_query_refuses_another_version(store):
+    for bad in (pack({"v": 2}), b"\xc1", pack({"v": 1.0})):
+        with pytest.raises(ProtocolError):
+            store.handle_field(bad)
+    decode_field(store.handle_field(pack({"v": 1})))

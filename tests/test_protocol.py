@@ -9,9 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from antnav.protocol import (
+    AHEAD,
     MONOTONY,
     PROTOCOL_VERSION,
     Act,
+    ActRefused,
     Deposit,
     DepositAck,
     Event,
@@ -21,10 +23,14 @@ from antnav.protocol import (
     ProtocolError,
     Sense,
     Status,
+    WorldTick,
+    check_any_query,
     decode_control,
+    decode_error,
     decode_map,
     encode,
     encode_control,
+    error_payload,
     pack,
 )
 
@@ -43,6 +49,8 @@ MESSAGES = [
     DepositAck(robot=3, seq=12, cells=2, duplicate=True),
     Status(tick=100, ticks=1000, state="running", ticks_per_s=712.5, robots=[0, 1],
            totals={"captures": 3}),
+    ActRefused(tick=7, robot=3, reason="malformed", detail="field 'speed_step' must be ..."),
+    WorldTick(tick=7),
 ]
 
 
@@ -81,6 +89,12 @@ def wire(message, **changes):
     (wire(MESSAGES[1], speed_step=True), "integer"),
     (wire(MESSAGES[1], events=["dance"]), "events"),
     (wire(MESSAGES[1], tick=-1), "outside"),
+    # 1.5: exactly the integer 1, each brain event at most once.
+    (wire(MESSAGES[1], v=1.0), "schema version"),
+    (wire(MESSAGES[1], v=True), "schema version"),
+    (wire(MESSAGES[1], events=["monotony", "monotony"]), "at most once"),
+    (wire(MESSAGES[1], events=["monotony"] * 200_000), "at most once"),
+    (wire(MESSAGES[1], events=[1]), "events"),
 ])
 def test_bad_acts_are_rejected_with_a_reason(payload, reason):
     with pytest.raises(ProtocolError, match=reason):
@@ -97,6 +111,29 @@ def test_bad_acts_are_rejected_with_a_reason(payload, reason):
 def test_bad_senses_are_rejected_with_a_reason(changes, reason):
     with pytest.raises(ProtocolError, match=reason):
         Sense.from_wire(wire(SENSE, **changes))
+
+
+def test_an_act_takes_what_the_world_applies():
+    """docs/PROTOCOL.md: speed_step -1, 0 or +1 (others clamped by the world), any finite turn
+    and integer retrace (clamped), no events or "monotony" once."""
+    for changes in ({"speed_step": 0}, {"speed_step": 7}, {"turn": 90}, {"retrace": 99},
+                    {"events": []}):
+        Act.from_wire(wire(MESSAGES[1], **changes))
+
+
+def test_queries_that_take_any_payload_take_none_or_this_version():
+    for ok in (None, b"", pack({"v": 1}), pack({"v": 1, "later": "addition"})):
+        check_any_query(ok)
+    for bad, reason in ((pack({"v": 2}), "schema version"), (pack({"v": 1.0}), "schema version"),
+                        (b"\xc1", "not msgpack"), (pack([1]), "map")):
+        with pytest.raises(ProtocolError, match=reason):
+            check_any_query(bad)
+
+
+def test_error_replies_carry_a_reason_and_maybe_a_code():
+    assert decode_error(error_payload("late", AHEAD)) == ("late", AHEAD)
+    assert decode_error(error_payload("bad")) == ("bad", None)
+    assert decode_error(b"\xc1")[1] is None
 
 
 def test_deposit_limits():
@@ -255,6 +292,28 @@ def test_the_fast_batch_read_decoder_agrees_with_the_checks(robots, xs):
     assert (got != "rejected") == ok
     if ok:
         assert got.x == [float(v) for v in xs] and got.robots == robots[:n]
+
+
+def test_the_size_limits_in_protocol_md_are_those_the_hub_applies():
+    """docs/PROTOCOL.md's table and Keys.size_limits cannot drift apart."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "PROTOCOL.md").read_text()
+    table = text[text.index("| key | message | limit |"):]
+    documented = set()
+    units = {"B": 1, "KiB": 1024, "MiB": 1024 * 1024}
+    for row in table.splitlines()[2:]:
+        if not row.strip().startswith("|"):
+            break
+        keys_cell, message, limit = (c.strip() for c in row.strip().strip("|").split("|"))
+        m = re.match(r"(\d+)\s*(B|KiB|MiB)?", limit)
+        size = int(m.group(1)) * units[m.group(2) or "B"]
+        for key in re.findall(r"`([^`]+)`", keys_cell):
+            documented.add((f"antnav/v1/{key}", message, size))
+    applied = {(key, message, size) for key, messages, size in Keys().size_limits()
+               for message in messages}
+    assert documented == applied
 
 
 def test_act_monotony_cause_round_trips_and_is_checked():

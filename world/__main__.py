@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import signal
 import sys
 import threading
@@ -20,6 +21,8 @@ from antnav.transport import (
     START_TIMEOUT_S,
     exit_with_parent,
     is_loopback,
+    large_payload_qos,
+    size_filters,
     use_one_zenoh_thread,
     zenoh_config,
 )
@@ -61,6 +64,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--wait-recorder", action="store_true",
                    help="tick 0 also waits for a recorder (python -m viewer --record)")
+    p.add_argument("--presence-grace", type=float, default=ServerOptions.presence_grace_s,
+                   metavar="S", help="seconds a robot whose presence went stays in the world "
+                   "before it is declared gone; back within it, it never left (default "
+                   "%(default)s; 0: at once)")
+    p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
+                   help="lockstep: a robot with no act after S seconds coasts for the tick and "
+                        "misses it; summary.json then marks the run (default: wait for every "
+                        "act, so the run depends only on its seed)")
     p.add_argument("--insecure", action="store_true",
                    help="allow --listen on a non-loopback address without --security: "
                         "anyone who reaches the port can drive any robot")
@@ -88,6 +99,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--checkpoint-every must be >= 0")
     if args.resume and args.out is None:
         p.error("--resume needs --out, the folder that holds the checkpoint")
+    if not (math.isfinite(args.presence_grace) and args.presence_grace >= 0):
+        p.error("--presence-grace must be a finite number of seconds >= 0")
+    if args.tick_deadline is not None and not (math.isfinite(args.tick_deadline)
+                                               and args.tick_deadline > 0):
+        p.error("--tick-deadline must be a finite number of seconds > 0")
     if args.realtime is not None and not 0 < args.realtime <= 10_000:
         p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
@@ -141,7 +157,9 @@ def main(argv: list[str] | None = None) -> int:
                             run_config=run_config, start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
                             resume=args.resume, wait_recorder=args.wait_recorder,
-                            run_id=args.run_id)
+                            run_id=args.run_id,
+                            presence_grace_s=args.presence_grace,
+                            tick_deadline_s=args.tick_deadline)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     # From the start: a stop during start-up (compiling) still ends in results, not a kill.
@@ -150,11 +168,19 @@ def main(argv: list[str] | None = None) -> int:
     exit_with_parent(stop_requested.set)
     conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect,
                         settings=settings)
+    # Oversize payloads on the run's keys are dropped as they come in (protocol 1.5).
+    conf.insert_json5("low_pass_filter",
+                      json.dumps(size_filters(Keys(args.namespace).size_limits())))
+    conf.insert_json5("qos/network", json.dumps(large_payload_qos()))
     if args.wait_recorder:
         # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
         # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
         # few ms on a busy machine, where 2 lost a message now and then (measured).
         conf.insert_json5("transport/link/tx/queue/size/data", "16")
+        # The lockstep messages (Sense, Act) go at their own priority (protocol 1.5), whose
+        # queue is another: the same room for it (a secured recorded run lost a tick's two
+        # Senses with the default, on a busy machine).
+        conf.insert_json5("transport/link/tx/queue/size/interactive_high", "16")
     # The hub too: 50 robots' senses and acts through one zenoh thread cost the world ~20 %
     # less CPU per tick than through zenoh's several runtimes (docs/PERFORMANCE.md).
     use_one_zenoh_thread()
