@@ -227,7 +227,8 @@ class PheromoneField:
                       idx: np.ndarray) -> tuple[int, bool]:
         """:meth:`deposit` of already resolved, distinct flat cell indices (a journal's
         replay); ``code`` is KIND_ATTRACTIVE or KIND_REPULSIVE."""
-        cells = int(idx.size)
+        # Distinct cells, as the ack reports them (a per-point batch lists a cell once per point).
+        cells = int(np.unique(idx).size) if self._per_point else int(idx.size)
         seen = self._seen.get(robot)
         if seen is None:
             seen = self._seen[robot] = _SeenSeqs()

@@ -489,3 +489,8 @@ def test_footprint_sensing_reads_the_strongest_cell_repulsive_first():
     kinds, conc = f.read_many([25.0, 31.0], [25.0, 25.0], 6)
     assert kinds.tolist() == [KIND_REPULSIVE, KIND_ATTRACTIVE] and conc.tolist() == [1, 3]
     assert make(sense_radius=15.0).read(-50.0, 500.0, 0) == ("none", 0)  # outside: border cell
+
+
+def test_a_per_point_batch_reports_its_distinct_cells():
+    f = make(deposit_increment="point")
+    assert f.deposit(0, 0, 0, A, [(5.0, 5.0), (6.0, 5.0), (15.0, 5.0)]) == (2, False)

@@ -260,7 +260,9 @@ def test_store_process(router, tmp_path, signum):
     keys = Keys(ns)
     alive, gone, sub = watch_alive(session, keys.pheromone_alive)
     log_path = tmp_path / "store.log"
-    proc = start_store(port, ns, log_path, "--log-level", "info")
+    # One marking action adds 1 to each cell (the legacy reading; the default profile's adds 1
+    # per point): the concentrations below count batches.
+    proc = start_store(port, ns, log_path, "--log-level", "info", "--deposit-increment", "cell")
     try:
         deadline = time.monotonic() + 20.0
         while not alive.wait(0.1):
