@@ -20,12 +20,10 @@ from antnav.console import add_log_level
 from antnav.profiles import DEFAULT, Profile, ProfileError, load_profile
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
-from world.checkpoint import CHECKPOINT_FILE
 from world.config import BodyConfig
 from world.scenario import Scenario, ScenarioError, free_start_poses, load_scenario
 
 from . import exposure
-from .inprocess import run_inprocess
 from .outputs import render_pheromone_png, run_config, write_inprocess_run
 from .processes import Child, Processes
 from .progress import Progress
@@ -198,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     for stale in (out / "robots", out / "store"):
         if stale.exists():
             shutil.rmtree(stale)
-    (out / CHECKPOINT_FILE).unlink(missing_ok=True)
+    (out / _checkpoint_file()).unlink(missing_ok=True)
     pheromone = args.pheromone == "on"
     print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
           f"pheromone {args.pheromone}, profile {profile.name}, "
@@ -267,7 +265,7 @@ class _Swarm:
     def world_should_restart(self) -> bool:
         code = self.world.process.returncode
         return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
-                and (self.out / CHECKPOINT_FILE).exists())
+                and (self.out / _checkpoint_file()).exists())
 
 
 def _connect(exposed: exposure.Exposure, swarm: _Swarm, interrupted: dict):
@@ -347,8 +345,16 @@ def _fmt(value: float | None) -> str:
 # -- in-process ---------------------------------------------------------------
 
 
+def _checkpoint_file() -> str:
+    from world.checkpoint import CHECKPOINT_FILE  # loads the simulation: only when needed
+
+    return CHECKPOINT_FILE
+
+
 def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
                    out: Path, profile: Profile) -> tuple[int, dict]:
+    from .inprocess import run_inprocess  # the simulation and numba: not for a distributed run
+
     progress = Progress(ticks)
     stop = {"now": False}
     previous = signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))

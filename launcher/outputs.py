@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,7 +13,8 @@ from antnav.profiles import DEFAULT, Profile, load_profile
 from world import results
 from world.scenario import Scenario
 
-from .inprocess import InProcessRun
+if TYPE_CHECKING:  # the in-process runner loads the simulation (numba): only when it runs
+    from .inprocess import InProcessRun
 
 log = logging.getLogger(__name__)
 

@@ -9,8 +9,10 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .sim import World, summarise_stats
+if TYPE_CHECKING:  # the simulation loads numba: a launcher that only reads results need not
+    from .sim import World
 
 # Fields that depend on the machine, not on the seed; comparisons of runs leave them out.
 TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
@@ -42,7 +44,7 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
         # Every value: world (with its body), brain, pheromone. The world's own are the truth.
         "config": {"world": world.config.to_dict(),
                    **{k: v for k, v in run_config.items() if k not in ("profile", "world")}},
-        **summarise_stats(world.all_stats()),
+        **world.summary_stats(),
     }
     if extra:
         result.update(extra)

@@ -486,6 +486,10 @@ class World:
                  "heading": r.heading, "speed": r.speed, "target": r.target}
                 for rid, r in ((rid, self.robots[rid]) for rid in self._order)]
 
+    def summary_stats(self) -> dict:
+        """``totals`` and ``per_robot`` as summary.json holds them."""
+        return summarise_stats(self.all_stats())
+
     def totals(self) -> dict:
         return summarise_stats(self.all_stats())["totals"]
 
