@@ -27,6 +27,10 @@ from .recorder import Recorder
 
 log = logging.getLogger(__name__)
 
+# How often a viewer asks for the final field when a run finishes, before it gives up (each
+# ask waits at most query_timeout_s).
+FINAL_FIELD_TRIES = 3
+
 
 def _unpack(payload: bytes) -> dict:
     obj = msgpack.unpackb(payload, raw=False, strict_map_key=False)
@@ -149,9 +153,13 @@ class LiveSource:
                 self._ask(session, self.keys.pheromone_field)
                 next_field = now + (period if state == "running" else 2.0)
             if state == "finished" and finished_at is None:
-                finished_at = now
-                if store:  # the final field, before the store is stopped
-                    self._ask(session, self.keys.pheromone_field)
+                # The final field, before the store is stopped: asked even when the store's
+                # presence was not seen (a busy machine can hide it), a few times if need be,
+                # since a recording must end on the field the world wrote.
+                for _ in range(FINAL_FIELD_TRIES):
+                    if self._ask(session, self.keys.pheromone_field):
+                        break
+                finished_at = time.monotonic()
             if finished_at is not None and self.exit_on_finish \
                     and now - finished_at >= self.config.finish_grace_s:
                 self._drain(timeout=0.0)
@@ -193,8 +201,9 @@ class LiveSource:
             except (ValueError, TypeError) as exc:
                 self.rejections.reject(f"recording {key}", exc)
 
-    def _ask(self, session: zenoh.Session, key: str) -> None:
-        """One query (info, scene or field); its reply is taken as if published on ``key``."""
+    def _ask(self, session: zenoh.Session, key: str) -> bool:
+        """One query (info, scene or field); its reply is taken as if published on ``key``.
+        True when a valid reply came."""
         try:
             replies = session.get(key, timeout=self.config.query_timeout_s)
             for reply in replies:
@@ -207,7 +216,8 @@ class LiveSource:
                     self.rejections.reject(key, exc)
                     continue
                 self._inbox.put(("pub", key, raw))
-                break
+                return True
         except zenoh.ZError as exc:
             self.rejections.reject(key, exc)
+        return False
 
