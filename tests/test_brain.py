@@ -514,14 +514,21 @@ def test_monotony_can_replace_only_rules_that_lost_light():
 
 
 def test_monotony_replace_count_caps_the_rules_replaced():
-    brain = Brain(0, seed=5, config=BrainConfig(monotony_steps=30, monotony_replace_count=1))
-    before = brain.rules.state()
-    for t in range(30):
-        brain.observe(sense(t, x=100.0 - t))  # moving away: every acting rule loses light?
-        brain.decide(None)
-    after = brain.rules.state()
-    assert brain.stats.monotony == 1
-    assert sum(a != b for a, b in zip(before["ro"], after["ro"])) <= 1
+    def replaced(count):
+        readings = np.random.default_rng(3)  # varied readings: many rules act in the stretch
+        brain = Brain(0, seed=5, config=BrainConfig(monotony_steps=30,
+                                                    monotony_replace_count=count))
+        before = brain.rules.state()
+        for t in range(30):
+            brain.observe(sense(t, ir=readings.integers(0, 1024, 8).tolist(),
+                                light=readings.integers(0, 501, 8).tolist()))
+            brain.decide(None)
+        assert brain.stats.monotony == 1
+        return sum(a != b for a, b in zip(before["ro"], brain.rules.state()["ro"]))
+
+    assert replaced(0) == 10  # 0: the procreation reset rate, 10 % of 100 rules
+    assert replaced(1) == 1
+    assert replaced(2) == 2
 
 
 @pytest.mark.parametrize("replacement", ["least_similar", "parents", "worst"])
