@@ -218,7 +218,7 @@ class Brain:
         return deposits
 
     def _monotony_cause(self) -> str:
-        """"timeout", "circling" or "" (no monotony this tick); the timeout is tested first."""
+        """Why this tick is monotonous: "timeout" (tested first), "circling", or "" (it is not)."""
         if self._steps_since_capture >= self.config.monotony_steps:
             return "timeout"
         turns = self._turns
