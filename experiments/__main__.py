@@ -5,16 +5,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-from pathlib import Path
 
 from antnav.profiles import DEFAULT, ProfileError, load_profile
 
 from . import calibrate
 from .paper import TABLES
 from .report import write_report
-from .runner import execute, plan
+from .runner import add_run_arguments, check_run_arguments, execute, plan
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -22,15 +20,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reproduce", help="run a table's experiment and write its report")
     r.add_argument("table", choices=[*TABLES, "all"])
-    r.add_argument("--seeds", type=int, default=10, help="seeds per arm (default 10)")
-    r.add_argument("--first-seed", type=int, default=1,
-                   help="seeds run from this one (default 1; a fresh set: e.g. 11)")
-    r.add_argument("--scale", type=float, default=1.0,
-                   help="multiplies the paper's iteration counts (default 1.0)")
-    r.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="runs in parallel (default: the number of cores)")
-    r.add_argument("--out", type=Path, default=Path("runs/experiments"),
-                   help="folder for runs, report.md and figures (default runs/experiments)")
+    add_run_arguments(r, seeds=10, scale=1.0, scale_text="1.0", out="runs/experiments",
+                      writes="report.md and figures")
     r.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
                    help="the reconstruction's values: built-in profile or file (default "
                         "%(default)s; docs/CONFIG.md)")
@@ -39,14 +30,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.command == "calibrate":
         calibrate.check_args(p, args)
         return args
-    if args.seeds < 2:
-        p.error("--seeds must be at least 2 (a test needs two runs per arm)")
-    if not 0 < args.scale <= 100:
-        p.error("--scale must lie in (0, 100]")
-    if args.jobs < 1:
-        p.error("--jobs must be at least 1")
-    if args.first_seed < 0:
-        p.error("--first-seed must be >= 0")
+    check_run_arguments(p, args, min_seeds=2, why=" (a test needs two runs per arm)")
     return args
 
 

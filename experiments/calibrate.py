@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import statistics
 import sys
@@ -33,7 +32,7 @@ from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
 from .paper import TABLES
 from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
-from .runner import RunSpec, execute, is_done, plan
+from .runner import RunSpec, add_run_arguments, check_run_arguments, execute, is_done, plan
 
 BASE = "base"
 DEFAULT_BASE = "legacy"
@@ -63,29 +62,15 @@ def add_parser(sub) -> None:
                         "without it only the base runs")
     c.add_argument("--base", default=DEFAULT_BASE, metavar="PROFILE",
                    help="profile the variants override (default %(default)s)")
-    c.add_argument("--seeds", type=int, default=5, help="seeds per variant (default 5)")
-    c.add_argument("--first-seed", type=int, default=1,
-                   help="seeds run from this one (default 1; fresh seeds for a check: e.g. 11)")
-    c.add_argument("--scale", type=float, default=1 / 3,
-                   help="multiplies the paper's iteration counts (default 1/3)")
-    c.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="runs in parallel (default: the number of cores)")
-    c.add_argument("--out", type=Path, default=Path("runs/calibration"),
-                   help="folder for runs, calibration.md and .json (default runs/calibration)")
+    add_run_arguments(c, seeds=5, scale=1 / 3, scale_text="1/3", out="runs/calibration",
+                      writes="calibration.md and .json")
     c.add_argument("--only", default=None, metavar="NAME,...",
                    help="run only these variants (and the base); the report still lists "
                         "every variant of the file")
 
 
 def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    if args.seeds < 1:
-        p.error("--seeds must be at least 1")
-    if not 0 < args.scale <= 100:
-        p.error("--scale must lie in (0, 100]")
-    if args.jobs < 1:
-        p.error("--jobs must be at least 1")
-    if args.first_seed < 0:
-        p.error("--first-seed must be >= 0")
+    check_run_arguments(p, args, min_seeds=1)
 
 
 def load_variants(path: Path | None, base: Profile) -> list[Variant]:

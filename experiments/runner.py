@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import multiprocessing
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -14,6 +16,33 @@ from typing import TextIO
 from antnav.profiles import Profile
 
 from .paper import TABLES
+
+
+def add_run_arguments(p: argparse.ArgumentParser, *, seeds: int, scale: float, scale_text: str,
+                      out: str, writes: str) -> None:
+    """The options every experiment command shares: how many seeds from which, how long, how
+    many at once and where to."""
+    p.add_argument("--seeds", type=int, default=seeds, help=f"seeds per arm (default {seeds})")
+    p.add_argument("--first-seed", type=int, default=1,
+                   help="seeds run from this one (default 1; a fresh set: e.g. 11)")
+    p.add_argument("--scale", type=float, default=scale,
+                   help=f"multiplies the paper's iteration counts (default {scale_text})")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="runs in parallel (default: the number of cores)")
+    p.add_argument("--out", type=Path, default=Path(out),
+                   help=f"folder for runs, {writes} (default {out})")
+
+
+def check_run_arguments(p: argparse.ArgumentParser, args: argparse.Namespace, *,
+                        min_seeds: int, why: str = "") -> None:
+    if args.seeds < min_seeds:
+        p.error(f"--seeds must be at least {min_seeds}{why}")
+    if not 0 < args.scale <= 100:
+        p.error("--scale must lie in (0, 100]")
+    if args.jobs < 1:
+        p.error("--jobs must be at least 1")
+    if args.first_seed < 0:
+        p.error("--first-seed must be >= 0")
 
 
 @dataclass(frozen=True)
