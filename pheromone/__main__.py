@@ -20,7 +20,7 @@ import threading
 from pathlib import Path
 
 from antnav.configs import ProfileError, config_from_dict, default_run_config
-from antnav.console import listening, no_world, run_main
+from antnav.console import add_log_level, listening, no_world, run_main
 from antnav.protocol import Keys
 from antnav.security import STORE, load_credentials
 from antnav.transport import (
@@ -87,9 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "gives its own), so a store never joins another run's world")
     p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S,
                    help="seconds to wait for the hub (and, with --run, the world's answer)")
-    p.add_argument("--log-level", default="INFO",
-                   choices=["DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"],
-                   type=str.upper)
+    add_log_level(p, "INFO")
     return p
 
 

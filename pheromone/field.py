@@ -179,7 +179,7 @@ class PheromoneField:
 
     def cells_of(self, points: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
         """Sorted distinct flat cell indices (``row * cols + col``) under ``points``; with
-        ``deposit_increment = "point"``, one index per point (sorted, repeats kept).
+        ``deposit_increment = "point"``, one index per point, in the points' order.
 
         The whole (n, 2) array goes through each numpy operation once: a 10-point
         batch is dominated by per-call overhead, not by the arithmetic.
@@ -196,7 +196,7 @@ class PheromoneField:
         np.minimum(q, self._upper, out=q)
         qi = q.astype(np.intp)
         flat = qi[:, 1] * self.cols + qi[:, 0]
-        return np.sort(flat) if self._per_point else np.unique(flat)
+        return flat if self._per_point else np.unique(flat)
 
     # ------------------------------------------------------------------ deposits
 

@@ -446,7 +446,7 @@ def test_relative_reflex_alters_the_acting_rules_turn_by_15():
     assert evolution.collision_direction_error(turns, True, 12.0).tolist() == [30, 18, 15, 0]
 
 
-def test_relative_reflex_takes_the_turn_of_the_rule_that_acted():
+def test_relative_reflex_takes_the_turn_of_the_rule_that_acted(monkeypatch):
     brain = Brain(0, seed=2, config=BrainConfig(reflex="relative"))
     brain.rules.rd[:] = [0, 0, 0, 0, 0, 1, 0, 1, 0]  # every rule turns -10
     brain.rules.refresh()
@@ -455,11 +455,9 @@ def test_relative_reflex_takes_the_turn_of_the_rule_that_acted():
     brain.rules.refresh()
     errors = []
     original = evolution.collision_direction_error
-    evolution.collision_direction_error = lambda *a: errors.append(original(*a)) or errors[-1]
-    try:
-        brain.observe(sense(3, events=[collision()]))  # left collision (left sensors higher)
-    finally:
-        evolution.collision_direction_error = original
+    monkeypatch.setattr(evolution, "collision_direction_error",
+                        lambda *a: errors.append(original(*a)) or errors[-1])
+    brain.observe(sense(3, events=[collision()]))  # left collision (left sensors higher)
     assert errors[0][0] == 0.0 and set(errors[0][1:].tolist()) == {15.0}
 
 
