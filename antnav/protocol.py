@@ -7,17 +7,24 @@ languages. Every payload is a msgpack map carrying ``"v": PROTOCOL_VERSION``.
 Decoding is strict: a payload that is not valid msgpack, is not a map, has the
 wrong version, misses a field, has a field of the wrong type, or carries a
 non-finite number raises :class:`ProtocolError` with a reason. Receivers count
-and log those rejections; they never crash on them.
+and log those rejections; they never crash on them. Each message is declared once
+(below); antnav/schema.py derives its decoder (msgspec), its encoding, its table in
+docs/PROTOCOL.md and its JSON schema from that declaration.
 """
 
 from __future__ import annotations
 
-import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import msgpack
+import msgspec
+from msgspec import Meta
+
+from .schema import declare, finite, wire
+from .schema import reason as schema_reason
 
 PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
@@ -224,65 +231,7 @@ class Keys:
 
 
 # ---------------------------------------------------------------------------
-# Field checks: small, explicit, and they say what is wrong.
-
-
-# Exact types, for the fast paths' one-call checks (bool is not int here, as below).
-_INT, _FLOAT = frozenset((int,)), frozenset((float,))
-
-
-def _get(d: dict, name: str) -> Any:
-    if name not in d:
-        raise ProtocolError(f"missing field {name!r}")
-    return d[name]
-
-
-def _int(d: dict, name: str, lo: int | None = None, hi: int | None = None) -> int:
-    value = _get(d, name)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ProtocolError(f"field {name!r} must be an integer, got {type(value).__name__}")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise ProtocolError(f"field {name!r}={value} outside [{lo}, {hi}]")
-    return value
-
-
-def _num(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ProtocolError(f"field {name!r} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ProtocolError(f"field {name!r} must be finite, got {value}")
-    return value
-
-
-def _float(d: dict, name: str) -> float:
-    return _num(_get(d, name), name)
-
-
-def _str(d: dict, name: str, choices: tuple[str, ...] | None = None) -> str:
-    value = _get(d, name)
-    if not isinstance(value, str):
-        raise ProtocolError(f"field {name!r} must be a string, got {type(value).__name__}")
-    if choices is not None and value not in choices:
-        raise ProtocolError(f"field {name!r}={value!r} not one of {choices}")
-    return value
-
-
-def _int_list(d: dict, name: str, length: int, lo: int, hi: int) -> list[int]:
-    value = _get(d, name)
-    if not isinstance(value, (list, tuple)) or len(value) != length:
-        raise ProtocolError(f"field {name!r} must be a list of {length} integers")
-    for item in value:
-        if isinstance(item, bool) or not isinstance(item, int) or not lo <= item <= hi:
-            raise ProtocolError(f"field {name!r} must hold integers in [{lo}, {hi}], got {item!r}")
-    return list(value)
-
-
-def _bool(d: dict, name: str) -> bool:
-    value = _get(d, name)
-    if not isinstance(value, bool):
-        raise ProtocolError(f"field {name!r} must be a boolean")
-    return value
+# Envelope: msgpack, a map, this version. Messages are checked by their declarations below.
 
 
 def _as_map(payload: bytes | dict) -> dict:
@@ -335,13 +284,62 @@ def check_any_query(payload: bytes | None) -> None:
 
 
 # ---------------------------------------------------------------------------
-# Messages
+# Messages: each declared once. The field annotations (type, msgspec constraints, and the
+# ``wire`` spec: optional or required on the wire, a one-line meaning) are the schema that
+# decoding, docs/PROTOCOL.md's field tables and the recordings' JSON schemas come from
+# (antnav/schema.py). Constructor defaults are Python's convenience: a field may be left out
+# on the wire only when its spec says ``optional``.
+
+_DECODE_ERRORS = (msgspec.ValidationError, msgspec.DecodeError)
+
+
+def message(versioned: bool = True, post: Callable[[Any], None] | None = None):
+    """Makes the dataclass below a message: ``from_wire`` (checked against its declaration),
+    ``to_wire`` (its map), ``__wire__`` (the declaration, for docs and schemas). ``post``
+    checks what one field's type cannot say (rules across fields); it raises
+    ProtocolError."""
+
+    def wrap(cls):
+        spec = declare(cls, version=PROTOCOL_VERSION, versioned=versioned, post=post)
+        decode, convert = spec.decoder.decode, spec.convert
+
+        def from_wire(kind, payload: bytes | dict):
+            if isinstance(payload, dict):
+                try:
+                    payload = pack(payload)
+                except Exception as exc:  # not something msgpack can carry
+                    raise ProtocolError(f"not msgpack: {exc}") from None
+            try:
+                return convert(decode(payload))
+            except _DECODE_ERRORS as exc:
+                if versioned:
+                    _as_map(payload)  # not msgpack, not a map, another version: say that
+                raise ProtocolError(schema_reason(exc)) from None
+
+        from_wire.__doc__ = (f"The {cls.__name__} of a payload (msgpack bytes or a decoded "
+                             "map); ProtocolError says what is wrong with any other.")
+        cls.__wire__ = spec
+        cls.from_wire = classmethod(from_wire)
+        cls.to_wire = spec.encode
+        return cls
+
+    return wrap
 
 
 IR_MAX = 1023
 LIGHT_MAX = 500
+# One reading of each sensor type, in the Sense's sensor order (docs/PROTOCOL.md).
+IrReadings = Annotated[list[Annotated[int, Meta(ge=0, le=IR_MAX)]], Meta(min_length=8,
+                                                                           max_length=8)]
+LightReadings = Annotated[list[Annotated[int, Meta(ge=0, le=LIGHT_MAX)]],
+                          Meta(min_length=8, max_length=8)]
+Kind = Literal["none", "attractive", "repulsive"]  # PHEROMONE_KINDS
+Concentration = Annotated[int, Meta(ge=0, le=255)]
+FiniteNumber = Annotated[float, finite()]
+State = Literal["waiting", "running", "finished"]
 
 
+@message(versioned=False)
 @dataclass(slots=True)
 class Event:
     """Something the world detected after the last movement.
@@ -351,120 +349,75 @@ class Event:
     robot of a contact, -1 otherwise.
     """
 
-    kind: str
-    ir: list[int]
-    light: list[int]
-    target: int = -1
-    other: int = -1
-
-    def to_wire(self) -> dict:
-        return {"kind": self.kind, "ir": self.ir, "light": self.light,
-                "target": self.target, "other": self.other}
-
-    @classmethod
-    def from_wire(cls, d: Any) -> Event:
-        if not isinstance(d, dict):
-            raise ProtocolError("event must be a map")
-        return cls(kind=_str(d, "kind", WORLD_EVENTS),
-                   ir=_int_list(d, "ir", 8, 0, IR_MAX),
-                   light=_int_list(d, "light", 8, 0, LIGHT_MAX),
-                   target=_int(d, "target", -1), other=_int(d, "other", -1))
+    kind: Annotated[Literal["collision", "capture", "contact"], wire(
+        "`collision`: with a wall or obstacle; `capture`: of the current target, after which "
+        "the Sense's `target` has advanced; `contact`: with another robot, which is not a "
+        "collision")]
+    ir: Annotated[IrReadings, wire("the proximity readings at the instant of the event")]
+    light: Annotated[LightReadings, wire(
+        "the light readings at the instant of the event (for a capture, of the target just "
+        "captured)")]
+    target: Annotated[int, wire("the captured target's index, else −1", ge=-1)] = -1
+    other: Annotated[int, wire("the other robot of a contact, else −1", ge=-1)] = -1
 
 
+@message(versioned=False)
+@dataclass(slots=True)
+class SenseReading:
+    """The pheromone reading a Sense brings (1.2): a PheromoneReading without ``tick``, which
+    is the Sense's. A decoded Sense holds it as a :class:`PheromoneReading`."""
+
+    kind: Annotated[Kind, wire("the type of the cell under the robot")]
+    concentration: Annotated[Concentration, wire("its concentration, 0..σmax")]
+
+
+def _sense_reading(sense: Sense) -> None:
+    r = sense.reading
+    if r is not None:
+        sense.reading = PheromoneReading(tick=sense.tick, kind=r.kind,
+                                         concentration=r.concentration)
+
+
+@message(post=_sense_reading)
 @dataclass(slots=True)
 class Sense:
     """World -> robot, once per tick: what the body feels at the start of ``tick``."""
 
-    tick: int
-    robot: int
-    ir: list[int]
-    light: list[int]
-    x: float
-    y: float
-    heading: float
-    speed: float
-    target: int
-    events: list[Event] = field(default_factory=list)
+    tick: Annotated[int, wire("the tick this reading opens", ge=0)]
+    robot: Annotated[int, wire("the addressee (must equal the id in the key)", ge=0)]
+    ir: Annotated[IrReadings, wire(
+        f"proximity sensors 0..7 (0..`ir_max`, {IR_MAX}): 0 = left (90°), 1 = 45° left, "
+        "2 = 10° left, 3 = 10° right, 4 = 45° right, 5 = right (90°), 6 and 7 rear; "
+        f"0 = nothing within range, {IR_MAX} = touching")]
+    light: Annotated[LightReadings, wire(
+        f"light sensors (0..`light_max`, {LIGHT_MAX}), same directions, reading only this "
+        "robot's **current** target")]
+    x: Annotated[float, wire("position of the centre", finite=True)]
+    y: Annotated[float, wire("position of the centre", finite=True)]
+    heading: Annotated[float, wire("heading, in [0, 360)", finite=True)]
+    speed: Annotated[float, wire("current speed, d.u. per tick", finite=True)]
+    target: Annotated[int, wire("index of the current target in the scenario's capture order",
+                                ge=0)]
+    events: Annotated[list[Event], wire("what the last movement caused (empty most ticks)")] \
+        = field(default_factory=list)
     # (1.2) The pheromone reading of this tick, when the world fetched it for the robot;
-    # absent: the robot asks pheromone/read itself.
-    reading: PheromoneReading | None = None
-
-    def to_wire(self) -> dict:
-        wire = {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
-                "ir": self.ir, "light": self.light, "x": self.x, "y": self.y,
-                "heading": self.heading, "speed": self.speed, "target": self.target,
-                "events": [e.to_wire() for e in self.events]}
-        if self.reading is not None:
-            wire["reading"] = {"kind": self.reading.kind,
-                               "concentration": self.reading.concentration}
-        return wire
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Sense:
-        d = _as_map(payload)
-        sense = _fast_sense(d)
-        # Not the common shape: the field by field checks accept it or say what is wrong.
-        return sense if sense is not None else cls.checked(d)
-
-    @classmethod
-    def checked(cls, d: dict) -> Sense:
-        """A decoded map checked field by field (what :meth:`from_wire` falls back to)."""
-        events = _get(d, "events")
-        if not isinstance(events, list):
-            raise ProtocolError("field 'events' must be a list")
-        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
-                   ir=_int_list(d, "ir", 8, 0, IR_MAX),
-                   light=_int_list(d, "light", 8, 0, LIGHT_MAX),
-                   x=_float(d, "x"), y=_float(d, "y"), heading=_float(d, "heading"),
-                   speed=_float(d, "speed"), target=_int(d, "target", 0),
-                   events=[Event.from_wire(e) for e in events],
-                   reading=_sense_reading(d))
+    # absent: the robot asks pheromone/read itself. Decoded as a PheromoneReading.
+    reading: Annotated[SenseReading | None, wire(
+        "the pheromone reading of this tick, when the world fetched it; absent: ask "
+        "`robot/<id>/read`", optional=True, since="1.2")] = None
 
 
-def _fast_sense(d: dict) -> Sense | None:
-    """The Sense of the shape every world sends (exact ints and floats, no events), checked in
-    a few C-level calls; None for anything else, which :meth:`Sense.from_wire` then checks
-    field by field. It accepts a subset of what those checks accept, with the same values,
-    so it changes no result and no rejection, only the cost (robot per-tick handling)."""
-    try:
-        tick, robot, ir, light = d["tick"], d["robot"], d["ir"], d["light"]
-        x, y, heading, speed = d["x"], d["y"], d["heading"], d["speed"]
-        target, events = d["target"], d["events"]
-    except KeyError:
-        return None
-    if not (type(ir) is list and type(light) is list and len(ir) == 8 and len(light) == 8
-            and _INT.issuperset(map(type, (tick, robot, target, *ir, *light)))
-            and _FLOAT.issuperset(map(type, (x, y, heading, speed)))
-            and tick >= 0 and robot >= 0 and target >= 0
-            and min(ir) >= 0 and max(ir) <= IR_MAX and min(light) >= 0
-            and max(light) <= LIGHT_MAX and events == []
-            and math.isfinite(x) and math.isfinite(y) and math.isfinite(heading)
-            and math.isfinite(speed)):
-        return None
-    reading = None
-    if "reading" in d:
-        r = d["reading"]
-        if type(r) is not dict:
-            return None
-        kind, conc = r.get("kind"), r.get("concentration")
-        if type(kind) is not str or kind not in PHEROMONE_KINDS or type(conc) is not int \
-                or not 0 <= conc <= 255:
-            return None
-        reading = PheromoneReading(tick=tick, kind=kind, concentration=conc)
-    return Sense(tick=tick, robot=robot, ir=ir, light=light, x=x, y=y, heading=heading,
-                 speed=speed, target=target, events=[], reading=reading)
+# Why the brain declared monotony (1.4): no capture for long, or turning in circles.
+MonotonyCause = Literal["", "timeout", "circling"]
 
 
-def _sense_reading(d: dict) -> PheromoneReading | None:
-    if "reading" not in d:
-        return None
-    r = d["reading"]
-    if not isinstance(r, dict):
-        raise ProtocolError("field 'reading' must be a map")
-    return PheromoneReading(tick=_int(d, "tick", 0), kind=_str(r, "kind", PHEROMONE_KINDS),
-                            concentration=_int(r, "concentration", 0, 255))
+def _act_rules(act: Act) -> None:
+    if act.cause and MONOTONY not in act.events:
+        raise ProtocolError("field 'cause' must be one of "
+                            f"{MONOTONY_CAUSES}, and only with a monotony event")
 
 
+@message(post=_act_rules)
 @dataclass(slots=True)
 class Act:
     """Robot -> world, once per tick: the actuator command answering ``Sense`` of ``tick``.
@@ -478,84 +431,26 @@ class Act:
     rejected.
     """
 
-    tick: int
-    robot: int
-    turn: float
-    speed_step: int
-    retrace: int = 0
-    events: list[str] = field(default_factory=list)
-    cause: str = ""
-
-    def to_wire(self) -> dict:
-        wire = {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
-                "turn": self.turn, "speed_step": self.speed_step,
-                "retrace": self.retrace, "events": self.events}
-        if self.cause:
-            wire["cause"] = self.cause
-        return wire
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Act:
-        d = _as_map(payload)
-        act = _fast_act(d)
-        return act if act is not None else cls.checked(d)
-
-    @classmethod
-    def checked(cls, d: dict) -> Act:
-        """A decoded map checked field by field (what :meth:`from_wire` falls back to)."""
-        events = _get(d, "events")
-        if not isinstance(events, list) or len(events) > MAX_ACT_EVENTS \
-                or any(type(e) is not str or e not in BRAIN_EVENTS for e in events) \
-                or len(set(events)) != len(events):
-            raise ProtocolError(f"field 'events' must list each of {BRAIN_EVENTS} at most once")
-        cause = d.get("cause", "")
-        if cause != "" and (cause not in MONOTONY_CAUSES or MONOTONY not in events):
-            raise ProtocolError(f"field 'cause' must be one of {MONOTONY_CAUSES}, "
-                                "and only with a monotony event")
-        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
-                   turn=_float(d, "turn"), speed_step=_int(d, "speed_step"),
-                   retrace=_int(d, "retrace"), events=list(events), cause=cause)
-
-
-def _fast_act(d: dict) -> Act | None:
-    """The Act of the shape every robot sends (exact ints, a float turn, no events), checked in
-    a few C-level calls; None for anything else, which :meth:`Act.checked` then accepts or
-    refuses with the reason. Accepts a subset of what those checks accept, with the same
-    values (the world's per-act handling, 50 a tick at 50 robots)."""
-    try:
-        tick, robot, turn = d["tick"], d["robot"], d["turn"]
-        speed_step, retrace, events = d["speed_step"], d["retrace"], d["events"]
-    except KeyError:
-        return None
-    if not (_INT.issuperset(map(type, (tick, robot, speed_step, retrace))) and type(turn) is float
-            and tick >= 0 and robot >= 0 and events == [] and math.isfinite(turn)
-            and "cause" not in d):
-        return None
-    return Act(tick=tick, robot=robot, turn=turn, speed_step=speed_step, retrace=retrace,
-               events=[])
-
-
-@dataclass(slots=True)
-class ActRefused:
-    """World -> robot (``robot/<id>/error``, 1.5): an Act of this robot was refused, and why.
-    ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
-    ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
-    corrected one for the same tick."""
-
-    tick: int
-    robot: int
-    reason: str
-    detail: str
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
-                "reason": self.reason, "error": self.detail}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> ActRefused:
-        d = _as_map(payload)
-        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
-                   reason=_str(d, "reason", ACT_REFUSALS), detail=_str(d, "error"))
+    tick: Annotated[int, wire("must equal the tick of the Sense it answers", ge=0)]
+    robot: Annotated[int, wire("the sender (must equal the id in the key)", ge=0)]
+    turn: Annotated[float, wire(
+        "direction adjustment in degrees, + clockwise; applied within [−15, 15]", finite=True)]
+    speed_step: Annotated[int, wire(
+        "−1 slow down, 0 keep, +1 speed up by one step (0.5 d.u./tick; speed stays in "
+        "0.5..4); applied within −1..1")]
+    retrace: Annotated[int, wire(
+        "undo this many of the body's last movements, backwards, before turning; applied "
+        "within 0..10; a body that retraced does not move forward this tick (one with no "
+        "movement left to undo moves as usual). How depends on the world's `retrace_mode` "
+        "(in WorldInfo `config.retrace_mode`; see below)")] = 0
+    events: Annotated[list[Literal["monotony"]], wire(
+        "brain-side events of this tick: `[]` or `[\"monotony\"]`",
+        max_length=len(BRAIN_EVENTS), unique=True)] = field(default_factory=list)
+    cause: Annotated[MonotonyCause, wire(
+        "only with a `\"monotony\"` event: why — `\"timeout\"` (no capture for the brain's "
+        "monotony period) or `\"circling\"` (its turns over a window summed past a "
+        "threshold); the world counts both in `monotony_timeout` / `monotony_circling`. "
+        "Absent or `\"\"` otherwise", optional=True, since="1.4")] = ""
 
 
 # Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
@@ -565,274 +460,186 @@ class ActRefused:
 ACT_REFUSALS = ("malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplicate")
 
 
+@message()
+@dataclass(slots=True)
+class ActRefused:
+    """World -> robot (``robot/<id>/error``, 1.5): an Act of this robot was refused, and why.
+    ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
+    ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
+    corrected one for the same tick."""
+
+    tick: Annotated[int, wire("the tick the world is playing", ge=0)]
+    robot: Annotated[int, wire("the robot of the key the Act came on", ge=0)]
+    reason: Annotated[Literal[ACT_REFUSALS], wire("why (see Act above)")]  # type: ignore[valid-type]
+    detail: Annotated[str, wire(
+        "what was wrong, e.g. `` field 'speed_step': expected `int`, got `float` ``",
+        name="error")]
+
+
+@message()
 @dataclass(slots=True)
 class WorldTick:
     """World -> store (``world/tick``, 1.5): the tick the world is playing. The store refuses
     reads and deposits for later ticks (the world's batched read says the same)."""
 
-    tick: int
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> WorldTick:
-        return cls(tick=_int(_as_map(payload), "tick", 0))
+    tick: Annotated[int, wire("the tick the world plays", ge=0)]
 
 
+@message()
 @dataclass(slots=True)
 class PheromoneQuery:
     """Robot -> store (query on ``pheromone/read``): the pheromone sensor at (x, y) for ``tick``."""
 
-    tick: int
-    robot: int
-    x: float
-    y: float
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
-                "x": self.x, "y": self.y}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> PheromoneQuery:
-        d = _as_map(payload)
-        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0),
-                   x=_float(d, "x"), y=_float(d, "y"))
+    tick: Annotated[int, wire("the tick of the Sense being answered", ge=0)]
+    robot: Annotated[int, wire("the robot asking (must equal the key's id)", ge=0)]
+    x: Annotated[float, wire("where its sensor is", finite=True)]
+    y: Annotated[float, wire("where its sensor is", finite=True)]
 
 
+@message()
 @dataclass(slots=True)
 class PheromoneReading:
     """Store -> robot (reply): type and integer concentration of the cell under (x, y)."""
 
-    tick: int
-    kind: str
-    concentration: int
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "kind": self.kind,
-                "concentration": self.concentration}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> PheromoneReading:
-        d = _as_map(payload)
-        return cls(tick=_int(d, "tick", 0), kind=_str(d, "kind", PHEROMONE_KINDS),
-                   concentration=_int(d, "concentration", 0, 255))
+    tick: Annotated[int, wire("the query's tick", ge=0)]
+    kind: Annotated[Kind, wire("the type of the cell under (x, y)")]
+    concentration: Annotated[Concentration, wire("its concentration, 0..σmax (40)")]
 
 
+def _one_length(*names: str) -> Callable[[Any], None]:
+    quoted = ", ".join(f"'{n}'" for n in names)
+
+    def check(message: Any) -> None:
+        if len({len(getattr(message, n)) for n in names}) != 1:
+            raise ProtocolError(f"{quoted} must be lists of one length")
+
+    return check
+
+
+@message(post=_one_length("robots", "x", "y"))
 @dataclass(slots=True)
 class PheromoneBatchQuery:
     """World -> store (query on ``pheromone/read_all``, 1.2): every robot's sensor of ``tick``
     at once, ``robots[i]`` at (``x[i]``, ``y[i]``)."""
 
-    tick: int
-    robots: list[int]
-    x: list[float]
-    y: list[float]
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robots": self.robots,
-                "x": self.x, "y": self.y}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> PheromoneBatchQuery:
-        d = _as_map(payload)
-        robots, xs, ys = _get(d, "robots"), _get(d, "x"), _get(d, "y")
-        if not all(isinstance(v, list) for v in (robots, xs, ys)) \
-                or not len(robots) == len(xs) == len(ys) or len(robots) > MAX_BATCH_ROBOTS:
-            raise ProtocolError(f"'robots', 'x' and 'y' must be lists of one length "
-                                f"(at most {MAX_BATCH_ROBOTS})")
-        tick = _int(d, "tick", 0)
-        # The shape the world sends (exact ints and finite floats), checked in a few C-level
-        # calls per list; anything else gets the checks one by one below, which accept a
-        # superset of it with the same values, or say what is wrong.
-        if _INT.issuperset(map(type, robots)) and _FLOAT.issuperset(map(type, xs)) \
-                and _FLOAT.issuperset(map(type, ys)) and (not robots or min(robots) >= 0) \
-                and math.isfinite(sum(xs)) and math.isfinite(sum(ys)):
-            return cls(tick=tick, robots=robots, x=xs, y=ys)
-        for rid in robots:
-            if isinstance(rid, bool) or not isinstance(rid, int) or rid < 0:
-                raise ProtocolError(f"robot ids must be integers >= 0, got {rid!r}")
-        return cls(tick=tick, robots=list(robots),
-                   x=[_num(v, "x") for v in xs], y=[_num(v, "y") for v in ys])
+    tick: Annotated[int, wire("the tick the world is about to play", ge=0)]
+    robots: Annotated[list[Annotated[int, Meta(ge=0)]], wire(
+        "the robots, in the order of the reply", max_length=MAX_BATCH_ROBOTS)]
+    x: Annotated[list[FiniteNumber], wire("`x[i]`: where robot `robots[i]`'s sensor is",
+                                          max_length=MAX_BATCH_ROBOTS)]
+    y: Annotated[list[FiniteNumber], wire("`y[i]`: where robot `robots[i]`'s sensor is",
+                                          max_length=MAX_BATCH_ROBOTS)]
 
 
+@message(post=_one_length("kinds", "concentrations"))
 @dataclass(slots=True)
 class PheromoneBatchReading:
     """Store -> world (reply, 1.2): ``kinds[i]`` and ``concentrations[i]`` for ``robots[i]``."""
 
-    tick: int
-    kinds: list[str]
-    concentrations: list[int]
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "kinds": self.kinds,
-                "concentrations": self.concentrations}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> PheromoneBatchReading:
-        d = _as_map(payload)
-        kinds, conc = _get(d, "kinds"), _get(d, "concentrations")
-        if not isinstance(kinds, list) or not isinstance(conc, list) or len(kinds) != len(conc):
-            raise ProtocolError("'kinds' and 'concentrations' must be lists of one length")
-        if any(k not in PHEROMONE_KINDS for k in kinds) or any(
-                isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= 255 for c in conc):
-            raise ProtocolError("kinds must be pheromone kinds, concentrations in [0, 255]")
-        return cls(tick=_int(d, "tick", 0), kinds=list(kinds), concentrations=list(conc))
+    tick: Annotated[int, wire("the query's tick", ge=0)]
+    kinds: Annotated[list[Kind], wire("`kinds[i]`: the type of robot `robots[i]`'s cell")]
+    concentrations: Annotated[list[Concentration], wire("`concentrations[i]`: its "
+                                                        "concentration")]
 
 
+def _points_to_wire(points: list[tuple[float, float]]) -> list[list[float]]:
+    return [[float(x), float(y)] for x, y in points]
+
+
+@message()
 @dataclass(slots=True)
 class Deposit:
-    """Robot -> store (query on ``pheromone/deposit``): one marking action.
+    """Robot -> store (query on ``robot/<id>/deposit``): one marking action.
 
     Every distinct cell under ``points`` receives one deposit of ``kind``;
     ``seq`` numbers a robot's deposits from 0 so a resent batch is recognised.
     """
 
-    tick: int
-    robot: int
-    seq: int
-    kind: str
-    points: list[tuple[float, float]]
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "robot": self.robot,
-                "seq": self.seq, "kind": self.kind,
-                "points": [[float(x), float(y)] for x, y in self.points]}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Deposit:
-        d = _as_map(payload)
-        raw = _get(d, "points")
-        if not isinstance(raw, list) or len(raw) > MAX_DEPOSIT_POINTS:
-            raise ProtocolError(f"field 'points' must be a list of at most "
-                                f"{MAX_DEPOSIT_POINTS} [x, y] pairs")
-        points = []
-        for p in raw:
-            if not isinstance(p, (list, tuple)) or len(p) != 2:
-                raise ProtocolError("each point must be an [x, y] pair")
-            points.append((_num(p[0], "points.x"), _num(p[1], "points.y")))
-        return cls(tick=_int(d, "tick", 0), robot=_int(d, "robot", 0), seq=_int(d, "seq", 0),
-                   kind=_str(d, "kind", (ATTRACTIVE, REPULSIVE)), points=points)
+    tick: Annotated[int, wire("the tick of the Sense being answered", ge=0)]
+    robot: Annotated[int, wire("the robot depositing (must equal the key's id)", ge=0)]
+    seq: Annotated[int, wire("numbers the robot's batches from 0 upwards; a resent batch "
+                             "keeps its number", ge=0)]
+    kind: Annotated[Literal["attractive", "repulsive"], wire("what to deposit")]
+    points: Annotated[list[tuple[FiniteNumber, FiniteNumber]], wire(
+        "`[x, y]` points: every distinct cell under them receives one deposit",
+        max_length=MAX_DEPOSIT_POINTS, encode=_points_to_wire)]
 
 
+@message()
 @dataclass(slots=True)
 class DepositAck:
     """Store -> robot (reply to a deposit): the batch is applied (or was already)."""
 
-    robot: int
-    seq: int
-    cells: int
-    duplicate: bool = False
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "robot": self.robot, "seq": self.seq,
-                "cells": self.cells, "duplicate": self.duplicate}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> DepositAck:
-        d = _as_map(payload)
-        return cls(robot=_int(d, "robot", 0), seq=_int(d, "seq", 0),
-                   cells=_int(d, "cells", 0), duplicate=_bool(d, "duplicate"))
+    robot: Annotated[int, wire("the deposit's robot", ge=0)]
+    seq: Annotated[int, wire("the deposit's seq", ge=0)]
+    cells: Annotated[int, wire("distinct cells in the batch", ge=0)]
+    duplicate: Annotated[bool, wire("true when this `(robot, seq)` had already been applied "
+                                    "(a resent batch is never applied twice)")] = False
 
 
+@message()
 @dataclass(slots=True)
 class Status:
     """World -> anyone (``world/status``): progress, published periodically and at the end."""
 
-    tick: int
-    ticks: int
-    state: str  # "waiting" | "running" | "finished"
-    ticks_per_s: float
-    robots: list[int]
-    totals: dict[str, int]
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "ticks": self.ticks,
-                "state": self.state, "ticks_per_s": self.ticks_per_s,
-                "robots": self.robots, "totals": self.totals}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Status:
-        d = _as_map(payload)
-        robots = _get(d, "robots")
-        totals = _get(d, "totals")
-        if not isinstance(robots, list) or not isinstance(totals, dict):
-            raise ProtocolError("'robots' must be a list and 'totals' a map")
-        return cls(tick=_int(d, "tick", 0), ticks=_int(d, "ticks", 0),
-                   state=_str(d, "state", ("waiting", "running", "finished")),
-                   ticks_per_s=_float(d, "ticks_per_s"), robots=list(robots),
-                   totals=dict(totals))
+    tick: Annotated[int, wire("the tick being played", ge=0)]
+    ticks: Annotated[int, wire("ticks the run lasts", ge=0)]
+    state: Annotated[State, wire("`waiting` (for robots), `running` or `finished`")]
+    ticks_per_s: Annotated[float, wire("the world's speed so far", finite=True)]
+    robots: Annotated[list, wire("ids of the robots present")]
+    totals: Annotated[dict, wire("counter names to ints, as summary.json's totals")]
 
 
 CONTROL_COMMANDS = ("stop", "pause", "resume")
 
 
+@message()
+@dataclass(slots=True)
+class Control:
+    """Launcher or viewer -> world (``world/control``)."""
+
+    command: Annotated[Literal[CONTROL_COMMANDS], wire(  # type: ignore[valid-type]
+        "`stop`: finish after the current tick; `pause` (1.1): hold between two ticks until "
+        "`resume`")]
+
+
 def decode_control(payload: bytes | dict) -> str:
     """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick;
     ``"pause"`` holds the world between two ticks until ``"resume"`` (protocol 1.1)."""
-    return _str(_as_map(payload), "command", CONTROL_COMMANDS)
+    return Control.from_wire(payload).command
 
 
 def encode_control(command: str) -> bytes:
-    return pack({"v": PROTOCOL_VERSION, "command": command})
+    return encode(Control(command))
 
 
+@message(versioned=False)
 @dataclass(slots=True)
 class ScenePose:
     """One robot of a :class:`Scene`: where it is and which target it is after."""
 
-    robot: int
-    x: float
-    y: float
-    heading: float
-    speed: float
-    target: int
-
-    def to_wire(self) -> dict:
-        return {"robot": self.robot, "x": self.x, "y": self.y, "heading": self.heading,
-                "speed": self.speed, "target": self.target}
-
-    @classmethod
-    def from_wire(cls, d: Any) -> ScenePose:
-        if not isinstance(d, dict):
-            raise ProtocolError("a scene robot must be a map")
-        return cls(robot=_int(d, "robot", 0), x=_float(d, "x"), y=_float(d, "y"),
-                   heading=_float(d, "heading"), speed=_float(d, "speed"),
-                   target=_int(d, "target", 0))
+    robot: Annotated[int, wire("the robot", ge=0)]
+    x: Annotated[float, wire("position of the centre", finite=True)]
+    y: Annotated[float, wire("position of the centre", finite=True)]
+    heading: Annotated[float, wire("heading, in [0, 360)", finite=True)]
+    speed: Annotated[float, wire("speed, d.u. per tick", finite=True)]
+    target: Annotated[int, wire("index of its current target", ge=0)]
 
 
+@message()
 @dataclass(slots=True)
 class Scene:
     """World -> viewers (``world/scene``, protocol 1.1): the poses of every robot present and
     every robot's counters, published every few ticks and answered as a query."""
 
-    tick: int
-    ticks: int
-    state: str  # as Status.state
-    paused: bool
-    robots: list[ScenePose]
-    per_robot: list[dict]  # summary.json's per_robot rows, robots that left included
-    totals: dict
-
-    def to_wire(self) -> dict:
-        return {"v": PROTOCOL_VERSION, "tick": self.tick, "ticks": self.ticks,
-                "state": self.state, "paused": self.paused,
-                "robots": [r.to_wire() for r in self.robots],
-                "per_robot": self.per_robot, "totals": self.totals}
-
-    @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Scene:
-        d = _as_map(payload)
-        robots, per_robot, totals = _get(d, "robots"), _get(d, "per_robot"), _get(d, "totals")
-        if not isinstance(robots, list) or not isinstance(per_robot, list) \
-                or not all(isinstance(r, dict) for r in per_robot) \
-                or not isinstance(totals, dict):
-            raise ProtocolError("'robots' and 'per_robot' must be lists, 'totals' a map")
-        return cls(tick=_int(d, "tick", 0), ticks=_int(d, "ticks", 0),
-                   state=_str(d, "state", ("waiting", "running", "finished")),
-                   paused=_bool(d, "paused"),
-                   robots=[ScenePose.from_wire(r) for r in robots],
-                   per_robot=list(per_robot), totals=dict(totals))
+    tick: Annotated[int, wire("the tick whose Senses carry these poses", ge=0)]
+    ticks: Annotated[int, wire("ticks the run lasts", ge=0)]
+    state: Annotated[State, wire("as in Status")]
+    paused: Annotated[bool, wire("whether a `pause` holds the world")]
+    robots: Annotated[list[ScenePose], wire("every robot present")]
+    per_robot: Annotated[list[dict], wire(
+        "summary.json's `per_robot` rows, robots that left included")]
+    totals: Annotated[dict, wire("summary.json's `totals`")]
 
 
 def decode_map(payload: bytes | dict) -> dict:
@@ -842,3 +649,9 @@ def decode_map(payload: bytes | dict) -> dict:
 
 def encode(message: Any) -> bytes:
     return pack(message.to_wire())
+
+
+# Every declared message, in the order docs/PROTOCOL.md presents them.
+DECLARED = (Sense, Event, SenseReading, Act, ActRefused, WorldTick, PheromoneQuery,
+            PheromoneReading, PheromoneBatchQuery, PheromoneBatchReading, Deposit, DepositAck,
+            Status, Control, Scene, ScenePose)

@@ -27,7 +27,6 @@ from antnav.protocol import (
     check_any_query,
     decode_control,
     decode_error,
-    decode_map,
     encode,
     encode_control,
     error_payload,
@@ -85,15 +84,16 @@ def wire(message, **changes):
     (wire(MESSAGES[1], v=2), "schema version"),
     (wire(MESSAGES[1], turn=float("nan")), "finite"),
     (wire(MESSAGES[1], turn=float("inf")), "finite"),
-    (wire(MESSAGES[1], turn="left"), "number"),
-    (wire(MESSAGES[1], speed_step=True), "integer"),
+    (wire(MESSAGES[1], turn="left"), "field 'turn': expected `float`, got `str`"),
+    (wire(MESSAGES[1], speed_step=True), "field 'speed_step': expected `int`, got `bool`"),
+    (wire(MESSAGES[1], speed_step=1.0), "field 'speed_step': expected `int`, got `float`"),
     (wire(MESSAGES[1], events=["dance"]), "events"),
-    (wire(MESSAGES[1], tick=-1), "outside"),
+    (wire(MESSAGES[1], tick=-1), "field 'tick': expected `int` >= 0"),
     # 1.5: exactly the integer 1, each brain event at most once.
     (wire(MESSAGES[1], v=1.0), "schema version"),
     (wire(MESSAGES[1], v=True), "schema version"),
-    (wire(MESSAGES[1], events=["monotony", "monotony"]), "at most once"),
-    (wire(MESSAGES[1], events=["monotony"] * 200_000), "at most once"),
+    (wire(MESSAGES[1], events=["monotony", "monotony"]), "field 'events'"),
+    (wire(MESSAGES[1], events=["monotony"] * 200_000), "field 'events'"),
     (wire(MESSAGES[1], events=[1]), "events"),
 ])
 def test_bad_acts_are_rejected_with_a_reason(payload, reason):
@@ -102,11 +102,13 @@ def test_bad_acts_are_rejected_with_a_reason(payload, reason):
 
 
 @pytest.mark.parametrize("changes,reason", [
-    ({"ir": [0] * 7}, "list of 8"),
-    ({"ir": [2000] + [0] * 7}, r"\[0, 1023\]"),
-    ({"light": [0] * 7 + [501]}, r"\[0, 500\]"),
+    ({"ir": [0] * 7}, "field 'ir': expected `array` of length >= 8"),
+    ({"ir": [0] * 9}, "field 'ir': expected `array` of length <= 8"),
+    ({"ir": [2000] + [0] * 7}, r"field 'ir\[0\]': expected `int` <= 1023"),
+    ({"light": [0] * 7 + [501]}, r"field 'light\[7\]': expected `int` <= 500"),
     ({"events": [{"kind": "party"}]}, "kind"),
-    ({"x": None}, "number"),
+    ({"x": None}, "field 'x': expected `float`, got `None`"),
+    ({"heading": float("nan")}, "field 'heading' must be finite"),
 ])
 def test_bad_senses_are_rejected_with_a_reason(changes, reason):
     with pytest.raises(ProtocolError, match=reason):
@@ -137,7 +139,7 @@ def test_error_replies_carry_a_reason_and_maybe_a_code():
 
 
 def test_deposit_limits():
-    with pytest.raises(ProtocolError, match="pair"):
+    with pytest.raises(ProtocolError, match=r"field 'points\[0\]': expected `array` of length 2"):
         Deposit.from_wire(wire(MESSAGES[4], points=[[1.0]]))
     with pytest.raises(ProtocolError, match="kind"):
         Deposit.from_wire(wire(MESSAGES[4], kind="none"))
@@ -214,17 +216,8 @@ def test_a_sense_may_bring_its_reading_and_a_bad_one_is_refused():
             Sense.from_wire(msgpack.packb({**wire, "reading": bad}))
 
 
-# -- the fast paths of the per-tick decoders agree with the field-by-field checks ----------
-
-FAST_SENSE = dict(v=PROTOCOL_VERSION, tick=7, robot=2, ir=[0, 5, 1023, 0, 0, 0, 0, 9],
-                  light=[1, 0, 500, 3, 0, 0, 0, 0], x=1.5, y=2.0, heading=3.0, speed=2.0,
-                  target=1, events=[], reading={"kind": "attractive", "concentration": 12})
-EDGE_VALUES = st.sampled_from([0, -1, 1, 255, 256, 500, 501, 1023, 1024, 2**64 - 1, True, False,
-                               0.0, 1.5, -0.0, math.inf, -math.inf, math.nan, 1e308, None, "x",
-                               [], [0] * 8, [0.0] * 8, [True] * 8, [0] * 7, [1024] * 8,
-                               {"kind": "none", "concentration": 0},
-                               {"kind": "attractive", "concentration": 256},
-                               {"kind": 1, "concentration": 0}, {}])
+# -- the per-tick decoders give exact values --------------------------------------------
+# (tests/test_schema.py checks that they accept and refuse what the hand-written checks did)
 
 
 def _outcome(decode, d):
@@ -234,53 +227,19 @@ def _outcome(decode, d):
         return "rejected"
 
 
-FAST_ACT = dict(v=PROTOCOL_VERSION, tick=7, robot=2, turn=-3.0, speed_step=1, retrace=0,
-                events=[])
-# Per message: its common shape, and the fields that must come out as floats.
-FAST = {Sense: (FAST_SENSE, ("x", "y", "heading", "speed")), Act: (FAST_ACT, ("turn",))}
-
-
-def _fast_agrees_with_checks(cls, changes: dict, dropped: list) -> None:
-    base, floats = FAST[cls]
-    d = {**base, **changes, "v": PROTOCOL_VERSION}
-    for key in dropped:
-        d.pop(key, None)
-    payload = msgpack.packb(d)
-    fast = _outcome(cls.from_wire, payload)
-    assert fast == _outcome(lambda p: cls.checked(decode_map(p)), payload)
-    if fast != "rejected":
-        assert [type(getattr(fast, name)) for name in floats] == [float] * len(floats)
-
-
-@settings(max_examples=400, deadline=None)
-@given(st.dictionaries(st.sampled_from(sorted(FAST_SENSE)), EDGE_VALUES, max_size=4),
-       st.lists(st.sampled_from(sorted(FAST_SENSE)), max_size=2))
-def test_the_fast_sense_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
-    _fast_agrees_with_checks(Sense, changes, dropped)
-
-
-@settings(max_examples=400, deadline=None)
-@given(st.dictionaries(st.sampled_from(sorted(FAST_ACT)),
-                       EDGE_VALUES | st.sampled_from([["monotony"], ["capture"], -3, 15.0]),
-                       max_size=3),
-       st.lists(st.sampled_from(sorted(FAST_ACT)), max_size=2))
-def test_the_fast_act_decoder_accepts_and_refuses_what_the_checks_do(changes, dropped):
-    _fast_agrees_with_checks(Act, changes, dropped)
-
-
-def test_the_fast_decoders_give_the_checked_values():
-    assert Sense.from_wire(msgpack.packb(FAST_SENSE)) == Sense.checked(dict(FAST_SENSE))
-    assert Sense.from_wire(encode(SENSE)) == SENSE  # events: the checks' path
-    assert Act.from_wire(msgpack.packb(FAST_ACT)) == Act.checked(dict(FAST_ACT))
+def test_the_per_tick_decoders_give_exact_values():
+    assert Sense.from_wire(encode(SENSE)) == SENSE
     act = Act(tick=3, robot=1, turn=2.0, speed_step=-1, retrace=2, events=["monotony"])
     assert Act.from_wire(encode(act)) == act
+    ints = Act.from_wire(pack({**act.to_wire(), "turn": 2}))
+    assert type(ints.turn) is float and ints.turn == 2.0  # a number may come as an int
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.sampled_from([0, 3, -1, True, 1.0, 2**64 - 1]), max_size=4),
        st.lists(st.sampled_from([0.0, 1.5, 1e308, math.inf, math.nan, 1, True, "x"]),
                 max_size=4))
-def test_the_fast_batch_read_decoder_agrees_with_the_checks(robots, xs):
+def test_the_batch_read_decoder_takes_exact_ints_and_finite_numbers(robots, xs):
     from antnav.protocol import PheromoneBatchQuery
     ys = list(reversed(xs))
     payload = msgpack.packb({"v": PROTOCOL_VERSION, "tick": 3, "robots": robots[:len(xs)],

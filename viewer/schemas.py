@@ -1,18 +1,23 @@
-"""JSON schemas of the recorded channels: antnav's messages (docs/PROTOCOL.md) as JSON, and
-the two Foxglove well-known types the recorder derives from them (``foxglove.SceneUpdate``,
-``foxglove.Grid``), so Foxglove and Lichtblick draw the arena in their 3D panel.
+"""JSON schemas of the recorded channels: antnav's messages as JSON, and the two Foxglove
+well-known types the recorder derives from them (``foxglove.SceneUpdate``, ``foxglove.Grid``),
+so Foxglove and Lichtblick draw the arena in their 3D panel.
 
-Binary fields are base64 strings (``contentEncoding: base64``, as Foxglove expects).
+The schemas of antnav's declared messages come from their declarations in antnav/protocol.py
+(:func:`antnav.schema.json_schema`), so a recording cannot describe a message otherwise than
+the decoders check it. The rest is written here: the maps that have no declaration yet
+(WorldInfo, Field), the recorder's own liveliness record, and Foxglove's types, which are not
+ours. Binary fields are base64 strings (``contentEncoding: base64``, as Foxglove expects).
 """
 
 from __future__ import annotations
 
+from antnav import protocol
 from antnav.protocol import Keys
+from antnav.schema import json_schema
 
 _INT, _NUM, _STR, _BOOL = ({"type": "integer"}, {"type": "number"}, {"type": "string"},
                            {"type": "boolean"})
 _B64 = {"type": "string", "contentEncoding": "base64"}
-_INTS8 = {"type": "array", "items": _INT, "minItems": 8, "maxItems": 8}
 
 
 def _obj(title: str, required: dict, optional: dict | None = None) -> dict:
@@ -21,33 +26,15 @@ def _obj(title: str, required: dict, optional: dict | None = None) -> dict:
             "required": list(required)}
 
 
-_EVENT = _obj("antnav.Event", {"kind": _STR, "ir": _INTS8, "light": _INTS8, "target": _INT,
-                               "other": _INT})
-_POSE = _obj("antnav.ScenePose", {"robot": _INT, "x": _NUM, "y": _NUM, "heading": _NUM,
-                                  "speed": _NUM, "target": _INT})
+def message_schema(cls: type) -> dict:
+    """The recorded JSON schema of a declared message (``antnav.<Name>``)."""
+    return json_schema(cls.__wire__, f"antnav.{cls.__name__}")
+
 
 SCHEMAS: dict[str, dict] = {
-    "antnav.Sense": _obj("antnav.Sense", {
-        "v": _INT, "tick": _INT, "robot": _INT, "ir": _INTS8, "light": _INTS8, "x": _NUM,
-        "y": _NUM, "heading": _NUM, "speed": _NUM, "target": _INT,
-        "events": {"type": "array", "items": _EVENT}},
-        {"reading": {"type": "object", "properties": {"kind": _STR, "concentration": _INT}}}),
-    "antnav.Act": _obj("antnav.Act", {
-        "v": _INT, "tick": _INT, "robot": _INT, "turn": _NUM, "speed_step": _INT,
-        "retrace": _INT, "events": {"type": "array", "items": _STR}},
-        {"cause": _STR}),
-    "antnav.Status": _obj("antnav.Status", {
-        "v": _INT, "tick": _INT, "ticks": _INT, "state": _STR, "ticks_per_s": _NUM,
-        "robots": {"type": "array", "items": _INT}, "totals": {"type": "object"}}),
-    "antnav.Scene": _obj("antnav.Scene", {
-        "v": _INT, "tick": _INT, "ticks": _INT, "state": _STR, "paused": _BOOL,
-        "robots": {"type": "array", "items": _POSE},
-        "per_robot": {"type": "array", "items": {"type": "object"}},
-        "totals": {"type": "object"}}),
-    "antnav.Deposit": _obj("antnav.Deposit", {
-        "v": _INT, "tick": _INT, "robot": _INT, "seq": _INT, "kind": _STR,
-        "points": {"type": "array", "items": {"type": "array", "items": _NUM}}}),
-    "antnav.Control": _obj("antnav.Control", {"v": _INT, "command": _STR}),
+    f"antnav.{cls.__name__}": message_schema(cls)
+    for cls in protocol.DECLARED if cls.__wire__.versioned}
+SCHEMAS.update({
     "antnav.Field": _obj("antnav.Field", {
         "v": _INT, "cell": _NUM, "width": _NUM, "height": _NUM, "rows": _INT, "cols": _INT,
         "sigma_max": _INT, "kinds": _B64, "conc": _B64}, {"stats": {"type": "object"}}),
@@ -56,7 +43,7 @@ SCHEMAS: dict[str, dict] = {
         "body": {"type": "object"}, "tick": _INT, "robots": {"type": "array"}}),
     "antnav.Liveliness": _obj("antnav.Liveliness", {"key": _STR, "present": _BOOL}),
     "antnav.Map": {"title": "antnav.Map", "type": "object"},
-}
+})
 
 _TIME = _obj("time", {"sec": _INT, "nsec": _INT})
 _VEC3 = _obj("foxglove.Vector3", {"x": _NUM, "y": _NUM, "z": _NUM})
@@ -89,9 +76,10 @@ def schema_for(keys: Keys, key: str) -> str:
         return "antnav.Liveliness"
     leaf = key[len(keys.root) + 1:] if key.startswith(keys.root + "/") else key
     if leaf.startswith("robot/"):
-        return {"sense": "antnav.Sense", "act": "antnav.Act"}.get(leaf.rsplit("/", 1)[-1],
-                                                                  "antnav.Map")
+        return {"sense": "antnav.Sense", "act": "antnav.Act",
+                "error": "antnav.ActRefused"}.get(leaf.rsplit("/", 1)[-1], "antnav.Map")
     return {"world/status": "antnav.Status", "world/scene": "antnav.Scene",
+            "world/tick": "antnav.WorldTick",
             "world/control": "antnav.Control", "world/info": "antnav.WorldInfo",
             "pheromone/deposits": "antnav.Deposit",
             "pheromone/field": "antnav.Field"}.get(leaf, "antnav.Map")
