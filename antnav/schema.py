@@ -30,7 +30,6 @@ import sys
 import types
 import typing
 from collections.abc import Callable, Iterable
-from operator import attrgetter
 from typing import Annotated, Any, Literal
 
 import msgspec
@@ -257,28 +256,35 @@ def declare(cls: type, *, version: int, versioned: bool = True,
 
     spec.convert = convert
 
-    get = attrgetter(*order) if len(order) > 1 else (lambda m, a=order[0]: (getattr(m, a),))
-    keys = tuple(f.key for f in fields)
-    field_encs = [(i, f.extra.get("encode") or _encoder(f.type)) for i, f in enumerate(fields)]
-    field_encs = [(i, e) for i, e in field_encs if e is not None]
-    omit = [(f.key, f.default) for f in fields if f.optional]
-    head = (("v", version),) if versioned else ()
-
-    def encode(message: Any) -> dict:
-        values = get(message)
-        if field_encs:
-            values = list(values)
-            for i, enc in field_encs:
-                values[i] = enc(values[i])
-        out = dict(head)
-        out.update(zip(keys, values))
-        for key, default in omit:
-            if out[key] == default:
-                del out[key]
-        return out
-
-    spec.encode = encode
+    spec.encode = _make_encoder(cls.__name__, fields, version if versioned else None)
     return spec
+
+
+def _make_encoder(name: str, fields: list[FieldSpec], version: int | None) -> Callable:
+    """``to_wire`` of a message: generated source, as fast as a hand-written dict literal
+    (the world encodes every robot's Sense each tick)."""
+    env: dict[str, Any] = {}
+    items = [f'"v": {version!r}'] if version is not None else []
+    late = []
+    for i, f in enumerate(fields):
+        enc = f.extra.get("encode") or _encoder(f.type)
+        value = f"self.{f.attr}"
+        if enc is not None:
+            env[f"_enc{i}"] = enc
+            value = f"_enc{i}({value})"
+        if f.optional:  # left out at its default
+            env[f"_default{i}"] = f.default
+            late.append(f"    if self.{f.attr} != _default{i}:\n"
+                        f"        out[{f.key!r}] = {value}\n")
+        else:
+            items.append(f"{f.key!r}: {value}")
+    source = (f"def to_wire(self) -> dict:\n    out = {{{', '.join(items)}}}\n"
+              + "".join(late) + "    return out\n")
+    exec(compile(source, f"<{name}.to_wire>", "exec"), env)  # noqa: S102 (our own source)
+    encode = env["to_wire"]
+    encode.__doc__ = f"The wire map of this {name} (its declared fields, optional ones left " \
+                     "out at their default)."
+    return encode
 
 
 # ---------------------------------------------------------------------------

@@ -1,170 +1,121 @@
-"""Decode speed of today's hand-written checks (antnav/protocol.py) against msgspec structs.
+"""Decode and encode speed of the declared messages (antnav/protocol.py, msgspec) against the
+hand-written checks and fast paths they replaced (bench/handwritten_protocol.py).
 
-    python bench/schema_decode.py            # needs `pip install msgspec`; not a dependency
+    python bench/schema_decode.py [--number N] [--repeat R]
 
 For each message a process decodes every tick (a robot's Sense, the world's Act, the store's
-batched read and a Deposit), the median of several timed loops, in microseconds per message,
-and whether msgspec refuses what our decoders refuse (a sample of the rejections the tests
-check). msgspec is measured with the constraints the protocol states (types, ranges, list
-lengths, allowed strings); finiteness has no msgspec constraint, so a NaN check after decoding
-is included. msgspec's decode returns its own structs: the cost of turning them into the
-dataclasses the processes use is not included (it would be if we adopted it half-way).
+batched read and a Deposit; a Sense with events, the slow path of the old decoder, too), the
+median of several timed loops in microseconds per message: decoding bytes into the dataclass
+the processes use (all checks included), and encoding it back. Old and new are timed
+alternately, loop by loop, so a load change on the machine hits both. Then a sample of bad
+Acts, with whether each refuses it and the new reason.
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import math
 import statistics
 import sys
 import timeit
 from pathlib import Path
-from typing import Annotated, Literal
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
 
 import msgpack  # noqa: E402
 
-from antnav.protocol import (  # noqa: E402
-    Act,
-    Deposit,
-    PheromoneBatchQuery,
-    PheromoneReading,
-    ProtocolError,
-    Sense,
-    encode,
-)
-
-try:
-    import msgspec
-except ImportError:
-    sys.exit("this benchmark needs msgspec: pip install msgspec")
-
-Ir = Annotated[int, msgspec.Meta(ge=0, le=1023)]
-Light = Annotated[int, msgspec.Meta(ge=0, le=500)]
-Nat = Annotated[int, msgspec.Meta(ge=0)]
-V1 = Annotated[int, msgspec.Meta(ge=1, le=1)]
+from antnav import protocol as new  # noqa: E402
 
 
-class MReading(msgspec.Struct):
-    kind: Literal["none", "attractive", "repulsive"]
-    concentration: Annotated[int, msgspec.Meta(ge=0, le=255)]
+def _load_old():
+    spec = importlib.util.spec_from_file_location("handwritten_protocol",
+                                                  HERE / "handwritten_protocol.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-class MSense(msgspec.Struct):
-    v: V1
-    tick: Nat
-    robot: Nat
-    ir: Annotated[list[Ir], msgspec.Meta(min_length=8, max_length=8)]
-    light: Annotated[list[Light], msgspec.Meta(min_length=8, max_length=8)]
-    x: float
-    y: float
-    heading: float
-    speed: float
-    target: Nat
-    events: list[dict]
-    reading: MReading | None = None
+old = _load_old()
 
 
-class MAct(msgspec.Struct):
-    v: V1
-    tick: Nat
-    robot: Nat
-    turn: float
-    speed_step: int
-    retrace: int
-    events: Annotated[list[Literal["monotony"]], msgspec.Meta(max_length=1)]
+def cases(p):
+    """(name, message class, payload) for protocol module ``p``."""
+    sense = dict(tick=123, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1],
+                 light=[0, 0, 20, 100, 350, 100, 20, 0], x=101.5, y=-0.25, heading=359.5,
+                 speed=2.0, target=4)
+    events = [p.Event("collision", [1023] * 8, [0] * 8),
+              p.Event("contact", [0] * 8, [0] * 8, other=2)]
+    out = [
+        ("Sense (with reading)", p.Sense(**sense, reading=p.PheromoneReading(
+            tick=123, kind="attractive", concentration=3))),
+        ("Sense (2 events)", p.Sense(**sense, events=events)),
+        ("Act", p.Act(tick=123, robot=3, turn=-3.5, speed_step=1, retrace=0)),
+        ("PheromoneBatchQuery (5 robots)", p.PheromoneBatchQuery(
+            tick=123, robots=list(range(5)), x=[float(i) * 10.5 for i in range(5)],
+            y=[float(i) * 3.25 for i in range(5)])),
+        ("PheromoneBatchQuery (50 robots)", p.PheromoneBatchQuery(
+            tick=123, robots=list(range(50)), x=[float(i) * 10.5 for i in range(50)],
+            y=[float(i) * 3.25 for i in range(50)])),
+        ("Deposit (10 points)", p.Deposit(tick=123, robot=3, seq=99, kind="attractive",
+                                          points=[(float(i), i + 0.5) for i in range(10)])),
+        ("PheromoneReading", p.PheromoneReading(tick=123, kind="repulsive", concentration=7)),
+        ("DepositAck", p.DepositAck(robot=3, seq=99, cells=10)),
+    ]
+    return [(name, type(m), m, p.encode(m)) for name, m in out]
 
 
-class MBatch(msgspec.Struct):
-    v: V1
-    tick: Nat
-    robots: list[Nat]
-    x: list[float]
-    y: list[float]
+def per_call_us(fn, number: int, repeat: int) -> list[float]:
+    return [t / number * 1e6 for t in timeit.repeat(fn, number=number, repeat=repeat)]
 
 
-class MDeposit(msgspec.Struct):
-    v: V1
-    tick: Nat
-    robot: Nat
-    seq: Nat
-    kind: Literal["attractive", "repulsive"]
-    points: Annotated[list[tuple[float, float]], msgspec.Meta(max_length=100_000)]
+def alternate(a, b, number: int, repeat: int) -> tuple[float, float]:
+    """Medians of ``a`` and ``b``, timed in alternating loops."""
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta += per_call_us(a, number, 1)
+        tb += per_call_us(b, number, 1)
+    return statistics.median(ta), statistics.median(tb)
 
 
-def finite(*values: float) -> bool:
-    return all(map(math.isfinite, values))
-
-
-def ours_and_theirs():
-    sense = encode(Sense(tick=123, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1],
-                         light=[0, 0, 20, 100, 350, 100, 20, 0], x=101.5, y=-0.25,
-                         heading=359.5, speed=2.0, target=4,
-                         reading=PheromoneReading(tick=123, kind="attractive",
-                                                  concentration=3)))
-    act = encode(Act(tick=123, robot=3, turn=-3.5, speed_step=1, retrace=0))
-    batch = encode(PheromoneBatchQuery(tick=123, robots=list(range(5)),
-                                       x=[float(i) * 10.5 for i in range(5)],
-                                       y=[float(i) * 3.25 for i in range(5)]))
-    deposit = encode(Deposit(tick=123, robot=3, seq=99, kind="attractive",
-                             points=[(float(i), float(i) + 0.5) for i in range(10)]))
-    dec = {name: msgspec.msgpack.Decoder(t) for name, t in
-           (("sense", MSense), ("act", MAct), ("batch", MBatch), ("deposit", MDeposit))}
-
-    def m_sense(p):
-        s = dec["sense"].decode(p)
-        assert finite(s.x, s.y, s.heading, s.speed)
-        return s
-
-    def m_act(p):
-        a = dec["act"].decode(p)
-        assert finite(a.turn)
-        return a
-
-    def m_batch(p):
-        b = dec["batch"].decode(p)
-        assert len(b.robots) == len(b.x) == len(b.y) and finite(sum(b.x), sum(b.y))
-        return b
-
-    def m_deposit(p):
-        d = dec["deposit"].decode(p)
-        assert all(finite(x, y) for x, y in d.points)
-        return d
-
-    return [("Sense", sense, Sense.from_wire, m_sense),
-            ("Act", act, Act.from_wire, m_act),
-            ("PheromoneBatchQuery (5 robots)", batch, PheromoneBatchQuery.from_wire, m_batch),
-            ("Deposit (10 points)", deposit, Deposit.from_wire, m_deposit)]
-
-
-def per_call_us(fn, payload, number=20_000, repeat=7) -> float:
-    times = timeit.repeat(lambda: fn(payload), number=number, repeat=repeat)
-    return statistics.median(times) / number * 1e6
-
-
-def refuses(fn, payload) -> bool:
+def refused(decode, payload) -> str:
     try:
-        fn(payload)
-    except (ProtocolError, msgspec.ValidationError, msgspec.DecodeError, AssertionError):
-        return True
-    return False
+        decode(payload)
+    except (new.ProtocolError, old.ProtocolError) as exc:
+        return str(exc)
+    return ""
 
 
 def main() -> None:
-    cases = ours_and_theirs()
-    print(f"{'message':34s} {'ours µs':>8s} {'msgspec µs':>11s}")
-    for name, payload, ours, theirs in cases:
-        print(f"{name:34s} {per_call_us(ours, payload):8.2f} {per_call_us(theirs, payload):11.2f}")
-    act = msgpack.unpackb(cases[1][1])
-    bad = {"v 1.0": dict(act, v=1.0), "speed_step 1.0": dict(act, speed_step=1.0),
-           "speed_step true": dict(act, speed_step=True), "turn NaN": dict(act, turn=math.nan),
-           "events twice": dict(act, events=["monotony", "monotony"]),
-           "events unknown": dict(act, events=["dance"]), "tick -1": dict(act, tick=-1)}
-    print("\nrefused (ours / msgspec):")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--number", type=int, default=20_000, help="calls per timed loop")
+    parser.add_argument("--repeat", type=int, default=7, help="timed loops (median)")
+    args = parser.parse_args()
+    print(f"{'message':32s} {'decode old':>10s} {'new µs':>7s} {'×':>5s}   "
+          f"{'encode old':>10s} {'new µs':>7s}")
+    for (name, ocls, omsg, opayload), (_, ncls, nmsg, npayload) in zip(cases(old), cases(new)):
+        assert opayload == npayload, f"{name}: the wire changed"
+        assert ncls.from_wire(npayload) == nmsg, name
+        dec_old, dec_new = alternate(lambda: ocls.from_wire(opayload),
+                                     lambda: ncls.from_wire(npayload), args.number, args.repeat)
+        enc_old, enc_new = alternate(lambda: old.encode(omsg), lambda: new.encode(nmsg),
+                                     args.number, args.repeat)
+        print(f"{name:32s} {dec_old:10.2f} {dec_new:7.2f} {dec_old / dec_new:5.1f}   "
+              f"{enc_old:10.2f} {enc_new:7.2f}")
+    act = msgpack.unpackb(new.encode(new.Act(tick=1, robot=3, turn=-3.5, speed_step=1)))
+    bad = {"v 1.0": dict(act, v=1.0), "v missing": {k: v for k, v in act.items() if k != "v"},
+           "speed_step 1.0": dict(act, speed_step=1.0), "speed_step true": dict(act,
+                                                                              speed_step=True),
+           "turn NaN": dict(act, turn=math.nan), "events twice": dict(act, events=["monotony"] * 2),
+           "events unknown": dict(act, events=["dance"]), "tick -1": dict(act, tick=-1),
+           "retrace missing": {k: v for k, v in act.items() if k != "retrace"}}
+    print("\nrefused (old / new: new reason):")
     for name, d in bad.items():
         p = msgpack.packb(d)
-        print(f"  Act with {name:18s} {refuses(Act.from_wire, p)!s:>5} / "
-              f"{refuses(cases[1][3], p)!s:>5}")
+        was, now = refused(old.Act.from_wire, p), refused(new.Act.from_wire, p)
+        print(f"  Act with {name:16s} {bool(was)!s:>5} / {bool(now)!s:>5}: {now}")
 
 
 if __name__ == "__main__":
