@@ -305,9 +305,14 @@ def reason(exc: Exception) -> str:
     if missing:
         name = f"{path}.{missing['name']}" if path else missing["name"]
         return f"missing field {name!r}"
-    if any(bound in what for bound in _FINITE_BOUNDS) or "1.7976931348623157e+308" in what:
+    if any(bound in what for bound in _FINITE_BOUNDS):
         return f"field {path!r} must be finite"
     if not path:
+        key = re.fullmatch(r"(?P<what>.*) - at `key` in `\$(?P<path>[^`]*)`", text)
+        if key:  # a map key that is not a string
+            where = f" in field {key['path'].lstrip('.')!r}" if key["path"] else ""
+            return f"map keys must be strings{where}: {key['what'][:1].lower()}" \
+                   f"{key['what'][1:]}"
         return what
     return f"field {path!r}: {what[:1].lower()}{what[1:]}"
 
