@@ -59,6 +59,9 @@ ERRORS_PER_TICK = 3
 # How often a tick whose Senses went without batched readings says its tick to the store
 # again (world/tick) while it waits: a store that just came back learns where the world is.
 TICK_REPEAT_S = 0.5
+# chosen: how long a recording world stays up after the run for the recorder to fetch the
+# final field and leave (it asks at most 3 times, 2 s each, then lingers 0.5 s).
+RECORDER_GRACE_S = 10.0
 
 
 @dataclass
@@ -214,7 +217,21 @@ class WorldServer:
         finally:
             wall = time.perf_counter() - started
             summary = self._finish(wall, complete)
+        self._let_the_recorder_finish()
         return summary
+
+    def _let_the_recorder_finish(self) -> None:
+        """Stay up until the recorder has taken the final field and left: the store (and the
+        recorder) reach each other through this process, so a world that exits at once makes
+        the recording end on an older field."""
+        if not self.options.wait_recorder:
+            return
+        deadline = time.monotonic() + RECORDER_GRACE_S
+        while self.recorder_alive and time.monotonic() < deadline:
+            self._handle(timeout=0.05)
+        if self.recorder_alive:
+            log.warning("the recorder was still there %.0f s after the run finished",
+                        RECORDER_GRACE_S)
 
     def _wait_for_robots(self) -> None:
         state = self._resume_state
