@@ -22,10 +22,10 @@ import msgpack
 
 from antnav.protocol import Event, ProtocolError
 
+from .results import CHECKPOINT_FILE as CHECKPOINT_FILE  # its file, named where it is light
 from .scenario import Pose
 from .sim import RobotStats, World
 
-CHECKPOINT_FILE = "world-checkpoint.msgpack"
 CHECKPOINT_VERSION = 1
 
 

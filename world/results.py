@@ -150,6 +150,9 @@ def _write_csv(path: Path, header: list[str], rows) -> None:
 
 
 FIELD_FILE = "pheromone_field.json"
+# Written by world/checkpoint.py; named here, where the launcher can look for it without
+# loading the simulation (and numba) that the checkpoint module brings.
+CHECKPOINT_FILE = "world-checkpoint.msgpack"
 
 
 def write_field(out_dir: Path, field: dict) -> None:
