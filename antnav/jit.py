@@ -7,9 +7,11 @@ small), only the world and the in-process runner.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
 
 import numba
 
@@ -34,3 +36,24 @@ def njit_cached(fn: Callable) -> Callable:
 def _warn_uncached() -> None:  # once per process, not once per function
     log.warning("no writable numba cache directory: compiled loops compile at every start "
                 "(a few seconds); set NUMBA_CACHE_DIR to a writable directory")
+
+
+@contextlib.contextmanager
+def no_blas_probe() -> Iterator[None]:
+    """Run the first compile or cache load of a process without numba's BLAS probe.
+
+    On its first compilation numba imports ``numba.np.arraymath``, which checks for a BLAS by
+    importing ``scipy.linalg`` (0.2 s of a world's 0.8 s start, on the critical path of every
+    run). antnav's loops use no linear algebra, so the probe is made to fail at once; numba
+    then only picks its own loop for ``np.correlate``/``np.convolve``, and ``np.dot`` and
+    ``np.linalg`` still compile later (they import scipy themselves). A process that has
+    imported either module already is left as it is."""
+    if "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        yield
+        return
+    sys.modules["scipy.linalg"] = None  # type: ignore[assignment]  # "import ... halted"
+    try:
+        yield
+    finally:
+        if "scipy.linalg" in sys.modules and sys.modules["scipy.linalg"] is None:
+            del sys.modules["scipy.linalg"]

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from antnav.jit import njit_cached
+from antnav.jit import njit_cached, no_blas_probe
 
 from . import sensing
 from .config import BodyConfig
@@ -292,8 +292,9 @@ class CompiledSensing:
         # Load (or compile) the kernels now, not in the first ticks: with no robots they
         # do nothing else. A cold cache makes this take seconds once per installation.
         none = np.zeros(0)
-        self.tick(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64), 0.0, 0.0, 0.0)
-        self.readings(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64))
+        with no_blas_probe():
+            self.tick(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64), 0.0, 0.0, 0.0)
+            self.readings(none, none, none, np.zeros((1, 2)), np.zeros(0, np.int64))
 
     def readings(self, xs: np.ndarray, ys: np.ndarray, headings: np.ndarray,
                  targets: np.ndarray, target_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
