@@ -137,6 +137,9 @@ def is_loopback(host: str) -> bool:
         return False  # a host name: it may well resolve to a public address
 
 
+ASK_AGAIN_S = 0.05
+
+
 def ask_world(session: zenoh.Session, key: str, timeout_s: float,
               valid: Callable[[dict], bool] = lambda _: True) -> dict:
     """The first valid map the world answers on ``key``, asking again until ``timeout_s``
@@ -154,7 +157,9 @@ def ask_world(session: zenoh.Session, key: str, timeout_s: float,
             if valid(answer):
                 return answer
             log.warning("bad reply on %s: %r", key, answer)
-        time.sleep(0.2)
+        # A world still starting answers nothing at once: asking 20 times a second costs
+        # nothing and loses at most 50 ms of every start.
+        time.sleep(ASK_AGAIN_S)
     raise TimeoutError(f"no world answered on {key} within {timeout_s:.0f} s")
 
 
