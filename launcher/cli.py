@@ -20,6 +20,7 @@ from antnav.console import add_log_level
 from antnav.profiles import DEFAULT, Profile, ProfileError, load_profile
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.transport import Rejections, free_port, open_session
+from world import results
 from world.config import BodyConfig
 from world.scenario import Scenario, ScenarioError, free_start_poses, load_scenario
 
@@ -196,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     for stale in (out / "robots", out / "store"):
         if stale.exists():
             shutil.rmtree(stale)
-    (out / _checkpoint_file()).unlink(missing_ok=True)
+    (out / results.CHECKPOINT_FILE).unlink(missing_ok=True)
     pheromone = args.pheromone == "on"
     print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
           f"pheromone {args.pheromone}, profile {profile.name}, "
@@ -265,7 +266,7 @@ class _Swarm:
     def world_should_restart(self) -> bool:
         code = self.world.process.returncode
         return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
-                and (self.out / _checkpoint_file()).exists())
+                and (self.out / results.CHECKPOINT_FILE).exists())
 
 
 def _connect(exposed: exposure.Exposure, swarm: _Swarm, interrupted: dict):
@@ -281,17 +282,18 @@ def _connect(exposed: exposure.Exposure, swarm: _Swarm, interrupted: dict):
 
 
 def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: dict,
-           own_robots: int) -> None:
-    """Show the world's progress until it exits for good, restarting what dies; on Ctrl-C ask
-    the world to stop, on a second (or when it does not stop in time) kill it. Robots that
-    attach by hand (ids from ``own_robots`` on) are announced as they come and go."""
+           own_robots: int) -> bool:
+    """Show the world's progress until it says it has finished (True: its results are
+    written) or exits for good, restarting what dies; on Ctrl-C ask the world to stop, on a
+    second (or when it does not stop in time) kill it. Robots that attach by hand (ids from
+    ``own_robots`` on) are announced as they come and go."""
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     sub = session.declare_subscriber(keys.world_status,
                                      lambda s: inbox.put(("status", s.payload.to_bytes())))
     alive = session.liveliness().declare_subscriber(
         keys.robot_alive_all, history=True,
         handler=lambda s: inbox.put(("alive", (str(s.key_expr), s.kind))))
-    stop_sent = False
+    stop_sent = finished = False
     rejections = Rejections(log)
     while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
         if (interrupted["count"] or swarm.viewer_failed()) and not stop_sent:
@@ -323,9 +325,13 @@ def _watch(session, keys: Keys, swarm: _Swarm, progress: Progress, interrupted: 
             continue
         progress.update(status.tick, status.ticks_per_s, status.totals,
                         force=status.state == "finished")
+        if status.state == "finished":
+            finished = True
+            break
     progress.close()
     alive.undeclare()
     sub.undeclare()
+    return finished
 
 
 def _announce(progress: Progress, alive: tuple[str, zenoh.SampleKind], own_robots: int) -> None:
@@ -343,12 +349,6 @@ def _fmt(value: float | None) -> str:
 
 
 # -- in-process ---------------------------------------------------------------
-
-
-def _checkpoint_file() -> str:
-    from world.checkpoint import CHECKPOINT_FILE  # loads the simulation: only when needed
-
-    return CHECKPOINT_FILE
 
 
 def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
@@ -445,20 +445,28 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         viewer = _start_viewer(args, procs, exposed, level, progress)
         swarm = _Swarm(procs, world, store, out, progress, viewer)
         session = _connect(exposed, swarm, interrupted)
+        finished = False
         if session is not None:
             progress.message(f"world listening on {exposed.listen}; {len(procs.children)} "
                              f"processes started; "
                              f"{'waiting for robots: ' if robots == 0 else 'attach more with: '}"
                              f"{exposed.attach_hint(robots)}")
             with session:
-                _watch(session, Keys(), swarm, progress, interrupted, robots)
+                finished = _watch(session, Keys(), swarm, progress, interrupted, robots)
         elif swarm.world.alive:  # stopped (Ctrl-C, a failed viewer) before it got in
             swarm.world.process.send_signal(signal.SIGTERM)
+        drawn = False
+        if finished and viewer is None:
+            # The world has its final field and its results written: the store can stop, and
+            # the field be drawn, while the world and the robots exit.
+            if swarm.store is not None and swarm.store.alive:
+                swarm.store.process.send_signal(signal.SIGTERM)
+            drawn = render_pheromone_png(out, scenario) is not None
         code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
         if viewer is not None and code == 0:  # it fetches the final field, closes the file
             procs.wait(viewer, timeout=10.0)
         procs.terminate_all()  # what is left (the store) stops while the field is drawn
-        if code == 0 and (out / "summary.json").exists():
+        if code == 0 and not drawn and (out / "summary.json").exists():
             render_pheromone_png(out, scenario)
     finally:
         procs.stop_all()
