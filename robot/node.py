@@ -137,17 +137,23 @@ class RobotNode:
         ticker.start()
         # Presence last: the world starts sending only once our subscriber exists.
         token = s.liveliness().declare_token(k.robot_alive(self.robot))
-        world_gone_at = None
+        world_gone_at, said_gone = None, False
         try:
             while not self.finished:
                 try:
-                    kind, payload = self._inbox.get(timeout=1.0)
+                    kind, payload = self._inbox.get(timeout=0.5)
                 except queue.Empty:
-                    if world_gone_at is not None and \
-                            time.monotonic() - world_gone_at > WORLD_PATIENCE_S:
+                    gone_for = 0.0 if world_gone_at is None else time.monotonic() - world_gone_at
+                    if gone_for > WORLD_PATIENCE_S:
                         log.warning("robot %d: the world did not come back in %.0f s; "
                                     "stopping", self.robot, WORLD_PATIENCE_S)
                         self.finished = True
+                    elif gone_for > 0 and not said_gone:
+                        # Said only now: a world that finished goes away as its last status
+                        # arrives (not always in that order), and that is no news.
+                        log.warning("robot %d: the world went away; waiting for it",
+                                    self.robot)
+                        said_gone = True
                     continue
                 if kind == "status":
                     self._on_status(payload)
@@ -155,12 +161,11 @@ class RobotNode:
                     self._on_refusal(payload)
                 elif kind == "world" and payload == zenoh.SampleKind.DELETE:
                     # It may be restarting from a checkpoint (launch.py does that): wait.
-                    log.warning("robot %d: the world went away; waiting for it", self.robot)
                     world_gone_at = time.monotonic()
                 elif kind == "world" and payload == zenoh.SampleKind.PUT:
-                    if world_gone_at is not None:
+                    if said_gone:
                         log.warning("robot %d: the world is back", self.robot)
-                    world_gone_at = None
+                    world_gone_at, said_gone = None, False
         finally:
             senses.undeclare()  # the tick thread finishes the tick it is in, then returns
             ticker.join()
