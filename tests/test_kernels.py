@@ -256,3 +256,21 @@ def test_a_world_reads_light_with_its_bodys_model() -> None:
     # Slower fall-off brightens every lit sensor; a narrower lobe darkens the side ones.
     assert seen[1500.0, 1.0][2] > seen[200.0, 1.0][2]
     assert seen[200.0, 4.0][1] < seen[200.0, 1.0][1]
+
+
+def test_a_world_starts_without_scipy_and_numba_still_finds_blas_later():
+    """World() loads its kernels without numba's BLAS probe (0.2 s of every start: it
+    imports scipy.linalg); scipy and numba's linear algebra still work afterwards."""
+    code = (
+        "import sys, numpy as np, numba\n"
+        "from world.sim import World\n"
+        "from world.scenario import BUILTIN_SCENARIOS\n"
+        "World(BUILTIN_SCENARIOS['fig4'], seed=1)\n"
+        "print('scipy.linalg' in sys.modules)\n"
+        "import scipy.linalg\n"
+        "a = np.eye(3)\n"
+        "print(numba.njit(lambda m: np.dot(m, m))(a).trace())\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "3.0"]
