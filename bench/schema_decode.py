@@ -1,7 +1,8 @@
 """Decode and encode speed of the declared messages (antnav/protocol.py, msgspec) against the
-hand-written checks and fast paths they replaced (bench/handwritten_protocol.py).
+hand-written checks and fast paths they replaced (antnav/protocol.py at commit dbcc97b,
+read from git).
 
-    python bench/schema_decode.py [--number N] [--repeat R]
+    python bench/schema_decode.py [--number N] [--repeat R] [--old COMMIT]
 
 For each message a process decodes every tick (a robot's Sense, the world's Act, the store's
 batched read and a Deposit; a Sense with events, the slow path of the old decoder, too), the
@@ -14,11 +15,12 @@ Acts, with whether each refuses it and the new reason.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import statistics
+import subprocess
 import sys
 import timeit
+import types
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -28,17 +30,23 @@ import msgpack  # noqa: E402
 
 from antnav import protocol as new  # noqa: E402
 
+# antnav/protocol.py before its messages were declared (revision 1.5, hand-written checks
+# and fast paths), read from the repository's history.
+HANDWRITTEN_AT = "dbcc97b"
 
-def _load_old():
-    spec = importlib.util.spec_from_file_location("handwritten_protocol",
-                                                  HERE / "handwritten_protocol.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
+
+def load_old(rev: str = HANDWRITTEN_AT):
+    try:
+        source = subprocess.run(["git", "show", f"{rev}:antnav/protocol.py"], cwd=HERE.parent,
+                                capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        sys.exit(f"error: cannot read antnav/protocol.py at {rev} from git: {exc}")
+    module = types.ModuleType("handwritten_protocol")
+    sys.modules[module.__name__] = module  # dataclasses look their module up
+    exec(compile(source, f"{rev}:antnav/protocol.py", "exec"), module.__dict__)
     return module
 
 
-old = _load_old()
 
 
 def cases(p):
@@ -83,7 +91,7 @@ def alternate(a, b, number: int, repeat: int) -> tuple[float, float]:
 def refused(decode, payload) -> str:
     try:
         decode(payload)
-    except (new.ProtocolError, old.ProtocolError) as exc:
+    except ValueError as exc:  # either module's ProtocolError
         return str(exc)
     return ""
 
@@ -92,7 +100,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--number", type=int, default=20_000, help="calls per timed loop")
     parser.add_argument("--repeat", type=int, default=7, help="timed loops (median)")
+    parser.add_argument("--old", default=HANDWRITTEN_AT,
+                        help="the commit whose antnav/protocol.py is the baseline")
     args = parser.parse_args()
+    old = load_old(args.old)
     print(f"{'message':32s} {'decode old':>10s} {'new µs':>7s} {'×':>5s}   "
           f"{'encode old':>10s} {'new µs':>7s}")
     for (name, ocls, omsg, opayload), (_, ncls, nmsg, npayload) in zip(cases(old), cases(new)):

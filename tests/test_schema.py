@@ -5,9 +5,10 @@ recordings' JSON schemas are the ones their declarations give."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
+import subprocess
 import sys
+import types
 from pathlib import Path
 from typing import Annotated
 
@@ -22,17 +23,26 @@ from antnav.protocol import PROTOCOL_VERSION, ProtocolError
 ROOT = Path(__file__).resolve().parents[1]
 
 
+# The decoders before the declarations: antnav/protocol.py as it was at this commit (revision
+# 1.5, hand-written checks and fast paths), read from the repository's history: the oracle
+# the declared decoders are held to. A checkout without that history skips these tests.
+HANDWRITTEN_AT = "dbcc97b"
+
+
 def _load_handwritten():
-    """bench/handwritten_protocol.py: the decoders before the declarations (the oracle)."""
-    spec = importlib.util.spec_from_file_location("handwritten_protocol",
-                                                  ROOT / "bench" / "handwritten_protocol.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
+    try:
+        source = subprocess.run(["git", "show", f"{HANDWRITTEN_AT}:antnav/protocol.py"],
+                                cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    module = types.ModuleType("handwritten_protocol")
+    sys.modules[module.__name__] = module  # dataclasses look their module up
+    exec(compile(source, f"{HANDWRITTEN_AT}:antnav/protocol.py", "exec"), module.__dict__)
     return module
 
 
 OLD = _load_handwritten()
+needs_oracle = pytest.mark.skipif(OLD is None, reason=f"no git history with {HANDWRITTEN_AT}")
 
 EVENT = {"kind": "capture", "ir": [0, 5, 1023, 0, 0, 0, 0, 9], "light": [1, 0, 500, 3, 0, 0, 0, 0],
          "target": 2, "other": -1}
@@ -102,6 +112,7 @@ def _decoders(name):
     return getattr(OLD, name).from_wire, getattr(protocol, name).from_wire
 
 
+@needs_oracle
 @pytest.mark.parametrize("name", sorted(BASES))
 def test_every_base_is_valid_for_both(name):
     old, new = _decoders(name)
@@ -110,6 +121,7 @@ def test_every_base_is_valid_for_both(name):
     assert _outcome(new, payload) == _outcome(old, payload)
 
 
+@needs_oracle
 @FUZZ
 @given(st.sampled_from(sorted(BASES)), st.data())
 def test_the_declared_decoders_accept_and_refuse_what_the_hand_written_ones_did(name, data):
@@ -128,6 +140,7 @@ def test_the_declared_decoders_accept_and_refuse_what_the_hand_written_ones_did(
         assert _outcome(new, payload) == _outcome(old, payload), d
 
 
+@needs_oracle
 @FUZZ
 @given(st.sampled_from(sorted(BASES)), st.sampled_from(["events", "reading", "robots",
                                                          "points", "ir"]), st.data())
@@ -154,6 +167,7 @@ def test_they_agree_inside_nested_values_too(name, key, data):
     assert _outcome(new, payload) == _outcome(old, payload), d
 
 
+@needs_oracle
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=200))
 def test_they_agree_on_random_bytes(data):
@@ -163,6 +177,7 @@ def test_they_agree_on_random_bytes(data):
             assert _outcome(new, data) == _outcome(old, data)
 
 
+@needs_oracle
 def test_control_agrees():
     for command in ("stop", "pause", "resume", "dance", 1, None):
         payload = msgpack.packb({"v": 1, "command": command})
@@ -174,7 +189,8 @@ def test_what_differs_from_the_hand_written_checks():
     """The one difference: a map key that is not a string (PROTOCOL.md: maps with string
     keys) is refused; before, it was ignored as an unknown key."""
     payload = msgpack.packb({**BASES["Act"], 5: "x"})
-    assert _outcome(OLD.Act.from_wire, payload) != "refused"
+    if OLD is not None:
+        assert _outcome(OLD.Act.from_wire, payload) != "refused"
     with pytest.raises(ProtocolError, match="str"):
         protocol.Act.from_wire(payload)
 
