@@ -6,9 +6,11 @@ import ipaddress
 import json
 import logging
 import os
+import re
 import socket
 import threading
 import time
+import uuid
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -84,6 +86,41 @@ def large_payload_qos(threshold: int = LARGE_PAYLOAD) -> list[dict]:
              "overwrite": {"priority": "data_low", "congestion_control": "drop"}}]
 
 
+# What a hub sends out is only waited for on the links of the run's own lockstep peers.
+# Sense, Act and world/tick are published with BLOCK, and a hub forwards a message with the
+# congestion control it came with: a listener on antnav/** that reads slower than the run
+# (or not at all) made the hub wait on its full queue, up to 5 s a message, and then close
+# its link (measured: a live `antnav/**` subscriber took a 3-robot run from ~500 to 0-50
+# ticks/s; docs/RELIABILITY.md, "A listener"). Dropped on a full queue instead: a robot's or
+# the store's link holds at most one or two lockstep messages a tick (the next tick needs
+# their answers first), so its queue never fills and nothing it needs is ever dropped; a
+# listener that cannot keep up loses messages, not the run's time.
+def listener_qos(lockstep_zids: list[str] | tuple[str, ...] = ()) -> list[dict]:
+    """zenoh ``qos/network`` egress rules for a hub: every put and delete it sends out is
+    dropped rather than waited for when that link's queue is full, except on the links of
+    ``lockstep_zids`` (a recorder, which must get every message), where it is waited for."""
+    kinds = ["put", "delete"]
+    rules = [{"id": "listeners-drop", "flows": ["egress"], "messages": kinds,
+              "key_exprs": ["**"], "overwrite": {"congestion_control": "drop"}}]
+    if lockstep_zids:  # after the rule above: zenoh applies the rules in this order
+        rules.append({"id": "lockstep-peers-block", "flows": ["egress"], "messages": kinds,
+                      "key_exprs": ["**"], "zids": list(lockstep_zids),
+                      "overwrite": {"congestion_control": "block"}})
+    return rules
+
+
+def new_zid() -> str:
+    """A fresh zenoh id (32 hex digits), for a peer a hub must know before it connects."""
+    return uuid.uuid4().hex
+
+
+def check_zid(text: str) -> str:
+    """``text`` if it is a zenoh id (1 to 32 hex digits, not all zero), else ValueError."""
+    if not (re.fullmatch(r"[0-9a-f]{1,32}", text) and int(text, 16)):
+        raise ValueError(f"{text!r} is not a zenoh id (1 to 32 lowercase hex digits, not 0)")
+    return text
+
+
 def open_session(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
                  connect_timeout_s: float = START_TIMEOUT_S) -> zenoh.Session:
@@ -99,7 +136,11 @@ ONE_THREAD_RUNTIME = "(rx: (handover: app), tx: (handover: app), acc: (handover:
 
 
 def use_one_zenoh_thread() -> None:
-    """Run this process's zenoh on one thread (call before the first session opens)."""
+    """Run this process's zenoh on one thread (call before the first session opens).
+
+    Not for a hub (a process other clients connect to): zenoh closes a TCP link with a 10 s
+    SO_LINGER, so closing the link of a peer that stopped reading blocks the closing thread
+    for up to 10 s; on one thread that is every link of the hub (docs/RELIABILITY.md)."""
     os.environ.setdefault(RUNTIME_ENV, ONE_THREAD_RUNTIME)
 
 

@@ -19,7 +19,7 @@ import zenoh
 from antnav.console import add_log_level
 from antnav.profiles import DEFAULT, Profile, ProfileError, load_profile
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
-from antnav.transport import Rejections, free_port, open_session
+from antnav.transport import Rejections, free_port, new_zid, open_session
 from world import results
 from world.config import BodyConfig
 from world.scenario import Scenario, ScenarioError, free_start_poses, load_scenario
@@ -374,11 +374,12 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
 
 
 def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.Exposure,
-                  level: list[str], progress: Progress):
+                  level: list[str], progress: Progress, recorder_zid: str):
     """The viewer process (``python -m viewer``) for --view and --record, or None."""
     if args.view is None and args.record is None:
         return None
-    extra = ["--record", str(args.record.resolve())] if args.record else []
+    extra = ["--record", str(args.record.resolve()), "--zid", recorder_zid] \
+        if args.record else []
     if args.view is None:
         extra.append("--no-serve")
     else:
@@ -418,6 +419,9 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
     previous = signal.signal(signal.SIGINT, on_sigint)
     # Every process of this run checks the world it reaches is this run's (world/info).
     run_id = uuid.uuid4().hex
+    # The recorder's zenoh id, known to the world before it connects: the one listener whose
+    # full link the world waits for (antnav.transport.listener_qos).
+    recorder_zid = new_zid()
     try:
         world = procs.start("world", "world", *exposed.world_args(), "--scenario", scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
@@ -430,7 +434,8 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
                               if args.presence_grace is not None else []),
                             *(["--tick-deadline", str(args.tick_deadline)]
                               if args.tick_deadline is not None else []),
-                            *(["--wait-recorder"] if args.record else []))
+                            *(["--wait-recorder", "--recorder-zid", recorder_zid]
+                              if args.record else []))
         # A --secure run's credentials are its own: no other run's world lets its store in
         # (and the store's access rules do not include world/info).
         store_run = [] if exposed.security else ["--run", run_id]
@@ -442,7 +447,7 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
         for rid in range(robots):
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid), "--run", run_id,
                         "--checkpoint-dir", str(out / "robots"), *level)
-        viewer = _start_viewer(args, procs, exposed, level, progress)
+        viewer = _start_viewer(args, procs, exposed, level, progress, recorder_zid)
         swarm = _Swarm(procs, world, store, out, progress, viewer)
         session = _connect(exposed, swarm, interrupted)
         finished = False

@@ -18,7 +18,7 @@ from pathlib import Path
 from antnav.console import add_log_level, run_main
 from antnav.protocol import PREFIX, Keys
 from antnav.security import OPERATOR, SecurityError, load_credentials
-from antnav.transport import exit_with_parent
+from antnav.transport import check_zid, exit_with_parent
 
 from .config import ViewerConfig
 from .live import LiveSource
@@ -28,6 +28,13 @@ from .replay import RecordingError, ReplaySource, recorded_root
 from .web import close, make_app, serve
 
 log = logging.getLogger("viewer")
+
+
+def _zid(text: str) -> str:
+    try:
+        return check_zid(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -47,6 +54,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--port", type=int, default=8765,
                    help="port of the page on 127.0.0.1 (default 8765; 0: a free one)")
     p.add_argument("--no-serve", action="store_true", help="record only: no page")
+    p.add_argument("--zid", type=_zid, default=None, metavar="ZID",
+                   help="this session's zenoh id; a world started with --recorder-zid ZID "
+                        "then waits for this recorder's link when it is full, so the "
+                        "recording misses nothing on a busy machine (launch.py --record "
+                        "gives both; docs/RELIABILITY.md)")
     p.add_argument("--exit-on-finish", action="store_true",
                    help="exit once the run has finished (the launcher's viewer does)")
     p.add_argument("--namespace", default="", help="the run's namespace, if any")
@@ -96,10 +108,12 @@ def main(argv: list[str] | None = None) -> int:
         endpoint = args.connect or "tcp/127.0.0.1:7447"
         try:
             settings = (load_credentials(args.credentials, OPERATOR).zenoh_settings()
-                        if args.credentials else None)
+                        if args.credentials else {})
         except SecurityError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+        if args.zid:
+            settings["id"] = args.zid
         model = ViewModel(keys, config, mode="live", source=endpoint)
         try:
             recorder = Recorder(args.record, keys) if args.record else None

@@ -19,9 +19,11 @@ from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
 from antnav.transport import (
     START_TIMEOUT_S,
+    check_zid,
     exit_with_parent,
     is_loopback,
     large_payload_qos,
+    listener_qos,
     size_filters,
     use_one_zenoh_thread,
     zenoh_config,
@@ -64,6 +66,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--wait-recorder", action="store_true",
                    help="tick 0 also waits for a recorder (python -m viewer --record)")
+    p.add_argument("--recorder-zid", action="append", default=[], metavar="ZID",
+                   type=_zid, help="zenoh id of a recorder (python -m viewer --zid ZID; "
+                   "launch.py --record gives both): the world waits for its link when it is "
+                   "full, so it gets every message; any other listener's full link drops "
+                   "what does not fit (docs/RELIABILITY.md; repeatable)")
     p.add_argument("--presence-grace", type=float, default=ServerOptions.presence_grace_s,
                    metavar="S", help="seconds a robot whose presence went stays in the world "
                    "before it is declared gone; back within it, it never left (default "
@@ -107,6 +114,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.realtime is not None and not 0 < args.realtime <= 10_000:
         p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
+
+
+def _zid(text: str) -> str:
+    try:
+        return check_zid(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _world_config(data: dict | None, where: str) -> WorldConfig:
@@ -171,19 +185,29 @@ def main(argv: list[str] | None = None) -> int:
     # Oversize payloads on the run's keys are dropped as they come in (protocol 1.5).
     conf.insert_json5("low_pass_filter",
                       json.dumps(size_filters(Keys(args.namespace).size_limits())))
-    conf.insert_json5("qos/network", json.dumps(large_payload_qos()))
-    if args.wait_recorder:
-        # A recorder takes every sense and act. Zenoh drops (never blocks on) what a link's
-        # queue cannot hold; 16 batches instead of 2 ride out a recorder descheduled for a
-        # few ms on a busy machine, where 2 lost a message now and then (measured).
+    # What the hub sends on is waited for only on a recorder's link; any other listener's
+    # full link drops what does not fit (antnav.transport.listener_qos). Only a hub routes.
+    conf.insert_json5("qos/network", json.dumps(
+        large_payload_qos() + (listener_qos(args.recorder_zid) if listen else [])))
+    if args.wait_recorder or args.recorder_zid:
+        # A recorder takes every message at zenoh's own pace: 16 batches instead of 2 ride
+        # out a recorder descheduled for a few ms on a busy machine (2 lost a status now and
+        # then, measured), so the world seldom waits for it.
         conf.insert_json5("transport/link/tx/queue/size/data", "16")
-        # The lockstep messages (Sense, Act) go at their own priority (protocol 1.5), whose
-        # queue is another: the same room for it (a secured recorded run lost a tick's two
-        # Senses with the default, on a busy machine).
-        conf.insert_json5("transport/link/tx/queue/size/interactive_high", "16")
-    # The hub too: 50 robots' senses and acts through one zenoh thread cost the world ~20 %
-    # less CPU per tick than through zenoh's several runtimes (docs/PERFORMANCE.md).
-    use_one_zenoh_thread()
+    # The lockstep messages (Sense, Act, world/tick) go at their own priority (protocol 1.5),
+    # each express, so one batch apiece: room for 16 on every link (a secured recorded run
+    # lost a tick's two Senses with 2, on a busy machine; a robot's or the store's link holds
+    # one or two a tick, so a full one is only ever a listener's). Batches are allocated
+    # when used: an idle queue costs nothing.
+    conf.insert_json5("transport/link/tx/queue/size/interactive_high", "16")
+    if not listen:
+        # A world that is a client of another router routes for nobody: one zenoh thread
+        # costs it ~20 % less CPU per tick (docs/PERFORMANCE.md). A hub keeps zenoh's own
+        # runtimes: closing the link of a listener that stopped reading blocks the closing
+        # thread for up to zenoh's 10 s TCP linger, on one thread every robot's link with it
+        # (measured: a SIGSTOPped `antnav/**` listener stalled the run for 10 s at its lease
+        # and the robots' leases lapsed; docs/RELIABILITY.md, "A listener").
+        use_one_zenoh_thread()
     try:
         session = zenoh.open(conf)
     except zenoh.ZError as exc:  # a busy port, most often: another world listens there
