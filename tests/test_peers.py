@@ -5,11 +5,15 @@ in-process run of the same seed."""
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from swarm_helpers import wait_until  # noqa: E402
+
+from antnav.transport import free_port  # noqa: E402
 from tools.chaos import peer_run  # noqa: E402
 
 
@@ -125,3 +129,52 @@ def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key
     assert sum(key == keys.error(0) for key, _ in server.session.puts) == 3
     summary = server._summary(1.0, complete=False)
     assert summary["act_refusals"]["malformed"] == 11 and "tick_deadline" not in summary
+
+
+def test_a_listener_on_every_key_neither_slows_nor_stalls_the_run(tmp_path, monkeypatch):
+    """A plain client subscribed to antnav/** (zenoh's defaults, as a stranger's would be)
+    costs the lockstep run neither its pace (it took a 3-robot run from ~500 to 0 ticks/s)
+    nor, SIGSTOPped with a 1 s lease, a stall when the hub drops it, nor anyone's presence
+    (docs/RELIABILITY.md, "A listener"). Loose bounds for a shared two-core machine: half
+    the pace, a 2.5 s gap."""
+    from tools.listener_probe import (
+        FROZEN_LEASE_ENV,
+        TickWatch,
+        attach,
+        detach,
+        launch_run,
+        stop_run,
+    )
+
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    launch = launch_run(port, tmp_path / "run", robots=3, scenario="fig6b", seed=1, extra=[])
+    watch = TickWatch(endpoint)
+    try:
+        assert wait_until(lambda: watch.tick >= 200, 60), "the run did not start"
+
+        def pace(kind: str | None, seconds: float) -> dict:
+            proc = attach(endpoint, kind, "antnav/**") if kind else None
+            start = time.monotonic()
+            time.sleep(seconds)
+            measured = watch.window(start, time.monotonic())
+            if proc is not None:
+                detach(proc)
+            return measured
+
+        alone = [pace(None, 2.5)]
+        live = pace("live", 2.5)
+        alone.append(pace(None, 2.5))
+        monkeypatch.setenv(FROZEN_LEASE_ENV, "1000")  # the hub drops its link ~1 s in
+        frozen = pace("frozen", 4.0)
+        after = pace(None, 1.5)
+    finally:
+        watch.close()
+        err = stop_run(launch)
+    reference = max(a["ticks_per_s"] for a in alone)
+    assert reference > 50, (alone, err)
+    assert live["ticks_per_s"] > reference / 2, (live, alone)
+    assert frozen["longest_gap_s"] < 2.5, (frozen, alone)
+    assert after["ticks_per_s"] > 0, after
+    world_log = (tmp_path / "run" / "logs" / "world.log").read_text()
+    assert "presence went" not in world_log and "went away" not in world_log, world_log[-3000:]
