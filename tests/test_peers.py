@@ -178,3 +178,32 @@ def test_a_listener_on_every_key_neither_slows_nor_stalls_the_run(tmp_path, monk
     assert after["ticks_per_s"] > 0, after
     world_log = (tmp_path / "run" / "logs" / "world.log").read_text()
     assert "presence went" not in world_log and "went away" not in world_log, world_log[-3000:]
+
+
+def test_a_robot_still_silent_is_sent_its_sense_again():
+    """The hub drops what a full link cannot take (listener_qos): a Sense lost that way is
+    sent again to the robots still silent, not to those that answered or have gone, and
+    the count is a transport figure (not compared between runs)."""
+    from antnav.protocol import Act
+    from world.results import comparable
+
+    server = _world()
+    sent: list[tuple[int, bytes]] = []
+
+    class _Publisher:
+        def __init__(self, rid: int) -> None:
+            self.rid = rid
+
+        def put(self, payload: bytes) -> None:
+            sent.append((self.rid, payload))
+
+    server._publisher = _Publisher
+    server.alive = {0, 1, 2}
+    server._sent = {0: b"sense 0", 1: b"sense 1", 2: b"sense 2"}
+    server._waiting = {0, 1, 2}
+    server._acts = {1: Act(tick=0, robot=1, turn=0.0, speed_step=1)}
+    server._gone = {2: 0.0}  # its presence went: it is sent its Sense when it is back
+    server._send_again(0)
+    assert sent == [(0, b"sense 0")]
+    summary = server._summary(1.0, complete=False)
+    assert summary["senses_resent"] == 1 and "senses_resent" not in comparable(summary)

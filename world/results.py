@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # the simulation loads numba: a launcher that only reads resu
 TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
 # What a distributed world counts of its peers' traffic (refused messages) and how it treats
 # their presence: no in-process run has it, and it changes nothing the run computes.
-TRANSPORT_FIELDS = ("rejections", "act_refusals", "presence_grace_s")
+TRANSPORT_FIELDS = ("rejections", "act_refusals", "presence_grace_s", "senses_resent")
 
 
 def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: dict,

@@ -50,6 +50,10 @@ from .sim import World, summarise_stats
 log = logging.getLogger(__name__)
 
 STALL_WARNING_S = 5.0
+# chosen: how long a lockstep tick waits for a robot before it sends that robot its Sense
+# again (one lost on a full link would stall the run for good; a slow robot just answers
+# once, the repeat being taken as the same Sense).
+SENSE_REPEAT_S = 2.0
 # chosen: how long a resumed world waits for the robots of its checkpoint before it goes
 # on without the missing ones (they left, or died with it); a restart takes ~1-2 s.
 RESUME_GRACE_S = 10.0
@@ -150,6 +154,7 @@ class WorldServer:
                        else options.run_id or uuid.uuid4().hex)
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.recorder_alive = False
+        self.senses_resent = 0  # Senses sent again to robots silent for SENSE_REPEAT_S
         self._state = "waiting"
         hz = options.realtime_hz
         self._scene_every = max(1, int(hz // 30)) if hz else max(1, options.scene_every)
@@ -328,7 +333,7 @@ class WorldServer:
         if self.options.realtime_hz:
             self._realtime_wait(tick)
             return
-        started = warned = said = time.monotonic()
+        started = warned = said = resent = time.monotonic()
         deadline = self.options.tick_deadline_s
         while self._waiting - self._acts.keys() and not self.stop_requested.is_set():
             self._handle(timeout=0.5 if deadline is None else
@@ -340,6 +345,9 @@ class WorldServer:
             if self.options.pheromone and not batched and now - said > TICK_REPEAT_S:
                 self._say_tick()
                 said = now
+            if now - resent > SENSE_REPEAT_S:
+                self._send_again(tick)
+                resent = now
             if now - warned > STALL_WARNING_S:
                 log.warning("tick %d: still waiting for robots %s%s", tick,
                             sorted(self._waiting - self._acts.keys()),
@@ -351,6 +359,16 @@ class WorldServer:
         self._note_late_readings()
         world.step(self._acts, on_moved=self._ask_readings if self._batch_reads() else None)
         self._after_step()
+
+    def _send_again(self, tick: int) -> None:
+        """The Senses of robots still silent, again: the hub drops what a full link cannot
+        take (antnav.transport.listener_qos), and a robot whose Sense was lost would
+        otherwise be waited for forever. A robot that had it answers with the same Act,
+        which is a resend, not a duplicate."""
+        for rid in sorted(self._waiting - self._acts.keys()):
+            if rid in self.alive and rid not in self._gone and rid in self._sent:
+                self._publisher(rid).put(self._sent[rid])
+                self.senses_resent += 1
 
     def _coast_missing(self, tick: int) -> None:
         """The tick deadline passed: every robot still silent coasts and misses the tick."""
@@ -701,6 +719,8 @@ class WorldServer:
                                       "fired": self.deadline_misses > 0}
         if self.resumed_from is not None:
             extra["resumed_from_tick"] = self.resumed_from
+        if self.senses_resent:  # how the transport went, not what the robots did
+            extra["senses_resent"] = self.senses_resent
         if self.readings_unseen:  # pheromone_share and its concentration miss these ticks
             extra["pheromone_readings_unseen"] = self.readings_unseen
         return results.summary(
