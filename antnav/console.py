@@ -18,7 +18,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from .transport import PARENT_ENV
+from .transport import PARENT_ENV, check_zid
 
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 
@@ -33,6 +33,14 @@ def log_level(text: str) -> str:
     if level not in LOG_LEVELS:
         raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(LOG_LEVELS)}")
     return level
+
+
+def zid(text: str) -> str:
+    """argparse type for a zenoh id (``--recorder-zid``, ``--zid``)."""
+    try:
+        return check_zid(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_log_level(p: argparse.ArgumentParser, default: str) -> None:

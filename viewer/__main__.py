@@ -15,10 +15,10 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.console import add_log_level, run_main
+from antnav.console import add_log_level, run_main, zid
 from antnav.protocol import PREFIX, Keys
 from antnav.security import OPERATOR, SecurityError, load_credentials
-from antnav.transport import check_zid, exit_with_parent
+from antnav.transport import exit_with_parent
 
 from .config import ViewerConfig
 from .live import LiveSource
@@ -28,13 +28,6 @@ from .replay import RecordingError, ReplaySource, recorded_root
 from .web import close, make_app, serve
 
 log = logging.getLogger("viewer")
-
-
-def _zid(text: str) -> str:
-    try:
-        return check_zid(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -54,7 +47,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--port", type=int, default=8765,
                    help="port of the page on 127.0.0.1 (default 8765; 0: a free one)")
     p.add_argument("--no-serve", action="store_true", help="record only: no page")
-    p.add_argument("--zid", type=_zid, default=None, metavar="ZID",
+    p.add_argument("--zid", type=zid, default=None, metavar="ZID",
                    help="this session's zenoh id; a world started with --recorder-zid ZID "
                         "then waits for this recorder's link when it is full, so the "
                         "recording misses nothing on a busy machine (launch.py --record "

@@ -14,12 +14,11 @@ from pathlib import Path
 import zenoh
 
 from antnav.configs import ProfileError, config_from_dict, default_run_config
-from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason
+from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
 from antnav.transport import (
     START_TIMEOUT_S,
-    check_zid,
     exit_with_parent,
     is_loopback,
     large_payload_qos,
@@ -67,7 +66,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--wait-recorder", action="store_true",
                    help="tick 0 also waits for a recorder (python -m viewer --record)")
     p.add_argument("--recorder-zid", action="append", default=[], metavar="ZID",
-                   type=_zid, help="zenoh id of a recorder (python -m viewer --zid ZID; "
+                   type=zid, help="zenoh id of a recorder (python -m viewer --zid ZID; "
                    "launch.py --record gives both): the world waits for its link when it is "
                    "full, so it gets every message; any other listener's full link drops "
                    "what does not fit (docs/RELIABILITY.md; repeatable)")
@@ -114,13 +113,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.realtime is not None and not 0 < args.realtime <= 10_000:
         p.error("--realtime must lie in (0, 10000] ticks per second")
     return args
-
-
-def _zid(text: str) -> str:
-    try:
-        return check_zid(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _world_config(data: dict | None, where: str) -> WorldConfig:
