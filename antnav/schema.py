@@ -10,7 +10,7 @@ optional on the wire, a one-line meaning). From that declaration come:
   default;
 - the field tables of docs/PROTOCOL.md (``python -m antnav.schema markdown --write
   docs/PROTOCOL.md``; a test fails when the page and the declarations differ);
-- the JSON schemas of the recorded channels (viewer/schemas.py).
+- the JSON schemas of the recorded channels (antnav/viewer/schemas.py).
 
 The constructor's defaults are the code's convenience; whether a field may be left out *on
 the wire* is the spec's ``optional`` alone (an Act's ``retrace`` defaults to 0 in Python but

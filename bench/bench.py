@@ -35,8 +35,8 @@ for _p in (ROOT, ROOT / "bench"):
 import pymunk  # noqa: E402
 from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
-import launcher.inprocess  # noqa: E402
-from launcher.inprocess import run_inprocess  # noqa: E402
+import antnav.launcher.inprocess  # noqa: E402
+from antnav.launcher.inprocess import run_inprocess  # noqa: E402
 from pheromone.field import PheromoneField  # noqa: E402
 from robot.brain import Brain  # noqa: E402
 from world.kernels import CompiledSensing  # noqa: E402
@@ -155,7 +155,7 @@ def instrumented() -> Iterator[dict[str, float]]:
         # The in-process runner decides in three steps, the competition batched over brains.
         patch(Brain, "competition_inputs", timer("deciding"))
         patch(Brain, "act_on", timer("deciding"))
-        patch(launcher.inprocess, "joint_winners", timer("deciding"))
+        patch(antnav.launcher.inprocess, "joint_winners", timer("deciding"))
         patch(PheromoneField, "read", timer("pheromone"))
         patch(PheromoneField, "deposit", timer("pheromone"))
         patch(pymunk.Space, "step", timer("physics"))

@@ -19,7 +19,10 @@ from pathlib import Path
 _RUN = """
 import json, sys
 sys.path.insert(0, sys.argv[1])
-from launcher.inprocess import run_inprocess
+try:
+    from antnav.launcher.inprocess import run_inprocess
+except ImportError:  # a checkout from before the launcher moved into antnav/
+    from launcher.inprocess import run_inprocess
 from world.scenario import load_scenario
 robots, ticks = int(sys.argv[2]), int(sys.argv[3])
 run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True)
@@ -42,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=9, help="runs of each version (default 9)")
     args = p.parse_args(argv)
     for root in (args.old, args.new):
-        if not (root / "launcher" / "inprocess.py").is_file():
+        if not any((root / d / "inprocess.py").is_file() for d in ("antnav/launcher", "launcher")):
             p.error(f"{root} is not an antnav checkout")
     samples: dict[Path, list[float]] = {args.old: [], args.new: []}
     for _ in range(args.runs):

@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from launcher.processes import children_of, cmdline  # noqa: F401 (tests import both here)
+from antnav.launcher.processes import children_of, cmdline  # noqa: F401 (tests import both here)
 
 ROOT = Path(__file__).resolve().parents[1]
 

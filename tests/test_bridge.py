@@ -5,8 +5,8 @@ import subprocess
 
 from swarm_helpers import kill_all, start_module
 
+from antnav.bridge.simulated import SerialDriver, SimulatedDevice, simulated_robot
 from antnav.transport import free_port
-from bridge.simulated import SerialDriver, SimulatedDevice, simulated_robot
 from world.scenario import Pose, load_scenario
 
 
@@ -58,7 +58,7 @@ def test_unknown_command_gets_an_error_line_and_the_driver_refuses_it():
 def test_brain_runs_unchanged_against_the_bridge():
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    bridge = start_module("bridge", "--listen", endpoint, "--ticks", "400", "--scenario", "fig6b",
+    bridge = start_module("antnav.bridge", "--listen", endpoint, "--ticks", "400", "--scenario", "fig6b",
                    stdout=subprocess.PIPE, text=True)
     others = [start_module("pheromone", "--connect", endpoint, "--width", "600",
                            "--height", "600"),

@@ -11,11 +11,18 @@ from pathlib import Path
 
 import pytest
 
+from antnav.experiments.calibrate import (
+    FLOOR,
+    distance,
+    load_variants,
+    paper_scaled,
+    render,
+    summarise,
+)
+from antnav.experiments.curves import BIN, mean_curve
+from antnav.experiments.paper import TABLES
+from antnav.experiments.runner import is_done, plan
 from antnav.profiles import apply_overrides, load_profile
-from experiments.calibrate import FLOOR, distance, load_variants, paper_scaled, render, summarise
-from experiments.curves import BIN, mean_curve
-from experiments.paper import TABLES
-from experiments.runner import is_done, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 SCALE = "0.002"  # 300, 80 and 100 ticks: seconds for 18 runs
@@ -36,7 +43,7 @@ min_speed = 1.0
 
 
 def calibrate(out: Path, variants: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "experiments", "calibrate", "--variants",
+    return subprocess.run([sys.executable, "-m", "antnav.experiments", "calibrate", "--variants",
                            str(variants), "--seeds", "2", "--scale", SCALE, "--jobs", "2",
                            "--out", str(out), *extra],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)

@@ -20,7 +20,7 @@ import sys
 import pytest
 from swarm_helpers import ROOT, kill_all, load_summary, wait_until
 
-from launcher.outputs import run_config
+from antnav.launcher.outputs import run_config
 from world.results import FIELD_FILE, comparable
 from world.scenario import load_scenario
 

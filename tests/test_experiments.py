@@ -8,15 +8,15 @@ from pathlib import Path
 
 import pytest
 
+from antnav.experiments.paper import COLUMNS, TABLES
+from antnav.experiments.stats import compare, verdict
 from antnav.profiles import load_profile
-from experiments.paper import COLUMNS, TABLES
-from experiments.stats import compare, verdict
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def reproduce(out: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "experiments", "reproduce", "all",
+    return subprocess.run([sys.executable, "-m", "antnav.experiments", "reproduce", "all",
                            "--seeds", "2", "--scale", "0.005", "--jobs", "2", "--out", str(out),
                            *extra], cwd=ROOT, capture_output=True, text=True, timeout=300)
 
@@ -107,6 +107,6 @@ def test_paper_numbers_and_verdicts():
 
 
 def test_bad_arguments_exit_non_zero():
-    done = subprocess.run([sys.executable, "-m", "experiments", "reproduce", "table9"],
+    done = subprocess.run([sys.executable, "-m", "antnav.experiments", "reproduce", "table9"],
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "table9" in done.stderr

@@ -15,13 +15,13 @@ import time
 import pytest
 
 from antnav.console import run_main, zenoh_reason
+from antnav.launcher.progress import WIDTH, progress_line
 from antnav.protocol import Keys, Scene
 from antnav.transport import free_port
-from launcher.progress import WIDTH, progress_line
+from antnav.viewer.model import ViewModel
+from antnav.viewer.recorder import Recorder
+from antnav.viewer.replay import ReplaySource
 from tests.swarm_helpers import ROOT, Launch, kill_all, start_module, wait_until
-from viewer.model import ViewModel
-from viewer.recorder import Recorder
-from viewer.replay import ReplaySource
 from world.scenario import load_scenario
 
 KEYS = Keys()
@@ -331,6 +331,6 @@ def test_a_world_without_robots_says_it_waits_and_announces_who_attaches(tmp_pat
 
 
 def test_a_bridge_on_a_busy_port_is_one_line(busy_port):
-    code, output = run("-m", "bridge", "--listen", f"tcp/127.0.0.1:{busy_port}")
+    code, output = run("-m", "antnav.bridge", "--listen", f"tcp/127.0.0.1:{busy_port}")
     assert code == 2
     assert "the bridge cannot listen on" in one_error_line(output)

@@ -170,7 +170,7 @@ def test_robot_processes_do_not_load_numba() -> None:
     assert done.stdout.strip() == "False"
 
 
-_SHORT_RUN = ("from launcher.inprocess import run_inprocess; "
+_SHORT_RUN = ("from antnav.launcher.inprocess import run_inprocess; "
               "from world.scenario import load_scenario; "
               "r = run_inprocess(load_scenario('fig4'), 3, 200, 1, True); "
               "print(sorted(r.world.totals().items()))")

@@ -2,7 +2,7 @@
 
 from collections import Counter
 
-from launcher.inprocess import run_inprocess
+from antnav.launcher.inprocess import run_inprocess
 from world.scenario import Pose, Scenario, Target
 
 # A simple arena: no obstacles, two targets 283 d.u. apart, two robots.

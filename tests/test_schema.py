@@ -235,7 +235,7 @@ def _declare_act_with_a_new_field():
 
 
 def test_a_field_added_to_a_declaration_appears_in_decoding_docs_and_json_schemas():
-    from viewer.schemas import message_schema
+    from antnav.viewer.schemas import message_schema
 
     act = _declare_act_with_a_new_field()
     spec = act.__wire__
@@ -254,7 +254,7 @@ def test_a_field_added_to_a_declaration_appears_in_decoding_docs_and_json_schema
 
 
 def test_the_recorded_json_schemas_are_the_declared_ones():
-    from viewer.schemas import SCHEMAS, message_schema
+    from antnav.viewer.schemas import SCHEMAS, message_schema
 
     for cls in protocol.DECLARED:
         if cls.__wire__.versioned:

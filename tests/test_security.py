@@ -26,6 +26,8 @@ from swarm_helpers import (
     wait_until,
 )
 
+from antnav.launcher.cli import parse_args
+from antnav.launcher.exposure import parse_endpoint, plan
 from antnav.protocol import Act, Deposit, Keys, ProtocolError, Status, encode
 from antnav.security import (
     ROBOT,
@@ -36,8 +38,6 @@ from antnav.security import (
     robot_user,
 )
 from antnav.transport import free_port, open_session
-from launcher.cli import parse_args
-from launcher.exposure import parse_endpoint, plan
 from pheromone.config import FieldConfig
 from pheromone.field import PheromoneField
 from pheromone.store import PheromoneStore

@@ -17,11 +17,11 @@ from antnav.protocol import (
     encode_control,
     pack,
 )
-from viewer.config import ViewerConfig
-from viewer.model import Series, ViewModel
-from viewer.recorder import Recorder, _grid
-from viewer.replay import read_messages, recorded_root
-from viewer.schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS, schema_for
+from antnav.viewer.config import ViewerConfig
+from antnav.viewer.model import Series, ViewModel
+from antnav.viewer.recorder import Recorder, _grid
+from antnav.viewer.replay import read_messages, recorded_root
+from antnav.viewer.schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS, schema_for
 
 K = Keys()
 

@@ -13,8 +13,8 @@ from swarm_helpers import Launch, kill_all, start_module, wait_until
 
 from antnav.protocol import Keys, Scene, ScenePose, encode_control
 from antnav.transport import free_port, open_session
+from antnav.viewer.recorder import Recorder
 from pheromone.store import decode_field
-from viewer.recorder import Recorder
 from world.scenario import load_scenario
 
 KEYS = Keys()
@@ -131,7 +131,7 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
                                                                              tmp_path):
     port, view_port = free_port(), free_port()
     endpoint, url = f"tcp/127.0.0.1:{port}", f"http://127.0.0.1:{view_port}/"
-    viewer = start_module("viewer", "--connect", endpoint, "--port", str(view_port))
+    viewer = start_module("antnav.viewer", "--connect", endpoint, "--port", str(view_port))
     world = robot = None
     try:
         assert wait_until(lambda: page_up(url), timeout=30)
@@ -179,7 +179,7 @@ def test_replay_plays_in_the_page_with_pause_speed_and_restart(browser, tmp_path
     rec.close()
     port = free_port()
     url = f"http://127.0.0.1:{port}/"
-    viewer = start_module("viewer", "--replay", str(path), "--speed", "0.5", "--port", str(port))
+    viewer = start_module("antnav.viewer", "--replay", str(path), "--speed", "0.5", "--port", str(port))
     try:
         assert wait_until(lambda: page_up(url), timeout=30)
         browser.goto(url)

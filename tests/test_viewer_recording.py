@@ -15,7 +15,7 @@ from swarm_helpers import ROOT, Launch, kill_all, load_summary, start_module, wa
 
 from antnav.protocol import Keys
 from antnav.transport import free_port
-from viewer.schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS
+from antnav.viewer.schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS
 from world.results import FIELD_FILE, comparable
 
 K = Keys()
@@ -128,7 +128,7 @@ def test_recording_holds_every_message_the_run_sent(recorded):
 def test_replay_serves_the_recorded_run(recorded):
     port = free_port()
     url = f"http://127.0.0.1:{port}/state.json"
-    viewer = start_module("viewer", "--replay", str(recorded / "run.mcap"), "--speed", "20",
+    viewer = start_module("antnav.viewer", "--replay", str(recorded / "run.mcap"), "--speed", "20",
                           "--port", str(port))
 
     def state():
@@ -159,7 +159,7 @@ def test_replay_of_a_bad_file_says_what_is_wrong(tmp_path, content):
     path = tmp_path / "bad.mcap"
     if content is not None:
         path.write_bytes(content)
-    proc = subprocess.run([sys.executable, "-m", "viewer", "--replay", str(path)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "antnav.viewer", "--replay", str(path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     assert "bad.mcap" in proc.stderr and "Traceback" not in proc.stderr

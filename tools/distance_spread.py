@@ -3,9 +3,10 @@
     python tools/distance_spread.py runs/cal-stage1/calibration.json
 
 Resamples each variant's seeds with replacement (400 times, a fixed generator, so the figures
-repeat) and recomputes the distance of python -m experiments calibrate: the mean over the nine
-cells of |ln(ours / paper scaled)|, ours floored at the report's floor. Prints, per variant, the
-distance, the standard deviation of the resampled distances, and the steering share per table.
+repeat) and recomputes the distance of python -m antnav.experiments calibrate: the mean over
+the nine cells of |ln(ours / paper scaled)|, ours floored at the report's floor. Prints, per
+variant, the distance, the standard deviation of the resampled distances, and the steering share
+per table.
 """
 
 from __future__ import annotations

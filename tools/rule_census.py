@@ -16,8 +16,8 @@ import argparse
 
 import numpy as np
 
+from antnav.launcher.inprocess import run_inprocess
 from antnav.profiles import ProfileError, load_profile
-from launcher.inprocess import run_inprocess
 from world.scenario import ScenarioError, load_scenario
 
 

@@ -64,9 +64,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="the router's users, access control and TLS settings, as written by "
                         "launch.py --secure (docs/SECURITY.md)")
     p.add_argument("--wait-recorder", action="store_true",
-                   help="tick 0 also waits for a recorder (python -m viewer --record)")
+                   help="tick 0 also waits for a recorder (python -m antnav.viewer --record)")
     p.add_argument("--recorder-zid", action="append", default=[], metavar="ZID",
-                   type=zid, help="zenoh id of a recorder (python -m viewer --zid ZID; "
+                   type=zid, help="zenoh id of a recorder (python -m antnav.viewer --zid ZID; "
                    "launch.py --record gives both): the world waits for its link when it is "
                    "full, so it gets every message; any other listener's full link drops "
                    "what does not fit (docs/RELIABILITY.md; repeatable)")

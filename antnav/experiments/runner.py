@@ -104,8 +104,8 @@ def is_done(spec: RunSpec) -> bool:
 def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     """One in-process run, written like ``launch.py --inprocess`` writes it (no picture).
     Returns the spec, its wall time and its CPU time (which a busy machine does not inflate)."""
-    from launcher.inprocess import run_inprocess
-    from launcher.outputs import write_inprocess_run
+    from antnav.launcher.inprocess import run_inprocess
+    from antnav.launcher.outputs import write_inprocess_run
     from world.scenario import load_scenario
 
     started, cpu = time.perf_counter(), time.process_time()

@@ -375,7 +375,7 @@ def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, phero
 
 def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.Exposure,
                   level: list[str], progress: Progress, recorder_zid: str):
-    """The viewer process (``python -m viewer``) for --view and --record, or None."""
+    """The viewer process (``python -m antnav.viewer``) for --view and --record, or None."""
     if args.view is None and args.record is None:
         return None
     extra = ["--record", str(args.record.resolve()), "--zid", recorder_zid] \
@@ -390,7 +390,7 @@ def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.
         progress.message(f"recording to {args.record.resolve()}")
     if exposed.security is not None:  # it watches as the operator, who may read everything
         extra += ["--credentials", str(exposed.security.operator)]
-    return procs.start("viewer", "viewer", "--connect", exposed.connect, "--exit-on-finish",
+    return procs.start("viewer", "antnav.viewer", "--connect", exposed.connect, "--exit-on-finish",
                        *extra, *level)
 
 

@@ -1,4 +1,4 @@
-"""``python -m bridge``: bridge one robot's brain to a body (here, the simulated stand-in)."""
+"""``python -m antnav.bridge``: bridge one robot's brain to a body (here, a simulated stand-in)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from .simulated import simulated_robot
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m bridge", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m antnav.bridge", description=__doc__)
     p.add_argument("--listen", action="append", default=None,
                    help="endpoint the bridge listens on as the hub (default tcp/127.0.0.1:7447)")
     p.add_argument("--connect", action="append", default=None,
@@ -37,7 +37,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="the run's values (docs/CONFIG.md): the body's world rules, the "
                         "simulated body, and the brain config robots take (default %(default)s)")
     p.add_argument("--driver", choices=("simulated",), default="simulated",
-                   help="the body; add yours in bridge/__main__.py (see docs/HIL.md)")
+                   help="the body; add yours in antnav/bridge/__main__.py (see docs/HIL.md)")
     p.add_argument("--act-timeout", type=float, default=1.0,
                    help="seconds to wait for the brain's command before coasting")
     p.add_argument("--namespace", default="")
@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     except ProfileError as exc:
         print(f"error: --profile {exc}", file=sys.stderr)
         return 2
-    # Your hardware goes here: a driver object with the methods of bridge.driver.Driver.
+    # Your hardware goes here: a driver object with the methods of antnav.bridge.driver.Driver.
     start = free_start_poses(scenario, args.robot_id + 1, seed=args.seed)[args.robot_id]
     driver = simulated_robot(scenario, start, profile.body)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]

@@ -15,7 +15,7 @@ from antnav.transport import PARENT_ENV
 
 log = logging.getLogger(__name__)
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the folder that holds antnav/, world/, robot/ ...
 
 
 @dataclass

@@ -1,5 +1,5 @@
-"""``python -m experiments reproduce table2|table3|table4|all``: the paper's experiments;
-``python -m experiments calibrate``: reconstruction variants on the pheromone-off arm."""
+"""``python -m antnav.experiments reproduce table2|table3|table4|all``: the paper's experiments;
+``python -m antnav.experiments calibrate``: reconstruction variants on the pheromone-off arm."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from .runner import add_run_arguments, check_run_arguments, execute, plan
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m experiments", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m antnav.experiments", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reproduce", help="run a table's experiment and write its report")
     r.add_argument("table", choices=[*TABLES, "all"])

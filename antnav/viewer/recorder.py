@@ -1,7 +1,7 @@
 """MCAP recordings of a run: every message as JSON on a channel named after its key.
 
 Each antnav key becomes one channel (topic = the Zenoh key, encoding ``json``,
-schema ``antnav.<Message>`` in JSON Schema, see :mod:`viewer.schemas`);
+schema ``antnav.<Message>`` in JSON Schema, see :mod:`antnav.viewer.schemas`);
 liveliness changes go on the channel of the token's key. Beside them, two
 Foxglove well-known channels drawn from the same messages: ``/foxglove/scene``
 (``foxglove.SceneUpdate``: arena, obstacles, targets, robots) and

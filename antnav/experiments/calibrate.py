@@ -1,4 +1,4 @@
-"""``python -m experiments calibrate``: readings of the paper, compared on the pheromone-off arm.
+"""``python -m antnav.experiments calibrate``: readings of the paper, compared on the off arm.
 
 Each variant is the base profile with a few values overridden (a variants file, TOML)::
 

@@ -1,8 +1,8 @@
-"""``python -m viewer``: watch a run in the browser, record it to MCAP, or replay a recording.
+"""``python -m antnav.viewer``: watch a run in the browser, record it to MCAP, or replay it.
 
-    python -m viewer --connect tcp/127.0.0.1:7447            # live page of a running world
-    python -m viewer --connect tcp/127.0.0.1:7447 --record run.mcap [--no-serve]
-    python -m viewer --replay run.mcap --speed 5             # the same page, from a file
+    python -m antnav.viewer --connect tcp/127.0.0.1:7447            # live page of a running world
+    python -m antnav.viewer --connect tcp/127.0.0.1:7447 --record run.mcap [--no-serve]
+    python -m antnav.viewer --replay run.mcap --speed 5             # the same page, from a file
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ log = logging.getLogger("viewer")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m viewer", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m antnav.viewer", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--connect", default=None, metavar="ENDPOINT",

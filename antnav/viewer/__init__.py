@@ -1,0 +1,1 @@
+"""A live browser view of a run, and MCAP recordings of it (``python -m antnav.viewer``)."""

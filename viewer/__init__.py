@@ -1,1 +1,0 @@
-"""A live browser view of a run, and MCAP recordings of it (``python -m viewer``)."""
