@@ -185,7 +185,8 @@ class Brain:
         acted = self._last_turn if self.config.reflex == "relative" else None
         error = evolution.collision_direction_error(self.rules.turn, left, acted,
                                                     self.body.max_turn)
-        self._evolve(event, error, rate=self.config.procreation_reset)
+        self._evolve(event, error, self.config.procreation_reset, "collision",
+                     self.config.collision_speed)
         self.consecutive_captures = 0
         if self.config.monotony_timer_reset == "event":
             self._steps_since_capture = 0  # a collision is an event: not monotony (3.1.3.1.3)
@@ -203,7 +204,8 @@ class Brain:
         alpha = float(self._alpha[int(np.argmax(light))])  # the sensor that detected the capture
         rate = evolution.procreation_rate(self.consecutive_captures,
                                           self.config.procreation_table)
-        self._evolve(event, evolution.capture_direction_error(self.rules.turn, alpha), rate=rate)
+        self._evolve(event, evolution.capture_direction_error(self.rules.turn, alpha), rate,
+                     "capture", self.config.capture_speed)
         deposits = self._deposit(ATTRACTIVE, list(self._recent)[-self.config.capture_points:])
         if self._trail_open:
             # An intact trajectory: two captures with no collision or monotony between.
@@ -245,11 +247,13 @@ class Brain:
         self._steps_since_capture = 0
         self._break_trajectory()
 
-    def _evolve(self, event: Event, direction_error: np.ndarray, rate: int) -> None:
+    def _evolve(self, event: Event, direction_error: np.ndarray, rate: int, kind: str,
+                speed: str) -> None:
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)
-        evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng)
+        evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
+                         replacement=self.config.replacement_for(kind), speed=speed)
         self.stats.evolutions += 1
         self._reset_stretch()
 

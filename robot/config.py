@@ -9,11 +9,17 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 # The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
+REPLACEMENTS = ("least_similar", "parents", "worst")
+SPEED_REWARDS = ("slow", "fast", "none")
 _CHOICES: dict[str, tuple[str, ...]] = {
     "monotony_timer_reset": ("capture", "event"),
     "monotony_replace_scope": ("acted", "negative"),
-    "replacement": ("least_similar", "parents", "worst"),
+    "replacement": REPLACEMENTS,
+    "capture_replacement": ("", *REPLACEMENTS),
+    "collision_replacement": ("", *REPLACEMENTS),
     "reflex": ("absolute", "relative"),
+    "collision_speed": SPEED_REWARDS,
+    "capture_speed": SPEED_REWARDS,
 }
 
 
@@ -62,11 +68,31 @@ class BrainConfig:
     # "worst": the rules worst evaluated by the sum of their three ranks (antecedent
     # similarity, direction error, speed pattern).
     replacement: str = "least_similar"
+    # reading (issue 17): the same sentence read per event. "" takes `replacement`; a value
+    # overrides it for capture (or collision) generations only. The Table 1 paragraph ("a
+    # natural trend toward the predominance of rules associated with target capturing";
+    # "rules associated with obstacle avoidance should not be discarded") presumes capture
+    # offspring displace other rules, which "parents" never does.
+    capture_replacement: str = ""
+    collision_replacement: str = ""
     # reading (paper 3.1.3.1.1, eq. 2): "the output proposed by the selected rule be altered by a
     # fixed amount of 15". "absolute": T(r) = |RD(r) -/+ 15| as eq. 2 prints it; "relative":
     # the reflex turn is the turn of the rule that acted at the collision, +/- 15, clipped to the
     # turn range, and T(r) is each rule's distance from it.
     reflex: str = "absolute"
+    # reading (paper 3.1.3.1.1 and 3.1.3.1.2): what the speed (RV) evaluation rewards after a
+    # collision and after a capture. "slow": the Hamming distance to the pattern that decodes
+    # as slowing down (00000: our reading of "a pattern vector that represents speed
+    # reduction"); "fast": to the pattern as printed, "all elements with value one", which
+    # decodes as speeding up; "none": no speed evaluation, RV parents drawn uniformly.
+    collision_speed: str = "slow"
+    capture_speed: str = "slow"
+    # reading (paper 3.1.2, eq. 1): "MaxO and MaxA mean suitable values for normalization".
+    # chosen: MaxO = ir_max * sqrt(6) * max_o_scale and MaxA = light_max * sqrt(8) *
+    # max_a_scale; at 1 and 1 each term of S(r) lies in [0, 1]. A larger max_o_scale weighs
+    # the obstacle term less against the light term.
+    max_o_scale: float = 1.0
+    max_a_scale: float = 1.0
     # paper 3.2: the robot retraces its last 10 movements after a collision, marking them.
     retrace_steps: int = 10
     # paper 3.2: the 10 points before a capture are marked attractive.
@@ -89,6 +115,13 @@ class BrainConfig:
             raise ValueError("monotony_turn_window and monotony_replace_count must be >= 0")
         if self.monotony_steps < 1:
             raise ValueError("monotony_steps must be at least 1")
+        if not (self.max_o_scale > 0 and self.max_a_scale > 0):
+            raise ValueError("max_o_scale and max_a_scale must be > 0")
+
+    def replacement_for(self, event: str) -> str:
+        """The replacement reading of a ``"capture"`` or ``"collision"`` generation."""
+        own = self.capture_replacement if event == "capture" else self.collision_replacement
+        return own or self.replacement
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -97,23 +97,41 @@ def offspring_count(rate_percent: int, population: int) -> int:
     return max(1, round(population * rate_percent / 100))
 
 
+def speed_error(rv: np.ndarray, reward: str) -> np.ndarray | None:
+    """The RV evaluation of a generation (``BrainConfig.collision_speed`` / ``capture_speed``):
+    ``"slow"`` the Hamming distance to the slow-down pattern, ``"fast"`` to the pattern as
+    printed (all ones, which decodes as speeding up), ``"none"`` no evaluation (None)."""
+    if reward == "slow":
+        return slow_down_distance(rv)
+    if reward == "fast":
+        return (rv.shape[1] - rv.sum(axis=1)).astype(np.float64)
+    return None
+
+
 def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error: np.ndarray,
-           count: int, rng: np.random.Generator) -> np.ndarray:
+           count: int, rng: np.random.Generator, replacement: str | None = None,
+           speed: str = "slow") -> np.ndarray:
     """One collision or capture generation; returns the slots that were replaced.
 
     ``direction_error`` is T(r) (eq. 2) or D(r) (eq. 3) for every rule. The
     three parts are evaluated independently (paper 3.1.3.1): antecedents by
-    similarity to the event's stimuli, RD by the direction error, RV by the
-    Hamming distance to the slow-down pattern; each is bred from its own
-    roulette wheel, so no evaluation drowns another.
+    similarity to the event's stimuli, RD by the direction error, RV by
+    :func:`speed_error`; each is bred from its own roulette wheel, so no evaluation
+    drowns another. ``replacement`` (default: the config's) says which rules the
+    offspring replace; ``speed`` what the RV evaluation rewards.
     """
     config = pop.config
+    replacement = replacement or config.replacement
     temperature = config.selection_temperature
     similarity = pop.similarity(eo, ea)  # eq. 1 with CR = CA = 1
     pairs = (count + 1) // 2
     antecedent_parents = roulette_pairs(rank_weights(similarity, temperature), pairs, rng)
     rd_parents = roulette_pairs(rank_weights(direction_error, temperature), pairs, rng)
-    rv_parents = roulette_pairs(rank_weights(slow_down_distance(pop.rv), temperature), pairs, rng)
+    rv_error = speed_error(pop.rv, speed)
+    # No speed evaluation: every rule is as likely a parent (ranks of equal errors would
+    # favour the lower slots).
+    rv_weights = np.ones(pop.size) if rv_error is None else rank_weights(rv_error, temperature)
+    rv_parents = roulette_pairs(rv_weights, pairs, rng)
 
     antecedents = np.concatenate([pop.ro, pop.ra], axis=1)
     new_antecedents = one_point_crossover(antecedents, antecedent_parents, rng)[:count]
@@ -124,10 +142,11 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
                           config.mutation_rate, rng)
     order = rng.permutation(count)  # new consequents are paired with new antecedents at random
 
-    if config.replacement == "parents":
+    if replacement == "parents":
         slots = _parent_slots(antecedent_parents.reshape(-1)[:count], similarity)
-    elif config.replacement == "worst":
-        slots = _worst_slots(count, similarity, direction_error, slow_down_distance(pop.rv))
+    elif replacement == "worst":
+        slots = _worst_slots(count, similarity, direction_error,
+                             np.zeros(pop.size) if rv_error is None else rv_error)
     else:
         slots = _replacement_slots(count, similarity)
     n_ro = config.ro_genes

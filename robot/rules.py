@@ -49,9 +49,9 @@ class RulePopulation:
         self.ra = np.zeros((self.size, config.ra_genes), dtype=np.float64)
         self.rd = np.zeros((self.size, config.rd_bits), dtype=np.int8)
         self.rv = np.zeros((self.size, config.rv_bits), dtype=np.int8)
-        # Normalisers of eq. 1: each term then lies in [0, 1] (SPEC-NOTES).
-        self.max_o = body.ir_max * np.sqrt(config.ro_genes)
-        self.max_a = body.light_max * np.sqrt(config.ra_genes)
+        # Normalisers of eq. 1: at scale 1 each term lies in [0, 1] (SPEC-NOTES).
+        self.max_o = body.ir_max * np.sqrt(config.ro_genes) * config.max_o_scale
+        self.max_a = body.light_max * np.sqrt(config.ra_genes) * config.max_a_scale
         self._halves = np.zeros((config.ro_genes + config.ra_genes, 2))
         self._halves[:config.ro_genes, 0] = 1.0
         self._halves[config.ro_genes:, 1] = 1.0

@@ -558,3 +558,84 @@ def test_brain_config_names_the_allowed_readings():
         BrainConfig(reflex="absolut")
     with pytest.raises(ValueError, match="monotony_turn_window"):
         BrainConfig(monotony_turn_window=-1)
+
+
+def _event(kind: str, ir: list[int], light: list[int]) -> Event:
+    return Event(kind=kind, ir=[*ir, 0, 0], light=light, target=0 if kind == CAPTURE else -1)
+
+
+def test_replacement_per_event_overrides_the_shared_reading(monkeypatch):
+    """capture_replacement / collision_replacement: "" takes `replacement`, a value wins for
+    that event's generations only."""
+    config = BrainConfig(replacement="parents", capture_replacement="least_similar")
+    assert config.replacement_for("capture") == "least_similar"
+    assert config.replacement_for("collision") == "parents"
+    assert BrainConfig(replacement="worst").replacement_for("capture") == "worst"
+    seen = []
+    real = evolution.evolve
+
+    def spy(*args, **kwargs):
+        seen.append((kwargs["replacement"], kwargs["speed"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(evolution, "evolve", spy)
+    brain = Brain(0, seed=1, config=BrainConfig(replacement="parents",
+                                                capture_replacement="least_similar",
+                                                collision_speed="fast", capture_speed="none"))
+    brain.observe(Sense(tick=0, robot=0, ir=[0] * 8, light=[0] * 8, x=100.0, y=100.0,
+                        heading=0.0, speed=2.0, target=0,
+                        events=[_event(COLLISION, [900, 900, 900, 0, 0, 0], [0] * 8),
+                                _event(CAPTURE, [0] * 6, [0, 0, 300, 300, 0, 0, 0, 0])]))
+    assert seen == [("parents", "fast"), ("least_similar", "none")]
+
+
+def _half_fast_population(seed: int) -> RulePopulation:
+    pop = RulePopulation(BrainConfig(mutation_rate=0.0), BodyInfo(), np.random.default_rng(seed))
+    pop.rv[:50] = 1  # rules 0-49 speed up, 50-99 slow down
+    pop.rv[50:] = 0
+    pop.refresh()
+    return pop
+
+
+@pytest.mark.parametrize("speed, ones", [("slow", 0.0), ("fast", 1.0)])
+def test_the_speed_evaluation_breeds_towards_its_pattern(speed, ones):
+    """"slow": the pattern that decodes as slowing down (00000); "fast": the pattern as
+    printed, all ones. With exponential ranking (T = 5) the parents come from the best few
+    ranks, all on the rewarded side, so every offspring carries that pattern."""
+    pop = _half_fast_population(3)
+    eo, ea = np.zeros(6), np.zeros(8)
+    error = evolution.collision_direction_error(pop.turn, True)
+    slots = evolution.evolve(pop, eo, ea, error, 10, np.random.default_rng(4),
+                             replacement="least_similar", speed=speed)
+    assert pop.rv[slots].mean() == ones
+    assert evolution.speed_error(pop.rv, "none") is None
+
+
+def test_no_speed_evaluation_draws_rv_parents_from_everyone():
+    """"none": without an evaluation every rule is as likely an RV parent, so offspring of
+    a half-fast population come from both halves (ranked ties would favour the low slots,
+    the fast half)."""
+    pop = _half_fast_population(3)
+    eo, ea = np.zeros(6), np.zeros(8)
+    error = evolution.collision_direction_error(pop.turn, True)
+    slots = evolution.evolve(pop, eo, ea, error, 60, np.random.default_rng(4),
+                             replacement="least_similar", speed="none")
+    assert 0.3 < pop.rv[slots].mean() < 0.7
+
+
+def test_eq1_normalisers_scale_each_term():
+    """MaxO = ir_max sqrt(6) * max_o_scale, MaxA = light_max sqrt(8) * max_a_scale."""
+    eo = np.array([1023.0] * 6)
+    ea = np.array([500.0] * 8)
+    plain = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(1))
+    scaled = RulePopulation(BrainConfig(max_o_scale=4.0, max_a_scale=0.5), BodyInfo(),
+                            np.random.default_rng(1))
+    assert plain.max_o == pytest.approx(1023 * math.sqrt(6))
+    assert scaled.max_o == pytest.approx(4 * plain.max_o)
+    assert scaled.max_a == pytest.approx(0.5 * plain.max_a)
+    o = np.linalg.norm(plain.ro - eo, axis=1) / plain.max_o
+    a = np.linalg.norm(plain.ra - ea, axis=1) / plain.max_a
+    np.testing.assert_allclose(plain.similarity(eo, ea), o + a)
+    np.testing.assert_allclose(scaled.similarity(eo, ea), o / 4 + 2 * a)
+    with pytest.raises(ValueError, match="max_o_scale"):
+        BrainConfig(max_o_scale=0.0)

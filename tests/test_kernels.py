@@ -69,11 +69,13 @@ def _reference(geometry, x, y, h, targets, target_of, body=BODY):
                             body)
 
 
+@pytest.mark.parametrize("blocked", [False, True], ids=["light-through", "light-blocked"])
 @pytest.mark.parametrize("arena", sorted(ARENAS))
 @pytest.mark.parametrize("n", [1, 2, 5, sensing.DENSE_UP_TO, sensing.DENSE_UP_TO + 1, 40])
-def test_readings_are_the_reference_bit_for_bit(arena: str, n: int) -> None:
+def test_readings_are_the_reference_bit_for_bit(arena: str, n: int, blocked: bool) -> None:
     geometry = ARENAS[arena]
-    compiled = CompiledSensing(geometry, BODY)
+    body = replace(BODY, light_blocked=blocked)
+    compiled = CompiledSensing(geometry, body)
     rng = np.random.default_rng(n * 1000 + len(arena))
     targets = np.array([[150.0, 650.0], [850.0, 150.0], [500.0, 400.0]])
     for _ in range(60):
@@ -83,12 +85,12 @@ def test_readings_are_the_reference_bit_for_bit(arena: str, n: int) -> None:
             x[0], y[0] = targets[target_of[0]]
         # Before rounding too: a kernel off by one ulp rarely changes a rounded reading.
         distances, values = compiled.raw_readings(x, y, h, targets, target_of)
-        np.testing.assert_array_equal(distances, sensing.ray_distances(geometry, x, y, h, BODY))
+        np.testing.assert_array_equal(distances, sensing.ray_distances(geometry, x, y, h, body))
         t = targets[target_of]
         np.testing.assert_array_equal(values, sensing.light_values(x, y, h, t[:, 0], t[:, 1],
-                                                                   BODY))
+                                                                   body, geometry))
         ir, light = compiled.readings(x, y, h, targets, target_of)
-        ir_ref, light_ref = _reference(geometry, x, y, h, targets, target_of)
+        ir_ref, light_ref = _reference(geometry, x, y, h, targets, target_of, body)
         assert ir.dtype == ir_ref.dtype and light.dtype == light_ref.dtype
         np.testing.assert_array_equal(ir, ir_ref)
         np.testing.assert_array_equal(light, light_ref)

@@ -151,6 +151,28 @@ def test_light_each_robot_sees_its_own_target() -> None:
     assert r[0].argmax() in (2, 3) and r[1].argmax() in (6, 7)
 
 
+def test_light_blocked_by_an_obstacle_only_when_the_reading_says_so() -> None:
+    # A wall from y 450 to 550 between the robot (x 300) and its target (x 700).
+    wall = Geometry(1000.0, 1000.0, [(480.0, 450.0, 520.0, 550.0)])
+    blocked = replace(BODY, light_blocked=True)
+    through = light([300.0], [500.0], [0.0], [700.0], [500.0], BODY, wall)[0]
+    shadow = light([300.0], [500.0], [0.0], [700.0], [500.0], blocked, wall)[0]
+    assert through[2] == through[3] > 0  # the default: the light passes the wall
+    assert shadow.max() == 0  # every sensor's line to the target crosses it
+    # Beside the wall the same body sees exactly what the unblocked one does.
+    aside = ([300.0], [800.0], [0.0], [700.0], [800.0])
+    assert (light(*aside, blocked, wall) == light(*aside, BODY, wall)).all()
+    # Lines that pass just above the wall's top edge (the lowest sensor sits at y 555) are
+    # not blocked; a target straight behind its corner is, for the front sensors.
+    above = ([300.0], [590.0], [0.0], [700.0], [590.0])
+    assert (light(*above, blocked, wall) == light(*above, BODY, wall)).all()
+    corner = light([300.0], [400.0], [0.0], [700.0], [600.0], blocked, wall)[0]
+    assert corner[2] == corner[3] == 0 < light([300.0], [400.0], [0.0], [700.0], [600.0],
+                                               BODY, wall)[0][2]
+    # Without a geometry there is nothing to shadow (the reading needs the arena).
+    assert (light([300.0], [500.0], [0.0], [700.0], [500.0], blocked)[0] == through).all()
+
+
 def test_light_bounds_and_target_on_sensor() -> None:
     # A target exactly at sensor 2's position: full intensity there.
     ox, oy, _, _ = sensor_rays([500.0], [500.0], [0.0], BODY)

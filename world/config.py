@@ -31,6 +31,10 @@ class BodyConfig:
     light_half_distance: float = 200.0
     # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
     light_exponent: float = 1.0
+    # reading (issue 17; the paper is silent on what the light sensors see through):
+    # False: obstacles do not shadow the target, so the gradient exists everywhere (our first
+    # choice); True: a light sensor whose line to the target crosses an obstacle reads 0.
+    light_blocked: bool = False
     # paper, section 2: direction adjustment from -15 (counter-clockwise) to +15 (clockwise).
     max_turn: float = 15.0
     # chosen: 0.5..4 d.u. per step in steps of 0.5, starting at 2.

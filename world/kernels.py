@@ -79,7 +79,8 @@ def _circle_time(wx, wy, ux, uy, r2):
 
 @njit_cached
 def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
-                 radius, ir_range, light_max, light_half_distance, light_exponent, dense_up_to):
+                 radius, ir_range, light_max, light_half_distance, light_exponent,
+                 light_blocked, dense_up_to):
     """Before rounding: (distances, light values), float (N, K), as
     world.sensing.ray_distances and world.sensing.light_values. Robot i's target is
     ``targets[target_of[i]]`` (targets is (T, 2)); ``cos_angles`` and ``sin_angles`` are
@@ -144,7 +145,7 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
                 best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
             d = _min(d, best)
             distances[i, s] = d if d < ir_range else math.inf
-            # Light from the robot's own target, no occlusion.
+            # Light from the robot's own target; with light_blocked, none through obstacles.
             vx = targets[target_of[i], 0] - ox
             vy = targets[target_of[i], 1] - oy
             dist = math.hypot(vx, vy)
@@ -152,18 +153,39 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
             gain = _power(_max(cos_phi, 0.0), light_exponent)
             q = dist / light_half_distance
             values[i, s] = light_max * gain / (1.0 + q * q)
+            if light_blocked and _shadowed(obstacles, ox, oy, vx, vy):
+                values[i, s] = 0.0
     return distances, values
+
+
+@njit_cached
+def _shadowed(obstacles, ox, oy, vx, vy):
+    """world.sensing.shadowed for one segment: does (ox, oy) + t (vx, vy), t in [0, 1],
+    cross an obstacle?"""
+    ix = 1.0 / _nonzero(vx)
+    iy = 1.0 / _nonzero(vy)
+    for j in range(obstacles.shape[0]):
+        ax = (obstacles[j, 0] - ox) * ix
+        bx = (obstacles[j, 2] - ox) * ix
+        ay = (obstacles[j, 1] - oy) * iy
+        by = (obstacles[j, 3] - oy) * iy
+        t_near = _max(_min(ax, bx), _min(ay, by))
+        t_far = _min(_max(ax, bx), _max(ay, by))
+        if t_near <= t_far and t_far >= 0.0 and t_near <= 1.0:
+            return True
+    return False
 
 
 @njit_cached
 def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
              radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance,
-             light_exponent, dense_up_to):
+             light_exponent, light_blocked, dense_up_to):
     """(ir, light) int64 arrays (N, K), as world.sensing.readings: :func:`raw_readings`
     rounded as world.sensing.proximity_reading and world.sensing.light round them."""
     distances, values = raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of,
                                      width, height, obstacles, radius, ir_range, light_max,
-                                     light_half_distance, light_exponent, dense_up_to)
+                                     light_half_distance, light_exponent, light_blocked,
+                                     dense_up_to)
     n, k = distances.shape
     ir = np.empty((n, k), dtype=np.int64)
     light = np.empty((n, k), dtype=np.int64)
@@ -254,12 +276,12 @@ def events(xs, ys, targets, target_of, width, height, obstacles, radius, collisi
 @njit_cached
 def tick(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
          radius, ir_range, ir_max, ir_exponent, light_max, light_half_distance, light_exponent,
-         dense_up_to, collision_gap, capture_radius, contact_gap):
+         light_blocked, dense_up_to, collision_gap, capture_radius, contact_gap):
     """:func:`readings` and :func:`events` of the same poses in one call (ir, light,
     colliding, near, touching): what a world tick needs, for one call's overhead."""
     ir, light = readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height,
                          obstacles, radius, ir_range, ir_max, ir_exponent, light_max,
-                         light_half_distance, light_exponent, dense_up_to)
+                         light_half_distance, light_exponent, light_blocked, dense_up_to)
     colliding, near, touching = events(xs, ys, targets, target_of, width, height, obstacles,
                                        radius, collision_gap, capture_radius, contact_gap)
     return ir, light, colliding, near, touching
@@ -288,7 +310,7 @@ class CompiledSensing:
                            float(body.radius), float(body.ir_range), float(body.ir_max),
                            float(body.ir_exponent), float(body.light_max),
                            float(body.light_half_distance), float(body.light_exponent),
-                           sensing.DENSE_UP_TO)
+                           bool(body.light_blocked), sensing.DENSE_UP_TO)
         # Load (or compile) the kernels now, not in the first ticks: with no robots they
         # do nothing else. A cold cache makes this take seconds once per installation.
         none = np.zeros(0)

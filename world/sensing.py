@@ -199,7 +199,7 @@ def readings(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, headings: ArrayLi
     x, y, h = _poses(xs, ys, headings)
     rays = sensor_rays(x, y, h, body)
     ir = proximity_reading(_distances(geometry, x, y, rays, body, True), body)
-    return ir, _light(x, rays, target_xs, target_ys, body)
+    return ir, _light(x, rays, target_xs, target_ys, body, geometry)
 
 
 def proximity_reading(distances: ArrayLike, body: BodyConfig) -> IntArray:
@@ -234,6 +234,7 @@ def light(
     target_xs: ArrayLike,
     target_ys: ArrayLike,
     body: BodyConfig,
+    geometry: Geometry | None = None,
 ) -> IntArray:
     """(N, K) light readings; robot i sees only its own current target (target_xs[i], target_ys[i]).
 
@@ -241,29 +242,49 @@ def light(
     with d the distance from the sensor to the target and phi the angle between the sensor's
     direction and the sensor-to-target vector; rounded and clipped to [0, light_max].
 
-    No occlusion: obstacles and other robots do not shadow the target. The paper's simulator
-    is silent on it, and without occlusion the light gradient exists everywhere in the arena,
-    so a robot behind an obstacle can still tell where its target lies.
+    Occlusion is a reading (``body.light_blocked``; the paper's simulator is silent on it).
+    Off: obstacles and other robots do not shadow the target, the light gradient exists
+    everywhere in the arena, and a robot behind an obstacle can still tell where its target
+    lies. On (with ``geometry`` given): a sensor whose straight line to the target crosses an
+    obstacle reads 0. Other robots never shadow it.
     """
     x, y, h = _poses(xs, ys, headings)
-    return _light(x, sensor_rays(x, y, h, body), target_xs, target_ys, body)
+    return _light(x, sensor_rays(x, y, h, body), target_xs, target_ys, body, geometry)
 
 
 def _light(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
-           target_ys: ArrayLike, body: BodyConfig) -> IntArray:
-    value = _light_values(x, rays, target_xs, target_ys, body)
+           target_ys: ArrayLike, body: BodyConfig, geometry: Geometry | None) -> IntArray:
+    value = _light_values(x, rays, target_xs, target_ys, body, geometry)
     return np.clip(np.rint(value), 0, body.light_max).astype(np.int64)
 
 
 def light_values(xs: ArrayLike, ys: ArrayLike, headings: ArrayLike, target_xs: ArrayLike,
-                 target_ys: ArrayLike, body: BodyConfig) -> FloatArray:
+                 target_ys: ArrayLike, body: BodyConfig,
+                 geometry: Geometry | None = None) -> FloatArray:
     """:func:`light` before rounding and clipping (for checking other implementations)."""
     x, y, h = _poses(xs, ys, headings)
-    return _light_values(x, sensor_rays(x, y, h, body), target_xs, target_ys, body)
+    return _light_values(x, sensor_rays(x, y, h, body), target_xs, target_ys, body, geometry)
+
+
+def shadowed(geometry: Geometry, ox: FloatArray, oy: FloatArray, vx: FloatArray,
+             vy: FloatArray) -> np.ndarray:
+    """Whether the segment from each sensor origin (ox, oy) along (vx, vy) to its target
+    crosses an obstacle (slab method with t in [0, 1], over (N, K, M)); False without any."""
+    if len(geometry.obstacles) == 0:
+        return np.zeros(ox.shape, dtype=bool)
+    ix = 1.0 / _nonzero(vx)[..., None]
+    iy = 1.0 / _nonzero(vy)[..., None]
+    ox3, oy3 = ox[..., None], oy[..., None]
+    ax, bx = (geometry._x0 - ox3) * ix, (geometry._x1 - ox3) * ix
+    ay, by = (geometry._y0 - oy3) * iy, (geometry._y1 - oy3) * iy
+    t_near = np.maximum(np.minimum(ax, bx), np.minimum(ay, by))
+    t_far = np.minimum(np.maximum(ax, bx), np.maximum(ay, by))
+    return ((t_near <= t_far) & (t_far >= 0.0) & (t_near <= 1.0)).any(axis=-1)
 
 
 def _light_values(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayLike,
-                  target_ys: ArrayLike, body: BodyConfig) -> FloatArray:
+                  target_ys: ArrayLike, body: BodyConfig,
+                  geometry: Geometry | None = None) -> FloatArray:
     tx = np.asarray(target_xs, dtype=float).reshape(-1)
     ty = np.asarray(target_ys, dtype=float).reshape(-1)
     if tx.shape != x.shape or ty.shape != x.shape:
@@ -276,7 +297,10 @@ def _light_values(x: FloatArray, rays: tuple[FloatArray, ...], target_xs: ArrayL
     apart = d > 1e-6
     cos_phi = np.where(apart, (vx * ux + vy * uy) / np.where(apart, d, 1.0), 1.0)
     gain = np.maximum(cos_phi, 0.0) ** body.light_exponent
-    return body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
+    value = body.light_max * gain / (1.0 + (d / body.light_half_distance) ** 2)
+    if body.light_blocked and geometry is not None:
+        value = np.where(shadowed(geometry, ox, oy, vx, vy), 0.0, value)
+    return value
 
 
 def facing_light_readings(distance: float, body: BodyConfig) -> list[int]:
