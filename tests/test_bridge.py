@@ -58,8 +58,8 @@ def test_unknown_command_gets_an_error_line_and_the_driver_refuses_it():
 def test_brain_runs_unchanged_against_the_bridge():
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    bridge = start_module("antnav.bridge", "--listen", endpoint, "--ticks", "400", "--scenario", "fig6b",
-                   stdout=subprocess.PIPE, text=True)
+    bridge = start_module("antnav.bridge", "--listen", endpoint, "--ticks", "400",
+                          "--scenario", "fig6b", stdout=subprocess.PIPE, text=True)
     others = [start_module("pheromone", "--connect", endpoint, "--width", "600",
                            "--height", "600"),
               start_module("robot", "--connect", endpoint, "--id", "0", "--no-checkpoint")]

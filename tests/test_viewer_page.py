@@ -179,7 +179,8 @@ def test_replay_plays_in_the_page_with_pause_speed_and_restart(browser, tmp_path
     rec.close()
     port = free_port()
     url = f"http://127.0.0.1:{port}/"
-    viewer = start_module("antnav.viewer", "--replay", str(path), "--speed", "0.5", "--port", str(port))
+    viewer = start_module("antnav.viewer", "--replay", str(path), "--speed", "0.5",
+                          "--port", str(port))
     try:
         assert wait_until(lambda: page_up(url), timeout=30)
         browser.goto(url)

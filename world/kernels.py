@@ -55,8 +55,13 @@ def _max(a, b):
 
 @njit_cached
 def _power(x, e):
-    # Only the exponents exact_exponent() admits reach here.
-    return x * x if e == 2.0 else x
+    # numpy's exact paths for the exponents exact_exponent() admits (the world uses the
+    # kernels only for those); any other goes through pow (antnav.experiments.trials).
+    if e == 2.0:
+        return x * x
+    if e == 1.0:
+        return x
+    return x ** e
 
 
 @njit_cached
@@ -78,6 +83,64 @@ def _circle_time(wx, wy, ux, uy, r2):
 
 
 @njit_cached
+def wall_obstacle_distance(ox, oy, ux, uy, width, height, obstacles):
+    """Distance along the ray (ox, oy) + t (ux, uy) to the arena's walls or the nearest
+    obstacle, as world.sensing's _wall_hits and _obstacle_hits: from inside, the ray leaves
+    through the wall it moves towards; obstacles by the slab method."""
+    sx = _nonzero(ux)
+    sy = _nonzero(uy)
+    tx = (width - ox if ux > 0 else ox) / abs(sx)
+    ty = (height - oy if uy > 0 else oy) / abs(sy)
+    inside = ox > 0 and ox < width and oy > 0 and oy < height
+    d = _min(tx, ty) if inside else 0.0
+    if obstacles.shape[0]:
+        ix = 1.0 / sx
+        iy = 1.0 / sy
+        best = math.inf
+        for j in range(obstacles.shape[0]):
+            ax = (obstacles[j, 0] - ox) * ix
+            bx = (obstacles[j, 2] - ox) * ix
+            ay = (obstacles[j, 1] - oy) * iy
+            by = (obstacles[j, 3] - oy) * iy
+            t_near = _max(_min(ax, bx), _min(ay, by))
+            t_far = _min(_max(ax, bx), _max(ay, by))
+            if t_near <= t_far and t_far >= 0.0:
+                best = _min(best, _max(t_near, 0.0))
+        d = _min(d, best)
+    return d
+
+
+@njit_cached
+def light_value(ox, oy, ux, uy, tx, ty, light_max, light_half_distance, light_exponent,
+                light_blocked, obstacles):
+    """One light sensor's value before rounding, as world.sensing._light_values; with
+    light_blocked, 0 when its line to the target crosses an obstacle."""
+    vx = tx - ox
+    vy = ty - oy
+    dist = math.hypot(vx, vy)
+    cos_phi = (vx * ux + vy * uy) / dist if dist > _LIGHT_APART else 1.0
+    gain = _power(_max(cos_phi, 0.0), light_exponent)
+    q = dist / light_half_distance
+    value = light_max * gain / (1.0 + q * q)
+    if light_blocked and _shadowed(obstacles, ox, oy, vx, vy):
+        return 0.0
+    return value
+
+
+@njit_cached
+def ir_reading(distance, ir_range, ir_max, ir_exponent):
+    """A proximity reading from its hit distance, as world.sensing.proximity_reading."""
+    frac = _min(_max(1.0 - distance / ir_range, 0.0), 1.0)
+    return np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
+
+
+@njit_cached
+def light_reading(value, light_max):
+    """A light reading from its value, as world.sensing.light rounds and clips it."""
+    return np.int64(_min(_max(np.rint(value), 0.0), light_max))
+
+
+@njit_cached
 def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, obstacles,
                  radius, ir_range, light_max, light_half_distance, light_exponent,
                  light_blocked, dense_up_to):
@@ -88,7 +151,6 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
     (K..2K-1), in radians."""
     n = cos_angles.shape[0]
     k = cos_angles.shape[1] // 2
-    m = obstacles.shape[0]
     distances = np.empty((n, k))
     values = np.empty((n, k))
     reach = ir_range + 2.0 * radius
@@ -116,28 +178,7 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
             oy = ys[i] + radius * sin_angles[i, s]
             ux = cos_angles[i, k + s]
             uy = sin_angles[i, k + s]
-            sx = _nonzero(ux)
-            sy = _nonzero(uy)
-            # Walls: from inside, the ray leaves through the wall it moves towards.
-            tx = (width - ox if ux > 0 else ox) / abs(sx)
-            ty = (height - oy if uy > 0 else oy) / abs(sy)
-            inside = ox > 0 and ox < width and oy > 0 and oy < height
-            d = _min(tx, ty) if inside else 0.0
-            # Obstacles: slab method, nearest hit.
-            if m:
-                ix = 1.0 / sx
-                iy = 1.0 / sy
-                best = math.inf
-                for j in range(m):
-                    ax = (obstacles[j, 0] - ox) * ix
-                    bx = (obstacles[j, 2] - ox) * ix
-                    ay = (obstacles[j, 1] - oy) * iy
-                    by = (obstacles[j, 3] - oy) * iy
-                    t_near = _max(_min(ax, bx), _min(ay, by))
-                    t_far = _min(_max(ax, bx), _max(ay, by))
-                    if t_near <= t_far and t_far >= 0.0:
-                        best = _min(best, _max(t_near, 0.0))
-                d = _min(d, best)
+            d = wall_obstacle_distance(ox, oy, ux, uy, width, height, obstacles)
             # Other robots' discs.
             best = math.inf
             for jj in range(count):
@@ -145,16 +186,10 @@ def raw_readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, heig
                 best = _min(best, _circle_time(ox - xs[j], oy - ys[j], ux, uy, r2))
             d = _min(d, best)
             distances[i, s] = d if d < ir_range else math.inf
-            # Light from the robot's own target; with light_blocked, none through obstacles.
-            vx = targets[target_of[i], 0] - ox
-            vy = targets[target_of[i], 1] - oy
-            dist = math.hypot(vx, vy)
-            cos_phi = (vx * ux + vy * uy) / dist if dist > _LIGHT_APART else 1.0
-            gain = _power(_max(cos_phi, 0.0), light_exponent)
-            q = dist / light_half_distance
-            values[i, s] = light_max * gain / (1.0 + q * q)
-            if light_blocked and _shadowed(obstacles, ox, oy, vx, vy):
-                values[i, s] = 0.0
+            values[i, s] = light_value(ox, oy, ux, uy, targets[target_of[i], 0],
+                                       targets[target_of[i], 1], light_max,
+                                       light_half_distance, light_exponent, light_blocked,
+                                       obstacles)
     return distances, values
 
 
@@ -191,10 +226,27 @@ def readings(xs, ys, cos_angles, sin_angles, targets, target_of, width, height, 
     light = np.empty((n, k), dtype=np.int64)
     for i in range(n):
         for s in range(k):
-            frac = _min(_max(1.0 - distances[i, s] / ir_range, 0.0), 1.0)
-            ir[i, s] = np.int64(np.rint(ir_max * _power(frac, ir_exponent)))
-            light[i, s] = np.int64(_min(_max(np.rint(values[i, s]), 0.0), light_max))
+            ir[i, s] = ir_reading(distances[i, s], ir_range, ir_max, ir_exponent)
+            light[i, s] = light_reading(values[i, s], light_max)
     return ir, light
+
+
+@njit_cached
+def obstacle_gap(x, y, width, height, obstacles, radius):
+    """One body's rim-to-nearest-wall-or-obstacle distance, as world.sensing.obstacle_gaps."""
+    gap = _min(_min(x, width - x), _min(y, height - y))
+    if obstacles.shape[0]:
+        best = math.inf
+        for j in range(obstacles.shape[0]):
+            mx = _max(obstacles[j, 0] - x, x - obstacles[j, 2])
+            my = _max(obstacles[j, 1] - y, y - obstacles[j, 3])
+            if mx <= 0.0 and my <= 0.0:
+                signed = _max(mx, my)
+            else:
+                signed = math.hypot(_max(mx, 0.0), _max(my, 0.0))
+            best = _min(best, signed)
+        gap = _min(gap, best)
+    return gap - radius
 
 
 @njit_cached
@@ -203,21 +255,7 @@ def obstacle_gaps(xs, ys, width, height, obstacles, radius):
     n = xs.shape[0]
     out = np.empty(n)
     for i in range(n):
-        x = xs[i]
-        y = ys[i]
-        gap = _min(_min(x, width - x), _min(y, height - y))
-        if obstacles.shape[0]:
-            best = math.inf
-            for j in range(obstacles.shape[0]):
-                mx = _max(obstacles[j, 0] - x, x - obstacles[j, 2])
-                my = _max(obstacles[j, 1] - y, y - obstacles[j, 3])
-                if mx <= 0.0 and my <= 0.0:
-                    signed = _max(mx, my)
-                else:
-                    signed = math.hypot(_max(mx, 0.0), _max(my, 0.0))
-                best = _min(best, signed)
-            gap = _min(gap, best)
-        out[i] = gap - radius
+        out[i] = obstacle_gap(xs[i], ys[i], width, height, obstacles, radius)
     return out
 
 

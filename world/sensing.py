@@ -182,23 +182,26 @@ def ray_distances(
 
 
 def _distances(geometry: Geometry, x: FloatArray, y: FloatArray, rays: tuple[FloatArray, ...],
-               body: BodyConfig, neighbour_cull: bool) -> FloatArray:
+               body: BodyConfig, neighbour_cull: bool, others: bool = True) -> FloatArray:
     ox, oy, ux, uy = rays
     sx, sy = _nonzero(ux), _nonzero(uy)
     d = np.minimum(_wall_hits(geometry, ox, oy, ux, uy, sx, sy),
                    _obstacle_hits(geometry, ox, oy, sx, sy))
     reach = body.ir_range + 2.0 * body.radius
-    d = np.minimum(d, _robot_hits(x, y, ox, oy, ux, uy, body.radius, reach, neighbour_cull))
+    if others:
+        d = np.minimum(d, _robot_hits(x, y, ox, oy, ux, uy, body.radius, reach, neighbour_cull))
     return np.where(d < body.ir_range, d, np.inf)
 
 
 def readings(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, headings: ArrayLike,
-             target_xs: ArrayLike, target_ys: ArrayLike, body: BodyConfig,
-             ) -> tuple[IntArray, IntArray]:
-    """Proximity and light together, sharing the sensor rays: what a world tick needs."""
+             target_xs: ArrayLike, target_ys: ArrayLike, body: BodyConfig, *,
+             others: bool = True) -> tuple[IntArray, IntArray]:
+    """Proximity and light together, sharing the sensor rays: what a world tick needs.
+    ``others`` False: the robots do not see each other (each is alone in its own copy of the
+    arena, as the learning test's trials are)."""
     x, y, h = _poses(xs, ys, headings)
     rays = sensor_rays(x, y, h, body)
-    ir = proximity_reading(_distances(geometry, x, y, rays, body, True), body)
+    ir = proximity_reading(_distances(geometry, x, y, rays, body, True, others), body)
     return ir, _light(x, rays, target_xs, target_ys, body, geometry)
 
 

@@ -1,5 +1,6 @@
 """``python -m antnav.experiments reproduce table2|table3|table4|all``: the paper's experiments;
-``python -m antnav.experiments calibrate``: reconstruction variants on the pheromone-off arm."""
+``python -m antnav.experiments calibrate``: reconstruction variants on the pheromone-off arm;
+``python -m antnav.experiments learning RUN_DIR``: the direct test of learning."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import sys
 
 from antnav.profiles import DEFAULT, ProfileError, load_profile
 
-from . import calibrate
+from . import calibrate, learning
 from .paper import TABLES
 from .report import write_report
 from .runner import add_run_arguments, check_run_arguments, execute, plan
@@ -26,7 +27,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="the reconstruction's values: built-in profile or file (default "
                         "%(default)s; docs/CONFIG.md)")
     calibrate.add_parser(sub)
+    learning.add_parser(sub)
     args = p.parse_args(argv)
+    if args.command == "learning":
+        return args
     if args.command == "calibrate":
         calibrate.check_args(p, args)
         return args
@@ -36,6 +40,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.command == "learning":
+        return learning.main(args)
     if args.command == "calibrate":
         return calibrate.main(args)
     try:

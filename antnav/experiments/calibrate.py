@@ -30,9 +30,12 @@ from antnav.profiles import TABLES as PROFILE_TABLES
 from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
 
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
+from .learning import LEARNING_FILE
+from .learning import ratio as learning_ratio
 from .paper import TABLES
 from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
 from .runner import RunSpec, add_run_arguments, check_run_arguments, execute, is_done, plan
+from .trials import TRIALS
 
 BASE = "base"
 DEFAULT_BASE = "legacy"
@@ -41,7 +44,7 @@ CELLS = ("collisions", "captures", "monotony")  # the paper's three columns of e
 # means are floored at half an event (one event in two seeds) before the logarithm.
 FLOOR = 0.5
 # Diagnostics a run's summary.json may carry in totals (skipped quietly when absent).
-DIAGNOSTICS = tuple(REPORT_DIAGNOSTICS)
+DIAGNOSTICS = (*REPORT_DIAGNOSTICS, "test_learnt", "test_random", "test_ratio")
 VARIANT_KEYS = ("name", "reading", *PROFILE_TABLES)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
@@ -158,7 +161,8 @@ def main(args: argparse.Namespace) -> int:
         (folder / "profile.toml").write_text(v.profile.to_toml())
         # Only the pheromone-off arm: the on arm is never run while choosing the profile.
         specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
-                             arms=(False,), variant=v.name, first_seed=args.first_seed)
+                             arms=(False,), variant=v.name, first_seed=args.first_seed,
+                             learning="final")
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
@@ -199,10 +203,11 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
         ours, paper = {}, {}
         for table in TABLES:
             runs = [s for s in specs[v.name] if s.table == table]
-            totals = []
+            totals, tests = [], []
             for s in runs:
                 if is_done(s):
                     totals.append(json.loads((s.out / "summary.json").read_text())["totals"])
+                    tests.append(json.loads((s.out / LEARNING_FILE).read_text())["final"])
                 else:
                     problems[s.label] = failed.get(s.label, "no complete summary.json")
             scaled = paper_scaled(table, runs[0].ticks)
@@ -220,6 +225,11 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
             present = {k: [t[k] for t in totals if t.get(k) is not None] for k in DIAGNOSTICS}
             diagnostics[table] = {k: statistics.fmean(vals) for k, vals in present.items()
                                   if vals}
+            if tests:  # the learning test of the final rule bases, mean captures per run
+                learnt = statistics.fmean(t["learnt"] for t in tests)
+                random = statistics.fmean(t["random"] for t in tests)
+                diagnostics[table].update(test_learnt=learnt, test_random=random,
+                                          test_ratio=learning_ratio(learnt, random))
         complete = not problems and len(ours) == len(TABLES) * len(CELLS)
         results.append({"name": v.name, "reading": v.reading, "overrides": v.overrides,
                         "profile_hash": v.profile.values_hash(),
@@ -322,7 +332,11 @@ def _diagnostics(results: list[dict], tables: dict) -> list[str]:
              "pheromone (CR or CA above 1); `pheromone_mean_concentration`: the mean "
              "concentration sensed; `steering_share`: of the ticks whose target lay more "
              "than 15 degrees off the heading, the share on which the robot turned towards "
-             "it (random rules: about 0.5).", "",
+             "it (random rules: about 0.5); `test_learnt` / `test_random`: captures of the "
+             "final rule bases of a run / of the random rule bases its robots started from, "
+             "in the learning test (python -m antnav.experiments learning; "
+             f"{len(TRIALS)} trials per robot), mean over seeds, and `test_ratio` their "
+             "ratio.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in results:
         cells = []

@@ -56,6 +56,9 @@ class RunSpec:
     out: Path
     profile: Profile
     variant: str = ""  # a calibration variant's name (labels only)
+    # The direct test of learning on the run's rule bases (antnav.experiments.learning):
+    # "" none, "final" the last rule base only, "all" every snapshot.
+    learning: str = ""
 
     @property
     def work(self) -> int:
@@ -70,9 +73,10 @@ class RunSpec:
 
 def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
          arms: tuple[bool, ...] = (True, False), variant: str = "",
-         first_seed: int = 1) -> list[RunSpec]:
+         first_seed: int = 1, learning: str = "") -> list[RunSpec]:
     """Every (table, seed, arm) run under ``profile``, seeds first_seed .. first_seed +
-    seeds - 1; ``arms``: pheromone on, off or both."""
+    seeds - 1; ``arms``: pheromone on, off or both; ``learning``: the learning test after
+    each run (RunSpec.learning)."""
     specs = []
     for name in tables:
         table = TABLES[name]
@@ -81,11 +85,30 @@ def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profil
             for pheromone in arms:
                 run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
                 specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
-                                     run_dir, profile, variant))
+                                     run_dir, profile, variant, learning))
     return specs
 
 
 def is_done(spec: RunSpec) -> bool:
+    """A finished run of exactly this spec and profile values is on disk, with its learning
+    test when the spec asks for one."""
+    return simulated(spec) and (not spec.learning or learning_done(spec))
+
+
+def learning_done(spec: RunSpec) -> bool:
+    from .learning import LEARNING_FILE
+
+    path = spec.out / LEARNING_FILE
+    if not path.exists():
+        return False
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return spec.learning == "final" or len(doc.get("learnt", {})) > 1
+
+
+def simulated(spec: RunSpec) -> bool:
     """A finished run of exactly this spec and profile values is on disk (summary.json is
     written last): a changed profile value never reuses an old run."""
     path = spec.out / "summary.json"
@@ -110,10 +133,15 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
 
     started, cpu = time.perf_counter(), time.process_time()
     p = spec.profile
-    run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
-                        spec.pheromone, p.world, p.brain, p.field)
-    write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False,
-                        profile=p)
+    if not simulated(spec):
+        run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
+                            spec.pheromone, p.world, p.brain, p.field)
+        write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone,
+                            render=False, profile=p)
+    if spec.learning:
+        from .learning import examine_run
+
+        examine_run(spec.out, final_only=spec.learning == "final")
     return spec, time.perf_counter() - started, time.process_time() - cpu
 
 

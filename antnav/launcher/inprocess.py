@@ -16,8 +16,10 @@ from dataclasses import dataclass
 from antnav.protocol import PheromoneReading
 from pheromone.config import FieldConfig
 from pheromone.field import PheromoneField
+from robot import rulebase
 from robot.brain import Brain
 from robot.config import BodyInfo, BrainConfig
+from robot.rulebase import RuleBase
 from robot.rules import joint_winners
 from world.config import WorldConfig
 from world.scenario import Scenario
@@ -34,6 +36,9 @@ class InProcessRun:
     brain_config: BrainConfig
     wall_time_s: float
     complete: bool
+    # Every robot's rules at rulebase.snapshot_ticks(ticks) (those reached), for the direct
+    # test of learning (antnav.experiments.learning).
+    rule_bases: list[RuleBase]
 
 
 def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
@@ -50,6 +55,8 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
         world.add_robot(rid)
         brains[rid] = Brain(rid, seed, brain_config, body, pheromone=pheromone)
     status_every = world_config.status_every
+    snapshots = set(rulebase.snapshot_ticks(ticks))
+    rule_bases: list[RuleBase] = []
     started = time.perf_counter()
     complete = True
     while world.tick < ticks:
@@ -82,8 +89,10 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
         world.step(acts)
+        if world.tick in snapshots:
+            rule_bases += [RuleBase.of(rid, world.tick, b.rules) for rid, b in brains.items()]
         if progress is not None and world.tick % status_every == 0:
             elapsed = time.perf_counter() - started
             progress(world.tick, world.tick / elapsed if elapsed > 0 else 0.0, world.totals())
     return InProcessRun(world, field, brains, brain_config, time.perf_counter() - started,
-                        complete)
+                        complete, rule_bases)

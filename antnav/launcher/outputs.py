@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from antnav.profiles import DEFAULT, Profile, load_profile
+from robot import rulebase
 from world import results
 from world.scenario import Scenario
 
@@ -28,7 +29,8 @@ def run_config(profile: Profile | None = None) -> dict:
 
 def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: bool,
                         render: bool = True, profile: Profile | None = None) -> dict:
-    """summary.json, events.csv, trails.csv, pheromone_field.json (and pheromone.png).
+    """summary.json, events.csv, trails.csv, pheromone_field.json, rules.npz (and
+    pheromone.png).
     ``profile``: the one the run's configs came from (recorded; it must match them)."""
     field_config = run.field.config
     if profile is not None and (profile.world, profile.brain, profile.field) != (
@@ -47,6 +49,7 @@ def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: 
                               "height": run.world.scenario.height, "rows": kinds.shape[0],
                               "cols": kinds.shape[1], "sigma_max": field_config.sigma_max,
                               "kinds": kinds.tobytes(), "conc": conc.tobytes()})
+    rulebase.save(out / rulebase.RULES_FILE, run.rule_bases)
     results.write_results(out, summary, run.world)
     if render:
         render_pheromone_png(out, run.world.scenario)
