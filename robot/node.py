@@ -35,7 +35,7 @@ from antnav.protocol import (
 )
 from antnav.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetch_world_info
 
-from . import checkpoint
+from . import checkpoint, rulebase
 from .brain import Brain
 from .config import BodyInfo, BrainConfig
 
@@ -76,6 +76,14 @@ class RobotNode:
         self.think_s = think_s  # an artificial delay per decision, to test timing
         self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
                                                                                   robot)
+        # The rule base at each quarter of the run, beside the checkpoint, for the learning
+        # test (robot/rulebase.py): taken at the start of those ticks, as the in-process runner
+        # takes them, and at the end.
+        self.snapshot_dir = checkpoint_dir
+        ticks = info.get("ticks")
+        self.run_ticks = ticks if isinstance(ticks, int) and ticks > 0 else None
+        self._snapshots = set(rulebase.snapshot_ticks(self.run_ticks)) \
+            if checkpoint_dir is not None and self.run_ticks else set()
         # (1.5) Reads on the robot's own key, which the store checks; a world of an earlier
         # revision has a store that knows only the shared one.
         minor = info.get("minor")
@@ -170,6 +178,9 @@ class RobotNode:
             senses.undeclare()  # the tick thread finishes the tick it is in, then returns
             ticker.join()
             self.save_checkpoint()
+            if self._last_tick + 1 in self._snapshots:  # the run's last tick was answered
+                rulebase.save_snapshot(self.snapshot_dir, self.robot, self._last_tick + 1,
+                                       self.brain.rules)
             token.undeclare()
             for sub in subs:
                 sub.undeclare()
@@ -246,6 +257,8 @@ class RobotNode:
         self._last_tick = sense.tick
         if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
             self.save_checkpoint()
+        if sense.tick in self._snapshots:
+            rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick, self.brain.rules)
         deposits = self.brain.observe(sense)
         query = reading_replies = None
         if self.brain.pheromone and sense.reading is None:  # else the world brought it (1.2)

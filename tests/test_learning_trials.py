@@ -119,3 +119,14 @@ def test_a_folder_without_kept_rules_is_one_error_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1].startswith("error: ")
     assert "kept no rule bases" in done.stderr
+
+
+def test_the_baseline_cache_gives_the_same_test(short_run, tmp_path):
+    """calibrate keeps the random rule bases' and the seeker's scores, which do not depend
+    on how a run learnt; a test that reads them is the test that computes them."""
+    plain = learning.examine_run(short_run, final_only=True).to_dict()
+    cache = tmp_path / "cache"
+    first = learning.examine_run(short_run, final_only=True, cache=cache).to_dict()
+    assert len(list(cache.glob("baseline-*.json"))) == 1
+    again = learning.examine_run(short_run, final_only=True, cache=cache).to_dict()
+    assert plain == first == again

@@ -24,6 +24,7 @@ from swarm_helpers import (
 
 from antnav.protocol import Keys
 from antnav.transport import free_port, open_session
+from robot import rulebase
 from world.results import FIELD_FILE, comparable
 
 
@@ -84,6 +85,14 @@ def test_five_robots_are_seven_processes_and_reproduce_the_inprocess_run(tmp_pat
     assert code == 0, err
     assert most == 0
     same_results(tmp_path / "dist", tmp_path / "inproc")
+    # The rule bases kept for the learning test: every robot at each quarter and at the end,
+    # the same in both modes (robots write them beside their checkpoints).
+    kept = {mode: rulebase.load_run(tmp_path / mode) for mode in ("dist", "inproc")}
+    assert [(b.tick, b.robot) for b in kept["dist"]] == \
+        [(t, r) for t in (100, 200, 300, 400) for r in range(5)]
+    for a, b in zip(kept["dist"], kept["inproc"], strict=True):
+        assert (a.tick, a.robot) == (b.tick, b.robot)
+        assert all((getattr(a, g) == getattr(b, g)).all() for g in ("ro", "ra", "rd", "rv"))
 
 
 def test_pheromone_off_runs_and_leaves_the_field_empty(tmp_path):

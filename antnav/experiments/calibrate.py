@@ -162,7 +162,7 @@ def main(args: argparse.Namespace) -> int:
         # Only the pheromone-off arm: the on arm is never run while choosing the profile.
         specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
                              arms=(False,), variant=v.name, first_seed=args.first_seed,
-                             learning="final")
+                             learning="final", learning_cache=args.out / "learning-cache")
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "

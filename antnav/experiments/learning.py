@@ -14,7 +14,10 @@ per run and per scenario (Mann–Whitney over runs); its last line reads
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import json
+import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -88,12 +91,12 @@ def _scores(ticks: np.ndarray, collisions: np.ndarray) -> list[Score]:
 
 
 def score(bases: Sequence[RuleBase], world: WorldConfig, brain: BrainConfig,
-          budget: int = BUDGET) -> tuple[list[Score], Score]:
-    """Each frozen rule base through every trial, and the light seeker."""
+          budget: int = BUDGET, seeker: bool = True) -> tuple[list[Score], Score | None]:
+    """Each frozen rule base through every trial, and (``seeker``) the light seeker."""
     body = BodyInfo.from_wire(world.body.announce())
     frozen = controllers(bases, brain, body) if bases else None
-    scores = _scores(*trials.run(frozen, world, budget))
-    return scores[:-1], scores[-1]
+    scores = _scores(*trials.run(frozen, world, budget, seeker=seeker))
+    return (scores[:-1], scores[-1]) if seeker else (scores, None)
 
 
 def random_bases(robots: Sequence[int], seed: int, brain: BrainConfig,
@@ -162,9 +165,13 @@ class RunTest:
                    Score.from_dict(d["seeker"]), d["budget"])
 
 
-def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET) -> RunTest:
+def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET,
+                cache: Path | None = None) -> RunTest:
     """Put a finished run's rule bases through the trials (``final_only``: the last snapshot
-    alone, as calibrate does) and write learning.json beside the run's files."""
+    alone, as calibrate does) and write learning.json beside the run's files. ``cache``: a
+    folder keeping the random rule bases' and the seeker's scores, which depend on the seed,
+    the robots and the configuration the trials see, not on how a run learnt (calibrate's
+    variants mostly share them)."""
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
@@ -179,15 +186,61 @@ def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET) -
         last = max(b.tick for b in bases)
         bases = [b for b in bases if b.tick == last]
     robots = sorted({b.robot for b in bases})
-    randoms = random_bases(robots, int(summary["seed"]), brain, world)
-    scores, seeker = score([*bases, *randoms], world, brain, budget)
+    seed = int(summary["seed"])
+    cached = _cached_baselines(cache, robots, seed, world, brain, budget)
+    if cached is None:
+        randoms = random_bases(robots, seed, brain, world)
+        scores, seeker = score([*bases, *randoms], world, brain, budget)
+        random = dict(zip(robots, scores[len(bases):]))
+        _cache_baselines(cache, robots, seed, world, brain, budget, random, seeker)
+    else:
+        random, seeker = cached
+        scores, _ = score(bases, world, brain, budget, seeker=False)
     learnt: dict[int, dict[int, Score]] = {}
     for base, result in zip(bases, scores):
         learnt.setdefault(base.tick, {})[base.robot] = result
-    result = RunTest(run_dir, summary["scenario"], int(summary["seed"]), int(summary["ticks"]),
-                     robots, learnt, dict(zip(robots, scores[len(bases):])), seeker, budget)
+    result = RunTest(run_dir, summary["scenario"], seed, int(summary["ticks"]), robots,
+                     learnt, random, seeker, budget)
     (run_dir / LEARNING_FILE).write_text(json.dumps(result.to_dict(), indent=1) + "\n")
     return result
+
+
+def _baseline_key(robots: Sequence[int], seed: int, world: WorldConfig, brain: BrainConfig,
+                  budget: int) -> str:
+    """What the random rule bases and the seeker's scores depend on: the seed, the robots,
+    the rules' shape and normalisers, the world and body the trials run with, the trials."""
+    shape = {k: getattr(brain, k) for k in ("population", "ro_genes", "ra_genes", "rd_bits",
+                                             "rv_bits", "max_o_scale", "max_a_scale")}
+    doc = {"robots": list(robots), "seed": seed, "brain": shape, "world": world.to_dict(),
+           "budget": budget, "trials": [dataclasses.astuple(t) for t in trials.TRIALS],
+           "rooms": [dataclasses.astuple(r) for r in trials.ROOMS]}
+    canonical = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:20]
+
+
+def _cached_baselines(cache: Path | None, robots, seed, world, brain, budget,
+                      ) -> tuple[dict[int, Score], Score] | None:
+    if cache is None:
+        return None
+    path = cache / f"baseline-{_baseline_key(robots, seed, world, brain, budget)}.json"
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return ({int(r): Score.from_dict(s) for r, s in doc["random"].items()},
+            Score.from_dict(doc["seeker"]))
+
+
+def _cache_baselines(cache: Path | None, robots, seed, world, brain, budget,
+                     random: dict[int, Score], seeker: Score) -> None:
+    if cache is None:
+        return
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"baseline-{_baseline_key(robots, seed, world, brain, budget)}.json"
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")  # two workers may write it at once
+    tmp.write_text(json.dumps({"random": {str(r): s.to_dict() for r, s in random.items()},
+                               "seeker": seeker.to_dict()}))
+    os.replace(tmp, path)
 
 
 class LearningError(ValueError):

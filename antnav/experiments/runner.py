@@ -59,6 +59,7 @@ class RunSpec:
     # The direct test of learning on the run's rule bases (antnav.experiments.learning):
     # "" none, "final" the last rule base only, "all" every snapshot.
     learning: str = ""
+    learning_cache: Path | None = None  # antnav.experiments.learning.examine_run's cache
 
     @property
     def work(self) -> int:
@@ -73,7 +74,8 @@ class RunSpec:
 
 def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
          arms: tuple[bool, ...] = (True, False), variant: str = "",
-         first_seed: int = 1, learning: str = "") -> list[RunSpec]:
+         first_seed: int = 1, learning: str = "",
+         learning_cache: Path | None = None) -> list[RunSpec]:
     """Every (table, seed, arm) run under ``profile``, seeds first_seed .. first_seed +
     seeds - 1; ``arms``: pheromone on, off or both; ``learning``: the learning test after
     each run (RunSpec.learning)."""
@@ -85,7 +87,7 @@ def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profil
             for pheromone in arms:
                 run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
                 specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
-                                     run_dir, profile, variant, learning))
+                                     run_dir, profile, variant, learning, learning_cache))
     return specs
 
 
@@ -141,7 +143,7 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     if spec.learning:
         from .learning import examine_run
 
-        examine_run(spec.out, final_only=spec.learning == "final")
+        examine_run(spec.out, final_only=spec.learning == "final", cache=spec.learning_cache)
     return spec, time.perf_counter() - started, time.process_time() - cpu
 
 

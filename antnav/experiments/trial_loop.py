@@ -19,18 +19,18 @@ from world.kernels import (
 
 
 @njit_cached
-def run_trials(ants, turns, speeds, w_o, w_a, genes, agents, poses, rooms, obstacles, counts,
+def run_trials(ants, turns, speeds, w_o, w_a, genes, rules, agents, poses, rooms, obstacles,
+               counts,
                size, mounts, looks, directions, radius, ir_range, ir_max, ir_exponent,
                light_max, light_half, light_exponent, light_blocked, max_turn, min_speed,
                max_speed, speed_step, start_speed, collision_gap, light_capture,
                capture_radius, capture_threshold, budget):
-    """(capture tick or -1, collisions), each (agents, trials): agent a < agents - 1 runs the
-    frozen rules ``ants[a]`` (antecedents), ``turns[a]``, ``speeds[a]``; the last agent is
-    the light seeker. Trial t starts at ``poses[t]`` (x, y, heading, target x, target y) in
+    """(capture tick or -1, collisions), each (agents, trials): agent a < rules runs the
+    frozen rules ``ants[a]`` (antecedents), ``turns[a]``, ``speeds[a]``; any agent after them
+    is the light seeker. Trial t starts at ``poses[t]`` (x, y, heading, target x, target y) in
     room ``rooms[t]``, whose obstacles are ``obstacles[room, :counts[room]]``."""
     trials = poses.shape[0]
     k = mounts.shape[0]
-    rules = agents - 1  # the last agent is the seeker
     captured = np.full((agents, trials), -1, dtype=np.int64)
     collisions = np.zeros((agents, trials), dtype=np.int64)
     reading = np.zeros(ants.shape[2] if rules else 14)

@@ -103,9 +103,9 @@ class Controllers:
 
 
 def run(controllers: Controllers | None, world: WorldConfig, budget: int = BUDGET,
-        ) -> tuple[np.ndarray, np.ndarray]:
-    """Each controller and, last, the hand-written light seeker through every trial:
-    (capture tick or -1, collisions), each (controllers + 1, len(TRIALS))."""
+        seeker: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Each controller and, last (with ``seeker``), the hand-written light seeker through
+    every trial: (capture tick or -1, collisions), each (agents, len(TRIALS))."""
     body = world.body
     n = 0 if controllers is None else len(controllers)
     if controllers is None:
@@ -128,7 +128,7 @@ def run(controllers: Controllers | None, world: WorldConfig, budget: int = BUDGE
     from .trial_loop import run_trials  # numba: loaded only when trials run
 
     captured, collisions = run_trials(
-        ants, turns, speeds, float(w_o), float(w_a), int(genes), n + 1, poses, rooms,
+        ants, turns, speeds, float(w_o), float(w_a), int(genes), n, n + int(seeker), poses, rooms,
         obstacles, counts, ROOM, *body_angles(body), float(body.radius),
         float(body.ir_range), float(body.ir_max), float(body.ir_exponent),
         float(body.light_max), float(body.light_half_distance), float(body.light_exponent),
