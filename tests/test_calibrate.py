@@ -13,7 +13,9 @@ import pytest
 
 from antnav.experiments.calibrate import (
     FLOOR,
+    declared_choice,
     distance,
+    distance_spread,
     load_variants,
     paper_scaled,
     render,
@@ -97,7 +99,14 @@ def test_the_report_holds_every_variant_with_its_nine_cells_and_distance(calibra
         assert r["distance"] == pytest.approx(distance(ours, paper))
     report = (out / "calibration.md").read_text()
     for r in results:
-        assert f"| {r['name']} | {r['distance']:.3f} |" in report
+        assert f"| {r['name']} | {r['distance']:.3f} ± {r['distance_sd']:.3f} |" in report
+        assert r["distance_sd"] == distance_spread(r["cells"])
+        # The learning test of every run's final rule bases, per table.
+        for table in TABLES:
+            assert len(r["learning"][table]["learnt"]) == 2
+            assert r["diagnostics"][table]["test_random"] == pytest.approx(
+                sum(r["learning"][table]["random"]) / 2)
+    assert "By the declared rule" in report
     assert "paper (scaled)" in report and "short-timer" in report
     assert "3.1.3.1.3: 'a long time' read as 100 steps" in report
     assert "Learning curves" in report
@@ -155,6 +164,34 @@ def test_the_distance_on_a_worked_example():
     assert distance(paper, paper) == 0.0
     # The paper's means scaled to our iterations: Table 2 off at a third of 150,000.
     assert paper_scaled("table2", 50_000)["captures"] == pytest.approx((446 + 489 + 548) / 9)
+
+
+def test_the_distance_spread_is_the_spread_of_resampled_seeds():
+    # One cell, two seeds at 10 and 40 events against a paper of 20: a resampling takes
+    # (10, 10), (40, 40) or a mix (25), so the distance is ln 2 (twice), or ln(5/4).
+    cells = {"t": {"a": {"values": [10.0, 40.0], "paper_scaled": 20.0}}}
+    spread = distance_spread(cells)
+    assert 0 < spread < math.log(2)
+    assert distance_spread({"t": {"a": {"values": [7.0, 7.0], "paper_scaled": 20.0}}}) == 0.0
+    assert distance_spread({"t": {"a": {"values": [7.0], "paper_scaled": 20.0}}}) is None
+    assert distance_spread(cells) == spread  # a fixed generator: the figure repeats
+
+
+def _result(name: str, d: float, sd: float, ratios: list[float]) -> dict:
+    return {"name": name, "distance": d, "distance_sd": sd,
+            "diagnostics": {f"table{i}": {"test_ratio": r} for i, r in enumerate(ratios, 2)}}
+
+
+def test_the_declared_rule_prefers_robots_that_learn_among_variants_within_the_noise():
+    closest = _result("closest", 0.40, 0.02, [0.5, 3.0, 2.0])
+    seeking = _result("seeking", 0.42, 0.02, [2.5, 2.2, 4.0])  # 0.02 < hypot(0.02, 0.02)
+    far = _result("far", 0.60, 0.02, [9.0, 9.0, 9.0])  # learns most, but far off the paper
+    chosen, near = declared_choice([closest, seeking, far])
+    assert chosen is seeking and [r["name"] for r in near] == ["closest", "seeking"]
+    # Learning scores (the smallest ratio over the tables) within 0.1: the lower distance.
+    level = _result("level", 0.41, 0.02, [0.55, 1.0, 1.0])
+    assert declared_choice([closest, level])[0] is closest
+    assert declared_choice([]) == (None, [])
 
 
 def test_bad_variants_exit_2_with_one_line(tmp_path):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import random
 import re
 import statistics
 import sys
@@ -145,6 +146,59 @@ def distance(ours: dict[tuple[str, str], float], paper: dict[tuple[str, str], fl
     return sum(abs(math.log(max(ours[k], FLOOR) / paper[k])) for k in paper) / len(paper)
 
 
+def distance_spread(cells: dict, floor: float = FLOOR, resamples: int = 400) -> float | None:
+    """The seed-to-seed spread of a variant's distance: the standard deviation of the
+    distance over ``resamples`` resamplings of its seeds with replacement (a fixed generator,
+    so the figure repeats). ``cells``: calibration.json's, table -> column -> values."""
+    columns = [cell for table in cells.values() for cell in table.values()]
+    seeds = len(columns[0]["values"]) if columns else 0
+    if seeds < 2 or any(len(c["values"]) != seeds for c in columns):
+        return None
+    rng = random.Random(0)
+    boots = []
+    for _ in range(resamples):
+        picks = [rng.randrange(seeds) for _ in range(seeds)]
+        boots.append(statistics.fmean(
+            abs(math.log(max(statistics.fmean(c["values"][i] for i in picks), floor)
+                         / c["paper_scaled"])) for c in columns))
+    return statistics.pstdev(boots)
+
+
+def learning_score(result: dict) -> float | None:
+    """A variant's learning test in one figure: the smallest over the tables of its final
+    rule bases' test captures over its random rule bases' (``test_ratio``)."""
+    ratios = [d.get("test_ratio") for d in result["diagnostics"].values()]
+    return None if not ratios or None in ratios else min(ratios)
+
+
+# The declared rule of the second search (docs/EXPERIMENTS.md, committed before its runs):
+# two variants' distances are within the noise when they differ by less than the spread of
+# their difference, sqrt(sd1^2 + sd2^2); among the variants within the noise of the closest,
+# the one whose robots learnt most (learning_score) is chosen, and learning scores within
+# LEARNING_TIE of each other go to the lower distance.
+LEARNING_TIE = 0.1
+
+
+def declared_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
+    """The variant the declared rule picks, and the variants within the noise of the
+    closest (the candidates it chose among)."""
+    ranked = [r for r in results if r["distance"] is not None]
+    if not ranked:
+        return None, []
+    best = min(ranked, key=lambda r: r["distance"])
+    sd = best.get("distance_sd") or 0.0
+    near = [r for r in ranked
+            if r["distance"] - best["distance"] < math.hypot(sd, r.get("distance_sd") or 0.0)
+            or r is best]
+    near.sort(key=lambda r: r["distance"])
+    top = max((learning_score(r) if learning_score(r) is not None else -math.inf)
+              for r in near)
+    chosen = next(r for r in near
+                  if (learning_score(r) if learning_score(r) is not None else -math.inf)
+                  >= top - LEARNING_TIE)
+    return chosen, near
+
+
 def main(args: argparse.Namespace) -> int:
     try:
         base = load_profile(args.base)
@@ -199,7 +253,7 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
     distance, failed variants (no distance) last."""
     results = []
     for v in variants:
-        cells, diagnostics, problems = {}, {}, {}
+        cells, diagnostics, problems, learning = {}, {}, {}, {}
         ours, paper = {}, {}
         for table in TABLES:
             runs = [s for s in specs[v.name] if s.table == table]
@@ -207,7 +261,8 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
             for s in runs:
                 if is_done(s):
                     totals.append(json.loads((s.out / "summary.json").read_text())["totals"])
-                    tests.append(json.loads((s.out / LEARNING_FILE).read_text())["final"])
+                    if (s.out / LEARNING_FILE).is_file():
+                        tests.append(json.loads((s.out / LEARNING_FILE).read_text())["final"])
                 else:
                     problems[s.label] = failed.get(s.label, "no complete summary.json")
             scaled = paper_scaled(table, runs[0].ticks)
@@ -225,16 +280,20 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
             present = {k: [t[k] for t in totals if t.get(k) is not None] for k in DIAGNOSTICS}
             diagnostics[table] = {k: statistics.fmean(vals) for k, vals in present.items()
                                   if vals}
-            if tests:  # the learning test of the final rule bases, mean captures per run
+            if tests and len(tests) == len(totals):  # the learning test, mean per run
                 learnt = statistics.fmean(t["learnt"] for t in tests)
-                random = statistics.fmean(t["random"] for t in tests)
-                diagnostics[table].update(test_learnt=learnt, test_random=random,
-                                          test_ratio=learning_ratio(learnt, random))
+                randoms = statistics.fmean(t["random"] for t in tests)
+                diagnostics[table].update(test_learnt=learnt, test_random=randoms,
+                                          test_ratio=learning_ratio(learnt, randoms))
+                learning[table] = {"learnt": [t["learnt"] for t in tests],
+                                   "random": [t["random"] for t in tests]}
         complete = not problems and len(ours) == len(TABLES) * len(CELLS)
         results.append({"name": v.name, "reading": v.reading, "overrides": v.overrides,
                         "profile_hash": v.profile.values_hash(),
                         "distance": distance(ours, paper) if complete else None,
-                        "failed": problems, "cells": cells, "diagnostics": diagnostics})
+                        "distance_sd": distance_spread(cells) if complete else None,
+                        "failed": problems, "cells": cells, "diagnostics": diagnostics,
+                        "learning": learning})
     results.sort(key=lambda r: (r["distance"] is None, r["distance"] or 0.0))
     return results
 
@@ -293,17 +352,33 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
              "the mean over the nine cells (collisions, captures, monotony × 3 tables) of "
              "|ln(ours / paper scaled)|: 0 is the paper exactly, 0.41 is a factor of 1.5 in "
              f"every cell. A mean of 0 events is floored at {FLOOR:g} events before the "
-             "logarithm. Variants are sorted by distance; failed ones come last, without one.",
-             ""]
+             "logarithm; ± is its spread over seeds (the standard deviation of the distance "
+             "over 400 resamplings of the seeds). **learning** is the learning test's "
+             "smallest ratio over the tables of the final rule bases' captures to those of "
+             "the random rules they started from (2 or more: they capture at least twice "
+             "what random rules do). Variants are sorted by distance; failed ones come last, "
+             "without one.", ""]
     lines += [timing_line(timing), ""]
-    header = ["#", "variant", "distance"] + [f"{_short(t)} {c}" for t in tables for c in CELLS]
+    header = ["#", "variant", "distance", "learning"] + [f"{_short(t)} {c}" for t in tables
+                                                         for c in CELLS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines.append("| | **paper (scaled)** | | " + " | ".join(
+    lines.append("| | **paper (scaled)** | | | " + " | ".join(
         _num(tables[t]["paper_off_scaled"][c]) for t in tables for c in CELLS) + " |")
     for rank, r in enumerate(results, start=1):
         d = "**failed**" if r["distance"] is None else f"{r['distance']:.3f}"
-        lines.append(f"| {rank} | {r['name']} | {d} | " + " | ".join(
-            _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
+        if r.get("distance_sd") is not None:
+            d += f" ± {r['distance_sd']:.3f}"
+        score = learning_score(r)
+        lines.append(f"| {rank} | {r['name']} | {d} | "
+                     f"{'—' if score is None else f'{score:.2f}'} | " + " | ".join(
+                         _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
+    chosen, near = declared_choice(results)
+    if chosen is not None:
+        lines += ["", f"By the declared rule (docs/EXPERIMENTS.md, \"The second search\"): "
+                  f"**{chosen['name']}**; within the noise of the closest: "
+                  + ", ".join(f"{r['name']} ({r['distance']:.3f}, learning "
+                              + ("—" if learning_score(r) is None
+                                 else f"{learning_score(r):.2f}") + ")" for r in near) + "."]
     lines += ["", "## Variants: the reading each tests", "",
               "| variant | reading | overrides of the base |", "|---|---|---|"]
     for r in results:
