@@ -36,6 +36,11 @@ class FieldConfig:
     # cell whose centre lies within r d.u. of the robot's centre (35 = the body's footprint),
     # repulsive prevailing as in the overlay rule, at the highest concentration of that kind.
     sense_radius: float = 0.0
+    # reading (paper 3.2): "marking each discrete point of the trajectory" — what a point
+    # marks. 0: the cell under it; r > 0: every cell whose centre lies within r d.u. of it
+    # (35 = the body's footprint: a trail as wide as the robot), each point counted as
+    # deposit_increment says.
+    mark_radius: float = 0.0
 
     def __post_init__(self) -> None:
         # Validated here so a bad command line fails at start, not in the middle of a run.
@@ -55,8 +60,10 @@ class FieldConfig:
         if self.deposit_increment not in ("cell", "point"):
             raise ValueError(f"deposit_increment must be cell or point, "
                              f"got {self.deposit_increment!r}")
-        if not (math.isfinite(self.sense_radius) and self.sense_radius >= 0.0):
-            raise ValueError(f"sense_radius must be a finite number >= 0, got {self.sense_radius}")
+        for name in ("sense_radius", "mark_radius"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value}")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -133,6 +133,7 @@ class PheromoneField:
 
         self._per_point = config.deposit_increment == "point"
         self._sense_radius = float(config.sense_radius)
+        self._mark_radius = float(config.mark_radius)
 
         self._evaporating = config.evaporation_rate > 0.0
         self._evaporate_every = int(config.evaporation_every)
@@ -192,6 +193,10 @@ class PheromoneField:
         q = pts / self.cell_size
         if np.isnan(q).any():
             raise ValueError("points must not be NaN")
+        if self._mark_radius > 0.0:  # each point marks the cells of a disc around it
+            flat = np.concatenate([self._disc_cells(x, y, self._mark_radius)
+                                   for x, y in pts.tolist()])
+            return flat if self._per_point else np.unique(flat)
         np.maximum(q, 0.0, out=q)
         np.minimum(q, self._upper, out=q)
         qi = q.astype(np.intp)
@@ -352,22 +357,34 @@ class PheromoneField:
         i = row * self.cols + col
         return KIND_NAMES[self._kflat[i]], int(self._cflat[i])
 
-    def _read_footprint(self, x: float, y: float) -> tuple[str, int]:
-        """The reading over every cell whose centre lies within ``sense_radius`` of (x, y),
-        and the cell under (x, y) itself: repulsive prevails, at its highest concentration;
-        else attractive at its highest; else none."""
+    def _disc(self, x: float, y: float, r: float) -> tuple[slice, slice, np.ndarray]:
+        """The cells whose centre lies within ``r`` of (x, y), and the cell under (x, y)
+        itself: (row slice, column slice, mask over that block)."""
         row, col = self.cell_of(x, y)
-        cs, r = self.cell_size, self._sense_radius
+        cs = self.cell_size
         c0, c1 = max(0, math.floor((x - r) / cs)), min(self.cols - 1, math.floor((x + r) / cs))
         r0, r1 = max(0, math.floor((y - r) / cs)), min(self.rows - 1, math.floor((y + r) / cs))
         c0, c1 = min(c0, col), max(c1, col)
         r0, r1 = min(r0, row), max(r1, row)
-        kinds = self.kinds[r0:r1 + 1, c0:c1 + 1]
-        conc = self.conc[r0:r1 + 1, c0:c1 + 1]
         dx = (np.arange(c0, c1 + 1) + 0.5) * cs - x
         dy = (np.arange(r0, r1 + 1) + 0.5) * cs - y
         inside = dy[:, None] ** 2 + dx[None, :] ** 2 <= r * r
         inside[row - r0, col - c0] = True
+        return slice(r0, r1 + 1), slice(c0, c1 + 1), inside
+
+    def _disc_cells(self, x: float, y: float, r: float) -> np.ndarray:
+        """Flat indices of :meth:`_disc`'s cells, row by row."""
+        rows, cols, inside = self._disc(x, y, r)
+        rr, cc = np.nonzero(inside)
+        return (rr + rows.start) * self.cols + (cc + cols.start)
+
+    def _read_footprint(self, x: float, y: float) -> tuple[str, int]:
+        """The reading over every cell whose centre lies within ``sense_radius`` of (x, y),
+        and the cell under (x, y) itself: repulsive prevails, at its highest concentration;
+        else attractive at its highest; else none."""
+        rows, cols, inside = self._disc(x, y, self._sense_radius)
+        kinds = self.kinds[rows, cols]
+        conc = self.conc[rows, cols]
         for code in (KIND_REPULSIVE, KIND_ATTRACTIVE):
             mask = inside & (kinds == code)
             if mask.any():

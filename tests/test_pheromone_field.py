@@ -412,10 +412,11 @@ def test_long_jump_in_time_is_cheap():
 def test_config_validation_and_to_dict():
     assert FieldConfig().to_dict() == {"cell_size": 10.0, "sigma_max": 40,
                                        "evaporation_rate": 0.0, "evaporation_every": 100,
-                                       "deposit_increment": "cell", "sense_radius": 0.0}
+                                       "deposit_increment": "cell", "sense_radius": 0.0,
+                                       "mark_radius": 0.0}
     for bad in ({"cell_size": 0.0}, {"cell_size": math.nan}, {"sigma_max": 0},
                 {"deposit_increment": "points"}, {"sense_radius": -1.0},
-                {"sense_radius": math.inf},
+                {"sense_radius": math.inf}, {"mark_radius": -0.5}, {"mark_radius": math.nan},
                 {"sigma_max": 256}, {"evaporation_rate": -0.1}, {"evaporation_rate": 1.5},
                 {"evaporation_every": 0}):
         with pytest.raises(ValueError):
@@ -489,6 +490,27 @@ def test_footprint_sensing_reads_the_strongest_cell_repulsive_first():
     kinds, conc = f.read_many([25.0, 31.0], [25.0, 25.0], 6)
     assert kinds.tolist() == [KIND_REPULSIVE, KIND_ATTRACTIVE] and conc.tolist() == [1, 3]
     assert make(sense_radius=15.0).read(-50.0, 500.0, 0) == ("none", 0)  # outside: border cell
+
+
+def test_a_marking_footprint_marks_every_cell_within_its_radius():
+    """mark_radius: a point marks every cell whose centre lies within the radius (and the
+    cell under it); per point, a cell covered by two points' discs gets two increments."""
+    f = make(mark_radius=12.0, deposit_increment="point")
+    d = Depositor(f)
+    d(0, A, [(25.0, 25.0)])  # centres within 12: (25, 25) and its four neighbours, 10 away
+    f.read(0.0, 0.0, 1)
+    kinds, conc = f.snapshot()
+    assert {(int(r), int(c)) for r, c in zip(*np.nonzero(conc))} == \
+        {(2, 1), (2, 2), (2, 3), (1, 2), (3, 2)}
+    d(1, A, [(25.0, 25.0), (35.0, 25.0)])  # the two discs overlap in (2, 2) and (2, 3)
+    f.read(0.0, 0.0, 2)
+    _, conc = f.snapshot()
+    assert conc[2, 2] == 3 and conc[2, 3] == 3 and conc[2, 1] == 2 and conc[2, 4] == 1
+    assert f.deposit(3, 9, 0, A, [(25.0, 25.0), (35.0, 25.0)]) == (8, False)  # distinct cells
+    once = make(mark_radius=12.0)  # deposit_increment "cell": a batch marks each cell once
+    Depositor(once)(0, A, [(25.0, 25.0), (35.0, 25.0)])
+    once.read(0.0, 0.0, 1)
+    assert once.snapshot()[1].max() == 1 and int((once.snapshot()[1] > 0).sum()) == 8
 
 
 def test_a_per_point_batch_reports_its_distinct_cells():
