@@ -51,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
-    specs = plan(tables, args.seeds, args.scale, args.out, profile, first_seed=args.first_seed)
+    specs = plan(tables, args.seeds, args.scale, args.out, profile, first_seed=args.first_seed,
+                 learning="all")
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
           f"scale {args.scale:g}, profile {profile.name}, {args.jobs} jobs; output in "
           f"{args.out}", file=sys.stderr)

@@ -19,7 +19,7 @@ import hashlib
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -349,9 +349,11 @@ def report_lines(tests: Sequence[RunTest]) -> list[str]:
     return lines
 
 
-def plot_curve(tests: Sequence[RunTest], path: Path) -> bool:
+def plot_curve(tests: Sequence[RunTest], path: Path,
+               label: Callable[[RunTest], str] | None = None) -> bool:
     """Mean test captures per robot against the tick its rule base was taken at (tick 0:
-    the random rule bases), one line per scenario; the seeker's level dashed."""
+    the random rule bases), one line per group (``label``: default, the scenario); the
+    seeker's level dashed."""
     if not any(len(t.learnt) > 1 for t in tests):
         return False
     import matplotlib
@@ -359,15 +361,16 @@ def plot_curve(tests: Sequence[RunTest], path: Path) -> bool:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    label = label or (lambda t: t.scenario)
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for scenario in dict.fromkeys(t.scenario for t in tests):
-        group = [t for t in tests if t.scenario == scenario]
+    for name in dict.fromkeys(label(t) for t in tests):
+        group = [t for t in tests if label(t) == name]
         ticks = sorted({tick for t in group for tick in t.learnt})
         xs = [0, *ticks]
         ys = [np.mean([t.random_total / len(t.robots) for t in group])]
         ys += [np.mean([t.total(tick) / len(t.robots) for t in group if tick in t.learnt])
                for tick in ticks]
-        (line,) = ax.plot(xs, ys, marker="o", label=scenario)
+        (line,) = ax.plot(xs, ys, marker="o", label=name)
         ax.axhline(np.mean([t.seeker.total for t in group]), ls="--", color=line.get_color(),
                    lw=0.8)
     total = len(trials.TRIALS)

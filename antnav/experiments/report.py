@@ -96,8 +96,58 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
               f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
     lines += _diagnostics_section(runs)
+    lines += _learning_section(out, name, specs)
     lines += _curves_section(out, name, specs)
     return lines
+
+
+def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
+    """The learning test of each arm's final rule bases against the random rules the same
+    robots started from (antnav.experiments.learning), and the figure of test captures
+    against the tick the rule bases were taken at."""
+    from .learning import LEARNING_FILE, RunTest, plot_curve, ratio
+
+    tests = {}
+    for spec in specs:
+        path = spec.out / LEARNING_FILE
+        if path.is_file():
+            tests[spec] = RunTest.from_dict(spec.out, json.loads(path.read_text()))
+    if not tests:
+        return []
+    lines = ["### The learning test", "",
+             "Captures of each run's final rule bases in the learning test's 38 trials per "
+             "robot (python -m antnav.experiments learning; docs/EXPERIMENTS.md), against "
+             "the random rule bases the same robots started from; p: two-sided Mann–Whitney "
+             "U test over the seeds.", "",
+             "| arm | learnt (mean ± sd) | random (mean ± sd) | ratio | p | seeker per robot |",
+             "|---|---|---|---|---|---|"]
+    for pheromone, arm in ((False, "off"), (True, "on")):
+        group = [t for s, t in tests.items() if s.pheromone == pheromone]
+        if not group:
+            continue
+        learnt = [t.total() for t in group]
+        random = [t.random_total for t in group]
+        c = compare(learnt, random)
+        lines.append(f"| pheromone {arm} | {_spread_mean(c.on)} | {_spread_mean(c.off)} | "
+                     f"{ratio(sum(learnt), sum(random)):.2f} | {_fmt(c.p, 3)} | "
+                     f"{group[0].seeker.total} |")
+    path = out / f"{name}_learning.png"
+    by_arm = {arm: [t for s, t in tests.items() if s.pheromone == ph]
+              for ph, arm in ((False, "off"), (True, "on"))}
+    if plot_curve([t for group in by_arm.values() for t in group], path,
+                  label=lambda t: f"pheromone {'on' if _arm_of(tests, t) else 'off'}"):
+        lines += ["", f"![the learning test against the tick of the rule bases]({path.name})"]
+    return lines + [""]
+
+
+def _arm_of(tests: dict, test) -> bool:
+    return next(s.pheromone for s, t in tests.items() if t is test)
+
+
+def _spread_mean(s) -> str:
+    if s.mean is None:
+        return "—"
+    return f"{s.mean:.1f}" + ("" if s.sd is None else f" ± {s.sd:.1f}")
 
 
 # Diagnostics a run's totals may hold (older runs do not: skipped quietly).
