@@ -7,10 +7,10 @@ import json
 import logging
 import os
 import re
+import secrets
 import socket
 import threading
 import time
-import uuid
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -110,14 +110,17 @@ def listener_qos(lockstep_zids: list[str] | tuple[str, ...] = ()) -> list[dict]:
 
 
 def new_zid() -> str:
-    """A fresh zenoh id (32 hex digits), for a peer a hub must know before it connects."""
-    return uuid.uuid4().hex
+    """A fresh zenoh id (32 hex digits), for a peer a hub must know before it connects.
+    Its first digit is never 0: zenoh refuses ids with leading zeros (a uuid4's hex string
+    starts with one in 1 run of 16)."""
+    return f"{secrets.randbits(128) | 1 << 127:032x}"
 
 
 def check_zid(text: str) -> str:
-    """``text`` if it is a zenoh id (1 to 32 hex digits, not all zero), else ValueError."""
-    if not (re.fullmatch(r"[0-9a-f]{1,32}", text) and int(text, 16)):
-        raise ValueError(f"{text!r} is not a zenoh id (1 to 32 lowercase hex digits, not 0)")
+    """``text`` if it is a zenoh id (1 to 32 hex digits, no leading zero), else ValueError."""
+    if not re.fullmatch(r"[1-9a-f][0-9a-f]{0,31}", text):
+        raise ValueError(f"{text!r} is not a zenoh id (1 to 32 lowercase hex digits, "
+                         "the first not 0)")
     return text
 
 

@@ -2,7 +2,7 @@
 
 A run keeps every robot's rules at a few fractions of its length and at its end
 (``rules.npz`` in the run's folder, from the in-process runner; a distributed robot writes the
-same snapshots beside its checkpoint, ``robot-N.tick-T.json``). The test
+same snapshots beside its checkpoint, ``rules/robot-N.tick-T.json``). The test
 (:mod:`antnav.experiments.learning`) freezes each one and compares it with the random rule
 base the same robot started from.
 """
@@ -72,8 +72,13 @@ def load(path: Path) -> list[RuleBase]:
                                                 f["rd"], f["rv"])]
 
 
+SNAPSHOT_FOLDER = "rules"  # inside a robot's checkpoint folder
+
+
 def save_snapshot(directory: Path, robot: int, tick: int, rules: RulePopulation) -> Path:
-    """A distributed robot's snapshot at ``tick``, beside its checkpoint."""
+    """A distributed robot's snapshot at ``tick``, in the ``rules`` folder beside its
+    checkpoint (apart from the checkpoints themselves, ``robot-N.json``)."""
+    directory = directory / SNAPSHOT_FOLDER
     path = directory / f"robot-{robot}.tick-{tick}.json"
     directory.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"robot": robot, "tick": tick, "rules": rules.state()}))
@@ -82,13 +87,14 @@ def save_snapshot(directory: Path, robot: int, tick: int, rules: RulePopulation)
 
 def load_run(run_dir: Path) -> list[RuleBase]:
     """Every rule base a finished run kept, by (tick, robot): ``rules.npz`` of an in-process
-    run, or the robots' snapshots (``robots/robot-N.tick-T.json``) of a distributed one."""
+    run, or the robots' snapshots (``robots/rules/robot-N.tick-T.json``) of a distributed
+    one."""
     run_dir = Path(run_dir)
     if (run_dir / RULES_FILE).is_file():
         bases = load(run_dir / RULES_FILE)
     else:
         bases = []
-        for path in sorted((run_dir / "robots").glob("robot-*.tick-*.json")):
+        for path in sorted((run_dir / "robots" / SNAPSHOT_FOLDER).glob("robot-*.tick-*.json")):
             match = _SNAPSHOT_NAME.fullmatch(path.name)
             if match:
                 doc = json.loads(path.read_text())

@@ -180,7 +180,7 @@ def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET,
     bases = rulebase.load_run(run_dir)
     if not bases:
         raise LearningError(f"{run_dir}: the run kept no rule bases ({rulebase.RULES_FILE} or "
-                            "robots/robot-N.tick-T.json); runs made before issue 17 did not")
+                            "robots/rules/robot-N.tick-T.json); runs made before issue 17 did not")
     world, brain = run_configs(summary)
     if final_only:
         last = max(b.tick for b in bases)
