@@ -1,38 +1,105 @@
-"""Config dataclasses from plain data (TOML, JSON, msgpack), checked field by field.
+"""Config dataclasses from plain data (TOML, JSON, msgpack), checked field by field; and the
+default of every config field, read from the built-in ``default`` profile.
 
 Works over a dataclass's fields and type hints (bool, int, float, str, Literal, tuples,
-optionals), so a field added to a config class is checked with no change here. Errors are
+optionals), so a field added to a config class is checked with no change here. The type
+checks are msgspec's (``msgspec.convert``, the engine that decodes the protocol's messages):
+profiles, run configs and scenario files are checked by it alike. Errors are
 :class:`ProfileError`, one line naming where, the table and the key. No component imports:
 the world, the store and the robots each use it on their own config class.
+
+The defaults: a config class is declared under :func:`profile_defaults`, which gives each of
+its fields the value of the built-in ``default`` profile (``antnav/profiles/default.toml``),
+so a bare ``BrainConfig()`` is that profile's brain, and every value is written once, there.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import json
 import math
+import tomllib
 import types
 import typing
+from collections.abc import Callable
+from importlib import resources
 from typing import Any
+
+import msgspec
+
+DEFAULT = "default"          # the built-in profile every config field takes its default from
+PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
+PROFILE_SUFFIX = ".toml"
 
 
 class ProfileError(ValueError):
     """A profile (or an override of one, or a run config) that cannot be used; one line."""
 
 
+# -- the built-in default profile, read without importing any component --------------------
+
+
+@functools.cache
+def builtin_profile_text(name: str) -> str | None:
+    """The text of built-in profile ``name`` (None: there is none). Cached: the package's
+    files do not change while a process runs, and every config module reads the default."""
+    resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
+    return resource.read_text(encoding="utf-8") if resource.is_file() else None
+
+
+def default_tables() -> dict[str, Any]:
+    """The built-in ``default`` profile as TOML gives it (a fresh copy)."""
+    return tomllib.loads(builtin_profile_text(DEFAULT) or "")
+
+
 def default_run_config() -> dict[str, Any]:
     """The built-in ``default`` profile as a run config (``world`` holding ``body``), read from
     its TOML without importing any component: what a world or store started by hand, with no
     ``--run-config``, runs (the launcher always passes one)."""
-    import tomllib
-    from importlib import resources
-
-    tables = tomllib.loads((resources.files("antnav") / "profiles" / "default.toml")
-                           .read_text(encoding="utf-8"))
-    return {"profile": {"name": tables.get("name", "default"), "source": "built-in default"},
+    tables = default_tables()
+    return {"profile": {"name": tables.get("name", DEFAULT), "source": f"built-in {DEFAULT}"},
             "world": {**tables.get("world", {}), "body": tables.get("body", {})},
             "brain": tables.get("brain", {}), "pheromone": tables.get("pheromone", {})}
+
+
+def profile_defaults(table: str) -> Callable[[type], type]:
+    """Class decorator, placed under ``@dataclass``: each field's default is the value of
+    ``[table]`` in the built-in default profile, checked against the field's type as any
+    profile value is. A field declares no default of its own (its value has one home, the
+    profile), except a nested config (a dataclass-typed field such as WorldConfig's body,
+    which takes its own table); the profile must give every other field a value, and no
+    more::
+
+        @dataclass(frozen=True)
+        @profile_defaults("brain")
+        class BrainConfig:
+            population: int       # the comment says paper or chosen, and why
+    """
+    def apply(cls: type) -> type:
+        where = f"built-in {DEFAULT} (the defaults of {cls.__name__})"
+        values = default_tables().get(table, {})
+        hints = typing.get_type_hints(cls)
+        names = list(cls.__dict__.get("__annotations__", {}))
+        nested = tuple(n for n in names if dataclasses.is_dataclass(hints[n]))
+        for name in names:
+            if name in cls.__dict__ and name not in nested:
+                raise ProfileError(f"{cls.__name__}.{name} has a default of its own; write "
+                                   f"its value in antnav/profiles/{DEFAULT}.toml [{table}]")
+        check_names(where, table, values, names, nested)
+        for name in names:
+            if name in nested:
+                continue
+            if name not in values:
+                raise ProfileError(f"{where}: [{table}] has no value for {name!r}; every "
+                                   f"field of {cls.__name__} takes its default from there")
+            setattr(cls, name, _coerce(values[name], hints[name], where, table, name))
+        return cls
+    return apply
+
+
+# -- checking plain data against a config class ----------------------------------------
 
 
 def config_from_dict(cls: type, data: dict, where: str, table: str) -> Any:
@@ -70,63 +137,41 @@ def check_names(where: str, table: str, data: dict, known, nested: tuple[str, ..
         raise ProfileError(f"{where}: [{table}] unknown key {key!r}; {hint}")
 
 
-def _type_name(hint) -> str:
+def check_value(value: Any, hint: Any) -> tuple[bool, Any]:
+    """(True, ``value`` as the type ``hint`` wants it) or (False, ``value``): msgspec's strict
+    conversion, so an integer passes for a number, ``true`` never for an integer, an array
+    becomes a tuple, and text is never read as a number. A hint msgspec cannot convert to
+    lets the value through unchanged (the dataclass's own validation decides)."""
+    try:
+        return True, msgspec.convert(value, hint)
+    except msgspec.ValidationError:
+        return False, value
+    except TypeError:  # msgspec: "Type ... is not supported"
+        return True, value
+
+
+def type_name(hint) -> str:
+    """What a value of type ``hint`` is, in an error message: "an integer", "one of 'a', 'b'"."""
     origin = typing.get_origin(hint)
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in typing.get_args(hint))
     if origin is tuple:
         item = typing.get_args(hint)[0]
         plural = {bool: "booleans", int: "integers", float: "numbers", str: "strings"}
-        return f"an array of {plural.get(item, _type_name(item))}"
+        return f"an array of {plural.get(item, type_name(item))}"
     if origin in (typing.Union, types.UnionType):
-        return " or ".join(_type_name(a) for a in typing.get_args(hint) if a is not type(None))
+        return " or ".join(type_name(a) for a in typing.get_args(hint) if a is not type(None))
     return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(
         hint, getattr(hint, "__name__", str(hint)))
 
 
 def _coerce(value, hint, where: str, table: str, key: str):
     """``value`` as the field's type wants it, or a ProfileError naming what is allowed."""
-    ok, result = _convert(value, hint)
+    ok, result = check_value(value, hint)
     if not ok:
         raise ProfileError(f"{where}: [{table}] {key} = {_show(value)}: expected "
-                           f"{_type_name(hint)}")
+                           f"{type_name(hint)}")
     return result
-
-
-def _convert(value, hint) -> tuple[bool, Any]:
-    origin = typing.get_origin(hint)
-    if hint is bool:
-        return isinstance(value, bool), value
-    if hint is int:
-        return isinstance(value, int) and not isinstance(value, bool), value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            return False, value
-        return True, float(value)
-    if hint is str:
-        return isinstance(value, str), value
-    if origin is typing.Literal:
-        # bool is an int: true must not pass for 1.
-        return any(value == a and type(value) is type(a) for a in typing.get_args(hint)), value
-    if origin is tuple:
-        args = typing.get_args(hint)
-        if not isinstance(value, list | tuple):
-            return False, value
-        items = args[:1] * len(value) if len(args) == 2 and args[1] is Ellipsis else args
-        if len(items) != len(value):
-            return False, value
-        converted = [_convert(v, h) for v, h in zip(value, items)]
-        return all(ok for ok, _ in converted), tuple(v for _, v in converted)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in typing.get_args(hint):
-            return True, None
-        for arg in typing.get_args(hint):
-            if arg is not type(None):
-                ok, converted = _convert(value, arg)
-                if ok:
-                    return True, converted
-        return False, value
-    return True, value  # a type we do not know how to check: the dataclass decides
 
 
 def _rejected(cls: type, kwargs: dict, given: dict, where: str, table: str,

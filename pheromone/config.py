@@ -2,7 +2,8 @@
 
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
 section) or **chosen** (the paper is silent; SPEC-NOTES and docs/ give the
-reason). Lengths are d.u. (1 d.u. = 1 mm).
+reason). Lengths are d.u. (1 d.u. = 1 mm). Each field's default is written once, in the
+built-in default profile (antnav/profiles/default.toml, [pheromone]).
 """
 
 from __future__ import annotations
@@ -10,32 +11,36 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+from antnav.configs import profile_defaults
+
 
 @dataclass(frozen=True)
+@profile_defaults("pheromone")
 class FieldConfig:
     # chosen: 10 d.u. cells over the arena; a point of a trajectory marks the cell under it
     # (the paper marks "each discrete point"; a 70 d.u. robot moving 0.5..4 d.u. a step
     # covers a cell in a few steps, so a trail is a connected line of cells).
-    cell_size: float = 10.0
+    cell_size: float
     # paper, section 4: the maximum concentration sigma_max is set to 40.
-    sigma_max: int = 40
+    sigma_max: int
     # chosen: off, as the paper (section 4) turns evaporation off. When > 0, every
     # ``evaporation_every`` ticks each cell's concentration decays c -> floor(c * (1 - rate)),
     # and a cell reaching 0 becomes type none (an optional extension).
-    evaporation_rate: float = 0.0
+    evaporation_rate: float
     # chosen: the evaporation period in ticks; only used when evaporation_rate > 0.
-    evaporation_every: int = 100
+    evaporation_every: int
     # reading (paper 3.2): the concentration "is incremented by one each time the respective
     # position receives a pheromone deposit". "cell": a marking action (a retrace, the points
     # before a capture, an intact trail) adds 1 once to each distinct cell it covers (our first
     # reading: concentration counts trails); "point": every point of it adds 1 to the cell
-    # under it (a slow robot marks a cell several times).
-    deposit_increment: str = "cell"
+    # under it (a slow robot marks a cell several times). The default profile: "point", the
+    # text's words (the off arm cannot calibrate it, docs/EXPERIMENTS.md); legacy: "cell".
+    deposit_increment: str
     # reading (paper 3.2): "the sensor reads the type and concentration of artificial pheromone
     # available at the current position". 0: the cell under the robot's centre; r > 0: every
     # cell whose centre lies within r d.u. of the robot's centre (35 = the body's footprint),
     # repulsive prevailing as in the overlay rule, at the highest concentration of that kind.
-    sense_radius: float = 0.0
+    sense_radius: float
 
     def __post_init__(self) -> None:
         # Validated here so a bad command line fails at start, not in the middle of a run.

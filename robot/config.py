@@ -2,11 +2,15 @@
 
 **paper** marks a number the paper fixes (with its section); **chosen** marks
 one where the paper is silent (SPEC-NOTES and docs/CONFIG.md give the reason).
+Each field's default is written once, in the built-in default profile
+(antnav/profiles/default.toml, [brain]); the comment here says what it is and why.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+
+from antnav.configs import default_tables, profile_defaults
 
 # The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
 _CHOICES: dict[str, tuple[str, ...]] = {
@@ -18,61 +22,66 @@ _CHOICES: dict[str, tuple[str, ...]] = {
 
 
 @dataclass(frozen=True)
+@profile_defaults("brain")
 class BrainConfig:
     # chosen: 100 rules, all random at the start (paper 3.1.1: "totally random values").
-    population: int = 100
+    population: int
     # paper 3.1.1: RO has one integer per front proximity sensor, RA one per light sensor,
     # RD 9 bits (5 sign, 4 magnitude), RV 5 bits.
-    ro_genes: int = 6
-    ra_genes: int = 8
-    rd_bits: int = 9
-    rv_bits: int = 5
+    ro_genes: int
+    ra_genes: int
+    rd_bits: int
+    rv_bits: int
     # paper, Table 1: procreation rate (%) after 1, 2, ..., 8 and more than 8 consecutive captures.
-    procreation_table: tuple[int, ...] = (10, 8, 7, 6, 5, 4, 3, 2, 1)
+    procreation_table: tuple[int, ...]
     # paper 3.1.3.2.1: 10 % on collision or monotony, never below 1 %.
-    procreation_reset: int = 10
+    procreation_reset: int
     # chosen: roulette weights exp(-rank / T) over the evaluation ranks (0 = linear ranking).
-    selection_temperature: float = 5.0
+    selection_temperature: float
     # chosen: per-gene mutation probability ("small probability rate").
-    mutation_rate: float = 0.02
+    mutation_rate: float
     # chosen: integer genes get Gaussian noise of this fraction of their range, then are clipped.
-    mutation_sigma: float = 0.1
+    mutation_sigma: float
     # chosen: monotony after this many steps without a capture ("a long time").
-    monotony_steps: int = 1500
+    monotony_steps: int
     # reading (paper 3.1.3.1.3): monotony is navigation "that do not produce collision or target
     # capture events". "capture": the timer restarts at captures and monotony only (our first
     # reading); "event": a collision restarts it too, as that sentence says.
-    monotony_timer_reset: str = "capture"
+    monotony_timer_reset: str
     # chosen: monotony when abs(sum of the last `monotony_turn_window` turns) reaches the
     # threshold (paper 3.1.3: "the sum of direction adjustments of previous iterations exceeds a
-    # predefined threshold"); a window of 0 turns this test off.
-    monotony_turn_window: int = 50
-    monotony_turn_threshold: float = 360.0
+    # predefined threshold"); a window of 0 turns this test off. The default profile turns it
+    # off (calibrated on the pheromone-off arm, docs/EXPERIMENTS.md, reading 1); legacy and
+    # literal use a window of 50 and 360 degrees.
+    monotony_turn_window: int
+    monotony_turn_threshold: float
     # reading (paper 3.1.3.2.2): "just those with worst evaluation are modified". Which rules:
     # "acted": the worst of the rules that acted in the stretch, up to the count below (in a
     # typical stretch only a couple acted, so all of them go); "negative": only those whose
-    # strength (light gained while they acted) is negative.
-    monotony_replace_scope: str = "acted"
+    # strength (light gained while they acted) is negative. The default profile: "negative"
+    # (calibrated, reading 2); legacy and literal: "acted".
+    monotony_replace_scope: str
     # chosen: at most this many rules replaced at a monotony event; 0 means the procreation
     # reset rate of the population (10 % of 100 = 10).
-    monotony_replace_count: int = 0
+    monotony_replace_count: int
     # reading (paper 3.1.3.2.1): offspring "replace their corresponding parents".
     # "least_similar": the rules least similar to the event (our first reading, docs/CONFIG.md);
     # "parents": each offspring replaces its antecedent parent (the literal reading);
     # "worst": the rules worst evaluated by the sum of their three ranks (antecedent
-    # similarity, direction error, speed pattern).
-    replacement: str = "least_similar"
+    # similarity, direction error, speed pattern). The default profile: "parents" (calibrated,
+    # tied with others and preferred as the text's words); legacy: "least_similar".
+    replacement: str
     # reading (paper 3.1.3.1.1, eq. 2): "the output proposed by the selected rule be altered by a
     # fixed amount of 15". "absolute": T(r) = |RD(r) -/+ 15| as eq. 2 prints it; "relative":
     # the reflex turn is the turn of the rule that acted at the collision, +/- 15, clipped to the
     # turn range, and T(r) is each rule's distance from it.
-    reflex: str = "absolute"
+    reflex: str
     # paper 3.2: the robot retraces its last 10 movements after a collision, marking them.
-    retrace_steps: int = 10
+    retrace_steps: int
     # paper 3.2: the 10 points before a capture are marked attractive.
-    capture_points: int = 10
+    capture_points: int
     # paper, eq. 4: CR or CA = 1 + concentration / 10.
-    pheromone_divisor: float = 10.0
+    pheromone_divisor: float
 
     def __post_init__(self) -> None:
         if self.population < 2:
@@ -94,19 +103,24 @@ class BrainConfig:
         return asdict(self)
 
 
+# The default profile's body, as a world announces it (world.config.BodyConfig.announce).
+_BODY = default_tables()["body"]
+
+
 @dataclass(frozen=True)
 class BodyInfo:
     """What the brain must know of its body; the world (or a hardware bridge) announces it.
+    Its defaults are the default profile's body (the brain does not import the world).
 
     ``light_directions`` are the light sensors' directions in degrees, + to the
     left of the heading; the brain needs them for alpha in eq. 3.
     """
 
-    ir_max: int = 1023
-    light_max: int = 500
-    light_directions: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 180.0, 180.0)
-    max_turn: float = 15.0
-    max_retrace: int = 10
+    ir_max: int = int(_BODY["ir_max"])
+    light_max: int = int(_BODY["light_max"])
+    light_directions: tuple[float, ...] = tuple(float(a) for a in _BODY["sensor_directions"])
+    max_turn: float = float(_BODY["max_turn"])
+    max_retrace: int = int(_BODY["max_retrace"])
 
     @classmethod
     def from_wire(cls, d: dict) -> BodyInfo:

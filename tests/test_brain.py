@@ -290,10 +290,13 @@ def test_monotony_when_turning_in_circles():
                 return t
         return None
 
+    # The circling test with a window of 50 turns and 360 degrees (legacy's and literal's; the
+    # default profile turns it off).
+    circling = BrainConfig(monotony_turn_window=50, monotony_turn_threshold=360.0)
     # 50 turns of 7 degrees make 350 < 360: a window of 50 never fills up to the threshold.
-    assert first_monotony(BrainConfig()) is None
+    assert first_monotony(circling) is None
     # 15-degree turns: the 50-turn window holds 750 >= 360 once full, at tick 50.
-    brain = Brain(0, seed=6)
+    brain = Brain(0, seed=6, config=circling)
     brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]
     brain.rules.refresh()
     flagged = []
@@ -338,7 +341,8 @@ def test_state_round_trip_restores_rules_and_generator():
 
 
 def test_offspring_replace_the_rules_least_similar_to_the_event():
-    pop = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(8))
+    pop = RulePopulation(BrainConfig(replacement="least_similar"), BodyInfo(),
+                         np.random.default_rng(8))
     eo = np.array([800, 900, 1000, 200, 0, 0], dtype=float)
     ea = np.array([0, 0, 100, 100, 0, 0, 0, 0], dtype=float)
     least_similar = set(np.argsort(pop.similarity(eo, ea))[-7:].tolist())
@@ -477,7 +481,8 @@ def test_monotony_timer_restarts_at_collisions_only_when_asked():
 
 
 def test_monotony_reports_its_cause_and_circling_can_be_turned_off():
-    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80))
+    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80, monotony_turn_window=50,
+                                                monotony_turn_threshold=360.0))
     brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]  # every rule turns +15
     brain.rules.refresh()
     acts = []

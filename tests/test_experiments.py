@@ -10,7 +10,7 @@ import pytest
 
 from antnav.experiments.paper import COLUMNS, TABLES
 from antnav.experiments.stats import compare, verdict
-from antnav.profiles import load_profile
+from antnav.runconfig import load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 

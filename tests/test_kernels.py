@@ -22,7 +22,9 @@ from world.config import BodyConfig
 from world.kernels import CompiledSensing, exact_exponent
 from world.scenario import BUILTIN_SCENARIOS
 
-BODY = BodyConfig()
+# Legacy's body (light halving at 200 d.u., cosine lobe): LIGHT_MODELS below are the others,
+# the default profile's 1,500 d.u. among them.
+BODY = BodyConfig(light_half_distance=200.0, light_exponent=1.0)
 R = BODY.radius
 ROOT = Path(__file__).resolve().parents[1]
 ARENAS = {
@@ -232,7 +234,7 @@ def test_light_options_reach_the_readings_as_the_reference_computes_them(half, e
     ir, light, *_ = compiled.tick(x, y, h, targets, target_of, 2.0, 50.0, 2.0)
     np.testing.assert_array_equal(light, light_ref)
     np.testing.assert_array_equal(ir, ir_ref)
-    # ... and they are not the default model's readings: the value did reach them.
+    # ... and they are not BODY's model's readings: the value did reach them.
     default = _reference(geometry, x, y, h, targets, target_of)[1]
     assert not np.array_equal(light, default)
 

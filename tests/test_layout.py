@@ -68,3 +68,83 @@ def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
             assert not name.startswith(("antnav.launcher", "antnav.experiments",
                                         "antnav.viewer", "antnav.bridge")), \
                 f"{path.name} imports {name}"
+
+
+# The top-level modules of antnav that are programs, not the shared base: they assemble the
+# components (runconfig: a profile as the components' configs; api: antnav.run) or run them
+# (cli: the antnav command, which imports each subcommand's module when it runs).
+PROGRAM_MODULES = {"api", "cli", "runconfig"}
+COMPONENTS = ("world", "robot", "pheromone")
+PROGRAMS = ("antnav.launcher", "antnav.experiments", "antnav.viewer", "antnav.bridge",
+            *(f"antnav.{m}" for m in PROGRAM_MODULES))
+
+
+def _every_import(path: Path, package: str) -> set[str]:
+    """Every module ``path`` imports, at any depth of its code (a lazy import in a function
+    is an arrow too), relative imports resolved against ``package``."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            names |= _every_import_of(node, package)
+    return names
+
+
+def test_no_base_module_imports_a_component_or_a_program():
+    base = [p for p in sorted((ROOT / "antnav").glob("*.py")) if p.stem not in PROGRAM_MODULES]
+    assert {p.stem for p in base} >= {"protocol", "schema", "transport", "console", "security",
+                                      "profiles", "configs", "router", "jit"}
+    for path in base:
+        for name in _every_import(path, "antnav"):
+            assert name.split(".")[0] not in COMPONENTS, f"antnav/{path.name} imports {name}"
+            assert not any(name == p or name.startswith(p + ".") for p in PROGRAMS), \
+                f"antnav/{path.name} imports {name}"
+
+
+def _module_level_imports(path: Path, package: str, known: set[str]) -> set[str]:
+    """What importing ``path`` imports at once: the import statements of its module level
+    (those under ``if TYPE_CHECKING`` never run), as modules of ``known``."""
+    names = set()
+    nodes = [n for n in ast.parse(path.read_text()).body if not isinstance(n, ast.If)]
+    for node in nodes:
+        for inner in ast.walk(node):
+            if isinstance(inner, ast.Import | ast.ImportFrom) and not isinstance(
+                    node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                names |= _every_import_of(inner, package)
+    return {n for n in names if n in known}
+
+
+def _every_import_of(node: ast.Import | ast.ImportFrom, package: str) -> set[str]:
+    if isinstance(node, ast.Import):
+        return {a.name for a in node.names}
+    base = node.module or ""
+    if node.level:
+        parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+        base = ".".join([*parts, base] if base else parts)
+    return {base, *(f"{base}.{a.name}" for a in node.names)}
+
+
+def test_no_import_cycle_among_the_project_modules():
+    modules: dict[str, tuple[Path, str]] = {}
+    for top in ("antnav", *COMPONENTS):
+        for path in (ROOT / top).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            name = ".".join(parts)
+            modules[name] = (path, name if path.name == "__init__.py" else name.rpartition(".")[0])
+    known = set(modules)
+    graph = {m: _module_level_imports(p, pkg, known) for m, (p, pkg) in modules.items()}
+    done: set[str] = set()
+
+    def visit(module: str, stack: list[str]) -> None:
+        for nxt in sorted(graph[module]):
+            assert nxt not in stack, "import cycle: " + " -> ".join(
+                [*stack[stack.index(nxt):], nxt])
+            if nxt not in done:
+                visit(nxt, [*stack, nxt])
+        done.add(module)
+
+    for module in sorted(graph):
+        if module not in done:
+            visit(module, [module])
+

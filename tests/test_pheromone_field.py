@@ -25,8 +25,13 @@ from pheromone.field import (
 A, R = "attractive", "repulsive"
 
 
+# The tests below count deposits cell by cell (legacy's reading) unless they say otherwise;
+# the default profile's "point" has its own tests (readings of the text, at the end).
+CELL = {"deposit_increment": "cell"}
+
+
 def make(width: float = 100.0, height: float = 50.0, **config) -> PheromoneField:
-    return PheromoneField(width, height, FieldConfig(**config))
+    return PheromoneField(width, height, FieldConfig(**{**CELL, **config}))
 
 
 class Depositor:
@@ -270,10 +275,10 @@ def ref_state(batches, upto: int | None, cfg: FieldConfig, rows: int, cols: int)
 coords = st.floats(-20.0, 60.0, allow_nan=False)
 batch_st = st.tuples(st.integers(0, 6), st.integers(0, 3), st.sampled_from([A, R]),
                      st.lists(st.tuples(coords, coords), min_size=0, max_size=6))
-config_st = st.sampled_from([FieldConfig(), FieldConfig(sigma_max=3),
-                             FieldConfig(evaporation_rate=0.5, evaporation_every=2),
+config_st = st.sampled_from([FieldConfig(**CELL), FieldConfig(sigma_max=3, **CELL),
+                             FieldConfig(evaporation_rate=0.5, evaporation_every=2, **CELL),
                              FieldConfig(cell_size=7.0, evaporation_rate=0.3,
-                                         evaporation_every=3)])
+                                         evaporation_every=3, **CELL)])
 
 
 def numbered(raw):
@@ -412,7 +417,7 @@ def test_long_jump_in_time_is_cheap():
 def test_config_validation_and_to_dict():
     assert FieldConfig().to_dict() == {"cell_size": 10.0, "sigma_max": 40,
                                        "evaporation_rate": 0.0, "evaporation_every": 100,
-                                       "deposit_increment": "cell", "sense_radius": 0.0}
+                                       "deposit_increment": "point", "sense_radius": 0.0}
     for bad in ({"cell_size": 0.0}, {"cell_size": math.nan}, {"sigma_max": 0},
                 {"deposit_increment": "points"}, {"sense_radius": -1.0},
                 {"sense_radius": math.inf},
@@ -468,8 +473,8 @@ def test_point_increment_counts_every_point_of_a_batch():
     assert f.read(5.0, 5.0, 3) == (R, 2)
 
 
-def test_cell_increment_is_the_default_and_counts_a_batch_once():
-    f = make()
+def test_cell_increment_counts_a_batch_once():
+    f = make(deposit_increment="cell")
     Depositor(f)(0, A, [(5.0, 5.0), (6.0, 5.0), (7.0, 5.0)])
     assert f.read(5.0, 5.0, 1) == (A, 1)
 

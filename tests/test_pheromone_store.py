@@ -71,9 +71,13 @@ MALFORMED = {
 # Handlers, no Zenoh
 
 
+# The concentrations below count a marking action once per cell (legacy's reading).
+CELL = FieldConfig(deposit_increment="cell")
+
+
 @pytest.fixture
 def store() -> PheromoneStore:
-    return PheromoneStore(PheromoneField(100.0, 50.0, FieldConfig()), Keys("unit"))
+    return PheromoneStore(PheromoneField(100.0, 50.0, CELL), Keys("unit"))
 
 
 def test_handlers_round_trip(store):
@@ -219,7 +223,7 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
 def test_store_in_process(router):
     session, port = router
     keys = Keys(f"inproc{uuid.uuid4().hex[:8]}")
-    store = PheromoneStore(PheromoneField(400.0, 300.0), keys)
+    store = PheromoneStore(PheromoneField(400.0, 300.0, CELL), keys)
     stop, ready = threading.Event(), threading.Event()
     with open_session("client", connect=[f"tcp/127.0.0.1:{port}"]) as client:
         alive, gone, sub = watch_alive(session, keys.pheromone_alive)

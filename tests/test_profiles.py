@@ -13,13 +13,17 @@ from pathlib import Path
 import pytest
 from swarm_helpers import ROOT, Launch, alive
 
-from antnav.profiles import (
+from antnav.configs import profile_defaults
+from antnav.runconfig import (
     TABLES,
     ProfileError,
     apply_overrides,
     builtin_names,
     load_profile,
 )
+from pheromone.config import FieldConfig
+from robot.config import BodyInfo, BrainConfig
+from world.config import BodyConfig, WorldConfig
 from world.results import FIELD_FILE, comparable
 
 
@@ -42,6 +46,47 @@ def test_the_built_in_profiles_load_and_spell_out_every_field():
             fields = {f.name for f in dataclasses.fields(cls)} - {"body"}
             missing = fields - set(data.get(table, {}))
             assert not missing, f"{name}.toml [{table}] does not spell out {sorted(missing)}"
+
+
+def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
+    default = load_profile("default")
+    assert (WorldConfig(), BodyConfig(), BrainConfig(), FieldConfig()) == (
+        default.world, default.body, default.brain, default.field)
+    # The five values where the default profile differs from legacy (docs/CONFIG.md).
+    assert default.body.light_half_distance == 1500.0
+    assert (default.brain.monotony_turn_window, default.brain.monotony_replace_scope,
+            default.brain.replacement) == (0, "negative", "parents")
+    assert default.field.deposit_increment == "point"
+    # What a brain assumes of its body when no world told it: the default profile's body.
+    assert BodyInfo() == BodyInfo.from_wire(BodyConfig().announce())
+    # Types as the fields declare them, whatever the TOML wrote (35.0, not 35).
+    assert isinstance(BodyConfig().radius, float) and BodyConfig().sensor_directions == (
+        90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 180.0, 180.0)
+
+
+def _config_class(fields: dict[str, str], table: str = "pheromone"):
+    """A config class over ``fields`` (name -> type) taking its defaults from ``table``."""
+    from dataclasses import dataclass
+
+    namespace = {"__annotations__": dict(fields), "__module__": __name__}
+    return dataclass(frozen=True)(profile_defaults(table)(type("Mine", (), namespace)))
+
+
+def test_a_config_field_takes_its_default_from_the_profile_only():
+    own = {f.name: str(f.type) for f in dataclasses.fields(FieldConfig)}
+    assert dataclasses.asdict(_config_class(own)()) == FieldConfig().to_dict()
+    with pytest.raises(ProfileError, match=r"\[pheromone\] has no value for 'colour'"):
+        _config_class({**own, "colour": "str"})
+    with pytest.raises(ProfileError, match=r"\[pheromone\] unknown key 'sense_radius'"):
+        _config_class({k: v for k, v in own.items() if k != "sense_radius"})
+    from dataclasses import dataclass
+
+    with pytest.raises(ProfileError, match="Mine.cell_size has a default of its own; write "
+                                           "its value in antnav/profiles/default.toml"):
+        @dataclass(frozen=True)
+        @profile_defaults("pheromone")
+        class Mine:
+            cell_size: float = 5.0
 
 
 def test_legacy_is_the_reconstruction_before_issue_12():
@@ -199,6 +244,17 @@ def test_a_run_records_its_profile_and_uses_it_in_every_process(tmp_path):
     legacy = summary_of(tmp_path / "legacy")
     assert legacy["profile"]["name"] == "legacy"
     assert legacy["totals"] != inproc["totals"]  # the profile changed what happened
+
+
+def test_the_launcher_fits_the_profiles_body_into_the_arena(tmp_path):
+    big = write(tmp_path, "[body]\nradius = 90\n")
+    for profile, code, needle in ((str(big), 2, "the fig6b arena holds 9 robots (a 90 d.u. body"),
+                                  ("default", 0, "done: 1 ticks")):
+        done = subprocess.run([sys.executable, str(ROOT / "launch.py"), "--scenario", "fig6b",
+                               "--robots", "12", "--ticks", "1", "--inprocess", "--profile",
+                               profile, "--out", str(tmp_path / "out")],
+                              cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert done.returncode == code and needle in done.stderr, done.stderr
 
 
 @pytest.mark.parametrize("arg, needle", [("nosuch", "unknown profile 'nosuch'"),

@@ -24,7 +24,8 @@ from world.sensing import (
     sensor_rays,
 )
 
-BODY = BodyConfig()
+# Legacy's light model, light halving at 200 d.u. (the hand-computed readings below use it).
+BODY = BodyConfig(light_half_distance=200.0, light_exponent=1.0)
 R = BODY.radius
 C10, S10 = math.cos(math.radians(10)), math.sin(math.radians(10))
 C45 = math.cos(math.radians(45))

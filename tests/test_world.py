@@ -5,7 +5,7 @@ import math
 import pytest
 
 from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
-from world.config import WorldConfig
+from world.config import BodyConfig, WorldConfig
 from world.scenario import Pose, Rect, Scenario, Target
 from world.sim import World, summarise_stats
 
@@ -340,10 +340,12 @@ def test_light_capture_fires_at_the_threshold_and_not_below():
     assert not above.robots[0].events and above.robots[0].target == 0
 
 
-def test_light_capture_default_threshold_is_the_head_on_peak_of_the_default_light():
+def test_light_capture_default_threshold_is_the_head_on_peak_of_legacys_light():
     from world.sensing import facing_light_peak, facing_light_reading
 
-    config = WorldConfig(capture_mode="light")
+    # The threshold (456) was chosen for legacy's light model, light halving at 200 d.u.
+    legacy_light = BodyConfig(light_half_distance=200.0, light_exponent=1.0)
+    config = WorldConfig(capture_mode="light", body=legacy_light)
     reading, distance = facing_light_peak(config.body)
     assert reading == config.capture_light_threshold and 60 < distance < 75
     assert facing_light_reading(config.capture_radius, config.body) < reading

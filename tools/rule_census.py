@@ -17,7 +17,7 @@ import argparse
 import numpy as np
 
 from antnav.launcher.inprocess import run_inprocess
-from antnav.profiles import ProfileError, load_profile
+from antnav.runconfig import ProfileError, load_profile
 from world.scenario import ScenarioError, load_scenario
 
 

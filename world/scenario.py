@@ -23,6 +23,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from antnav.configs import check_value
 from world.config import BodyConfig, WorldConfig
 
 _BODY_RADIUS = BodyConfig().radius
@@ -296,7 +297,8 @@ _TABLE_KEYS = {
 
 
 class _Reader:
-    """Type-checks plain data (from TOML or JSON) with messages that name the source."""
+    """Type-checks plain data (from TOML or JSON) with messages that name the source; the
+    checks are antnav.configs.check_value's (msgspec's), as for profiles and run configs."""
 
     def __init__(self, where: str) -> None:
         self.where = where
@@ -317,23 +319,25 @@ class _Reader:
                 self.fail(f"{prefix}missing key {key!r}")
 
     def number(self, tag: str, key: str, v: Any) -> float:
-        # bool is an int subclass; `true` is never a length.
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
+        # `true` is never a length.
+        ok, number = check_value(v, float)
+        if not ok:
             self.fail(f"{tag}{key}: expected a number, got {type(v).__name__} {v!r}")
-        v = float(v)
-        if not math.isfinite(v):
-            self.fail(f"{tag}{key}={v} is not a finite number")
-        return v
+        if not math.isfinite(number):
+            self.fail(f"{tag}{key}={number} is not a finite number")
+        return number
 
     def integer(self, tag: str, key: str, v: Any) -> int:
-        if isinstance(v, bool) or not isinstance(v, int):
+        ok, integer = check_value(v, int)
+        if not ok:
             self.fail(f"{tag}{key}: expected an integer, got {type(v).__name__} {v!r}")
-        return v
+        return integer
 
     def string(self, tag: str, key: str, v: Any) -> str:
-        if not isinstance(v, str):
+        ok, text = check_value(v, str)
+        if not ok:
             self.fail(f"{tag}{key}: expected a string, got {type(v).__name__} {v!r}")
-        return v
+        return text
 
     def tables(self, data: Mapping[str, Any], key: str) -> list[tuple[float, ...]]:
         rows = data.get(key, [])

@@ -12,8 +12,8 @@ from dataclasses import asdict
 import zenoh
 
 from antnav.console import add_log_level, run_main, zenoh_reason
-from antnav.profiles import DEFAULT, ProfileError, load_profile
 from antnav.protocol import Keys
+from antnav.runconfig import DEFAULT, ProfileError, load_profile
 from antnav.transport import open_session
 from world.scenario import ScenarioError, free_start_poses, load_scenario
 

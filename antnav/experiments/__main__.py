@@ -7,7 +7,7 @@ import argparse
 import json
 import sys
 
-from antnav.profiles import DEFAULT, ProfileError, load_profile
+from antnav.runconfig import DEFAULT, ProfileError, load_profile
 
 from . import calibrate
 from .paper import TABLES

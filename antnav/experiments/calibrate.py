@@ -26,8 +26,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.profiles import TABLES as PROFILE_TABLES
-from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
+from antnav.runconfig import TABLES as PROFILE_TABLES
+from antnav.runconfig import Profile, ProfileError, apply_overrides, load_profile
 
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
 from .paper import TABLES

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from antnav.profiles import Profile
+from antnav.runconfig import Profile
 
 from .paper import TABLES
 

@@ -9,20 +9,30 @@ import queue
 import shutil
 import signal
 import sys
+import threading
 import time
 import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import TextIO
 
 import zenoh
 
 from antnav.console import add_log_level
-from antnav.profiles import DEFAULT, Profile, ProfileError, load_profile
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile
 from antnav.transport import Rejections, free_port, new_zid, open_session
 from world import results
-from world.config import BodyConfig
-from world.scenario import Scenario, ScenarioError, free_start_poses, load_scenario
+from world.scenario import (
+    BUILTIN_SCENARIOS,
+    Scenario,
+    ScenarioError,
+    free_start_poses,
+    load_scenario,
+    scenario_to_toml,
+)
 
 from . import exposure
 from .outputs import render_pheromone_png, run_config, write_inprocess_run
@@ -109,9 +119,10 @@ def default_out(scenario: Scenario, seed: int) -> Path:
     return out
 
 
-def arena_room(scenario: Scenario, robots: int, seed: int) -> int:
-    """How many of ``robots`` the arena has start poses for: the world places them so."""
-    return len(free_start_poses(scenario, robots, BodyConfig().radius, seed, partial=True))
+def arena_room(scenario: Scenario, robots: int, seed: int, radius: float) -> int:
+    """How many of ``robots`` (bodies of ``radius``) the arena has start poses for: the world
+    places them so."""
+    return len(free_start_poses(scenario, robots, radius, seed, partial=True))
 
 
 # measured: a robot process's peak resident memory (docs/PERFORMANCE.md, "peak RSS per robot").
@@ -161,63 +172,135 @@ def _check_outputs(out: Path, record: Path | None) -> str | None:
     return None
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    logging.basicConfig(level=args.log_level,
-                        format="%(asctime)s launch %(levelname)s %(message)s")
-    try:
+class LaunchError(Exception):
+    """Why a run cannot start or failed, in one line: ``main`` prints it as ``error: ...``
+    (and ``note``, a second line, when there is one) and exits with ``code``."""
+
+    def __init__(self, message: str, code: int = 2, note: str | None = None) -> None:
+        super().__init__(message)
+        self.code, self.note = code, note
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A run as the command line resolves it, once: every mode starts from this."""
+
+    scenario: Scenario
+    scenario_arg: str    # how a world process finds the scenario: a built-in name or a file
+    profile: Profile
+    robots: int          # the scenario's unless --robots says
+    ticks: int           # the scenario's unless --ticks says
+    seed: int
+    pheromone: bool
+    inprocess: bool
+    out: Path            # absolute, created
+
+
+def plan_run(args: argparse.Namespace, *, scenario: Scenario | None = None,
+             profile: Profile | None = None) -> Plan:
+    """The run ``args`` ask for, checked before anything starts: a bad scenario raises
+    ScenarioError, a bad profile ProfileError, anything else that stops the run LaunchError.
+    ``scenario`` and ``profile``, when given, stand for --scenario and --profile (the Python
+    API's objects). Leaves the results folder created and cleared of an earlier run's state."""
+    scenario_arg = args.scenario
+    if scenario is None:
         scenario = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    try:
+        if Path(args.scenario).is_file():  # absolute: the children run in the project folder
+            scenario_arg = str(Path(args.scenario).resolve())
+    elif BUILTIN_SCENARIOS.get(scenario.name) == scenario:
+        scenario_arg = scenario.name
+    else:
+        scenario_arg = None  # written to the results folder below, once it exists
+    if profile is None:
         profile = load_profile(args.profile)
-    except ProfileError as exc:
-        print(f"error: --profile {exc}", file=sys.stderr)
-        return 2
     robots = scenario.robots if args.robots is None else args.robots
     ticks = scenario.ticks if args.ticks is None else args.ticks
     problem = None if args.inprocess else _check_machine(robots)
     if problem:
-        print(f"error: {problem}", file=sys.stderr)
-        return 2
-    room = arena_room(scenario, robots, args.seed)
+        raise LaunchError(problem)
+    radius = profile.body.radius
+    room = arena_room(scenario, robots, args.seed, radius)
     if room < robots:
-        print(f"error: the {scenario.name} arena holds {room} robots (a {BodyConfig().radius:g} "
-              f"d.u. body each, kept apart; seed {args.seed}), not {robots}: ask for at most "
-              f"{room} with --robots, or use a larger scenario", file=sys.stderr)
-        return 2
+        raise LaunchError(f"the {scenario.name} arena holds {room} robots (a {radius:g} d.u. "
+                          f"body each, kept apart; seed {args.seed}), not {robots}: ask for at "
+                          f"most {room} with --robots, or use a larger scenario")
     # Absolute: the children run in the project folder, not in the caller's.
     out = (args.out or default_out(scenario, args.seed)).resolve()
     problem = _check_outputs(out, args.record.resolve() if args.record else None)
     if problem:
-        print(f"error: {problem}", file=sys.stderr)
-        return 2
+        raise LaunchError(problem)
     # Checkpoints and state of an earlier run here would change this one's results.
     for stale in (out / "robots", out / "store"):
         if stale.exists():
             shutil.rmtree(stale)
     (out / results.CHECKPOINT_FILE).unlink(missing_ok=True)
-    pheromone = args.pheromone == "on"
-    print(f"antnav: scenario {scenario.name}, {robots} robots, {ticks} ticks, seed {args.seed}, "
-          f"pheromone {args.pheromone}, profile {profile.name}, "
-          f"{'in-process' if args.inprocess else 'distributed'}; results in {out}",
-          file=sys.stderr)
-    if args.inprocess:
-        code, summary = _run_inprocess(scenario, robots, ticks, args.seed, pheromone, out,
-                                       profile)
-    else:
-        code, summary = _run_distributed(args, scenario, robots, ticks, pheromone, out, profile)
-    if summary is not None:
-        t = summary["totals"]
-        ended = ("done" if summary["complete"] else
-                 f"stopped early at tick {summary['ticks']} of {ticks}")
-        print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
-              f"collisions {t['collisions']}, captures {t['captures']}, "
-              f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
-              f"mean distance {_fmt(t['mean_distance'])}; {out / 'summary.json'}",
-              file=sys.stderr)
+    if scenario_arg is None:
+        path = out / "scenario.toml"
+        path.write_text(scenario_to_toml(scenario))
+        scenario_arg = str(path)
+    return Plan(scenario, scenario_arg, profile, robots, ticks, args.seed,
+                args.pheromone == "on", args.inprocess, out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level,
+                        format="%(asctime)s launch %(levelname)s %(message)s")
+    try:
+        plan = plan_run(args)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ProfileError as exc:
+        print(f"error: --profile {exc}", file=sys.stderr)
+        return 2
+    except LaunchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.code
+    try:
+        code, _ = execute(args, plan)
+    except LaunchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        if exc.note:
+            print(exc.note, file=sys.stderr)
+        return exc.code
     return code
+
+
+def execute(args: argparse.Namespace, plan: Plan, *, stream: TextIO | None = None,
+            render: bool = True) -> tuple[int, dict]:
+    """Run ``plan`` (in this process or as processes over Zenoh) and write its results to
+    ``plan.out``; the exit code (0, or 130 for a run stopped early) and the summary. Raises
+    LaunchError when the run cannot start or fails. ``stream``: where the lines about the run
+    and its progress go (default stderr); ``render``: draw pheromone.png."""
+    stream = stream or sys.stderr
+    print(f"antnav: scenario {plan.scenario.name}, {plan.robots} robots, {plan.ticks} ticks, "
+          f"seed {plan.seed}, pheromone {'on' if plan.pheromone else 'off'}, profile "
+          f"{plan.profile.name}, {'in-process' if plan.inprocess else 'distributed'}; "
+          f"results in {plan.out}", file=stream)
+    if plan.inprocess:
+        code, summary = _run_inprocess(plan, stream, render)
+    else:
+        code, summary = _run_distributed(args, plan, stream, render)
+    t = summary["totals"]
+    ended = ("done" if summary["complete"] else
+             f"stopped early at tick {summary['ticks']} of {plan.ticks}")
+    print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
+          f"collisions {t['collisions']}, captures {t['captures']}, "
+          f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
+          f"mean distance {_fmt(t['mean_distance'])}; {plan.out / 'summary.json'}",
+          file=stream)
+    return code, summary
+
+
+def _on_sigint(handler: Callable) -> Callable[[], None]:
+    """Install ``handler`` for SIGINT (Ctrl-C) and return what puts the previous one back.
+    Python lets only the main thread install handlers: elsewhere (a caller's thread) Ctrl-C
+    keeps its meaning there, and this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.signal(signal.SIGINT, handler)
+    return lambda: signal.signal(signal.SIGINT, previous)
 
 
 # chosen: a process that keeps dying is not restarted forever; 5 is far above what a
@@ -351,22 +434,23 @@ def _fmt(value: float | None) -> str:
 # -- in-process ---------------------------------------------------------------
 
 
-def _run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pheromone: bool,
-                   out: Path, profile: Profile) -> tuple[int, dict]:
+def _run_inprocess(plan: Plan, stream: TextIO, render: bool) -> tuple[int, dict]:
     from .inprocess import run_inprocess  # the simulation and numba: not for a distributed run
 
-    progress = Progress(ticks)
+    progress = Progress(plan.ticks, stream=stream)
     stop = {"now": False}
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.__setitem__("now", True))
+    restore = _on_sigint(lambda *_: stop.__setitem__("now", True))
+    profile = plan.profile
     try:
-        run = run_inprocess(scenario, robots, ticks, seed, pheromone, profile.world,
-                            profile.brain, profile.field,
+        run = run_inprocess(plan.scenario, plan.robots, plan.ticks, plan.seed, plan.pheromone,
+                            profile.world, profile.brain, profile.field,
                             progress=lambda t, tps, tot: progress.update(t, tps, tot),
                             should_stop=lambda: stop["now"])
     finally:
-        signal.signal(signal.SIGINT, previous)
+        restore()
         progress.close()
-    summary = write_inprocess_run(run, out, ticks=ticks, pheromone=pheromone, profile=profile)
+    summary = write_inprocess_run(run, plan.out, ticks=plan.ticks, pheromone=plan.pheromone,
+                                  profile=profile, render=render)
     return (0 if run.complete else 130), summary
 
 
@@ -394,38 +478,38 @@ def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.
                        *extra, *level)
 
 
-def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, ticks: int,
-                     pheromone: bool, out: Path, profile: Profile) -> tuple[int, dict | None]:
+def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
+                     render: bool) -> tuple[int, dict]:
+    scenario, robots, ticks, out = plan.scenario, plan.robots, plan.ticks, plan.out
     try:
         exposed = exposure.plan(args, robots, Keys(), out)
         _, host, port = exposure.parse_endpoint(exposed.listen)
         exposure.check_port_free(host, port)
     except exposure.ExposureError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2, None
+        raise LaunchError(str(exc)) from None
     config_path = out / "run_config.json"
     # The world, the store and (through world/info) the robots take their values from it.
-    config_path.write_text(json.dumps(run_config(profile), indent=2) + "\n")
-    scenario_arg = str(Path(args.scenario).resolve()) if Path(args.scenario).is_file() \
-        else args.scenario
+    config_path.write_text(json.dumps(run_config(plan.profile), indent=2) + "\n")
     level = ["--log-level", args.log_level]
     procs = Processes(log_dir=out / "logs")
-    progress = Progress(ticks)
+    progress = Progress(ticks, stream=stream)
     interrupted = {"count": 0}
 
     def on_sigint(*_):
         interrupted["count"] += 1
 
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    restore = _on_sigint(on_sigint)
     # Every process of this run checks the world it reaches is this run's (world/info).
     run_id = uuid.uuid4().hex
     # The recorder's zenoh id, known to the world before it connects: the one listener whose
     # full link the world waits for (antnav.transport.listener_qos).
     recorder_zid = new_zid()
     try:
-        world = procs.start("world", "world", *exposed.world_args(), "--scenario", scenario_arg,
+        world = procs.start("world", "world", *exposed.world_args(),
+                            "--scenario", plan.scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
-                            "--seed", str(args.seed), "--pheromone", args.pheromone,
+                            "--seed", str(plan.seed),
+                            "--pheromone", "on" if plan.pheromone else "off",
                             "--out", str(out), "--run-config", str(config_path), *level,
                             "--checkpoint-every", str(args.checkpoint_every),
                             "--run-id", run_id,
@@ -466,28 +550,26 @@ def _run_distributed(args: argparse.Namespace, scenario: Scenario, robots: int, 
             # the field be drawn, while the world and the robots exit.
             if swarm.store is not None and swarm.store.alive:
                 swarm.store.process.send_signal(signal.SIGTERM)
-            drawn = render_pheromone_png(out, scenario) is not None
+            drawn = render and render_pheromone_png(out, scenario) is not None
         code = procs.wait(swarm.world, timeout=STOP_GRACE_S)
         if viewer is not None and code == 0:  # it fetches the final field, closes the file
             procs.wait(viewer, timeout=10.0)
         procs.terminate_all()  # what is left (the store) stops while the field is drawn
-        if code == 0 and not drawn and (out / "summary.json").exists():
+        if render and code == 0 and not drawn and (out / "summary.json").exists():
             render_pheromone_png(out, scenario)
     finally:
         procs.stop_all()
-        signal.signal(signal.SIGINT, previous)
+        restore()
         progress.close()
     if swarm.failure is not None:
-        print(f"error: {swarm.failure}", file=sys.stderr)
-        return 1, None
+        raise LaunchError(swarm.failure, code=1)
     summary_path = out / "summary.json"
     if code != 0 or not summary_path.exists():
-        print(f"error: the world failed (exit {code}): {procs.last_error(swarm.world)}",
-              file=sys.stderr)
+        note = None
         if summary_path.exists():
             partial = json.loads(summary_path.read_text())
-            print(f"partial results up to tick {partial['ticks']} are in {summary_path}",
-                  file=sys.stderr)
-        return 1, None
+            note = f"partial results up to tick {partial['ticks']} are in {summary_path}"
+        raise LaunchError(f"the world failed (exit {code}): {procs.last_error(swarm.world)}",
+                          code=1, note=note)
     summary = json.loads(summary_path.read_text())
     return (0 if summary["complete"] else 130), summary

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from antnav.profiles import DEFAULT, Profile, load_profile
+from antnav.runconfig import DEFAULT, Profile, load_profile
 from world import results
 from world.scenario import Scenario
 
