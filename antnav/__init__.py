@@ -1,0 +1,40 @@
+"""antnav: a distributed robot-swarm simulator reproducing Cazangi, Von Zuben and Figueiredo
+(GECCO 2005), and its Python API (docs/API.md)::
+
+    import antnav
+    run = antnav.run(scenario="fig6b", robots=3, ticks=2000, seed=1)
+    run.totals, run.robots, run.events, run.trails, run.field, run.plot("field.png")
+    antnav.Run.load("runs/...")   # a finished run's folder, from launch.py or antnav.run
+
+The API's names load on first use, so ``import antnav`` stays light: no numpy, numba or
+zenoh until a run needs them (a robot process imports antnav's base modules, never these).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# name -> the module that holds it
+_LAZY = {
+    "run": "antnav.api",
+    "Run": "antnav.api",
+    "Table": "antnav.api",
+    "FieldMap": "antnav.api",
+    "load_profile": "antnav.runconfig",
+    "apply_overrides": "antnav.runconfig",
+    "Profile": "antnav.runconfig",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'antnav' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])

@@ -148,3 +148,13 @@ def test_no_import_cycle_among_the_project_modules():
         if module not in done:
             visit(module, [module])
 
+
+def test_import_antnav_stays_light_and_its_api_is_there():
+    code = ("import sys, antnav; "
+            "print(sorted(m for m in ('numpy', 'numba', 'zenoh', 'pymunk', 'world', 'robot', "
+            "'pheromone') if m in sys.modules)); "
+            "print(callable(antnav.run), antnav.Run.__name__, antnav.load_profile.__name__)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["[]", "True Run load_profile"]

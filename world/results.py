@@ -55,6 +55,14 @@ EVENTS_HEADER = ["tick", "robot", "event"]
 TRAILS_HEADER = ["tick", "robot", "length"]
 
 
+def _event_row(row: list[str]) -> tuple[int, int, str]:
+    return int(row[0]), int(row[1]), row[2]
+
+
+def _trail_row(row: list[str]) -> tuple[int, int, float]:
+    return int(row[0]), int(row[1]), float(row[2])
+
+
 def _trail_rows(rows):
     return [(t, r, round(length, 6)) for t, r, length in rows]
 
@@ -85,10 +93,8 @@ class ResultsLog:
     def resume(out_dir: Path, world: World, events: int, trails: int) -> None:
         """Cut both logs back to their first ``events`` / ``trails`` rows (those of a
         checkpoint) and load those rows into ``world``, which resumes from it."""
-        world.event_log = _cut_csv(out_dir / "events.csv", events,
-                                   lambda r: (int(r[0]), int(r[1]), r[2]))
-        world.trail_log = _cut_csv(out_dir / "trails.csv", trails,
-                                   lambda r: (int(r[0]), int(r[1]), float(r[2])))
+        world.event_log = _cut_csv(out_dir / "events.csv", events, _event_row)
+        world.trail_log = _cut_csv(out_dir / "trails.csv", trails, _trail_row)
 
     def flush(self) -> None:
         world = self.world
@@ -166,6 +172,29 @@ def write_field(out_dir: Path, field: dict) -> None:
            "conc": [conc[r * cols:(r + 1) * cols] for r in range(rows)]}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / FIELD_FILE).write_text(json.dumps(doc, separators=(",", ":")) + "\n")
+
+
+def read_events(out_dir: Path) -> list[tuple[int, int, str]]:
+    """events.csv's rows: (tick, robot, event)."""
+    return _read_csv(out_dir / "events.csv", EVENTS_HEADER, _event_row)
+
+
+def read_trails(out_dir: Path) -> list[tuple[int, int, float]]:
+    """trails.csv's rows: (tick, robot, length), the lengths as written (6 decimals)."""
+    return _read_csv(out_dir / "trails.csv", TRAILS_HEADER, _trail_row)
+
+
+def read_field(out_dir: Path) -> dict:
+    """pheromone_field.json as :func:`write_field` wrote it (``kinds`` and ``conc`` as rows)."""
+    return json.loads((out_dir / FIELD_FILE).read_text())
+
+
+def _read_csv(path: Path, header: list[str], parse) -> list:
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        if next(reader, None) != header:
+            raise ValueError(f"{path}: the first line is not {','.join(header)}")
+        return [parse(row) for row in reader]
 
 
 def comparable(summary_dict: dict) -> dict:
