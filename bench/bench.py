@@ -3,7 +3,7 @@ transport floor (bench/floor.py), for several swarm sizes. Prints one table; ``-
 every number. See bench/README.md.
 
     python bench/bench.py [--quick] [--repeat R] [--ticks T] [--robots 1,5,20,50]
-                          [--inprocess-robots 1,5,20,50,200] [--json FILE]
+                          [--inprocess-robots 1,5,20,50,200] [--profile NAME] [--json FILE]
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
 import antnav.launcher.inprocess  # noqa: E402
 from antnav.launcher.inprocess import run_inprocess  # noqa: E402
+from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile  # noqa: E402
 from pheromone.field import PheromoneField  # noqa: E402
 from robot.brain import Brain  # noqa: E402
 from world.kernels import CompiledSensing  # noqa: E402
@@ -182,14 +183,15 @@ class InProcess:
                 "samples": {"ticks_per_s": self.ticks_per_s, "split_us_per_tick": self.split_us}}
 
 
-def measure_inprocess(n: int, ticks: int, repeat: int) -> InProcess:
+def measure_inprocess(n: int, ticks: int, repeat: int, profile: Profile) -> InProcess:
     scenario = arena_for(n)
     result = InProcess(ticks, split_us={k: [] for k in (*CATEGORIES, "other")})
+    configs = (profile.world, profile.brain, profile.field)
     for r in range(repeat):
-        run = run_inprocess(scenario, n, ticks, SEED, pheromone=True)  # plain: speed
+        run = run_inprocess(scenario, n, ticks, SEED, True, *configs)  # plain: speed
         result.ticks_per_s.append(run.world.tick / run.wall_time_s)
         with instrumented() as totals:  # separate run: instrumentation costs time
-            timed = run_inprocess(scenario, n, ticks, SEED, pheromone=True)
+            timed = run_inprocess(scenario, n, ticks, SEED, True, *configs)
         if not all(totals.values()):
             log(f"  warning: nothing timed for {[k for k, v in totals.items() if not v]}; "
                 "has a patched function been renamed?")
@@ -277,7 +279,8 @@ def stop_launcher(proc: subprocess.Popen, children: dict[int, str]) -> None:
         kill_tracked(children)
 
 
-def run_distributed(n: int, ticks: int, workdir: Path) -> tuple[float, float | None]:
+def run_distributed(n: int, ticks: int, workdir: Path, profile: str
+                    ) -> tuple[float, float | None]:
     """One ``launch.py`` run: (ticks/s from summary.json, max over robots of peak RSS MB)."""
     scenario = arena_for(n)
     if scenario.name == "fig4":
@@ -288,7 +291,8 @@ def run_distributed(n: int, ticks: int, workdir: Path) -> tuple[float, float | N
         scenario_arg = str(path)
     out = Path(tempfile.mkdtemp(prefix=f"dist-n{n}-", dir=workdir))
     cmd = [sys.executable, "launch.py", "--robots", str(n), "--ticks", str(ticks),
-           "--scenario", scenario_arg, "--seed", str(SEED), "--out", str(out / "run")]
+           "--scenario", scenario_arg, "--seed", str(SEED), "--profile", profile,
+           "--out", str(out / "run")]
     deadline = time.monotonic() + 120 + 3 * n + ticks / 5  # only a guard against hangs
     children: dict[int, str] = {}
     peaks: dict[int, float] = {}
@@ -348,12 +352,12 @@ class Distributed:
 
 
 def measure_distributed(n: int, ticks: int, repeat: int, warmup: int,
-                        workdir: Path) -> Distributed:
+                        workdir: Path, profile: str) -> Distributed:
     """Distributed and floor runs alternate, so slow drifts of the machine hit both alike."""
     result = Distributed(ticks)
     for r in range(repeat):
         try:
-            tps, rss = run_distributed(n, ticks, workdir)
+            tps, rss = run_distributed(n, ticks, workdir, profile)
             result.ticks_per_s.append(tps)
             if rss is not None:
                 result.peak_rss_mb.append(rss)
@@ -450,9 +454,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    metavar="N,N,...",
                    help="swarm sizes of the in-process runs (default 1,5,20,50,200; "
                         "'none' skips them)")
+    p.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
+                   help="the reconstruction every run uses, as launch.py --profile "
+                        "(default %(default)s)")
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
                    help="also write every number (medians and samples) to FILE")
     args = p.parse_args(argv)
+    try:
+        args.loaded_profile = load_profile(args.profile)
+    except ProfileError as exc:
+        p.error(f"--profile {exc}")
+    if Path(args.profile).is_file():  # launch.py runs in the project folder
+        args.profile = str(Path(args.profile).resolve())
     if args.repeat is None:
         args.repeat = 1 if args.quick else 3
     if not args.robots and not args.inprocess_robots:
@@ -473,7 +486,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for n in args.inprocess_robots:
             try:
-                ip = measure_inprocess(n, inprocess_ticks(n, args), args.repeat)
+                ip = measure_inprocess(n, inprocess_ticks(n, args), args.repeat,
+                                       args.loaded_profile)
             except (ScenarioError, RuntimeError) as exc:  # e.g. no room for n robots
                 log(f"  N={n} in-process FAILED: {exc}")
                 rows.setdefault(n, {"robots": n})["inprocess_error"] = str(exc)
@@ -482,7 +496,8 @@ def main(argv: list[str] | None = None) -> int:
             rows.setdefault(n, {"robots": n})["inprocess"] = ip.to_dict(n)
         warmup = 20 if args.quick else 50
         for n in args.robots:
-            d = measure_distributed(n, distributed_ticks(n, args), args.repeat, warmup, workdir)
+            d = measure_distributed(n, distributed_ticks(n, args), args.repeat, warmup, workdir,
+                                    args.profile)
             rows.setdefault(n, {"robots": n})["distributed"] = d.to_dict()
             failed |= bool(d.errors)
     except KeyboardInterrupt:
@@ -497,12 +512,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"machine: {info['nproc']} CPUs, {info['implementation']} {info['python']}, "
           f"{info['platform']}, load average at start {info['loadavg_at_start']}")
     print(f"command: {command}")
+    print(f"profile: {args.loaded_profile.name} (values hash {args.loaded_profile.values_hash()})")
     print(f"medians of {args.repeat} run(s); µs are per tick (in-process, instrumented run); "
           f"N > {FIG4_MAX_ROBOTS} runs on fig4 tiled 3 x 3")
     print(table(ordered))
     if args.json is not None:
         doc = {"machine": info, "command": command, "repeat": args.repeat, "quick": args.quick,
-               "seed": SEED, "results": ordered}
+               "seed": SEED, "profile": args.loaded_profile.record(), "results": ordered}
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=2) + "\n")
         print(f"json: {args.json}")

@@ -3,7 +3,9 @@
     git worktree add /tmp/antnav-old <commit>      # or any copy of an older version
     python bench/compare.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
 
-Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1; runs
+Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1, with
+the same profile's values in both checkouts (``--profile``, default ``default``; a checkout
+from before profiles, issue 12, has only its dataclass defaults: ``--profile legacy``); runs
 of the two versions alternate, so load that drifts hits both alike. Prints the medians.
 """
 
@@ -24,15 +26,31 @@ try:
 except ImportError:  # a checkout from before the launcher moved into antnav/
     from launcher.inprocess import run_inprocess
 from world.scenario import load_scenario
-robots, ticks = int(sys.argv[2]), int(sys.argv[3])
-run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True)
+robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+try:
+    from antnav.runconfig import load_profile
+except ImportError:  # before antnav.runconfig (issue 18)
+    try:
+        from antnav.profiles import load_profile
+    except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
+        load_profile = None
+if load_profile is None:
+    if profile != "legacy":
+        sys.exit(f"{sys.argv[1]} has no profiles: only --profile legacy runs there")
+    configs = ()
+else:
+    p = load_profile(profile)
+    configs = (p.world, p.brain, p.field)
+run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True, *configs)
 print(json.dumps(ticks / run.wall_time_s))
 """
 
 
-def ticks_per_s(root: Path, robots: int, ticks: int) -> float:
-    done = subprocess.run([sys.executable, "-c", _RUN, str(root), str(robots), str(ticks)],
-                          capture_output=True, text=True, check=True)
+def ticks_per_s(root: Path, robots: int, ticks: int, profile: str) -> float:
+    done = subprocess.run([sys.executable, "-c", _RUN, str(root), str(robots), str(ticks),
+                           profile], capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"error: {root}: {done.stderr.strip().splitlines()[-1]}")
     return float(json.loads(done.stdout))
 
 
@@ -43,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--robots", type=int, default=5)
     p.add_argument("--ticks", type=int, default=3000)
     p.add_argument("--runs", type=int, default=9, help="runs of each version (default 9)")
+    p.add_argument("--profile", default="default", metavar="NAME|FILE",
+                   help="the values both versions run (default %(default)s)")
     args = p.parse_args(argv)
     for root in (args.old, args.new):
         if not any((root / d / "inprocess.py").is_file() for d in ("antnav/launcher", "launcher")):
@@ -50,11 +70,14 @@ def main(argv: list[str] | None = None) -> int:
     samples: dict[Path, list[float]] = {args.old: [], args.new: []}
     for _ in range(args.runs):
         for root, values in samples.items():
-            values.append(ticks_per_s(root.resolve(), args.robots, args.ticks))
+            values.append(ticks_per_s(root.resolve(), args.robots, args.ticks,
+                                      str(Path(args.profile).resolve())
+                                      if Path(args.profile).is_file() else args.profile))
     for root, values in samples.items():
         median = statistics.median(values)
         print(f"{root}: median {median:,.0f} ticks/s = {median * args.robots:,.0f} robot-steps/s "
-              f"({args.robots} robots; samples {', '.join(f'{v:.0f}' for v in values)})")
+              f"({args.robots} robots, profile {args.profile}; "
+              f"samples {', '.join(f'{v:.0f}' for v in values)})")
     return 0
 
 
