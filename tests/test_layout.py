@@ -158,3 +158,14 @@ def test_import_antnav_stays_light_and_its_api_is_there():
                           cwd=ROOT, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == ["[]", "True Run load_profile"]
+
+
+def test_no_component_imports_another_or_a_program():
+    for component in COMPONENTS:
+        for path in sorted((ROOT / component).rglob("*.py")):
+            package = ".".join(path.relative_to(ROOT).parent.parts)
+            for name in _every_import(path, package):
+                top = name.split(".")[0]
+                where = f"{path.relative_to(ROOT)} imports {name}"
+                assert top not in COMPONENTS or top == component, where
+                assert not any(name == p or name.startswith(p + ".") for p in PROGRAMS), where

@@ -47,6 +47,9 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
                   field_config: FieldConfig = FieldConfig(),
                   progress: ProgressFn | None = None,
                   should_stop: Callable[[], bool] = lambda: False) -> InProcessRun:
+    """``robots`` brains, the world and the field, stepped ``ticks`` times. The configs
+    default to the ``default`` profile's (a bare config class is its values); give a
+    profile's ``world``, ``brain`` and ``field`` for another (antnav.runconfig)."""
     world = World(scenario, world_config, seed=seed)
     field = PheromoneField(scenario.width, scenario.height, field_config)
     body = BodyInfo.from_wire(world.info()["body"])
