@@ -15,6 +15,7 @@ so a bare ``BrainConfig()`` is that profile's brain, and every value is written 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import functools
@@ -50,7 +51,13 @@ def builtin_profile_text(name: str) -> str | None:
 
 
 def default_tables() -> dict[str, Any]:
-    """The built-in ``default`` profile as TOML gives it (a fresh copy)."""
+    """The built-in ``default`` profile as TOML gives it (a fresh copy: the caller may change
+    it)."""
+    return copy.deepcopy(_parsed_default())
+
+
+@functools.cache
+def _parsed_default() -> dict[str, Any]:
     return tomllib.loads(builtin_profile_text(DEFAULT) or "")
 
 
