@@ -512,7 +512,7 @@ def test_a_marking_footprint_marks_every_cell_within_its_radius():
     _, conc = f.snapshot()
     assert conc[2, 2] == 3 and conc[2, 3] == 3 and conc[2, 1] == 2 and conc[2, 4] == 1
     assert f.deposit(3, 9, 0, A, [(25.0, 25.0), (35.0, 25.0)]) == (8, False)  # distinct cells
-    once = make(mark_radius=12.0, deposit_increment="cell")  # deposit_increment "cell": a batch marks each cell once
+    once = make(mark_radius=12.0, deposit_increment="cell")  # a batch marks each cell once
     Depositor(once)(0, A, [(25.0, 25.0), (35.0, 25.0)])
     once.read(0.0, 0.0, 1)
     assert once.snapshot()[1].max() == 1 and int((once.snapshot()[1] > 0).sum()) == 8
