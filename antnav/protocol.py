@@ -4,27 +4,30 @@ This module is the single source of truth for what travels between processes;
 ``docs/PROTOCOL.md`` documents the same content for implementers in other
 languages. Every payload is a msgpack map carrying ``"v": PROTOCOL_VERSION``.
 
-Decoding is strict: a payload that is not valid msgpack, is not a map, has the
-wrong version, misses a field, has a field of the wrong type, or carries a
-non-finite number raises :class:`ProtocolError` with a reason. Receivers count
-and log those rejections; they never crash on them. Each message is declared once
-(below); antnav/schema.py derives its decoder (msgspec), its encoding, its table in
-docs/PROTOCOL.md and its JSON schema from that declaration.
+Each message is a :class:`msgspec.Struct`, declared once below: its field types and
+``Meta`` constraints are what msgspec checks when it decodes (in C), a field with a default
+is one a peer may leave out (and is left out at its default when encoding), and the
+``Meta`` descriptions are the meanings docs/PROTOCOL.md shows (its field tables and the
+recordings' JSON schemas are generated from these classes by antnav/protocol_docs.py).
+
+Decoding is strict: a payload that is not valid msgpack, is not a map, has the wrong
+version, misses a field, has a field of the wrong type, or carries a non-finite number
+raises :class:`ProtocolError` with a reason that names the field. Receivers count and log
+those rejections; they never crash on them.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import re
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Annotated, Any, Literal
+import sys
+from typing import Annotated, Any, ClassVar, Literal, get_args
 
 import msgpack
 import msgspec
-from msgspec import Meta
-
-from .schema import declare, finite, wire
-from .schema import reason as schema_reason
+import msgspec.inspect as mi
+from msgspec import UNSET, Meta, UnsetType
 
 PROTOCOL_VERSION = 1
 # Minor revision: additions that old peers may ignore (new keys, new optional fields).
@@ -38,16 +41,31 @@ PROTOCOL_VERSION = 1
 PROTOCOL_MINOR = 5
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
-# Pheromone kinds as they appear on the wire.
-NONE, ATTRACTIVE, REPULSIVE = "none", "attractive", "repulsive"
-PHEROMONE_KINDS = (NONE, ATTRACTIVE, REPULSIVE)
-
+# Every enumeration is written once, as the Literal the messages use; the tuples of its
+# values (and the names of single values) are read from it.
+DepositKind = Literal["attractive", "repulsive"]
+Kind = Literal["none", DepositKind]  # the pheromone kinds as they appear on the wire
+PHEROMONE_KINDS = get_args(Kind)
+NONE, ATTRACTIVE, REPULSIVE = PHEROMONE_KINDS
 # Events the world reports in a sense message, and the one the brain reports back.
-COLLISION, CAPTURE, CONTACT, MONOTONY = "collision", "capture", "contact", "monotony"
-WORLD_EVENTS = (COLLISION, CAPTURE, CONTACT)
-BRAIN_EVENTS = (MONOTONY,)
+WorldEvent = Literal["collision", "capture", "contact"]
+WORLD_EVENTS = get_args(WorldEvent)
+COLLISION, CAPTURE, CONTACT = WORLD_EVENTS
+BrainEvent = Literal["monotony"]
+BRAIN_EVENTS = get_args(BrainEvent)
+(MONOTONY,) = BRAIN_EVENTS
 # (1.4) Why the brain declared monotony: no capture for long, or turning in circles.
-MONOTONY_CAUSES = ("timeout", "circling")
+MonotonyCause = Literal["timeout", "circling"]
+MONOTONY_CAUSES = get_args(MonotonyCause)
+# Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
+# the detail names the field), "wrong_key" (its robot is not the key's), "unknown_robot" (not
+# in the world), "wrong_tick" (not the tick being played), "duplicate" (a second Act of the
+# tick).
+ActRefusal = Literal["malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplicate"]
+ACT_REFUSALS = get_args(ActRefusal)
+ControlCommand = Literal["stop", "pause", "resume"]
+CONTROL_COMMANDS = get_args(ControlCommand)
+State = Literal["waiting", "running", "finished"]
 
 MAX_DEPOSIT_POINTS = 100_000
 MAX_BATCH_ROBOTS = 100_000
@@ -231,17 +249,18 @@ class Keys:
 
 
 # ---------------------------------------------------------------------------
-# Envelope: msgpack, a map, this version. Messages are checked by their declarations below.
+# Envelope: msgpack, a map, this version.
+
+
+def _unpack(payload: bytes) -> Any:
+    try:
+        return msgpack.unpackb(bytes(payload), raw=False, strict_map_key=False)
+    except Exception as exc:  # msgpack raises several unrelated types
+        raise ProtocolError(f"not msgpack: {exc.__class__.__name__}: {exc}") from exc
 
 
 def _as_map(payload: bytes | dict) -> dict:
-    if isinstance(payload, dict):
-        obj = payload
-    else:
-        try:
-            obj = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=False)
-        except Exception as exc:  # msgpack raises several unrelated types
-            raise ProtocolError(f"not msgpack: {exc.__class__.__name__}: {exc}") from exc
+    obj = payload if isinstance(payload, dict) else _unpack(payload)
     if not isinstance(obj, dict):
         raise ProtocolError(f"payload must be a map, got {type(obj).__name__}")
     version = obj.get("v")
@@ -283,143 +302,232 @@ def check_any_query(payload: bytes | None) -> None:
         _as_map(payload)
 
 
+def decode_map(payload: bytes | dict) -> dict:
+    """A versioned map with no fixed schema (``world/info``, ``pheromone/field``)."""
+    return _as_map(payload)
+
+
 # ---------------------------------------------------------------------------
-# Messages: each declared once. The field annotations (type, msgspec constraints, and the
-# ``wire`` spec: optional or required on the wire, a one-line meaning) are the schema that
-# decoding, docs/PROTOCOL.md's field tables and the recordings' JSON schemas come from
-# (antnav/schema.py). Constructor defaults are Python's convenience: a field may be left out
-# on the wire only when its spec says ``optional``.
-
-_DECODE_ERRORS = (msgspec.ValidationError, msgspec.DecodeError)
+# Messages: msgspec Structs. msgspec decodes and checks them; when it refuses a payload,
+# :func:`_wrong` finds what is wrong from the same declaration and says it in our words
+# (msgspec's messages are English for people, not a format to read).
 
 
-def message(versioned: bool = True, post: Callable[[Any], None] | None = None):
-    """Makes the dataclass below a message: ``from_wire`` (checked against its declaration),
-    ``to_wire`` (its map), ``__wire__`` (the declaration, for docs and schemas). ``post``
-    checks what one field's type cannot say (rules across fields); it raises
-    ProtocolError."""
+class Message(msgspec.Struct, omit_defaults=True):
+    """A message's fields, as msgspec decodes and encodes them: a field without a default is
+    required on the wire; one with a default may be left out, and is left out at its
+    default. A map inside another message (an Event, a ScenePose) is a Message; a message
+    sent on its own is a :class:`Versioned` one."""
 
-    def wrap(cls):
-        spec = declare(cls, version=PROTOCOL_VERSION, versioned=versioned, post=post)
-        decode, convert = spec.decoder.decode, spec.convert
+    versioned: ClassVar[bool] = False
 
-        def from_wire(kind, payload: bytes | dict):
-            if isinstance(payload, dict):
-                try:
-                    payload = pack(payload)
-                except Exception as exc:  # not something msgpack can carry
-                    raise ProtocolError(f"not msgpack: {exc}") from None
+    @classmethod
+    def from_wire(cls, payload: bytes | dict) -> Any:
+        """The message of a payload (msgpack bytes or a decoded map); ProtocolError says what
+        is wrong with any other."""
+        if isinstance(payload, dict):
             try:
-                return convert(decode(payload))
-            except _DECODE_ERRORS as exc:
-                if versioned:
-                    _as_map(payload)  # not msgpack, not a map, another version: say that
-                raise ProtocolError(schema_reason(exc)) from None
+                payload = pack(payload)
+            except Exception as exc:  # not something msgpack can carry
+                raise ProtocolError(f"not msgpack: {exc}") from None
+        decoder = _DECODERS.get(cls) or _DECODERS.setdefault(cls, msgspec.msgpack.Decoder(cls))
+        try:
+            message = decoder.decode(payload)
+            if cls.versioned and payload[1:3] != b"\xa1v":  # not "v" first, as we send it:
+                _VERSION.decode(payload)  # msgspec takes a map without its tag; we do not
+        except (msgspec.ValidationError, msgspec.DecodeError) as exc:
+            raise ProtocolError(_refusal(cls, payload, exc)) from None
+        reason = message.invalid()
+        if reason is not None:
+            raise ProtocolError(reason)
+        return message
 
-        from_wire.__doc__ = (f"The {cls.__name__} of a payload (msgpack bytes or a decoded "
-                             "map); ProtocolError says what is wrong with any other.")
-        cls.__wire__ = spec
-        cls.from_wire = classmethod(from_wire)
-        cls.to_wire = spec.encode
-        return cls
+    def to_wire(self) -> dict:
+        """This message as the map that goes on the wire."""
+        return msgspec.to_builtins(self)
 
-    return wrap
+    def invalid(self) -> str | None:
+        """What a decoded message breaks that its field types cannot say (a rule across
+        fields), or None."""
+        return None
 
+
+class Versioned(Message, tag_field="v", tag=PROTOCOL_VERSION):
+    """A message sent on its own: msgspec writes ``"v": 1`` first, and refuses another."""
+
+    versioned: ClassVar[bool] = True
+
+
+class _Version(msgspec.Struct):
+    v: Literal[PROTOCOL_VERSION]  # type: ignore[valid-type]
+
+
+_VERSION = msgspec.msgpack.Decoder(_Version)
+_DECODERS: dict[type, msgspec.msgpack.Decoder] = {}
+_ENCODER = msgspec.msgpack.Encoder()
+
+
+def encode(message: Message) -> bytes:
+    return _ENCODER.encode(message)
+
+
+# Refusal reasons: the first thing wrong with a payload, checked against the declaration.
+_FLOAT_MAX = sys.float_info.max
+_NAMES = {type(None): "None", bool: "bool", int: "int", float: "float", str: "str",
+          bytes: "bytes", list: "array", dict: "object"}
+_TYPES = {mi.IntType: (int,), mi.FloatType: (int, float), mi.StrType: (str,),
+          mi.BoolType: (bool,), mi.DictType: (dict,), mi.ListType: (list,),
+          mi.TupleType: (list,), mi.StructType: (dict,)}
+
+
+def _refusal(cls: type, payload: bytes, exc: Exception) -> str:
+    try:  # not msgpack, not a map, another version: the envelope says so
+        obj = _as_map(payload) if cls.versioned else _unpack(payload)
+    except ProtocolError as err:
+        return str(err)
+    if not isinstance(obj, dict):
+        return f"payload must be a map, got {type(obj).__name__}"
+    # Only if our check and msgspec's ever disagreed (a test holds them equal): its words.
+    return _wrong(_info(cls), obj, "") or f"not a valid {cls.__name__} ({exc})"
+
+
+_info = functools.cache(mi.type_info)
+
+
+def _got(value: Any) -> str:
+    return _NAMES.get(type(value), type(value).__name__)
+
+
+def _wrong(t: mi.Type, value: Any, path: str) -> str | None:
+    """What is wrong with ``value`` as a ``t`` at ``path`` (``events[0].ir``), or None."""
+    if isinstance(t, mi.Metadata):
+        t = t.type
+    if isinstance(t, mi.UnionType):  # X | UnsetType: a field that may be left out, never nil
+        (t,) = [u for u in t.types if not isinstance(u, mi.UnsetType)]
+    where = f"field {path!r}"
+    if isinstance(t, mi.LiteralType):
+        kinds = tuple({type(v) for v in t.values})
+        if type(value) not in kinds:
+            return f"{where}: expected `{_NAMES[kinds[0]]}`, got `{_got(value)}`"
+        return None if value in t.values else f"{where}: invalid enum value {value!r}"
+    expected = _TYPES.get(type(t))
+    if expected is not None and type(value) not in expected:
+        return f"{where}: expected `{_NAMES[expected[-1]]}`, got `{_got(value)}`"
+    if isinstance(t, mi.StructType):
+        for key in value:
+            if type(key) is not str:
+                inside = f" in {where}" if path else ""
+                return f"map keys must be strings{inside}: expected `str`, got `{_got(key)}`"
+        for f in t.fields:
+            at = f"{path}.{f.encode_name}" if path else f.encode_name
+            if f.encode_name in value:
+                reason = _wrong(f.type, value[f.encode_name], at)
+                if reason is not None:
+                    return reason
+            elif f.required:
+                return f"missing field {at!r}"
+    elif isinstance(t, (mi.IntType, mi.FloatType)):
+        name = "int" if isinstance(t, mi.IntType) else "float"
+        if t.ge == -_FLOAT_MAX and not math.isfinite(value):
+            return f"{where} must be finite"
+        if t.ge is not None and value < t.ge:
+            return f"{where}: expected `{name}` >= {t.ge}"
+        if t.le is not None and value > t.le:
+            return f"{where}: expected `{name}` <= {t.le}"
+    elif isinstance(t, mi.TupleType):
+        if len(value) != len(t.item_types):
+            return f"{where}: expected `array` of length {len(t.item_types)}"
+        for i, (item_type, item) in enumerate(zip(t.item_types, value)):
+            reason = _wrong(item_type, item, f"{path}[{i}]")
+            if reason is not None:
+                return reason
+    elif isinstance(t, mi.ListType):
+        if t.min_length is not None and len(value) < t.min_length:
+            return f"{where}: expected `array` of length >= {t.min_length}"
+        if t.max_length is not None and len(value) > t.max_length:
+            return f"{where}: expected `array` of length <= {t.max_length}"
+        for i, item in enumerate(value):
+            reason = _wrong(t.item_type, item, f"{path}[{i}]")
+            if reason is not None:
+                return reason
+    return None
+
+
+# ---------------------------------------------------------------------------
+# The messages, in the order docs/PROTOCOL.md presents them. A ``Meta``'s description is the
+# meaning its table shows; ``extra={"since": ...}`` the revision that added a field.
 
 IR_MAX = 1023
 LIGHT_MAX = 500
 # One reading of each sensor type, in the Sense's sensor order (docs/PROTOCOL.md).
-IrReadings = Annotated[list[Annotated[int, Meta(ge=0, le=IR_MAX)]], Meta(min_length=8,
-                                                                           max_length=8)]
+IrReadings = Annotated[list[Annotated[int, Meta(ge=0, le=IR_MAX)]],
+                       Meta(min_length=8, max_length=8)]
 LightReadings = Annotated[list[Annotated[int, Meta(ge=0, le=LIGHT_MAX)]],
                           Meta(min_length=8, max_length=8)]
-Kind = Literal["none", "attractive", "repulsive"]  # PHEROMONE_KINDS
 Concentration = Annotated[int, Meta(ge=0, le=255)]
-FiniteNumber = Annotated[float, finite()]
-State = Literal["waiting", "running", "finished"]
+Count = Annotated[int, Meta(ge=0)]  # ticks, robot ids, sequence numbers, cells
+# A finite number, as the range msgspec checks in C: NaN fails both bounds, ±inf one of them
+# (an integer is taken as a float).
+Finite = Annotated[float, Meta(ge=-_FLOAT_MAX, le=_FLOAT_MAX)]
 
 
-@message(versioned=False)
-@dataclass(slots=True)
-class Event:
+
+class Event(Message):
     """Something the world detected after the last movement.
 
-    ``ir`` and ``light`` are the readings at the instant of the event (for a
-    capture, the light of the target just captured). ``other`` is the other
-    robot of a contact, -1 otherwise.
+    ``ir`` and ``light`` are the readings at the instant of the event (for a capture, the
+    light of the target just captured). ``target`` is the captured target's index and
+    ``other`` the other robot of a contact, -1 otherwise.
     """
 
-    kind: Annotated[Literal["collision", "capture", "contact"], wire(
+    kind: Annotated[WorldEvent, Meta(description=(
         "`collision`: with a wall or obstacle; `capture`: of the current target, after which "
         "the Sense's `target` has advanced; `contact`: with another robot, which is not a "
-        "collision")]
-    ir: Annotated[IrReadings, wire("the proximity readings at the instant of the event")]
-    light: Annotated[LightReadings, wire(
+        "collision"))]
+    ir: Annotated[IrReadings, Meta(description="the proximity readings at the instant of the "
+                                               "event")]
+    light: Annotated[LightReadings, Meta(description=(
         "the light readings at the instant of the event (for a capture, of the target just "
-        "captured)")]
-    target: Annotated[int, wire("the captured target's index, else −1", ge=-1)] = -1
-    other: Annotated[int, wire("the other robot of a contact, else −1", ge=-1)] = -1
+        "captured)"))]
+    target: Annotated[int, Meta(ge=-1, description="the captured target's index, else −1")]
+    other: Annotated[int, Meta(ge=-1, description="the other robot of a contact, else −1")]
 
 
-@message(versioned=False)
-@dataclass(slots=True)
-class SenseReading:
+class SenseReading(Message):
     """The pheromone reading a Sense brings (1.2): a PheromoneReading without ``tick``, which
-    is the Sense's. A decoded Sense holds it as a :class:`PheromoneReading`."""
+    is the Sense's."""
 
-    kind: Annotated[Kind, wire("the type of the cell under the robot")]
-    concentration: Annotated[Concentration, wire("its concentration, 0..σmax")]
-
-
-def _sense_reading(sense: Sense) -> None:
-    r = sense.reading
-    if r is not None:
-        sense.reading = PheromoneReading(tick=sense.tick, kind=r.kind,
-                                         concentration=r.concentration)
+    kind: Annotated[Kind, Meta(description="the type of the cell under the robot")]
+    concentration: Annotated[Concentration, Meta(description="its concentration, 0..σmax")]
 
 
-@message(post=_sense_reading)
-@dataclass(slots=True)
-class Sense:
+class Sense(Versioned):
     """World -> robot, once per tick: what the body feels at the start of ``tick``."""
 
-    tick: Annotated[int, wire("the tick this reading opens", ge=0)]
-    robot: Annotated[int, wire("the addressee (must equal the id in the key)", ge=0)]
-    ir: Annotated[IrReadings, wire(
+    tick: Annotated[Count, Meta(description="the tick this reading opens")]
+    robot: Annotated[Count, Meta(description="the addressee (must equal the id in the key)")]
+    ir: Annotated[IrReadings, Meta(description=(
         f"proximity sensors 0..7 (0..`ir_max`, {IR_MAX}): 0 = left (90°), 1 = 45° left, "
         "2 = 10° left, 3 = 10° right, 4 = 45° right, 5 = right (90°), 6 and 7 rear; "
-        f"0 = nothing within range, {IR_MAX} = touching")]
-    light: Annotated[LightReadings, wire(
+        f"0 = nothing within range, {IR_MAX} = touching"))]
+    light: Annotated[LightReadings, Meta(description=(
         f"light sensors (0..`light_max`, {LIGHT_MAX}), same directions, reading only this "
-        "robot's **current** target")]
-    x: Annotated[float, wire("position of the centre", finite=True)]
-    y: Annotated[float, wire("position of the centre", finite=True)]
-    heading: Annotated[float, wire("heading, in [0, 360)", finite=True)]
-    speed: Annotated[float, wire("current speed, d.u. per tick", finite=True)]
-    target: Annotated[int, wire("index of the current target in the scenario's capture order",
-                                ge=0)]
-    events: Annotated[list[Event], wire("what the last movement caused (empty most ticks)")] \
-        = field(default_factory=list)
-    # (1.2) The pheromone reading of this tick, when the world fetched it for the robot;
-    # absent: the robot asks pheromone/read itself. Decoded as a PheromoneReading.
-    reading: Annotated[SenseReading | None, wire(
+        "robot's **current** target"))]
+    x: Annotated[Finite, Meta(description="position of the centre")]
+    y: Annotated[Finite, Meta(description="position of the centre")]
+    heading: Annotated[Finite, Meta(description="heading, in [0, 360)")]
+    speed: Annotated[Finite, Meta(description="current speed, d.u. per tick")]
+    target: Annotated[Count, Meta(description="index of the current target in the scenario's "
+                                              "capture order")]
+    events: Annotated[list[Event], Meta(description="what the last movement caused (empty "
+                                                    "most ticks)")]
+    # (1.2) Left out when the world did not fetch the reading: the robot asks for it itself.
+    reading: Annotated[SenseReading | UnsetType, Meta(description=(
         "the pheromone reading of this tick, when the world fetched it; absent: ask "
-        "`robot/<id>/read`", optional=True, since="1.2")] = None
+        "`robot/<id>/read`"), extra={"since": "1.2"})] = UNSET
 
 
-# Why the brain declared monotony (1.4): no capture for long, or turning in circles.
-MonotonyCause = Literal["", "timeout", "circling"]
-
-
-def _act_rules(act: Act) -> None:
-    if act.cause and MONOTONY not in act.events:
-        raise ProtocolError("field 'cause' must be one of "
-                            f"{MONOTONY_CAUSES}, and only with a monotony event")
-
-
-@message(post=_act_rules)
-@dataclass(slots=True)
-class Act:
+class Act(Versioned):
     """Robot -> world, once per tick: the actuator command answering ``Sense`` of ``tick``.
 
     ``turn`` is degrees, positive clockwise, in [-15, 15]; ``speed_step`` is -1
@@ -428,179 +536,161 @@ class Act:
     none); ``events`` lists brain-side events of this tick (``"monotony"``), and
     ``cause`` (1.4, optional: sent only with a monotony event) says why: ``"timeout"``
     or ``"circling"``. Out-of-range numbers are clamped by the world and counted, not
-    rejected.
+    rejected. :meth:`coast` is the command of a robot that sent none.
     """
 
-    tick: Annotated[int, wire("must equal the tick of the Sense it answers", ge=0)]
-    robot: Annotated[int, wire("the sender (must equal the id in the key)", ge=0)]
-    turn: Annotated[float, wire(
-        "direction adjustment in degrees, + clockwise; applied within [−15, 15]", finite=True)]
-    speed_step: Annotated[int, wire(
+    tick: Annotated[Count, Meta(description="must equal the tick of the Sense it answers")]
+    robot: Annotated[Count, Meta(description="the sender (must equal the id in the key)")]
+    turn: Annotated[Finite, Meta(description=(
+        "direction adjustment in degrees, + clockwise; applied within [−15, 15]"))]
+    speed_step: Annotated[int, Meta(description=(
         "−1 slow down, 0 keep, +1 speed up by one step (0.5 d.u./tick; speed stays in "
-        "0.5..4); applied within −1..1")]
-    retrace: Annotated[int, wire(
+        "0.5..4); applied within −1..1"))]
+    retrace: Annotated[int, Meta(description=(
         "undo this many of the body's last movements, backwards, before turning; applied "
         "within 0..10; a body that retraced does not move forward this tick (one with no "
         "movement left to undo moves as usual). How depends on the world's `retrace_mode` "
-        "(in WorldInfo `config.retrace_mode`; see below)")] = 0
-    events: Annotated[list[Literal["monotony"]], wire(
-        "brain-side events of this tick: `[]` or `[\"monotony\"]`",
-        max_length=len(BRAIN_EVENTS), unique=True)] = field(default_factory=list)
-    cause: Annotated[MonotonyCause, wire(
+        "(in WorldInfo `config.retrace_mode`; see below)"))]
+    # At most one of each brain event (there is one): a list of at most that many.
+    events: Annotated[list[BrainEvent], Meta(max_length=MAX_ACT_EVENTS, description=(
+        "brain-side events of this tick: `[]` or `[\"monotony\"]`"))]
+    cause: Annotated[Literal["", MonotonyCause], Meta(description=(
         "only with a `\"monotony\"` event: why — `\"timeout\"` (no capture for the brain's "
         "monotony period) or `\"circling\"` (its turns over a window summed past a "
         "threshold); the world counts both in `monotony_timeout` / `monotony_circling`. "
-        "Absent or `\"\"` otherwise", optional=True, since="1.4")] = ""
+        "Absent or `\"\"` otherwise"), extra={"since": "1.4"})] = ""
+
+    @classmethod
+    def coast(cls, tick: int, robot: int) -> Act:
+        """What the world applies for a robot with no Act of its own: turn 0, speed kept,
+        no retrace."""
+        return cls(tick=tick, robot=robot, turn=0.0, speed_step=0, retrace=0, events=[])
+
+    def invalid(self) -> str | None:
+        if self.cause and MONOTONY not in self.events:
+            return (f"field 'cause' must be one of {MONOTONY_CAUSES}, and only with a "
+                    "monotony event")
+        return None
 
 
-# Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
-# the detail names the field), "wrong_key" (its robot is not the key's), "unknown_robot" (not
-# in the world), "wrong_tick" (not the tick being played), "duplicate" (a second Act of the
-# tick).
-ACT_REFUSALS = ("malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplicate")
-
-
-@message()
-@dataclass(slots=True)
-class ActRefused:
+class ActRefused(Versioned):
     """World -> robot (``robot/<id>/error``, 1.5): an Act of this robot was refused, and why.
     ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
     ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
     corrected one for the same tick."""
 
-    tick: Annotated[int, wire("the tick the world is playing", ge=0)]
-    robot: Annotated[int, wire("the robot of the key the Act came on", ge=0)]
-    reason: Annotated[Literal[ACT_REFUSALS], wire("why (see Act above)")]  # type: ignore[valid-type]
-    detail: Annotated[str, wire(
-        "what was wrong, e.g. `` field 'speed_step': expected `int`, got `float` ``",
-        name="error")]
+    tick: Annotated[Count, Meta(description="the tick the world is playing")]
+    robot: Annotated[Count, Meta(description="the robot of the key the Act came on")]
+    reason: Annotated[ActRefusal, Meta(description="why (see Act above)")]
+    detail: Annotated[str, Meta(description=(
+        "what was wrong, e.g. `` field 'speed_step': expected `int`, got `float` ``"))] = \
+        msgspec.field(name="error")
 
 
-@message()
-@dataclass(slots=True)
-class WorldTick:
+class WorldTick(Versioned):
     """World -> store (``world/tick``, 1.5): the tick the world is playing. The store refuses
     reads and deposits for later ticks (the world's batched read says the same)."""
 
-    tick: Annotated[int, wire("the tick the world plays", ge=0)]
+    tick: Annotated[Count, Meta(description="the tick the world plays")]
 
 
-@message()
-@dataclass(slots=True)
-class PheromoneQuery:
-    """Robot -> store (query on ``pheromone/read``): the pheromone sensor at (x, y) for ``tick``."""
+class PheromoneQuery(Versioned):
+    """Robot -> store (query on ``robot/<id>/read``): the pheromone sensor at (x, y) for
+    ``tick``."""
 
-    tick: Annotated[int, wire("the tick of the Sense being answered", ge=0)]
-    robot: Annotated[int, wire("the robot asking (must equal the key's id)", ge=0)]
-    x: Annotated[float, wire("where its sensor is", finite=True)]
-    y: Annotated[float, wire("where its sensor is", finite=True)]
+    tick: Annotated[Count, Meta(description="the tick of the Sense being answered")]
+    robot: Annotated[Count, Meta(description="the robot asking (must equal the key's id)")]
+    x: Annotated[Finite, Meta(description="where its sensor is")]
+    y: Annotated[Finite, Meta(description="where its sensor is")]
 
 
-@message()
-@dataclass(slots=True)
-class PheromoneReading:
+class PheromoneReading(Versioned):
     """Store -> robot (reply): type and integer concentration of the cell under (x, y)."""
 
-    tick: Annotated[int, wire("the query's tick", ge=0)]
-    kind: Annotated[Kind, wire("the type of the cell under (x, y)")]
-    concentration: Annotated[Concentration, wire("its concentration, 0..σmax (40)")]
+    tick: Annotated[Count, Meta(description="the query's tick")]
+    kind: Annotated[Kind, Meta(description="the type of the cell under (x, y)")]
+    concentration: Annotated[Concentration, Meta(description="its concentration, 0..σmax (40)")]
 
 
-def _one_length(*names: str) -> Callable[[Any], None]:
-    quoted = ", ".join(f"'{n}'" for n in names)
-
-    def check(message: Any) -> None:
-        if len({len(getattr(message, n)) for n in names}) != 1:
-            raise ProtocolError(f"{quoted} must be lists of one length")
-
-    return check
+def _one_length(message: Any, *names: str) -> str | None:
+    if len({len(getattr(message, n)) for n in names}) != 1:
+        return ", ".join(f"'{n}'" for n in names) + " must be lists of one length"
+    return None
 
 
-@message(post=_one_length("robots", "x", "y"))
-@dataclass(slots=True)
-class PheromoneBatchQuery:
+class PheromoneBatchQuery(Versioned):
     """World -> store (query on ``pheromone/read_all``, 1.2): every robot's sensor of ``tick``
     at once, ``robots[i]`` at (``x[i]``, ``y[i]``)."""
 
-    tick: Annotated[int, wire("the tick the world is about to play", ge=0)]
-    robots: Annotated[list[Annotated[int, Meta(ge=0)]], wire(
-        "the robots, in the order of the reply", max_length=MAX_BATCH_ROBOTS)]
-    x: Annotated[list[FiniteNumber], wire("`x[i]`: where robot `robots[i]`'s sensor is",
-                                          max_length=MAX_BATCH_ROBOTS)]
-    y: Annotated[list[FiniteNumber], wire("`y[i]`: where robot `robots[i]`'s sensor is",
-                                          max_length=MAX_BATCH_ROBOTS)]
+    tick: Annotated[Count, Meta(description="the tick the world is about to play")]
+    robots: Annotated[list[Count], Meta(max_length=MAX_BATCH_ROBOTS,
+                                        description="the robots, in the order of the reply")]
+    x: Annotated[list[Finite], Meta(max_length=MAX_BATCH_ROBOTS,
+                                    description="`x[i]`: where robot `robots[i]`'s sensor is")]
+    y: Annotated[list[Finite], Meta(max_length=MAX_BATCH_ROBOTS,
+                                    description="`y[i]`: where robot `robots[i]`'s sensor is")]
+
+    def invalid(self) -> str | None:
+        return _one_length(self, "robots", "x", "y")
 
 
-@message(post=_one_length("kinds", "concentrations"))
-@dataclass(slots=True)
-class PheromoneBatchReading:
+class PheromoneBatchReading(Versioned):
     """Store -> world (reply, 1.2): ``kinds[i]`` and ``concentrations[i]`` for ``robots[i]``."""
 
-    tick: Annotated[int, wire("the query's tick", ge=0)]
-    kinds: Annotated[list[Kind], wire("`kinds[i]`: the type of robot `robots[i]`'s cell")]
-    concentrations: Annotated[list[Concentration], wire("`concentrations[i]`: its "
-                                                        "concentration")]
+    tick: Annotated[Count, Meta(description="the query's tick")]
+    kinds: Annotated[list[Kind], Meta(description="`kinds[i]`: the type of robot `robots[i]`'s "
+                                                  "cell")]
+    concentrations: Annotated[list[Concentration], Meta(description="`concentrations[i]`: its "
+                                                                    "concentration")]
+
+    def invalid(self) -> str | None:
+        return _one_length(self, "kinds", "concentrations")
 
 
-def _points_to_wire(points: list[tuple[float, float]]) -> list[list[float]]:
-    return [[float(x), float(y)] for x, y in points]
-
-
-@message()
-@dataclass(slots=True)
-class Deposit:
+class Deposit(Versioned):
     """Robot -> store (query on ``robot/<id>/deposit``): one marking action.
 
     Every distinct cell under ``points`` receives one deposit of ``kind``;
     ``seq`` numbers a robot's deposits from 0 so a resent batch is recognised.
     """
 
-    tick: Annotated[int, wire("the tick of the Sense being answered", ge=0)]
-    robot: Annotated[int, wire("the robot depositing (must equal the key's id)", ge=0)]
-    seq: Annotated[int, wire("numbers the robot's batches from 0 upwards; a resent batch "
-                             "keeps its number", ge=0)]
-    kind: Annotated[Literal["attractive", "repulsive"], wire("what to deposit")]
-    points: Annotated[list[tuple[FiniteNumber, FiniteNumber]], wire(
-        "`[x, y]` points: every distinct cell under them receives one deposit",
-        max_length=MAX_DEPOSIT_POINTS, encode=_points_to_wire)]
+    tick: Annotated[Count, Meta(description="the tick of the Sense being answered")]
+    robot: Annotated[Count, Meta(description="the robot depositing (must equal the key's id)")]
+    seq: Annotated[Count, Meta(description="numbers the robot's batches from 0 upwards; a "
+                                           "resent batch keeps its number")]
+    kind: Annotated[DepositKind, Meta(description="what to deposit")]
+    points: Annotated[list[tuple[Finite, Finite]], Meta(max_length=MAX_DEPOSIT_POINTS, description=(
+        "`[x, y]` points: every distinct cell under them receives one deposit"))]
 
 
-@message()
-@dataclass(slots=True)
-class DepositAck:
+class DepositAck(Versioned):
     """Store -> robot (reply to a deposit): the batch is applied (or was already)."""
 
-    robot: Annotated[int, wire("the deposit's robot", ge=0)]
-    seq: Annotated[int, wire("the deposit's seq", ge=0)]
-    cells: Annotated[int, wire("distinct cells in the batch", ge=0)]
-    duplicate: Annotated[bool, wire("true when this `(robot, seq)` had already been applied "
-                                    "(a resent batch is never applied twice)")] = False
+    robot: Annotated[Count, Meta(description="the deposit's robot")]
+    seq: Annotated[Count, Meta(description="the deposit's seq")]
+    cells: Annotated[Count, Meta(description="distinct cells in the batch")]
+    duplicate: Annotated[bool, Meta(description=(
+        "true when this `(robot, seq)` had already been applied (a resent batch is never "
+        "applied twice)"))]
 
 
-@message()
-@dataclass(slots=True)
-class Status:
+class Status(Versioned):
     """World -> anyone (``world/status``): progress, published periodically and at the end."""
 
-    tick: Annotated[int, wire("the tick being played", ge=0)]
-    ticks: Annotated[int, wire("ticks the run lasts", ge=0)]
-    state: Annotated[State, wire("`waiting` (for robots), `running` or `finished`")]
-    ticks_per_s: Annotated[float, wire("the world's speed so far", finite=True)]
-    robots: Annotated[list, wire("ids of the robots present")]
-    totals: Annotated[dict, wire("counter names to ints, as summary.json's totals")]
+    tick: Annotated[Count, Meta(description="the tick being played")]
+    ticks: Annotated[Count, Meta(description="ticks the run lasts")]
+    state: Annotated[State, Meta(description="`waiting` (for robots), `running` or `finished`")]
+    ticks_per_s: Annotated[Finite, Meta(description="the world's speed so far")]
+    robots: Annotated[list, Meta(description="ids of the robots present")]
+    totals: Annotated[dict, Meta(description="counter names to ints, as summary.json's totals")]
 
 
-CONTROL_COMMANDS = ("stop", "pause", "resume")
-
-
-@message()
-@dataclass(slots=True)
-class Control:
+class Control(Versioned):
     """Launcher or viewer -> world (``world/control``)."""
 
-    command: Annotated[Literal[CONTROL_COMMANDS], wire(  # type: ignore[valid-type]
+    command: Annotated[ControlCommand, Meta(description=(
         "`stop`: finish after the current tick; `pause` (1.1): hold between two ticks until "
-        "`resume`")]
+        "`resume`"))]
 
 
 def decode_control(payload: bytes | dict) -> str:
@@ -613,42 +703,29 @@ def encode_control(command: str) -> bytes:
     return encode(Control(command))
 
 
-@message(versioned=False)
-@dataclass(slots=True)
-class ScenePose:
+class ScenePose(Message):
     """One robot of a :class:`Scene`: where it is and which target it is after."""
 
-    robot: Annotated[int, wire("the robot", ge=0)]
-    x: Annotated[float, wire("position of the centre", finite=True)]
-    y: Annotated[float, wire("position of the centre", finite=True)]
-    heading: Annotated[float, wire("heading, in [0, 360)", finite=True)]
-    speed: Annotated[float, wire("speed, d.u. per tick", finite=True)]
-    target: Annotated[int, wire("index of its current target", ge=0)]
+    robot: Annotated[Count, Meta(description="the robot")]
+    x: Annotated[Finite, Meta(description="position of the centre")]
+    y: Annotated[Finite, Meta(description="position of the centre")]
+    heading: Annotated[Finite, Meta(description="heading, in [0, 360)")]
+    speed: Annotated[Finite, Meta(description="speed, d.u. per tick")]
+    target: Annotated[Count, Meta(description="index of its current target")]
 
 
-@message()
-@dataclass(slots=True)
-class Scene:
+class Scene(Versioned):
     """World -> viewers (``world/scene``, protocol 1.1): the poses of every robot present and
     every robot's counters, published every few ticks and answered as a query."""
 
-    tick: Annotated[int, wire("the tick whose Senses carry these poses", ge=0)]
-    ticks: Annotated[int, wire("ticks the run lasts", ge=0)]
-    state: Annotated[State, wire("as in Status")]
-    paused: Annotated[bool, wire("whether a `pause` holds the world")]
-    robots: Annotated[list[ScenePose], wire("every robot present")]
-    per_robot: Annotated[list[dict], wire(
-        "summary.json's `per_robot` rows, robots that left included")]
-    totals: Annotated[dict, wire("summary.json's `totals`")]
-
-
-def decode_map(payload: bytes | dict) -> dict:
-    """A versioned map with no fixed schema (``world/info``, ``pheromone/field``)."""
-    return _as_map(payload)
-
-
-def encode(message: Any) -> bytes:
-    return pack(message.to_wire())
+    tick: Annotated[Count, Meta(description="the tick whose Senses carry these poses")]
+    ticks: Annotated[Count, Meta(description="ticks the run lasts")]
+    state: Annotated[State, Meta(description="as in Status")]
+    paused: Annotated[bool, Meta(description="whether a `pause` holds the world")]
+    robots: Annotated[list[ScenePose], Meta(description="every robot present")]
+    per_robot: Annotated[list[dict], Meta(description=(
+        "summary.json's `per_robot` rows, robots that left included"))]
+    totals: Annotated[dict, Meta(description="summary.json's `totals`")]
 
 
 # Every declared message, in the order docs/PROTOCOL.md presents them.

@@ -248,11 +248,11 @@ class RobotNode:
             self.save_checkpoint()
         deposits = self.brain.observe(sense)
         query = reading_replies = None
-        if self.brain.pheromone and sense.reading is None:  # else the world brought it (1.2)
+        reading = (sense.reading or None) if self.brain.pheromone else None  # UNSET: none sent
+        if self.brain.pheromone and reading is None:  # else the world brought it (1.2)
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))
         pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
-        reading = sense.reading if self.brain.pheromone else None
         if query is not None:
             reading = self._collect_reading(reading_replies, query)
         for batch, replies in pending:

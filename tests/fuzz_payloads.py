@@ -23,7 +23,7 @@ from antnav.protocol import (
     encode,
 )
 
-EVENT = Event(kind="collision", ir=[0] * 8, light=[0] * 8)
+EVENT = Event(kind="collision", ir=[0] * 8, light=[0] * 8, target=-1, other=-1)
 SAMPLES = [
     Sense(tick=5, robot=0, ir=[1] * 8, light=[2] * 8, x=10.0, y=20.0, heading=0.0, speed=2.0,
           target=0, events=[EVENT]),

@@ -182,11 +182,11 @@ def sense(tick, x=100.0, y=100.0, events=(), ir=None, light=None):
 
 
 def collision(ir=None):
-    return Event(COLLISION, ir or [1000, 900, 800, 10, 0, 0, 0, 0], [0] * 8)
+    return Event(COLLISION, ir or [1000, 900, 800, 10, 0, 0, 0, 0], [0] * 8, target=-1, other=-1)
 
 
 def capture(light=None):
-    return Event(CAPTURE, [0] * 8, light or [0, 0, 400, 300, 0, 0, 0, 0], target=0)
+    return Event(CAPTURE, [0] * 8, light or [0, 0, 400, 300, 0, 0, 0, 0], target=0, other=-1)
 
 
 def drive(brain, ticks, start=0, step=2.0):
@@ -231,7 +231,7 @@ def test_collision_between_captures_breaks_the_trail_but_contact_does_not():
     drive(brain, 5)
     brain.observe(sense(5, events=[capture()]))
     brain.decide(None)
-    brain.observe(sense(6, events=[Event(CONTACT, [0] * 8, [0] * 8, other=1)]))
+    brain.observe(sense(6, events=[Event(CONTACT, [0] * 8, [0] * 8, target=-1, other=1)]))
     brain.decide(None)
     out = brain.observe(sense(7, events=[capture()]))
     brain.decide(None)
@@ -247,7 +247,7 @@ def test_robot_contact_triggers_no_evolution():
     brain = Brain(0, seed=3)
     drive(brain, 3)
     rules = brain.rules.state()
-    brain.observe(sense(3, events=[Event(CONTACT, [900] * 8, [0] * 8, other=2)]))
+    brain.observe(sense(3, events=[Event(CONTACT, [900] * 8, [0] * 8, target=-1, other=2)]))
     assert brain.rules.state() == rules
     assert brain.stats.evolutions == 0
 

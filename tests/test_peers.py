@@ -105,15 +105,18 @@ def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key
     from antnav.protocol import Act, ActRefused, Keys, encode, pack
 
     server, keys = _world(), Keys()
-    good = Act(tick=0, robot=1, turn=1.0, speed_step=1)
+    good = Act(tick=0, robot=1, turn=1.0, speed_step=1, retrace=0, events=[])
     bad = dict(good.to_wire(), speed_step=1.5)
     server._on_act(keys.act(1), pack(bad))                                    # malformed
     server._on_act(keys.act(2), encode(good))                                 # wrong_key
-    server._on_act(keys.act(7), encode(Act(tick=0, robot=7, turn=0.0, speed_step=1)))
-    server._on_act(keys.act(1), encode(Act(tick=3, robot=1, turn=0.0, speed_step=1)))
+    server._on_act(keys.act(7), encode(Act(tick=0, robot=7, turn=0.0, speed_step=1, retrace=0,
+                                                 events=[])))
+    server._on_act(keys.act(1), encode(Act(tick=3, robot=1, turn=0.0, speed_step=1, retrace=0,
+                                                 events=[])))
     server._on_act(keys.act(1), encode(good))                                 # accepted
     server._on_act(keys.act(1), encode(good))      # the same again: a resend, not counted
-    server._on_act(keys.act(1), encode(Act(tick=0, robot=1, turn=2.0, speed_step=1)))
+    server._on_act(keys.act(1), encode(Act(tick=0, robot=1, turn=2.0, speed_step=1, retrace=0,
+                                                 events=[])))
     assert server._acts == {1: good}
     assert server.act_refusals == {"malformed": 1, "wrong_key": 1, "unknown_robot": 1,
                                    "wrong_tick": 1, "duplicate": 1}
@@ -201,7 +204,7 @@ def test_a_robot_still_silent_is_sent_its_sense_again():
     server.alive = {0, 1, 2}
     server._sent = {0: b"sense 0", 1: b"sense 1", 2: b"sense 2"}
     server._waiting = {0, 1, 2}
-    server._acts = {1: Act(tick=0, robot=1, turn=0.0, speed_step=1)}
+    server._acts = {1: Act(tick=0, robot=1, turn=0.0, speed_step=1, retrace=0, events=[])}
     server._gone = {2: 0.0}  # its presence went: it is sent its Sense when it is back
     server._send_again(0)
     assert sent == [(0, b"sense 0")]

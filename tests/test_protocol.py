@@ -1,9 +1,9 @@
 """The wire protocol: every message round-trips, and bad payloads raise ProtocolError only."""
 
-import dataclasses
 import math
 
 import msgpack
+import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -36,9 +36,9 @@ from antnav.protocol import (
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
                                                                         20, 0],
               x=101.5, y=-0.25, heading=359.5, speed=2.0, target=4,
-              events=[Event("collision", [1023] * 8, [0] * 8),
-                      Event("capture", [0] * 8, [500] * 8, target=4),
-                      Event("contact", [0] * 8, [0] * 8, other=2)])
+              events=[Event("collision", [1023] * 8, [0] * 8, target=-1, other=-1),
+                      Event("capture", [0] * 8, [500] * 8, target=4, other=-1),
+                      Event("contact", [0] * 8, [0] * 8, target=-1, other=2)])
 MESSAGES = [
     SENSE,
     Act(tick=7, robot=3, turn=-3.0, speed_step=1, retrace=10, events=["monotony"]),
@@ -66,7 +66,7 @@ def test_control_round_trip():
 
 def test_floats_survive_exactly():
     """Lockstep reproducibility needs positions to cross the wire bit for bit."""
-    sense = dataclasses.replace(SENSE, x=math.pi * 1e3, y=1 / 3)
+    sense = msgspec.structs.replace(SENSE, x=math.pi * 1e3, y=1 / 3)
     back = Sense.from_wire(encode(sense))
     assert back.x == math.pi * 1e3 and back.y == 1 / 3
 
@@ -202,16 +202,17 @@ def test_keys_and_namespaces():
 
 
 def test_a_sense_may_bring_its_reading_and_a_bad_one_is_refused():
-    from antnav.protocol import PheromoneReading
+    from antnav.protocol import UNSET, SenseReading
     base = dict(tick=7, robot=2, ir=[0] * 8, light=[1] * 8, x=1.0, y=2.0, heading=3.0,
-                speed=2.0, target=1)
-    with_reading = Sense(**base, reading=PheromoneReading(tick=7, kind="repulsive",
-                                                          concentration=12))
+                speed=2.0, target=1, events=[])
+    with_reading = Sense(**base, reading=SenseReading(kind="repulsive", concentration=12))
     assert Sense.from_wire(encode(with_reading)) == with_reading
     assert "reading" not in Sense(**base).to_wire()  # 1.1 robots see the Sense they know
+    assert Sense.from_wire(encode(Sense(**base))).reading is UNSET
     wire = with_reading.to_wire()
+    assert wire["reading"] == {"kind": "repulsive", "concentration": 12}  # no v, no tick
     for bad in ({"kind": "sticky", "concentration": 1}, {"kind": "none", "concentration": 300},
-                "repulsive"):
+                "repulsive", None):
         with pytest.raises(ProtocolError, match="reading|kind|concentration"):
             Sense.from_wire(msgpack.packb({**wire, "reading": bad}))
 
@@ -276,11 +277,12 @@ def test_the_size_limits_in_protocol_md_are_those_the_hub_applies():
 
 
 def test_act_monotony_cause_round_trips_and_is_checked():
-    act = Act(tick=3, robot=1, turn=2.0, speed_step=1, events=[MONOTONY], cause="circling")
+    act = Act(tick=3, robot=1, turn=2.0, speed_step=1, retrace=0, events=[MONOTONY],
+              cause="circling")
     wire = act.to_wire()
     assert wire["cause"] == "circling"
     assert Act.from_wire(pack(wire)) == act
-    plain = Act(tick=3, robot=1, turn=2.0, speed_step=1)
+    plain = Act.coast(3, 1)
     assert "cause" not in plain.to_wire() and Act.from_wire(pack(plain.to_wire())).cause == ""
     for bad in ({**wire, "cause": "boredom"}, {**wire, "events": [], "cause": "timeout"},
                 {**wire, "cause": 1}):

@@ -1,6 +1,7 @@
-"""The declared messages (antnav/protocol.py, antnav/schema.py): they accept and refuse what
-the hand-written checks they replaced did, and docs/PROTOCOL.md's field tables and the
-recordings' JSON schemas are the ones their declarations give."""
+"""The declared messages (antnav/protocol.py): they accept and refuse what the hand-written
+checks they replaced did, say why in words that name the field, encode to the same bytes,
+and docs/PROTOCOL.md's field tables and the recordings' JSON schemas are the ones their
+declarations give (antnav/protocol_docs.py)."""
 
 from __future__ import annotations
 
@@ -13,12 +14,13 @@ from pathlib import Path
 from typing import Annotated
 
 import msgpack
+import msgspec
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from antnav import protocol, schema
-from antnav.protocol import PROTOCOL_VERSION, ProtocolError
+from antnav import protocol, protocol_docs
+from antnav.protocol import PROTOCOL_VERSION, Finite, ProtocolError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,11 +89,22 @@ FUZZ = settings(max_examples=300, deadline=None, database=None,
                 suppress_health_check=list(HealthCheck))
 
 
+def _reading(reading):
+    """A Sense's reading as kind and concentration: the hand-written decoders gave a
+    PheromoneReading with the Sense's tick (or None), the declared ones what the wire holds, a
+    SenseReading (or UNSET)."""
+    return None if reading is None or reading is protocol.UNSET else \
+        (reading.kind, reading.concentration)
+
+
 def _value(message):
     """A decoded message as comparable plain values, with their exact types."""
-    if dataclasses.is_dataclass(message):
+    if isinstance(message, msgspec.Struct) or dataclasses.is_dataclass(message):
+        names = message.__struct_fields__ if isinstance(message, msgspec.Struct) else \
+            [f.name for f in dataclasses.fields(message)]
         return (type(message).__name__,
-                tuple(_value(getattr(message, f.name)) for f in dataclasses.fields(message)))
+                tuple(_reading(getattr(message, n)) if n == "reading" else
+                      _value(getattr(message, n)) for n in names))
     if isinstance(message, (list, tuple)):
         return (type(message).__name__, tuple(_value(v) for v in message))
     if isinstance(message, dict):
@@ -213,56 +226,137 @@ def test_rejections_name_the_field():
         assert text in str(info.value)
 
 
+# -- the reasons come from our own check, which refuses exactly what msgspec refuses ---------
+
+
+def _reason(cls, payload):
+    try:
+        cls.from_wire(payload)
+    except ProtocolError as exc:
+        return str(exc)
+    return None
+
+
+@FUZZ
+@given(st.sampled_from(sorted(BASES)), st.data())
+def test_every_refusal_has_our_own_reason_and_our_check_passes_what_msgspec_takes(name, data):
+    """A refusal's reason is never msgspec's message: protocol._wrong, the check of a map
+    against the declaration, finds what msgspec refused (and nothing in what it takes)."""
+    import msgspec.inspect
+
+    base = BASES[name]
+    d = {**base, **data.draw(st.dictionaries(st.sampled_from(sorted(base) + ["extra"]), EDGE,
+                                             max_size=3))}
+    for key in data.draw(st.lists(st.sampled_from(sorted(base)), max_size=2)):
+        d.pop(key, None)
+    key = data.draw(st.sampled_from(sorted(base)))
+    if isinstance(d.get(key), list) and d[key] and isinstance(d[key][0], dict) and d[key][0]:
+        d[key] = [{**d[key][0], **data.draw(st.dictionaries(st.sampled_from(sorted(d[key][0])),
+                                                            EDGE, max_size=2))}]
+    cls = getattr(protocol, name)
+    reason = _reason(cls, d if name in NESTED else msgpack.packb(d))
+    assert reason is None or "not a valid" not in reason, reason
+    wrong = protocol._wrong(msgspec.inspect.type_info(cls), d, "")
+    if reason is None:
+        assert wrong is None, d
+    elif not reason.startswith(("schema version", "field 'cause'", "'")):  # envelope, rules
+        assert wrong == reason
+
+
+# -- the same bytes on the wire ----------------------------------------------------------
+
+
+def _samples(p):
+    """One message of each kind, built with module ``p``'s classes."""
+    event = p.Event("contact", [0, 1, 2, 3, 4, 5, 6, 1023], [500] * 8, target=-1, other=2)
+    reading = p.SenseReading("attractive", 3) if hasattr(p, "SenseReading") else \
+        p.PheromoneReading(tick=7, kind="attractive", concentration=3)
+    sense = dict(tick=7, robot=2, ir=[0] * 8, light=[1] * 8, x=-1.25, y=1e9, heading=359.9,
+                 speed=0.5, target=3)
+    return [
+        p.Sense(**sense, events=[]), p.Sense(**sense, events=[event], reading=reading),
+        p.Act(tick=7, robot=2, turn=-15.0, speed_step=-1, retrace=10, events=[]),
+        p.Act(tick=7, robot=2, turn=0.5, speed_step=1, retrace=0, events=["monotony"],
+              cause="circling"),
+        p.ActRefused(tick=7, robot=2, reason="wrong_tick", detail="for tick 6"),
+        p.WorldTick(tick=2**40), p.PheromoneQuery(tick=7, robot=2, x=1.0, y=2.5),
+        p.PheromoneReading(tick=7, kind="none", concentration=0),
+        p.PheromoneBatchQuery(tick=7, robots=[0, 300], x=[1.5, 2.0], y=[-3.0, 4.0]),
+        p.PheromoneBatchReading(tick=7, kinds=["repulsive", "none"], concentrations=[40, 0]),
+        p.Deposit(tick=7, robot=2, seq=70000, kind="repulsive",
+                  points=[(1.0, 2.0), (-3.5, 4.0)]),
+        p.DepositAck(robot=2, seq=3, cells=2, duplicate=True),
+        p.Status(tick=7, ticks=100, state="finished", ticks_per_s=512.25, robots=[0, 1],
+                 totals={"captures": 1}),
+        p.Scene(tick=7, ticks=100, state="running", paused=True,
+                robots=[p.ScenePose(robot=1, x=1.5, y=2.0, heading=3.0, speed=2.0, target=0)],
+                per_robot=[{"robot": 1}], totals={}),
+    ]
+
+
+@needs_oracle
+def test_every_message_goes_on_the_wire_as_the_same_bytes_as_before():
+    for old, new in zip(_samples(OLD), _samples(protocol)):
+        assert protocol.encode(new) == OLD.encode(old), type(new).__name__
+        assert protocol.pack(new.to_wire()) == OLD.encode(old), type(new).__name__
+    assert protocol.encode_control("pause") == OLD.encode_control("pause")
+
+
 # -- docs/PROTOCOL.md and the recordings come from the declarations ------------------------
 
 
 def test_protocol_md_field_tables_are_the_declared_ones():
-    """Run `python -m antnav.schema markdown --write docs/PROTOCOL.md` when this fails."""
-    text = (ROOT / "docs" / "PROTOCOL.md").read_text(encoding="utf-8")
-    specs = {m.__wire__.name: m.__wire__ for m in protocol.DECLARED}
-    assert schema.documented(text) == set(specs), "every declared message has its table"
-    assert schema.render_markdown(text, specs) == text
-    assert schema.main(["markdown", "--check", str(ROOT / "docs" / "PROTOCOL.md")]) == 0
+    """Run `python -m antnav.protocol_docs markdown --write docs/PROTOCOL.md` when this fails."""
+    page = ROOT / "docs" / "PROTOCOL.md"
+    text = page.read_text(encoding="utf-8")
+    assert protocol_docs.documented(text) == set(protocol_docs.MESSAGES), \
+        "every declared message has its table"
+    assert protocol_docs.render_markdown(text) == text
+    assert protocol_docs.main(["markdown", "--check", str(page)]) == 0
+    drifted = text.replace("| `retrace` | int |", "| `retrace` | int ≥ 0 |")
+    assert protocol_docs.render_markdown(drifted) == text
 
 
-def _declare_act_with_a_new_field():
-    @protocol.message()
-    @dataclasses.dataclass(slots=True)
-    class Act(protocol.Act):  # noqa: F811 (the same message with one field more)
-        grip: Annotated[float, schema.wire("gripper opening", optional=True, since="1.6",
-                                           finite=True)] = 0.0
-    return Act
+class ActWithGrip(protocol.Act):
+    """The same message with one field more, as a later revision would add it."""
+
+    grip: Annotated[Finite, msgspec.Meta(description="gripper opening",
+                                         extra={"since": "1.6"})] = 0.0
 
 
 def test_a_field_added_to_a_declaration_appears_in_decoding_docs_and_json_schemas():
-    from antnav.viewer.schemas import message_schema
-
-    act = _declare_act_with_a_new_field()
-    spec = act.__wire__
     assert "| `grip` | finite number (int or float) (optional, 1.6) | gripper opening |" in \
-        schema.table(spec).splitlines()
-    js = message_schema(act)
+        protocol_docs.table(ActWithGrip).splitlines()
+    js = protocol_docs.json_schema(ActWithGrip)
     assert js["properties"]["grip"] == {"type": "number", "description": "gripper opening",
                                         "default": 0.0}
     assert "grip" not in js["required"] and "retrace" in js["required"]
-    decoded = act.from_wire(msgpack.packb({**BASES["Act"], "grip": 3}))
+    decoded = ActWithGrip.from_wire(msgpack.packb({**BASES["Act"], "grip": 3}))
     assert decoded.grip == 3.0 and type(decoded.grip) is float
     with pytest.raises(ProtocolError, match="'grip' must be finite"):
-        act.from_wire(msgpack.packb({**BASES["Act"], "grip": math.inf}))
-    assert act.to_wire(decoded)["grip"] == 3.0 and "grip" not in act.to_wire(
-        act(tick=1, robot=1, turn=0.0, speed_step=0))
+        ActWithGrip.from_wire(msgpack.packb({**BASES["Act"], "grip": math.inf}))
+    assert decoded.to_wire()["grip"] == 3.0
+    assert "grip" not in ActWithGrip(tick=1, robot=1, turn=0.0, speed_step=0, retrace=0,
+                                     events=[]).to_wire()
 
 
 def test_the_recorded_json_schemas_are_the_declared_ones():
-    from antnav.viewer.schemas import SCHEMAS, message_schema
+    from antnav.viewer.schemas import SCHEMAS
 
     for cls in protocol.DECLARED:
-        if cls.__wire__.versioned:
-            assert SCHEMAS[f"antnav.{cls.__name__}"] == message_schema(cls)
+        if issubclass(cls, protocol.Versioned):
+            assert SCHEMAS[f"antnav.{cls.__name__}"] == protocol_docs.json_schema(cls)
     sense = SCHEMAS["antnav.Sense"]
+    assert sense["title"] == "antnav.Sense"
     assert sense["required"] == ["v", "tick", "robot", "ir", "light", "x", "y", "heading",
                                  "speed", "target", "events"]
     assert sense["properties"]["ir"]["maxItems"] == 8
     assert sense["properties"]["events"]["items"]["required"] == ["kind", "ir", "light",
                                                                    "target", "other"]
     assert "$ref" not in str(SCHEMAS) and "$defs" not in str(SCHEMAS)
+
+
+def test_the_runtime_codec_imports_no_generator():
+    """antnav/protocol.py stands alone: the docs generator imports it, never the reverse."""
+    code = "import sys, antnav.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0

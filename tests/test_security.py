@@ -320,7 +320,7 @@ class Attacker(threading.Thread):
                 for t in range(tick, tick + 60):  # commands for the ticks about to come
                     for body in (1, 0):  # in robot 1's name, and openly in robot 0's
                         s.put(KEYS.act(1), encode(Act(tick=t, robot=body, turn=15.0,
-                                                      speed_step=1)))
+                                                      speed_step=1, retrace=0, events=[])))
                         self.acts += 1
                 if not forged and seen and seen[-1].state == "running":  # the store is up
                     forged = True

@@ -366,8 +366,8 @@ def test_steering_diagnostic_counts_turns_towards_the_target():
     x, y = robot.body.position
     # Face 90 degrees to the right of the target: it lies to the left, a left turn (< 0) is towards.
     robot.heading = (math.degrees(math.atan2(ty - y, tx - x)) - 90.0) % 360.0
-    world.step({0: Act(tick=0, robot=0, turn=-5.0, speed_step=0)})
-    world.step({0: Act(tick=1, robot=0, turn=5.0, speed_step=0)})
+    world.step({0: Act(tick=0, robot=0, turn=-5.0, speed_step=0, retrace=0, events=[])})
+    world.step({0: Act(tick=1, robot=0, turn=5.0, speed_step=0, retrace=0, events=[])})
     stats = world.robots[0].stats
     assert (stats.steering_ticks, stats.steering_toward) == (2, 1)
     assert world.totals()["steering_share"] == 0.5

@@ -18,7 +18,7 @@ from world.sim import World
 def _acts(world: World, rng: random.Random) -> dict[int, Act]:
     return {rid: Act(tick=world.tick, robot=rid, turn=rng.uniform(-15, 15),
                      speed_step=rng.choice((-1, 0, 1)),
-                     retrace=rng.randint(1, 10) if rng.random() < 0.03 else 0)
+                     retrace=rng.randint(1, 10) if rng.random() < 0.03 else 0, events=[])
             for rid in sorted(world.robots)}
 
 
@@ -37,7 +37,7 @@ def test_a_restored_world_senses_and_counts_what_the_saved_one_did(tmp_path, ret
     for _ in range(1500):
         w.step(_acts(w, rng))
     if retrace_mode == "ticks":  # saved in the middle of a retrace
-        w.step({rid: Act(tick=w.tick, robot=rid, turn=0.0, speed_step=0, retrace=10)
+        w.step({rid: Act(tick=w.tick, robot=rid, turn=0.0, speed_step=0, retrace=10, events=[])
                 for rid in sorted(w.robots)})
         assert all(w.retracing(rid) for rid in w.robots)
     w.remove_robot(2)  # a departed robot's counters travel too

@@ -143,7 +143,8 @@ class BadActor(threading.Thread):
                         time.sleep(0.001)
                         continue
                     sense = Sense.from_wire(sample.payload.to_bytes())
-                    good = encode(Act(tick=sense.tick, robot=rid, turn=0.0, speed_step=1))
+                    good = encode(Act(tick=sense.tick, robot=rid, turn=0.0, speed_step=1,
+                                      retrace=0, events=[]))
                     self.senses += 1
                     if self.senses in (self.fix_at, self.silent_at):
                         bad = msgpack.unpackb(good)

@@ -28,10 +28,10 @@ from antnav.protocol import (
     Keys,
     PheromoneBatchQuery,
     PheromoneBatchReading,
-    PheromoneReading,
     ProtocolError,
     Scene,
     ScenePose,
+    SenseReading,
     Status,
     WorldTick,
     check_any_query,
@@ -375,7 +375,7 @@ class WorldServer:
         for rid in sorted(self._waiting - self._acts.keys()):
             if rid in self.world.robots:
                 self.world.robots[rid].stats.missed_ticks += 1
-                self._acts[rid] = Act(tick=tick, robot=rid, turn=0.0, speed_step=0)
+                self._acts[rid] = Act.coast(tick, rid)
                 self.deadline_misses += 1
                 log.warning("tick %d: no act from robot %d within the %g s deadline; it "
                             "coasts", tick, rid, self.options.tick_deadline_s)
@@ -419,8 +419,7 @@ class WorldServer:
             self._late_query = query
             return False
         for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
-            senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
-                                                   concentration=conc)
+            senses[rid].reading = SenseReading(kind=kind, concentration=conc)
         # The world's diagnostics (time on pheromone) from the readings the robots get.
         self.world.note_readings(dict(zip(order, batch.concentrations)))
         return True
@@ -478,8 +477,7 @@ class WorldServer:
                 self.world.robots[rid].stats.missed_ticks += 1
             # A command is applied once; a robot with nothing new coasts on, keeping its
             # heading and speed, as a body whose motors run on.
-            acts[rid] = self._latest.pop(rid, None) or Act(tick=self.world.tick, robot=rid,
-                                                           turn=0.0, speed_step=0)
+            acts[rid] = self._latest.pop(rid, None) or Act.coast(self.world.tick, rid)
         self.world.step(acts)
         self._after_step()
 

@@ -143,7 +143,7 @@ class BodyBridge:
         events = []
         colliding = max(ir[:6]) >= self._collision_ir
         if colliding and not self._in_collision:
-            events.append(Event(COLLISION, ir, light))
+            events.append(Event(COLLISION, ir, light, target=-1, other=-1))
             self.stats.collisions += 1
         self._in_collision = colliding
         if self.config.capture_mode == "light":  # a light sensor detects it (the world's rule)
@@ -151,7 +151,7 @@ class BodyBridge:
         else:
             reached = math.hypot(x - target.x, y - target.y) < self.config.capture_radius
         if reached:
-            events.append(Event(CAPTURE, ir, light, target=self._target))
+            events.append(Event(CAPTURE, ir, light, target=self._target, other=-1))
             self.stats.captures += 1
             self._target = (self._target + 1) % len(self.scenario.targets)
             target = self.scenario.targets[self._target]
@@ -164,7 +164,7 @@ class BodyBridge:
         act = self._wait_for_act(tick)
         if act is None:
             self.stats.missed += 1
-            act = Act(tick=tick, robot=self.robot, turn=0.0, speed_step=0)  # coast
+            act = Act.coast(tick, self.robot)
         else:
             self.stats.acts += 1
         self.stats.monotony += act.events.count("monotony")

@@ -3,7 +3,7 @@ well-known types the recorder derives from them (``foxglove.SceneUpdate``, ``fox
 so Foxglove and Lichtblick draw the arena in their 3D panel.
 
 The schemas of antnav's declared messages come from their declarations in antnav/protocol.py
-(:func:`antnav.schema.json_schema`), so a recording cannot describe a message otherwise than
+(:func:`antnav.protocol_docs.json_schema`), so a recording cannot describe a message otherwise than
 the decoders check it. The rest is written here: the maps that have no declaration yet
 (WorldInfo, Field), the recorder's own liveliness record, and Foxglove's types, which are not
 ours. Binary fields are base64 strings (``contentEncoding: base64``, as Foxglove expects).
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from antnav import protocol
 from antnav.protocol import Keys
-from antnav.schema import json_schema
+from antnav.protocol_docs import json_schema
 
 _INT, _NUM, _STR, _BOOL = ({"type": "integer"}, {"type": "number"}, {"type": "string"},
                            {"type": "boolean"})
@@ -26,14 +26,9 @@ def _obj(title: str, required: dict, optional: dict | None = None) -> dict:
             "required": list(required)}
 
 
-def message_schema(cls: type) -> dict:
-    """The recorded JSON schema of a declared message (``antnav.<Name>``)."""
-    return json_schema(cls.__wire__, f"antnav.{cls.__name__}")
-
-
 SCHEMAS: dict[str, dict] = {
-    f"antnav.{cls.__name__}": message_schema(cls)
-    for cls in protocol.DECLARED if cls.__wire__.versioned}
+    f"antnav.{cls.__name__}": json_schema(cls)
+    for cls in protocol.DECLARED if issubclass(cls, protocol.Versioned)}
 SCHEMAS.update({
     "antnav.Field": _obj("antnav.Field", {
         "v": _INT, "cell": _NUM, "width": _NUM, "height": _NUM, "rows": _INT, "cols": _INT,
