@@ -110,8 +110,9 @@ def listener_qos(lockstep_zids: list[str] | tuple[str, ...] = ()) -> list[dict]:
 
 
 def new_zid() -> str:
-    """A fresh zenoh id (32 hex digits), for a peer a hub must know before it connects."""
-    return uuid.uuid4().hex
+    """A fresh zenoh id (up to 32 hex digits), for a peer a hub must know before it connects.
+    Zenoh refuses an id with a leading 0 (one uuid in 16 has one)."""
+    return uuid.uuid4().hex.lstrip("0")
 
 
 def check_zid(text: str) -> str:
