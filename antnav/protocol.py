@@ -612,12 +612,6 @@ class PheromoneReading(Versioned):
     concentration: Annotated[Concentration, Meta(description="its concentration, 0..σmax (40)")]
 
 
-def _one_length(message: Any, *names: str) -> str | None:
-    if len({len(getattr(message, n)) for n in names}) != 1:
-        return ", ".join(f"'{n}'" for n in names) + " must be lists of one length"
-    return None
-
-
 class PheromoneBatchQuery(Versioned):
     """World -> store (query on ``pheromone/read_all``, 1.2): every robot's sensor of ``tick``
     at once, ``robots[i]`` at (``x[i]``, ``y[i]``)."""
@@ -631,7 +625,9 @@ class PheromoneBatchQuery(Versioned):
                                     description="`y[i]`: where robot `robots[i]`'s sensor is")]
 
     def invalid(self) -> str | None:
-        return _one_length(self, "robots", "x", "y")
+        if len(self.robots) == len(self.x) == len(self.y):
+            return None
+        return "'robots', 'x', 'y' must be lists of one length"
 
 
 class PheromoneBatchReading(Versioned):
@@ -644,7 +640,9 @@ class PheromoneBatchReading(Versioned):
                                                                     "concentration")]
 
     def invalid(self) -> str | None:
-        return _one_length(self, "kinds", "concentrations")
+        if len(self.kinds) == len(self.concentrations):
+            return None
+        return "'kinds', 'concentrations' must be lists of one length"
 
 
 class Deposit(Versioned):

@@ -1,13 +1,14 @@
-"""Decode and encode speed of the declared messages (antnav/protocol.py, msgspec) against the
-hand-written checks and fast paths they replaced (antnav/protocol.py at commit dbcc97b,
-read from git).
+"""Decode and encode speed of the declared messages (antnav/protocol.py, msgspec Structs)
+against an earlier antnav/protocol.py read from git: by default the hand-written checks and
+fast paths of commit dbcc97b; ``--old 5e16383`` the dataclasses with msgspec shadow structs
+that came before the Structs.
 
     python bench/schema_decode.py [--number N] [--repeat R] [--old COMMIT]
 
 For each message a process decodes every tick (a robot's Sense, the world's Act, the store's
-batched read and a Deposit; a Sense with events, the slow path of the old decoder, too), the
-median of several timed loops in microseconds per message: decoding bytes into the dataclass
-the processes use (all checks included), and encoding it back. Old and new are timed
+batched read and a Deposit; a Sense with events, the slow path of the hand-written decoder,
+too), the median of several timed loops in microseconds per message: decoding bytes into the
+message the processes use (all checks included), and encoding it back. Old and new are timed
 alternately, loop by loop, so a load change on the machine hits both. Then a sample of bad
 Acts, with whether each refuses it and the new reason.
 """
@@ -15,12 +16,13 @@ Acts, with whether each refuses it and the new reason.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import statistics
 import subprocess
 import sys
+import tempfile
 import timeit
-import types
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -36,31 +38,38 @@ HANDWRITTEN_AT = "dbcc97b"
 
 
 def load_old(rev: str = HANDWRITTEN_AT):
-    try:
-        source = subprocess.run(["git", "show", f"{rev}:antnav/protocol.py"], cwd=HERE.parent,
-                                capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as exc:
-        sys.exit(f"error: cannot read antnav/protocol.py at {rev} from git: {exc}")
-    module = types.ModuleType("handwritten_protocol")
-    sys.modules[module.__name__] = module  # dataclasses look their module up
-    exec(compile(source, f"{rev}:antnav/protocol.py", "exec"), module.__dict__)
-    return module
-
-
+    """antnav/protocol.py at ``rev`` (with the antnav/schema.py it imported, if any), as the
+    module ``old_antnav.protocol``."""
+    package = Path(tempfile.mkdtemp()) / "old_antnav"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    for name in ("protocol.py", "schema.py"):
+        try:
+            source = subprocess.run(["git", "show", f"{rev}:antnav/{name}"], cwd=HERE.parent,
+                                    capture_output=True, text=True, check=True).stdout
+        except (OSError, subprocess.CalledProcessError) as exc:
+            if name == "schema.py":
+                continue  # before the declarations, and after the Structs: none
+            sys.exit(f"error: cannot read antnav/{name} at {rev} from git: {exc}")
+        (package / name).write_text(source)
+    sys.path.insert(0, str(package.parent))
+    return importlib.import_module("old_antnav.protocol")
 
 
 def cases(p):
-    """(name, message class, payload) for protocol module ``p``."""
+    """(name, message class, message, payload) for protocol module ``p``."""
     sense = dict(tick=123, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1],
                  light=[0, 0, 20, 100, 350, 100, 20, 0], x=101.5, y=-0.25, heading=359.5,
                  speed=2.0, target=4)
-    events = [p.Event("collision", [1023] * 8, [0] * 8),
-              p.Event("contact", [0] * 8, [0] * 8, other=2)]
+    events = [p.Event("collision", [1023] * 8, [0] * 8, target=-1, other=-1),
+              p.Event("contact", [0] * 8, [0] * 8, target=-1, other=2)]
+    # What the world puts in a Sense: a SenseReading now, a PheromoneReading before.
+    reading = p.SenseReading(kind="attractive", concentration=3) if p is new else \
+        p.PheromoneReading(tick=123, kind="attractive", concentration=3)
     out = [
-        ("Sense (with reading)", p.Sense(**sense, reading=p.PheromoneReading(
-            tick=123, kind="attractive", concentration=3))),
+        ("Sense (with reading)", p.Sense(**sense, events=[], reading=reading)),
         ("Sense (2 events)", p.Sense(**sense, events=events)),
-        ("Act", p.Act(tick=123, robot=3, turn=-3.5, speed_step=1, retrace=0)),
+        ("Act", p.Act(tick=123, robot=3, turn=-3.5, speed_step=1, retrace=0, events=[])),
         ("PheromoneBatchQuery (5 robots)", p.PheromoneBatchQuery(
             tick=123, robots=list(range(5)), x=[float(i) * 10.5 for i in range(5)],
             y=[float(i) * 3.25 for i in range(5)])),
@@ -70,7 +79,7 @@ def cases(p):
         ("Deposit (10 points)", p.Deposit(tick=123, robot=3, seq=99, kind="attractive",
                                           points=[(float(i), i + 0.5) for i in range(10)])),
         ("PheromoneReading", p.PheromoneReading(tick=123, kind="repulsive", concentration=7)),
-        ("DepositAck", p.DepositAck(robot=3, seq=99, cells=10)),
+        ("DepositAck", p.DepositAck(robot=3, seq=99, cells=10, duplicate=False)),
     ]
     return [(name, type(m), m, p.encode(m)) for name, m in out]
 
@@ -115,7 +124,8 @@ def main() -> None:
                                      args.number, args.repeat)
         print(f"{name:32s} {dec_old:10.2f} {dec_new:7.2f} {dec_old / dec_new:5.1f}   "
               f"{enc_old:10.2f} {enc_new:7.2f}")
-    act = msgpack.unpackb(new.encode(new.Act(tick=1, robot=3, turn=-3.5, speed_step=1)))
+    act = msgpack.unpackb(new.encode(new.Act(tick=1, robot=3, turn=-3.5, speed_step=1,
+                                             retrace=0, events=[])))
     bad = {"v 1.0": dict(act, v=1.0), "v missing": {k: v for k, v in act.items() if k != "v"},
            "speed_step 1.0": dict(act, speed_step=1.0), "speed_step true": dict(act,
                                                                               speed_step=True),
