@@ -333,8 +333,10 @@ class Message(msgspec.Struct, omit_defaults=True):
         decoder = _DECODERS.get(cls) or _DECODERS.setdefault(cls, msgspec.msgpack.Decoder(cls))
         try:
             message = decoder.decode(payload)
-            if cls.versioned and payload[1:3] != b"\xa1v":  # not "v" first, as we send it:
-                _VERSION.decode(payload)  # msgspec takes a map without its tag; we do not
+            # msgspec takes a map without its tag; we do not. A small map (0x8N) whose first
+            # key is "v" (0xa1 "v"), as every one we send, has it; any other is looked through.
+            if cls.versioned and not (payload[0] >> 4 == 8 and payload[1:3] == b"\xa1v"):
+                _VERSION.decode(payload)
         except (msgspec.ValidationError, msgspec.DecodeError) as exc:
             raise ProtocolError(_refusal(cls, payload, exc)) from None
         reason = message.invalid()
@@ -377,7 +379,7 @@ _NAMES = {type(None): "None", bool: "bool", int: "int", float: "float", str: "st
           bytes: "bytes", list: "array", dict: "object"}
 _TYPES = {mi.IntType: (int,), mi.FloatType: (int, float), mi.StrType: (str,),
           mi.BoolType: (bool,), mi.DictType: (dict,), mi.ListType: (list,),
-          mi.TupleType: (list,), mi.StructType: (dict,)}
+          mi.TupleType: (list,), mi.StructType: (dict,), mi.NoneType: (type(None),)}
 
 
 def _refusal(cls: type, payload: bytes, exc: Exception) -> str:
@@ -402,8 +404,9 @@ def _wrong(t: mi.Type, value: Any, path: str) -> str | None:
     """What is wrong with ``value`` as a ``t`` at ``path`` (``events[0].ir``), or None."""
     if isinstance(t, mi.Metadata):
         t = t.type
-    if isinstance(t, mi.UnionType):  # X | UnsetType: a field that may be left out, never nil
-        (t,) = [u for u in t.types if not isinstance(u, mi.UnsetType)]
+    if isinstance(t, mi.UnionType):  # one that fits will do; UnsetType (left out) is never sent
+        reasons = [_wrong(u, value, path) for u in t.types if not isinstance(u, mi.UnsetType)]
+        return None if None in reasons else reasons[0]
     where = f"field {path!r}"
     if isinstance(t, mi.LiteralType):
         kinds = tuple({type(v) for v in t.values})

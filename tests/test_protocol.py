@@ -288,3 +288,14 @@ def test_act_monotony_cause_round_trips_and_is_checked():
                 {**wire, "cause": 1}):
         with pytest.raises(ProtocolError, match="cause"):
             Act.from_wire(pack(bad))
+
+
+def test_the_version_may_come_anywhere_in_the_map_and_is_never_optional():
+    act = Act.coast(1, 2).to_wire()
+    without = {k: v for k, v in act.items() if k != "v"}
+    padded = {f"later{i}": i for i in range(20)}  # more than 15 keys: not a small map
+    assert Act.from_wire(pack({**without, "v": 1})) == Act.coast(1, 2)
+    assert Act.from_wire(pack({**padded, **act})) == Act.coast(1, 2)
+    for bad in (without, {**padded, **without}, {**without, "v": 2}):
+        with pytest.raises(ProtocolError, match="schema version"):
+            Act.from_wire(pack(bad))
