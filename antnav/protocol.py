@@ -22,7 +22,7 @@ import functools
 import math
 import re
 import sys
-from typing import Annotated, Any, ClassVar, Literal, get_args
+from typing import Annotated, Any, ClassVar, Literal, Self, get_args
 
 import msgpack
 import msgspec
@@ -322,7 +322,7 @@ class Message(msgspec.Struct, omit_defaults=True):
     versioned: ClassVar[bool] = False
 
     @classmethod
-    def from_wire(cls, payload: bytes | dict) -> Any:
+    def from_wire(cls, payload: bytes | dict) -> Self:
         """The message of a payload (msgpack bytes or a decoded map); ProtocolError says what
         is wrong with any other."""
         if isinstance(payload, dict):
