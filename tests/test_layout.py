@@ -91,7 +91,7 @@ def _every_import(path: Path, package: str) -> set[str]:
 
 def test_no_base_module_imports_a_component_or_a_program():
     base = [p for p in sorted((ROOT / "antnav").glob("*.py")) if p.stem not in PROGRAM_MODULES]
-    assert {p.stem for p in base} >= {"protocol", "schema", "transport", "console", "security",
+    assert {p.stem for p in base} >= {"protocol", "protocol_docs", "transport", "console", "security",
                                       "profiles", "configs", "router", "jit"}
     for path in base:
         for name in _every_import(path, "antnav"):
