@@ -10,9 +10,11 @@ import sys
 from antnav.profiles import DEFAULT, ProfileError, load_profile
 
 from . import calibrate
+from .cluster import ClusterError
 from .paper import TABLES
 from .report import write_report
-from .runner import add_run_arguments, check_run_arguments, execute, plan
+from .runner import add_run_arguments, check_run_arguments
+from .sweep import plan_sweep, run_sweep
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -45,12 +47,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
-    specs = plan(tables, args.seeds, args.scale, args.out, profile, first_seed=args.first_seed)
+    specs = plan_sweep(tables, seeds=args.seeds, first_seed=args.first_seed, profile=profile,
+                       scale=args.scale, out=args.out)
+    where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
-          f"scale {args.scale:g}, profile {profile.name}, {args.jobs} jobs; output in "
+          f"scale {args.scale:g}, profile {profile.name}, {where}; output in "
           f"{args.out}", file=sys.stderr)
     try:
-        timing = execute(specs, args.jobs)
+        timing = run_sweep(specs, jobs=args.jobs, cluster=args.cluster).timing
+    except ClusterError as exc:
+        print(f"error: {exc}; finished runs are kept", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted: finished runs are kept; run the same command to resume",
               file=sys.stderr)

@@ -29,10 +29,12 @@ from pathlib import Path
 from antnav.profiles import TABLES as PROFILE_TABLES
 from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
 
+from .cluster import ClusterError
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
 from .paper import TABLES
 from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
-from .runner import RunSpec, add_run_arguments, check_run_arguments, execute, is_done, plan
+from .runner import RunSpec, add_run_arguments, check_run_arguments, is_done
+from .sweep import plan_sweep, run_sweep
 
 BASE = "base"
 DEFAULT_BASE = "legacy"
@@ -157,15 +159,20 @@ def main(args: argparse.Namespace) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "profile.toml").write_text(v.profile.to_toml())
         # Only the pheromone-off arm: the on arm is never run while choosing the profile.
-        specs[v.name] = plan(list(TABLES), args.seeds, args.scale, folder, v.profile,
-                             arms=(False,), variant=v.name, first_seed=args.first_seed)
+        specs[v.name] = plan_sweep(list(TABLES), seeds=args.seeds, first_seed=args.first_seed,
+                                   arms=("off",), profile={v.name: v.profile}, scale=args.scale,
+                                   out=args.out / "variants")
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
+    where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
           f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
-          f"{args.jobs} jobs; output in {args.out}", file=sys.stderr)
+          f"{where}; output in {args.out}", file=sys.stderr)
     try:
-        timing = execute(every, args.jobs, keep_going=True)
+        timing = run_sweep(every, jobs=args.jobs, cluster=args.cluster, keep_going=True).timing
+    except ClusterError as exc:
+        print(f"error: {exc}; finished runs are kept", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted: finished runs are kept; run the same command to resume",
               file=sys.stderr)

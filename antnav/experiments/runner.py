@@ -1,4 +1,10 @@
-"""Plan and run an experiment: every (table, pheromone on/off, seed) run, in parallel, resumable."""
+"""Plan and run an experiment: every (table, pheromone on/off, seed) run, in parallel, resumable.
+
+Runs go to a process pool on this machine, or, with a cluster address, each run is a task of a
+Dask scheduler (antnav/experiments/cluster.py). Either way a run is computed by the same
+function and its files are written by the same code, so the results are the same to the last
+digit; on a cluster the files travel back as data and this process writes them under OUT.
+"""
 
 from __future__ import annotations
 
@@ -7,28 +13,38 @@ import json
 import multiprocessing
 import os
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from antnav.profiles import Profile
 
 from .paper import TABLES
 
+if TYPE_CHECKING:  # a scenario file's arena travels with its runs (to hosts without the file)
+    from world.scenario import Scenario
+
 
 def add_run_arguments(p: argparse.ArgumentParser, *, seeds: int, scale: float, scale_text: str,
                       out: str, writes: str) -> None:
     """The options every experiment command shares: how many seeds from which, how long, how
-    many at once and where to."""
+    many at once, where they run and where to."""
     p.add_argument("--seeds", type=int, default=seeds, help=f"seeds per arm (default {seeds})")
     p.add_argument("--first-seed", type=int, default=1,
                    help="seeds run from this one (default 1; a fresh set: e.g. 11)")
     p.add_argument("--scale", type=float, default=scale,
                    help=f"multiplies the paper's iteration counts (default {scale_text})")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="runs in parallel (default: the number of cores)")
+                   help="runs in parallel on this machine (default: the number of cores; "
+                        "ignored with --cluster)")
+    p.add_argument("--cluster", default=None, metavar="tcp://HOST:8786",
+                   help="send each run as a task to this Dask scheduler (its workers: `dask "
+                        "worker tcp://HOST:8786`, or dask-jobqueue; pip install "
+                        "'antnav[cluster]'; docs/DEPLOY.md); default: the local pool")
     p.add_argument("--out", type=Path, default=Path(out),
                    help=f"folder for runs, {writes} (default {out})")
 
@@ -43,6 +59,8 @@ def check_run_arguments(p: argparse.ArgumentParser, args: argparse.Namespace, *,
         p.error("--jobs must be at least 1")
     if args.first_seed < 0:
         p.error("--first-seed must be >= 0")
+    if args.cluster is not None and not args.cluster.strip():
+        p.error("--cluster needs a scheduler address, e.g. tcp://HOST:8786")
 
 
 @dataclass(frozen=True)
@@ -56,6 +74,9 @@ class RunSpec:
     out: Path
     profile: Profile
     variant: str = ""  # a calibration variant's name (labels only)
+    # The arena itself when it comes from a file (None: the built-in of that name), so that a
+    # worker on another host needs no copy of the file.
+    arena: Scenario | None = None
 
     @property
     def work(self) -> int:
@@ -73,16 +94,23 @@ def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profil
          first_seed: int = 1) -> list[RunSpec]:
     """Every (table, seed, arm) run under ``profile``, seeds first_seed .. first_seed +
     seeds - 1; ``arms``: pheromone on, off or both."""
-    specs = []
+    runs = []
     for name in tables:
         table = TABLES[name]
         ticks = max(1, round(table.ticks * scale))
-        for seed in range(first_seed, first_seed + seeds):
-            for pheromone in arms:
-                run_dir = out / "runs" / name / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
-                specs.append(RunSpec(name, table.scenario, table.robots, ticks, seed, pheromone,
-                                     run_dir, profile, variant))
-    return specs
+        runs += plan_runs(name, table.scenario, table.robots, ticks,
+                          range(first_seed, first_seed + seeds), out, profile, arms, variant)
+    return runs
+
+
+def plan_runs(group: str, scenario: str, robots: int, ticks: int, seeds, out: Path,
+              profile: Profile, arms: tuple[bool, ...] = (True, False), variant: str = "",
+              arena: Scenario | None = None) -> list[RunSpec]:
+    """The runs of one group (a table, or a scenario), in OUT/runs/GROUP/{on,off}-seedNN."""
+    return [RunSpec(group, scenario, robots, ticks, seed, pheromone,
+                    out / "runs" / group / f"{'on' if pheromone else 'off'}-seed{seed:02d}",
+                    profile, variant, arena)
+            for seed in seeds for pheromone in arms]
 
 
 def is_done(spec: RunSpec) -> bool:
@@ -101,65 +129,139 @@ def is_done(spec: RunSpec) -> bool:
             and (s.get("profile") or {}).get("hash") == spec.profile.values_hash())
 
 
-def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
-    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture).
-    Returns the spec, its wall time and its CPU time (which a busy machine does not inflate)."""
+def run_one(spec: RunSpec, out: Path | None = None) -> tuple[RunSpec, float, float]:
+    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), in
+    ``out`` (default: the spec's folder). Returns the spec, its wall time and its CPU time
+    (which a busy machine does not inflate)."""
     from antnav.launcher.inprocess import run_inprocess
     from antnav.launcher.outputs import write_inprocess_run
     from world.scenario import load_scenario
 
     started, cpu = time.perf_counter(), time.process_time()
     p = spec.profile
-    run = run_inprocess(load_scenario(spec.scenario), spec.robots, spec.ticks, spec.seed,
-                        spec.pheromone, p.world, p.brain, p.field)
-    write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone, render=False,
-                        profile=p)
+    run = run_inprocess(spec.arena or load_scenario(spec.scenario), spec.robots, spec.ticks,
+                        spec.seed, spec.pheromone, p.world, p.brain, p.field)
+    write_inprocess_run(run, spec.out if out is None else out, ticks=spec.ticks,
+                        pheromone=spec.pheromone, render=False, profile=p)
     return spec, time.perf_counter() - started, time.process_time() - cpu
 
 
+SUMMARY = "summary.json"
+
+
+def run_to_data(spec: RunSpec, scratch: Path | None = None) -> dict[str, Any]:
+    """One run whose files come back as data (a cluster's task): written by :func:`run_one`
+    into a scratch folder, read back byte for byte, the folder removed. The caller writes
+    them with :func:`write_run_files`."""
+    with tempfile.TemporaryDirectory(prefix="antnav-run-", dir=scratch) as tmp:
+        _, wall, cpu = run_one(spec, Path(tmp))
+        files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+    return {"files": files, "wall_s": wall, "cpu_s": cpu}
+
+
+def write_run_files(out: Path, files: dict[str, bytes]) -> None:
+    """A run's files in its folder, summary.json last and atomically: as a run on this machine
+    leaves them, so :func:`is_done` and a resumed experiment treat them alike."""
+    out.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        if name != SUMMARY:
+            (out / name).write_bytes(data)
+    tmp = out / (SUMMARY + ".tmp")
+    tmp.write_bytes(files[SUMMARY])
+    tmp.replace(out / SUMMARY)
+
+
+# What a backend yields per finished run: its spec, then (wall s, CPU s) or the exception.
+Outcome = tuple[RunSpec, "tuple[float, float] | Exception"]
+
+
+def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
+    # Spawned workers: no forked copies of whatever this process has opened (ZENOH-NOTES).
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        futures = {pool.submit(run_one, spec): spec for spec in todo}
+        for future in as_completed(futures):
+            try:
+                _, seconds, cpu = future.result()
+            except Exception as exc:
+                yield futures[future], exc
+            else:
+                yield futures[future], (seconds, cpu)
+
+
 def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
-            keep_going: bool = False) -> dict:
-    """Run what is not done yet, largest first; print runs done, left and time left.
+            keep_going: bool = False, cluster: Any = None) -> dict:
+    """Run what is not done yet, largest first; print runs done, left, the rate and time left.
     ``keep_going``: a run that fails is reported and recorded (``failed``: label -> error),
-    and the others go on; otherwise the first failure ends the experiment."""
+    and the others go on; otherwise the first failure ends the experiment. ``cluster``: a
+    Dask scheduler's address (or a ``distributed.Client`` or cluster object) to send the runs
+    to instead of a local pool of ``jobs`` processes; a cluster that cannot take them raises
+    :class:`antnav.experiments.cluster.ClusterError` (one line) before or between runs, and
+    every run finished until then is on disk."""
     todo = sorted((s for s in specs if not is_done(s)), key=lambda s: -s.work)
     skipped = len(specs) - len(todo)
     if skipped:
         stream.write(f"resuming: {skipped} of {len(specs)} runs already done\n")
-    total_work = sum(s.work for s in todo)
-    done_work, done = 0, 0
-    started = time.perf_counter()
+    progress = Progress(len(specs), skipped, sum(s.work for s in todo), stream)
     failed: dict[str, str] = {}
     cpu_s = 0.0
-    if todo:
-        # Spawned workers: no forked copies of whatever this process has opened.
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = {pool.submit(run_one, spec): spec for spec in todo}
-            for future in as_completed(futures):
-                try:
-                    spec, seconds, cpu = future.result()
-                    cpu_s += cpu
-                except Exception as exc:
-                    if not keep_going:
-                        raise
-                    spec, seconds = futures[future], float("nan")
-                    failed[spec.label] = f"{type(exc).__name__}: {exc}"
-                    stream.write(f"FAILED {spec.label}: {failed[spec.label]}\n")
-                done += 1
-                done_work += spec.work
-                elapsed = time.perf_counter() - started
-                left = elapsed * (total_work - done_work) / done_work if done_work else 0.0
-                stream.write(f"[{done + skipped:>3}/{len(specs)}] {spec.label:<20} "
-                             f"{seconds:6.1f} s  | {len(todo) - done} left, "
-                             f"elapsed {_clock(elapsed)}, about {_clock(left)} to go\n")
-                stream.flush()
-    wall = time.perf_counter() - started
+    backend = None
+    if todo and cluster is not None:
+        from .cluster import ClusterRunner
+
+        backend = ClusterRunner(cluster, stream)
+        jobs = backend.threads
+    try:
+        outcomes = (backend.run(todo) if backend is not None else _local_pool(todo, jobs)
+                    ) if todo else iter(())
+        for spec, outcome in outcomes:
+            if isinstance(outcome, Exception):
+                if not keep_going:
+                    raise outcome
+                seconds = float("nan")
+                failed[spec.label] = f"{type(outcome).__name__}: {outcome}"
+                stream.write(f"FAILED {spec.label}: {failed[spec.label]}\n")
+            else:
+                seconds, cpu = outcome
+                cpu_s += cpu
+            progress.update(spec, seconds)
+    finally:
+        if backend is not None:
+            backend.close()
+    wall = progress.elapsed()
+    total_work = progress.total_work
     return {"runs": len(specs), "ran": len(todo), "skipped": skipped, "wall_time_s": wall,
             "robot_steps": total_work,
             "robot_steps_per_s": total_work / wall if wall > 0 and todo else None,
             # CPU seconds of the runs: / jobs, the wall time on as many idle cores.
-            "cpu_s": cpu_s, "jobs": jobs, "failed": failed}
+            "cpu_s": cpu_s, "jobs": jobs, "failed": failed,
+            **({"cluster": backend.address} if backend is not None else {})}
+
+
+class Progress:
+    """One line per finished run: runs done of all, the run's time, runs left, the rate, the
+    time elapsed and the time left (from the robot-steps done, since runs differ in size)."""
+
+    def __init__(self, runs: int, skipped: int, total_work: int, stream: TextIO) -> None:
+        self.runs, self.done, self.total_work, self.stream = runs, skipped, total_work, stream
+        self.ran, self.done_work = 0, 0
+        self.started = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def update(self, spec: RunSpec, seconds: float) -> None:
+        self.ran += 1
+        self.done += 1
+        self.done_work += spec.work
+        elapsed = self.elapsed()
+        left = (elapsed * (self.total_work - self.done_work) / self.done_work
+                if self.done_work else 0.0)
+        rate = 60 * self.ran / elapsed if elapsed > 0 else 0.0
+        self.stream.write(f"[{self.done:>3}/{self.runs}] {spec.label:<20} {seconds:6.1f} s  | "
+                          f"{self.runs - self.done} left, {rate:.1f} runs/min, elapsed "
+                          f"{_clock(elapsed)}, about {_clock(left)} to go\n")
+        self.stream.flush()
 
 
 def _clock(seconds: float) -> str:
