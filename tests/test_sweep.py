@@ -1,0 +1,97 @@
+"""antnav.sweep(): the runs it plans, the summaries it returns, resuming, and a light import."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import antnav
+from antnav.experiments.paper import TABLES
+from antnav.experiments.sweep import plan_sweep
+from antnav.profiles import load_profile
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_importing_antnav_loads_no_numerics_and_sweep_is_exported_lazily():
+    code = ("import sys, antnav\n"
+            "heavy = ('numpy', 'numba', 'dask', 'distributed', 'scipy', 'matplotlib')\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n"
+            "sweep = antnav.sweep\n"
+            "print(sweep.__module__, sorted(m for m in heavy if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["[]", "antnav.experiments.sweep []"]
+    assert "sweep" in antnav.__all__
+    with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
+        antnav.nosuch  # noqa: B018
+
+
+def test_a_sweep_returns_every_run_in_plan_order_and_resumes(tmp_path):
+    result = antnav.sweep(["table4"], seeds=2, scale=0.004, out=tmp_path, jobs=2,
+                          progress=None)
+    labels = [r.label for r in result]
+    assert labels == ["table4 on  seed 1", "table4 off seed 1", "table4 on  seed 2",
+                      "table4 off seed 2"]
+    for run in result:
+        on_disk = json.loads((run.out / "summary.json").read_text())
+        assert run.summary == on_disk and run.totals == on_disk["totals"]
+        assert run.out == tmp_path / "runs" / "table4" / (
+            f"{'on' if run.spec.pheromone else 'off'}-seed{run.spec.seed:02d}")
+        assert on_disk["ticks"] == round(TABLES["table4"].ticks * 0.004)
+        assert on_disk["profile"] == load_profile("default").record()
+        assert not run.resumed and run.error is None
+    assert result.failed == {} and result.timing["ran"] == 4
+    again = antnav.sweep(["table4"], seeds=2, scale=0.004, out=tmp_path, progress=None)
+    assert all(r.resumed for r in again) and again.timing["ran"] == 0
+    assert [r.summary for r in again] == [r.summary for r in result]
+
+
+def test_a_sweep_over_a_scenario_with_its_own_robots_ticks_and_seeds(tmp_path):
+    from world.scenario import BUILTIN_SCENARIOS, scenario_to_toml
+
+    arena = tmp_path / "square.toml"
+    arena.write_text(scenario_to_toml(BUILTIN_SCENARIOS["fig6b"]).replace(
+        'name = "fig6b"', 'name = "square"'))
+    result = antnav.sweep(scenarios=["fig6a", arena], seeds=[3, 7], arms=["off"], robots=2,
+                          ticks=40, profile="legacy", out=tmp_path / "out", jobs=1,
+                          progress=None)
+    assert [(r.spec.table, r.spec.seed) for r in result] == [
+        ("fig6a", 3), ("fig6a", 7), ("square", 3), ("square", 7)]
+    for run in result:
+        assert run.summary["robots"] == 2 and run.summary["ticks"] == 40
+        assert run.summary["pheromone"] is False
+        assert run.summary["profile"]["name"] == "legacy"
+    # The file's arena travels with its runs; the built-in's does not need to.
+    assert result.runs[0].spec.arena is None and result.runs[2].spec.arena is not None
+    assert (tmp_path / "out" / "runs" / "square" / "scenario.toml").exists()
+    arena.write_text(arena.read_text().replace("width = 600", "width = 700"))
+    with pytest.raises(ValueError, match="holds another arena named 'square'"):
+        plan_sweep(scenarios=[arena], seeds=1, out=tmp_path / "out")
+
+
+def test_profiles_by_name_get_a_folder_and_a_label_each(tmp_path):
+    legacy, default = load_profile("legacy"), load_profile("default")
+    specs = plan_sweep(["table2", "table3"], seeds=1, arms=("off",),
+                       profile={"a": legacy, "b": default}, scale=0.01, out=tmp_path)
+    assert [s.label for s in specs] == ["a: table2 off seed 1", "a: table3 off seed 1",
+                                        "b: table2 off seed 1", "b: table3 off seed 1"]
+    assert specs[0].out == tmp_path / "a" / "runs" / "table2" / "off-seed01"
+    assert [s.profile for s in specs] == [legacy, legacy, default, default]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"tables": ["table9"]}, "no table 'table9'"),
+    ({"arms": ["maybe"]}, "'on' and/or 'off'"),
+    ({"seeds": 0}, "at least 1"),
+    ({"seeds": [1, 1]}, "distinct seeds"),
+    ({"scale": 0}, "scale"),
+])
+def test_bad_arguments_are_one_line_errors(kwargs, message, tmp_path):
+    with pytest.raises(ValueError, match=message):
+        plan_sweep(**{"out": tmp_path, **kwargs})
