@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -26,6 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 DASK = Path(sys.executable).with_name("dask")
 SCALE = "0.02"  # 3000, 800 and 1000 ticks: 12 runs of under a second each
 RUN_FILES = ("events.csv", "trails.csv", "pheromone_field.json")
+# A Python that has dask but no antnav, as on a host where antnav was never installed.
+BARE_PYTHON = [sys.executable, "-S"]
+BARE_ENV = {"PYTHONPATH": sysconfig.get_paths()["purelib"]}
 
 
 def free_port() -> int:
@@ -42,8 +46,12 @@ class Cluster:
         self.port = free_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         self.procs: dict[str, subprocess.Popen] = {}
-        self._start("scheduler", [str(DASK), "scheduler", "--host", "127.0.0.1", "--port",
-                                  str(self.port), "--dashboard-address", "127.0.0.1:0"])
+        # The scheduler's Python sees dask but not antnav (-S: no .pth files, so not the
+        # editable install): any Dask scheduler must do.
+        self._start("scheduler", [*BARE_PYTHON, "-c", "from distributed.cli.dask_scheduler "
+                                  "import main; main()", "--host", "127.0.0.1", "--port",
+                                  str(self.port), "--dashboard-address", "127.0.0.1:0"],
+                    BARE_ENV)
         deadline = time.monotonic() + 30
         while True:
             try:
@@ -213,6 +221,30 @@ def test_a_worker_killed_mid_sweep_loses_and_changes_no_result(cluster, local, t
     assert_same_runs(local, out)
 
 
+def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(cluster, tmp_path):
+    import io
+
+    from antnav.experiments.runner import RunSpec, execute
+    from antnav.profiles import load_profile
+
+    cluster.add_worker("w1")
+    cluster.wait_for({"w1"})
+    # A spec no plan would make: its scenario does not exist where the run loads it.
+    bad = RunSpec("t", "no-such-arena", 1, 5, 1, False, tmp_path / "bad", load_profile("default"))
+    failed = {}
+    for where in ("local", "cluster"):
+        timing = execute([bad], 1, io.StringIO(), keep_going=True,
+                         cluster=cluster.address if where == "cluster" else None)
+        failed[where] = timing["failed"]
+        with pytest.raises(Exception) as raised:
+            execute([bad], 1, io.StringIO(),
+                    cluster=cluster.address if where == "cluster" else None)
+        failed[where + " raised"] = f"{type(raised.value).__name__}: {raised.value}"
+    assert failed["local"] == failed["cluster"] and "no-such-arena" in failed["local"][bad.label]
+    assert failed["local raised"] == failed["cluster raised"] == failed["local"][bad.label]
+    assert not (tmp_path / "bad").exists()
+
+
 def copy_of_the_source(dest: Path) -> Path:
     for package in ("antnav", "world", "robot", "pheromone"):
         shutil.copytree(ROOT / package, dest / package,
@@ -237,12 +269,8 @@ def test_a_worker_with_another_antnav_or_none_stops_the_sweep_with_one_line(clus
     cluster.kill("other")
     cluster.wait_for(set())
 
-    # A worker without antnav: its Python sees dask but not antnav (-S: no .pth files, so
-    # not the editable install either), as on a host where antnav was never installed.
-    import sysconfig
-
-    cluster.add_worker("bare", env={"PYTHONPATH": sysconfig.get_paths()["purelib"]},
-                       python=[sys.executable, "-S"])
+    # A worker without antnav.
+    cluster.add_worker("bare", env=BARE_ENV, python=BARE_PYTHON)
     cluster.wait_for({"bare"})
     done = run(reproduce(out, "--cluster", cluster.address))
     assert done.returncode == 2, done.stderr

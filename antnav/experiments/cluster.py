@@ -171,16 +171,19 @@ def run_task(expected: dict[str, str], payload: bytes) -> dict[str, Any]:
         return {"worker": address, "refused": f"cannot import what a run needs ({exc})"}
     except Exception as exc:
         log.exception("run %s failed", spec.label)
-        return {"worker": address, "error": _picklable(exc), "traceback": traceback.format_exc()}
+        # Pickled here: results pass through the scheduler, which must not need antnav's
+        # exception classes to hold them.
+        return {"worker": address, "error": _pickled(exc), "traceback": traceback.format_exc()}
     return {"worker": address, **data}
 
 
-def _picklable(exc: Exception) -> Exception:
+def _pickled(exc: Exception) -> bytes:
     try:
-        pickle.loads(pickle.dumps(exc))
-        return exc
+        data = pickle.dumps(exc)
+        pickle.loads(data)
+        return data
     except Exception:
-        return RuntimeError(f"{type(exc).__name__}: {exc}")
+        return pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
 
 
 # -- the client's side -------------------------------------------------------------
@@ -290,7 +293,7 @@ class ClusterRunner:
             if "error" in result:
                 log.debug("run %s failed on %s:\n%s", spec.label, result["worker"],
                           result["traceback"])
-                yield spec, result["error"]
+                yield spec, pickle.loads(result["error"])
                 continue
             write_run_files(spec.out, result["files"])
             yield spec, (result["wall_s"], result["cpu_s"])
