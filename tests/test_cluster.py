@@ -221,6 +221,39 @@ def test_a_worker_killed_mid_sweep_loses_and_changes_no_result(cluster, local, t
     assert_same_runs(local, out)
 
 
+def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(cluster,
+                                                                            tmp_path):
+    from antnav.experiments.runner import is_done
+    from antnav.experiments.sweep import plan_sweep
+
+    cluster.add_worker("w1")
+    cluster.wait_for({"w1"})
+    out = tmp_path / "out"
+    # The client tries to reconnect for dask's connect timeout, then gives the runs up.
+    sweep = subprocess.Popen(reproduce(out, "--cluster", cluster.address), cwd=ROOT,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True,
+                             env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "5s"})
+    try:
+        for line in sweep.stderr:
+            if line.startswith("[  1/12]"):
+                cluster.client.close()
+                cluster.kill("scheduler")
+                break
+        stderr = sweep.stderr.read()
+        sweep.wait(timeout=120)
+    finally:
+        if sweep.poll() is None:
+            os.killpg(sweep.pid, signal.SIGKILL)
+            sweep.wait()
+    assert sweep.returncode == 2, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and f"the scheduler {cluster.address} dropped the runs" in errors[0]
+    assert "Traceback" not in stderr and "(the same command resumes)" in errors[0]
+    assert "distributed.client ERROR" in (out / "logs" / "cluster.log").read_text()  # dask's
+    finished = [s for s in plan_sweep(seeds=2, scale=float(SCALE), out=out) if is_done(s)]
+    assert finished and len(finished) == len(list(out.glob("runs/*/*/summary.json")))
+
+
 def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(cluster, tmp_path):
     import io
 

@@ -10,7 +10,7 @@ import sys
 from antnav.profiles import DEFAULT, ProfileError, load_profile
 
 from . import calibrate
-from .cluster import ClusterError
+from .cluster import ClusterError, dask_logs_to
 from .paper import TABLES
 from .report import write_report
 from .runner import add_run_arguments, check_run_arguments
@@ -54,9 +54,11 @@ def main(argv: list[str] | None = None) -> int:
           f"scale {args.scale:g}, profile {profile.name}, {where}; output in "
           f"{args.out}", file=sys.stderr)
     try:
-        timing = run_sweep(specs, jobs=args.jobs, cluster=args.cluster).timing
+        with dask_logs_to(args.out / "logs" / "cluster.log" if args.cluster else None):
+            timing = run_sweep(specs, jobs=args.jobs, cluster=args.cluster).timing
     except ClusterError as exc:
-        print(f"error: {exc}; finished runs are kept", file=sys.stderr)
+        print(f"error: {exc}; finished runs are kept (the same command resumes)",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted: finished runs are kept; run the same command to resume",

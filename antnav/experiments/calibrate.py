@@ -29,7 +29,7 @@ from pathlib import Path
 from antnav.profiles import TABLES as PROFILE_TABLES
 from antnav.profiles import Profile, ProfileError, apply_overrides, load_profile
 
-from .cluster import ClusterError
+from .cluster import ClusterError, dask_logs_to
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
 from .paper import TABLES
 from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
@@ -169,9 +169,11 @@ def main(args: argparse.Namespace) -> int:
           f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
           f"{where}; output in {args.out}", file=sys.stderr)
     try:
-        timing = run_sweep(every, jobs=args.jobs, cluster=args.cluster, keep_going=True).timing
+        with dask_logs_to(args.out / "logs" / "cluster.log" if args.cluster else None):
+            timing = run_sweep(every, jobs=args.jobs, cluster=args.cluster, keep_going=True).timing
     except ClusterError as exc:
-        print(f"error: {exc}; finished runs are kept", file=sys.stderr)
+        print(f"error: {exc}; finished runs are kept (the same command resumes)",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted: finished runs are kept; run the same command to resume",

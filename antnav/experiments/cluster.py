@@ -18,6 +18,7 @@ The scheduler needs no antnav: a task is ``pickle.loads`` of bytes that only a w
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.metadata
@@ -187,6 +188,40 @@ def _pickled(exc: Exception) -> bytes:
 
 
 # -- the client's side -------------------------------------------------------------
+# -- the client's side -------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def dask_logs_to(path: Path | None) -> Iterator[None]:
+    """Dask's own log lines (a lost connection's retries and their tracebacks) to ``path``
+    instead of the terminal, for a command whose terminal shows progress and one error line;
+    restored after. ``path`` None: left as they are."""
+    try:
+        import distributed  # noqa: F401  (its import sets up its handlers: replaced below)
+    except ImportError:
+        path = None
+    if path is None:
+        yield
+        return
+    # dask gives several of its loggers a terminal handler of their own (distributed,
+    # distributed.client, ...): each gets the file instead.
+    names = ["distributed", *(n for n in list(logging.root.manager.loggerDict)
+                              if n.startswith(("distributed.", "tornado")))]
+    loggers = [logging.getLogger(n) for n in names]
+    loggers = [lg for lg in loggers if lg.handlers]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+    saved = [(lg, lg.handlers[:], lg.propagate) for lg in loggers]
+    for lg in loggers:
+        lg.handlers, lg.propagate = [handler], False
+    try:
+        yield
+    finally:
+        for lg, handlers, propagate in saved:
+            lg.handlers, lg.propagate = handlers, propagate
+        handler.close()
+
 
 
 class ClusterRunner:
@@ -299,10 +334,15 @@ class ClusterRunner:
             yield spec, (result["wall_s"], result["cpu_s"])
 
     def _task_error(self, spec: RunSpec, exc: Exception) -> Exception:
-        """A task that failed outside the run: a worker that cannot unpickle it (no antnav)
-        stops the sweep; one that killed its workers again and again (KilledWorker: the
-        scheduler's allowed-failures) is that run's failure."""
+        """A task that failed outside the run: a lost scheduler or a worker that cannot
+        unpickle it (no antnav) stops the sweep; a run that killed its workers again and
+        again (KilledWorker: the scheduler's allowed-failures) is that run's failure."""
+        from distributed.client import FutureCancelledError
+
         text = _one_line(exc)
+        if isinstance(exc, FutureCancelledError):  # the scheduler went away, or cancelled it
+            raise ClusterError(f"cluster: the scheduler {self.address} dropped the runs "
+                               f"({text})")
         if isinstance(exc, ImportError) or "No module named" in text \
                 or "deserializ" in text.lower():
             raise ClusterError(f"cluster: a worker cannot load antnav's task for "
