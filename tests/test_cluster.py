@@ -25,7 +25,7 @@ from world.results import comparable  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DASK = Path(sys.executable).with_name("dask")
-SCALE = "0.02"  # 3000, 800 and 1000 ticks: 12 runs of under a second each
+SCALE = "0.01"  # 1500, 400 and 500 ticks: 12 runs of a fraction of a second each
 RUN_FILES = ("events.csv", "trails.csv", "pheromone_field.json")
 # A Python that has dask but no antnav, as on a host where antnav was never installed.
 BARE_PYTHON = [sys.executable, "-S"]
@@ -123,9 +123,22 @@ def cluster(tmp_path):
         c.close()
 
 
-def reproduce(out: Path, *extra: str) -> list[str]:
+@pytest.fixture(scope="module")
+def two_workers(tmp_path_factory):
+    """A scheduler with workers w1 and w2, for the tests that kill nothing."""
+    c = Cluster(tmp_path_factory.mktemp("two-workers"))
+    try:
+        c.add_worker("w1")
+        c.add_worker("w2")
+        c.wait_for({"w1", "w2"})
+        yield c
+    finally:
+        c.close()
+
+
+def reproduce(out: Path, *extra: str, scale: str = SCALE) -> list[str]:
     return [sys.executable, "-m", "antnav.experiments", "reproduce", "all", "--seeds", "2",
-            "--scale", SCALE, "--out", str(out), *extra]
+            "--scale", scale, "--out", str(out), *extra]
 
 
 def run(argv: list[str], env: dict | None = None, timeout: float = 180):
@@ -142,6 +155,26 @@ def local(tmp_path_factory):
     return out
 
 
+def assert_same_files(local: Path, other: Path) -> None:
+    """A run's files but its summary: byte for byte, and the kept rule bases array by array
+    (an .npz is a zip whose entries carry the time they were written)."""
+    import numpy as np
+
+    names = sorted(p.name for p in local.iterdir() if p.name != "summary.json")
+    assert sorted(p.name for p in other.iterdir() if p.name != "summary.json") == names
+    assert set(RUN_FILES) <= set(names) and "rules.npz" in names
+    for name in names:
+        if name.endswith(".npz"):
+            with np.load(local / name) as a, np.load(other / name) as b:
+                assert sorted(a.files) == sorted(b.files)
+                for key in a.files:
+                    assert a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]), \
+                        f"{local.name}/{name}[{key}]"
+        else:
+            assert (other / name).read_bytes() == (local / name).read_bytes(), \
+                f"{local.name}/{name}"
+
+
 def assert_same_runs(local: Path, other: Path) -> None:
     """Every run's summary (its comparable part), events, trails and final field, and the
     report's tables and figures, field by field."""
@@ -155,9 +188,7 @@ def assert_same_runs(local: Path, other: Path) -> None:
         assert ours.keys() == theirs.keys()
         for key in ours:
             assert theirs[key] == ours[key], f"{run_dir}: summary field {key}"
-        for name in RUN_FILES:
-            assert (other / run_dir / name).read_bytes() == (local / run_dir / name).read_bytes(),\
-                f"{run_dir}/{name}"
+        assert_same_files(local / run_dir, other / run_dir)
 
     def tables(report: Path) -> list[str]:  # all but the line with the sweep's own timing
         return [line for line in report.read_text().splitlines()
@@ -170,10 +201,8 @@ def assert_same_runs(local: Path, other: Path) -> None:
         assert (other / name).read_bytes() == (local / name).read_bytes(), name
 
 
-def test_a_sweep_on_the_cluster_gives_the_local_pools_results(cluster, local, tmp_path):
-    cluster.add_worker("w1")
-    cluster.add_worker("w2")
-    cluster.wait_for({"w1", "w2"})
+def test_a_sweep_on_the_cluster_gives_the_local_pools_results(two_workers, local, tmp_path):
+    cluster = two_workers
     out = tmp_path / "cluster"
     done = run(reproduce(out, "--cluster", cluster.address))
     assert done.returncode == 0, done.stderr
@@ -192,6 +221,29 @@ def test_a_sweep_on_the_cluster_gives_the_local_pools_results(cluster, local, tm
     assert again.returncode == 0, again.stderr
     assert "resuming: 12 of 12 runs already done" in again.stderr
     assert json.loads((out / "timing.json").read_text())["ran"] == 0
+
+
+def test_runs_with_the_learning_test_give_the_local_pools_results(two_workers, tmp_path):
+    """Calibration's runs carry the learning test of their rule bases, with a cache of its
+    baselines: on a worker both happen in the worker's own folders (antnav.sweep, as
+    calibrate calls it)."""
+    import antnav
+
+    results = {}
+    for where in ("local", "cluster"):
+        results[where] = antnav.sweep(
+            ["table3", "table4"], seeds=1, arms=["off"], scale=0.002, learning="final",
+            out=tmp_path / where, learning_cache=tmp_path / where / "learning-cache", jobs=2,
+            cluster=two_workers.address if where == "cluster" else None, progress=None)
+    local, remote = results["local"], results["cluster"]
+    assert [r.label for r in local] == [r.label for r in remote] and len(local) == 2
+    for a, b in zip(local, remote):
+        assert comparable(a.summary) == comparable(b.summary)
+        assert json.loads((b.out / "learning.json").read_text())["final"]["random"] >= 0
+        assert_same_files(a.out, b.out)  # learning.json among them
+    assert remote.timing["cluster"] == two_workers.address
+    # The worker's cache is its own: nothing was written to the client's.
+    assert not (tmp_path / "cluster" / "learning-cache").exists()
 
 
 def test_a_worker_killed_mid_sweep_loses_and_changes_no_result(cluster, local, tmp_path):
@@ -230,7 +282,9 @@ def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(clus
     cluster.wait_for({"w1"})
     out = tmp_path / "out"
     # The client tries to reconnect for dask's connect timeout, then gives the runs up.
-    sweep = subprocess.Popen(reproduce(out, "--cluster", cluster.address), cwd=ROOT,
+    # Runs of about a second: most are still to do when the scheduler goes.
+    sweep = subprocess.Popen(reproduce(out, "--cluster", cluster.address, scale="0.04"),
+                             cwd=ROOT,
                              stderr=subprocess.PIPE, text=True, start_new_session=True,
                              env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "5s"})
     try:
@@ -250,18 +304,18 @@ def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(clus
     assert len(errors) == 1 and f"the scheduler {cluster.address} dropped the runs" in errors[0]
     assert "Traceback" not in stderr and "(the same command resumes)" in errors[0]
     assert "distributed.client ERROR" in (out / "logs" / "cluster.log").read_text()  # dask's
-    finished = [s for s in plan_sweep(seeds=2, scale=float(SCALE), out=out) if is_done(s)]
-    assert finished and len(finished) == len(list(out.glob("runs/*/*/summary.json")))
+    finished = [s for s in plan_sweep(seeds=2, scale=0.04, out=out) if is_done(s)]
+    assert 1 <= len(finished) < 12
+    assert len(finished) == len(list(out.glob("runs/*/*/summary.json")))
 
 
-def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(cluster, tmp_path):
+def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tmp_path):
     import io
 
     from antnav.experiments.runner import RunSpec, execute
     from antnav.profiles import load_profile
 
-    cluster.add_worker("w1")
-    cluster.wait_for({"w1"})
+    cluster = two_workers
     # A spec no plan would make: its scenario does not exist where the run loads it.
     bad = RunSpec("t", "no-such-arena", 1, 5, 1, False, tmp_path / "bad", load_profile("default"))
     failed = {}

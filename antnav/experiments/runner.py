@@ -9,6 +9,7 @@ digit; on a cluster the files travel back as data and this process writes them u
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import multiprocessing
 import os
@@ -74,6 +75,10 @@ class RunSpec:
     out: Path
     profile: Profile
     variant: str = ""  # a calibration variant's name (labels only)
+    # The direct test of learning on the run's rule bases (antnav.experiments.learning):
+    # "" none, "final" the last rule base only, "all" every snapshot.
+    learning: str = ""
+    learning_cache: Path | None = None  # antnav.experiments.learning.examine_run's cache
     # The arena itself when it comes from a file (None: the built-in of that name), so that a
     # worker on another host needs no copy of the file.
     arena: Scenario | None = None
@@ -91,29 +96,52 @@ class RunSpec:
 
 def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
          arms: tuple[bool, ...] = (True, False), variant: str = "",
-         first_seed: int = 1) -> list[RunSpec]:
+         first_seed: int = 1, learning: str = "",
+         learning_cache: Path | None = None) -> list[RunSpec]:
     """Every (table, seed, arm) run under ``profile``, seeds first_seed .. first_seed +
-    seeds - 1; ``arms``: pheromone on, off or both."""
+    seeds - 1; ``arms``: pheromone on, off or both; ``learning``: the learning test after
+    each run (RunSpec.learning)."""
     runs = []
     for name in tables:
         table = TABLES[name]
         ticks = max(1, round(table.ticks * scale))
         runs += plan_runs(name, table.scenario, table.robots, ticks,
-                          range(first_seed, first_seed + seeds), out, profile, arms, variant)
+                          range(first_seed, first_seed + seeds), out, profile, arms, variant,
+                          learning=learning, learning_cache=learning_cache)
     return runs
 
 
 def plan_runs(group: str, scenario: str, robots: int, ticks: int, seeds, out: Path,
               profile: Profile, arms: tuple[bool, ...] = (True, False), variant: str = "",
-              arena: Scenario | None = None) -> list[RunSpec]:
+              arena: Scenario | None = None, learning: str = "",
+              learning_cache: Path | None = None) -> list[RunSpec]:
     """The runs of one group (a table, or a scenario), in OUT/runs/GROUP/{on,off}-seedNN."""
     return [RunSpec(group, scenario, robots, ticks, seed, pheromone,
                     out / "runs" / group / f"{'on' if pheromone else 'off'}-seed{seed:02d}",
-                    profile, variant, arena)
+                    profile, variant, learning, learning_cache, arena)
             for seed in seeds for pheromone in arms]
 
 
 def is_done(spec: RunSpec) -> bool:
+    """A finished run of exactly this spec and profile values is on disk, with its learning
+    test when the spec asks for one."""
+    return simulated(spec) and (not spec.learning or learning_done(spec))
+
+
+def learning_done(spec: RunSpec) -> bool:
+    from .learning import LEARNING_FILE
+
+    path = spec.out / LEARNING_FILE
+    if not path.exists():
+        return False
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return spec.learning == "final" or len(doc.get("learnt", {})) > 1
+
+
+def simulated(spec: RunSpec) -> bool:
     """A finished run of exactly this spec and profile values is on disk (summary.json is
     written last): a changed profile value never reuses an old run."""
     path = spec.out / "summary.json"
@@ -129,20 +157,25 @@ def is_done(spec: RunSpec) -> bool:
             and (s.get("profile") or {}).get("hash") == spec.profile.values_hash())
 
 
-def run_one(spec: RunSpec, out: Path | None = None) -> tuple[RunSpec, float, float]:
-    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), in
-    ``out`` (default: the spec's folder). Returns the spec, its wall time and its CPU time
-    (which a busy machine does not inflate)."""
+def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
+    """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), and
+    its learning test when the spec asks for one. Returns the spec, its wall time and its CPU
+    time (which a busy machine does not inflate)."""
     from antnav.launcher.inprocess import run_inprocess
     from antnav.launcher.outputs import write_inprocess_run
     from world.scenario import load_scenario
 
     started, cpu = time.perf_counter(), time.process_time()
     p = spec.profile
-    run = run_inprocess(spec.arena or load_scenario(spec.scenario), spec.robots, spec.ticks,
-                        spec.seed, spec.pheromone, p.world, p.brain, p.field)
-    write_inprocess_run(run, spec.out if out is None else out, ticks=spec.ticks,
-                        pheromone=spec.pheromone, render=False, profile=p)
+    if not simulated(spec):
+        run = run_inprocess(spec.arena or load_scenario(spec.scenario), spec.robots,
+                            spec.ticks, spec.seed, spec.pheromone, p.world, p.brain, p.field)
+        write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone,
+                            render=False, profile=p)
+    if spec.learning:
+        from .learning import examine_run
+
+        examine_run(spec.out, final_only=spec.learning == "final", cache=spec.learning_cache)
     return spec, time.perf_counter() - started, time.process_time() - cpu
 
 
@@ -150,12 +183,18 @@ SUMMARY = "summary.json"
 
 
 def run_to_data(spec: RunSpec, scratch: Path | None = None) -> dict[str, Any]:
-    """One run whose files come back as data (a cluster's task): written by :func:`run_one`
-    into a scratch folder, read back byte for byte, the folder removed. The caller writes
-    them with :func:`write_run_files`."""
+    """One run whose files come back as data (a cluster's task): the same :func:`run_one`,
+    in a scratch folder of this host (and its learning test's cache there too), every file
+    read back byte for byte under its path in the run's folder, the folder removed. The
+    caller writes them with :func:`write_run_files`."""
     with tempfile.TemporaryDirectory(prefix="antnav-run-", dir=scratch) as tmp:
-        _, wall, cpu = run_one(spec, Path(tmp))
-        files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+        here = dataclasses.replace(
+            spec, out=Path(tmp) / "run",
+            learning_cache=None if spec.learning_cache is None or scratch is None
+            else scratch / "learning-cache")
+        _, wall, cpu = run_one(here)
+        files = {p.relative_to(here.out).as_posix(): p.read_bytes()
+                 for p in sorted(here.out.rglob("*")) if p.is_file()}
     return {"files": files, "wall_s": wall, "cpu_s": cpu}
 
 
@@ -165,7 +204,11 @@ def write_run_files(out: Path, files: dict[str, bytes]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for name, data in files.items():
         if name != SUMMARY:
-            (out / name).write_bytes(data)
+            path = out / name
+            if not path.resolve().is_relative_to(out.resolve()):
+                raise ValueError(f"a run's file {name!r} lies outside its folder")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
     tmp = out / (SUMMARY + ".tmp")
     tmp.write_bytes(files[SUMMARY])
     tmp.replace(out / SUMMARY)

@@ -86,7 +86,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
           scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
           out: str | Path = "runs/sweep", jobs: int | None = None, cluster: Any = None,
-          keep_going: bool = False, progress: TextIO | None = sys.stderr) -> SweepResult:
+          keep_going: bool = False, progress: TextIO | None = sys.stderr,
+          learning: str = "", learning_cache: str | Path | None = None) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return each run's summary.
 
@@ -106,13 +107,17 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     - ``keep_going``: a failed run is recorded (``result.failed``) and the rest go on;
       otherwise the first failure raises. ``progress``: where the progress lines go (None:
       nowhere).
+    - ``learning``: ``"final"`` or ``"all"`` puts each run's final (or every kept) rule
+      bases through the direct test of learning (antnav.experiments.learning), written to
+      the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
 
     Raises ValueError (or ProfileError, ScenarioError: one line) for a bad argument, and
     :class:`antnav.experiments.cluster.ClusterError` when the cluster cannot take the runs.
     """
     specs = plan_sweep(tables, scenarios=scenarios, seeds=seeds, first_seed=first_seed,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
-                       out=Path(out))
+                       out=Path(out), learning=learning,
+                       learning_cache=None if learning_cache is None else Path(learning_cache))
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
                      progress=progress)
 
@@ -122,7 +127,8 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
                arms: Sequence[str | bool] = ("on", "off"),
                profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
                scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
-               out: Path = Path("runs/sweep")) -> list[RunSpec]:
+               out: Path = Path("runs/sweep"), learning: str = "",
+               learning_cache: Path | None = None) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
     if isinstance(seeds, int):
         if seeds < 1:
@@ -140,6 +146,9 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
         raise ValueError("arms: 'on' and/or 'off', got none")
     if not 0 < scale <= 100:
         raise ValueError(f"scale: must lie in (0, 100], got {scale}")
+    if learning not in ("", "final", "all"):
+        raise ValueError(f"learning: '', 'final' or 'all', got {learning!r}")
+    test = {"learning": learning, "learning_cache": learning_cache}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
     unknown = [t for t in tables if t not in TABLES]
@@ -157,16 +166,16 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
             table = TABLES[t]
             specs += plan_runs(t, table.scenario, table.robots,
                                max(1, round(table.ticks * scale)), seed_list, folders[name], p,
-                               arm_flags, name)
+                               arm_flags, name, **test)
         for s in scenarios:
             specs += _scenario_runs(s, seed_list, arm_flags, p, name, folders[name], scale,
-                                    robots, ticks)
+                                    robots, ticks, test)
     return specs
 
 
 def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool, ...],
                    profile: Profile, variant: str, out: Path, scale: float,
-                   robots: int | None, ticks: int | None) -> list[RunSpec]:
+                   robots: int | None, ticks: int | None, test: dict) -> list[RunSpec]:
     from world.scenario import BUILTIN_SCENARIOS, load_scenario, scenario_to_toml
 
     scenario = load_scenario(name_or_path)
@@ -186,7 +195,7 @@ def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool,
         kept.parent.mkdir(parents=True, exist_ok=True)
         kept.write_text(text)
     return plan_runs(scenario.name, scenario.name, n, t, seeds, out, profile, arms, variant,
-                     None if builtin else scenario)
+                     None if builtin else scenario, **test)
 
 
 def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = None,
