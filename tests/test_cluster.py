@@ -24,7 +24,10 @@ distributed = pytest.importorskip(
 from world.results import comparable  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DASK = Path(sys.executable).with_name("dask")
+# The `dask` command beside this Python (a venv's bin/, or the interpreter's scripts folder).
+DASK = next((d for d in (Path(sys.executable).with_name("dask"),
+                         Path(sysconfig.get_path("scripts")) / "dask") if d.exists()),
+            Path(shutil.which("dask") or "dask"))
 SCALE = "0.01"  # 1500, 400 and 500 ticks: 12 runs of a fraction of a second each
 RUN_FILES = ("events.csv", "trails.csv", "pheromone_field.json")
 # A Python that has dask but no antnav, as on a host where antnav was never installed.

@@ -223,7 +223,6 @@ def dask_logs_to(path: Path | None) -> Iterator[None]:
         handler.close()
 
 
-
 class ClusterRunner:
     """A connection to a Dask scheduler that runs :class:`RunSpec` s as tasks.
 
