@@ -5,6 +5,8 @@
     run = antnav.run(scenario="fig6b", robots=3, ticks=2000, seed=1)
     run.totals, run.robots, run.events, run.trails, run.field, run.plot("field.png")
     antnav.Run.load("runs/...")   # a finished run's folder, from launch.py or antnav.run
+    sweep = antnav.sweep(["table4"], seeds=5, arms=("off", "on"), scale=0.2)  # many runs,
+    # on a local pool or a Dask cluster (cluster="tcp://HOST:8786"), resumable
 
 The API's names load on first use, so ``import antnav`` stays light: no numpy, numba or
 zenoh until a run needs them (a robot process imports antnav's base modules, never these).
@@ -24,6 +26,7 @@ _LAZY = {
     "load_profile": "antnav.runconfig",
     "apply_overrides": "antnav.runconfig",
     "Profile": "antnav.runconfig",
+    "sweep": "antnav.experiments.sweep",
 }
 
 __all__ = sorted(_LAZY)
