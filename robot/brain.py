@@ -89,8 +89,10 @@ class Brain:
         self._alpha = np.array([-a for a in body.light_directions], dtype=np.float64)
         # Per rule, over the current stretch: how often it acted, and its strength, the light
         # gained on the steps after it acted (the monotony evaluation).
-        self._usage = np.zeros(config.population, dtype=np.int64)
-        self._strength = np.zeros(config.population, dtype=np.float64)
+        # (Python lists: one element updated per tick is cheaper than through numpy, and the
+        # sums are the same IEEE doubles; monotony, which ranks them, takes them as arrays.)
+        self._usage = [0] * config.population
+        self._strength = [0.0] * config.population
         self._last_winner = -1
         self._last_turn = 0.0  # the turn of the rule that acted last (eq. 2, relative reflex)
         self._last_light = 0.0
@@ -240,7 +242,8 @@ class Brain:
         self.consecutive_captures = 0
         count = config.monotony_replace_count \
             or evolution.offspring_count(config.procreation_reset, config.population)
-        evolution.replace_monotonous(self.rules, self._usage, self._strength, count, self.rng,
+        evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
+                                     np.array(self._strength, dtype=np.float64), count, self.rng,
                                      negative_only=config.monotony_replace_scope == "negative")
         self._pending_events.append(MONOTONY)
         self._cause = cause
@@ -259,8 +262,8 @@ class Brain:
 
     def _reset_stretch(self) -> None:
         """A new stretch starts at every evolution event: usage and turns count from here."""
-        self._usage[:] = 0
-        self._strength[:] = 0.0
+        self._usage = [0] * self.config.population
+        self._strength = [0.0] * self.config.population
         self._last_winner = -1
         self._turns.clear()
         self._turn_sum = 0.0

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from antnav.jit import njit_cached
 
 
@@ -36,3 +38,15 @@ def winner(antecedents, reading, obstacle_genes, obstacle_weight, light_weight):
             best = s
             arg = r
     return arg
+
+
+@njit_cached
+def winners(stack, readings, obstacle_genes, obstacle_weights, light_weights):
+    """:func:`winner` of every population at once: ``stack`` (populations, rules, genes),
+    ``readings`` (populations, genes), the weights (populations,)."""
+    n = stack.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        out[i] = winner(stack[i], readings[i], obstacle_genes, obstacle_weights[i],
+                        light_weights[i])
+    return out

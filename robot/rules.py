@@ -76,7 +76,11 @@ class RulePopulation:
         if slots is None or not hasattr(self, "turn"):
             self.turn = decode_direction(self.rd)
             self.speed = decode_speed(self.rv)
-            self._antecedents = np.concatenate([self.ro, self.ra], axis=1)
+            joint = np.concatenate([self.ro, self.ra], axis=1)
+            if getattr(self, "_bound", False):  # written into the shared buffer it is bound to
+                self._antecedents[:] = joint
+            else:
+                self._antecedents = joint
         else:
             self.turn[slots] = decode_direction(self.rd[slots])
             self.speed[slots] = decode_speed(self.rv[slots])
@@ -128,6 +132,39 @@ class RulePopulation:
             raise ValueError("rule state does not match this population's shape")
         self.ro, self.ra, self.rd, self.rv = ro, ra, rd, rv
         self.refresh()
+
+
+class JointCompetition:
+    """The competitions of many same-shaped populations in one compiled call: their joint
+    antecedents live in one (populations, rules, genes) buffer, which each population keeps
+    up to date as its rules evolve (its ``_antecedents`` becomes a view of its row). The
+    winners are each population's :meth:`RulePopulation.joint_winner`, bit for bit."""
+
+    def __init__(self, populations: list[RulePopulation]) -> None:
+        self.populations = populations
+        shapes = {p._antecedents.shape for p in populations}
+        self.joint = len(shapes) == 1 and len({p.config.ro_genes for p in populations}) == 1
+        if self.joint and populations:
+            self._stack = np.stack([p._antecedents for p in populations])
+            for i, p in enumerate(populations):
+                p._antecedents = self._stack[i]
+                p._bound = True
+            self._genes = populations[0].config.ro_genes
+            self._max_o = np.array([p.max_o for p in populations])
+            self._max_a = np.array([p.max_a for p in populations])
+
+    def winners(self, readings: Sequence, cr: Sequence[float], ca: Sequence[float],
+                ) -> list[int]:
+        """Row i of ``readings`` (eo, ea) and ``cr[i]``, ``ca[i]`` (eq. 4) are population i's."""
+        if not self.joint:
+            return joint_winners(self.populations, readings, cr, ca)
+        from .compiled import winners
+
+        rows = np.asarray(readings, dtype=np.float64)
+        # The same weights as RulePopulation.joint_similarity: CR / MaxO, CA / MaxA.
+        w_o = np.asarray(cr, dtype=np.float64) / self._max_o
+        w_a = np.asarray(ca, dtype=np.float64) / self._max_a
+        return winners(self._stack, rows, self._genes, w_o, w_a).tolist()
 
 
 def joint_winners(populations: list[RulePopulation], readings: Sequence, cr: Sequence[float],

@@ -20,7 +20,13 @@ from antnav.protocol import (
 from robot import evolution
 from robot.brain import Brain, pheromone_factors
 from robot.config import BodyInfo, BrainConfig
-from robot.rules import RulePopulation, decode_direction, decode_speed, joint_winners
+from robot.rules import (
+    JointCompetition,
+    RulePopulation,
+    decode_direction,
+    decode_speed,
+    joint_winners,
+)
 
 FIG3_RO = [900, 900, 900, 700, 90, 50]
 FIG3_RA = [0, 0, 20, 100, 350, 100, 20, 0]
@@ -436,6 +442,36 @@ def test_joint_winners_are_each_populations_own_winners_bit_for_bit():
         expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
         assert joint_winners(pops, readings, cr, ca) == expected
         assert expected[0] == 3
+
+
+def test_one_compiled_competition_of_every_brain_stays_each_brains_own_as_rules_evolve():
+    """JointCompetition keeps the populations' antecedents in one buffer; evolution and
+    monotony write into it, so its winners stay joint_winner's, bit for bit."""
+    rng = np.random.default_rng(12)
+    config = BrainConfig(max_o_scale=3.0)
+    pops = [RulePopulation(config, BodyInfo(), np.random.default_rng(i)) for i in range(5)]
+    competition = JointCompetition(pops)
+    assert competition.joint
+    for step in range(120):
+        readings = np.concatenate([rng.integers(0, 1024, (5, 6)), rng.integers(0, 501, (5, 8))],
+                                  axis=1).astype(np.float64)
+        cr = rng.choice([1.0, 1.5, 2.25], 5)
+        ca = rng.choice([1.0, 1.75, 3.0], 5)
+        expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
+        assert competition.winners(readings.tolist(), cr.tolist(), ca.tolist()) == expected
+        i = step % 5
+        if step % 3 == 0:  # a generation writes its offspring into the shared buffer
+            evolution.evolve(pops[i], readings[i, :6], readings[i, 6:],
+                             evolution.capture_direction_error(pops[i].turn, -10.0), 10, rng)
+        elif step % 3 == 1:  # monotony replaces rules by random ones
+            pops[i].randomise(np.array([0, 7, 42]), rng)
+        else:  # a restored rule base (a full refresh) lands in the buffer too
+            pops[i].load_state(RulePopulation(config, BodyInfo(), rng).state())
+    sizes = [RulePopulation(BrainConfig(population=p), BodyInfo(), rng) for p in (50, 100)]
+    assert not JointCompetition(sizes).joint  # different shapes: each competes on its own
+    reading = np.zeros(14)
+    assert JointCompetition(sizes).winners([reading, reading], [1.0, 1.0], [1.0, 1.0]) == \
+        [p.joint_winner(reading) for p in sizes]
 
 
 # -- readings of the text that are options (docs/CONFIG.md) -----------------------------

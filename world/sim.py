@@ -123,6 +123,7 @@ class World:
         self._sensing = CompiledSensing(self.geometry, self.body_config)
         self._light_capture = config.capture_mode == "light"
         self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
+        self._target_points = self._targets.tolist()  # the same floats, for per-robot use
         self._space = self._build_space()
         self._contacts: set[tuple[int, int]] = set()
         self._ir = np.zeros((0, 8), dtype=np.int64)
@@ -311,7 +312,7 @@ class World:
 
     def _note_steering(self, r: RobotBody, x: float, y: float, turn: float) -> None:
         """Count whether this tick's turn goes towards the target (the steering diagnostic)."""
-        tx, ty = self._targets[r.target].tolist()
+        tx, ty = self._target_points[r.target]
         off = (math.degrees(math.atan2(ty - y, tx - x)) - r.heading + 180.0) % 360.0 - 180.0
         if abs(off) > STEERING_CONE:
             r.stats.steering_ticks += 1

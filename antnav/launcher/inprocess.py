@@ -20,7 +20,7 @@ from robot import rulebase
 from robot.brain import Brain
 from robot.config import BodyInfo, BrainConfig
 from robot.rulebase import RuleBase
-from robot.rules import joint_winners
+from robot.rules import JointCompetition, joint_winners
 from world.config import WorldConfig
 from world.scenario import Scenario
 from world.sim import World
@@ -58,6 +58,10 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
         world.add_robot(rid)
         brains[rid] = Brain(rid, seed, brain_config, body, pheromone=pheromone)
     status_every = world_config.status_every
+    # Every brain's competition in one compiled call; the same winners as each brain's own
+    # decide() (robot.rules.JointCompetition), which the distributed robots run.
+    order = list(brains)
+    competition = JointCompetition([brains[rid].rules for rid in order])
     snapshots = set(rulebase.snapshot_ticks(ticks))
     rule_bases: list[RuleBase] = []
     started = time.perf_counter()
@@ -82,13 +86,14 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
             crs.append(cr)
             cas.append(ca)
             deciding.append(brain)
-        # Every brain's competition in one array operation; the same winners as each brain's
-        # own decide() (robot.rules.joint_winners), which the distributed robots run.
         if concentrations:
             world.note_readings(concentrations)
         acts = {}
         if deciding:
-            winners = joint_winners([b.rules for b in deciding], inputs, crs, cas)
+            if [b.robot for b in deciding] == order:
+                winners = competition.winners(inputs, crs, cas)
+            else:
+                winners = joint_winners([b.rules for b in deciding], inputs, crs, cas)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
         world.step(acts)
