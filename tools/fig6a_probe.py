@@ -584,6 +584,37 @@ def leg_fates(arena: Arena, trace: Trace) -> dict:
             for k, v in fates.items()}
 
 
+def company(trace: Trace, radius: float, ir_range: float, touch_gap: float = 5.0,
+            long_episode: int = 500) -> dict:
+    """How much of its time a robot spends beside another: within IR reach (centres closer
+    than 2 radii + ir_range, so the other robot can be read), touching (rims within
+    ``touch_gap``), per quarter; and the share of touching time in episodes (a pair touching
+    without a break) of ``long_episode`` ticks or more."""
+    xy = trace.xy
+    ticks, robots = xy.shape[:2]
+    if robots < 2:
+        return {}
+    d = np.hypot(xy[:, :, None, 0] - xy[:, None, :, 0], xy[:, :, None, 1] - xy[:, None, :, 1])
+    d[:, np.arange(robots), np.arange(robots)] = np.inf
+    nearest = d.min(axis=2)
+    reach = nearest < 2 * radius + ir_range
+    touch = nearest < 2 * radius + touch_gap
+    q = ticks // 4
+    total = long = 0
+    for a in range(robots):
+        for b in range(a + 1, robots):
+            t = (d[:, a, b] < 2 * radius + touch_gap).astype(int)
+            edges = np.diff(np.concatenate([[0], t, [0]]))
+            lengths = np.nonzero(edges == -1)[0] - np.nonzero(edges == 1)[0]
+            total += int(lengths.sum())
+            long += int(lengths[lengths >= long_episode].sum())
+    return {"in_reach": [round(float(reach[i * q:(i + 1) * q].mean()), 3) for i in range(4)],
+            "touching": [round(float(touch[i * q:(i + 1) * q].mean()), 3) for i in range(4)],
+            "in_reach_all": round(float(reach.mean()), 3),
+            "touching_all": round(float(touch.mean()), 3),
+            "touching_in_long_episodes": round(long / total, 3) if total else None}
+
+
 def speed_by_quarter(trace: Trace) -> list[float]:
     """Path per tick (d.u.) in each quarter, all robots: the robots' real pace."""
     steps = np.hypot(*np.diff(trace.xy, axis=0).transpose(2, 0, 1))
@@ -640,14 +671,15 @@ def situations(arena: Arena, trace: Trace, sl: slice) -> dict[str, np.ndarray]:
         here = near_target & (nearest == i)
         out[f"near T{i + 1}, heading for it"] = (here & (cur.ravel() == i)).reshape(shape)
         out[f"near T{i + 1}, just left it"] = (here & (cur.ravel() != i)).reshape(shape)
-    for i in range(k):
+    for i in range(k if len(arena.rects) else 0):
         for j in range(k):
             if i != j:
                 # Overlaps the near-target rows: the targets stand within 100 of it.
                 m = by_obstacle & blocked & (nearest == i) & (cur.ravel() == j)
                 out[f"behind the obstacle on T{i + 1}'s side, T{j + 1} beyond"] = \
                     m.reshape(shape)
-    out["near the obstacle, target in sight"] = (near_obstacle & ~blocked).reshape(shape)
+    if len(arena.rects):
+        out["near the obstacle, target in sight"] = (near_obstacle & ~blocked).reshape(shape)
     out["along the walls"] = wall.reshape(shape)
     out["open middle"] = (~near_target & ~near_obstacle & ~wall).reshape(shape)
     return out
@@ -921,6 +953,7 @@ def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> d
             "legs": capture_legs(trace),
             "fates": leg_fates(arena, trace),
             "pace": speed_by_quarter(trace),
+            "company": company(trace, profile.world.body.radius, profile.world.body.ir_range),
             "rules": rules_in_situations(arena, trace, final, random),
             "learning": learning_summary(folder / "run")}
     mean_maps = {k: np.mean(v, axis=0) for k, v in maps.items()}
@@ -1076,6 +1109,18 @@ def report(result: dict, command: str) -> str:
                  for period in ("all", "first quarter", "last quarter")]
         lines.append(f"| {r} | " + " | ".join(cells) + " |")
     lines.append("")
+    comp = [p["company"] for p in ps if p["company"]]
+    if comp:
+        reach = np.array([c["in_reach"] for c in comp]).mean(axis=0)
+        touch = np.array([c["touching"] for c in comp]).mean(axis=0)
+        lines += ["Beside another robot (share of robot-ticks, mean over seeds; by quarter): "
+                  "within IR reach of one (centres closer than 2 radii + IR range) "
+                  f"{_ms([c['in_reach_all'] for c in comp], 3)} ("
+                  + ", ".join(f"{v:.3f}" for v in reach) + "); touching one (rims within 5 "
+                  f"d.u.) {_ms([c['touching_all'] for c in comp], 3)} ("
+                  + ", ".join(f"{v:.3f}" for v in touch) + "); share of the touching time in "
+                  "episodes of 500 ticks or more: "
+                  f"{_ms([c['touching_in_long_episodes'] for c in comp], 3)}.", ""]
     # (b) rules.
     lines += ["## Which rules win there (last quarter, final rule bases)", "",
               "For every tick of the last quarter a robot spent in a situation, the winner of "
