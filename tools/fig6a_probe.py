@@ -19,6 +19,13 @@ speed step commanded. It writes into DIR:
   and the first and last quarter of the run;
 - ``probe.json``: every figure below; ``findings.md``: the same as tables, with the command.
 
+Per seed: the events (where and when; collisions at a wall or the obstacle), what follows
+each capture (an intact trail, or the collision or monotony that broke it), the pace and the
+commands the winners gave; time per region, spinning (the legacy circling test's window and
+threshold) and beside other robots; per situation of the last quarter, the winners of the
+final and of the starting rule bases on the readings met there; the light readings behind
+the obstacle; the learning test; and the shortest routes a trail can take in the arena.
+
 Regions (robot centre; the first that applies): near a target (within 100 d.u. of its
 centre), near an obstacle (within 100 of the rectangle), along a wall (within 100 of a wall),
 the open. For the rules, finer situations use the current target too: near a target heading
@@ -615,6 +622,18 @@ def company(trace: Trace, radius: float, ir_range: float, touch_gap: float = 5.0
             "touching_in_long_episodes": round(long / total, 3) if total else None}
 
 
+def commands(trace: Trace) -> dict:
+    """What the winning rules commanded, per quarter: the share of ticks with a full turn
+    (|turn| = 15, the largest), no turn, and a speed decrease."""
+    q = len(trace.turn) // 4
+    parts = [slice(i * q, (i + 1) * q) for i in range(4)]
+    a = np.abs(trace.turn.astype(int))
+    return {"full_turn": [round(float((a[p] == a.max()).mean()), 3) for p in parts],
+            "no_turn": [round(float((a[p] == 0).mean()), 3) for p in parts],
+            "mean_abs_turn": [round(float(a[p].mean()), 2) for p in parts],
+            "slow_down": [round(float((trace.speed[p] < 0).mean()), 3) for p in parts]}
+
+
 def speed_by_quarter(trace: Trace) -> list[float]:
     """Path per tick (d.u.) in each quarter, all robots: the robots' real pace."""
     steps = np.hypot(*np.diff(trace.xy, axis=0).transpose(2, 0, 1))
@@ -953,6 +972,7 @@ def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> d
             "legs": capture_legs(trace),
             "fates": leg_fates(arena, trace),
             "pace": speed_by_quarter(trace),
+            "commands": commands(trace),
             "company": company(trace, profile.world.body.radius, profile.world.body.ir_range),
             "rules": rules_in_situations(arena, trace, final, random),
             "learning": learning_summary(folder / "run")}
@@ -1086,6 +1106,14 @@ def report(result: dict, command: str) -> str:
     pace = np.array([p["pace"] for p in ps])
     lines += ["", "Pace (path per tick, d.u., retrace jumps left out) by quarter, mean over "
               "seeds: " + ", ".join(f"{v:.2f}" for v in pace.mean(axis=0)) + ".", ""]
+    cmd = {k: np.array([p["commands"][k] for p in ps]).mean(axis=0)
+           for k in ps[0]["commands"]}
+    lines += ["What the winners commanded, by quarter (share of robot-ticks, mean over seeds): "
+              "a full turn (|turn| 15) " + ", ".join(f"{v:.3f}" for v in cmd["full_turn"])
+              + "; no turn " + ", ".join(f"{v:.3f}" for v in cmd["no_turn"])
+              + "; mean |turn| " + ", ".join(f"{v:.1f}" for v in cmd["mean_abs_turn"])
+              + "°; a speed decrease " + ", ".join(f"{v:.3f}" for v in cmd["slow_down"])
+              + ".", ""]
     # (a) occupancy.
     area = result["area_shares"]
     lines += ["## Where the robots spend their time", "",
