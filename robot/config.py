@@ -81,7 +81,8 @@ class BrainConfig:
     # overrides it for capture (or collision) generations only. The Table 1 paragraph ("a
     # natural trend toward the predominance of rules associated with target capturing";
     # "rules associated with obstacle avoidance should not be discarded") presumes capture
-    # offspring displace other rules, which "parents" never does.
+    # offspring displace other rules, which "parents" never does. The default profile:
+    # capture "least_similar", collision "" (parents; the second search, docs/EXPERIMENTS.md).
     capture_replacement: str
     collision_replacement: str
     # reading (paper 3.1.3.1.1, eq. 2): "the output proposed by the selected rule be altered by a

@@ -111,7 +111,7 @@ def test_run_inprocess_and_bare_configs_run_the_default_profile():
     assert params["world_config"].default == default.world
     assert params["brain_config"].default == default.brain
     assert params["field_config"].default == default.field
-    assert default.world.body.light_half_distance == 1500.0  # not legacy's 200
+    assert default.world.body.light_half_distance == 3000.0  # not legacy's 200
 
 
 def test_tables_type_their_columns_print_and_convert():

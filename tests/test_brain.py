@@ -612,7 +612,8 @@ def test_replacement_per_event_overrides_the_shared_reading(monkeypatch):
     config = BrainConfig(replacement="parents", capture_replacement="least_similar")
     assert config.replacement_for("capture") == "least_similar"
     assert config.replacement_for("collision") == "parents"
-    assert BrainConfig(replacement="worst").replacement_for("capture") == "worst"
+    assert BrainConfig(replacement="worst", capture_replacement="").replacement_for("capture") \
+        == "worst"
     seen = []
     real = evolution.evolve
 

@@ -52,11 +52,18 @@ def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
     default = load_profile("default")
     assert (WorldConfig(), BodyConfig(), BrainConfig(), FieldConfig()) == (
         default.world, default.body, default.brain, default.field)
-    # The five values where the default profile differs from legacy (docs/CONFIG.md).
-    assert default.body.light_half_distance == 1500.0
+    # The six values where the default profile differs from legacy (docs/CONFIG.md).
+    assert default.body.light_half_distance == 3000.0
     assert (default.brain.monotony_turn_window, default.brain.monotony_replace_scope,
-            default.brain.replacement) == (0, "negative", "parents")
+            default.brain.replacement, default.brain.capture_replacement) == (
+        0, "negative", "parents", "least_similar")
     assert default.field.deposit_increment == "point"
+    # The first search's default, kept as a profile: the second search's two changes apart.
+    issue12 = load_profile("issue12")
+    assert issue12.body.light_half_distance == 1500.0 and issue12.brain.capture_replacement == ""
+    assert apply_overrides(issue12, {"body": {"light_half_distance": 3000.0},
+                                     "brain": {"capture_replacement": "least_similar"}}
+                           ).values_hash() == default.values_hash()
     # What a brain assumes of its body when no world told it: the default profile's body.
     assert BodyInfo() == BodyInfo.from_wire(BodyConfig().announce())
     # Types as the fields declare them, whatever the TOML wrote (35.0, not 35).
@@ -140,7 +147,7 @@ def test_every_bad_profile_is_one_line_naming_file_table_and_key(tmp_path, text,
 
 
 def test_unknown_profiles_name_the_built_ins_or_the_missing_file(tmp_path):
-    with pytest.raises(ProfileError, match="built-in ones are default, legacy, literal"):
+    with pytest.raises(ProfileError, match="built-in ones are default, issue12, legacy, literal"):
         load_profile("nosuch")
     with pytest.raises(ProfileError, match="no such profile file"):
         load_profile(tmp_path / "nosuch.toml")

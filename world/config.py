@@ -32,8 +32,9 @@ class BodyConfig:
     # chosen: one peak of a few hundred, as Figure 3's RA; 0 = dark.
     light_max: int
     # chosen: intensity halves at this distance from the sensor: 1 / (1 + (d / d_half)^2).
-    # The default profile: 1,500 d.u., the target visible across the arena (calibrated on the
-    # pheromone-off arm, docs/EXPERIMENTS.md, reading 10); legacy and literal: 200.
+    # The default profile: 3,000 d.u., the target visible across the arena (calibrated on the
+    # pheromone-off arm, docs/EXPERIMENTS.md, the second search; issue12: 1,500); legacy and
+    # literal: 200.
     light_half_distance: float
     # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
     light_exponent: float
