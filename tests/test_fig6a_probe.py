@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from antnav.launcher.inprocess import run_inprocess
-from antnav.profiles import load_profile
+from antnav.runconfig import load_profile
 from robot.config import BodyInfo, BrainConfig
 from robot.rules import RulePopulation
 from world.scenario import load_scenario

@@ -420,7 +420,7 @@ def _meta(job: Job, profile) -> dict:
 
 
 def build_profile(name: str, overrides: dict):
-    from antnav.profiles import apply_overrides, load_profile
+    from antnav.runconfig import apply_overrides, load_profile
 
     profile = load_profile(name)
     if overrides:
@@ -1268,7 +1268,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="seeds at a time (default 1)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
-    from antnav.profiles import ProfileError
+    from antnav.runconfig import ProfileError
     from world.scenario import ScenarioError, load_scenario
 
     try:

@@ -70,6 +70,11 @@ def add_parser(sub) -> None:
                    help="profile the variants override (default %(default)s)")
     add_run_arguments(c, seeds=5, scale=1 / 3, scale_text="1/3", out="runs/calibration",
                       writes="calibration.md and .json")
+    c.add_argument("--arm", choices=("off", "on"), default="off",
+                   help="the arm run and compared with the paper's: off (default; readings of "
+                        "the navigation system) or on (the pheromone mechanism's readings, "
+                        "which the off arm cannot see: only in a stage declared for it, "
+                        "docs/EXPERIMENTS.md)")
     c.add_argument("--only", default=None, metavar="NAME,...",
                    help="run only these variants (and the base); the report still lists "
                         "every variant of the file")
@@ -136,11 +141,12 @@ def select(variants: list[Variant], only: str | None) -> list[Variant]:
     return [v for v in variants if v.name == BASE or v.name in names]
 
 
-def paper_scaled(table: str, ticks: int) -> dict[str, float]:
-    """The paper's off-arm means per column, scaled to our iterations (events per iteration
-    compared: a run of a third of the paper's length should see a third of its events)."""
+def paper_scaled(table: str, ticks: int, pheromone: bool = False) -> dict[str, float]:
+    """The paper's means of one arm (off unless ``pheromone``) per column, scaled to our
+    iterations (events per iteration compared: a run of a third of the paper's length should
+    see a third of its events)."""
     paper = TABLES[table]
-    return {c: paper.mean(False, c) * ticks / paper.ticks for c in CELLS}
+    return {c: paper.mean(pheromone, c) * ticks / paper.ticks for c in CELLS}
 
 
 def distance(ours: dict[tuple[str, str], float], paper: dict[tuple[str, str], float]) -> float:
@@ -173,6 +179,40 @@ def learning_score(result: dict) -> float | None:
     return None if not ratios or None in ratios else min(ratios)
 
 
+# The readings of the pheromone mechanism as the text words them (docs/CONFIG.md): +1 per point
+# deposited, the sensor at the robot's centre, a point marking the cell under it.
+TEXT_PHEROMONE = {"deposit_increment": "point", "sense_radius": 0.0, "mark_radius": 0.0}
+
+
+def readings_off_the_text(result: dict) -> int:
+    """How many of a variant's pheromone readings differ from the text's (TEXT_PHEROMONE)."""
+    given = result["overrides"].get("pheromone", {})
+    return sum(1 for k, v in given.items() if k in TEXT_PHEROMONE and v != TEXT_PHEROMONE[k])
+
+
+def pheromone_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
+    """The declared rule of the pheromone stage (docs/EXPERIMENTS.md, "The pheromone
+    readings"): among the variants within the noise of the closest on the on arm, the one
+    with the fewest readings away from the text's, ties to the lower distance."""
+    near = _within_noise(results)
+    if not near:
+        return None, []
+    return min(near, key=lambda r: (readings_off_the_text(r), r["distance"])), near
+
+
+def _within_noise(results: list[dict]) -> list[dict]:
+    """The variants whose distance lies within the noise of the closest one, by distance."""
+    ranked = [r for r in results if r["distance"] is not None]
+    if not ranked:
+        return []
+    best = min(ranked, key=lambda r: r["distance"])
+    sd = best.get("distance_sd") or 0.0
+    return sorted((r for r in ranked
+                   if r["distance"] - best["distance"] < math.hypot(sd, r.get("distance_sd")
+                                                                   or 0.0) or r is best),
+                  key=lambda r: r["distance"])
+
+
 # The declared rule of the second search (docs/EXPERIMENTS.md, committed before its runs):
 # two variants' distances are within the noise when they differ by less than the spread of
 # their difference, sqrt(sd1^2 + sd2^2); among the variants within the noise of the closest,
@@ -184,15 +224,9 @@ LEARNING_TIE = 0.1
 def declared_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
     """The variant the declared rule picks, and the variants within the noise of the
     closest (the candidates it chose among)."""
-    ranked = [r for r in results if r["distance"] is not None]
-    if not ranked:
+    near = _within_noise(results)
+    if not near:
         return None, []
-    best = min(ranked, key=lambda r: r["distance"])
-    sd = best.get("distance_sd") or 0.0
-    near = [r for r in ranked
-            if r["distance"] - best["distance"] < math.hypot(sd, r.get("distance_sd") or 0.0)
-            or r is best]
-    near.sort(key=lambda r: r["distance"])
     top = max((learning_score(r) if learning_score(r) is not None else -math.inf)
               for r in near)
     chosen = next(r for r in near
@@ -215,16 +249,19 @@ def main(args: argparse.Namespace) -> int:
         folder = args.out / "variants" / v.name
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "profile.toml").write_text(v.profile.to_toml())
-        # Only the pheromone-off arm: the on arm is never run while choosing the profile.
+        # One arm: off while choosing the navigation system's readings (the on arm is never run
+        # then), on only in a stage declared for the pheromone readings.
         specs[v.name] = plan_sweep(list(TABLES), seeds=args.seeds, first_seed=args.first_seed,
-                                   arms=("off",), profile={v.name: v.profile}, scale=args.scale,
+                                   arms=(args.arm,), profile={v.name: v.profile},
+                                   scale=args.scale,
                                    out=args.out / "variants", learning="final",
                                    learning_cache=args.out / "learning-cache")
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
-          f"x {args.seeds} seeds, pheromone off = {len(every)} runs, scale {args.scale:g}, "
+          f"x {args.seeds} seeds, pheromone {args.arm} = {len(every)} runs, "
+          f"scale {args.scale:g}, "
           f"{where}; output in {args.out}", file=sys.stderr)
     try:
         with dask_logs_to(args.out / "logs" / "cluster.log" if args.cluster else None):
@@ -239,12 +276,14 @@ def main(args: argparse.Namespace) -> int:
         return 130
     not_run = {s.label: "not run (not in --only)" for name, group in specs.items()
                if name not in chosen for s in group}
-    results = summarise(variants, specs, {**not_run, **timing.get("failed", {})})
+    on = args.arm == "on"
+    results = summarise(variants, specs, {**not_run, **timing.get("failed", {})}, on)
     ticks = {s.table: s.ticks for s in specs[BASE]}
     doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds,
-           "first_seed": args.first_seed, "floor": FLOOR,
+           "first_seed": args.first_seed, "floor": FLOOR, "arm": args.arm,
            "tables": {t: {"ticks": ticks[t], "paper_ticks": TABLES[t].ticks,
-                          "paper_off_scaled": paper_scaled(t, ticks[t])} for t in TABLES},
+                          f"paper_{args.arm}_scaled": paper_scaled(t, ticks[t], on)}
+                      for t in TABLES},
            "timing": timing, "variants": results}
     (args.out / "calibration.json").write_text(json.dumps(doc, indent=2) + "\n")
     report = args.out / "calibration.md"
@@ -257,7 +296,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
-              failed: dict[str, str]) -> list[dict]:
+              failed: dict[str, str], pheromone: bool = False) -> list[dict]:
     """Per variant: the nine cells (mean, sd, every seed), diagnostics, distance; sorted by
     distance, failed variants (no distance) last."""
     results = []
@@ -274,7 +313,7 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
                         tests.append(json.loads((s.out / LEARNING_FILE).read_text())["final"])
                 else:
                     problems[s.label] = failed.get(s.label, "no complete summary.json")
-            scaled = paper_scaled(table, runs[0].ticks)
+            scaled = paper_scaled(table, runs[0].ticks, pheromone)
             cells[table] = {}
             for c in CELLS:
                 values = [t[c] for t in totals]
@@ -346,16 +385,24 @@ def timing_line(timing: dict) -> str:
 def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) -> str:
     results, timing = doc["variants"], doc["timing"]
     tables = doc["tables"]
-    lines = ["# antnav: calibration of the reconstruction on the pheromone-off arm", "",
+    arm = doc.get("arm", "off")
+    if arm == "on":
+        arm_text = ("Only the pheromone-**on** arm is run: this stage chooses the pheromone "
+                    "mechanism's readings, which the off arm cannot see (docs/EXPERIMENTS.md, "
+                    "\"The pheromone readings\").")
+    else:
+        arm_text = ("Only the pheromone-**off** arm of Tables 2, 3 and 4 is run: the "
+                    "reconstruction is chosen without looking at the pheromone effect it is "
+                    "meant to test.")
+    lines = [f"# antnav: calibration of the reconstruction on the pheromone-{arm} arm", "",
              f"Base profile **{doc['base']['name']}** ({doc['base']['source']}, values hash "
              f"`{doc['base']['hash']}`); {len(results)} variants, {doc['seeds']} seeds each "
              f"({doc['first_seed']}..{doc['first_seed'] + doc['seeds'] - 1}), "
              f"iterations × {doc['scale']:.4g} of the paper's "
              + "(" + ", ".join(f"{_short(t)} {v['ticks']:,} of {v['paper_ticks']:,}"
                                for t, v in tables.items()) + ").", "",
-             "Only the pheromone-**off** arm of Tables 2, 3 and 4 is run: the reconstruction is "
-             "chosen without looking at the pheromone effect it is meant to test.", "",
-             "Events are compared per iteration: the paper's off-arm means (3 runs each) are "
+             arm_text, "",
+             f"Events are compared per iteration: the paper's {arm}-arm means (3 runs each) are "
              f"scaled by our iterations over the paper's (× {doc['scale']:.4g}). Each cell is "
              "our mean over seeds ± the standard deviation between seeds. The **distance** is "
              "the mean over the nine cells (collisions, captures, monotony × 3 tables) of "
@@ -372,7 +419,7 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
                                                          for c in CELLS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines.append("| | **paper (scaled)** | | | " + " | ".join(
-        _num(tables[t]["paper_off_scaled"][c]) for t in tables for c in CELLS) + " |")
+        _num(tables[t][f"paper_{arm}_scaled"][c]) for t in tables for c in CELLS) + " |")
     for rank, r in enumerate(results, start=1):
         d = "**failed**" if r["distance"] is None else f"{r['distance']:.3f}"
         if r.get("distance_sd") is not None:
@@ -381,13 +428,21 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
         lines.append(f"| {rank} | {r['name']} | {d} | "
                      f"{'—' if score is None else f'{score:.2f}'} | " + " | ".join(
                          _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
-    chosen, near = declared_choice(results)
+    if arm == "on":
+        chosen, near = pheromone_choice(results)
+        rule, extra = "The pheromone readings", lambda r: f"{readings_off_the_text(r)} off the text"
+    else:
+        chosen, near = declared_choice(results)
+        rule = "The second search"
+
+        def extra(r: dict) -> str:
+            score = learning_score(r)
+            return "learning " + ("—" if score is None else f"{score:.2f}")
     if chosen is not None:
-        lines += ["", f"By the declared rule (docs/EXPERIMENTS.md, \"The second search\"): "
+        lines += ["", f"By the declared rule (docs/EXPERIMENTS.md, \"{rule}\"): "
                   f"**{chosen['name']}**; within the noise of the closest: "
-                  + ", ".join(f"{r['name']} ({r['distance']:.3f}, learning "
-                              + ("—" if learning_score(r) is None
-                                 else f"{learning_score(r):.2f}") + ")" for r in near) + "."]
+                  + ", ".join(f"{r['name']} ({r['distance']:.3f}, {extra(r)})" for r in near)
+                  + "."]
     lines += ["", "## Variants: the reading each tests", "",
               "| variant | reading | overrides of the base |", "|---|---|---|"]
     for r in results:
