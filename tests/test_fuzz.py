@@ -83,7 +83,7 @@ def _server() -> WorldServer:
         world.add_robot(rid)
     server = WorldServer(None, world, ServerOptions(ticks=10, expected_robots=[0, 1, 2],
                                                     pheromone=True))
-    server._acts = {}
+    server._acts, server._open_tick = {}, 0  # tick 0 in play: its Senses went out
     return server
 
 

@@ -95,7 +95,7 @@ def _world():
         world.add_robot(rid)
     server = WorldServer(_Session(), world, ServerOptions(ticks=10, expected_robots=[0, 1, 2],
                                                           pheromone=True))
-    server._acts = {}
+    server._acts, server._open_tick = {}, 0  # tick 0 in play: its Senses went out
     return server
 
 

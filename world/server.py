@@ -121,6 +121,11 @@ class WorldServer:
         self._started_ticking = False  # before tick 0, arrivals are only noted
         self._joining: set[int] = set()  # came up during a tick; enter at the next one
         self._waiting: set[int] = set()  # robots sent this tick's sense
+        self._acts: dict[int, Act] = {}  # the Acts of the tick in play
+        # The tick whose Senses are out and whose Acts are taken (None between ticks: before
+        # the first, while paused, while a played tick is written; in real time the newest
+        # sent): an Act can only answer a Sense that went out.
+        self._open_tick: int | None = None
         self._reserved: set[int] = set()  # ids handed out by world/join
         self._latest: dict[int, Act] = {}  # real time: each robot's newest unapplied command
         self._next_deadline: float | None = None
@@ -329,7 +334,8 @@ class WorldServer:
         for rid, payload in self._sent.items():
             self._publisher(rid).put(payload)
         self._waiting = set(senses)
-        self._acts: dict[int, Act] = {}
+        self._acts = {}
+        self._open_tick = tick
         if self.options.realtime_hz:
             self._realtime_wait(tick)
             return
@@ -354,6 +360,7 @@ class WorldServer:
                             "" if deadline is not None else
                             " (python -m world --tick-deadline S ends such waits)")
                 warned = now
+        self._open_tick = None
         if self.stop_requested.is_set():
             return  # a stop during the wait leaves the tick unplayed rather than half-played
         self._note_late_readings()
@@ -626,7 +633,13 @@ class WorldServer:
             self._refuse_act(key, "wrong_key", f"act for robot {act.robot} published on {key}")
         elif act.robot not in self.world.robots:
             self._refuse_act(key, "unknown_robot", f"unknown robot {act.robot}")
-        elif self.options.realtime_hz and act.tick <= self.world.tick:
+        elif self._open_tick is None or act.tick > self._open_tick:
+            # Between two ticks (before the first, paused) no Sense is out to answer.
+            self._refuse_act(key, "wrong_tick",
+                             f"robot {act.robot} answered tick {act.tick} during tick "
+                             f"{self.world.tick}" + (", before its Senses went out"
+                                                     if self._open_tick is None else ""))
+        elif self.options.realtime_hz:
             # Real time: a late answer is still the robot's latest command.
             if act.tick == self.world.tick:
                 self._acts[act.robot] = act
