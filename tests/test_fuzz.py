@@ -11,7 +11,7 @@ import json
 import msgpack
 import pytest
 from fuzz_payloads import payloads
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from swarm_helpers import Launch, load_summary, start_module, wait_until
 
@@ -172,6 +172,7 @@ def test_robot_checkpoints_that_do_not_parse_name_the_file(tmp_path_factory, con
 @given(st.binary(max_size=200) | st.builds(msgpack.packb, st.dictionaries(
     st.sampled_from(["v", "tick", "robots", "seed", "scenario"]),
     INTS | st.text(max_size=4) | st.lists(INTS, max_size=3))))
+@example(b"\x81\x90\x00")  # a map whose key is a list: msgpack raises TypeError
 def test_world_checkpoints_that_do_not_parse_are_refused(tmp_path_factory, content):
     path = tmp_path_factory.mktemp("wck") / world_checkpoint.CHECKPOINT_FILE
     path.write_bytes(content)

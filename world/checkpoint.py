@@ -129,7 +129,8 @@ def load(path: Path) -> dict:
     """The checkpoint at ``path``; CheckpointError naming the file when it is unusable."""
     try:
         state = msgpack.unpackb(path.read_bytes(), raw=False, strict_map_key=False)
-    except (OSError, ValueError, msgpack.UnpackException) as exc:
+    except (OSError, ValueError, TypeError, msgpack.UnpackException) as exc:
+        # TypeError: a map whose key is a list or a map (unhashable).
         raise CheckpointError(f"{path}: not a readable world checkpoint ({exc})") from None
     if not isinstance(state, dict) or state.get("v") != CHECKPOINT_VERSION:
         raise CheckpointError(f"{path}: not a version-{CHECKPOINT_VERSION} world checkpoint")
