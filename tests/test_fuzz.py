@@ -14,6 +14,7 @@ from fuzz_payloads import payloads
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from swarm_helpers import Launch, load_summary, start_module, wait_until
+from world_harness import memory_server
 
 from antnav.protocol import (
     Act,
@@ -36,8 +37,9 @@ from world import checkpoint as world_checkpoint
 from world.config import WorldConfig
 from world.results import FIELD_FILE, comparable
 from world.scenario import ScenarioError, load_scenario
-from world.server import ServerOptions, WorldServer
+from world.server import WorldServer
 from world.sim import World
+from world.wire import ActArrived, ControlArrived
 
 INTS = st.integers(-2**63, 2**63 - 1)  # what msgpack can carry
 FUZZ = settings(max_examples=400, deadline=None, database=None,
@@ -78,13 +80,7 @@ def test_the_store_rejects_bad_queries_and_its_field_is_untouched(payload, which
 
 
 def _server() -> WorldServer:
-    world = World(load_scenario("fig4"), WorldConfig(), seed=1)
-    for rid in range(3):
-        world.add_robot(rid)
-    server = WorldServer(None, world, ServerOptions(ticks=10, expected_robots=[0, 1, 2],
-                                                    pheromone=True))
-    server._acts, server._open_tick = {}, 0  # tick 0 in play: its Senses went out
-    return server
+    return memory_server(3, ticks=10)  # tick 0 in play: its Senses went out
 
 
 @FUZZ
@@ -92,11 +88,12 @@ def _server() -> WorldServer:
 def test_the_world_rejects_bad_commands_and_counts_each(payload, key_robot):
     server = _server()
     key = Keys().act(key_robot)
-    server._on_act(key, payload)
+    server.link.arrive(ActArrived(key, payload))
+    server.step()
     act = _decodes(Act.from_wire, payload)
     valid = (act is not None and act.robot == key_robot and act.tick == 0
              and act.robot in server.world.robots)
-    assert server._acts == ({act.robot: act} if valid else {})
+    assert server.intake.acts == ({act.robot: act} if valid else {})
     assert server.rejections.total == (0 if valid else 1)
     assert server.world.tick == 0
 
@@ -105,8 +102,8 @@ def test_the_world_rejects_bad_commands_and_counts_each(payload, key_robot):
 @given(payloads())
 def test_the_world_ignores_bad_control_messages(payload):
     server = _server()
-    server._inbox.put(("control", "", payload))
-    server._handle(timeout=0)
+    server.link.arrive(ControlArrived(payload))
+    server.step()
     stop = _decodes(decode_control, payload) == "stop"
     assert server.stop_requested.is_set() == stop
     assert server.rejections.total == (0 if _decodes(decode_control, payload) else 1)

@@ -74,50 +74,33 @@ def test_reads_out_of_order_are_refused_and_change_nothing(tmp_path):
 # -- the world's side, without zenoh -------------------------------------------------------
 
 
-class _Session:
-    """Records what the world puts (robot/<id>/error) instead of sending it."""
-
-    def __init__(self) -> None:
-        self.puts: list[tuple[str, bytes]] = []
-
-    def put(self, key: str, payload: bytes) -> None:
-        self.puts.append((key, payload))
-
-
-def _world():
-    from world.config import WorldConfig
-    from world.scenario import load_scenario
-    from world.server import ServerOptions, WorldServer
-    from world.sim import World
-
-    world = World(load_scenario("fig4"), WorldConfig(), seed=1)
-    for rid in range(3):
-        world.add_robot(rid)
-    server = WorldServer(_Session(), world, ServerOptions(ticks=10, expected_robots=[0, 1, 2],
-                                                          pheromone=True))
-    server._acts, server._open_tick = {}, 0  # tick 0 in play: its Senses went out
-    return server
-
-
 def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key():
     import msgpack
 
     from antnav.protocol import Act, ActRefused, Keys, encode, pack
+    from tests.world_harness import memory_server
+    from world.wire import ActArrived
 
-    server, keys = _world(), Keys()
+    server, keys = memory_server(3), Keys()  # tick 0 in play
+    link = server.link
+
+    def send(rid: int, payload: bytes) -> None:
+        link.arrive(ActArrived(keys.act(rid), payload))
+        server.step()
+
     good = Act(tick=0, robot=1, turn=1.0, speed_step=1)
     bad = dict(good.to_wire(), speed_step=1.5)
-    server._on_act(keys.act(1), pack(bad))                                    # malformed
-    server._on_act(keys.act(2), encode(good))                                 # wrong_key
-    server._on_act(keys.act(7), encode(Act(tick=0, robot=7, turn=0.0, speed_step=1)))
-    server._on_act(keys.act(1), encode(Act(tick=3, robot=1, turn=0.0, speed_step=1)))
-    server._on_act(keys.act(1), encode(good))                                 # accepted
-    server._on_act(keys.act(1), encode(good))      # the same again: a resend, not counted
-    server._on_act(keys.act(1), encode(Act(tick=0, robot=1, turn=2.0, speed_step=1)))
-    assert server._acts == {1: good}
-    assert server.act_refusals == {"malformed": 1, "wrong_key": 1, "unknown_robot": 1,
-                                   "wrong_tick": 1, "duplicate": 1}
-    told = [(key, ActRefused.from_wire(p)) for key, p in server.session.puts]
+    send(1, pack(bad))                                                    # malformed
+    send(2, encode(good))                                                 # wrong_key
+    send(7, encode(Act(tick=0, robot=7, turn=0.0, speed_step=1)))         # unknown_robot
+    send(1, encode(Act(tick=3, robot=1, turn=0.0, speed_step=1)))         # wrong_tick
+    send(1, encode(good))                                                 # accepted
+    send(1, encode(good))                      # the same again: a resend, not counted
+    send(1, encode(Act(tick=0, robot=1, turn=2.0, speed_step=1)))         # duplicate
+    assert server.intake.acts == {1: good}
+    assert server.intake.refusals == {"malformed": 1, "wrong_key": 1, "unknown_robot": 1,
+                                      "wrong_tick": 1, "duplicate": 1}
+    told = [(keys.error(rid), ActRefused.from_wire(p)) for rid, p in link.errors]
     assert [(key, r.reason) for key, r in told] == [
         (keys.error(1), "malformed"), (keys.error(2), "wrong_key"),
         (keys.error(7), "unknown_robot"), (keys.error(1), "wrong_tick"),
@@ -125,9 +108,9 @@ def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key
     assert "speed_step" in told[0][1].detail
     # Garbage is told at most 3 times a tick per robot: the world is no amplifier.
     for _ in range(10):
-        server._on_act(keys.act(0), msgpack.packb({"v": 1}))
-    assert sum(key == keys.error(0) for key, _ in server.session.puts) == 3
-    summary = server._summary(1.0, complete=False)
+        send(0, msgpack.packb({"v": 1}))
+    assert sum(rid == 0 for rid, _ in link.errors) == 3
+    summary = server.summary(1.0, complete=False)
     assert summary["act_refusals"]["malformed"] == 11 and "tick_deadline" not in summary
 
 
@@ -184,26 +167,27 @@ def test_a_robot_still_silent_is_sent_its_sense_again():
     """The hub drops what a full link cannot take (listener_qos): a Sense lost that way is
     sent again to the robots still silent, not to those that answered or have gone, and
     the count is a transport figure (not compared between runs)."""
-    from antnav.protocol import Act
+    from antnav.protocol import Act, Keys, encode
+    from tests.world_harness import FakeTime, memory_server
+    from world.clock import SENSE_REPEAT_S
     from world.results import comparable
+    from world.wire import ActArrived, RobotToken
 
-    server = _world()
-    sent: list[tuple[int, bytes]] = []
-
-    class _Publisher:
-        def __init__(self, rid: int) -> None:
-            self.rid = rid
-
-        def put(self, payload: bytes) -> None:
-            sent.append((self.rid, payload))
-
-    server._publisher = _Publisher
-    server.alive = {0, 1, 2}
-    server._sent = {0: b"sense 0", 1: b"sense 1", 2: b"sense 2"}
-    server._waiting = {0, 1, 2}
-    server._acts = {1: Act(tick=0, robot=1, turn=0.0, speed_step=1)}
-    server._gone = {2: 0.0}  # its presence went: it is sent its Sense when it is back
-    server._send_again(0)
-    assert sent == [(0, b"sense 0")]
-    summary = server._summary(1.0, complete=False)
+    keys, now = Keys(), FakeTime()
+    server = memory_server(3, now=now)  # tick 0 in play
+    link = server.link
+    first = dict(link.senses)
+    link.senses.clear()
+    link.arrive(ActArrived(keys.act(1), encode(Act(tick=0, robot=1, turn=0.0, speed_step=1))),
+                RobotToken(keys.robot_alive(2), False))  # gone: its Sense waits for it
+    server.step()
+    server.step()
+    assert link.senses == []
+    now.advance(SENSE_REPEAT_S + 0.1)
+    server.step()
+    assert link.senses == [(0, first[0])]
+    link.arrive(RobotToken(keys.robot_alive(2), True))  # back within its grace: sent again
+    server.step()
+    assert link.senses == [(0, first[0]), (2, first[2])]
+    summary = server.summary(1.0, complete=False)
     assert summary["senses_resent"] == 1 and "senses_resent" not in comparable(summary)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import zenoh
 
-from antnav.configs import ProfileError, config_from_dict, default_run_config
+from antnav.configs import ProfileError, default_run_config
 from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.protocol import Keys
 from antnav.security import SecurityError, load_router_settings
@@ -29,10 +29,11 @@ from antnav.transport import (
 )
 
 from .checkpoint import CheckpointError
-from .config import BodyConfig, WorldConfig
+from .run_config import profile_of
 from .scenario import ScenarioError, load_scenario
 from .server import ServerOptions, WorldServer
 from .sim import World
+from .zenoh_link import ZenohLink
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -115,18 +116,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def _world_config(data: dict | None, where: str) -> WorldConfig:
-    """The run's WorldConfig (and body) from the run config's ``world`` (the launcher writes
-    the profile's there); without one, the dataclass defaults."""
-    if data is None:
-        return WorldConfig()
-    if not isinstance(data, dict) or not isinstance(data.get("body", {}), dict):
-        raise ProfileError(f"{where}: [world] must be a table with a [body] table")
-    data = dict(data)
-    body = config_from_dict(BodyConfig, data.pop("body", {}), where, "body")
-    return config_from_dict(WorldConfig, {**data, "body": body}, where, "world")
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
@@ -152,7 +141,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.run_config}: {exc}", file=sys.stderr)
         return 2
     try:
-        world_config = _world_config(run_config.get("world"), str(args.run_config))
+        # The run's values, checked as a profile file's are (the store and robots fill
+        # what the file leaves out with the same defaults).
+        profile = profile_of(run_config, str(args.run_config or "the default profile"))
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -160,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     ticks = scenario.ticks if args.ticks is None else args.ticks
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
-                            run_config=run_config, start_timeout_s=args.start_timeout,
+                            run_config=run_config, profile=profile,
+                            start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
                             resume=args.resume, wait_recorder=args.wait_recorder,
                             run_id=args.run_id,
@@ -211,9 +203,10 @@ def main(argv: list[str] | None = None) -> int:
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
         # cache) takes seconds, during which robots can already connect.
-        world = World(scenario, world_config, seed=args.seed)
+        world = World(scenario, profile.world, seed=args.seed)
+        link = ZenohLink(session, Keys(args.namespace), wait_recorder=args.wait_recorder)
         try:
-            server = WorldServer(session, world, options, Keys(args.namespace), stop_requested)
+            server = WorldServer(link, world, options, stop_requested)
         except CheckpointError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
