@@ -124,8 +124,9 @@ class LockstepClock(Clock):
         return max(0.0, min(POLL_S, self._started + self.deadline_s - self._now()))
 
     def poll(self) -> dict[int, Act] | None:
-        if not self.missing():
-            return self._close(self.intake.acts)
+        acts = self.intake.acts
+        if not self.waiting - acts.keys():  # every robot has acted (once per Act: inline)
+            return self._close(acts)
         now = self._now()
         if self.deadline_s is not None and now - self._started >= self.deadline_s:
             self._coast_missing()

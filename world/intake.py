@@ -13,7 +13,7 @@ from antnav.protocol import ACT_REFUSALS, Act, ActRefused, Keys, ProtocolError, 
 from antnav.transport import Rejections
 
 from .sim import World
-from .wire import Link
+from .wire import ActArrived, Link
 
 # At most this many refusals a robot is told of per tick (robot/<id>/error): a robot's garbage
 # must not turn the world into an amplifier.
@@ -50,6 +50,12 @@ class ActIntake:
         return robots - self.acts.keys()
 
     def receive(self, key: str, payload: bytes) -> None:
+        """The Act ``payload`` arrived on ``key``."""
+        self.take(ActArrived(key, payload))
+
+    def take(self, arrival: ActArrived) -> None:
+        """An Act arrived (the loop hands each straight here: the path every Act takes)."""
+        key, payload = arrival
         try:
             act = Act.from_wire(payload)
         except ProtocolError as exc:

@@ -142,7 +142,7 @@ class WorldServer:
         self.holding = False  # a pause has begun between two ticks (and been announced)
         self._started = time.perf_counter()  # for ticks/s: from the start of tick 0
         self._handlers: dict[type, Callable] = {
-            ActArrived: self._on_act, ControlArrived: self._on_control,
+            ActArrived: self.intake.take, ControlArrived: self._on_control,
             RobotToken: self._on_robot, StoreToken: self._on_store,
             RecorderToken: self._on_recorder, InfoAsked: self._on_info,
             JoinAsked: self._on_join, SceneAsked: self._on_scene_query}
@@ -184,39 +184,43 @@ class WorldServer:
 
     def step(self) -> None:
         """Take one message (waiting at most until something can be due), then do what is."""
-        self.take(self._patience())
+        clock = self.clock
+        if clock.tick is not None:  # the hot path, once per Act: take() written out
+            if self.presence.gone:
+                for rid in self.presence.expired():
+                    self._depart(rid)
+            arrival = self.link.receive(clock.patience())
+            if arrival is not None:
+                self._handlers[arrival.__class__](arrival)
+        elif self.phase == WAITING:
+            self.take(self.startup.patience())
+        else:  # between two ticks: paused, no robot to tick for, or finished
+            self.take(IDLE_S)
         self._advance()
 
     def take(self, timeout: float) -> None:
         """Handle one message, waiting at most ``timeout`` for it; robots whose grace ran
         out leave first."""
-        for rid in self.presence.expired():
-            self._depart(rid)
+        if self.presence.gone:
+            for rid in self.presence.expired():
+                self._depart(rid)
         arrival = self.link.receive(timeout)
         if arrival is not None:
-            self._handlers[type(arrival)](arrival)
-
-    def _patience(self) -> float:
-        if self.phase == WAITING:
-            return self.startup.patience()
-        if self.phase == RUNNING and self.clock.in_tick:
-            return self.clock.patience()
-        return IDLE_S
+            self._handlers[arrival.__class__](arrival)
 
     def _advance(self) -> None:
         stop = self.stop_requested.is_set()
-        if self.phase == WAITING:
-            if not (stop or self.startup.due(self.presence)):
+        if self.phase != RUNNING:
+            if self.phase != WAITING or not (stop or self.startup.due(self.presence)):
                 return
             self._begin()
-        if self.phase != RUNNING:
-            return
-        if self.clock.in_tick:
-            acts = self.clock.stop() if stop else self.clock.poll()
+        clock = self.clock
+        if clock.tick is not None:
+            acts = clock.stop() if stop else clock.poll()
             if acts is None:
                 return
             self._play(acts)
-        if self.done:
+        if stop or self.world.tick >= self.options.ticks:  # done: the loop finishes
             return
         if self.paused:
             if not self.holding:
@@ -302,9 +306,6 @@ class WorldServer:
             self._scene()  # the last robot's leaving stops the ticks (and scenes)
 
     # -- what arrives -------------------------------------------------------
-
-    def _on_act(self, arrival: ActArrived) -> None:
-        self.intake.receive(arrival.key, arrival.payload)
 
     def _on_control(self, arrival: ControlArrived) -> None:
         try:

@@ -1,7 +1,8 @@
 """What reaches the world server and what it sends, without Zenoh.
 
 Whatever arrives (a robot's Act, a control, a presence token, a query) is one of the
-small typed messages below; the server's loop dispatches on their type. Everything the
+small typed messages below (named tuples: a zenoh callback builds one per message, so
+they must cost next to nothing); the server's loop dispatches on their type. Everything the
 server's parts send goes through a :class:`Link`: :class:`world.zenoh_link.ZenohLink` is
 the Zenoh one (the process's thin shell), :class:`MemoryLink` keeps it all in memory, so
 the parts and the loop can be driven in-process (tests) with no session.
@@ -12,37 +13,32 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 
-@dataclass(frozen=True, slots=True)
-class ActArrived:
+class ActArrived(NamedTuple):
     """A put on ``robot/<id>/act``: ``key`` is the key it came on."""
     key: str
     payload: bytes
 
 
-@dataclass(frozen=True, slots=True)
-class ControlArrived:
+class ControlArrived(NamedTuple):
     """A put on ``world/control``."""
     payload: bytes
 
 
-@dataclass(frozen=True, slots=True)
-class RobotToken:
+class RobotToken(NamedTuple):
     """A robot's liveliness token (``alive/robot/<id>``, the key it came on) appeared or went."""
     key: str
     present: bool
 
 
-@dataclass(frozen=True, slots=True)
-class StoreToken:
+class StoreToken(NamedTuple):
     """The pheromone store's token appeared or went."""
     present: bool
 
 
-@dataclass(frozen=True, slots=True)
-class RecorderToken:
+class RecorderToken(NamedTuple):
     """A recorder's token appeared or went (declared only for ``--wait-recorder``)."""
     present: bool
 
@@ -60,20 +56,17 @@ class Query(Protocol):
     def finish(self) -> None: ...
 
 
-@dataclass(frozen=True, slots=True)
-class InfoAsked:
+class InfoAsked(NamedTuple):
     """A query on ``world/info``."""
     query: Query
 
 
-@dataclass(frozen=True, slots=True)
-class JoinAsked:
+class JoinAsked(NamedTuple):
     """A query on ``world/join``."""
     query: Query
 
 
-@dataclass(frozen=True, slots=True)
-class SceneAsked:
+class SceneAsked(NamedTuple):
     """A query on ``world/scene``."""
     query: Query
 

@@ -75,9 +75,10 @@ class ZenohLink:
     def open(self) -> None:
         s, k, put = self.session, self.keys, self._inbox.put
         present = zenoh.SampleKind.PUT
+        new = tuple.__new__  # ActArrived(...) without the Python frame of a named tuple's
         self._declared += [
-            s.declare_subscriber(k.act_all, lambda smp: put(ActArrived(
-                str(smp.key_expr), smp.payload.to_bytes()))),
+            s.declare_subscriber(k.act_all, lambda smp: put(new(ActArrived, (
+                str(smp.key_expr), smp.payload.to_bytes())))),
             s.declare_subscriber(k.world_control, lambda smp: put(ControlArrived(
                 smp.payload.to_bytes()))),
             s.liveliness().declare_subscriber(
