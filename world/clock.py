@@ -48,6 +48,9 @@ class Clock:
         self.tick: int | None = None  # the tick in play; None between ticks
         self.sent: dict[int, bytes] = {}  # its Senses, for a robot that comes back
         self.waiting: set[int] = set()  # the robots it was sent to that are still in the world
+        # How long the loop may wait for a message when that never changes (else None:
+        # ask patience()); read once per Act, so no call.
+        self.fixed_patience: float | None = None
         self.senses_resent = 0  # Senses sent again to robots silent for SENSE_REPEAT_S
         self.deadline_misses = 0  # (robot, tick) pairs that coasted past the tick deadline
 
@@ -110,13 +113,16 @@ class LockstepClock(Clock):
         self.readings = readings
         # None: wait as long as it takes, so a run depends on nothing but its seed.
         self.deadline_s = deadline_s
+        self.fixed_patience = POLL_S if deadline_s is None else None
         self._repeat_tick = False
         self._started = self._said = self._resent = self._warned = 0.0
+        self._due = 0.0  # nothing of the timers below is due before this
 
     def open(self, tick: int, senses: dict[int, bytes], repeat_tick: bool) -> None:
         super().open(tick, senses, repeat_tick)
         self._repeat_tick = repeat_tick
         self._started = self._said = self._resent = self._warned = self._now()
+        self._schedule()
 
     def patience(self) -> float:
         if self.deadline_s is None:
@@ -128,6 +134,8 @@ class LockstepClock(Clock):
         if not self.waiting - acts.keys():  # every robot has acted (once per Act: inline)
             return self._close(acts)
         now = self._now()
+        if now < self._due:
+            return None
         if self.deadline_s is not None and now - self._started >= self.deadline_s:
             self._coast_missing()
             return self._close(self.intake.acts)
@@ -143,7 +151,16 @@ class LockstepClock(Clock):
                         "" if self.deadline_s is not None else
                         " (python -m world --tick-deadline S ends such waits)")
             self._warned = now
+        self._schedule()
         return None
+
+    def _schedule(self) -> None:
+        due = min(self._resent + SENSE_REPEAT_S, self._warned + STALL_WARNING_S)
+        if self._repeat_tick:
+            due = min(due, self._said + TICK_REPEAT_S)
+        if self.deadline_s is not None:
+            due = min(due, self._started + self.deadline_s)
+        self._due = due
 
     def stop(self) -> dict[int, Act] | None:
         self._close({})

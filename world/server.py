@@ -157,8 +157,8 @@ class WorldServer:
         self.open()
         complete = False
         try:
-            while not self.done:
-                self.step()
+            while self.step():
+                pass
             complete = self.world.tick >= self.options.ticks
         finally:
             summary = self.finish(complete)
@@ -182,21 +182,30 @@ class WorldServer:
         return self.phase != WAITING and (self.world.tick >= self.options.ticks
                                           or self.stop_requested.is_set())
 
-    def step(self) -> None:
-        """Take one message (waiting at most until something can be due), then do what is."""
+    def step(self) -> bool:
+        """Take one message (waiting at most until something can be due), then do what is.
+        False once the run is :attr:`done`."""
         clock = self.clock
-        if clock.tick is not None:  # the hot path, once per Act: take() written out
+        if clock.tick is not None and self.phase == RUNNING:
+            # The hot path, once per Act: take() and _advance() written out.
             if self.presence.gone:
                 for rid in self.presence.expired():
                     self._depart(rid)
-            arrival = self.link.receive(clock.patience())
+            arrival = self.link.receive(clock.fixed_patience or clock.patience())
             if arrival is not None:
                 self._handlers[arrival.__class__](arrival)
+            if not self.stop_requested.is_set():
+                acts = clock.poll()
+                if acts is None:
+                    return True  # the tick still waits, so the run is not done
+                self._next(acts)
+                return not self.done
         elif self.phase == WAITING:
             self.take(self.startup.patience())
         else:  # between two ticks: paused, no robot to tick for, or finished
             self.take(IDLE_S)
         self._advance()
+        return not self.done
 
     def take(self, timeout: float) -> None:
         """Handle one message, waiting at most ``timeout`` for it; robots whose grace ran
@@ -215,13 +224,20 @@ class WorldServer:
                 return
             self._begin()
         clock = self.clock
-        if clock.tick is not None:
-            acts = clock.stop() if stop else clock.poll()
-            if acts is None:
-                return
-            self._play(acts)
-        if stop or self.world.tick >= self.options.ticks:  # done: the loop finishes
+        if clock.tick is None:
+            self._next(None)
             return
+        acts = clock.stop() if stop else clock.poll()
+        if acts is not None:
+            self._next(acts)
+
+    def _next(self, acts: dict | None) -> None:
+        """The tick in play is over (``acts``: what it plays; None: there was none): play it,
+        then hold, or open the next one."""
+        if acts is not None:
+            self._play(acts)
+        if self.stop_requested.is_set() or self.world.tick >= self.options.ticks:
+            return  # done: the loop finishes
         if self.paused:
             if not self.holding:
                 self._hold()
