@@ -20,6 +20,7 @@ from swarm_helpers import (
 )
 
 from antnav.transport import free_port
+from robot import checkpoint as robot_checkpoint
 from world.checkpoint import CHECKPOINT_FILE
 from world.checkpoint import load as load_world_checkpoint
 from world.results import FIELD_FILE, comparable
@@ -119,8 +120,9 @@ def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tm
     # The resumed world is the same run: its id went through the checkpoint, so robots that
     # restart later may still resume their rule bases.
     run = load_world_checkpoint(out / CHECKPOINT_FILE)["run"]
-    assert {json.loads(p.read_text())["run"] for p in (out / "robots").glob("robot-*.json")} \
-        == {run}
+    # (Their checkpoints, not the rule-base snapshots beside them: robot-<id>.tick-<T>.json.)
+    assert {json.loads(robot_checkpoint.path_for(out / "robots", r).read_text())["run"]
+            for r in range(3)} == {run}
 
 
 def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):
