@@ -110,14 +110,17 @@ def listener_qos(lockstep_zids: list[str] | tuple[str, ...] = ()) -> list[dict]:
 
 
 def new_zid() -> str:
-    """A fresh zenoh id (32 hex digits), for a peer a hub must know before it connects."""
-    return uuid.uuid4().hex
+    """A fresh zenoh id (up to 32 hex digits), for a peer a hub must know before it connects.
+    Zenoh refuses an id with a leading 0 (one uuid in 16 has one: a recorded run failed)."""
+    return uuid.uuid4().hex.lstrip("0") or "1"
 
 
 def check_zid(text: str) -> str:
-    """``text`` if it is a zenoh id (1 to 32 hex digits, not all zero), else ValueError."""
-    if not (re.fullmatch(r"[0-9a-f]{1,32}", text) and int(text, 16)):
-        raise ValueError(f"{text!r} is not a zenoh id (1 to 32 lowercase hex digits, not 0)")
+    """``text`` if it is a zenoh id (1 to 32 lowercase hex digits, the first not 0: zenoh
+    refuses a leading 0), else ValueError."""
+    if not re.fullmatch(r"[1-9a-f][0-9a-f]{0,31}", text):
+        raise ValueError(f"{text!r} is not a zenoh id (1 to 32 lowercase hex digits, the "
+                         f"first not 0)")
     return text
 
 
