@@ -125,7 +125,8 @@ class _Session:
         if key.endswith("/sense"):
             s = Sense.from_wire(payload)
             h = s.tick * 7 + s.robot * 3
-            act = Act(tick=s.tick, robot=s.robot, turn=float(h % 31 - 15), speed_step=h % 3 - 1)
+            act = Act(tick=s.tick, robot=s.robot, turn=float(h % 31 - 15), speed_step=h % 3 - 1,
+                      retrace=0, events=[])
             self.subscribers[KEYS.act_all](_Sample(KEYS.act(s.robot), encode(act)))
 
     def come_up(self) -> None:

@@ -182,11 +182,11 @@ def sense(tick, x=100.0, y=100.0, events=(), ir=None, light=None):
 
 
 def collision(ir=None):
-    return Event(COLLISION, ir or [1000, 900, 800, 10, 0, 0, 0, 0], [0] * 8)
+    return Event(COLLISION, ir or [1000, 900, 800, 10, 0, 0, 0, 0], [0] * 8, target=-1, other=-1)
 
 
 def capture(light=None):
-    return Event(CAPTURE, [0] * 8, light or [0, 0, 400, 300, 0, 0, 0, 0], target=0)
+    return Event(CAPTURE, [0] * 8, light or [0, 0, 400, 300, 0, 0, 0, 0], target=0, other=-1)
 
 
 def drive(brain, ticks, start=0, step=2.0):
@@ -231,7 +231,7 @@ def test_collision_between_captures_breaks_the_trail_but_contact_does_not():
     drive(brain, 5)
     brain.observe(sense(5, events=[capture()]))
     brain.decide(None)
-    brain.observe(sense(6, events=[Event(CONTACT, [0] * 8, [0] * 8, other=1)]))
+    brain.observe(sense(6, events=[Event(CONTACT, [0] * 8, [0] * 8, target=-1, other=1)]))
     brain.decide(None)
     out = brain.observe(sense(7, events=[capture()]))
     brain.decide(None)
@@ -247,7 +247,7 @@ def test_robot_contact_triggers_no_evolution():
     brain = Brain(0, seed=3)
     drive(brain, 3)
     rules = brain.rules.state()
-    brain.observe(sense(3, events=[Event(CONTACT, [900] * 8, [0] * 8, other=2)]))
+    brain.observe(sense(3, events=[Event(CONTACT, [900] * 8, [0] * 8, target=-1, other=2)]))
     assert brain.rules.state() == rules
     assert brain.stats.evolutions == 0
 
@@ -290,10 +290,13 @@ def test_monotony_when_turning_in_circles():
                 return t
         return None
 
+    # The circling test with a window of 50 turns and 360 degrees (legacy's and literal's; the
+    # default profile turns it off).
+    circling = BrainConfig(monotony_turn_window=50, monotony_turn_threshold=360.0)
     # 50 turns of 7 degrees make 350 < 360: a window of 50 never fills up to the threshold.
-    assert first_monotony(BrainConfig()) is None
+    assert first_monotony(circling) is None
     # 15-degree turns: the 50-turn window holds 750 >= 360 once full, at tick 50.
-    brain = Brain(0, seed=6)
+    brain = Brain(0, seed=6, config=circling)
     brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]
     brain.rules.refresh()
     flagged = []
@@ -338,7 +341,8 @@ def test_state_round_trip_restores_rules_and_generator():
 
 
 def test_offspring_replace_the_rules_least_similar_to_the_event():
-    pop = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(8))
+    pop = RulePopulation(BrainConfig(replacement="least_similar"), BodyInfo(),
+                         np.random.default_rng(8))
     eo = np.array([800, 900, 1000, 200, 0, 0], dtype=float)
     ea = np.array([0, 0, 100, 100, 0, 0, 0, 0], dtype=float)
     least_similar = set(np.argsort(pop.similarity(eo, ea))[-7:].tolist())
@@ -477,7 +481,8 @@ def test_monotony_timer_restarts_at_collisions_only_when_asked():
 
 
 def test_monotony_reports_its_cause_and_circling_can_be_turned_off():
-    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80))
+    brain = Brain(0, seed=6, config=BrainConfig(monotony_steps=80, monotony_turn_window=50,
+                                                monotony_turn_threshold=360.0))
     brain.rules.rd[:] = [1, 1, 1, 0, 0, 1, 1, 1, 1]  # every rule turns +15
     brain.rules.refresh()
     acts = []
@@ -561,7 +566,8 @@ def test_brain_config_names_the_allowed_readings():
 
 
 def _event(kind: str, ir: list[int], light: list[int]) -> Event:
-    return Event(kind=kind, ir=[*ir, 0, 0], light=light, target=0 if kind == CAPTURE else -1)
+    return Event(kind=kind, ir=[*ir, 0, 0], light=light, target=0 if kind == CAPTURE else -1,
+                 other=-1)
 
 
 def test_replacement_per_event_overrides_the_shared_reading(monkeypatch):

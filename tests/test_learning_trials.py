@@ -12,7 +12,7 @@ import pytest
 from antnav.experiments import learning, trials
 from antnav.launcher.inprocess import run_inprocess
 from antnav.launcher.outputs import write_inprocess_run
-from antnav.profiles import load_profile
+from antnav.runconfig import load_profile
 from robot import rulebase
 from robot.brain import Brain
 from robot.config import BodyInfo

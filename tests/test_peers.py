@@ -88,15 +88,18 @@ def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key
         link.arrive(ActArrived(keys.act(rid), payload))
         server.step()
 
-    good = Act(tick=0, robot=1, turn=1.0, speed_step=1)
+    def act(tick: int, rid: int, turn: float) -> Act:
+        return Act(tick=tick, robot=rid, turn=turn, speed_step=1, retrace=0, events=[])
+
+    good = act(0, 1, 1.0)
     bad = dict(good.to_wire(), speed_step=1.5)
     send(1, pack(bad))                                                    # malformed
     send(2, encode(good))                                                 # wrong_key
-    send(7, encode(Act(tick=0, robot=7, turn=0.0, speed_step=1)))         # unknown_robot
-    send(1, encode(Act(tick=3, robot=1, turn=0.0, speed_step=1)))         # wrong_tick
+    send(7, encode(act(0, 7, 0.0)))                                       # unknown_robot
+    send(1, encode(act(3, 1, 0.0)))                                       # wrong_tick
     send(1, encode(good))                                                 # accepted
     send(1, encode(good))                      # the same again: a resend, not counted
-    send(1, encode(Act(tick=0, robot=1, turn=2.0, speed_step=1)))         # duplicate
+    send(1, encode(act(0, 1, 2.0)))                                       # duplicate
     assert server.intake.acts == {1: good}
     assert server.intake.refusals == {"malformed": 1, "wrong_key": 1, "unknown_robot": 1,
                                       "wrong_tick": 1, "duplicate": 1}
@@ -178,7 +181,8 @@ def test_a_robot_still_silent_is_sent_its_sense_again():
     link = server.link
     first = dict(link.senses)
     link.senses.clear()
-    link.arrive(ActArrived(keys.act(1), encode(Act(tick=0, robot=1, turn=0.0, speed_step=1))),
+    answer = Act(tick=0, robot=1, turn=0.0, speed_step=1, retrace=0, events=[])
+    link.arrive(ActArrived(keys.act(1), encode(answer)),
                 RobotToken(keys.robot_alive(2), False))  # gone: its Sense waits for it
     server.step()
     server.step()

@@ -110,7 +110,7 @@ def test_an_act_while_paused_before_the_first_tick_is_refused_and_the_run_goes_o
             while not scene.paused:
                 scene = next_of("scene")
             assert scene.tick == 0 and [p.robot for p in scene.robots] == [0]
-            s.put(KEYS.act(0), encode(Act(tick=0, robot=0, turn=0.0, speed_step=0)))
+            s.put(KEYS.act(0), encode(Act.coast(0, 0)))
             refused = next_of("error")
             assert refused.reason == "wrong_tick" and refused.tick == 0, refused
             assert world.poll() is None, world.communicate()[1]
@@ -118,7 +118,8 @@ def test_an_act_while_paused_before_the_first_tick_is_refused_and_the_run_goes_o
             for tick in range(5):
                 sense = next_of("sense")
                 assert sense.tick == tick
-                s.put(KEYS.act(0), encode(Act(tick=tick, robot=0, turn=1.0, speed_step=0)))
+                s.put(KEYS.act(0), encode(Act(tick=tick, robot=0, turn=1.0, speed_step=0,
+                                              retrace=0, events=[])))
             code = world.wait(timeout=30)
             token.undeclare()
             for sub in subs:
@@ -387,7 +388,7 @@ class WorldStates(RuleBasedStateMachine):
         if tick is None or rid not in self.server.intake.acts:
             return  # only after the robot's own Act: before it, the impostor's would count
         self._send(ActArrived(KEYS.act(rid), encode(Act(tick=tick, robot=rid, turn=-7.0,
-                                                        speed_step=1))))
+                                                        speed_step=1, retrace=0, events=[]))))
 
     @rule(name=st.sampled_from(["x", "-1", "1.5", "", "0x1"]), present=st.booleans())
     def a_token_that_names_no_robot(self, name, present) -> None:
@@ -522,7 +523,7 @@ def test_real_time_takes_late_acts_refuses_early_ones_and_a_pause_misses_nothing
 
     def act(tick: int, rid: int, turn: float = 5.0) -> None:
         link.arrive(ActArrived(KEYS.act(rid), encode(Act(tick=tick, robot=rid, turn=turn,
-                                                         speed_step=0))))
+                                                         speed_step=0, retrace=0, events=[]))))
         server.step()
 
     act(0, 0)

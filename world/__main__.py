@@ -29,7 +29,7 @@ from antnav.transport import (
 )
 
 from .checkpoint import CheckpointError
-from .run_config import profile_of
+from .run_config import field_shape_of, world_config_of
 from .scenario import ScenarioError, load_scenario
 from .server import ServerOptions, WorldServer
 from .sim import World
@@ -141,9 +141,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.run_config}: {exc}", file=sys.stderr)
         return 2
     try:
-        # The run's values, checked as a profile file's are (the store and robots fill
-        # what the file leaves out with the same defaults).
-        profile = profile_of(run_config, str(args.run_config or "the default profile"))
+        # The world's own values, checked as the store and robots check theirs; what the file
+        # leaves out takes the default profile's.
+        where = str(args.run_config or "the default profile")
+        world_config = world_config_of(run_config, where)
+        field = field_shape_of(run_config, where)
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -151,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     ticks = scenario.ticks if args.ticks is None else args.ticks
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
-                            run_config=run_config, profile=profile,
+                            run_config=run_config, field=field,
                             start_timeout_s=args.start_timeout,
                             realtime_hz=args.realtime, checkpoint_every=args.checkpoint_every,
                             resume=args.resume, wait_recorder=args.wait_recorder,
@@ -203,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
         # cache) takes seconds, during which robots can already connect.
-        world = World(scenario, profile.world, seed=args.seed)
+        world = World(scenario, world_config, seed=args.seed)
         link = ZenohLink(session, Keys(args.namespace), wait_recorder=args.wait_recorder)
         try:
             server = WorldServer(link, world, options, stop_requested)

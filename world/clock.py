@@ -182,7 +182,7 @@ class LockstepClock(Clock):
         for rid in sorted(self.missing()):
             if rid in self.world.robots:
                 self.world.robots[rid].stats.missed_ticks += 1
-                self.intake.acts[rid] = Act(tick=self.tick, robot=rid, turn=0.0, speed_step=0)
+                self.intake.acts[rid] = Act.coast(self.tick, rid)
                 self.deadline_misses += 1
                 log.warning("tick %d: no act from robot %d within the %g s deadline; it "
                             "coasts", self.tick, rid, self.deadline_s)
@@ -230,6 +230,5 @@ class RealtimeClock(Clock):
                 self.world.robots[rid].stats.missed_ticks += 1
             # A command is applied once; a robot with nothing new coasts on, keeping its
             # heading and speed, as a body whose motors run on.
-            acts[rid] = self.intake.take_latest(rid) or Act(tick=self.world.tick, robot=rid,
-                                                             turn=0.0, speed_step=0)
+            acts[rid] = self.intake.take_latest(rid) or Act.coast(self.world.tick, rid)
         return acts

@@ -13,10 +13,10 @@ from pathlib import Path
 
 from antnav.protocol import ProtocolError, decode_map
 from antnav.transport import Rejections
-from pheromone.config import FieldConfig
 
 from . import checkpoint, results
 from .checkpoint import CHECKPOINT_FILE, world_state
+from .run_config import FieldShape
 from .sim import World
 from .wire import Link
 
@@ -29,7 +29,7 @@ RECORDER_GRACE_S = 10.0
 
 class Outputs:
     def __init__(self, world: World, link: Link, rejections: Rejections, *, out: Path | None,
-                 checkpoint_every: int, pheromone: bool, field: FieldConfig) -> None:
+                 checkpoint_every: int, pheromone: bool, field: FieldShape) -> None:
         self.world = world
         self.link = link
         self.rejections = rejections

@@ -13,9 +13,9 @@ from collections.abc import Callable, Iterable
 from antnav.protocol import (
     PheromoneBatchQuery,
     PheromoneBatchReading,
-    PheromoneReading,
     ProtocolError,
     Sense,
+    SenseReading,
     WorldTick,
     encode,
 )
@@ -96,8 +96,7 @@ class Readings:
             self._late = query
             return False
         for rid, kind, conc in zip(order, batch.kinds, batch.concentrations):
-            senses[rid].reading = PheromoneReading(tick=query.tick, kind=kind,
-                                                   concentration=conc)
+            senses[rid].reading = SenseReading(kind=kind, concentration=conc)
         # The world's diagnostics (time on pheromone) from the readings the robots get.
         self.world.note_readings(dict(zip(order, batch.concentrations)))
         return True

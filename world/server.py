@@ -27,7 +27,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.profiles import Profile
 from antnav.protocol import Keys, ProtocolError, decode_control, encode
 from antnav.transport import Rejections
 
@@ -38,7 +37,7 @@ from .intake import ActIntake
 from .outputs import Outputs, let_the_recorder_finish
 from .presence import Presence
 from .readings import Readings
-from .run_config import profile_of
+from .run_config import FieldShape, field_shape_of
 from .scenario import ScenarioError
 from .sim import World
 from .startup import Startup
@@ -96,13 +95,13 @@ class ServerOptions:
     # The run's id in world/info; None: a new one. launch.py gives its own, which its robots,
     # store and viewer check, so they never join another run's world by mistake.
     run_id: str | None = None
-    # The run's values, typed (world, body, brain, field); None: the ones run_config spells
-    # out (world.run_config.profile_of), as python -m world reads them.
-    profile: Profile | None = None
+    # The store's field as the world needs it (an empty final field when pheromone is off);
+    # None: as run_config gives it (world.run_config.field_shape_of), as python -m world does.
+    field: FieldShape | None = None
 
     def __post_init__(self) -> None:
-        if self.profile is None:
-            self.profile = profile_of(self.run_config, "the run config")
+        if self.field is None:
+            self.field = field_shape_of(self.run_config, "the run config")
 
 
 
@@ -136,7 +135,7 @@ class WorldServer:
                                    scene_every=options.scene_every)
         self.outputs = Outputs(world, link, self.rejections, out=options.out,
                                checkpoint_every=options.checkpoint_every,
-                               pheromone=options.pheromone, field=options.profile.field)
+                               pheromone=options.pheromone, field=options.field)
         self.phase = WAITING
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.holding = False  # a pause has begun between two ticks (and been announced)
