@@ -43,13 +43,11 @@ class Readings:
         # A tick whose batched read went unanswered, asked again for the world's own
         # diagnostics once the robots have acted.
         self._late: PheromoneBatchQuery | None = None
+        # What World.step calls once the bodies have moved (None: nothing to ask).
+        self.on_moved: Callable[[list[int], list[float], list[float]], None] | None = (
+            self.ask_next if self.batched else None)
         self.fallbacks = 0  # ticks whose readings robots had to ask for themselves
         self.unseen = 0  # ticks whose readings the diagnostics never got
-
-    @property
-    def on_moved(self) -> Callable[[list[int], list[float], list[float]], None] | None:
-        """What ``World.step`` calls once the bodies have moved (None: nothing to ask)."""
-        return self.ask_next if self.batched else None
 
     def for_tick(self, senses: dict[int, Sense]) -> bool:
         """Before the Senses of a tick go out: attach every robot's reading when the store
