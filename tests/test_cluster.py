@@ -199,7 +199,8 @@ def assert_same_runs(local: Path, other: Path) -> None:
 
     assert tables(other / "report.md") == tables(local / "report.md")
     figures = sorted(p.name for p in local.glob("*.png"))
-    assert len(figures) == 9
+    # Per table: the field, the mean distance, the learning curves and the learning test.
+    assert len(figures) == 12
     for name in figures:
         assert (other / name).read_bytes() == (local / name).read_bytes(), name
 
