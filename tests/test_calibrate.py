@@ -18,6 +18,8 @@ from antnav.experiments.calibrate import (
     distance_spread,
     load_variants,
     paper_scaled,
+    pheromone_choice,
+    readings_off_the_text,
     render,
     summarise,
 )
@@ -226,3 +228,53 @@ def test_a_variant_with_a_missing_run_is_listed_last_as_failed(calibration, tmp_
         "runs": 18, "skipped": 0, "ran": 18, "wall_time_s": 1.0}, "base": base.record(),
         "seeds": 2, "first_seed": 1, "scale": float(SCALE)}, chosen, specs)
     assert "| short-timer | **failed** |" in report and "RuntimeError: boom" in report
+
+
+PHEROMONE_VARIANTS = """
+[[variant]]
+name = "cell-20"
+reading = "3.2: +1 per distinct cell, 20 d.u. cells"
+[variant.pheromone]
+deposit_increment = "cell"
+cell_size = 20.0
+"""
+
+
+def test_the_pheromone_stage_runs_the_on_arm_against_the_papers_on_arm_cells(tmp_path):
+    variants = tmp_path / "pheromone.toml"
+    variants.write_text(PHEROMONE_VARIANTS)
+    done = calibrate(tmp_path, variants, "--arm", "on")
+    assert done.returncode == 0, done.stderr
+    summaries = sorted(tmp_path.glob("variants/*/runs/*/*/summary.json"))
+    assert len(summaries) == 2 * 3 * 2 and not list(tmp_path.glob("variants/*/runs/*/off-*"))
+    assert all(json.loads(p.read_text())["pheromone"] is True for p in summaries)
+    doc = json.loads((tmp_path / "calibration.json").read_text())
+    assert doc["arm"] == "on"
+    for r in doc["variants"]:
+        for table in TABLES:
+            ticks = doc["tables"][table]["ticks"]
+            assert r["cells"][table]["captures"]["paper_scaled"] == pytest.approx(
+                TABLES[table].mean(True, "captures") * ticks / TABLES[table].ticks)
+    report = (tmp_path / "calibration.md").read_text()
+    assert "pheromone-on arm" in report and "Learning curves (pheromone on)" in report
+    assert "pheromone off" not in report.lower()
+    # The pheromone stage's own rule: within the noise, the fewest readings off the text.
+    cell = next(r for r in doc["variants"] if r["name"] == "cell-20")
+    assert readings_off_the_text(cell) == 1
+    chosen, near = pheromone_choice(doc["variants"])
+    assert f"By the declared rule (docs/EXPERIMENTS.md, \"The pheromone readings\"): " \
+           f"**{chosen['name']}**" in report
+
+
+def test_the_pheromone_rule_prefers_the_text_within_the_noise():
+    def result(name, d, sd, **pheromone):
+        return {"name": name, "distance": d, "distance_sd": sd,
+                "overrides": {"pheromone": pheromone} if pheromone else {}}
+    text = result("base", 0.545, 0.02)  # 0.025 above the closest: within sqrt(2) x 0.02
+    closer = result("cell-s35", 0.52, 0.02, deposit_increment="cell", sense_radius=35.0)
+    one_off = result("cell", 0.53, 0.02, deposit_increment="cell", cell_size=20.0)
+    far = result("far", 0.70, 0.01)
+    assert pheromone_choice([closer, one_off, text, far])[0] is text
+    assert pheromone_choice([closer, one_off, far])[0] is one_off  # 1 off beats 2 off
+    text["distance"] = 0.60  # outside the noise of the closest: not a candidate
+    assert pheromone_choice([closer, one_off, text])[0] is one_off

@@ -455,7 +455,7 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
             for label, error in r["failed"].items():
                 lines.append(f"- {label}: {error}")
     lines += _diagnostics(results, tables)
-    lines += _curves(results, specs, tables)
+    lines += _curves(results, specs, tables, arm)
     return "\n".join(lines) + "\n"
 
 
@@ -487,8 +487,9 @@ def _diagnostics(results: list[dict], tables: dict) -> list[str]:
     return lines
 
 
-def _curves(results: list[dict], specs: dict[str, list[RunSpec]], tables: dict) -> list[str]:
-    lines = ["", "## Learning curves (pheromone off)", "",
+def _curves(results: list[dict], specs: dict[str, list[RunSpec]], tables: dict,
+            arm: str) -> list[str]:
+    lines = ["", f"## Learning curves (pheromone {arm})", "",
              "Events per 5,000 iterations (all robots of a run, mean over seeds; a shorter "
              "last interval is scaled to 5,000) and the mean length of the intact trails "
              "completed in each interval. " + PAPER_CLAIMS["table4"], ""]
