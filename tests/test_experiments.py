@@ -110,3 +110,28 @@ def test_bad_arguments_exit_non_zero():
     done = subprocess.run([sys.executable, "-m", "antnav.experiments", "reproduce", "table9"],
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "table9" in done.stderr
+
+
+def test_compare_puts_finished_experiments_side_by_side(experiment, tmp_path):
+    out, _ = experiment
+    done = subprocess.run([sys.executable, "-m", "antnav.experiments", "compare", str(out),
+                           str(out)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    row = next(line for line in lines if line.startswith("| 4 (`fig6b`) | Capture |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    on, off = ([json.loads((out / "runs" / "table4" / f"{arm}-seed{s:02d}" / "summary.json")
+                           .read_text())["totals"]["captures"] for s in (1, 2)]
+               for arm in ("on", "off"))
+    c = compare(on, off)
+    assert cells[2] == "+67.2 %"  # the paper's increment
+    assert cells[3].startswith(f"{c.off.mean:.1f} → {c.on.mean:.1f}") and cells[3] == cells[5]
+    assert cells[4] == cells[6] == (f"{c.p:.2g}" if c.p < 0.001 else f"{c.p:.3f}")
+    held = next(line for line in lines if line.startswith("| headline effects"))
+    assert re.fullmatch(r"\| headline effects .* \| [0-5] \| [0-5] \|", held)
+    assert any(line.startswith("| learning test, pheromone off") for line in lines)
+    missing = subprocess.run([sys.executable, "-m", "antnav.experiments", "compare",
+                              str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                             timeout=120)
+    assert missing.returncode == 2 and missing.stderr.startswith("error: ")
+    assert len(missing.stderr.strip().splitlines()) == 1

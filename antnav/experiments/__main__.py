@@ -1,6 +1,7 @@
 """``python -m antnav.experiments reproduce table2|table3|table4|all``: the paper's experiments;
 ``python -m antnav.experiments calibrate``: reconstruction variants on the pheromone-off arm;
-``python -m antnav.experiments learning RUN_DIR``: the direct test of learning."""
+``python -m antnav.experiments learning RUN_DIR``: the direct test of learning;
+``python -m antnav.experiments compare OUT [OUT ...]``: finished experiments side by side."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import sys
 
 from antnav.runconfig import DEFAULT, ProfileError, load_profile
 
-from . import calibrate, learning
+from . import calibrate, compare, learning
 from .cluster import ClusterError, dask_logs_to
 from .paper import TABLES
 from .report import write_report
@@ -30,8 +31,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "%(default)s; docs/CONFIG.md)")
     calibrate.add_parser(sub)
     learning.add_parser(sub)
+    compare.add_parser(sub)
     args = p.parse_args(argv)
-    if args.command == "learning":
+    if args.command in ("learning", "compare"):
         return args
     if args.command == "calibrate":
         calibrate.check_args(p, args)
@@ -44,6 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.command == "learning":
         return learning.main(args)
+    if args.command == "compare":
+        return compare.main(args)
     if args.command == "calibrate":
         return calibrate.main(args)
     try:

@@ -1,0 +1,147 @@
+"""``python -m antnav.experiments compare OUT [OUT ...]``: finished experiments side by side.
+
+Each OUT is a folder ``reproduce`` wrote (its ``runs/TABLE/{on,off}-seedNN/``). For every
+table and column the command prints, per folder, the off and on means over its seeds, the
+increment and the two-sided Mann-Whitney p, beside the paper's increment; then, per folder,
+the paper's five headline effects (captures up in Tables 2-4, mean distance down in Tables 3
+and 4) and whether collisions rise anywhere, and the learning test of the final rule bases.
+Every figure comes from the runs' own files, so the same folders print the same table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .learning import LEARNING_FILE, ratio
+from .paper import COLUMNS, LABELS, TABLES
+from .stats import ALPHA, Comparison, compare
+
+# The paper's headline effects (section 4): (table, column, the sign the paper reports).
+HEADLINE = (("table2", "captures", +1), ("table3", "captures", +1), ("table4", "captures", +1),
+            ("table3", "mean_distance", -1), ("table4", "mean_distance", -1))
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The runs of one reproduce folder: totals and final learning scores per (table, arm)."""
+
+    out: Path
+    profile: str
+    seeds: tuple[int, ...]
+    totals: dict[tuple[str, bool], list[dict]]
+    learning: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per run
+
+    def comparison(self, table: str, column: str) -> Comparison | None:
+        on, off = self.totals.get((table, True)), self.totals.get((table, False))
+        if not on or not off:
+            return None
+        return compare([t[column] for t in on], [t[column] for t in off])
+
+
+def load_experiment(out: Path) -> Experiment:
+    """Every complete run under ``out/runs``; ValueError when there is none."""
+    totals: dict[tuple[str, bool], list[dict]] = {}
+    learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
+    profiles, seeds = set(), set()
+    for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
+        summary = json.loads(path.read_text())
+        table = path.parent.parent.name
+        if table not in TABLES or not summary.get("complete", True) or summary.get("partial"):
+            continue
+        key = (table, bool(summary["pheromone"]))
+        totals.setdefault(key, []).append(summary["totals"])
+        profiles.add((summary.get("profile") or {}).get("name", "?"))
+        seeds.add(int(summary["seed"]))
+        test = path.parent / LEARNING_FILE
+        if test.is_file():
+            final = json.loads(test.read_text()).get("final") or {}
+            if "learnt" in final:
+                learning.setdefault(key, []).append((final["learnt"], final["random"]))
+    if not totals:
+        raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
+                         "folder?)")
+    return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning)
+
+
+def _mean(value: float | None, column: str) -> str:
+    if value is None:
+        return "—"
+    return f"{value:.0f}" if column != "mean_distance" and value >= 100 else f"{value:.1f}"
+
+
+def _p(p: float | None) -> str:
+    return "—" if p is None else (f"{p:.2g}" if p < 0.001 else f"{p:.3f}")
+
+
+def _inc(value: float | None) -> str:
+    return "—" if value is None else f"{value:+.1f} %"
+
+
+def render(experiments: list[Experiment]) -> str:
+    names = [f"`{e.profile}` (seeds {e.seeds[0]}–{e.seeds[-1]})" for e in experiments]
+    head = "| table | column | paper | " + " | ".join(f"{n}: off → on | p" for n in names) + " |"
+    lines = [head, "|---|---|---|" + "---|---|" * len(experiments)]
+    for table, paper in TABLES.items():
+        for column in COLUMNS:
+            cells = []
+            for e in experiments:
+                c = e.comparison(table, column)
+                if c is None:
+                    cells += ["—", "—"]
+                    continue
+                cells += [f"{_mean(c.off.mean, column)} → {_mean(c.on.mean, column)} "
+                          f"({_inc(c.increment)})", _p(c.p)]
+            lines.append(f"| {table[-1]} (`{paper.scenario}`) | {LABELS[column]} | "
+                         f"{_inc(paper.increment(column))} | " + " | ".join(cells) + " |")
+    lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
+    rows = {"headline effects the paper's way at p < 0.05 (of 5)": [],
+            "collisions up with pheromone (p < 0.05)": []}
+    for e in experiments:
+        held = 0
+        for table, column, sign in HEADLINE:
+            c = e.comparison(table, column)
+            held += bool(c and c.p is not None and c.p < ALPHA and c.increment is not None
+                         and c.increment * sign > 0)
+        up = [t[-1] for t in TABLES if (c := e.comparison(t, "collisions")) and c.p is not None
+              and c.p < ALPHA and (c.increment or 0) > 0]
+        rows["headline effects the paper's way at p < 0.05 (of 5)"].append(str(held))
+        rows["collisions up with pheromone (p < 0.05)"].append(
+            "Table " + ", ".join(up) if up else "none")
+    for arm, pheromone in (("off", False), ("on", True)):
+        label = f"learning test, pheromone {arm}: learnt / random captures (ratio, p) T2; T3; T4"
+        rows[label] = []
+        for e in experiments:
+            parts = []
+            for table in TABLES:
+                pairs = e.learning.get((table, pheromone), [])
+                if not pairs:
+                    parts.append("—")
+                    continue
+                learnt, random = [a for a, _ in pairs], [b for _, b in pairs]
+                c = compare(learnt, random)
+                parts.append(f"{ratio(sum(learnt), sum(random)):.2f} ({_p(c.p)})")
+            rows[label].append("; ".join(parts))
+    for label, cells in rows.items():
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser("compare", help="finished experiments side by side (markdown)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("out", nargs="+", type=Path, metavar="OUT",
+                   help="folders written by reproduce")
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        experiments = [load_experiment(out) for out in args.out]
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    sys.stdout.write(render(experiments))
+    return 0
