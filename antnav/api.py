@@ -297,13 +297,14 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
 
     ``scenario``: a built-in name (fig4, fig6a, fig6b), a scenario file or a Scenario;
     ``robots`` and ``ticks``: default the scenario's; ``profile``: a built-in name (default,
-    legacy, literal), a profile file or a Profile (antnav.runconfig.load_profile,
-    apply_overrides); ``distributed``: separate processes over Zenoh on loopback instead of
-    one process (the same results); ``out``: the run's folder (the files launch.py writes,
-    pheromone.png included), or None to keep nothing on disk; ``progress``: the launcher's
-    lines and progress on stderr. A run interrupted with Ctrl-C returns what it computed
-    (``run.summary["complete"]`` is False). Bad arguments raise ValueError (a bad scenario
-    ScenarioError, a bad profile ProfileError); a run that fails raises RuntimeError."""
+    issue12, legacy, literal, pheromone), a profile file or a Profile
+    (antnav.runconfig.load_profile, apply_overrides); ``distributed``: separate processes over
+    Zenoh on loopback instead of one process (the same results); ``out``: the run's folder (the
+    files launch.py writes, pheromone.png included), or None to keep nothing on disk;
+    ``progress``: the launcher's lines and progress on stderr. A run interrupted with Ctrl-C
+    returns what it computed (``run.summary["complete"]`` is False). Bad arguments raise
+    ValueError (a bad scenario ScenarioError, a bad profile ProfileError); a run that fails
+    raises RuntimeError."""
     from antnav.launcher import cli
 
     for name, value in (("robots", robots), ("ticks", ticks)):

@@ -60,8 +60,8 @@ def builtin_names() -> list[str]:
 
 
 def read_profile(name_or_path: str | Path, tables: Sequence[str]) -> ProfileFile:
-    """A built-in profile by name (``default``, ``legacy``, ``literal``) or a TOML file, whose
-    tables must be among ``tables``."""
+    """A built-in profile by name (``antnav/profiles/NAME.toml``, see builtin_names) or a
+    TOML file, whose tables must be among ``tables``."""
     text = str(name_or_path)
     path = Path(text)
     if re.fullmatch(r"[A-Za-z0-9_-]+", text) and not path.is_file():

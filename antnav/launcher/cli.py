@@ -21,6 +21,7 @@ from typing import TextIO
 import zenoh
 
 from antnav.console import add_log_level
+from antnav.profiles import builtin_names
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile
 from antnav.transport import Rejections, free_port, new_zid, open_session
@@ -54,8 +55,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="ticks (iterations) to run (default: the scenario's)")
     p.add_argument("--seed", type=int, default=1, help="run seed (default 1)")
     p.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
-                   help="the reconstruction's values: a built-in profile (default, legacy, "
-                        "literal) or a profile file (docs/CONFIG.md; default %(default)s)")
+                   help="the reconstruction's values: a built-in profile ("
+                        f"{', '.join(builtin_names())}) or a profile file (docs/CONFIG.md; "
+                        "default %(default)s)")
     p.add_argument("--pheromone", choices=("on", "off"), default="on")
     p.add_argument("--out", type=Path, default=None,
                    help="results folder (default: a new folder under runs/)")
