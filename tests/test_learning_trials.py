@@ -130,3 +130,17 @@ def test_the_baseline_cache_gives_the_same_test(short_run, tmp_path):
     assert len(list(cache.glob("baseline-*.json"))) == 1
     again = learning.examine_run(short_run, final_only=True, cache=cache).to_dict()
     assert plain == first == again
+
+
+@pytest.mark.parametrize("profile", ["default", "literal"])  # literal: the light capture
+def test_stopping_at_a_repeated_state_gives_what_running_every_tick_gives(profile):
+    # Random rule bases get stuck against walls, turning through the same headings: the
+    # shortcut must count the same captures, capture ticks and collisions as the full loop.
+    p = load_profile(profile)
+    body = BodyInfo.from_wire(p.world.body.announce())
+    bases = learning.random_bases(range(3), 7, p.brain, p.world)
+    frozen = learning.controllers(bases, p.brain, body)
+    fast = trials.run(frozen, p.world, skip_cycles=True)
+    full = trials.run(frozen, p.world, skip_cycles=False)
+    assert np.array_equal(fast[0], full[0]) and np.array_equal(fast[1], full[1])
+    assert (full[0] < 0).any() and full[1].sum() > 0  # uncaptured trials and collisions

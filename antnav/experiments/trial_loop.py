@@ -24,24 +24,50 @@ def run_trials(ants, turns, speeds, w_o, w_a, genes, rules, agents, poses, rooms
                size, mounts, looks, directions, radius, ir_range, ir_max, ir_exponent,
                light_max, light_half, light_exponent, light_blocked, max_turn, min_speed,
                max_speed, speed_step, start_speed, collision_gap, light_capture,
-               capture_radius, capture_threshold, budget):
+               capture_radius, capture_threshold, budget, skip_cycles=True):
     """(capture tick or -1, collisions), each (agents, trials): agent a < rules runs the
     frozen rules ``ants[a]`` (antecedents), ``turns[a]``, ``speeds[a]``; any agent after them
     is the light seeker. Trial t starts at ``poses[t]`` (x, y, heading, target x, target y) in
-    room ``rooms[t]``, whose obstacles are ``obstacles[room, :counts[room]]``."""
+    room ``rooms[t]``, whose obstacles are ``obstacles[room, :counts[room]]``.
+
+    A frozen controller's next state is a function of its state (x, y, heading, speed,
+    touching) alone, so once a state comes back exactly (a robot stuck against a wall, turning
+    through the same headings) the rest of the trial repeats that cycle: with
+    ``skip_cycles`` the loop stops there and adds the cycle's collisions for the ticks left
+    (Brent's cycle detection), which gives the same results as running them."""
     trials = poses.shape[0]
     k = mounts.shape[0]
     captured = np.full((agents, trials), -1, dtype=np.int64)
     collisions = np.zeros((agents, trials), dtype=np.int64)
     reading = np.zeros(ants.shape[2] if rules else 14)
     light = np.zeros(k, dtype=np.int64)
+    before = np.zeros(budget + 1, dtype=np.int64)  # collisions before each tick
     for a in range(agents):
         for t in range(trials):
             room = obstacles[rooms[t], :counts[rooms[t]]]
             x, y, h, tx, ty = poses[t, 0], poses[t, 1], poses[t, 2], poses[t, 3], poses[t, 4]
             v = start_speed
             touching = False
+            # Brent: the state saved at tick `saved`, compared with every later one; the
+            # window doubles each time the saved state moves on. From tick 1 on only, since
+            # the light capture is not checked at tick 0.
+            sx, sy, sh, sv, st, saved, window, since = x, y, h, v, touching, -1, 1, 0
             for tick in range(budget):
+                before[tick] = collisions[a, t]
+                if tick >= 1 and skip_cycles:
+                    if saved >= 1 and x == sx and y == sy and h == sh and v == sv \
+                            and touching == st:
+                        period = tick - saved
+                        left = budget - tick
+                        per_cycle = collisions[a, t] - before[saved]
+                        collisions[a, t] += (left // period) * per_cycle \
+                            + before[saved + left % period] - before[saved]
+                        break
+                    since += 1
+                    if since == window:
+                        sx, sy, sh, sv, st, saved = x, y, h, v, touching, tick
+                        window *= 2
+                        since = 0
                 # Sensing, as world.kernels.raw_readings for a robot alone.
                 brightest, best_light = 0, -1
                 for s in range(k):

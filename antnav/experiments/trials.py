@@ -103,9 +103,11 @@ class Controllers:
 
 
 def run(controllers: Controllers | None, world: WorldConfig, budget: int = BUDGET,
-        seeker: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        seeker: bool = True, skip_cycles: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Each controller and, last (with ``seeker``), the hand-written light seeker through
-    every trial: (capture tick or -1, collisions), each (agents, len(TRIALS))."""
+    every trial: (capture tick or -1, collisions), each (agents, len(TRIALS)).
+    ``skip_cycles=False`` runs every tick of a trial whose state has come back (the same
+    results, slower: for the test that holds the shortcut to it)."""
     body = world.body
     n = 0 if controllers is None else len(controllers)
     if controllers is None:
@@ -135,7 +137,7 @@ def run(controllers: Controllers | None, world: WorldConfig, budget: int = BUDGE
         bool(body.light_blocked), float(body.max_turn), float(body.min_speed),
         float(body.max_speed), float(body.speed_step), float(body.start_speed),
         float(world.collision_gap), world.capture_mode == "light", float(world.capture_radius),
-        float(world.capture_light_threshold), int(budget))
+        float(world.capture_light_threshold), int(budget), bool(skip_cycles))
     return captured, collisions
 
 
