@@ -1,9 +1,13 @@
 """A tiny experiment end to end: runs, resume, report numbers against the runs' summaries."""
 
+import contextlib
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -135,3 +139,46 @@ def test_compare_puts_finished_experiments_side_by_side(experiment, tmp_path):
                              timeout=120)
     assert missing.returncode == 2 and missing.stderr.startswith("error: ")
     assert len(missing.stderr.strip().splitlines()) == 1
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
+def test_a_sweep_killed_with_sigterm_takes_its_pool_workers_with_it(tmp_path):
+    sweep = subprocess.Popen([sys.executable, "-m", "antnav.experiments", "reproduce", "table2",
+                              "--seeds", "2", "--scale", "0.2", "--jobs", "2", "--out",
+                              str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(workers) < 3:  # 2 workers + the tracker
+            time.sleep(0.2)
+            workers = _children(sweep.pid)
+        assert len(workers) >= 2, "the pool never started"
+        time.sleep(1.0)  # the workers are past their initializer and inside a run
+        sweep.send_signal(signal.SIGTERM)
+        sweep.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists()
+                                                  for w in workers):
+            time.sleep(0.2)
+        alive = [w for w in workers if Path(f"/proc/{w}").exists()
+                 and "spawn_main" in Path(f"/proc/{w}/cmdline").read_text(errors="replace")]
+        assert not alive, f"pool workers still running after the sweep ended: {alive}"
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+        for w in workers:  # what a failure would leave behind
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(w, signal.SIGKILL)

@@ -9,10 +9,12 @@ digit; on a cluster the files travel back as data and this process writes them u
 from __future__ import annotations
 
 import argparse
+import ctypes
 import dataclasses
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -218,10 +220,23 @@ def write_run_files(out: Path, files: dict[str, bytes]) -> None:
 Outcome = tuple[RunSpec, "tuple[float, float] | Exception"]
 
 
+def _die_with(parent: int) -> None:
+    """A pool worker's initializer: end when the process that started it ends. Without it a
+    sweep killed with SIGTERM (a job scheduler, ``kill``) leaves its workers computing runs
+    whose results nobody collects. Linux only (prctl); elsewhere nothing changes."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent ended before prctl took hold
+        os._exit(1)
+
+
 def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
     # Spawned workers: no forked copies of whatever this process has opened (ZENOH-NOTES).
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_die_with,
+                             initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(run_one, spec): spec for spec in todo}
         for future in as_completed(futures):
             try:
