@@ -316,7 +316,8 @@ def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(clus
 def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tmp_path):
     import io
 
-    from antnav.experiments.runner import RunSpec, execute
+    from antnav.experiments.runner import RunSpec
+    from antnav.experiments.sweep import run_sweep
     from antnav.runconfig import load_profile
 
     cluster = two_workers
@@ -324,12 +325,12 @@ def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tm
     bad = RunSpec("t", "no-such-arena", 1, 5, 1, False, tmp_path / "bad", load_profile("default"))
     failed = {}
     for where in ("local", "cluster"):
-        timing = execute([bad], 1, io.StringIO(), keep_going=True,
-                         cluster=cluster.address if where == "cluster" else None)
+        address = cluster.address if where == "cluster" else None
+        timing = run_sweep([bad], jobs=1, progress=io.StringIO(), keep_going=True,
+                           cluster=address).timing
         failed[where] = timing["failed"]
         with pytest.raises(Exception) as raised:
-            execute([bad], 1, io.StringIO(),
-                    cluster=cluster.address if where == "cluster" else None)
+            run_sweep([bad], jobs=1, progress=io.StringIO(), cluster=address)
         failed[where + " raised"] = f"{type(raised.value).__name__}: {raised.value}"
     assert failed["local"] == failed["cluster"] and "no-such-arena" in failed["local"][bad.label]
     assert failed["local raised"] == failed["cluster raised"] == failed["local"][bad.label]

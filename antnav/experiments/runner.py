@@ -18,7 +18,7 @@ import signal
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -248,12 +248,14 @@ def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
 
 
 def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
-            keep_going: bool = False, cluster: Any = None) -> dict:
+            keep_going: bool = False, remote: Callable[[TextIO], Any] | None = None) -> dict:
     """Run what is not done yet, largest first; print runs done, left, the rate and time left.
     ``keep_going``: a run that fails is reported and recorded (``failed``: label -> error),
-    and the others go on; otherwise the first failure ends the experiment. ``cluster``: a
-    Dask scheduler's address (or a ``distributed.Client`` or cluster object) to send the runs
-    to instead of a local pool of ``jobs`` processes; a cluster that cannot take them raises
+    and the others go on; otherwise the first failure ends the experiment. ``remote``: instead
+    of a local pool of ``jobs`` processes, what makes the backend that takes the runs, called
+    with ``stream`` only when there is a run to do (antnav.experiments.sweep passes one for
+    ``cluster=``: a :class:`antnav.experiments.cluster.ClusterRunner`, with ``run(todo)``,
+    ``threads``, ``address`` and ``close()``); a cluster that cannot take them raises
     :class:`antnav.experiments.cluster.ClusterError` (one line) before or between runs, and
     every run finished until then is on disk."""
     todo = sorted((s for s in specs if not is_done(s)), key=lambda s: -s.work)
@@ -264,10 +266,8 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
     failed: dict[str, str] = {}
     cpu_s = 0.0
     backend = None
-    if todo and cluster is not None:
-        from .cluster import ClusterRunner
-
-        backend = ClusterRunner(cluster, stream)
+    if todo and remote is not None:
+        backend = remote(stream)
         jobs = backend.threads
     try:
         outcomes = (backend.run(todo) if backend is not None else _local_pool(todo, jobs)

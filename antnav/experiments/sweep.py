@@ -203,8 +203,14 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
     """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
     stream = progress if progress is not None else io.StringIO()
     on_disk = {s for s in specs if is_done(s)}
+    remote = None
+    if cluster is not None:
+        from .cluster import ClusterRunner  # dask: imported only for a cluster
+
+        def remote(stream: TextIO) -> ClusterRunner:
+            return ClusterRunner(cluster, stream)
     timing = execute(specs, jobs or os.cpu_count() or 1, stream, keep_going=keep_going,
-                     cluster=cluster)
+                     remote=remote)
     failed = timing.get("failed", {})
     runs = []
     for s in specs:
