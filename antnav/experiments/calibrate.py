@@ -166,6 +166,8 @@ def distance_spread(cells: dict, floor: float = FLOOR, resamples: int = 400) -> 
     boots = []
     for _ in range(resamples):
         picks = [rng.randrange(seeds) for _ in range(seeds)]
+        # distance() of the resampled means, averaged with fmean as the recorded spreads were
+        # (sum()/len rounds differently in the last digit)
         boots.append(statistics.fmean(
             abs(math.log(max(statistics.fmean(c["values"][i] for i in picks), floor)
                          / c["paper_scaled"])) for c in columns))
@@ -227,11 +229,9 @@ def declared_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
     near = _within_noise(results)
     if not near:
         return None, []
-    top = max((learning_score(r) if learning_score(r) is not None else -math.inf)
-              for r in near)
-    chosen = next(r for r in near
-                  if (learning_score(r) if learning_score(r) is not None else -math.inf)
-                  >= top - LEARNING_TIE)
+    scores = [-math.inf if (s := learning_score(r)) is None else s for r in near]
+    top = max(scores)
+    chosen = next(r for r, s in zip(near, scores) if s >= top - LEARNING_TIE)
     return chosen, near
 
 
@@ -261,8 +261,7 @@ def main(args: argparse.Namespace) -> int:
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
           f"x {args.seeds} seeds, pheromone {args.arm} = {len(every)} runs, "
-          f"scale {args.scale:g}, "
-          f"{where}; output in {args.out}", file=sys.stderr)
+          f"scale {args.scale:g}, {where}; output in {args.out}", file=sys.stderr)
     try:
         with dask_logs_to(args.out / "logs" / "cluster.log" if args.cluster else None):
             timing = run_sweep(every, jobs=args.jobs, cluster=args.cluster, keep_going=True).timing
@@ -430,19 +429,18 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
                          _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
     if arm == "on":
         chosen, near = pheromone_choice(results)
-        rule, extra = "The pheromone readings", lambda r: f"{readings_off_the_text(r)} off the text"
+        rule = "The pheromone readings"
+        notes = {id(r): f"{readings_off_the_text(r)} off the text" for r in near}
     else:
         chosen, near = declared_choice(results)
         rule = "The second search"
-
-        def extra(r: dict) -> str:
-            score = learning_score(r)
-            return "learning " + ("—" if score is None else f"{score:.2f}")
+        notes = {id(r): "learning " + ("—" if (s := learning_score(r)) is None else f"{s:.2f}")
+                 for r in near}
     if chosen is not None:
         lines += ["", f"By the declared rule (docs/EXPERIMENTS.md, \"{rule}\"): "
                   f"**{chosen['name']}**; within the noise of the closest: "
-                  + ", ".join(f"{r['name']} ({r['distance']:.3f}, {extra(r)})" for r in near)
-                  + "."]
+                  + ", ".join(f"{r['name']} ({r['distance']:.3f}, {notes[id(r)]})"
+                              for r in near) + "."]
     lines += ["", "## Variants: the reading each tests", "",
               "| variant | reading | overrides of the base |", "|---|---|---|"]
     for r in results:

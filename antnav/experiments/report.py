@@ -132,16 +132,11 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
                      f"{ratio(sum(learnt), sum(random)):.2f} | {_fmt(c.p, 3)} | "
                      f"{group[0].seeker.total} |")
     path = out / f"{name}_learning.png"
-    by_arm = {arm: [t for s, t in tests.items() if s.pheromone == ph]
-              for ph, arm in ((False, "off"), (True, "on"))}
-    if plot_curve([t for group in by_arm.values() for t in group], path,
-                  label=lambda t: f"pheromone {'on' if _arm_of(tests, t) else 'off'}"):
+    on = {id(t): s.pheromone for s, t in tests.items()}
+    off_first = [t for _, t in sorted(tests.items(), key=lambda st: st[0].pheromone)]
+    if plot_curve(off_first, path, label=lambda t: f"pheromone {'on' if on[id(t)] else 'off'}"):
         lines += ["", f"![the learning test against the tick of the rule bases]({path.name})"]
     return lines + [""]
-
-
-def _arm_of(tests: dict, test) -> bool:
-    return next(s.pheromone for s, t in tests.items() if t is test)
 
 
 def _spread_mean(s) -> str:

@@ -15,6 +15,7 @@ profile values) is kept, not redone.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import os
@@ -207,8 +208,7 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
     if cluster is not None:
         from .cluster import ClusterRunner  # dask: imported only for a cluster
 
-        def remote(stream: TextIO) -> ClusterRunner:
-            return ClusterRunner(cluster, stream)
+        remote = functools.partial(ClusterRunner, cluster)  # called with the stream
     timing = execute(specs, jobs or os.cpu_count() or 1, stream, keep_going=keep_going,
                      remote=remote)
     failed = timing.get("failed", {})
