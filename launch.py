@@ -3,7 +3,8 @@
 
 import sys
 
-from antnav.console import run_main
+from antnav.base.console import run_main
+
 from antnav.launcher.cli import main
 
 if __name__ == "__main__":

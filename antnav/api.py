@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_NONE, KIND_REPULSIVE
 from antnav.runconfig import DEFAULT, Profile
-from pheromone.field import KIND_ATTRACTIVE, KIND_NONE, KIND_REPULSIVE
-from world import results
-from world.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+from antnav.world import results
+from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 
 # -- tables -----------------------------------------------------------------------------
 
@@ -258,7 +258,7 @@ class Run:
         """Draw the final field as the paper's Figure 5 (attractive blue, repulsive red,
         darker where concentrated; obstacles and targets when the scenario is known) to
         ``path`` (default: pheromone.png in the run's folder); returns the path."""
-        from pheromone.render import render_field
+        from antnav.pheromone.render import render_field
 
         if path is None:
             if self.out is None:

@@ -16,15 +16,16 @@ from __future__ import annotations
 import importlib
 import sys
 
-from antnav.console import run_main
+from antnav.base.console import run_main
 
 # subcommand -> (module holding main(argv), the name errors carry, one line of help)
 SUBCOMMANDS: dict[str, tuple[str, str, str]] = {
     "run": ("antnav.launcher.cli", "launch", "start a swarm (python launch.py)"),
-    "world": ("world.__main__", "world", "a world server (python -m world)"),
-    "pheromone": ("pheromone.__main__", "pheromone",
+    "world": ("antnav.world.__main__", "world", "a world server (python -m world)"),
+    "pheromone": ("antnav.pheromone.__main__", "pheromone",
                   "a pheromone store (python -m pheromone)"),
-    "robot": ("robot.__main__", "robot", "one robot, attaching to a world (python -m robot)"),
+    "robot": ("antnav.robot.__main__", "robot",
+              "one robot, attaching to a world (python -m robot)"),
     "experiments": ("antnav.experiments.__main__", "experiments",
                     "the paper's experiments and calibration (python -m antnav.experiments)"),
     "view": ("antnav.viewer.__main__", "viewer",

@@ -17,8 +17,8 @@ import signal
 import sys
 import threading
 
-from .console import add_log_level, run_main, zenoh_reason
-from .transport import exit_with_parent, open_session
+from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.transport import exit_with_parent, open_session
 
 log = logging.getLogger("router")
 

@@ -1,14 +1,14 @@
 """A run's configuration: a profile's tables as the components' config dataclasses.
 
 Program-level, not base: it imports the config of every component (world, body, brain,
-pheromone), which the base modules (antnav/profiles.py, antnav/configs.py) must not. The
+pheromone), which the base modules (base/profiles.py, base/configs.py) must not. The
 launcher, the experiments, the bridge and the Python API load their profiles here::
 
     profile = load_profile("default")    # or "legacy", "literal", a path
     profile.world, profile.body, profile.brain, profile.field
 
 A key a profile file leaves out takes the field's default, which is the built-in
-``default`` profile's value (antnav.configs.profile_defaults).
+``default`` profile's value (antnav.base.configs.profile_defaults).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from antnav.configs import ProfileError, check_names, config_from_dict
-from antnav.profiles import (
+from antnav.base.configs import ProfileError, check_names, config_from_dict
+from antnav.base.profiles import (
     DEFAULT,
     builtin_names,
     check_tables,
@@ -27,9 +27,9 @@ from antnav.profiles import (
     read_profile,
     values_hash,
 )
-from pheromone.config import FieldConfig
-from robot.config import BrainConfig
-from world.config import BodyConfig, WorldConfig
+from antnav.pheromone.config import FieldConfig
+from antnav.robot.config import BrainConfig
+from antnav.world.config import BodyConfig, WorldConfig
 
 # Table name in a profile file -> the dataclass it configures.
 TABLES: dict[str, type] = {"world": WorldConfig, "body": BodyConfig, "brain": BrainConfig,

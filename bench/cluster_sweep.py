@@ -96,7 +96,7 @@ def stop(procs: list[subprocess.Popen]) -> None:
 
 
 def same_results(a: Path, b: Path) -> bool:
-    from world.results import comparable
+    from antnav.world.results import comparable
 
     runs = sorted(p.parent.relative_to(a) for p in a.glob("runs/*/*/summary.json"))
     for run in runs:

@@ -25,13 +25,13 @@ try:
     from antnav.launcher.inprocess import run_inprocess
 except ImportError:  # a checkout from before the launcher moved into antnav/
     from launcher.inprocess import run_inprocess
-from world.scenario import load_scenario
+from antnav.world.scenario import load_scenario
 robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 try:
     from antnav.runconfig import load_profile
 except ImportError:  # before antnav.runconfig (issue 18)
     try:
-        from antnav.profiles import load_profile
+        from antnav.base.profiles import load_profile
     except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
         load_profile = None
 if load_profile is None:

@@ -40,9 +40,8 @@ if str(ROOT) not in sys.path:
 
 import msgpack  # noqa: E402
 import zenoh  # noqa: E402
-
-from antnav.protocol import Keys  # noqa: E402
-from antnav.transport import (  # noqa: E402
+from antnav.base.protocol import Keys  # noqa: E402
+from antnav.base.transport import (  # noqa: E402
     PARENT_ENV,
     exit_with_parent,
     free_port,
@@ -501,7 +500,8 @@ def main(argv: list[str] | None = None) -> int:
                         "auto (zenoh's default)")
     p.add_argument("--threads", choices=("one", "default"), default="one",
                    help="one: every process runs zenoh on one thread (antnav's way, "
-                        "antnav.transport.use_one_zenoh_thread); default: zenoh's own runtimes")
+                        "antnav.base.transport.use_one_zenoh_thread); default: zenoh's own "
+                        "runtimes")
     p.add_argument("--role", choices=("run", "world", "robot", "store"), default="run",
                    help=argparse.SUPPRESS)
     p.add_argument("--endpoint", help=argparse.SUPPRESS)

@@ -27,11 +27,17 @@ import time
 from pathlib import Path
 
 import zenoh
-
-from antnav.protocol import Act, Keys, PheromoneBatchQuery, PheromoneBatchReading, Sense, encode
-from world.config import WorldConfig
-from world.scenario import load_scenario
-from world.sim import World
+from antnav.base.protocol import (
+    Act,
+    Keys,
+    PheromoneBatchQuery,
+    PheromoneBatchReading,
+    Sense,
+    encode,
+)
+from antnav.world.config import WorldConfig
+from antnav.world.scenario import load_scenario
+from antnav.world.sim import World
 
 KEYS = Keys()
 FROM_TICK = 500
@@ -152,7 +158,7 @@ def run_once(server_module, robots: int, ticks: int, physics: bool) -> tuple[flo
                                           pheromone=True)
     session = _Session(robots)
     if next(iter(inspect.signature(server_module.WorldServer).parameters)) == "link":
-        from world.zenoh_link import ZenohLink
+        from antnav.world.zenoh_link import ZenohLink
 
         link = ZenohLink(session, KEYS)
         server = server_module.WorldServer(link, world, options)
@@ -195,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ticks <= FROM_TICK + 1:
         p.error(f"--ticks must be above {FROM_TICK + 1}")
     logging.disable(logging.WARNING)
-    import world.server as this
+    import antnav.world.server as this
 
     servers = {"this tree": this}
     if args.against is not None:

@@ -19,11 +19,11 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.configs import ProfileError, config_from_dict, default_run_config
-from antnav.console import add_log_level, listening, no_world, run_main
-from antnav.protocol import Keys
-from antnav.security import STORE, load_credentials
-from antnav.transport import (
+from antnav.base.configs import ProfileError, config_from_dict, default_run_config
+from antnav.base.console import add_log_level, listening, no_world, run_main
+from antnav.base.protocol import Keys
+from antnav.base.security import STORE, load_credentials
+from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,
     fetch_world_info,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from antnav.configs import profile_defaults
+from antnav.base.configs import profile_defaults
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-
-from antnav.protocol import ATTRACTIVE, NONE, REPULSIVE
+from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE
 
 from .config import FieldConfig
 

@@ -8,7 +8,7 @@ callback), and one loop thread answers every query. Single-threaded access to th
 field is what keeps it deterministic, and it needs no lock.
 
 A malformed payload is answered with ``reply_err`` carrying ``{"v": 1, "error":
-reason}`` (msgpack), counted in :class:`antnav.transport.Rejections`, and never
+reason}`` (msgpack), counted in :class:`antnav.base.transport.Rejections`, and never
 stops the store.
 """
 
@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 import zenoh
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     AHEAD,
     BEHIND,
     PROTOCOL_VERSION,
@@ -43,7 +42,7 @@ from antnav.protocol import (
     error_payload,
     pack,
 )
-from antnav.transport import Rejections
+from antnav.base.transport import Rejections
 
 from .field import KIND_NAMES, PheromoneField
 from .journal import FieldJournal

@@ -9,12 +9,11 @@ import sys
 from pathlib import Path
 
 import zenoh
-
-from antnav.configs import ProfileError
-from antnav.console import add_log_level, listening, no_world, run_main
-from antnav.protocol import Keys
-from antnav.security import ROBOT, SecurityError, load_credentials
-from antnav.transport import (
+from antnav.base.configs import ProfileError
+from antnav.base.console import add_log_level, listening, no_world, run_main
+from antnav.base.protocol import Keys
+from antnav.base.security import ROBOT, SecurityError, load_credentials
+from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,
     fetch_world_info,

@@ -1,8 +1,8 @@
 """The autonomous navigation system of one robot: competition, evolution, pheromone trails.
 
-The brain sees only :class:`~antnav.protocol.Sense` messages and pheromone
-readings, and emits only :class:`~antnav.protocol.Act` commands and
-:class:`~antnav.protocol.Deposit` batches. It knows nothing of the world or the
+The brain sees only :class:`~antnav.base.protocol.Sense` messages and pheromone
+readings, and emits only :class:`~antnav.base.protocol.Act` commands and
+:class:`~antnav.base.protocol.Deposit` batches. It knows nothing of the world or the
 store, so the same brain drives a simulated body or a bridge to real hardware.
 
 One tick is two calls: :meth:`Brain.observe` (events, evolution, monotony,
@@ -18,8 +18,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     ATTRACTIVE,
     CAPTURE,
     COLLISION,

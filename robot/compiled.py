@@ -13,8 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from antnav.jit import njit_cached
+from antnav.base.jit import njit_cached
 
 
 @njit_cached

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from antnav.configs import default_tables, profile_defaults
+from antnav.base.configs import default_tables, profile_defaults
 
 # The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
 REPLACEMENTS = ("least_similar", "parents", "worst")

@@ -16,9 +16,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
-
-from antnav.configs import config_from_dict
-from antnav.protocol import (
+from antnav.base.configs import config_from_dict
+from antnav.base.protocol import (
     AHEAD,
     BEHIND,
     ActRefused,
@@ -33,7 +32,7 @@ from antnav.protocol import (
     decode_error,
     encode,
 )
-from antnav.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetch_world_info
+from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetch_world_info
 
 from . import checkpoint, rulebase
 from .brain import Brain

@@ -10,9 +10,7 @@ from __future__ import annotations
 import math
 
 import msgpack
-from hypothesis import strategies as st
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     PROTOCOL_VERSION,
     Act,
     Deposit,
@@ -22,6 +20,7 @@ from antnav.protocol import (
     Status,
     encode,
 )
+from hypothesis import strategies as st
 
 EVENT = Event(kind="collision", ir=[0] * 8, light=[0] * 8, target=-1, other=-1)
 SAMPLES = [

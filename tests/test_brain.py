@@ -5,8 +5,7 @@ import math
 
 import numpy as np
 import pytest
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     ATTRACTIVE,
     CAPTURE,
     COLLISION,
@@ -17,10 +16,10 @@ from antnav.protocol import (
     PheromoneReading,
     Sense,
 )
-from robot import evolution
-from robot.brain import Brain, pheromone_factors
-from robot.config import BodyInfo, BrainConfig
-from robot.rules import (
+from antnav.robot import evolution
+from antnav.robot.brain import Brain, pheromone_factors
+from antnav.robot.config import BodyInfo, BrainConfig
+from antnav.robot.rules import (
     JointCompetition,
     RulePopulation,
     decode_direction,
@@ -366,7 +365,7 @@ def _learnt(brain: Brain) -> Brain:
 
 
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
-    from robot import checkpoint
+    from antnav.robot import checkpoint
 
     a = _learnt(Brain(3, seed=1))
     path = checkpoint.path_for(tmp_path, 3)
@@ -384,7 +383,7 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
 
 
 def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
-    from robot import checkpoint
+    from antnav.robot import checkpoint
 
     a = _learnt(Brain(3, seed=1))
     path = checkpoint.path_for(tmp_path, 3)
@@ -405,10 +404,10 @@ def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
 def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, caplog):
     """A folder reused across runs (python -m robot's default runs/robots) must not carry a
     rule base into another run: that run would not be the one its seed names."""
-    from robot import checkpoint
-    from robot.node import RobotNode
-    from world.scenario import load_scenario
-    from world.sim import World
+    from antnav.robot import checkpoint
+    from antnav.robot.node import RobotNode
+    from antnav.world.scenario import load_scenario
+    from antnav.world.sim import World
 
     info = {"seed": 1, "pheromone": True, "body": World(load_scenario("fig4")).info()["body"]}
     old = RobotNode(None, 3, info={**info, "run": "old"}, checkpoint_dir=tmp_path)

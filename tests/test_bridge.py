@@ -3,11 +3,11 @@
 import json
 import subprocess
 
+from antnav.base.transport import free_port
+from antnav.world.scenario import Pose, load_scenario
 from swarm_helpers import kill_all, start_module
 
 from antnav.bridge.simulated import SerialDriver, SimulatedDevice, simulated_robot
-from antnav.transport import free_port
-from world.scenario import Pose, load_scenario
 
 
 def test_simulated_robot_speaks_its_line_protocol():

@@ -21,7 +21,7 @@ import pytest
 distributed = pytest.importorskip(
     "distributed", reason="the cluster tests need dask.distributed: pip install -e '.[cluster]'")
 
-from world.results import comparable  # noqa: E402
+from antnav.world.results import comparable  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # The `dask` command beside this Python (a venv's bin/, or the interpreter's scripts folder).

@@ -9,6 +9,10 @@ import re
 import signal
 from collections import Counter
 
+from antnav.base.transport import free_port
+from antnav.world.checkpoint import CHECKPOINT_FILE
+from antnav.world.checkpoint import load as load_world_checkpoint
+from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import (
     Launch,
     alive,
@@ -18,11 +22,6 @@ from swarm_helpers import (
     start_module,
     wait_until,
 )
-
-from antnav.transport import free_port
-from world.checkpoint import CHECKPOINT_FILE
-from world.checkpoint import load as load_world_checkpoint
-from world.results import FIELD_FILE, comparable
 
 
 def _pid_of(launch: Launch, module: str) -> int | None:

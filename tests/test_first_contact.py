@@ -13,16 +13,16 @@ import threading
 import time
 
 import pytest
+from antnav.base.console import run_main, zenoh_reason
+from antnav.base.protocol import Keys, Scene
+from antnav.base.transport import free_port
+from antnav.world.scenario import load_scenario
 
-from antnav.console import run_main, zenoh_reason
 from antnav.launcher.progress import WIDTH, progress_line
-from antnav.protocol import Keys, Scene
-from antnav.transport import free_port
 from antnav.viewer.model import ViewModel
 from antnav.viewer.recorder import Recorder
 from antnav.viewer.replay import ReplaySource
 from tests.swarm_helpers import ROOT, Launch, kill_all, start_module, wait_until
-from world.scenario import load_scenario
 
 KEYS = Keys()
 

@@ -10,13 +10,7 @@ import json
 
 import msgpack
 import pytest
-from fuzz_payloads import payloads
-from hypothesis import HealthCheck, example, given, settings
-from hypothesis import strategies as st
-from swarm_helpers import Launch, load_summary, start_module, wait_until
-from world_harness import memory_server
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Act,
     Deposit,
     Keys,
@@ -27,19 +21,24 @@ from antnav.protocol import (
     Status,
     decode_control,
 )
-from antnav.transport import free_port, open_session
-from pheromone.field import PheromoneField
-from pheromone.journal import FieldJournal, JournalError
-from pheromone.store import PheromoneStore
-from robot import checkpoint as robot_checkpoint
-from robot.node import RobotNode
-from world import checkpoint as world_checkpoint
-from world.config import WorldConfig
-from world.results import FIELD_FILE, comparable
-from world.scenario import ScenarioError, load_scenario
-from world.server import WorldServer
-from world.sim import World
-from world.wire import ActArrived, ControlArrived
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.field import PheromoneField
+from antnav.pheromone.journal import FieldJournal, JournalError
+from antnav.pheromone.store import PheromoneStore
+from antnav.robot import checkpoint as robot_checkpoint
+from antnav.robot.node import RobotNode
+from antnav.world import checkpoint as world_checkpoint
+from antnav.world.config import WorldConfig
+from antnav.world.results import FIELD_FILE, comparable
+from antnav.world.scenario import ScenarioError, load_scenario
+from antnav.world.server import WorldServer
+from antnav.world.sim import World
+from antnav.world.wire import ActArrived, ControlArrived
+from fuzz_payloads import payloads
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+from swarm_helpers import Launch, load_summary, start_module, wait_until
+from world_harness import memory_server
 
 INTS = st.integers(-2**63, 2**63 - 1)  # what msgpack can carry
 FUZZ = settings(max_examples=400, deadline=None, database=None,

@@ -16,11 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from world import sensing
-from world.config import BodyConfig
-from world.kernels import CompiledSensing, exact_exponent
-from world.scenario import BUILTIN_SCENARIOS
+from antnav.world import sensing
+from antnav.world.config import BodyConfig
+from antnav.world.kernels import CompiledSensing, exact_exponent
+from antnav.world.scenario import BUILTIN_SCENARIOS
 
 # Legacy's body (light halving at 200 d.u., cosine lobe): LIGHT_MODELS below are the others,
 # the default profile's 1,500 d.u. among them.
@@ -242,9 +241,9 @@ def test_light_options_reach_the_readings_as_the_reference_computes_them(half, e
 
 
 def test_a_world_reads_light_with_its_bodys_model() -> None:
-    from world.config import WorldConfig
-    from world.scenario import Pose
-    from world.sim import World
+    from antnav.world.config import WorldConfig
+    from antnav.world.scenario import Pose
+    from antnav.world.sim import World
 
     scenario = BUILTIN_SCENARIOS["fig6b"]
     target = scenario.targets[0]

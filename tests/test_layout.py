@@ -14,13 +14,65 @@ from antnav import cli
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_only_the_components_and_antnav_are_installed_as_top_level_names():
+def _package_dirs() -> dict[str, str]:
+    """pyproject.toml's map: installed package -> the repository folder that holds it."""
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    return setuptools["package-dir"]
+
+
+def test_everything_installs_under_the_one_name_antnav():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
     setuptools = project["tool"]["setuptools"]
     assert "py-modules" not in setuptools  # launch.py is a script, not the module "launch"
-    assert sorted(setuptools["packages"]["find"]["include"]) == \
-        ["antnav*", "pheromone*", "robot*", "world*"]
+    assert {name.split(".")[0] for name in setuptools["packages"]} == {"antnav"}
+    assert _package_dirs() == {"antnav": "antnav", "antnav.base": "base",
+                               "antnav.world": "world", "antnav.robot": "robot",
+                               "antnav.pheromone": "pheromone"}
     assert project["project"]["scripts"] == {"antnav": "antnav.cli:main"}
+
+
+def test_every_package_folder_is_installed():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())
+                 ["tool"]["setuptools"]["packages"])
+    folders = {v: k for k, v in _package_dirs().items()}
+    for init in ROOT.glob("*/**/__init__.py"):
+        rel = init.parent.relative_to(ROOT).parts
+        if rel[0] not in folders:
+            continue
+        assert ".".join([folders[rel[0]], *rel[1:]]) in listed, f"{init.parent} not installed"
+
+
+USER_MODULES = ("robot", "world", "pheromone", "base")
+
+
+@pytest.fixture
+def users_folder(tmp_path):
+    """A folder with a user's own robot.py, world.py, pheromone.py and base.py."""
+    for name in USER_MODULES:
+        (tmp_path / f"{name}.py").write_text(f"MINE = {name!r}\n")
+    return tmp_path
+
+
+def test_a_users_own_robot_py_breaks_neither_antnav_nor_is_broken_by_it(users_folder):
+    code = ("import antnav, robot, world, pheromone, base\n"
+            "run = antnav.run(scenario='fig6b', robots=1, ticks=20, progress=False)\n"
+            "print(run.summary['ticks'], robot.MINE, world.MINE, pheromone.MINE, base.MINE)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=users_folder, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["20", "robot", "world", "pheromone", "base"]
+
+
+def test_launch_py_and_the_antnav_command_run_beside_a_users_robot_py(users_folder):
+    for argv in ([sys.executable, str(ROOT / "launch.py")],
+                 [sys.executable, "-m", "antnav.cli", "run"]):
+        done = subprocess.run([*argv, "--inprocess", "--robots", "1", "--ticks", "20",
+                               "--scenario", "fig6b", "--out", str(users_folder / "out")],
+                              capture_output=True, text=True, cwd=users_folder, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert (users_folder / "out" / "summary.json").is_file()
+        for f in (users_folder / "out").rglob("*"):
+            f.unlink() if f.is_file() else None
 
 
 def test_every_subcommand_names_a_main_that_takes_argv():
@@ -50,87 +102,60 @@ def test_an_unknown_subcommand_is_one_error_line_and_exit_2():
     assert done.stderr.splitlines()[0] == "error: antnav: unknown subcommand 'simulate'"
 
 
-def _imports(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module)
-    return names
+def _imports_by_folder() -> dict[str, dict[Path, set[str]]]:
+    """For each repository folder of pyproject's map, each of its files' imports (at any
+    depth, relative ones resolved), as installed module names."""
+    out: dict[str, dict[Path, set[str]]] = {}
+    for package, folder in _package_dirs().items():
+        files = out.setdefault(folder, {})
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            rel = path.relative_to(ROOT / folder).with_suffix("").parts
+            inside = ".".join([package, *rel[:-1]])
+            files[path] = _every_import(path, inside)
+    return out
+
+
+def _floor_of(module: str) -> str | None:
+    """The folder (floor) an installed module name lives in, or None: not ours."""
+    best = None
+    for package, folder in _package_dirs().items():
+        if module == package or module.startswith(package + "."):
+            if best is None or len(package) > len(best[0]):
+                best = (package, folder)
+    return best[1] if best else None
+
+
+# The floors, from the ground up (docs/ARCHITECTURE.md): each imports only floors below it.
+FLOORS = {"base": 0, "world": 1, "robot": 1, "pheromone": 1, "antnav": 2}
+
+
+def test_no_import_runs_up_a_floor_or_across_the_components():
+    for folder, files in _imports_by_folder().items():
+        for path, names in files.items():
+            for name in names:
+                to = _floor_of(name)
+                if to is None or to == folder:
+                    continue
+                where = f"{path.relative_to(ROOT)} imports {name}"
+                assert FLOORS[to] < FLOORS[folder], where
 
 
 def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
-    for path in (ROOT / "robot").glob("*.py"):
-        for name in _imports(path):
-            top = name.split(".")[0]
-            assert top not in ("world", "pheromone"), f"{path.name} imports {name}"
-            assert not name.startswith(("antnav.launcher", "antnav.experiments",
-                                        "antnav.viewer", "antnav.bridge")), \
-                f"{path.name} imports {name}"
-
-
-# The top-level modules of antnav that are programs, not the shared base: they assemble the
-# components (runconfig: a profile as the components' configs; api: antnav.run) or run them
-# (cli: the antnav command, which imports each subcommand's module when it runs).
-PROGRAM_MODULES = {"api", "cli", "runconfig"}
-COMPONENTS = ("world", "robot", "pheromone")
-PROGRAMS = ("antnav.launcher", "antnav.experiments", "antnav.viewer", "antnav.bridge",
-            *(f"antnav.{m}" for m in PROGRAM_MODULES))
-
-
-def _every_import(path: Path, package: str) -> set[str]:
-    """Every module ``path`` imports, at any depth of its code (a lazy import in a function
-    is an arrow too), relative imports resolved against ``package``."""
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import | ast.ImportFrom):
-            names |= _every_import_of(node, package)
-    return names
-
-
-def test_no_base_module_imports_a_component_or_a_program():
-    base = [p for p in sorted((ROOT / "antnav").glob("*.py")) if p.stem not in PROGRAM_MODULES]
-    assert {p.stem for p in base} >= {"protocol", "protocol_docs", "transport", "console",
-                                      "security", "profiles", "configs", "router", "jit"}
-    for path in base:
-        for name in _every_import(path, "antnav"):
-            assert name.split(".")[0] not in COMPONENTS, f"antnav/{path.name} imports {name}"
-            assert not any(name == p or name.startswith(p + ".") for p in PROGRAMS), \
-                f"antnav/{path.name} imports {name}"
-
-
-def _module_level_imports(path: Path, package: str, known: set[str]) -> set[str]:
-    """What importing ``path`` imports at once: the import statements of its module level
-    (those under ``if TYPE_CHECKING`` never run), as modules of ``known``."""
-    names = set()
-    nodes = [n for n in ast.parse(path.read_text()).body if not isinstance(n, ast.If)]
-    for node in nodes:
-        for inner in ast.walk(node):
-            if isinstance(inner, ast.Import | ast.ImportFrom) and not isinstance(
-                    node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-                names |= _every_import_of(inner, package)
-    return {n for n in names if n in known}
-
-
-def _every_import_of(node: ast.Import | ast.ImportFrom, package: str) -> set[str]:
-    if isinstance(node, ast.Import):
-        return {a.name for a in node.names}
-    base = node.module or ""
-    if node.level:
-        parts = package.split(".")[:len(package.split(".")) - node.level + 1]
-        base = ".".join([*parts, base] if base else parts)
-    return {base, *(f"{base}.{a.name}" for a in node.names)}
+    for path, names in _imports_by_folder()["robot"].items():
+        for name in names:
+            assert _floor_of(name) in (None, "base", "robot"), f"{path.name} imports {name}"
 
 
 def test_no_import_cycle_among_the_project_modules():
     modules: dict[str, tuple[Path, str]] = {}
-    for top in ("antnav", *COMPONENTS):
-        for path in (ROOT / top).rglob("*.py"):
-            parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[-1] == "__init__":
-                parts.pop()
-            name = ".".join(parts)
+    for package, folder in _package_dirs().items():
+        for path in (ROOT / folder).rglob("*.py"):
+            rel = list(path.relative_to(ROOT / folder).with_suffix("").parts)
+            if rel[-1] == "__init__":
+                rel.pop()
+            name = ".".join([package, *rel])
+            if name in modules:  # antnav's own folders are also listed by their subpackage
+                continue
             modules[name] = (path, name if path.name == "__init__.py" else name.rpartition(".")[0])
     known = set(modules)
     graph = {m: _module_level_imports(p, pkg, known) for m, (p, pkg) in modules.items()}
@@ -149,23 +174,45 @@ def test_no_import_cycle_among_the_project_modules():
             visit(module, [module])
 
 
+def _module_level_imports(path: Path, package: str, known: set[str]) -> set[str]:
+    """What importing ``path`` imports at once: the import statements of its module level
+    (those under ``if TYPE_CHECKING`` never run), as modules of ``known``."""
+    names = set()
+    nodes = [n for n in ast.parse(path.read_text()).body if not isinstance(n, ast.If)]
+    for node in nodes:
+        for inner in ast.walk(node):
+            if isinstance(inner, ast.Import | ast.ImportFrom) and not isinstance(
+                    node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                names |= _every_import_of(inner, package)
+    return {n for n in names if n in known}
+
+
+def _every_import(path: Path, package: str) -> set[str]:
+    """Every module ``path`` imports, at any depth of its code (a lazy import in a function
+    is an arrow too), relative imports resolved against ``package``."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            names |= _every_import_of(node, package)
+    return names
+
+
+def _every_import_of(node: ast.Import | ast.ImportFrom, package: str) -> set[str]:
+    if isinstance(node, ast.Import):
+        return {a.name for a in node.names}
+    base = node.module or ""
+    if node.level:
+        parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+        base = ".".join([*parts, base] if base else parts)
+    return {base, *(f"{base}.{a.name}" for a in node.names)}
+
+
 def test_import_antnav_stays_light_and_its_api_is_there():
     code = ("import sys, antnav; "
-            "print(sorted(m for m in ('numpy', 'numba', 'zenoh', 'pymunk', 'world', 'robot', "
-            "'pheromone') if m in sys.modules)); "
+            "print(sorted(m for m in ('numpy', 'numba', 'zenoh', 'pymunk', 'antnav.world', "
+            "'antnav.robot', 'antnav.pheromone') if m in sys.modules)); "
             "print(callable(antnav.run), antnav.Run.__name__, antnav.load_profile.__name__)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           cwd=ROOT, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == ["[]", "True Run load_profile"]
-
-
-def test_no_component_imports_another_or_a_program():
-    for component in COMPONENTS:
-        for path in sorted((ROOT / component).rglob("*.py")):
-            package = ".".join(path.relative_to(ROOT).parent.parts)
-            for name in _every_import(path, package):
-                top = name.split(".")[0]
-                where = f"{path.relative_to(ROOT)} imports {name}"
-                assert top not in COMPONENTS or top == component, where
-                assert not any(name == p or name.startswith(p + ".") for p in PROGRAMS), where

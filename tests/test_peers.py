@@ -11,9 +11,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from antnav.base.transport import free_port  # noqa: E402
 from swarm_helpers import wait_until  # noqa: E402
 
-from antnav.transport import free_port  # noqa: E402
 from tools.chaos import peer_run  # noqa: E402
 
 
@@ -76,10 +76,10 @@ def test_reads_out_of_order_are_refused_and_change_nothing(tmp_path):
 
 def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key():
     import msgpack
+    from antnav.base.protocol import Act, ActRefused, Keys, encode, pack
+    from antnav.world.wire import ActArrived
 
-    from antnav.protocol import Act, ActRefused, Keys, encode, pack
     from tests.world_harness import memory_server
-    from world.wire import ActArrived
 
     server, keys = memory_server(3), Keys()  # tick 0 in play
     link = server.link
@@ -170,11 +170,12 @@ def test_a_robot_still_silent_is_sent_its_sense_again():
     """The hub drops what a full link cannot take (listener_qos): a Sense lost that way is
     sent again to the robots still silent, not to those that answered or have gone, and
     the count is a transport figure (not compared between runs)."""
-    from antnav.protocol import Act, Keys, encode
+    from antnav.base.protocol import Act, Keys, encode
+    from antnav.world.clock import SENSE_REPEAT_S
+    from antnav.world.results import comparable
+    from antnav.world.wire import ActArrived, RobotToken
+
     from tests.world_harness import FakeTime, memory_server
-    from world.clock import SENSE_REPEAT_S
-    from world.results import comparable
-    from world.wire import ActArrived, RobotToken
 
     keys, now = Keys(), FakeTime()
     server = memory_server(3, now=now)  # tick 0 in play

@@ -7,11 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-
-from pheromone.config import FieldConfig
-from pheromone.field import (
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import (
     DEDUP_WINDOW,
     KIND_ATTRACTIVE,
     KIND_CODES,
@@ -21,6 +18,8 @@ from pheromone.field import (
     PheromoneField,
     kind_code,
 )
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 A, R = "attractive", "repulsive"
 
@@ -435,7 +434,7 @@ def test_config_validation_and_to_dict():
 
 
 def test_render_writes_a_png(tmp_path):
-    from pheromone.render import render_field
+    from antnav.pheromone.render import render_field
 
     f = make(400.0, 300.0)
     d = Depositor(f)

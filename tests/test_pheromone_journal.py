@@ -7,12 +7,19 @@ import shutil
 
 import numpy as np
 import pytest
-
-from antnav.protocol import ATTRACTIVE, REPULSIVE, Deposit, DepositAck, Keys, PheromoneQuery, encode
-from pheromone.config import FieldConfig
-from pheromone.field import PheromoneField
-from pheromone.journal import SNAPSHOT_FILE, FieldJournal, JournalConfig, JournalError
-from pheromone.store import PheromoneStore
+from antnav.base.protocol import (
+    ATTRACTIVE,
+    REPULSIVE,
+    Deposit,
+    DepositAck,
+    Keys,
+    PheromoneQuery,
+    encode,
+)
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import PheromoneField
+from antnav.pheromone.journal import SNAPSHOT_FILE, FieldJournal, JournalConfig, JournalError
+from antnav.pheromone.store import PheromoneStore
 
 
 def _store(folder, config=JournalConfig(), field_config=FieldConfig()):
@@ -126,10 +133,10 @@ def test_a_corrupt_log_record_is_an_error_not_a_silent_loss(tmp_path):
 def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path, robots):
     """pheromone/read_all (protocol 1.2): the world asks every robot's reading of a tick at
     once; the answers, the commits and the journal must be those of one read per robot."""
-    from pheromone.store import SMALL_BATCH
+    from antnav.pheromone.store import SMALL_BATCH
 
     assert (robots <= SMALL_BATCH) == (robots == 4)
-    from antnav.protocol import (
+    from antnav.base.protocol import (
         PheromoneBatchQuery,
         PheromoneBatchReading,
         PheromoneReading,

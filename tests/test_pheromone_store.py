@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     AHEAD,
     BEHIND,
     Deposit,
@@ -32,10 +31,10 @@ from antnav.protocol import (
     encode,
     pack,
 )
-from antnav.transport import free_port, open_session
-from pheromone.config import FieldConfig
-from pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
-from pheromone.store import PheromoneStore, decode_field
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
+from antnav.pheromone.store import PheromoneStore, decode_field
 
 ROOT = Path(__file__).parents[1]
 TIMEOUT = 5.0  # seconds, for every get

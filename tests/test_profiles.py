@@ -11,9 +11,13 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from antnav.base.configs import profile_defaults
+from antnav.pheromone.config import FieldConfig
+from antnav.robot.config import BodyInfo, BrainConfig
+from antnav.world.config import BodyConfig, WorldConfig
+from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import ROOT, Launch, alive
 
-from antnav.configs import profile_defaults
 from antnav.runconfig import (
     TABLES,
     ProfileError,
@@ -21,10 +25,6 @@ from antnav.runconfig import (
     builtin_names,
     load_profile,
 )
-from pheromone.config import FieldConfig
-from robot.config import BodyInfo, BrainConfig
-from world.config import BodyConfig, WorldConfig
-from world.results import FIELD_FILE, comparable
 
 
 def write(tmp_path: Path, text: str, name: str = "p.toml") -> Path:

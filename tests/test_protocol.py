@@ -5,10 +5,7 @@ import math
 import msgpack
 import msgspec
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     AHEAD,
     MONOTONY,
     PROTOCOL_VERSION,
@@ -32,6 +29,8 @@ from antnav.protocol import (
     error_payload,
     pack,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
                                                                         20, 0],
@@ -202,7 +201,7 @@ def test_keys_and_namespaces():
 
 
 def test_a_sense_may_bring_its_reading_and_a_bad_one_is_refused():
-    from antnav.protocol import UNSET, SenseReading
+    from antnav.base.protocol import UNSET, SenseReading
     base = dict(tick=7, robot=2, ir=[0] * 8, light=[1] * 8, x=1.0, y=2.0, heading=3.0,
                 speed=2.0, target=1, events=[])
     with_reading = Sense(**base, reading=SenseReading(kind="repulsive", concentration=12))
@@ -241,7 +240,7 @@ def test_the_per_tick_decoders_give_exact_values():
        st.lists(st.sampled_from([0.0, 1.5, 1e308, math.inf, math.nan, 1, True, "x"]),
                 max_size=4))
 def test_the_batch_read_decoder_takes_exact_ints_and_finite_numbers(robots, xs):
-    from antnav.protocol import PheromoneBatchQuery
+    from antnav.base.protocol import PheromoneBatchQuery
     ys = list(reversed(xs))
     payload = msgpack.packb({"v": PROTOCOL_VERSION, "tick": 3, "robots": robots[:len(xs)],
                              "x": xs, "y": ys})

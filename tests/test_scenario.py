@@ -9,9 +9,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-
-from world.config import BodyConfig, WorldConfig
-from world.scenario import (
+from antnav.world.config import BodyConfig, WorldConfig
+from antnav.world.scenario import (
     BUILTIN_SCENARIOS,
     START_CLEARANCE,
     Pose,

@@ -1,4 +1,4 @@
-"""The declared messages (antnav/protocol.py): they accept and refuse what the hand-written
+"""The declared messages (base/protocol.py): they accept and refuse what the hand-written
 checks they replaced did, say why in words that name the field, encode to the same bytes,
 and docs/PROTOCOL.md's field tables and the recordings' JSON schemas are the ones their
 declarations give (antnav/protocol_docs.py)."""
@@ -16,16 +16,17 @@ from typing import Annotated
 import msgpack
 import msgspec
 import pytest
+from antnav.base import protocol
+from antnav.base.protocol import PROTOCOL_VERSION, Finite, ProtocolError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from antnav import protocol, protocol_docs
-from antnav.protocol import PROTOCOL_VERSION, Finite, ProtocolError
+from antnav import protocol_docs
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-# The decoders before the declarations: antnav/protocol.py as it was at this commit (revision
+# The decoders before the declarations: base/protocol.py as it was at this commit (revision
 # 1.5, hand-written checks and fast paths), read from the repository's history: the oracle
 # the declared decoders are held to. A checkout without that history skips these tests.
 HANDWRITTEN_AT = "dbcc97b"
@@ -33,13 +34,13 @@ HANDWRITTEN_AT = "dbcc97b"
 
 def _load_handwritten():
     try:
-        source = subprocess.run(["git", "show", f"{HANDWRITTEN_AT}:antnav/protocol.py"],
+        source = subprocess.run(["git", "show", f"{HANDWRITTEN_AT}:base/protocol.py"],
                                 cwd=ROOT, capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
     module = types.ModuleType("handwritten_protocol")
     sys.modules[module.__name__] = module  # dataclasses look their module up
-    exec(compile(source, f"{HANDWRITTEN_AT}:antnav/protocol.py", "exec"), module.__dict__)
+    exec(compile(source, f"{HANDWRITTEN_AT}:base/protocol.py", "exec"), module.__dict__)
     return module
 
 
@@ -357,6 +358,6 @@ def test_the_recorded_json_schemas_are_the_declared_ones():
 
 
 def test_the_runtime_codec_imports_no_generator():
-    """antnav/protocol.py stands alone: the docs generator imports it, never the reverse."""
-    code = "import sys, antnav.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
+    """base/protocol.py stands alone: the docs generator imports it, never the reverse."""
+    code = "import sys, antnav.base.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0

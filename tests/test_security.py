@@ -16,6 +16,20 @@ from pathlib import Path
 
 import msgpack
 import pytest
+from antnav.base.protocol import Act, Deposit, Keys, ProtocolError, Status, encode
+from antnav.base.security import (
+    ROBOT,
+    SecurityError,
+    access_control,
+    load_credentials,
+    provision,
+    robot_user,
+)
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import PheromoneField
+from antnav.pheromone.store import PheromoneStore
+from antnav.world.results import comparable
 from swarm_helpers import (
     ROOT,
     Launch,
@@ -28,20 +42,6 @@ from swarm_helpers import (
 
 from antnav.launcher.cli import parse_args
 from antnav.launcher.exposure import parse_endpoint, plan
-from antnav.protocol import Act, Deposit, Keys, ProtocolError, Status, encode
-from antnav.security import (
-    ROBOT,
-    SecurityError,
-    access_control,
-    load_credentials,
-    provision,
-    robot_user,
-)
-from antnav.transport import free_port, open_session
-from pheromone.config import FieldConfig
-from pheromone.field import PheromoneField
-from pheromone.store import PheromoneStore
-from world.results import comparable
 
 KEYS = Keys()
 
@@ -134,8 +134,8 @@ def test_loopback_secured_or_explicitly_insecure_listening_is_accepted(argv):
 
 
 def test_wrong_security_files_stop_a_process_with_a_clear_error(tmp_path, capsys):
-    import robot.__main__ as robot_main
-    import world.__main__ as world_main
+    import antnav.robot.__main__ as robot_main
+    import antnav.world.__main__ as world_main
 
     p = provision(tmp_path / "security", KEYS, [0])
     assert robot_main.main(["--connect", "tcp/127.0.0.1:9", "--credentials", str(p.store)]) == 2

@@ -11,6 +11,10 @@ import time
 
 import msgpack
 import pytest
+from antnav.base.protocol import Keys
+from antnav.base.transport import free_port, open_session
+from antnav.robot import rulebase
+from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import (
     ROOT,
     Launch,
@@ -21,11 +25,6 @@ from swarm_helpers import (
     start_module,
     wait_until,
 )
-
-from antnav.protocol import Keys
-from antnav.transport import free_port, open_session
-from robot import rulebase
-from world.results import FIELD_FILE, comparable
 
 
 def run_to_end(*args: str, timeout: float = 90.0) -> tuple[int, str, int]:

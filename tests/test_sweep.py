@@ -53,7 +53,7 @@ def test_a_sweep_returns_every_run_in_plan_order_and_resumes(tmp_path):
 
 
 def test_a_sweep_over_a_scenario_with_its_own_robots_ticks_and_seeds(tmp_path):
-    from world.scenario import BUILTIN_SCENARIOS, scenario_to_toml
+    from antnav.world.scenario import BUILTIN_SCENARIOS, scenario_to_toml
 
     arena = tmp_path / "square.toml"
     arena.write_text(scenario_to_toml(BUILTIN_SCENARIOS["fig6b"]).replace(

@@ -1,12 +1,11 @@
-"""antnav.transport pieces that need no Zenoh session."""
+"""antnav.base.transport pieces that need no Zenoh session."""
 
 import json
 import os
 
 import pytest
 import zenoh
-
-from antnav.transport import (
+from antnav.base.transport import (
     ONE_THREAD_RUNTIME,
     RUNTIME_ENV,
     check_zid,

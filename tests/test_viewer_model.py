@@ -6,8 +6,7 @@ import base64
 import json
 
 import pytest
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Keys,
     ProtocolError,
     Scene,
@@ -17,6 +16,7 @@ from antnav.protocol import (
     encode_control,
     pack,
 )
+
 from antnav.viewer.config import ViewerConfig
 from antnav.viewer.model import Series, ViewModel
 from antnav.viewer.recorder import Recorder, _grid

@@ -8,14 +8,14 @@ import time
 import urllib.request
 
 import pytest
+from antnav.base.protocol import Keys, Scene, ScenePose, encode_control
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.store import decode_field
+from antnav.world.scenario import load_scenario
 from browser import Browser
 from swarm_helpers import Launch, kill_all, start_module, wait_until
 
-from antnav.protocol import Keys, Scene, ScenePose, encode_control
-from antnav.transport import free_port, open_session
 from antnav.viewer.recorder import Recorder
-from pheromone.store import decode_field
-from world.scenario import load_scenario
 
 KEYS = Keys()
 

@@ -3,11 +3,10 @@
 import math
 
 import pytest
-
-from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
-from world.config import BodyConfig, WorldConfig
-from world.scenario import Pose, Rect, Scenario, Target
-from world.sim import World, summarise_stats
+from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
+from antnav.world.config import BodyConfig, WorldConfig
+from antnav.world.scenario import Pose, Rect, Scenario, Target
+from antnav.world.sim import World, summarise_stats
 
 
 def arena(obstacles=(), targets=((900.0, 900.0), (100.0, 900.0)), starts=None):
@@ -341,7 +340,7 @@ def test_light_capture_fires_at_the_threshold_and_not_below():
 
 
 def test_light_capture_default_threshold_is_the_head_on_peak_of_legacys_light():
-    from world.sensing import facing_light_peak, facing_light_reading
+    from antnav.world.sensing import facing_light_peak, facing_light_reading
 
     # The threshold (456) was chosen for legacy's light model, light halving at 200 d.u.
     legacy_light = BodyConfig(light_half_distance=200.0, light_exponent=1.0)
@@ -360,7 +359,7 @@ def test_light_capture_default_threshold_is_the_head_on_peak_of_legacys_light():
 
 
 def test_steering_diagnostic_counts_turns_towards_the_target():
-    from world.scenario import load_scenario
+    from antnav.world.scenario import load_scenario
 
     world = World(load_scenario("fig6b"), seed=1)
     robot = world.add_robot(0)

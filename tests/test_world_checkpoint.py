@@ -6,13 +6,12 @@ import random
 
 import msgpack
 import pytest
-
-from antnav.protocol import Act
-from world import checkpoint
-from world.checkpoint import CheckpointError, restore_world, world_state
-from world.config import WorldConfig
-from world.scenario import load_scenario
-from world.sim import World
+from antnav.base.protocol import Act
+from antnav.world import checkpoint
+from antnav.world.checkpoint import CheckpointError, restore_world, world_state
+from antnav.world.config import WorldConfig
+from antnav.world.scenario import load_scenario
+from antnav.world.sim import World
 
 
 def _acts(world: World, rng: random.Random) -> dict[int, Act]:

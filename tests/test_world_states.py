@@ -15,18 +15,7 @@ from pathlib import Path
 
 import msgpack
 import zenoh
-from hypothesis import HealthCheck, event, settings
-from hypothesis import strategies as st
-from hypothesis.control import currently_in_test_context
-from hypothesis.stateful import (
-    RuleBasedStateMachine,
-    initialize,
-    invariant,
-    precondition,
-    rule,
-)
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Act,
     ActRefused,
     PheromoneBatchQuery,
@@ -39,18 +28,15 @@ from antnav.protocol import (
     encode_control,
     pack,
 )
-from antnav.transport import free_port, zenoh_config
-from tests.fuzz_payloads import broken_message, msgpack_values, truncated
-from tests.swarm_helpers import kill_all, start_module, wait_until
-from tests.world_harness import KEYS, FakeTime, memory_server
-from world import checkpoint
-from world.checkpoint import CHECKPOINT_FILE, restore_world, world_state
-from world.config import WorldConfig
-from world.results import FIELD_FILE
-from world.scenario import load_scenario
-from world.server import ServerOptions, WorldServer
-from world.sim import World
-from world.wire import (
+from antnav.base.transport import free_port, zenoh_config
+from antnav.world import checkpoint
+from antnav.world.checkpoint import CHECKPOINT_FILE, restore_world, world_state
+from antnav.world.config import WorldConfig
+from antnav.world.results import FIELD_FILE
+from antnav.world.scenario import load_scenario
+from antnav.world.server import ServerOptions, WorldServer
+from antnav.world.sim import World
+from antnav.world.wire import (
     ActArrived,
     ControlArrived,
     InfoAsked,
@@ -61,6 +47,20 @@ from world.wire import (
     SceneAsked,
     StoreToken,
 )
+from hypothesis import HealthCheck, event, settings
+from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
+from hypothesis.stateful import (
+    RuleBasedStateMachine,
+    initialize,
+    invariant,
+    precondition,
+    rule,
+)
+
+from tests.fuzz_payloads import broken_message, msgpack_values, truncated
+from tests.swarm_helpers import kill_all, start_module, wait_until
+from tests.world_harness import KEYS, FakeTime, memory_server
 
 
 def test_an_act_while_paused_before_the_first_tick_is_refused_and_the_run_goes_on(tmp_path):

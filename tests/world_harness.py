@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from antnav.protocol import Keys
-from world.config import WorldConfig
-from world.scenario import load_scenario
-from world.server import ServerOptions, WorldServer
-from world.sim import World
-from world.wire import MemoryLink, RobotToken, StoreToken
+from antnav.base.protocol import Keys
+from antnav.world.config import WorldConfig
+from antnav.world.scenario import load_scenario
+from antnav.world.server import ServerOptions, WorldServer
+from antnav.world.sim import World
+from antnav.world.wire import MemoryLink, RobotToken, StoreToken
 
 KEYS = Keys()
 

@@ -33,11 +33,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from antnav.base.protocol import Keys  # noqa: E402
+from antnav.base.transport import free_port, open_session  # noqa: E402
+from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
+
 from antnav.launcher.processes import children_of, cmdline  # noqa: E402
-from antnav.protocol import Keys  # noqa: E402
-from antnav.transport import free_port, open_session  # noqa: E402
 from tools.peers import BadActor, Flooder, TickReader, freeze  # noqa: E402
-from world.results import FIELD_FILE, comparable  # noqa: E402
 
 PEERS = ("flood", "freeze", "bad-act", "reads")
 

@@ -339,14 +339,15 @@ EVENT_KINDS = ("collision", "capture", "monotony", "contact")
 def probe_run(scenario, robots: int, ticks: int, seed: int, profile):
     """One pheromone-off run, exactly as antnav.launcher.inprocess.run_inprocess makes it
     (same components, same order), recorded: (InProcessRun, Trace)."""
+    from antnav.pheromone.field import PheromoneField
+    from antnav.robot import rulebase
+    from antnav.robot.brain import Brain
+    from antnav.robot.config import BodyInfo
+    from antnav.robot.rulebase import RuleBase
+    from antnav.robot.rules import joint_winners
+    from antnav.world.sim import World
+
     from antnav.launcher.inprocess import InProcessRun
-    from pheromone.field import PheromoneField
-    from robot import rulebase
-    from robot.brain import Brain
-    from robot.config import BodyInfo
-    from robot.rulebase import RuleBase
-    from robot.rules import joint_winners
-    from world.sim import World
 
     world = World(scenario, profile.world, seed=seed)
     field = PheromoneField(scenario.width, scenario.height, profile.field)
@@ -432,9 +433,10 @@ def build_profile(name: str, overrides: dict):
 def run_seed(job: Job) -> tuple[int, float, bool]:
     """Run (unless already on disk for the same values), write the run folder, the trace and
     the learning test. (seed, seconds, ran)."""
+    from antnav.world.scenario import load_scenario
+
     from antnav.experiments.learning import examine_run
     from antnav.launcher.outputs import write_inprocess_run
-    from world.scenario import load_scenario
 
     profile = build_profile(job.profile, job.overrides)
     folder = job.out / f"seed-{job.seed}"
@@ -718,7 +720,7 @@ class Bases:
 
 
 def bases_from(rule_bases, brain_config, body) -> Bases:
-    from robot.rules import decode_direction, decode_speed
+    from antnav.robot.rules import decode_direction, decode_speed
 
     max_o = body.ir_max * np.sqrt(brain_config.ro_genes) * brain_config.max_o_scale
     max_a = body.light_max * np.sqrt(brain_config.ra_genes) * brain_config.max_a_scale
@@ -849,7 +851,7 @@ def light_probe(arena: Arena, body, near_target: int = 0, far_target: int = 1) -
     False and True."""
     import dataclasses
 
-    from world import sensing
+    from antnav.world import sensing
 
     if not len(arena.rects):
         return {}
@@ -935,9 +937,10 @@ def mean_sd(values: Sequence[float]) -> tuple[float, float]:
 
 
 def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> dict:
+    from antnav.robot import rulebase
+    from antnav.robot.config import BodyInfo
+
     from antnav.experiments.learning import random_bases
-    from robot import rulebase
-    from robot.config import BodyInfo
 
     arena = Arena.of(scenario, profile.world)
     body_info = BodyInfo.from_wire(profile.world.body.announce())
@@ -1268,8 +1271,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="seeds at a time (default 1)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
+    from antnav.world.scenario import ScenarioError, load_scenario
+
     from antnav.runconfig import ProfileError
-    from world.scenario import ScenarioError, load_scenario
 
     try:
         seeds = parse_seeds(args.seeds)

@@ -16,8 +16,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from world.config import BodyConfig, WorldConfig  # noqa: E402
-from world.sensing import (  # noqa: E402
+from antnav.world.config import BodyConfig, WorldConfig  # noqa: E402
+from antnav.world.sensing import (  # noqa: E402
     facing_light_peak,
     facing_light_reading,
     facing_light_readings,

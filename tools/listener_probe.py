@@ -38,8 +38,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from antnav.protocol import Keys, decode_map  # noqa: E402
-from antnav.transport import free_port, open_session  # noqa: E402
+from antnav.base.protocol import Keys, decode_map  # noqa: E402
+from antnav.base.transport import free_port, open_session  # noqa: E402
 
 KINDS = ("none", "live", "slow", "frozen")
 DEFAULT_LISTENERS = ("none", "live:antnav/**", "none", "slow:antnav/**", "frozen:antnav/**")

@@ -22,8 +22,7 @@ import time
 
 import msgpack
 import zenoh
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Act,
     ActRefused,
     Deposit,
@@ -37,7 +36,7 @@ from antnav.protocol import (
     encode,
     pack,
 )
-from antnav.transport import open_session
+from antnav.base.transport import open_session
 
 
 def every_key(keys: Keys, robots: range) -> list[str]:

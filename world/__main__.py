@@ -12,12 +12,11 @@ import threading
 from pathlib import Path
 
 import zenoh
-
-from antnav.configs import ProfileError, default_run_config
-from antnav.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
-from antnav.protocol import Keys
-from antnav.security import SecurityError, load_router_settings
-from antnav.transport import (
+from antnav.base.configs import ProfileError, default_run_config
+from antnav.base.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
+from antnav.base.protocol import Keys
+from antnav.base.security import SecurityError, load_router_settings
+from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,
     is_loopback,
@@ -172,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     conf.insert_json5("low_pass_filter",
                       json.dumps(size_filters(Keys(args.namespace).size_limits())))
     # What the hub sends on is waited for only on a recorder's link; any other listener's
-    # full link drops what does not fit (antnav.transport.listener_qos). Only a hub routes.
+    # full link drops what does not fit (antnav.base.transport.listener_qos). Only a hub routes.
     conf.insert_json5("qos/network", json.dumps(
         large_payload_qos() + (listener_qos(args.recorder_zid) if listen else [])))
     if args.wait_recorder or args.recorder_zid:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from antnav.protocol import (
+from antnav.base.protocol import (
     PROTOCOL_MINOR,
     ProtocolError,
     Scene,
@@ -18,7 +18,7 @@ from antnav.protocol import (
     error_payload,
     pack,
 )
-from antnav.transport import Rejections
+from antnav.base.transport import Rejections
 
 from .sim import World, summarise_stats
 from .wire import Link, Query

@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
-from antnav.protocol import Act
+from antnav.base.protocol import Act
 
 from .intake import ActIntake
 from .presence import Presence
@@ -168,7 +168,7 @@ class LockstepClock(Clock):
 
     def _send_again(self) -> None:
         """The Senses of robots still silent, again: the hub drops what a full link cannot
-        take (antnav.transport.listener_qos), and a robot whose Sense was lost would
+        take (antnav.base.transport.listener_qos), and a robot whose Sense was lost would
         otherwise be waited for forever. A robot that had it answers with the same Act,
         which is a resend, not a duplicate."""
         presence = self.presence

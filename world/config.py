@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from antnav.configs import profile_defaults
+from antnav.base.configs import profile_defaults
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ paused, while a played tick is written) there is none to answer, so an Act then 
 
 from __future__ import annotations
 
-from antnav.protocol import ACT_REFUSALS, Act, ActRefused, Keys, ProtocolError, encode
-from antnav.transport import Rejections
+from antnav.base.protocol import ACT_REFUSALS, Act, ActRefused, Keys, ProtocolError, encode
+from antnav.base.transport import Rejections
 
 from .sim import World
 from .wire import ActArrived, Link

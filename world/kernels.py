@@ -27,8 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from antnav.jit import njit_cached, no_blas_probe
+from antnav.base.jit import njit_cached, no_blas_probe
 
 from . import sensing
 from .config import BodyConfig

@@ -11,8 +11,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from antnav.protocol import ProtocolError, decode_map
-from antnav.transport import Rejections
+from antnav.base.protocol import ProtocolError, decode_map
+from antnav.base.transport import Rejections
 
 from . import checkpoint, results
 from .checkpoint import CHECKPOINT_FILE, world_state

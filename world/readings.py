@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterable
 
-from antnav.protocol import (
+from antnav.base.protocol import (
     PheromoneBatchQuery,
     PheromoneBatchReading,
     ProtocolError,
@@ -19,7 +19,7 @@ from antnav.protocol import (
     WorldTick,
     encode,
 )
-from antnav.transport import Rejections
+from antnav.base.transport import Rejections
 
 from .sim import World
 from .wire import Link

@@ -1,7 +1,7 @@
 """The run's configuration as the world takes it from ``run_config.json`` (what the launcher
 writes from a profile: ``world`` holding ``body``, ``brain``, ``pheromone``).
 
-The world builds its own config with the base's checker (:mod:`antnav.configs`), as the
+The world builds its own config with the base's checker (:mod:`antnav.base.configs`), as the
 store and the robots build theirs from the same file: a component imports no other
 component's config. Of the store's field it needs two values, to write the empty final
 field of a run without pheromone. Keys the file leaves out take the built-in default
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from antnav.configs import ProfileError, check_value, config_from_dict, default_tables
+from antnav.base.configs import ProfileError, check_value, config_from_dict, default_tables
 
 from .config import BodyConfig, WorldConfig
 

@@ -17,9 +17,8 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from antnav.world.config import BodyConfig
 from numpy.typing import ArrayLike, NDArray
-
-from world.config import BodyConfig
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

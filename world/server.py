@@ -27,8 +27,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.protocol import Keys, ProtocolError, decode_control, encode
-from antnav.transport import Rejections
+from antnav.base.protocol import Keys, ProtocolError, decode_control, encode
+from antnav.base.transport import Rejections
 
 from . import results
 from .broadcast import Broadcast, answer

@@ -2,7 +2,7 @@
 
 One lockstep tick of the world is: :meth:`World.senses` gives every robot its
 readings at the start of the tick (and the events of its last movement), the
-robots answer with :class:`~antnav.protocol.Act` commands, and
+robots answer with :class:`~antnav.base.protocol.Act` commands, and
 :meth:`World.step` applies them in robot-id order, advances the physics by one
 step and detects the events of that movement. Nothing here knows about Zenoh,
 so the server process and the in-process runner drive exactly the same code.
@@ -17,8 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
-
-from antnav.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
+from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
 
 from . import sensing
 from .config import WorldConfig

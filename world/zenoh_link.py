@@ -11,9 +11,8 @@ import queue
 from collections.abc import Iterable, Iterator
 
 import zenoh
-
-from antnav.protocol import Keys
-from antnav.transport import LOCKSTEP_PRIORITY
+from antnav.base.protocol import Keys
+from antnav.base.transport import LOCKSTEP_PRIORITY
 
 from .wire import (
     ActArrived,

@@ -11,11 +11,11 @@ from dataclasses import asdict
 
 import zenoh
 
-from antnav.console import add_log_level, run_main, zenoh_reason
-from antnav.protocol import Keys
+from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.protocol import Keys
+from antnav.base.transport import open_session
 from antnav.runconfig import DEFAULT, ProfileError, load_profile
-from antnav.transport import open_session
-from world.scenario import ScenarioError, free_start_poses, load_scenario
+from antnav.world.scenario import ScenarioError, free_start_poses, load_scenario
 
 from .body import BodyBridge
 from .simulated import simulated_robot

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import zenoh
 
-from antnav.protocol import (
+from antnav.base.protocol import (
     CAPTURE,
     COLLISION,
     Act,
@@ -33,9 +33,9 @@ from antnav.protocol import (
     error_payload,
     pack,
 )
-from antnav.transport import LOCKSTEP_PRIORITY, Rejections
-from world.config import WorldConfig
-from world.scenario import Scenario
+from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections
+from antnav.world.config import WorldConfig
+from antnav.world.scenario import Scenario
 
 from .driver import Driver
 

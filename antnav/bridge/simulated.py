@@ -25,9 +25,9 @@ from collections import deque
 
 import numpy as np
 
-from world import sensing
-from world.config import BodyConfig
-from world.scenario import Pose, Scenario
+from antnav.world import sensing
+from antnav.world.config import BodyConfig
+from antnav.world.scenario import Pose, Scenario
 
 
 class SimulatedDevice:

@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 
 INSTALL = "pip install 'antnav[cluster]'"
 # The packages whose source decides a run, and the libraries that compute one.
-SOURCES = ("antnav", "world", "robot", "pheromone")
+SOURCES = ("antnav", "antnav.base", "antnav.world", "antnav.robot", "antnav.pheromone")
 LIBRARIES = ("numpy", "numba", "llvmlite", "pymunk")
 
 
@@ -52,7 +52,7 @@ class ClusterError(Exception):
 
 @functools.lru_cache(maxsize=1)
 def source_hash() -> str:
-    """A digest of every .py and .toml file of antnav, world, robot and pheromone as this
+    """A digest of every .py and .toml file of antnav and its base and components as this
     process imports them: two hosts with the same digest run the same code and profiles."""
     digest = hashlib.sha256()
     for package in SOURCES:

@@ -212,7 +212,7 @@ def representative(specs: list[RunSpec], pheromone: bool) -> RunSpec:
 
 def _figure_field(out: Path, name: str, specs: list[RunSpec]) -> str:
     from antnav.launcher.outputs import render_pheromone_png
-    from world.scenario import load_scenario
+    from antnav.world.scenario import load_scenario
 
     spec = representative(specs, True)
     path = out / f"{name}_field.png"

@@ -29,7 +29,7 @@ from antnav.runconfig import Profile
 from .paper import TABLES
 
 if TYPE_CHECKING:  # a scenario file's arena travels with its runs (to hosts without the file)
-    from world.scenario import Scenario
+    from antnav.world.scenario import Scenario
 
 
 def add_run_arguments(p: argparse.ArgumentParser, *, seeds: int, scale: float, scale_text: str,
@@ -165,7 +165,7 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     time (which a busy machine does not inflate)."""
     from antnav.launcher.inprocess import run_inprocess
     from antnav.launcher.outputs import write_inprocess_run
-    from world.scenario import load_scenario
+    from antnav.world.scenario import load_scenario
 
     started, cpu = time.perf_counter(), time.process_time()
     p = spec.profile

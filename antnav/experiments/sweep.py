@@ -177,7 +177,7 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
 def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool, ...],
                    profile: Profile, variant: str, out: Path, scale: float,
                    robots: int | None, ticks: int | None, test: dict) -> list[RunSpec]:
-    from world.scenario import BUILTIN_SCENARIOS, load_scenario, scenario_to_toml
+    from antnav.world.scenario import BUILTIN_SCENARIOS, load_scenario, scenario_to_toml
 
     scenario = load_scenario(name_or_path)
     builtin = isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENARIOS

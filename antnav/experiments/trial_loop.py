@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from antnav.jit import njit_cached
-from robot.compiled import winner
-from world.kernels import (
+from antnav.base.jit import njit_cached
+from antnav.robot.compiled import winner
+from antnav.world.kernels import (
     ir_reading,
     light_reading,
     light_value,

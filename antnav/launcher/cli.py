@@ -20,13 +20,13 @@ from typing import TextIO
 
 import zenoh
 
-from antnav.console import add_log_level
-from antnav.profiles import builtin_names
-from antnav.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.base.console import add_log_level
+from antnav.base.profiles import builtin_names
+from antnav.base.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.base.transport import Rejections, free_port, new_zid, open_session
 from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile
-from antnav.transport import Rejections, free_port, new_zid, open_session
-from world import results
-from world.scenario import (
+from antnav.world import results
+from antnav.world.scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
     ScenarioError,
@@ -504,10 +504,10 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
     # Every process of this run checks the world it reaches is this run's (world/info).
     run_id = uuid.uuid4().hex
     # The recorder's zenoh id, known to the world before it connects: the one listener whose
-    # full link the world waits for (antnav.transport.listener_qos).
+    # full link the world waits for (antnav.base.transport.listener_qos).
     recorder_zid = new_zid()
     try:
-        world = procs.start("world", "world", *exposed.world_args(),
+        world = procs.start("world", "antnav.world", *exposed.world_args(),
                             "--scenario", plan.scenario_arg,
                             "--robots", str(robots), "--ticks", str(ticks),
                             "--seed", str(plan.seed),
@@ -525,13 +525,13 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
         # A --secure run's credentials are its own: no other run's world lets its store in
         # (and the store's access rules do not include world/info).
         store_run = [] if exposed.security else ["--run", run_id]
-        store = procs.start("pheromone", "pheromone", *exposed.store_args(), *store_run,
+        store = procs.start("pheromone", "antnav.pheromone", *exposed.store_args(), *store_run,
                             "--state-dir", str(out / "store"),
                             "--width", str(scenario.width), "--height", str(scenario.height),
                             "--run-config", str(config_path),
                             *level)
         for rid in range(robots):
-            procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid), "--run", run_id,
+            procs.start(f"robot-{rid}", "antnav.robot", *exposed.robot_args(rid), "--run", run_id,
                         "--checkpoint-dir", str(out / "robots"), *level)
         viewer = _start_viewer(args, procs, exposed, level, progress, recorder_zid)
         swarm = _Swarm(procs, world, store, out, progress, viewer)

@@ -2,7 +2,7 @@
 
 By default the world listens on a loopback port only. ``--listen ENDPOINT`` exposes it (to
 robots on other hosts); a non-loopback endpoint then needs ``--secure`` (per-robot credentials
-and access control, :mod:`antnav.security`) or an explicit ``--insecure``. docs/SECURITY.md.
+and access control, :mod:`antnav.base.security`) or an explicit ``--insecure``. docs/SECURITY.md.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from antnav.protocol import Keys
-from antnav.security import Provisioned, SecurityError, TlsFiles, provision
-from antnav.transport import free_port, is_loopback
+from antnav.base.protocol import Keys
+from antnav.base.security import Provisioned, SecurityError, TlsFiles, provision
+from antnav.base.transport import free_port, is_loopback
 
 PROTOCOLS = ("tcp", "tls")
 DEFAULT_SPARE_IDS = 4  # robots that may attach later, beyond --robots, with their own ids

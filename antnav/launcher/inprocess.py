@@ -13,17 +13,17 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from antnav.protocol import PheromoneReading
-from pheromone.config import FieldConfig
-from pheromone.field import PheromoneField
-from robot import rulebase
-from robot.brain import Brain
-from robot.config import BodyInfo, BrainConfig
-from robot.rulebase import RuleBase
-from robot.rules import JointCompetition, joint_winners
-from world.config import WorldConfig
-from world.scenario import Scenario
-from world.sim import World
+from antnav.base.protocol import PheromoneReading
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import PheromoneField
+from antnav.robot import rulebase
+from antnav.robot.brain import Brain
+from antnav.robot.config import BodyInfo, BrainConfig
+from antnav.robot.rulebase import RuleBase
+from antnav.robot.rules import JointCompetition, joint_winners
+from antnav.world.config import WorldConfig
+from antnav.world.scenario import Scenario
+from antnav.world.sim import World
 
 ProgressFn = Callable[[int, float, dict], None]
 

@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from antnav.robot import rulebase
 from antnav.runconfig import DEFAULT, Profile, load_profile
-from robot import rulebase
-from world import results
-from world.scenario import Scenario
+from antnav.world import results
+from antnav.world.scenario import Scenario
 
 if TYPE_CHECKING:  # the in-process runner loads the simulation (numba): only when it runs
     from .inprocess import InProcessRun
@@ -59,7 +59,7 @@ def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: 
 def render_pheromone_png(out: Path, scenario: Scenario, path: Path | None = None,
                          title: str | None = None) -> Path | None:
     """pheromone.png, like the paper's Figure 5, from the field the run saved."""
-    from pheromone.render import render_field
+    from antnav.pheromone.render import render_field
 
     source = out / results.FIELD_FILE
     if not source.exists():

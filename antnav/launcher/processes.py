@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.transport import PARENT_ENV
+from antnav.base.transport import PARENT_ENV
 
 log = logging.getLogger(__name__)
 

@@ -15,10 +15,10 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.console import add_log_level, run_main, zid
-from antnav.protocol import PREFIX, Keys
-from antnav.security import OPERATOR, SecurityError, load_credentials
-from antnav.transport import exit_with_parent
+from antnav.base.console import add_log_level, run_main, zid
+from antnav.base.protocol import PREFIX, Keys
+from antnav.base.security import OPERATOR, SecurityError, load_credentials
+from antnav.base.transport import exit_with_parent
 
 from .config import ViewerConfig
 from .live import LiveSource

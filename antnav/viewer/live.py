@@ -18,8 +18,8 @@ import time
 import msgpack
 import zenoh
 
-from antnav.protocol import Keys, decode_map, encode_control
-from antnav.transport import Rejections, zenoh_config
+from antnav.base.protocol import Keys, decode_map, encode_control
+from antnav.base.transport import Rejections, zenoh_config
 
 from .config import ViewerConfig
 from .model import ViewModel
@@ -45,7 +45,7 @@ class LiveSource:
                  recorder: Recorder | None = None, exit_on_finish: bool = False,
                  settings: dict | None = None) -> None:
         self.endpoint = endpoint
-        self.settings = settings  # credentials for a secured world (antnav.security)
+        self.settings = settings  # credentials for a secured world (antnav.base.security)
         self.model = model
         self.lock = lock
         self.keys = keys

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from antnav.protocol import Deposit, Keys, ProtocolError, Scene, Status, decode_map
-from antnav.transport import Rejections
+from antnav.base.protocol import Deposit, Keys, ProtocolError, Scene, Status, decode_map
+from antnav.base.transport import Rejections
 
 from .config import ViewerConfig
 

@@ -20,7 +20,7 @@ from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
-from antnav.protocol import PROTOCOL_MINOR, PROTOCOL_VERSION, Keys
+from antnav.base.protocol import PROTOCOL_MINOR, PROTOCOL_VERSION, Keys
 
 from .schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS, schema_for
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from antnav.protocol import Keys
+from antnav.base.protocol import Keys
 
 from .model import FIELD_BYTES, ViewModel
 from .schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC

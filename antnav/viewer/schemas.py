@@ -2,7 +2,7 @@
 well-known types the recorder derives from them (``foxglove.SceneUpdate``, ``foxglove.Grid``),
 so Foxglove and Lichtblick draw the arena in their 3D panel.
 
-The schemas of antnav's declared messages come from their declarations in antnav/protocol.py
+The schemas of antnav's declared messages come from their declarations in base/protocol.py
 (:func:`antnav.protocol_docs.json_schema`), so a recording cannot describe a message otherwise than
 the decoders check it. The rest is written here: the maps that have no declaration yet
 (WorldInfo, Field), the recorder's own liveliness record, and Foxglove's types, which are not
@@ -11,8 +11,8 @@ ours. Binary fields are base64 strings (``contentEncoding: base64``, as Foxglove
 
 from __future__ import annotations
 
-from antnav import protocol
-from antnav.protocol import Keys
+from antnav.base import protocol
+from antnav.base.protocol import Keys
 from antnav.protocol_docs import json_schema
 
 _INT, _NUM, _STR, _BOOL = ({"type": "integer"}, {"type": "number"}, {"type": "string"},

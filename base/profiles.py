@@ -30,7 +30,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from antnav.configs import (
+from antnav.base.configs import (
     DEFAULT,
     PROFILE_FOLDER,
     PROFILE_SUFFIX,

@@ -46,7 +46,7 @@ def zenoh_config(mode: str = "client", listen: list[str] | None = None,
     """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES).
 
     ``settings`` maps further config paths to values (credentials, access control, TLS:
-    see :mod:`antnav.security`)."""
+    see :mod:`antnav.base.security`)."""
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")

@@ -56,7 +56,7 @@ class Credentials:
     tls_root_ca_pem: str | None = None
 
     def zenoh_settings(self) -> dict[str, Any]:
-        """Config paths and values for :func:`antnav.transport.open_session`."""
+        """Config paths and values for :func:`antnav.base.transport.open_session`."""
         settings: dict[str, Any] = {f"{USRPWD}/user": self.user,
                                     f"{USRPWD}/password": self.password}
         if self.tls_root_ca_pem:
