@@ -20,9 +20,12 @@ from typing import Any
 # name -> the module that holds it
 _LAZY = {
     "run": "antnav.api",
-    "Run": "antnav.api",
-    "Table": "antnav.api",
-    "FieldMap": "antnav.api",
+    "Swarm": "antnav.swarm",
+    "Run": "antnav.runs",
+    "RunFolderError": "antnav.runs",
+    "PartialRunWarning": "antnav.runs",
+    "Table": "antnav.tables",
+    "FieldMap": "antnav.runs",
     "load_profile": "antnav.runconfig",
     "apply_overrides": "antnav.runconfig",
     "Profile": "antnav.runconfig",

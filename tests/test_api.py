@@ -15,9 +15,9 @@ from swarm_helpers import children_of
 from test_swarm import run_to_end, same_results
 
 import antnav
-from antnav.api import Table
 from antnav.launcher.inprocess import run_inprocess
 from antnav.runconfig import apply_overrides, load_profile
+from antnav.tables import Table
 
 
 def test_a_run_is_the_launchers_run_in_both_modes_and_loads_back(tmp_path):
@@ -89,12 +89,19 @@ def test_profiles_and_scenarios_given_as_objects_are_recorded():
 
 
 @pytest.mark.parametrize("kwargs, error, needle", [
-    ({"robots": 0}, ValueError, "robots must be an integer of at least 1, got 0"),
-    ({"ticks": 2.5}, ValueError, "ticks must be an integer of at least 1, got 2.5"),
-    ({"seed": "1"}, ValueError, "seed must be an integer"),
+    ({"robots": 0}, ValueError, "robots must be at least 1, got 0"),
+    ({"robots": -1}, ValueError, "robots must be at least 1, got -1"),
+    ({"ticks": 2.5}, TypeError, "ticks must be an integer, got 2.5 (float)"),
+    ({"ticks": "10"}, TypeError, "ticks must be an integer, got '10' (str)"),
+    ({"seed": "1"}, TypeError, "seed must be an integer, got '1' (str)"),
+    ({"seed": -5}, ValueError, "seed must be at least 0, got -5"),
+    ({"robots": True}, TypeError, "robots must be an integer, got True (bool)"),
+    ({"pheromone": "yes"}, ValueError, "pheromone must be True, False, 'on' or 'off', got 'yes'"),
+    ({"pheromone": 1}, TypeError, "pheromone must be True, False, 'on' or 'off', got 1 (int)"),
+    ({"every": -1}, ValueError, "every must be at least 0, got -1"),
     ({"scenario": "nosuch"}, ScenarioError, "unknown scenario 'nosuch'"),
     ({"profile": "nosuch"}, ProfileError, "unknown profile 'nosuch'"),
-    ({"scenario": "fig6b", "robots": 200}, ValueError, "the fig6b arena holds"),
+    ({"scenario": "fig6b", "robots": 200}, ValueError, "robots=200: the fig6b arena holds"),
 ])
 def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, tmp_path,
                                                         monkeypatch):
@@ -102,6 +109,7 @@ def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, t
     with pytest.raises(error) as raised:
         antnav.run(**{"ticks": 10, **kwargs}, progress=False)
     assert needle in str(raised.value) and "\n" not in str(raised.value)
+    assert "--" not in str(raised.value)  # a Python caller is told of parameters, not flags
     assert list(tmp_path.iterdir()) == []  # nothing left behind
 
 

@@ -337,25 +337,11 @@ EVENT_KINDS = ("collision", "capture", "monotony", "contact")
 
 
 def probe_run(scenario, robots: int, ticks: int, seed: int, profile):
-    """One pheromone-off run, exactly as antnav.launcher.inprocess.run_inprocess makes it
-    (same components, same order), recorded: (InProcessRun, Trace)."""
-    from antnav.pheromone.field import PheromoneField
-    from antnav.robot import rulebase
-    from antnav.robot.brain import Brain
-    from antnav.robot.config import BodyInfo
-    from antnav.robot.rulebase import RuleBase
-    from antnav.robot.rules import joint_winners
-    from antnav.world.sim import World
+    """One pheromone-off run, stepped as every in-process run is (antnav.Swarm), and its
+    trace recorded tick by tick by an observer: (the swarm after its run, Trace)."""
+    from antnav.swarm import Swarm
 
-    from antnav.launcher.inprocess import InProcessRun
-
-    world = World(scenario, profile.world, seed=seed)
-    field = PheromoneField(scenario.width, scenario.height, profile.field)
-    body = BodyInfo.from_wire(world.info()["body"])
-    brains = {}
-    for rid in range(robots):
-        world.add_robot(rid)
-        brains[rid] = Brain(rid, seed, profile.brain, body, pheromone=False)
+    swarm = Swarm(scenario, robots, seed, False, profile, ticks=ticks)
     genes = profile.brain.ro_genes + profile.brain.ra_genes
     xy = np.zeros((ticks, robots, 2), np.float64)
     heading = np.zeros((ticks, robots), np.float64)
@@ -363,44 +349,25 @@ def probe_run(scenario, robots: int, ticks: int, seed: int, profile):
     inputs = np.zeros((ticks, robots, genes), np.int16)
     turn = np.zeros((ticks, robots), np.int8)
     speed = np.zeros((ticks, robots), np.int8)
-    snapshots = set(rulebase.snapshot_ticks(ticks))
-    rule_bases: list[RuleBase] = []
-    started = time.perf_counter()
-    while world.tick < ticks:
-        t = world.tick
-        rows, crs, cas, deciding, poses = [], [], [], [], []
-        for rid, sense in world.senses().items():
-            brain = brains[rid]
-            for batch in brain.observe(sense):  # none with the pheromone off
-                field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
-            x, cr, ca = brain.competition_inputs(None)
-            rows.append(x)
-            crs.append(cr)
-            cas.append(ca)
-            deciding.append(brain)
-            poses.append((sense.x, sense.y, sense.heading, sense.target))
-        acts = {}
-        if deciding:
-            winners = joint_winners([b.rules for b in deciding], rows, crs, cas)
-            for brain, winner in zip(deciding, winners):
-                acts[brain.robot] = brain.act_on(winner)
-        p = np.asarray(poses)
-        xy[t] = p[:, :2]
-        heading[t] = p[:, 2]
-        target[t] = p[:, 3]
-        inputs[t] = rows
-        turn[t] = [acts[b.robot].turn for b in deciding]
-        speed[t] = [acts[b.robot].speed_step for b in deciding]
-        world.step(acts)
-        if world.tick in snapshots:
-            rule_bases += [RuleBase.of(rid, world.tick, b.rules) for rid, b in brains.items()]
-    run = InProcessRun(world, field, brains, profile.brain, time.perf_counter() - started,
-                       True, rule_bases)
+
+    def record(s: Swarm) -> None:  # after each tick: what that tick sensed and did
+        t = s.tick - 1
+        senses = list(s.senses.values())
+        xy[t] = [(c.x, c.y) for c in senses]
+        heading[t] = [c.heading for c in senses]
+        target[t] = [c.target for c in senses]
+        inputs[t] = s.inputs
+        turn[t] = [s.acts[c.robot].turn for c in senses]
+        speed[t] = [s.acts[c.robot].speed_step for c in senses]
+
+    swarm.observe(record)
+    swarm.run(ticks)
+    world = swarm.world
     kind = {k: i for i, k in enumerate(EVENT_KINDS)}
     events = np.array([(t, r, kind[k]) for t, r, k in world.event_log],
                       dtype=np.int64).reshape(-1, 3)
     trails = np.array(world.trail_log, dtype=np.float64).reshape(-1, 3)
-    return run, Trace(xy, heading, target, inputs, turn, speed, events, trails)
+    return swarm, Trace(xy, heading, target, inputs, turn, speed, events, trails)
 
 
 @dataclass(frozen=True)

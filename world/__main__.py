@@ -47,6 +47,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--ticks", type=int, default=None,
                    help="ticks to run (default: the scenario's)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--every", type=int, default=0, metavar="N",
+                   help="write series.csv: each robot's pose, speed, target and counters "
+                        "every N ticks (default 0: none)")
     p.add_argument("--pheromone", choices=("on", "off"), default="on")
     p.add_argument("--out", type=Path, default=None, help="folder for summary.json and events")
     p.add_argument("--run-config", type=Path, default=None,
@@ -101,6 +104,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--robots must be >= 0")
     if args.ticks is not None and args.ticks < 0:
         p.error("--ticks must be >= 0")
+    if args.seed < 0:
+        p.error(f"--seed must be at least 0, got {args.seed}")
+    if args.every < 0:
+        p.error(f"--every must be at least 0 (0: no series), got {args.every}")
     if args.checkpoint_every < 0:
         p.error("--checkpoint-every must be >= 0")
     if args.resume and args.out is None:
@@ -204,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
         # cache) takes seconds, during which robots can already connect.
-        world = World(scenario, world_config, seed=args.seed)
+        world = World(scenario, world_config, seed=args.seed, series_every=args.every)
         link = ZenohLink(session, Keys(args.namespace), wait_recorder=args.wait_recorder)
         try:
             server = WorldServer(link, world, options, stop_requested)

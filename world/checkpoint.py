@@ -60,6 +60,7 @@ def world_state(world: World, extra: dict | None = None) -> dict:
             "departed": [[rid, _stats_to_dict(s)] for rid, s in sorted(world.departed.items())],
             "contacts": sorted(list(pair) for pair in world._contacts),
             "events_logged": len(world.event_log), "trails_logged": len(world.trail_log),
+            "series_logged": len(world.series_log),
             **(extra or {})}
 
 

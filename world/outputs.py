@@ -68,6 +68,7 @@ class Outputs:
             field = self._empty_field()  # nothing was deposited: no store needed to say so
         if field is not None:
             results.write_field(out, field)
+        self.world.sample_series()  # the last tick: each robot's last row holds its totals
         if self.log is not None:
             self.log.close()
             results.write_summary(out, summary)

@@ -53,6 +53,10 @@ def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: 
 
 EVENTS_HEADER = ["tick", "robot", "event"]
 TRAILS_HEADER = ["tick", "robot", "length"]
+# series.csv: each robot's state every N ticks (World.series_every), counters cumulative.
+SERIES_HEADER = ["tick", "robot", "x", "y", "heading", "speed", "target", "collisions",
+                 "captures", "monotony", "intact_trails"]
+SERIES_FILE = "series.csv"
 
 
 def _event_row(row: list[str]) -> tuple[int, int, str]:
@@ -61,6 +65,12 @@ def _event_row(row: list[str]) -> tuple[int, int, str]:
 
 def _trail_row(row: list[str]) -> tuple[int, int, float]:
     return int(row[0]), int(row[1]), float(row[2])
+
+
+def _series_row(row: list[str]) -> tuple:
+    t, r, x, y, h, v, target, *counts = row
+    return (int(t), int(r), float(x), float(y), float(h), float(v), int(target),
+            *map(int, counts))
 
 
 def _trail_rows(rows):
@@ -82,19 +92,30 @@ class ResultsLog:
         self._trails = open(out_dir / "trails.csv", mode, newline="")
         self._event_writer = csv.writer(self._events)
         self._trail_writer = csv.writer(self._trails)
-        for f, w, header in ((self._events, self._event_writer, EVENTS_HEADER),
-                             (self._trails, self._trail_writer, TRAILS_HEADER)):
+        logs = [(self._events, self._event_writer, EVENTS_HEADER),
+                (self._trails, self._trail_writer, TRAILS_HEADER)]
+        self._series = None
+        if world.series_every:
+            self._series = open(out_dir / SERIES_FILE, mode, newline="")
+            self._series_writer = csv.writer(self._series)
+            logs.append((self._series, self._series_writer, SERIES_HEADER))
+        for f, w, header in logs:
             if f.tell() == 0:
                 w.writerow(header)
         self.events_written = len(world.event_log)
         self.trails_written = len(world.trail_log)
+        self.series_written = len(world.series_log)
 
     @staticmethod
-    def resume(out_dir: Path, world: World, events: int, trails: int) -> None:
-        """Cut both logs back to their first ``events`` / ``trails`` rows (those of a
-        checkpoint) and load those rows into ``world``, which resumes from it."""
+    def resume(out_dir: Path, world: World, events: int, trails: int,
+               series: int = 0) -> None:
+        """Cut the logs back to their first ``events`` / ``trails`` / ``series`` rows (those
+        of a checkpoint) and load those rows into ``world``, which resumes from it."""
         world.event_log = _cut_csv(out_dir / "events.csv", events, _event_row)
         world.trail_log = _cut_csv(out_dir / "trails.csv", trails, _trail_row)
+        if world.series_every:
+            world.series_log = _cut_csv(out_dir / SERIES_FILE, series, _series_row)
+            world._series_tick = world.series_log[-1][0] if world.series_log else -1
 
     def flush(self) -> None:
         world = self.world
@@ -104,11 +125,17 @@ class ResultsLog:
         self.trails_written = len(world.trail_log)
         self._events.flush()
         self._trails.flush()
+        if self._series is not None:
+            self._series_writer.writerows(world.series_log[self.series_written:])
+            self.series_written = len(world.series_log)
+            self._series.flush()
 
     def close(self) -> None:
         self.flush()
         self._events.close()
         self._trails.close()
+        if self._series is not None:
+            self._series.close()
 
 
 def _cut_csv(path: Path, rows: int, parse) -> list:
@@ -145,6 +172,8 @@ def write_results(out_dir: Path, summary_dict: dict, world: World) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     _write_csv(out_dir / "events.csv", EVENTS_HEADER, world.event_log)
     _write_csv(out_dir / "trails.csv", TRAILS_HEADER, _trail_rows(world.trail_log))
+    if world.series_every:
+        _write_csv(out_dir / SERIES_FILE, SERIES_HEADER, world.series_log)
     write_summary(out_dir, summary_dict)
 
 
@@ -182,6 +211,11 @@ def read_events(out_dir: Path) -> list[tuple[int, int, str]]:
 def read_trails(out_dir: Path) -> list[tuple[int, int, float]]:
     """trails.csv's rows: (tick, robot, length), the lengths as written (6 decimals)."""
     return _read_csv(out_dir / "trails.csv", TRAILS_HEADER, _trail_row)
+
+
+def read_series(out_dir: Path) -> list[tuple]:
+    """series.csv's rows (SERIES_HEADER's columns)."""
+    return _read_csv(out_dir / SERIES_FILE, SERIES_HEADER, _series_row)
 
 
 def read_field(out_dir: Path) -> dict:

@@ -393,6 +393,8 @@ class WorldServer:
             misses = self.clock.deadline_misses
             extra["tick_deadline"] = {"seconds": options.tick_deadline_s, "missed": misses,
                                       "fired": misses > 0}
+        if self.world.series_every:
+            extra["series_every"] = self.world.series_every
         if self.startup.resumed_from is not None:
             extra["resumed_from_tick"] = self.startup.resumed_from
         if self.clock.senses_resent:  # how the transport went, not what the robots did

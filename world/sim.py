@@ -107,7 +107,9 @@ class RobotBody:
 
 class World:
     def __init__(self, scenario: Scenario, config: WorldConfig = WorldConfig(),
-                 seed: int = 0) -> None:
+                 seed: int = 0, series_every: int = 0) -> None:
+        """``series_every``: keep every robot's state every that many ticks in
+        :attr:`series_log` (0: none). It records; it changes nothing of the run."""
         self.scenario = scenario
         self.config = config
         self.body_config = config.body
@@ -117,6 +119,10 @@ class World:
         self.departed: dict[int, RobotStats] = {}
         self.event_log: list[tuple[int, int, str]] = []
         self.trail_log: list[tuple[int, int, float]] = []  # (tick, robot, length) per intact trail
+        # A row per robot present every series_every ticks (results.SERIES_HEADER's columns).
+        self.series_every = series_every
+        self.series_log: list[tuple] = []
+        self._series_tick = -1  # the tick last sampled: a tick is sampled once
         self.geometry = sensing.Geometry.from_scenario(scenario)
         # Compiled sensing and event geometry, bit for bit world.sensing's (the reference).
         self._sensing = CompiledSensing(self.geometry, self.body_config)
@@ -296,6 +302,23 @@ class World:
         else:
             self._refresh_readings(xs, ys)
         self.tick += 1
+        if self.series_every and self.tick % self.series_every == 0:
+            self.sample_series()
+
+    def sample_series(self) -> None:
+        """Append every robot's state now to :attr:`series_log`: tick, robot, pose, speed,
+        current target and its counters so far. Each tick once; nothing without
+        ``series_every``. The world samples itself every ``series_every`` ticks; a run's end
+        samples its last tick, so each robot's last row holds its totals."""
+        if not self.series_every or self._series_tick == self.tick:
+            return
+        self._series_tick = self.tick
+        for r in self._bodies:
+            s = r.stats
+            x, y = _GET_POSITION(r.body)
+            self.series_log.append((self.tick, r.id, float(x), float(y), r.heading, r.speed,
+                                    r.target, s.collisions, s.captures, s.monotony,
+                                    len(s.trail_lengths)))
 
     def note_readings(self, concentrations: dict[int, int]) -> None:
         """The pheromone concentration under each robot this tick (robot id -> reading's

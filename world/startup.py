@@ -101,7 +101,8 @@ class Startup:
         try:
             restore_world(world, state)
             results.ResultsLog.resume(self.out, world, int(state["events_logged"]),
-                                      int(state["trails_logged"]))
+                                      int(state["trails_logged"]),
+                                      int(state.get("series_logged", 0)))
             presence.reserve(int(r) for r in state.get("reserved", []))
         except (KeyError, TypeError, ValueError, OSError) as exc:
             raise checkpoint.CheckpointError(f"{path}: {exc}") from None

@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import queue
-import shutil
 import signal
 import sys
 import threading
 import time
 import uuid
+import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
-from datetime import datetime
+from dataclasses import fields
 from pathlib import Path
 from typing import TextIO
 
@@ -24,21 +24,17 @@ from antnav.base.console import add_log_level
 from antnav.base.profiles import builtin_names
 from antnav.base.protocol import Keys, ProtocolError, Status, encode_control
 from antnav.base.transport import Rejections, free_port, new_zid, open_session
-from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile
+from antnav.runconfig import DEFAULT, ProfileError
+from antnav.runs import PartialRunWarning, Run
 from antnav.world import results
-from antnav.world.scenario import (
-    BUILTIN_SCENARIOS,
-    Scenario,
-    ScenarioError,
-    free_start_poses,
-    load_scenario,
-    scenario_to_toml,
-)
+from antnav.world.scenario import ScenarioError
 
 from . import exposure
-from .outputs import render_pheromone_png, run_config, write_inprocess_run
+from .options import LaunchOptions
+from .outputs import render_pheromone_png, run_config
+from .plan import LaunchError, Plan, plan_run
 from .processes import Child, Processes
-from .progress import Progress
+from .progress import Progress, ProgressArg, progress_for
 
 log = logging.getLogger("launch")
 
@@ -61,12 +57,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--pheromone", choices=("on", "off"), default="on")
     p.add_argument("--out", type=Path, default=None,
                    help="results folder (default: a new folder under runs/)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run a --out folder holds (default: refuse it)")
+    p.add_argument("--every", type=int, default=LaunchOptions.every, metavar="N",
+                   help="write series.csv: each robot's pose, speed, current target and "
+                        "counters every N ticks (default: none)")
     p.add_argument("--inprocess", action="store_true",
                    help="run every component in this process, without Zenoh")
     p.add_argument("--realtime", type=float, default=None, metavar="HZ",
                    help="tick at a fixed wall-clock rate, applying each robot's latest command "
                         "(default: lockstep)")
-    p.add_argument("--checkpoint-every", type=int, default=1000, metavar="TICKS",
+    p.add_argument("--checkpoint-every", type=int, default=LaunchOptions.checkpoint_every,
+                   metavar="TICKS",
                    help="ticks between the world's checkpoints, from which a crashed world "
                         "is restarted (default 1000; 0: never)")
     p.add_argument("--presence-grace", type=float, default=None, metavar="S",
@@ -75,9 +77,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
                    help="lockstep: a robot silent for S seconds coasts for that tick "
                         "(python -m world --tick-deadline; default: wait for every act)")
-    p.add_argument("--port", type=int, default=0,
+    p.add_argument("--port", type=int, default=LaunchOptions.port,
                    help="loopback port the world listens on (default: a free one)")
-    add_log_level(p, "WARNING")
+    add_log_level(p, LaunchOptions.log_level)
     exposure.add_arguments(p)
     p.add_argument("--view", type=int, nargs="?", const=0, default=None, metavar="PORT",
                    help="watch the run in the browser (page on 127.0.0.1, port PORT or a "
@@ -93,7 +95,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.robots == 0 and args.inprocess:
         p.error("--robots 0 (a world robots attach to) needs the distributed mode, not --inprocess")
     if args.ticks is not None and args.ticks < 1:
-        p.error("--ticks must be at least 1")
+        p.error(f"--ticks must be at least 1, got {args.ticks}")
+    if args.seed < 0:
+        p.error(f"--seed must be at least 0, got {args.seed}")
+    if args.every < 0:
+        p.error(f"--every must be at least 0 (0: no series), got {args.every}")
     if args.presence_grace is not None and not 0 <= args.presence_grace < float("inf"):
         p.error("--presence-grace must be a finite number of seconds >= 0")
     if args.tick_deadline is not None and not 0 < args.tick_deadline < float("inf"):
@@ -111,137 +117,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def default_out(scenario: Scenario, seed: int) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path("runs") / f"{stamp}-{scenario.name}-seed{seed}"
-    out, n = base, 1
-    while out.exists():
-        n += 1
-        out = base.with_name(f"{base.name}-{n}")
-    return out
-
-
-def arena_room(scenario: Scenario, robots: int, seed: int, radius: float) -> int:
-    """How many of ``robots`` (bodies of ``radius``) the arena has start poses for: the world
-    places them so."""
-    return len(free_start_poses(scenario, robots, radius, seed, partial=True))
-
-
-# measured: a robot process's peak resident memory (docs/PERFORMANCE.md, "peak RSS per robot").
-ROBOT_RSS_MB = 53
-
-
-def available_memory_mb() -> float | None:
-    """MemAvailable of /proc/meminfo (None where there is none)."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) / 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
-def _check_machine(robots: int) -> str | None:
-    """Why this machine cannot hold ``robots`` robot processes (None: it can)."""
-    available = available_memory_mb()
-    needed = robots * ROBOT_RSS_MB
-    if available is not None and needed > available:
-        return (f"{robots} robot processes need ~{needed / 1024:.1f} GB ({ROBOT_RSS_MB} MB "
-                f"each); this machine has {available / 1024:.1f} GB available: ask for fewer "
-                f"with --robots, or run them in one process with --inprocess")
-    return None
-
-
-def _check_outputs(out: Path, record: Path | None) -> str | None:
-    """Why the results folder or the recording cannot be written (None: they can), found
-    before any process starts rather than by a process that dies of it."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        return f"--out {out}: a file of that name is in the way; name a folder"
-    except OSError as exc:
-        return f"--out {out}: cannot create the results folder ({exc.strerror})"
-    if record is not None:
-        existed = record.exists()
-        try:
-            with open(record, "ab"):
-                pass
-        except OSError as exc:
-            return f"--record {record}: cannot write the recording ({exc.strerror})"
-        if not existed:
-            record.unlink()
-    return None
-
-
-class LaunchError(Exception):
-    """Why a run cannot start or failed, in one line: ``main`` prints it as ``error: ...``
-    (and ``note``, a second line, when there is one) and exits with ``code``."""
-
-    def __init__(self, message: str, code: int = 2, note: str | None = None) -> None:
-        super().__init__(message)
-        self.code, self.note = code, note
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A run as the command line resolves it, once: every mode starts from this."""
-
-    scenario: Scenario
-    scenario_arg: str    # how a world process finds the scenario: a built-in name or a file
-    profile: Profile
-    robots: int          # the scenario's unless --robots says
-    ticks: int           # the scenario's unless --ticks says
-    seed: int
-    pheromone: bool
-    inprocess: bool
-    out: Path            # absolute, created
-
-
-def plan_run(args: argparse.Namespace, *, scenario: Scenario | None = None,
-             profile: Profile | None = None) -> Plan:
-    """The run ``args`` ask for, checked before anything starts: a bad scenario raises
-    ScenarioError, a bad profile ProfileError, anything else that stops the run LaunchError.
-    ``scenario`` and ``profile``, when given, stand for --scenario and --profile (the Python
-    API's objects). Leaves the results folder created and cleared of an earlier run's state."""
-    scenario_arg = args.scenario
-    if scenario is None:
-        scenario = load_scenario(args.scenario)
-        if Path(args.scenario).is_file():  # absolute: the children run in the project folder
-            scenario_arg = str(Path(args.scenario).resolve())
-    elif BUILTIN_SCENARIOS.get(scenario.name) == scenario:
-        scenario_arg = scenario.name
-    else:
-        scenario_arg = None  # written to the results folder below, once it exists
-    if profile is None:
-        profile = load_profile(args.profile)
-    robots = scenario.robots if args.robots is None else args.robots
-    ticks = scenario.ticks if args.ticks is None else args.ticks
-    problem = None if args.inprocess else _check_machine(robots)
-    if problem:
-        raise LaunchError(problem)
-    radius = profile.body.radius
-    room = arena_room(scenario, robots, args.seed, radius)
-    if room < robots:
-        raise LaunchError(f"the {scenario.name} arena holds {room} robots (a {radius:g} d.u. "
-                          f"body each, kept apart; seed {args.seed}), not {robots}: ask for at "
-                          f"most {room} with --robots, or use a larger scenario")
-    # Absolute: the children run in the project folder, not in the caller's.
-    out = (args.out or default_out(scenario, args.seed)).resolve()
-    problem = _check_outputs(out, args.record.resolve() if args.record else None)
-    if problem:
-        raise LaunchError(problem)
-    # Checkpoints and state of an earlier run here would change this one's results.
-    for stale in (out / "robots", out / "store"):
-        if stale.exists():
-            shutil.rmtree(stale)
-    (out / results.CHECKPOINT_FILE).unlink(missing_ok=True)
-    if scenario_arg is None:
-        path = out / "scenario.toml"
-        path.write_text(scenario_to_toml(scenario))
-        scenario_arg = str(path)
-    return Plan(scenario, scenario_arg, profile, robots, ticks, args.seed,
-                args.pheromone == "on", args.inprocess, out)
+def options_of(args: argparse.Namespace) -> LaunchOptions:
+    """The distributed run's options from launch.py's flags."""
+    return LaunchOptions(**{f.name: getattr(args, f.name) for f in fields(LaunchOptions)})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -249,7 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=args.log_level,
                         format="%(asctime)s launch %(levelname)s %(message)s")
     try:
-        plan = plan_run(args)
+        plan = plan_run(scenario=args.scenario, profile=args.profile, robots=args.robots,
+                        ticks=args.ticks, seed=args.seed, pheromone=args.pheromone == "on",
+                        inprocess=args.inprocess, out=args.out, every=args.every,
+                        auto_out=True, overwrite=args.overwrite, record=args.record)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -260,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return exc.code
     try:
-        code, _ = execute(args, plan)
+        code, _ = execute(options_of(args), plan)
     except LaunchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         if exc.note:
@@ -269,30 +150,33 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
-def execute(args: argparse.Namespace, plan: Plan, *, stream: TextIO | None = None,
-            render: bool = True) -> tuple[int, dict]:
-    """Run ``plan`` (in this process or as processes over Zenoh) and write its results to
-    ``plan.out``; the exit code (0, or 130 for a run stopped early) and the summary. Raises
-    LaunchError when the run cannot start or fails. ``stream``: where the lines about the run
-    and its progress go (default stderr); ``render``: draw pheromone.png."""
+def execute(options: LaunchOptions, plan: Plan, *, stream: TextIO | None = None,
+            render: bool = True, progress: ProgressArg = True) -> tuple[int, Run]:
+    """Run ``plan`` (in this process or as processes over Zenoh), write its results to
+    ``plan.out`` (an in-process run without one writes nothing) and give the exit code (0,
+    or 130 for a run stopped early) and the run. Raises LaunchError when the run cannot start
+    or fails. ``stream``: where the lines about the run and its progress go (default
+    stderr); ``render``: draw pheromone.png; ``progress``: as antnav.run takes it."""
     stream = stream or sys.stderr
+    where = f"; results in {plan.out}" if plan.out is not None else ""
     print(f"antnav: scenario {plan.scenario.name}, {plan.robots} robots, {plan.ticks} ticks, "
           f"seed {plan.seed}, pheromone {'on' if plan.pheromone else 'off'}, profile "
-          f"{plan.profile.name}, {'in-process' if plan.inprocess else 'distributed'}; "
-          f"results in {plan.out}", file=stream)
+          f"{plan.profile.name}, {'in-process' if plan.inprocess else 'distributed'}{where}",
+          file=stream)
     if plan.inprocess:
-        code, summary = _run_inprocess(plan, stream, render)
+        code, run = _run_inprocess(plan, stream, render, progress)
     else:
-        code, summary = _run_distributed(args, plan, stream, render)
+        code, run = _run_distributed(options, plan, stream, render, progress)
+    summary = run.summary
     t = summary["totals"]
     ended = ("done" if summary["complete"] else
              f"stopped early at tick {summary['ticks']} of {plan.ticks}")
+    written = f"; {plan.out / 'summary.json'}" if plan.out is not None else ""
     print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
           f"collisions {t['collisions']}, captures {t['captures']}, "
           f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
-          f"mean distance {_fmt(t['mean_distance'])}; {plan.out / 'summary.json'}",
-          file=stream)
-    return code, summary
+          f"mean distance {_fmt(t['mean_distance'])}{written}", file=stream)
+    return code, run
 
 
 def _on_sigint(handler: Callable) -> Callable[[], None]:
@@ -436,30 +320,37 @@ def _fmt(value: float | None) -> str:
 # -- in-process ---------------------------------------------------------------
 
 
-def _run_inprocess(plan: Plan, stream: TextIO, render: bool) -> tuple[int, dict]:
-    from .inprocess import run_inprocess  # the simulation and numba: not for a distributed run
+def _run_inprocess(plan: Plan, stream: TextIO, render: bool,
+                   progress: ProgressArg) -> tuple[int, Run]:
+    from antnav.swarm import Swarm  # the simulation and numba: not for a distributed run
 
-    progress = Progress(plan.ticks, stream=stream)
+    swarm = Swarm(plan.scenario, plan.robots, plan.seed, plan.pheromone, plan.profile,
+                  ticks=plan.ticks, every=plan.every)
+    shown = progress_for(progress, plan.ticks, stream)
+    started = time.perf_counter()
+
+    def report(s: Swarm) -> None:
+        elapsed = time.perf_counter() - started
+        shown.update(s.tick, s.tick / elapsed if elapsed > 0 else 0.0, s.totals)
+
+    swarm.observe(report, every=plan.profile.world.status_every)
     stop = {"now": False}
     restore = _on_sigint(lambda *_: stop.__setitem__("now", True))
-    profile = plan.profile
     try:
-        run = run_inprocess(plan.scenario, plan.robots, plan.ticks, plan.seed, plan.pheromone,
-                            profile.world, profile.brain, profile.field,
-                            progress=lambda t, tps, tot: progress.update(t, tps, tot),
-                            should_stop=lambda: stop["now"])
+        run = swarm.run(should_stop=lambda: stop["now"])
     finally:
         restore()
-        progress.close()
-    summary = write_inprocess_run(run, plan.out, ticks=plan.ticks, pheromone=plan.pheromone,
-                                  profile=profile, render=render)
-    return (0 if run.complete else 130), summary
+        shown.close()
+    if plan.out is not None:
+        swarm.write(plan.out, render=render)
+        run = dataclasses.replace(run, out=plan.out)
+    return (0 if run.summary["complete"] else 130), run
 
 
 # -- distributed --------------------------------------------------------------
 
 
-def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.Exposure,
+def _start_viewer(args: LaunchOptions, procs: Processes, exposed: exposure.Exposure,
                   level: list[str], progress: Progress, recorder_zid: str):
     """The viewer process (``python -m antnav.viewer``) for --view and --record, or None."""
     if args.view is None and args.record is None:
@@ -480,8 +371,8 @@ def _start_viewer(args: argparse.Namespace, procs: Processes, exposed: exposure.
                        *extra, *level)
 
 
-def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
-                     render: bool) -> tuple[int, dict]:
+def _run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: bool,
+                     progress: ProgressArg) -> tuple[int, Run]:
     scenario, robots, ticks, out = plan.scenario, plan.robots, plan.ticks, plan.out
     try:
         exposed = exposure.plan(args, robots, Keys(), out)
@@ -494,7 +385,7 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
     config_path.write_text(json.dumps(run_config(plan.profile), indent=2) + "\n")
     level = ["--log-level", args.log_level]
     procs = Processes(log_dir=out / "logs")
-    progress = Progress(ticks, stream=stream)
+    progress = progress_for(progress, ticks, stream)
     interrupted = {"count": 0}
 
     def on_sigint(*_):
@@ -515,6 +406,7 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
                             "--out", str(out), "--run-config", str(config_path), *level,
                             "--checkpoint-every", str(args.checkpoint_every),
                             "--run-id", run_id,
+                            *(["--every", str(plan.every)] if plan.every else []),
                             *(["--realtime", str(args.realtime)] if args.realtime else []),
                             *(["--presence-grace", str(args.presence_grace)]
                               if args.presence_grace is not None else []),
@@ -573,5 +465,7 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
             note = f"partial results up to tick {partial['ticks']} are in {summary_path}"
         raise LaunchError(f"the world failed (exit {code}): {procs.last_error(swarm.world)}",
                           code=1, note=note)
-    summary = json.loads(summary_path.read_text())
-    return (0 if summary["complete"] else 130), summary
+    with warnings.catch_warnings():  # a run stopped early says so in its own lines
+        warnings.simplefilter("ignore", PartialRunWarning)
+        run = Run.load(out, scenario)
+    return (0 if run.summary["complete"] else 130), run

@@ -15,7 +15,7 @@ from antnav.world import results
 from antnav.world.scenario import Scenario
 
 if TYPE_CHECKING:  # the in-process runner loads the simulation (numba): only when it runs
-    from .inprocess import InProcessRun
+    from antnav.swarm import Swarm
 
 log = logging.getLogger(__name__)
 
@@ -27,28 +27,44 @@ def run_config(profile: Profile | None = None) -> dict:
     return (profile or load_profile(DEFAULT)).run_config()
 
 
-def write_inprocess_run(run: InProcessRun, out: Path, *, ticks: int, pheromone: bool,
-                        render: bool = True, profile: Profile | None = None) -> dict:
-    """summary.json, events.csv, trails.csv, pheromone_field.json, rules.npz (and
-    pheromone.png).
-    ``profile``: the one the run's configs came from (recorded; it must match them)."""
-    field_config = run.field.config
+def inprocess_summary(run: Swarm, *, ticks: int, pheromone: bool,
+                      profile: Profile | None = None) -> dict:
+    """summary.json of an in-process run so far. ``profile``: the one the run's configs came
+    from (recorded; it must match them)."""
+    field_config = run.store.config
     if profile is not None and (profile.world, profile.brain, profile.field) != (
             run.world.config, run.brain_config, field_config):
         raise ValueError(f"the run's configuration is not that of profile {profile.name!r}")
     config = run_config(profile) if profile is not None else {
         "profile": None, "brain": run.brain_config.to_dict(),
         "pheromone": field_config.to_dict()}
-    summary = results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
-                              run_config=config,
-                              wall_time_s=run.wall_time_s, mode="inprocess",
-                              complete=run.complete,
-                              extra={"rejections": {}, "timing": "lockstep"})
-    kinds, conc = run.field.snapshot()
-    results.write_field(out, {"cell": field_config.cell_size, "width": run.world.scenario.width,
-                              "height": run.world.scenario.height, "rows": kinds.shape[0],
-                              "cols": kinds.shape[1], "sigma_max": field_config.sigma_max,
-                              "kinds": kinds.tobytes(), "conc": conc.tobytes()})
+    every = run.world.series_every
+    return results.summary(run.world, ticks_requested=ticks, pheromone=pheromone,
+                           run_config=config,
+                           wall_time_s=run.wall_time_s, mode="inprocess",
+                           complete=run.complete,
+                           extra={"rejections": {}, "timing": "lockstep",
+                                  **({"series_every": every} if every else {})})
+
+
+def field_doc(run: Swarm) -> dict:
+    """pheromone_field.json of an in-process run's field now."""
+    field_config = run.store.config
+    kinds, conc = run.store.snapshot(commit=False)  # a look: the run may go on
+    return {"cell": field_config.cell_size, "width": run.world.scenario.width,
+            "height": run.world.scenario.height, "rows": kinds.shape[0],
+            "cols": kinds.shape[1], "sigma_max": field_config.sigma_max,
+            "kinds": kinds.tobytes(), "conc": conc.tobytes()}
+
+
+def write_inprocess_run(run: Swarm, out: Path, *, ticks: int, pheromone: bool,
+                        render: bool = True, profile: Profile | None = None) -> dict:
+    """summary.json, events.csv, trails.csv, series.csv (when the run keeps one),
+    pheromone_field.json, rules.npz (and pheromone.png); the summary.
+    ``profile``: the one the run's configs came from (recorded; it must match them)."""
+    run.world.sample_series()  # the last tick: each robot's last row holds its totals
+    summary = inprocess_summary(run, ticks=ticks, pheromone=pheromone, profile=profile)
+    results.write_field(out, field_doc(run))
     rulebase.save(out / rulebase.RULES_FILE, run.rule_bases)
     results.write_results(out, summary, run.world)
     if render:

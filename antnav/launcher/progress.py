@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import TextIO
 
 WIDTH = 79  # an 80-column terminal, with the cursor's column to spare: the line never wraps
@@ -73,3 +74,45 @@ class Progress:
             self.stream.write("\n")
             self.stream.flush()
             self._width = 0
+
+
+class Silent:
+    """No progress at all (``progress=False``)."""
+
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+        pass
+
+    def message(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class Callback(Silent):
+    """Progress handed to a caller's function: ``fn(tick, total_ticks, totals)`` at every
+    report (every ``status_every`` ticks in-process, every status of a distributed world)."""
+
+    def __init__(self, fn: Callable[[int, int, dict], None], total_ticks: int) -> None:
+        self.fn, self.total = fn, total_ticks
+
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+        self.fn(tick, self.total, totals)
+
+
+# What a caller may pass as ``progress``: True (the progress line on the stream), False
+# (nothing), or a function of (tick, total_ticks, totals).
+ProgressArg = bool | Callable[[int, int, dict], None]
+
+
+def progress_for(progress: ProgressArg, total_ticks: int,
+                 stream: TextIO) -> Progress | Silent:
+    """The progress reporter ``progress`` asks for."""
+    if progress is True:
+        return Progress(total_ticks, stream=stream)
+    if progress is False or progress is None:
+        return Silent()
+    if callable(progress):
+        return Callback(progress, total_ticks)
+    raise TypeError(f"progress must be True, False or a function of (tick, total, totals), "
+                    f"got {progress!r}")

@@ -1,0 +1,55 @@
+"""What a Python caller types, checked once for every entry point (antnav.run, antnav.Swarm,
+antnav.sweep): a wrong type is a TypeError, a bad value a ValueError, each naming the
+parameter and the value, so that a mistake is one line at the call rather than a traceback
+from inside numpy. NumPy integers count as integers (``for seed in np.arange(5)``)."""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+
+def integer(name: str, value: Any, *, minimum: int | None = None) -> int:
+    """``value`` as a plain int: any integer (Python's or NumPy's, never a bool), at least
+    ``minimum`` when one is given."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {_show(value)}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+    return value
+
+
+def optional_integer(name: str, value: Any, *, minimum: int | None = None) -> int | None:
+    """None, or :func:`integer`."""
+    return None if value is None else integer(name, value, minimum=minimum)
+
+
+def seed(value: Any, name: str = "seed") -> int:
+    """A run's seed: an integer of at least 0 (numpy's generators refuse negative seeds)."""
+    return integer(name, value, minimum=0)
+
+
+ARMS = {"on": True, "off": False}
+
+
+def pheromone(value: Any, name: str = "pheromone") -> bool:
+    """The pheromone arm: True or False, or "on" or "off" as the command line says it. Any
+    other value is refused: a non-empty string is truthy, and "off" must never mean on."""
+    if isinstance(value, bool):
+        return value
+    if hasattr(value, "dtype") and getattr(value, "shape", None) == () and \
+            value.dtype.kind == "b":  # numpy.bool_
+        return bool(value)
+    if isinstance(value, str):
+        if value.lower() in ARMS:
+            return ARMS[value.lower()]
+        raise ValueError(f"{name} must be True, False, 'on' or 'off', got {value!r}")
+    raise TypeError(f"{name} must be True, False, 'on' or 'off', got {_show(value)}")
+
+
+def _show(value: Any) -> str:
+    return f"{value!r} ({type(value).__name__})"
+
+
+__all__ = ["integer", "optional_integer", "pheromone", "seed"]

@@ -1,0 +1,256 @@
+"""A swarm you can step: the world, the pheromone field and every robot's brain in one process.
+
+    swarm = antnav.Swarm(scenario="fig6b", robots=3, seed=1)
+    swarm.step(1000)                      # 1,000 ticks
+    swarm.tick, swarm.totals, swarm.robots, swarm.field
+    run = swarm.run(2000)                 # on to tick 2,000: the run of 2,000 ticks
+
+This loop is antnav's in-process run: ``antnav.run``, ``launch.py --inprocess``, the
+experiments and the probes all step it; what each needs besides (progress, the rule bases at
+the quarters of a run, traces) it takes through :meth:`Swarm.observe`. A tick does what the
+distributed run does, in the same order where order matters: the world's senses, each
+brain's observe / pheromone read / deposits / decide, the world's step. The field's tick
+semantics make the order of reads and deposits within a tick irrelevant, so the same seed
+gives the same results as the distributed run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from antnav.base.protocol import Act, PheromoneReading, Sense
+from antnav.launcher.outputs import inprocess_summary, write_inprocess_run
+from antnav.pheromone.field import PheromoneField
+from antnav.robot import rulebase
+from antnav.robot.brain import Brain
+from antnav.robot.config import BodyInfo
+from antnav.robot.rulebase import RuleBase
+from antnav.robot.rules import JointCompetition, joint_winners
+from antnav.runconfig import DEFAULT, Profile, load_profile
+from antnav.world.scenario import Scenario, free_start_poses, load_scenario
+from antnav.world.sim import World
+
+from . import inputs
+from .runs import FieldMap, Run, events_table, robots_table, series_table, trails_table
+from .tables import Table
+
+Observer = Callable[["Swarm"], None]
+
+
+class Swarm:
+    """A swarm of learning robots in one process, stepped tick by tick.
+
+    ``scenario``: a built-in name (fig4, fig6a, fig6b), a scenario file or a
+    :class:`~antnav.world.scenario.Scenario`; ``robots``: default the scenario's; ``seed``: an
+    integer >= 0; ``pheromone``: True/False or "on"/"off"; ``profile``: a built-in name, a
+    profile file or a :class:`~antnav.runconfig.Profile`; ``ticks``: the run's length
+    (default the scenario's iterations), which places the rule-base snapshots at its quarters
+    and is what :meth:`run` runs to; ``every``: keep the series (each robot's state every
+    ``every`` ticks, :attr:`series`; 0: none).
+
+    Stepping 1,000 ticks and then 1,000 more gives exactly the run of 2,000."""
+
+    def __init__(self, scenario: str | Path | Scenario = "fig4", robots: int | None = None,
+                 seed: int = 1, pheromone: bool | str = True,
+                 profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
+                 every: int = 0) -> None:
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.profile = profile if isinstance(profile, Profile) else load_profile(profile)
+        self.seed = inputs.seed(seed)
+        self.pheromone = inputs.pheromone(pheromone)
+        count = inputs.optional_integer("robots", robots, minimum=1)
+        self.ticks = inputs.optional_integer("ticks", ticks, minimum=1) or self.scenario.ticks
+        self.every = inputs.integer("every", every, minimum=0)
+        self.robot_count = self.scenario.robots if count is None else count
+        room = len(free_start_poses(self.scenario, self.robot_count, self.profile.body.radius,
+                                    self.seed, partial=True))
+        if room < self.robot_count:
+            raise ValueError(
+                f"robots={self.robot_count}: the {self.scenario.name} arena holds {room} "
+                f"robots (a {self.profile.body.radius:g} d.u. body each, kept apart; seed "
+                f"{self.seed}); ask for at most {room}, or use a larger scenario")
+        p = self.profile
+        self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every)
+        #: The pheromone store's field (the core the store process serves), stepped here.
+        self.store = PheromoneField(self.scenario.width, self.scenario.height, p.field)
+        body = BodyInfo.from_wire(self.world.info()["body"])
+        self.brains: dict[int, Brain] = {}
+        for rid in range(self.robot_count):
+            self.world.add_robot(rid)
+            self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone)
+        # Every brain's competition in one compiled call; the same winners as each brain's own
+        # decide() (robot.rules.JointCompetition), which the distributed robots run.
+        self._order = list(self.brains)
+        self._competition = JointCompetition([self.brains[rid].rules for rid in self._order])
+        self._snapshots = set(rulebase.snapshot_ticks(self.ticks))
+        self._observers: list[tuple[int, Observer]] = []
+        #: Every robot's rules at the quarters of the run (those reached), for the direct test
+        #: of learning (antnav.experiments.learning).
+        self.rule_bases: list[RuleBase] = []
+        #: This tick's senses, competition inputs and commands (after :meth:`step`: the last
+        #: tick's), for observers that trace a run.
+        self.senses: dict[int, Sense] = {}
+        self.inputs: list = []
+        self.acts: dict[int, Act] = {}
+        self.wall_time_s = 0.0
+        self._stopped = False  # should_stop ended a run early
+
+    # -- stepping ---------------------------------------------------------------------
+
+    @property
+    def tick(self) -> int:
+        """Ticks done so far."""
+        return self.world.tick
+
+    @property
+    def complete(self) -> bool:
+        """Whether the run has reached its length (and was not stopped early)."""
+        return not self._stopped and self.world.tick >= self.ticks
+
+    def observe(self, observer: Observer, every: int = 1) -> Swarm:
+        """Call ``observer(swarm)`` after every ``every``-th tick (tick % every == 0)."""
+        self._observers.append((inputs.integer("every", every, minimum=1), observer))
+        return self
+
+    def step(self, n: int = 1) -> Swarm:
+        """Advance ``n`` ticks."""
+        n = inputs.integer("n", n, minimum=0)
+        started = time.perf_counter()
+        try:
+            for _ in range(n):
+                self._tick()
+        finally:
+            self.wall_time_s += time.perf_counter() - started
+        return self
+
+    def run(self, ticks: int | None = None, *,
+            should_stop: Callable[[], bool] | None = None) -> Run:
+        """Step until tick ``ticks`` (default: the run's length) and return the run so far
+        (:meth:`result`). ``should_stop()``, asked before each tick, ends it early (the
+        run is then not complete)."""
+        until = self.ticks if ticks is None else inputs.integer("ticks", ticks, minimum=0)
+        started = time.perf_counter()
+        try:
+            while self.world.tick < until:
+                if should_stop is not None and should_stop():
+                    self._stopped = True
+                    break
+                self._tick()
+        finally:
+            self.wall_time_s += time.perf_counter() - started
+        return self.result()
+
+    def _tick(self) -> None:
+        world, field, brains, pheromone = self.world, self.store, self.brains, self.pheromone
+        inputs_, crs, cas, deciding = [], [], [], []
+        concentrations = {}  # the readings under the robots, for the world's diagnostics
+        senses = world.senses()
+        for rid, sense in senses.items():
+            brain = brains[rid]
+            for batch in brain.observe(sense):
+                field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
+            reading = None
+            if pheromone:
+                kind, concentration = field.read(sense.x, sense.y, sense.tick)
+                reading = PheromoneReading(sense.tick, kind, concentration)
+                concentrations[rid] = concentration
+            x, cr, ca = brain.competition_inputs(reading)
+            inputs_.append(x)
+            crs.append(cr)
+            cas.append(ca)
+            deciding.append(brain)
+        if concentrations:
+            world.note_readings(concentrations)
+        acts = {}
+        if deciding:
+            if [b.robot for b in deciding] == self._order:
+                winners = self._competition.winners(inputs_, crs, cas)
+            else:
+                winners = joint_winners([b.rules for b in deciding], inputs_, crs, cas)
+            for brain, winner in zip(deciding, winners):
+                acts[brain.robot] = brain.act_on(winner)
+        self.senses, self.inputs, self.acts = senses, inputs_, acts
+        world.step(acts)
+        tick = world.tick
+        if tick in self._snapshots:
+            self.rule_bases += [RuleBase.of(rid, tick, b.rules) for rid, b in brains.items()]
+        for every, observer in self._observers:
+            if tick % every == 0:
+                observer(self)
+
+    # -- what it holds now ------------------------------------------------------------
+
+    @property
+    def totals(self) -> dict[str, Any]:
+        """The swarm's counters so far (collisions, captures, monotony, intact trails, ...)."""
+        return self.world.totals()
+
+    @property
+    def robots(self) -> Table:
+        """Each robot now: pose, speed, current target and its counters (a row a robot)."""
+        stats = self.world.all_stats()
+        rows = [(r["robot"], r["x"], r["y"], r["heading"], r["speed"], r["target"],
+                 stats[r["robot"]].collisions, stats[r["robot"]].captures,
+                 stats[r["robot"]].monotony, stats[r["robot"]].intact_trails)
+                for r in self.world.snapshot()]
+        return Table.from_rows(NOW_COLUMNS, rows, NOW_TYPES)
+
+    @property
+    def field(self) -> FieldMap:
+        """The pheromone field now (a copy, as the reads of the next tick see it)."""
+        return _field_map(self)
+
+    @property
+    def series(self) -> Table | None:
+        """Each robot's state every ``every`` ticks so far (see :attr:`Run.series`); None
+        without ``every``."""
+        return series_table(self.world.series_log) if self.every else None
+
+    def result(self) -> Run:
+        """The run so far as a :class:`~antnav.runs.Run`, in memory (``out`` is None): what
+        ``launch.py --inprocess`` would write after this many ticks."""
+        self.world.sample_series()
+        # As summary.json holds it (lists, not tuples): the same dict a loaded run has.
+        summary = json.loads(json.dumps(inprocess_summary(
+            self, ticks=self.ticks, pheromone=self.pheromone, profile=self.profile)))
+        return Run(summary, robots_table(summary), events_table(self.world.event_log),
+                   trails_table(self.world.trail_log), _field_map(self), None, self.scenario,
+                   series_table(self.world.series_log) if self.every else None)
+
+    def write(self, out: str | Path, *, render: bool = True) -> Path:
+        """The run so far in folder ``out``, as ``launch.py --inprocess`` writes it:
+        summary.json, events.csv, trails.csv, series.csv (with ``every``),
+        pheromone_field.json, rules.npz and, with ``render``, pheromone.png."""
+        out = Path(out)
+        write_inprocess_run(self, out, ticks=self.ticks, pheromone=self.pheromone,
+                            render=render, profile=self.profile)
+        return out
+
+    @property
+    def brain_config(self):
+        return self.profile.brain
+
+    def __repr__(self) -> str:
+        return (f"Swarm(scenario={self.scenario.name!r}, robots={self.robot_count}, "
+                f"seed={self.seed}, pheromone={self.pheromone}, profile={self.profile.name!r}, "
+                f"tick={self.tick} of {self.ticks})")
+
+
+NOW_COLUMNS = ("robot", "x", "y", "heading", "speed", "target", "collisions", "captures",
+               "monotony", "intact_trails")
+NOW_TYPES = (int, float, float, float, float, int, int, int, int, int)
+
+
+def _field_map(swarm: Swarm) -> FieldMap:
+    kinds, conc = swarm.store.snapshot(commit=False)  # a look: the run may go on
+    config = swarm.store.config
+    return FieldMap(kinds.copy(), conc.copy(), float(config.cell_size),
+                    float(swarm.scenario.width), float(swarm.scenario.height),
+                    int(config.sigma_max))
+
+
+__all__ = ["Swarm"]

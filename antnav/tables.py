@@ -1,0 +1,114 @@
+"""Tables: rows of one kind (a run's robots, events, trails, series; a sweep's runs) with a
+column by name, a short text and HTML view, and ``to_pandas()`` where pandas is installed."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+
+class Table:
+    """Rows of one kind (robots, events, trails): ``records`` is a NumPy record array with a
+    field per column, so ``table["tick"]`` is a column and ``table[0]`` a row;
+    ``to_pandas()`` gives a DataFrame where pandas is installed (it is not a dependency)."""
+
+    def __init__(self, records: np.ndarray) -> None:
+        self.records = records.view(np.recarray)
+
+    @classmethod
+    def from_rows(cls, columns: Sequence[str], rows: Sequence[Sequence[Any]],
+                  types: Sequence[type] | None = None) -> Table:
+        """A table of ``rows`` (one value per column). A column's type is ``types``' (int,
+        float, bool or str), or else follows its values: integers, numbers (None becomes
+        NaN), booleans or text."""
+        values = list(zip(*rows)) if rows else [() for _ in columns]
+        kinds = types or [None] * len(columns)
+        dtype = [(name, _column_type(col, kind))
+                 for name, col, kind in zip(columns, values, kinds)]
+        clean = [tuple(math.nan if v is None and np.dtype(t).kind == "f" else
+                       ("" if v is None else v) for v, (_, t) in zip(row, dtype))
+                 for row in rows]
+        return cls(np.array(clean, dtype=dtype))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return tuple(self.records.dtype.names or ())
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __iter__(self) -> Iterator[np.record]:
+        return iter(self.records)
+
+    def __getitem__(self, key):
+        """A column by name, a table of several columns by a list of names, a row by index,
+        a table of rows by a slice or a boolean mask."""
+        if isinstance(key, str):
+            return np.asarray(self.records[key])
+        if isinstance(key, list) and all(isinstance(k, str) for k in key):
+            return Table(np.asarray(self.records[key]).copy())
+        selected = self.records[key]
+        return selected if isinstance(selected, np.record) else Table(np.asarray(selected))
+
+    def __eq__(self, other: object) -> bool:
+        """The same columns holding the same values (NaN equal to NaN)."""
+        if not isinstance(other, Table) or self.columns != other.columns:
+            return False
+        return all(self[c].dtype.kind == other[c].dtype.kind and
+                   np.array_equal(self[c], other[c], equal_nan=self[c].dtype.kind == "f")
+                   for c in self.columns)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Every row as a dict of plain Python values."""
+        return [dict(zip(self.columns, row)) for row in self.records.tolist()]
+
+    def to_pandas(self):
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Table.to_pandas() needs pandas (pip install pandas); the same "
+                              "data is a NumPy record array in .records") from None
+        return pandas.DataFrame({c: self[c] for c in self.columns})
+
+    def __str__(self) -> str:
+        return self.text()
+
+    def __repr__(self) -> str:
+        return f"Table({len(self)} rows: {', '.join(self.columns)})"
+
+    def text(self, limit: int = 10) -> str:
+        """The first ``limit`` rows as aligned text, with a line saying how many are left."""
+        shown = self.records[:limit].tolist()
+        cells = [list(self.columns)] + [[_cell(v) for v in row] for row in shown]
+        widths = [max(len(r[i]) for r in cells) for i in range(len(self.columns))]
+        lines = ["  ".join(c.rjust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
+        if not len(self):
+            lines.append("(no rows)")
+        elif len(self) > limit:
+            lines.append(f"... {len(self) - limit} more rows ({len(self)} in all)")
+        return "\n".join(lines)
+
+
+def _column_type(values: Sequence[Any], kind: type | None = None) -> Any:
+    given = [v for v in values if v is not None]
+    if kind is not None and kind is not str:
+        return {int: np.int64, float: np.float64, bool: np.bool_}[kind]
+    if given and all(isinstance(v, bool) for v in given):
+        return np.bool_
+    if given and all(isinstance(v, int) and not isinstance(v, bool) for v in given) \
+            and len(given) == len(values):
+        return np.int64
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in given):
+        return np.float64
+    return f"U{max((len(str(v)) for v in given), default=1)}"
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.6g}"
+    return str(value)
+
+
