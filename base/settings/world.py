@@ -1,56 +1,55 @@
 """Configuration of the simulated body and the world's physics and event rules.
 
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
-section) or **chosen** (the paper is silent; SPEC-NOTES and docs/CONFIG.md give
+section) or **chosen** (the paper is silent; docs/CONFIG.md and docs/DESIGN.md give
 the reason). Angles are degrees; in the body frame + is to the left of the
 heading (counter-clockwise, the mathematical convention). Lengths are d.u.
-(1 d.u. = 1 mm). Each field's default is written once, in the built-in default profile
-(antnav/profiles/default.toml, [body] and [world]); the comment here says what it is and why.
+(1 d.u. = 1 mm). Each field's default is the value beside it: the ``default`` profile's.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from antnav.base.configs import profile_defaults
 
 
 @dataclass(frozen=True)
-@profile_defaults("body")
 class BodyConfig:
     # chosen: Khepera II is 70 mm across.
-    radius: float
+    radius: float = 35.0
     # chosen: Khepera layout (KiKS, Enki): 0 = left, 2-3 front, 5 = right, 6-7 rear.
-    sensor_directions: tuple[float, ...]
+    sensor_directions: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 180.0,
+                                            180.0)
     # chosen: where each sensor sits on the rim; the rear pair is offset sideways.
-    sensor_mounts: tuple[float, ...]
+    sensor_mounts: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 160.0,
+                                        -160.0)
     # chosen: Khepera IR is 10-bit; 0 beyond range, 1023 touching.
-    ir_max: int
-    ir_range: float
+    ir_max: int = 1023
+    ir_range: float = 100.0
     # chosen: reading = ir_max * (1 - d / ir_range) ** ir_exponent, smooth and monotone.
-    ir_exponent: float
+    ir_exponent: float = 2.0
     # chosen: one peak of a few hundred, as Figure 3's RA; 0 = dark.
-    light_max: int
+    light_max: int = 500
     # chosen: intensity halves at this distance from the sensor: 1 / (1 + (d / d_half)^2).
     # The default profile: 3,000 d.u., the target visible across the arena (calibrated on the
     # pheromone-off arm, docs/EXPERIMENTS.md, the second search; issue12: 1,500); legacy and
     # literal: 200.
-    light_half_distance: float
+    light_half_distance: float = 3000.0
     # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
-    light_exponent: float
+    light_exponent: float = 1.0
     # reading (issue 17; the paper is silent on what the light sensors see through):
     # False: obstacles do not shadow the target, so the gradient exists everywhere (our first
     # choice); True: a light sensor whose line to the target crosses an obstacle reads 0.
-    light_blocked: bool
+    light_blocked: bool = False
     # paper, section 2: direction adjustment from -15 (counter-clockwise) to +15 (clockwise).
-    max_turn: float
+    max_turn: float = 15.0
     # chosen: 0.5..4 d.u. per step in steps of 0.5, starting at 2.
-    min_speed: float
-    max_speed: float
-    speed_step: float
-    start_speed: float
+    min_speed: float = 0.5
+    max_speed: float = 4.0
+    speed_step: float = 0.5
+    start_speed: float = 2.0
     # chosen: the longest retrace the body accepts (the paper's brain asks for 10).
-    max_retrace: int
+    max_retrace: int = 10
 
     def announce(self) -> dict:
         """What a brain is told of this body (``body`` in WorldInfo, docs/PROTOCOL.md)."""
@@ -64,18 +63,17 @@ RETRACE_MODES = ("jump", "ticks")
 
 
 @dataclass(frozen=True)
-@profile_defaults("world")
 class WorldConfig:
     body: BodyConfig = field(default_factory=BodyConfig)
     # chosen: a collision is a gap under 2 d.u. between robot and obstacle (paper: "a threshold").
-    collision_gap: float
+    collision_gap: float = 2.0
     # chosen: a capture is the robot centre within 50 d.u. of its current target's centre.
-    capture_radius: float
+    capture_radius: float = 50.0
     # Reading 9 (issue 12), paper 3.1.3.1.2: "The evaluation of D(r) (consequent RD) is given
     # by the sensor that detected the capture". chosen: "centre" (today's: the centre within
     # capture_radius of the target). "light": a capture when any light sensor's reading of
     # the current target reaches capture_light_threshold, i.e. a light sensor detects it.
-    capture_mode: str
+    capture_mode: str = "centre"
     # chosen: 456, the brightest reading a front sensor of a robot driving straight at its
     # target gets under legacy's light model (light_half_distance 200, light_exponent 1),
     # at a centre distance of about 67. The reading rises, peaks and falls again on the way
@@ -84,14 +82,14 @@ class WorldConfig:
     # is ever reached head-on. So 456 captures nearest to capture_radius; a sensor pointing
     # straight at the target reaches it about 97 from the centre. Another light model wants
     # its own value: world.sensing.facing_light_peak, tools/light_table.py.
-    capture_light_threshold: int
+    capture_light_threshold: int = 456
     # chosen: two robots are in contact when their bodies are closer than this gap.
-    contact_gap: float
+    contact_gap: float = 2.0
     # chosen: physics substeps per tick, so contact impulses push bodies back out of walls
     # and each other within the tick (one step of dt = 1 leaves a whole move of overlap).
-    substeps: int
+    substeps: int = 4
     # chosen: publish progress every this many ticks.
-    status_every: int
+    status_every: int = 100
     # Reading 4 (issue 12), paper 3.2: "Immediately after the collision, the robot repeats
     # backwardly the last 10 movements, marking each discrete point of the trajectory
     # (performed just before the collision) with repulsive pheromone." chosen: "jump"
@@ -99,7 +97,7 @@ class WorldConfig:
     # "ticks": one tick per undone movement, driven through the physics (other robots still
     # block it), heading and speed restored to what they were before that movement; the
     # robot's turn and speed commands are ignored while the retrace lasts.
-    retrace_mode: str
+    retrace_mode: str = "jump"
 
     def __post_init__(self) -> None:
         if self.capture_mode not in CAPTURE_MODES:

@@ -11,41 +11,39 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from antnav.base.configs import profile_defaults
 
 
 @dataclass(frozen=True)
-@profile_defaults("pheromone")
 class FieldConfig:
     # chosen: 10 d.u. cells over the arena; a point of a trajectory marks the cell under it
     # (the paper marks "each discrete point"; a 70 d.u. robot moving 0.5..4 d.u. a step
     # covers a cell in a few steps, so a trail is a connected line of cells).
-    cell_size: float
+    cell_size: float = 10.0
     # paper, section 4: the maximum concentration sigma_max is set to 40.
-    sigma_max: int
+    sigma_max: int = 40
     # chosen: off, as the paper (section 4) turns evaporation off. When > 0, every
     # ``evaporation_every`` ticks each cell's concentration decays c -> floor(c * (1 - rate)),
     # and a cell reaching 0 becomes type none (an optional extension).
-    evaporation_rate: float
+    evaporation_rate: float = 0.0
     # chosen: the evaporation period in ticks; only used when evaporation_rate > 0.
-    evaporation_every: int
+    evaporation_every: int = 100
     # reading (paper 3.2): the concentration "is incremented by one each time the respective
     # position receives a pheromone deposit". "cell": a marking action (a retrace, the points
     # before a capture, an intact trail) adds 1 once to each distinct cell it covers (our first
     # reading: concentration counts trails); "point": every point of it adds 1 to the cell
     # under it (a slow robot marks a cell several times). The default profile: "point", the
     # text's words (the off arm cannot calibrate it, docs/EXPERIMENTS.md); legacy: "cell".
-    deposit_increment: str
+    deposit_increment: str = "point"
     # reading (paper 3.2): "the sensor reads the type and concentration of artificial pheromone
     # available at the current position". 0: the cell under the robot's centre; r > 0: every
     # cell whose centre lies within r d.u. of the robot's centre (35 = the body's footprint),
     # repulsive prevailing as in the overlay rule, at the highest concentration of that kind.
-    sense_radius: float
+    sense_radius: float = 0.0
     # reading (paper 3.2): "marking each discrete point of the trajectory" — what a point
     # marks. 0: the cell under it; r > 0: every cell whose centre lies within r d.u. of it
     # (35 = the body's footprint: a trail as wide as the robot), each point counted as
     # deposit_increment says.
-    mark_radius: float
+    mark_radius: float = 0.0
 
     def __post_init__(self) -> None:
         # Validated here so a bad command line fails at start, not in the middle of a run.
