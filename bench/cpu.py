@@ -52,8 +52,9 @@ def _children(out: str) -> dict[int, str]:
             cmd = Path(f"/proc/{entry}/cmdline").read_bytes().decode().split("\0")
         except OSError:
             continue
-        if len(cmd) > 2 and cmd[1] == "-m" and cmd[2] in ROLES and any(out in c for c in cmd):
-            found[int(entry)] = cmd[2]
+        role = cmd[2].removeprefix("antnav.") if len(cmd) > 2 else ""
+        if cmd[1:2] == ["-m"] and role in ROLES and any(out in c for c in cmd):
+            found[int(entry)] = role
     return found
 
 

@@ -27,7 +27,7 @@ from swarm_helpers import (
 def _pid_of(launch: Launch, module: str) -> int | None:
     for pid in launch.children():
         args = cmdline(pid)
-        if len(args) > 2 and args[1:3] == ["-m", module]:
+        if len(args) > 2 and args[1:3] == ["-m", f"antnav.{module}"]:
             return pid
     return None
 
