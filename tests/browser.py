@@ -2,6 +2,10 @@
 
 No browser download and no driver: ``.ci/run`` installs Debian's ``chromium``. Used by the
 viewer tests and to take the README's screenshot (``python tests/browser.py URL OUT.png``).
+
+A machine with only Python has no Chromium: there the page tests skip, with one line saying
+what to install (``chromium_or_skip``). In CI (the ``CI`` environment variable set, as CI
+services do) a missing Chromium fails them instead, so the page can never go untested there.
 """
 
 from __future__ import annotations
@@ -21,14 +25,32 @@ from pathlib import Path
 
 import aiohttp
 
-CHROMIUM = "/usr/bin/chromium"
+MISSING = "chromium not found on PATH: install Debian's chromium (apt-get install chromium)"
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--disable-dev-shm-usage", "--hide-scrollbars", "--remote-debugging-port=0")
 
 
 def find_chromium() -> str | None:
-    return CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+    """The ``chromium`` on PATH, or None."""
+    return shutil.which("chromium")
+
+
+def in_ci() -> bool:
+    """True when the ``CI`` environment variable is set (and not "0" or "false")."""
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
+
+
+def chromium_or_skip() -> str:
+    """Chromium's path; without one, skip the calling test, or in CI (``CI`` set) fail it."""
+    import pytest  # only the tests need it; the screenshot script does not
+
+    exe = find_chromium()
+    if exe is None:
+        if in_ci():
+            pytest.fail(f"{MISSING}; CI is set, so the page tests must run", pytrace=False)
+        pytest.skip(MISSING)
+    return exe
 
 
 class Browser:
@@ -37,7 +59,7 @@ class Browser:
     def __init__(self, width: int = 1320, height: int = 900, timeout: float = 20.0) -> None:
         exe = find_chromium()
         if exe is None:
-            raise RuntimeError("chromium not found: apt-get install -y chromium (.ci/run does)")
+            raise RuntimeError(MISSING)
         self._profile = tempfile.TemporaryDirectory(prefix="antnav-chromium-",
                                                     ignore_cleanup_errors=True)
         self.proc = subprocess.Popen(

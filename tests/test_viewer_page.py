@@ -1,5 +1,6 @@
 """The viewer page in headless Chromium, against real runs: what it draws is what the world
-holds. Chromium is Debian's (``.ci/run`` installs it); without it these tests fail, loudly."""
+holds. Chromium is Debian's (``.ci/run`` installs it); without it these tests skip, saying what
+to install, except in CI (``CI`` set), where they fail (``browser.chromium_or_skip``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import time
 import urllib.request
 
 import pytest
-from browser import Browser
+from browser import MISSING, Browser, chromium_or_skip, find_chromium, in_ci
 from swarm_helpers import Launch, kill_all, start_module, wait_until
 
 from antnav.protocol import Keys, Scene, ScenePose, encode_control
@@ -18,11 +19,16 @@ from pheromone.store import decode_field
 from world.scenario import load_scenario
 
 KEYS = Keys()
+# Without chromium the whole module skips, in one line. Not in CI: there the fixture fails each
+# test instead (a failure here would be a collection error, which stops the whole run).
+if find_chromium() is None and not in_ci():
+    pytest.skip(MISSING, allow_module_level=True)
 
 
 @pytest.fixture(scope="module")
 def browser():
-    b = Browser()  # raises if chromium is missing: CI installs it, so that is a failure
+    chromium_or_skip()
+    b = Browser()
     yield b
     b.close()
 
