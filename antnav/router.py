@@ -1,6 +1,6 @@
 """``python -m antnav.router``: a Zenoh router and nothing else.
 
-No zenoh router binary installs from the package registries here (ZENOH-NOTES), but a Python
+No zenoh router binary installs from the package registries (docs/ZENOH.md), but a Python
 session opened in ``router`` mode routes for its clients. Run one per host in a multi-host
 deployment: local robots connect to it, it connects to the world's host (docs/DEPLOY.md)::
 

@@ -21,7 +21,7 @@ from .protocol import Keys, ProtocolError, decode_map
 
 log = logging.getLogger(__name__)
 
-# The link lease is a network timeout, not a departure policy (ZENOH-NOTES): a 1 s lease made
+# The link lease is a network timeout, not a departure policy (docs/ZENOH.md): a 1 s lease made
 # a 3 s SIGSTOP, a Wi-Fi gap or a flood starving keep-alives close links and drop robots. A
 # killed process is seen at once anyway (its TCP link closes); who has left is the world's
 # call (liveliness plus --presence-grace, docs/RELIABILITY.md). 10 s is zenoh's own default.
@@ -43,7 +43,7 @@ CONNECT_RETRY = "{period_init_ms: 100, period_max_ms: 500, period_increase_facto
 def zenoh_config(mode: str = "client", listen: list[str] | None = None,
                  connect: list[str] | None = None, settings: dict[str, Any] | None = None,
                  connect_timeout_s: float = START_TIMEOUT_S) -> zenoh.Config:
-    """A config with multicast scouting off and explicit endpoints (ZENOH-NOTES).
+    """A config with multicast scouting off and explicit endpoints (docs/ZENOH.md).
 
     ``settings`` maps further config paths to values (credentials, access control, TLS:
     see :mod:`antnav.security`)."""

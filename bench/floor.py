@@ -10,7 +10,7 @@ the ticks/s this reaches, and should stay close to it.
     python bench/floor.py [--robots 5] [--ticks 1000] [--warmup 50]
 
 prints one JSON line, e.g. ``{"robots": 5, "ticks": 1000, "ticks_per_s": 712.3, ...}``.
-Every role is its own OS process, started with ``subprocess`` (never fork: ZENOH-NOTES);
+Every role is its own OS process, started with ``subprocess`` (never fork: docs/ZENOH.md);
 ``--role`` is internal. ``run_floor()`` is what ``bench/bench.py`` calls.
 """
 
@@ -126,7 +126,7 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
     session = (open_session("router", listen=[endpoint]) if variant.topology != "router"
                else open_session("client", connect=[endpoint]))
     with session as s:
-        # Callbacks only enqueue (ZENOH-NOTES); this thread does all the work.
+        # Callbacks only enqueue (docs/ZENOH.md); this thread does all the work.
         if variant.handler == "channel":  # acts wait in zenoh's own channel, no Python callback
             acts = s.declare_subscriber(keys.act_all)
         else:
@@ -327,7 +327,7 @@ def store_role(endpoint: str, keys: Keys, variant: Variant) -> None:
                 kind, query = inbox.get(timeout=IDLE_TIMEOUT_S)
                 if kind == "stop":
                     break
-                with query:  # finishes the query whatever happens (ZENOH-NOTES)
+                with query:  # finishes the query whatever happens (docs/ZENOH.md)
                     payload = query.payload
                     q = msgpack.unpackb(payload.to_bytes()) if payload else {"tick": 0}
                     one = {"v": 1, "tick": q["tick"], "kind": "attractive", "concentration": 12}

@@ -1,9 +1,10 @@
 """Configuration of the pheromone field (the shared store of trails).
 
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
-section) or **chosen** (the paper is silent; SPEC-NOTES and docs/ give the
-reason). Lengths are d.u. (1 d.u. = 1 mm). Each field's default is written once, in the
-built-in default profile (antnav/profiles/default.toml, [pheromone]).
+section) or **chosen** (the paper is silent; docs/CONFIG.md gives the reason,
+docs/DESIGN.md how the paper is read). Lengths are d.u. (1 d.u. = 1 mm). Each field's
+default is written once, in the built-in default profile (antnav/profiles/default.toml,
+[pheromone]).
 """
 
 from __future__ import annotations

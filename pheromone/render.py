@@ -22,7 +22,7 @@ from .field import KIND_ATTRACTIVE, KIND_REPULSIVE
 ATTRACTIVE_RGB = (0.05, 0.25, 0.85)
 REPULSIVE_RGB = (0.85, 0.05, 0.05)
 LIGHTEST = 0.18
-DEFAULT_TARGET_RADIUS = 50.0  # chosen: the capture radius (SPEC-NOTES)
+DEFAULT_TARGET_RADIUS = 50.0  # chosen: the capture radius (docs/CONFIG.md)
 
 
 def field_rgb(kinds: np.ndarray, conc: np.ndarray, sigma_max: int = 40) -> np.ndarray:

@@ -3,7 +3,7 @@
 Queryables on ``Keys.pheromone_read``, ``deposit_all`` (each robot's own deposit key),
 ``pheromone_deposit`` (the shared deposit key of the first release) and ``pheromone_field``,
 and a liveliness token (``Keys.pheromone_alive``). Zenoh callbacks do no work: they
-only push the query into a queue (ZENOH-NOTES: never block or call Zenoh inside a
+only push the query into a queue (docs/ZENOH.md: never block or call Zenoh inside a
 callback), and one loop thread answers every query. Single-threaded access to the
 field is what keeps it deterministic, and it needs no lock.
 

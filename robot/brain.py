@@ -183,7 +183,7 @@ class Brain:
     def _on_collision(self, event: Event) -> list[Deposit]:
         self.stats.collisions += 1
         ir = np.asarray(event.ir, dtype=np.float64)
-        left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # SPEC-NOTES: "left collision"
+        left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # "left collision": docs/CONFIG.md
         acted = self._last_turn if self.config.reflex == "relative" else None
         error = evolution.collision_direction_error(self.rules.turn, left, acted,
                                                     self.body.max_turn)

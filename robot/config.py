@@ -1,7 +1,8 @@
 """Configuration of the autonomous navigation system (paper, section 3).
 
 **paper** marks a number the paper fixes (with its section); **chosen** marks
-one where the paper is silent (SPEC-NOTES and docs/CONFIG.md give the reason).
+one where the paper is silent (docs/CONFIG.md gives the reason; docs/DESIGN.md how the
+paper is read).
 Each field's default is written once, in the built-in default profile
 (antnav/profiles/default.toml, [brain]); the comment here says what it is and why.
 """

@@ -81,7 +81,7 @@ def slow_down_distance(rv: np.ndarray) -> np.ndarray:
 
     The paper's text says "all elements with value one" and names RD; with its
     own RV decoding the slow-down pattern is all zeros, and only RV has 5 bits
-    (SPEC-NOTES, "Contradictions").
+    (docs/CONFIG.md, "Contradictions and how we read them").
     """
     return rv.sum(axis=1).astype(np.float64)
 

@@ -134,7 +134,7 @@ class RobotNode:
                                         priority=LOCKSTEP_PRIORITY,
                                         congestion_control=zenoh.CongestionControl.BLOCK)
         # No consolidation: one store answers, and its reply is handed over as it arrives
-        # (ZENOH-NOTES; bench/floor.py --consolidation none measured ~6 % more ticks/s).
+        # (docs/ZENOH.md; bench/floor.py --consolidation none measured ~6 % more ticks/s).
         none = zenoh.ConsolidationMode.NONE
         self._read = s.declare_querier(self._read_key, timeout=QUERY_TIMEOUT_S,
                                        consolidation=none, priority=LOCKSTEP_PRIORITY)

@@ -49,7 +49,7 @@ class RulePopulation:
         self.ra = np.zeros((self.size, config.ra_genes), dtype=np.float64)
         self.rd = np.zeros((self.size, config.rd_bits), dtype=np.int8)
         self.rv = np.zeros((self.size, config.rv_bits), dtype=np.int8)
-        # Normalisers of eq. 1: at scale 1 each term lies in [0, 1] (SPEC-NOTES).
+        # Normalisers of eq. 1: at scale 1 each term lies in [0, 1] (docs/CONFIG.md, MaxO).
         self.max_o = body.ir_max * np.sqrt(config.ro_genes) * config.max_o_scale
         self.max_a = body.light_max * np.sqrt(config.ra_genes) * config.max_a_scale
         self._halves = np.zeros((config.ro_genes + config.ra_genes, 2))

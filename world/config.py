@@ -1,9 +1,9 @@
 """Configuration of the simulated body and the world's physics and event rules.
 
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
-section) or **chosen** (the paper is silent; SPEC-NOTES and docs/CONFIG.md give
-the reason). Angles are degrees; in the body frame + is to the left of the
-heading (counter-clockwise, the mathematical convention). Lengths are d.u.
+section) or **chosen** (the paper is silent; docs/CONFIG.md gives the reason,
+docs/DESIGN.md how the paper is read). Angles are degrees; in the body frame + is to the
+left of the heading (counter-clockwise, the mathematical convention). Lengths are d.u.
 (1 d.u. = 1 mm). Each field's default is written once, in the built-in default profile
 (antnav/profiles/default.toml, [body] and [world]); the comment here says what it is and why.
 """

@@ -2,7 +2,7 @@
 
 One thread does everything. Each turn of the loop takes one message the link received
 (:mod:`world.wire`; the Zenoh shell, :mod:`world.zenoh_link`, only queues in its
-callbacks: ZENOH-NOTES, never block inside a callback), hands it to the part it is for by
+callbacks: docs/ZENOH.md, never block inside a callback), hands it to the part it is for by
 its type, and then does what became due: start the run, end the tick in play and step the
 world, hold while paused, open the next tick. The parts:
 

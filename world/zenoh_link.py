@@ -1,7 +1,7 @@
 """The world server's Zenoh shell: every key it declares, and callbacks that only queue.
 
 Zenoh callbacks push what arrives, as a :mod:`world.wire` message, onto a queue that the
-server's one thread takes from (ZENOH-NOTES: never block inside a callback); everything
+server's one thread takes from (docs/ZENOH.md: never block inside a callback); everything
 the server sends goes out through the publishers and queriers declared here.
 """
 

@@ -233,7 +233,7 @@ def _die_with(parent: int) -> None:
 
 
 def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
-    # Spawned workers: no forked copies of whatever this process has opened (ZENOH-NOTES).
+    # Spawned workers: no forked copies of whatever this process has opened (docs/ZENOH.md).
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_die_with,
                              initargs=(os.getpid(),)) as pool:

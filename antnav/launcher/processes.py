@@ -1,4 +1,4 @@
-"""Starting and stopping the swarm's OS processes (spawned, never forked: ZENOH-NOTES)."""
+"""Starting and stopping the swarm's OS processes (spawned, never forked: docs/ZENOH.md)."""
 
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ class ViewerConfig:
     series_points: int = 400
     # chosen: lines of the attach/leave/pause log shown on the page.
     log_lines: int = 30
-    # chosen: explicit timeout of every query (ZENOH-NOTES: always give one).
+    # chosen: explicit timeout of every query (docs/ZENOH.md: every wait is bounded).
     query_timeout_s: float = 2.0
     # chosen: how long one attempt to reach the world lasts before the page says so again.
     connect_timeout_s: float = 2.0

@@ -1,7 +1,7 @@
 """The viewer's Zenoh side: a client of the world that only listens (and asks a few queries).
 
 One thread owns the session. Zenoh callbacks only put what arrives into a queue
-(ZENOH-NOTES: never block in a callback); the thread decodes it into the
+(docs/ZENOH.md: never block in a callback); the thread decodes it into the
 :class:`~antnav.viewer.model.ViewModel` (under the model's lock), writes it to the
 recording if there is one, polls the pheromone field a few times a second and
 publishes the page's pause/resume commands. The world never waits for any of it:
