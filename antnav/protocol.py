@@ -30,14 +30,9 @@ import msgspec.inspect as mi
 from msgspec import UNSET, Meta, UnsetType
 
 PROTOCOL_VERSION = 1
-# Minor revision: additions that old peers may ignore (new keys, new optional fields).
-# 1.1 added world/scene, pheromone/deposits, alive/recorder and the pause/resume controls;
-# 1.2 added pheromone/read_all and the optional ``reading`` of a Sense;
-# 1.3 added ``run`` (the run's id) to world/info;
-# 1.4 added the optional ``cause`` of an Act that reports monotony;
-# 1.5 added each robot's own read key robot/<id>/read, world/tick (the world's tick, which the
-# store paces reads and deposits by), robot/<id>/error (why an Act was refused) and the limits
-# on a store's reads and deposits (docs/PROTOCOL.md, "The store's tick guarantee").
+# The minor revision, which world/info announces as ``minor``: a revision only adds what old
+# peers may ignore (new keys, new optional fields). docs/PROTOCOL.md, "Changelog", lists what
+# each one added; raise this with an entry there (tests/test_schema.py holds the two equal).
 PROTOCOL_MINOR = 5
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
@@ -54,7 +49,7 @@ COLLISION, CAPTURE, CONTACT = WORLD_EVENTS
 BrainEvent = Literal["monotony"]
 BRAIN_EVENTS = get_args(BrainEvent)
 (MONOTONY,) = BRAIN_EVENTS
-# (1.4) Why the brain declared monotony: no capture for long, or turning in circles.
+# Why the brain declared monotony: no capture for long, or turning in circles.
 MonotonyCause = Literal["timeout", "circling"]
 MONOTONY_CAUSES = get_args(MonotonyCause)
 # Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
@@ -78,7 +73,7 @@ class ProtocolError(ValueError):
     """A payload that does not follow this protocol; the message says why."""
 
 
-# (1.5) Why a well-formed request for a tick was refused, as the ``code`` of its error reply:
+# Why a well-formed request for a tick was refused, as the ``code`` of its error reply:
 # AHEAD: the world has not reached that tick yet (a robot may ask again shortly); BEHIND: the
 # tick is over for the store, an answer would not be that tick's (asking again cannot help).
 AHEAD, BEHIND = "ahead", "behind"
@@ -164,11 +159,11 @@ class Keys:
 
     @property
     def pheromone_read_all(self) -> str:
-        """(1.2) Every robot's reading of one tick in one query (the world asks it)."""
+        """Every robot's reading of one tick in one query (the world asks it)."""
         return f"{self.root}/pheromone/read_all"
 
     def read(self, robot: int | str) -> str:
-        """(1.5) Robot ``robot``'s pheromone reads: the store checks the body's robot against
+        """Robot ``robot``'s pheromone reads: the store checks the body's robot against
         the key, and access control can give each robot its own."""
         return f"{self.root}/robot/{robot}/read"
 
@@ -178,12 +173,12 @@ class Keys:
         return f"{self.root}/robot/*/read"
 
     def error(self, robot: int | str) -> str:
-        """(1.5) Where the world tells robot ``robot`` why it refused one of its Acts."""
+        """Where the world tells robot ``robot`` why it refused one of its Acts."""
         return f"{self.root}/robot/{robot}/error"
 
     @property
     def world_tick(self) -> str:
-        """(1.5) The tick the world is playing, put when its Senses go out without batched
+        """The tick the world is playing, put when its Senses go out without batched
         readings; the store refuses reads and deposits for ticks beyond it."""
         return f"{self.root}/world/tick"
 
@@ -198,8 +193,8 @@ class Keys:
 
     @property
     def pheromone_deposit(self) -> str:
-        """The shared deposit key of the first protocol release, still answered for robots
-        written against it; no per-robot access rule can cover it, so ``--secure`` denies it."""
+        """The shared deposit key, still answered for robots that use it (deprecated); no
+        per-robot access rule can cover it, so ``--secure`` denies it."""
         return f"{self.root}/pheromone/deposit"
 
     @property
@@ -207,7 +202,7 @@ class Keys:
         return f"{self.root}/pheromone/field"
 
     def size_limits(self) -> list[tuple[str, tuple[str, ...], int]]:
-        """(1.5) The largest payload the hub lets in on each key: (key expression, message
+        """The largest payload the hub lets in on each key: (key expression, message
         kinds, bytes). Each is well above the largest valid message (an Act is ~100 bytes, a
         Deposit of MAX_DEPOSIT_POINTS points ~1.9 MB), so only garbage is dropped, at the
         router, before any process decodes it (docs/PROTOCOL.md, "Size limits")."""
@@ -275,8 +270,8 @@ def pack(obj: dict) -> bytes:
 
 
 def error_payload(reason: str, code: str | None = None) -> bytes:
-    """The payload of an error reply: a versioned map with the reason, and (1.5) the ``code``
-    of a :class:`TickRefused`."""
+    """The payload of an error reply: a versioned map with the reason, and the ``code`` of a
+    :class:`TickRefused`."""
     body = {"v": PROTOCOL_VERSION, "error": reason}
     if code is not None:
         body["code"] = code
@@ -458,7 +453,8 @@ def _wrong(t: mi.Type, value: Any, path: str) -> str | None:
 
 # ---------------------------------------------------------------------------
 # The messages, in the order docs/PROTOCOL.md presents them. A ``Meta``'s description is the
-# meaning its table shows; ``extra={"since": ...}`` the revision that added a field.
+# meaning its table shows; ``extra={"since": ...}`` the revision that added an optional
+# field, which its table shows beside the type (docs/PROTOCOL.md, "Changelog").
 
 IR_MAX = 1023
 LIGHT_MAX = 500
@@ -497,8 +493,8 @@ class Event(Message):
 
 
 class SenseReading(Message):
-    """The pheromone reading a Sense brings (1.2): a PheromoneReading without ``tick``, which
-    is the Sense's."""
+    """The pheromone reading a Sense brings: a PheromoneReading without ``tick``, which is
+    the Sense's."""
 
     kind: Annotated[Kind, Meta(description="the type of the cell under the robot")]
     concentration: Annotated[Concentration, Meta(description="its concentration, 0..σmax")]
@@ -524,7 +520,7 @@ class Sense(Versioned):
                                               "capture order")]
     events: Annotated[list[Event], Meta(description="what the last movement caused (empty "
                                                     "most ticks)")]
-    # (1.2) Left out when the world did not fetch the reading: the robot asks for it itself.
+    # Left out when the world did not fetch the reading: the robot asks for it itself.
     reading: Annotated[SenseReading | UnsetType, Meta(description=(
         "the pheromone reading of this tick, when the world fetched it; absent: ask "
         "`robot/<id>/read`"), extra={"since": "1.2"})] = UNSET
@@ -537,7 +533,7 @@ class Act(Versioned):
     (slow down one step) or +1 (speed up one step); ``retrace`` is how many of
     the last movements the body undoes, backwards, before anything else (0 for
     none); ``events`` lists brain-side events of this tick (``"monotony"``), and
-    ``cause`` (1.4, optional: sent only with a monotony event) says why: ``"timeout"``
+    ``cause`` (optional: sent only with a monotony event) says why: ``"timeout"``
     or ``"circling"``. Out-of-range numbers are clamped by the world and counted, not
     rejected. :meth:`coast` is the command of a robot that sent none.
     """
@@ -577,7 +573,7 @@ class Act(Versioned):
 
 
 class ActRefused(Versioned):
-    """World -> robot (``robot/<id>/error``, 1.5): an Act of this robot was refused, and why.
+    """World -> robot (``robot/<id>/error``): an Act of this robot was refused, and why.
     ``tick`` is the tick the world is playing; ``reason`` one of :data:`ACT_REFUSALS`, and
     ``detail`` says what was wrong. A refused Act counts as not sent: the robot may send a
     corrected one for the same tick."""
@@ -591,7 +587,7 @@ class ActRefused(Versioned):
 
 
 class WorldTick(Versioned):
-    """World -> store (``world/tick``, 1.5): the tick the world is playing. The store refuses
+    """World -> store (``world/tick``): the tick the world is playing. The store refuses
     reads and deposits for later ticks (the world's batched read says the same)."""
 
     tick: Annotated[Count, Meta(description="the tick the world plays")]
@@ -616,7 +612,7 @@ class PheromoneReading(Versioned):
 
 
 class PheromoneBatchQuery(Versioned):
-    """World -> store (query on ``pheromone/read_all``, 1.2): every robot's sensor of ``tick``
+    """World -> store (query on ``pheromone/read_all``): every robot's sensor of ``tick``
     at once, ``robots[i]`` at (``x[i]``, ``y[i]``)."""
 
     tick: Annotated[Count, Meta(description="the tick the world is about to play")]
@@ -634,7 +630,7 @@ class PheromoneBatchQuery(Versioned):
 
 
 class PheromoneBatchReading(Versioned):
-    """Store -> world (reply, 1.2): ``kinds[i]`` and ``concentrations[i]`` for ``robots[i]``."""
+    """Store -> world (reply): ``kinds[i]`` and ``concentrations[i]`` for ``robots[i]``."""
 
     tick: Annotated[Count, Meta(description="the query's tick")]
     kinds: Annotated[list[Kind], Meta(description="`kinds[i]`: the type of robot `robots[i]`'s "
@@ -690,13 +686,13 @@ class Control(Versioned):
     """Launcher or viewer -> world (``world/control``)."""
 
     command: Annotated[ControlCommand, Meta(description=(
-        "`stop`: finish after the current tick; `pause` (1.1): hold between two ticks until "
+        "`stop`: finish after the current tick; `pause`: hold between two ticks until "
         "`resume`"))]
 
 
 def decode_control(payload: bytes | dict) -> str:
     """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick;
-    ``"pause"`` holds the world between two ticks until ``"resume"`` (protocol 1.1)."""
+    ``"pause"`` holds the world between two ticks until ``"resume"``."""
     return Control.from_wire(payload).command
 
 
@@ -716,7 +712,7 @@ class ScenePose(Message):
 
 
 class Scene(Versioned):
-    """World -> viewers (``world/scene``, protocol 1.1): the poses of every robot present and
+    """World -> viewers (``world/scene``): the poses of every robot present and
     every robot's counters, published every few ticks and answered as a query."""
 
     tick: Annotated[Count, Meta(description="the tick whose Senses carry these poses")]

@@ -139,9 +139,8 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
     k, everything = keys, f"{keys.root}/**"
     rules = [
         # Every robot: watch the world's presence, hear the run's status, ask who the world
-        # is. Reads go on each robot's own key (protocol 1.5); the shared pheromone/read of
-        # earlier revisions is denied, as the shared deposit key is: no rule tells robots apart
-        # on it.
+        # is. Reads go on each robot's own key; the shared pheromone/read older robots use is
+        # denied, as the shared deposit key is: no rule tells robots apart on it.
         _rule("robots-in", "ingress", ["declare_subscriber"], [k.world_status]),
         _rule("robots-in-ask", "ingress", ["query"], [k.world_info]),
         _rule("robots-in-watch", "ingress",
@@ -154,7 +153,7 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
         _rule("robots-out-interest", "egress", ["declare_subscriber", "declare_queryable"],
               [k.act_all, k.deposit_all, k.read_all_robots, k.world_info]),
         # The store: serve the pheromone queries (every robot's read and deposit keys) and say
-        # it is up; hear the world's tick (1.5), which nobody else may say.
+        # it is up; hear the world's tick, which nobody else may say.
         _rule("store-in", "ingress", ["declare_queryable", "reply"],
               [k.pheromone_read, k.read_all_robots, k.pheromone_read_all, k.deposit_all,
                k.pheromone_field]),

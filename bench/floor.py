@@ -56,7 +56,7 @@ from antnav.transport import (  # noqa: E402
 class Variant:
     """How the floor's processes are wired; the defaults are antnav's own (the world is
     the router hub, Python callbacks feed queues, the world fetches every reading of a tick
-    in one query, as protocol 1.2 does)."""
+    in one query, as antnav's protocol does)."""
 
     topology: str = "hub"  # "hub": world is the router; "router": a router process of its own;
     # "direct": hub as usual, but robots are peers with a link of their own to the store
@@ -495,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
                         "or channel: every process that way")
     p.add_argument("--reads", choices=("robot", "world"), default="world",
                    help="world: the world fetches all readings in one query per tick "
-                        "(antnav's protocol since 1.2); robot: each robot asks for its own")
+                        "(antnav's way); robot: each robot asks for its own")
     p.add_argument("--consolidation", choices=("auto", "none"), default="none",
                    help="the robots' querier: none (replies as they arrive, antnav's way) or "
                         "auto (zenoh's default)")

@@ -83,7 +83,7 @@ class PheromoneStore:
         self.rejections = rejections or Rejections(log)
         self.reads = 0
         self.deposits = 0
-        # (1.5) The newest tick a world said it plays (world/tick, or its batched read): reads
+        # The newest tick a world said it plays (world/tick, or its batched read): reads
         # and deposits for later ticks are refused, so nobody can pull anyone's held-back
         # deposits forward. A field resumed from its journal was read up to its horizon.
         self.world_tick = field.horizon
@@ -104,7 +104,7 @@ class PheromoneStore:
     # ------------------------------------------------------------------ handlers
 
     def world_at(self, tick: int) -> None:
-        """A world plays ``tick`` (world/tick, 1.5): reads and deposits up to it are allowed."""
+        """A world plays ``tick`` (world/tick): reads and deposits up to it are allowed."""
         if tick > self.world_tick:
             self.world_tick = tick
 
@@ -116,7 +116,7 @@ class PheromoneStore:
         raise TickRefused(reason, code)
 
     def _check_read(self, tick: int) -> None:
-        """A robot's read for ``tick`` is answered as that tick, or refused (1.5)."""
+        """A robot's read for ``tick`` is answered as that tick, or refused."""
         if tick > self.world_tick:
             self._refuse(f"read for tick {tick}: the world is at tick {self.world_tick}", AHEAD)
         if tick < self.field.horizon:
@@ -138,7 +138,7 @@ class PheromoneStore:
         return encode(PheromoneReading(tick=q.tick, kind=kind, concentration=conc))
 
     def handle_read_all(self, payload: bytes | None) -> bytes:
-        """Every robot's reading of one tick (1.2): the same cells and commits as one
+        """Every robot's reading of one tick: the same cells and commits as one
         ``handle_read`` per robot, in one message. The world asks it (under ``--secure`` nobody
         else may), so its tick is the world's: it may be behind the horizon (a world resumed
         from a checkpoint; counted in ``late_reads``), and it moves the world's tick on."""
@@ -246,12 +246,12 @@ class PheromoneStore:
         # The callbacks only enqueue: no work, no blocking, no Zenoh call inside them.
         queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
                       for key in self.handlers]
-        # (1.5) The world's tick, through the same inbox, so it is taken in arrival order with
+        # The world's tick, through the same inbox, so it is taken in arrival order with
         # the queries. Declared before the token: a world that sees the store can pace it.
         queryables.append(session.declare_subscriber(
             self.keys.world_tick, lambda smp: inbox.put((TICK, smp.payload.to_bytes()))))
         token = session.liveliness().declare_token(self.keys.pheromone_alive)
-        # Protocol 1.1: every accepted deposit, for viewers and recorders; nothing is sent
+        # Every accepted deposit (pheromone/deposits), for viewers and recorders; nothing is sent
         # when nobody listens.
         relay = session.declare_publisher(self.keys.pheromone_deposits)
         self.on_deposit = lambda p: relay.put(p) if relay.matching_status.matching else None

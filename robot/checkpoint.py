@@ -25,7 +25,7 @@ def path_for(directory: Path, robot: int) -> Path:
 
 def save(brain: Brain, path: Path, tick: int, run: str | None = None) -> None:
     """Written to a temporary file and renamed, so a crash never leaves half a checkpoint.
-    ``run`` is the world's run id (world/info, protocol 1.3), when it sent one."""
+    ``run`` is the world's run id (world/info's ``run``), when it sent one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps({"format": FORMAT, "robot": brain.robot, "tick": tick,
@@ -38,8 +38,8 @@ def load(brain: Brain, path: Path, run: str | None = None) -> dict:
 
     Raises :class:`OtherRunCheckpoint`, leaving ``brain`` untouched, when both the checkpoint
     and the world name their run and the runs differ: a rule base learnt under another seed,
-    scenario or start is not this run's. A world or checkpoint without a run id (before
-    protocol 1.3) is taken at its word."""
+    scenario or start is not this run's. A world or checkpoint without a run id is taken at
+    its word."""
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:

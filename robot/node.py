@@ -84,8 +84,8 @@ class RobotNode:
         self.run_ticks = ticks if isinstance(ticks, int) and ticks > 0 else None
         self._snapshots = set(rulebase.snapshot_ticks(self.run_ticks)) \
             if checkpoint_dir is not None and self.run_ticks else set()
-        # (1.5) Reads on the robot's own key, which the store checks; a world of an earlier
-        # revision has a store that knows only the shared one.
+        # Reads on the robot's own key, which the store checks; a world whose ``minor`` is
+        # below 5 has a store that knows only the shared one (docs/PROTOCOL.md, "Changelog").
         minor = info.get("minor")
         self._read_key = keys.read(robot) if isinstance(minor, int) and minor >= 5 \
             else keys.pheromone_read
@@ -262,7 +262,7 @@ class RobotNode:
         deposits = self.brain.observe(sense)
         query = reading_replies = None
         reading = (sense.reading or None) if self.brain.pheromone else None  # UNSET: none sent
-        if self.brain.pheromone and reading is None:  # else the world brought it (1.2)
+        if self.brain.pheromone and reading is None:  # else the world brought it
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))
         pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
@@ -330,7 +330,7 @@ class RobotNode:
                   batch.seq, DEPOSIT_PATIENCE_S)
 
     def _on_refusal(self, payload: bytes) -> None:
-        """The world refused one of our Acts and says why (1.5): a bug on our side, logged
+        """The world refused one of our Acts and says why: a bug on our side, logged
         (at most once per 5 s, with the count) rather than silently stalling the tick."""
         try:
             refused = ActRefused.from_wire(payload)

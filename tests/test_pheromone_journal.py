@@ -124,7 +124,7 @@ def test_a_corrupt_log_record_is_an_error_not_a_silent_loss(tmp_path):
 
 @pytest.mark.parametrize("robots", [4, 40])  # the store's plain-Python and numpy paths
 def test_one_batched_read_equals_each_robot_reading_for_itself(tmp_path, robots):
-    """pheromone/read_all (protocol 1.2): the world asks every robot's reading of a tick at
+    """pheromone/read_all: the world asks every robot's reading of a tick at
     once; the answers, the commits and the journal must be those of one read per robot."""
     from pheromone.store import SMALL_BATCH
 

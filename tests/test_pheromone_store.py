@@ -177,7 +177,7 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     # Lockstep: not visible at its own tick, visible at the next.
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 0)))
     assert r.kind == "none"
-    # Tick 1 is refused until the world says it plays it (1.5): a put, which may reach the
+    # Tick 1 is refused until the world says it plays it: a put, which may reach the
     # store after a query sent later (a robot asks again, as this does).
     ok, data = ask(session, keys.pheromone_read, query(15.0, 5.0, 1))
     assert not ok and decode_map(data)["code"] == "ahead"
@@ -301,7 +301,7 @@ def test_bad_command_line_exits_non_zero(argv):
 
 
 # ---------------------------------------------------------------------------
-# The tick guarantee (protocol 1.5), whatever the order of requests
+# The store's tick guarantee (docs/PROTOCOL.md), whatever the order of requests
 
 
 def _refused(code: str, handler, *args) -> str:

@@ -89,7 +89,7 @@ def wire(message, **changes):
     (wire(MESSAGES[1], speed_step=1.0), "field 'speed_step': expected `int`, got `float`"),
     (wire(MESSAGES[1], events=["dance"]), "events"),
     (wire(MESSAGES[1], tick=-1), "field 'tick': expected `int` >= 0"),
-    # 1.5: exactly the integer 1, each brain event at most once.
+    # Exactly the integer 1, each brain event at most once.
     (wire(MESSAGES[1], v=1.0), "schema version"),
     (wire(MESSAGES[1], v=True), "schema version"),
     (wire(MESSAGES[1], events=["monotony", "monotony"]), "field 'events'"),

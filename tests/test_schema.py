@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import subprocess
 import sys
 import types
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, get_type_hints
 
 import msgpack
 import msgspec
@@ -315,6 +316,27 @@ def test_protocol_md_field_tables_are_the_declared_ones():
     assert protocol_docs.main(["markdown", "--check", str(page)]) == 0
     drifted = text.replace("| `retrace` | int |", "| `retrace` | int ≥ 0 |")
     assert protocol_docs.render_markdown(drifted) == text
+
+
+def changelog_revisions(text: str) -> list[str]:
+    """The revisions docs/PROTOCOL.md's "Changelog" section lists, in the page's order."""
+    section = text.split("\n## Changelog\n", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"^### (\d+\.\d+)$", section, re.M)
+
+
+def test_protocol_md_changelog_has_every_revision_up_to_the_current_one_in_order():
+    """Raising PROTOCOL_MINOR, or marking a field with a new revision, needs its entry."""
+    text = (ROOT / "docs" / "PROTOCOL.md").read_text(encoding="utf-8")
+    revisions = changelog_revisions(text)
+    assert revisions == [f"{PROTOCOL_VERSION}.{minor}"
+                         for minor in range(protocol.PROTOCOL_MINOR + 1)]
+    assert text.splitlines()[0].endswith(f"(revision {revisions[-1]})")
+    marked = {meta.extra["since"] for cls in protocol.DECLARED
+              for hint in get_type_hints(cls, include_extras=True).values()
+              for meta in protocol_docs._metas(hint)[1] if meta.extra and "since" in meta.extra}
+    assert marked and marked <= set(revisions)
+    # The check can fail: an entry left out is found.
+    assert changelog_revisions(text.replace("### 1.3\n", "")) != revisions
 
 
 class ActWithGrip(protocol.Act):

@@ -78,7 +78,7 @@ def test_a_robot_may_send_only_on_its_own_keys_and_everything_else_is_denied():
     sent = set().union(*(keys for (flow, _), keys in g.items() if flow == "ingress"))
     assert not [k for k in sent if "/robot/0/" in k or "/robot/2/" in k or k.endswith("/0")]
     assert KEYS.world_join not in sent and KEYS.world_control not in sent
-    # Nor may it say which tick the world plays, or ask the world's batched read (1.5).
+    # Nor may it say which tick the world plays, or ask the world's batched read.
     assert KEYS.world_tick not in sent and KEYS.pheromone_read_all not in sent
     assert ("ingress", "declare_queryable") not in g and ("ingress", "delete") not in g
     # Store and operator have their own users, robots' keys are not theirs to send on.

@@ -1,4 +1,5 @@
-"""The viewer's pure parts: protocol 1.1 messages, the view model, the recorder's file."""
+"""The viewer's pure parts: the scene and deposit messages, the view model, the recorder's
+file."""
 
 from __future__ import annotations
 

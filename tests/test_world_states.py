@@ -142,7 +142,7 @@ SCENARIO = "fig6b"
 SEED = 3
 GRACE_S = 5.0
 # Garbage as it reaches the world: the hub drops what is over 4 KiB on robot/*/act,
-# world/control and the world's queryables before any process sees it (protocol 1.5).
+# world/control and the world's queryables before any process sees it (Keys.size_limits).
 GARBAGE = st.one_of(st.binary(max_size=200), truncated(), broken_message(),
                     st.builds(msgpack.packb, msgpack_values))
 

@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     exit_with_parent(stop_requested.set)
     conf = zenoh_config("router" if listen else "client", listen=listen, connect=args.connect,
                         settings=settings)
-    # Oversize payloads on the run's keys are dropped as they come in (protocol 1.5).
+    # Oversize payloads on the run's keys are dropped as they come in (Keys.size_limits).
     conf.insert_json5("low_pass_filter",
                       json.dumps(size_filters(Keys(args.namespace).size_limits())))
     # What the hub sends on is waited for only on a recorder's link; any other listener's
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         # out a recorder descheduled for a few ms on a busy machine (2 lost a status now and
         # then, measured), so the world seldom waits for it.
         conf.insert_json5("transport/link/tx/queue/size/data", "16")
-    # The lockstep messages (Sense, Act, world/tick) go at their own priority (protocol 1.5),
+    # The lockstep messages (Sense, Act, world/tick) go at their own priority,
     # each express, so one batch apiece: room for 16 on every link (a secured recorded run
     # lost a tick's two Senses with 2, on a busy machine; a robot's or the store's link holds
     # one or two a tick, so a full one is only ever a listener's). Batches are allocated

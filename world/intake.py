@@ -1,6 +1,6 @@
 """Act intake: every Act that arrives is decoded, checked against the tick in play, and taken
-or refused; a refusal is counted by reason and told to the robot of its key (protocol 1.5,
-``robot/<id>/error``), at most :data:`ERRORS_PER_TICK` times a tick.
+or refused; a refusal is counted by reason and told to the robot of its key
+(``robot/<id>/error``), at most :data:`ERRORS_PER_TICK` times a tick.
 
 An Act can only answer a Sense that went out: between two ticks (before the first, while
 paused, while a played tick is written) there is none to answer, so an Act then is refused

@@ -1,7 +1,7 @@
 """What the world asks of the pheromone store and tells it: every robot's reading of a tick
-in one batched query (protocol 1.2), asked as soon as the bodies have moved so the store
-answers while the world senses; the fallback when no store answers (robots ask for their
-own, the store is told the tick on ``world/tick``); and the late re-read that keeps the
+in one batched query (``pheromone/read_all``), asked as soon as the bodies have moved so
+the store answers while the world senses; the fallback when no store answers (robots ask for
+their own, the store is told the tick on ``world/tick``); and the late re-read that keeps the
 world's diagnostics (time on pheromone) whole.
 """
 
@@ -52,7 +52,7 @@ class Readings:
     def for_tick(self, senses: dict[int, Sense]) -> bool:
         """Before the Senses of a tick go out: attach every robot's reading when the store
         answered the batched read; otherwise tell the store the tick (it then accepts this
-        tick's reads and deposits, 1.5). True when the store must be told again while the
+        tick's reads and deposits). True when the store must be told again while the
         tick waits (a store that comes back learns where the world is)."""
         if not self.pheromone:
             return False
@@ -77,7 +77,7 @@ class Readings:
 
     def _attach(self, senses: dict[int, Sense]) -> bool:
         """Every robot's reading of this tick, inside its Sense: one round trip a tick instead
-        of one per robot. Without an answer (no store, one restarting, one older than 1.2)
+        of one per robot. Without an answer (no store, one restarting, one without a batched read)
         the Senses go without, and each robot asks for its own, with its own patience."""
         order = list(senses)
         asked, self._next = self._next, None

@@ -33,7 +33,7 @@ class RobotStats:
     collisions: int = 0
     captures: int = 0
     monotony: int = 0
-    monotony_timeout: int = 0  # monotony by the cause its robot reported (protocol 1.4)
+    monotony_timeout: int = 0  # monotony by the cause its robot reported (Act.cause)
     monotony_circling: int = 0
     robot_contacts: int = 0
     trail_lengths: list[float] = field(default_factory=list)

@@ -52,7 +52,7 @@ class Startup:
                     raise checkpoint.CheckpointError(f"{path}: no robot list ({exc!r})") from None
             else:
                 log.warning("no checkpoint in %s: starting from tick 0", out)
-        # Names this run in world/info (1.3), so a robot's saved rule base is resumed only in
+        # Names this run in world/info (``run``), so a robot's saved rule base is resumed only in
         # the run it was learnt in, never in a later run that reuses the robot's folder. A
         # world resumed from a checkpoint is the same run.
         saved_run = (self.saved or {}).get("run")

@@ -97,7 +97,7 @@ class BodyBridge:
         sense_pub = s.declare_publisher(k.sense(self.robot), express=True,  # BLOCK: as the world
                                         congestion_control=zenoh.CongestionControl.BLOCK)
         status_pub = s.declare_publisher(k.world_status)
-        # Protocol 1.5: the store answers reads and deposits only up to the tick the world
+        # The store answers reads and deposits only up to the tick the world
         # says it plays; express, as the Senses, so it reaches the store before their reads.
         self._tick_pub = s.declare_publisher(k.world_tick, express=True,
                                              priority=LOCKSTEP_PRIORITY,
@@ -210,7 +210,7 @@ class BodyBridge:
             self._store_alive = payload == zenoh.SampleKind.PUT
         elif kind in ("info", "join"):
             with payload as query:
-                try:  # no payload or one of this version (1.5)
+                try:  # no payload or one of this version
                     asked = query.payload
                     check_any_query(None if asked is None else asked.to_bytes())
                 except ProtocolError as exc:
