@@ -7,8 +7,7 @@ import base64
 import json
 
 import pytest
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Keys,
     ProtocolError,
     Scene,
@@ -18,6 +17,7 @@ from antnav.protocol import (
     encode_control,
     pack,
 )
+
 from antnav.viewer.config import ViewerConfig
 from antnav.viewer.model import Series, ViewModel
 from antnav.viewer.recorder import Recorder, _grid
