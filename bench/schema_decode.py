@@ -31,13 +31,13 @@ sys.path.insert(0, str(HERE.parent))
 import msgpack  # noqa: E402
 from antnav.base import protocol as new  # noqa: E402
 
-# base/protocol.py before its messages were declared (revision 1.5, hand-written checks
-# and fast paths), read from the repository's history.
+# The protocol module (then antnav/protocol.py) before its messages were declared (revision
+# 1.5, hand-written checks and fast paths), read from the repository's history.
 HANDWRITTEN_AT = "dbcc97b"
 
 
 def load_old(rev: str = HANDWRITTEN_AT):
-    """base/protocol.py at ``rev`` (with the antnav/schema.py it imported, if any), as the
+    """antnav/protocol.py at ``rev`` (with the antnav/schema.py it imported, if any), as the
     module ``old_antnav.protocol``."""
     package = Path(tempfile.mkdtemp()) / "old_antnav"
     package.mkdir()

@@ -27,21 +27,22 @@ from antnav import protocol_docs
 ROOT = Path(__file__).resolve().parents[1]
 
 
-# The decoders before the declarations: base/protocol.py as it was at this commit (revision
-# 1.5, hand-written checks and fast paths), read from the repository's history: the oracle
-# the declared decoders are held to. A checkout without that history skips these tests.
+# The decoders before the declarations: the protocol module as it was at this commit (then
+# antnav/protocol.py; revision 1.5, hand-written checks and fast paths), read from the
+# repository's history: the oracle the declared decoders are held to. A checkout without that
+# history skips these tests.
 HANDWRITTEN_AT = "dbcc97b"
 
 
 def _load_handwritten():
     try:
-        source = subprocess.run(["git", "show", f"{HANDWRITTEN_AT}:base/protocol.py"],
+        source = subprocess.run(["git", "show", f"{HANDWRITTEN_AT}:antnav/protocol.py"],
                                 cwd=ROOT, capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
     module = types.ModuleType("handwritten_protocol")
     sys.modules[module.__name__] = module  # dataclasses look their module up
-    exec(compile(source, f"{HANDWRITTEN_AT}:base/protocol.py", "exec"), module.__dict__)
+    exec(compile(source, f"{HANDWRITTEN_AT}:antnav/protocol.py", "exec"), module.__dict__)
     return module
 
 
