@@ -10,7 +10,7 @@ the ticks/s this reaches, and should stay close to it.
     python bench/floor.py [--robots 5] [--ticks 1000] [--warmup 50]
 
 prints one JSON line, e.g. ``{"robots": 5, "ticks": 1000, "ticks_per_s": 712.3, ...}``.
-Every role is its own OS process, started with ``subprocess`` (never fork: ZENOH-NOTES);
+Every role is its own OS process, started with ``subprocess`` (never fork: docs/ZENOH.md);
 ``--role`` is internal. ``run_floor()`` is what ``bench/bench.py`` calls.
 """
 
@@ -55,7 +55,7 @@ from antnav.base.transport import (  # noqa: E402
 class Variant:
     """How the floor's processes are wired; the defaults are antnav's own (the world is
     the router hub, Python callbacks feed queues, the world fetches every reading of a tick
-    in one query, as protocol 1.2 does)."""
+    in one query, as antnav's protocol does)."""
 
     topology: str = "hub"  # "hub": world is the router; "router": a router process of its own;
     # "direct": hub as usual, but robots are peers with a link of their own to the store
@@ -125,7 +125,7 @@ def world_role(endpoint: str, keys: Keys, robots: int, ticks: int, warmup: int,
     session = (open_session("router", listen=[endpoint]) if variant.topology != "router"
                else open_session("client", connect=[endpoint]))
     with session as s:
-        # Callbacks only enqueue (ZENOH-NOTES); this thread does all the work.
+        # Callbacks only enqueue (docs/ZENOH.md); this thread does all the work.
         if variant.handler == "channel":  # acts wait in zenoh's own channel, no Python callback
             acts = s.declare_subscriber(keys.act_all)
         else:
@@ -326,7 +326,7 @@ def store_role(endpoint: str, keys: Keys, variant: Variant) -> None:
                 kind, query = inbox.get(timeout=IDLE_TIMEOUT_S)
                 if kind == "stop":
                     break
-                with query:  # finishes the query whatever happens (ZENOH-NOTES)
+                with query:  # finishes the query whatever happens (docs/ZENOH.md)
                     payload = query.payload
                     q = msgpack.unpackb(payload.to_bytes()) if payload else {"tick": 0}
                     one = {"v": 1, "tick": q["tick"], "kind": "attractive", "concentration": 12}
@@ -494,7 +494,7 @@ def main(argv: list[str] | None = None) -> int:
                         "or channel: every process that way")
     p.add_argument("--reads", choices=("robot", "world"), default="world",
                    help="world: the world fetches all readings in one query per tick "
-                        "(antnav's protocol since 1.2); robot: each robot asks for its own")
+                        "(antnav's way); robot: each robot asks for its own")
     p.add_argument("--consolidation", choices=("auto", "none"), default="none",
                    help="the robots' querier: none (replies as they arrive, antnav's way) or "
                         "auto (zenoh's default)")

@@ -1,16 +1,16 @@
 """Configuration of the simulated body and the world's physics and event rules.
 
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
-section) or **chosen** (the paper is silent; docs/CONFIG.md and docs/DESIGN.md give
-the reason). Angles are degrees; in the body frame + is to the left of the
-heading (counter-clockwise, the mathematical convention). Lengths are d.u.
-(1 d.u. = 1 mm). Each field's default is the value beside it: the ``default`` profile's.
+section) or **chosen** (the paper is silent; docs/CONFIG.md gives the reason,
+docs/DESIGN.md how the paper is read). Angles are degrees; in the body frame + is to the
+left of the heading (counter-clockwise, the mathematical convention). Lengths are d.u.
+(1 d.u. = 1 mm). Each field's default is the value written beside it, which is the
+``default`` profile's; the comment above it says what it is and why.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-
 
 
 @dataclass(frozen=True)
