@@ -26,9 +26,9 @@ _LAZY = {
     "PartialRunWarning": "antnav.runs",
     "Table": "antnav.tables",
     "FieldMap": "antnav.runs",
-    "load_profile": "antnav.runconfig",
-    "apply_overrides": "antnav.runconfig",
-    "Profile": "antnav.runconfig",
+    "load_profile": "antnav.base.settings",
+    "apply_overrides": "antnav.base.settings",
+    "Profile": "antnav.base.settings",
     "sweep": "antnav.experiments.sweep",
 }
 

@@ -20,8 +20,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from antnav.base.configs import ProfileError
-from antnav.runconfig import DEFAULT, Profile
+from antnav.base.settings import DEFAULT, Profile
+from antnav.base.settings.checks import ProfileError
 from antnav.world.scenario import Scenario, ScenarioError
 
 from . import inputs

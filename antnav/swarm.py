@@ -23,14 +23,14 @@ from pathlib import Path
 from typing import Any
 
 from antnav.base.protocol import Act, PheromoneReading, Sense
+from antnav.base.settings import DEFAULT, Profile, load_profile
+from antnav.base.settings.brain import BodyInfo
 from antnav.launcher.outputs import inprocess_summary, write_inprocess_run
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain
-from antnav.robot.config import BodyInfo
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
-from antnav.runconfig import DEFAULT, Profile, load_profile
 from antnav.world.scenario import Scenario, free_start_poses, load_scenario
 from antnav.world.sim import World
 
@@ -47,7 +47,7 @@ class Swarm:
     ``scenario``: a built-in name (fig4, fig6a, fig6b), a scenario file or a
     :class:`~antnav.world.scenario.Scenario`; ``robots``: default the scenario's; ``seed``: an
     integer >= 0; ``pheromone``: True/False or "on"/"off"; ``profile``: a built-in name, a
-    profile file or a :class:`~antnav.runconfig.Profile`; ``ticks``: the run's length
+    profile file or a :class:`~antnav.base.settings.Profile`; ``ticks``: the run's length
     (default the scenario's iterations), which places the rule-base snapshots at its quarters
     and is what :meth:`run` runs to; ``every``: keep the series (each robot's state every
     ``every`` ticks, :attr:`series`; 0: none).

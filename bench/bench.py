@@ -33,6 +33,7 @@ for _p in (ROOT, ROOT / "bench"):
         sys.path.insert(0, str(_p))
 
 import pymunk  # noqa: E402
+from antnav.base.settings import DEFAULT, Profile, ProfileError, load_profile  # noqa: E402
 from antnav.pheromone.field import PheromoneField  # noqa: E402
 from antnav.robot.brain import Brain  # noqa: E402
 from antnav.world.kernels import CompiledSensing  # noqa: E402
@@ -49,7 +50,6 @@ from floor import positive, run_floor, sigint_deferred  # noqa: E402
 
 import antnav.launcher.inprocess  # noqa: E402
 from antnav.launcher.inprocess import run_inprocess  # noqa: E402
-from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile  # noqa: E402
 
 FIG4_MAX_ROBOTS = 50  # above this, the tiled 3 x 3 arena (fig4 has no room for 200)
 SEED = 1  # launch.py's default seed: the in-process and distributed runs do the same work

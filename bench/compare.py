@@ -28,10 +28,10 @@ except ImportError:  # a checkout from before the launcher moved into antnav/
 from antnav.world.scenario import load_scenario
 robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 try:
-    from antnav.runconfig import load_profile
-except ImportError:  # before antnav.runconfig (issue 18)
+    from antnav.base.settings import load_profile
+except ImportError:  # before antnav.base.settings (issue 18)
     try:
-        from antnav.base.profiles import load_profile
+        from antnav.base.settings.files import load_profile
     except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
         load_profile = None
 if load_profile is None:

@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from antnav.world.config import BodyConfig  # noqa: E402
+from antnav.base.settings.world import BodyConfig  # noqa: E402
 from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, free_start_poses  # noqa: E402
 from antnav.world.sensing import Geometry, light, obstacle_gaps, proximity, robot_gaps  # noqa: E402
 

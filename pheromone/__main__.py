@@ -19,10 +19,11 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.base.configs import ProfileError, config_from_dict, default_run_config
 from antnav.base.console import add_log_level, listening, no_world, run_main
 from antnav.base.protocol import Keys
 from antnav.base.security import STORE, load_credentials
+from antnav.base.settings import ProfileError, config_from_dict, default_run_config
+from antnav.base.settings.field import FieldConfig
 from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,
@@ -32,7 +33,6 @@ from antnav.base.transport import (
     world_name,
 )
 
-from .config import FieldConfig
 from .field import PheromoneField
 from .journal import FieldJournal, JournalError
 from .store import PheromoneStore

@@ -9,10 +9,10 @@ import sys
 from pathlib import Path
 
 import zenoh
-from antnav.base.configs import ProfileError
 from antnav.base.console import add_log_level, listening, no_world, run_main
 from antnav.base.protocol import Keys
 from antnav.base.security import ROBOT, SecurityError, load_credentials
+from antnav.base.settings.checks import ProfileError
 from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,

@@ -30,9 +30,9 @@ from antnav.base.protocol import (
     PheromoneReading,
     Sense,
 )
+from antnav.base.settings.brain import BodyInfo, BrainConfig
 
 from . import evolution
-from .config import BodyInfo, BrainConfig
 from .rules import RulePopulation
 
 FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)

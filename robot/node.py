@@ -16,7 +16,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
-from antnav.base.configs import config_from_dict
 from antnav.base.protocol import (
     AHEAD,
     BEHIND,
@@ -32,11 +31,12 @@ from antnav.base.protocol import (
     decode_error,
     encode,
 )
+from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.checks import config_from_dict
 from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetch_world_info
 
 from . import checkpoint, rulebase
 from .brain import Brain
-from .config import BodyInfo, BrainConfig
 
 log = logging.getLogger(__name__)
 

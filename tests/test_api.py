@@ -9,14 +9,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from antnav.base.configs import ProfileError
+from antnav.base.settings import apply_overrides, load_profile
+from antnav.base.settings.checks import ProfileError
 from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
 from swarm_helpers import children_of
 from test_swarm import run_to_end, same_results
 
 import antnav
 from antnav.launcher.inprocess import run_inprocess
-from antnav.runconfig import apply_overrides, load_profile
 from antnav.tables import Table
 
 

@@ -16,9 +16,9 @@ from antnav.base.protocol import (
     PheromoneReading,
     Sense,
 )
+from antnav.base.settings.brain import BodyInfo, BrainConfig
 from antnav.robot import evolution
 from antnav.robot.brain import Brain, pheromone_factors
-from antnav.robot.config import BodyInfo, BrainConfig
 from antnav.robot.rules import (
     JointCompetition,
     RulePopulation,

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from antnav.base.settings import apply_overrides, load_profile
 
 from antnav.experiments.calibrate import (
     FLOOR,
@@ -26,7 +27,6 @@ from antnav.experiments.calibrate import (
 from antnav.experiments.curves import BIN, mean_curve
 from antnav.experiments.paper import TABLES
 from antnav.experiments.runner import is_done, plan
-from antnav.runconfig import apply_overrides, load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 SCALE = "0.002"  # 300, 80 and 100 ticks: seconds for 18 runs

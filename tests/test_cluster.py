@@ -316,9 +316,10 @@ def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(clus
 def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tmp_path):
     import io
 
+    from antnav.base.settings import load_profile
+
     from antnav.experiments.runner import RunSpec
     from antnav.experiments.sweep import run_sweep
-    from antnav.runconfig import load_profile
 
     cluster = two_workers
     # A spec no plan would make: its scenario does not exist where the run loads it.

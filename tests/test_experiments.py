@@ -11,10 +11,10 @@ import time
 from pathlib import Path
 
 import pytest
+from antnav.base.settings import load_profile
 
 from antnav.experiments.paper import COLUMNS, TABLES
 from antnav.experiments.stats import compare, verdict
-from antnav.runconfig import load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -21,6 +21,7 @@ from antnav.base.protocol import (
     Status,
     decode_control,
 )
+from antnav.base.settings.world import WorldConfig
 from antnav.base.transport import free_port, open_session
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.journal import FieldJournal, JournalError
@@ -28,7 +29,6 @@ from antnav.pheromone.store import PheromoneStore
 from antnav.robot import checkpoint as robot_checkpoint
 from antnav.robot.node import RobotNode
 from antnav.world import checkpoint as world_checkpoint
-from antnav.world.config import WorldConfig
 from antnav.world.results import FIELD_FILE, comparable
 from antnav.world.scenario import ScenarioError, load_scenario
 from antnav.world.server import WorldServer

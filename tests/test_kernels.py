@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from antnav.base.settings.world import BodyConfig
 from antnav.world import sensing
-from antnav.world.config import BodyConfig
 from antnav.world.kernels import CompiledSensing, exact_exponent
 from antnav.world.scenario import BUILTIN_SCENARIOS
 
@@ -241,7 +241,7 @@ def test_light_options_reach_the_readings_as_the_reference_computes_them(half, e
 
 
 def test_a_world_reads_light_with_its_bodys_model() -> None:
-    from antnav.world.config import WorldConfig
+    from antnav.base.settings.world import WorldConfig
     from antnav.world.scenario import Pose
     from antnav.world.sim import World
 

@@ -2,10 +2,10 @@
 
 from collections import Counter
 
+from antnav.base.settings import load_profile
 from antnav.world.scenario import Pose, Scenario, Target
 
 from antnav.launcher.inprocess import run_inprocess
-from antnav.runconfig import load_profile
 
 # A simple arena: no obstacles, two targets 283 d.u. apart, two robots.
 SIMPLE = Scenario(name="simple", width=500.0, height=500.0, obstacles=(),

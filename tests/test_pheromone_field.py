@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from antnav.pheromone.config import FieldConfig
+from antnav.base.settings.field import FieldConfig
 from antnav.pheromone.field import (
     DEDUP_WINDOW,
     KIND_ATTRACTIVE,

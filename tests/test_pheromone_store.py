@@ -31,8 +31,8 @@ from antnav.base.protocol import (
     encode,
     pack,
 )
+from antnav.base.settings.field import FieldConfig
 from antnav.base.transport import free_port, open_session
-from antnav.pheromone.config import FieldConfig
 from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
 from antnav.pheromone.store import PheromoneStore, decode_field
 

@@ -11,20 +11,18 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from antnav.base.configs import profile_defaults
-from antnav.pheromone.config import FieldConfig
-from antnav.robot.config import BodyInfo, BrainConfig
-from antnav.world.config import BodyConfig, WorldConfig
-from antnav.world.results import FIELD_FILE, comparable
-from swarm_helpers import ROOT, Launch, alive
-
-from antnav.runconfig import (
+from antnav.base.settings import (
     TABLES,
     ProfileError,
     apply_overrides,
     builtin_names,
     load_profile,
 )
+from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.world.results import FIELD_FILE, comparable
+from swarm_helpers import ROOT, Launch, alive
 
 
 def write(tmp_path: Path, text: str, name: str = "p.toml") -> Path:
@@ -71,29 +69,18 @@ def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
         90.0, 45.0, 10.0, -10.0, -45.0, -90.0, 180.0, 180.0)
 
 
-def _config_class(fields: dict[str, str], table: str = "pheromone"):
-    """A config class over ``fields`` (name -> type) taking its defaults from ``table``."""
-    from dataclasses import dataclass
-
-    namespace = {"__annotations__": dict(fields), "__module__": __name__}
-    return dataclass(frozen=True)(profile_defaults(table)(type("Mine", (), namespace)))
-
-
-def test_a_config_field_takes_its_default_from_the_profile_only():
-    own = {f.name: str(f.type) for f in dataclasses.fields(FieldConfig)}
-    assert dataclasses.asdict(_config_class(own)()) == FieldConfig().to_dict()
-    with pytest.raises(ProfileError, match=r"\[pheromone\] has no value for 'colour'"):
-        _config_class({**own, "colour": "str"})
-    with pytest.raises(ProfileError, match=r"\[pheromone\] unknown key 'sense_radius'"):
-        _config_class({k: v for k, v in own.items() if k != "sense_radius"})
-    from dataclasses import dataclass
-
-    with pytest.raises(ProfileError, match="Mine.cell_size has a default of its own; write "
-                                           "its value in antnav/profiles/default.toml"):
-        @dataclass(frozen=True)
-        @profile_defaults("pheromone")
-        class Mine:
-            cell_size: float = 5.0
+def test_each_default_is_written_once_beside_its_field():
+    # A bare config class is the default profile, and the default profile's file names no
+    # value: the field's default is the only place one is written.
+    default = load_profile("default")
+    assert (default.world, default.brain, default.field) == (WorldConfig(), BrainConfig(),
+                                                             FieldConfig())
+    text = (ROOT / "antnav" / "profiles" / "default.toml").read_text()
+    assert set(tomllib.loads(text)) == {"name", "description"}
+    for cls in (WorldConfig, BodyConfig, BrainConfig, FieldConfig, BodyInfo):
+        assert all(f.default is not dataclasses.MISSING or
+                   f.default_factory is not dataclasses.MISSING
+                   for f in dataclasses.fields(cls)), cls.__name__
 
 
 def test_legacy_is_the_reconstruction_before_issue_12():

@@ -25,8 +25,8 @@ from antnav.base.security import (
     provision,
     robot_user,
 )
+from antnav.base.settings.field import FieldConfig
 from antnav.base.transport import free_port, open_session
-from antnav.pheromone.config import FieldConfig
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.store import PheromoneStore
 from antnav.world.results import comparable

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pymunk
 import pytest
-from antnav.world.config import BodyConfig
+from antnav.base.settings.world import BodyConfig
 from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, Target, free_start_poses
 from antnav.world.sensing import (
     Geometry,

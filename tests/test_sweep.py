@@ -8,11 +8,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from antnav.base.settings import load_profile
 
 import antnav
 from antnav.experiments.paper import TABLES
 from antnav.experiments.sweep import plan_sweep
-from antnav.runconfig import load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,9 +7,9 @@ import random
 import msgpack
 import pytest
 from antnav.base.protocol import Act
+from antnav.base.settings.world import WorldConfig
 from antnav.world import checkpoint
 from antnav.world.checkpoint import CheckpointError, restore_world, world_state
-from antnav.world.config import WorldConfig
 from antnav.world.scenario import load_scenario
 from antnav.world.sim import World
 

@@ -28,10 +28,10 @@ from antnav.base.protocol import (
     encode_control,
     pack,
 )
+from antnav.base.settings.world import WorldConfig
 from antnav.base.transport import free_port, zenoh_config
 from antnav.world import checkpoint
 from antnav.world.checkpoint import CHECKPOINT_FILE, restore_world, world_state
-from antnav.world.config import WorldConfig
 from antnav.world.results import FIELD_FILE
 from antnav.world.scenario import load_scenario
 from antnav.world.server import ServerOptions, WorldServer

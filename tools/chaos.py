@@ -62,7 +62,8 @@ def _wait(predicate, timeout: float, proc: subprocess.Popen) -> bool:
 def _robot_pid(launcher: int, robot: int) -> int:
     for pid in children_of(launcher):
         cl = cmdline(pid)
-        if cl[1:3] == ["-m", "antnav.robot"] and "--id" in cl and cl[cl.index("--id") + 1] == str(robot):
+        if cl[1:3] == ["-m", "antnav.robot"] and "--id" in cl \
+                and cl[cl.index("--id") + 1] == str(robot):
             return pid
     raise RuntimeError(f"no process for robot {robot}")
 
@@ -242,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
             for at, module in ((store_kill_at, "pheromone"), (world_kill_at, "world")):
                 if at and ticks_done(out) >= at[0]:
                     for pid in children_of(launch.pid):
-                        if cmdline(pid)[1:3] == ["-m", f"antnav.{module}"]:  # none while it restarts
+                        # none while it restarts
+                        if cmdline(pid)[1:3] == ["-m", f"antnav.{module}"]:
                             os.kill(pid, signal.SIGKILL)
                             at.pop(0)
                             store_kills += module == "pheromone"

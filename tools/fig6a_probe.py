@@ -56,7 +56,7 @@ import numpy as np
 NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target (issue 17)
 CELL = 10.0  # d.u.: occupancy map cells
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
-# The legacy circling test's window and threshold (robot/config.py): moving in circles.
+# The legacy circling test's window and threshold (base/settings/brain.py): moving in circles.
 SPIN_WINDOW = 50
 SPIN_DEGREES = 360.0
 TRACE_FILE = "trace.npz"
@@ -388,7 +388,7 @@ def _meta(job: Job, profile) -> dict:
 
 
 def build_profile(name: str, overrides: dict):
-    from antnav.runconfig import apply_overrides, load_profile
+    from antnav.base.settings import apply_overrides, load_profile
 
     profile = load_profile(name)
     if overrides:
@@ -904,8 +904,8 @@ def mean_sd(values: Sequence[float]) -> tuple[float, float]:
 
 
 def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> dict:
+    from antnav.base.settings.brain import BodyInfo
     from antnav.robot import rulebase
-    from antnav.robot.config import BodyInfo
 
     from antnav.experiments.learning import random_bases
 
@@ -1238,9 +1238,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="seeds at a time (default 1)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
+    from antnav.base.settings import ProfileError
     from antnav.world.scenario import ScenarioError, load_scenario
-
-    from antnav.runconfig import ProfileError
 
     try:
         seeds = parse_seeds(args.seeds)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from antnav.world.config import BodyConfig, WorldConfig  # noqa: E402
+from antnav.base.settings.world import BodyConfig, WorldConfig  # noqa: E402
 from antnav.world.sensing import (  # noqa: E402
     facing_light_peak,
     facing_light_reading,

@@ -12,10 +12,10 @@ import threading
 from pathlib import Path
 
 import zenoh
-from antnav.base.configs import ProfileError, default_run_config
 from antnav.base.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.base.protocol import Keys
 from antnav.base.security import SecurityError, load_router_settings
+from antnav.base.settings import ProfileError, default_run_config
 from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,

@@ -28,9 +28,9 @@ import math
 
 import numpy as np
 from antnav.base.jit import njit_cached, no_blas_probe
+from antnav.base.settings.world import BodyConfig
 
 from . import sensing
-from .config import BodyConfig
 
 # The same constants as the reference.
 _TINY = sensing._TINY

@@ -1,11 +1,10 @@
 """The run's configuration as the world takes it from ``run_config.json`` (what the launcher
 writes from a profile: ``world`` holding ``body``, ``brain``, ``pheromone``).
 
-The world builds its own config with the base's checker (:mod:`antnav.base.configs`), as the
-store and the robots build theirs from the same file: a component imports no other
-component's config. Of the store's field it needs two values, to write the empty final
-field of a run without pheromone. Keys the file leaves out take the built-in default
-profile's values, as every config field does.
+The world builds its own config with the base's checker (:mod:`antnav.base.settings.checks`),
+as the store and the robots build theirs from the same file. Of the store's field it needs
+two values, to write the empty final field of a run without pheromone. Keys the file leaves
+out take the fields' defaults.
 """
 
 from __future__ import annotations
@@ -13,9 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from antnav.base.configs import ProfileError, check_value, config_from_dict, default_tables
-
-from .config import BodyConfig, WorldConfig
+from antnav.base.settings.checks import ProfileError, check_value, config_from_dict
+from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.world import BodyConfig, WorldConfig
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ def field_shape_of(run_config: dict, where: str) -> FieldShape:
     given = run_config.get("pheromone", {})
     if not isinstance(given, dict):
         raise ProfileError(f"{where}: [pheromone] must be a table of keys, got {given!r}")
-    values = {**default_tables().get("pheromone", {}), **given}
+    values = {**FieldConfig().to_dict(), **given}
     ok_cell, cell = check_value(values.get("cell_size"), float)
     ok_sigma, sigma = check_value(values.get("sigma_max"), int)
     if not (ok_cell and math.isfinite(cell) and cell > 0):

@@ -22,8 +22,8 @@ from types import MappingProxyType
 from typing import Any, NoReturn
 
 import numpy as np
-from antnav.base.configs import check_value
-from antnav.world.config import BodyConfig, WorldConfig
+from antnav.base.settings.checks import check_value
+from antnav.base.settings.world import BodyConfig, WorldConfig
 
 _BODY_RADIUS = BodyConfig().radius
 _CAPTURE_RADIUS = WorldConfig().capture_radius
@@ -297,7 +297,8 @@ _TABLE_KEYS = {
 
 class _Reader:
     """Type-checks plain data (from TOML or JSON) with messages that name the source; the
-    checks are antnav.base.configs.check_value's (msgspec's), as for profiles and run configs."""
+    checks are antnav.base.settings.checks.check_value's (msgspec's), as for profiles and run
+    configs."""
 
     def __init__(self, where: str) -> None:
         self.where = where

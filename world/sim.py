@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
+from antnav.base.settings.world import WorldConfig
 
 from . import sensing
-from .config import WorldConfig
 from .kernels import CompiledSensing
 from .scenario import Pose, Scenario, ScenarioError, free_start_poses
 

@@ -13,8 +13,8 @@ import zenoh
 
 from antnav.base.console import add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
+from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.base.transport import open_session
-from antnav.runconfig import DEFAULT, ProfileError, load_profile
 from antnav.world.scenario import ScenarioError, free_start_poses, load_scenario
 
 from .body import BodyBridge

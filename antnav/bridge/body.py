@@ -33,8 +33,8 @@ from antnav.base.protocol import (
     error_payload,
     pack,
 )
+from antnav.base.settings.world import WorldConfig
 from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections
-from antnav.world.config import WorldConfig
 from antnav.world.scenario import Scenario
 
 from .driver import Driver

@@ -25,8 +25,8 @@ from collections import deque
 
 import numpy as np
 
+from antnav.base.settings.world import BodyConfig
 from antnav.world import sensing
-from antnav.world.config import BodyConfig
 from antnav.world.scenario import Pose, Scenario
 
 

@@ -9,7 +9,7 @@ import argparse
 import json
 import sys
 
-from antnav.runconfig import DEFAULT, ProfileError, load_profile
+from antnav.base.settings import DEFAULT, ProfileError, load_profile
 
 from . import calibrate, compare, learning
 from .cluster import ClusterError, dask_logs_to

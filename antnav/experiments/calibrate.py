@@ -27,8 +27,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.runconfig import TABLES as PROFILE_TABLES
-from antnav.runconfig import Profile, ProfileError, apply_overrides, load_profile
+from antnav.base.settings import TABLES as PROFILE_TABLES
+from antnav.base.settings import Profile, ProfileError, apply_overrides, load_profile
 
 from .cluster import ClusterError, dask_logs_to
 from .curves import PAPER_CLAIMS, curve_table, mean_curve

@@ -25,13 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.base.configs import config_from_dict
+from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.checks import config_from_dict
+from antnav.base.settings.world import BodyConfig, WorldConfig
 from antnav.robot import rulebase
 from antnav.robot.brain import robot_rng
-from antnav.robot.config import BodyInfo, BrainConfig
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import RulePopulation, decode_direction, decode_speed
-from antnav.world.config import BodyConfig, WorldConfig
 
 from . import trials
 from .trials import BUDGET

@@ -7,7 +7,7 @@ import json
 import statistics
 from pathlib import Path
 
-from antnav.runconfig import Profile
+from antnav.base.settings import Profile
 
 from .curves import PAPER_CLAIMS, SETTLED, curve_table, mean_curve, plot_curves
 from .paper import COLUMNS, LABELS, TABLES

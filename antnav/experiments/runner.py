@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from antnav.runconfig import Profile
+from antnav.base.settings import Profile
 
 from .paper import TABLES
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from antnav.runconfig import DEFAULT, Profile, load_profile
+from antnav.base.settings import DEFAULT, Profile, load_profile
 
 from .paper import TABLES
 from .runner import RunSpec, execute, is_done, plan_runs

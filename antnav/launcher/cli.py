@@ -21,10 +21,10 @@ from typing import TextIO
 import zenoh
 
 from antnav.base.console import add_log_level
-from antnav.base.profiles import builtin_names
 from antnav.base.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.base.settings import DEFAULT, ProfileError
+from antnav.base.settings.files import builtin_names
 from antnav.base.transport import Rejections, free_port, new_zid, open_session
-from antnav.runconfig import DEFAULT, ProfileError
 from antnav.runs import PartialRunWarning, Run
 from antnav.world import results
 from antnav.world.scenario import ScenarioError

@@ -7,11 +7,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from antnav.pheromone.config import FieldConfig
-from antnav.robot.config import BrainConfig
-from antnav.runconfig import Profile
+from antnav.base.settings import Profile
+from antnav.base.settings.brain import BrainConfig
+from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.world import WorldConfig
 from antnav.swarm import Swarm
-from antnav.world.config import WorldConfig
 from antnav.world.scenario import Scenario
 
 ProgressFn = Callable[[int, float, dict], None]
@@ -36,7 +36,7 @@ def run_inprocess(scenario: Scenario, robots: int, ticks: int, seed: int, pherom
                   profile: Profile | None = None, every: int = 0) -> Swarm:
     """``robots`` brains, the world and the field, stepped ``ticks`` times. The configs
     default to the ``default`` profile's (a bare config class is its values); give a
-    profile's ``world``, ``brain`` and ``field`` for another (antnav.runconfig), or the
+    profile's ``world``, ``brain`` and ``field`` for another (antnav.base.settings), or the
     profile itself. ``progress(tick, ticks_per_s, totals)`` every ``status_every`` ticks."""
     profile = profile or configs_profile(world_config, brain_config, field_config)
     swarm = Swarm(scenario, robots, seed, pheromone, profile, ticks=ticks, every=every)

@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from antnav.base.settings import DEFAULT, Profile, load_profile
 from antnav.robot import rulebase
-from antnav.runconfig import DEFAULT, Profile, load_profile
 from antnav.world import results
 from antnav.world.scenario import Scenario
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from antnav.runconfig import Profile, load_profile
+from antnav.base.settings import Profile, load_profile
 from antnav.world import results
 from antnav.world.scenario import (
     BUILTIN_SCENARIOS,

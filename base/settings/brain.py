@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from .world import BodyConfig
 
 # The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
 REPLACEMENTS = ("least_similar", "parents", "worst")
@@ -136,24 +137,24 @@ class BrainConfig:
         return asdict(self)
 
 
-# The default profile's body, as a world announces it (world.config.BodyConfig.announce).
-_BODY = default_tables()["body"]
+# The default body, as a world announces it (BodyConfig.announce).
+_BODY = BodyConfig()
 
 
 @dataclass(frozen=True)
 class BodyInfo:
     """What the brain must know of its body; the world (or a hardware bridge) announces it.
-    Its defaults are the default profile's body (the brain does not import the world).
+    Its defaults are the default body's.
 
     ``light_directions`` are the light sensors' directions in degrees, + to the
     left of the heading; the brain needs them for alpha in eq. 3.
     """
 
-    ir_max: int = int(_BODY["ir_max"])
-    light_max: int = int(_BODY["light_max"])
-    light_directions: tuple[float, ...] = tuple(float(a) for a in _BODY["sensor_directions"])
-    max_turn: float = float(_BODY["max_turn"])
-    max_retrace: int = int(_BODY["max_retrace"])
+    ir_max: int = _BODY.ir_max
+    light_max: int = _BODY.light_max
+    light_directions: tuple[float, ...] = _BODY.sensor_directions
+    max_turn: float = _BODY.max_turn
+    max_retrace: int = _BODY.max_retrace
 
     @classmethod
     def from_wire(cls, d: dict) -> BodyInfo:

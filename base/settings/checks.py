@@ -1,109 +1,27 @@
-"""Config dataclasses from plain data (TOML, JSON, msgpack), checked field by field; and the
-default of every config field, read from the built-in ``default`` profile.
+"""Settings from plain data (TOML, JSON, msgpack), checked field by field.
 
 Works over a dataclass's fields and type hints (bool, int, float, str, Literal, tuples,
 optionals), so a field added to a config class is checked with no change here. The type
 checks are msgspec's (``msgspec.convert``, the engine that decodes the protocol's messages):
 profiles, run configs and scenario files are checked by it alike. Errors are
-:class:`ProfileError`, one line naming where, the table and the key. No component imports:
-the world, the store and the robots each use it on their own config class.
-
-The defaults: a config class is declared under :func:`profile_defaults`, which gives each of
-its fields the value of the built-in ``default`` profile (``antnav/profiles/default.toml``),
-so a bare ``BrainConfig()`` is that profile's brain, and every value is written once, there.
+:class:`ProfileError`, one line naming where, the table and the key.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import difflib
-import functools
 import json
 import math
-import tomllib
 import types
 import typing
-from collections.abc import Callable
-from importlib import resources
 from typing import Any
 
 import msgspec
 
-DEFAULT = "default"          # the built-in profile every config field takes its default from
-PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
-PROFILE_SUFFIX = ".toml"
-
 
 class ProfileError(ValueError):
     """A profile (or an override of one, or a run config) that cannot be used; one line."""
-
-
-# -- the built-in default profile, read without importing any component --------------------
-
-
-@functools.cache
-def builtin_profile_text(name: str) -> str | None:
-    """The text of built-in profile ``name`` (None: there is none). Cached: the package's
-    files do not change while a process runs, and every config module reads the default."""
-    resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
-    return resource.read_text(encoding="utf-8") if resource.is_file() else None
-
-
-def default_tables() -> dict[str, Any]:
-    """The built-in ``default`` profile as TOML gives it (a fresh copy: the caller may change
-    it)."""
-    return copy.deepcopy(_parsed_default())
-
-
-@functools.cache
-def _parsed_default() -> dict[str, Any]:
-    return tomllib.loads(builtin_profile_text(DEFAULT) or "")
-
-
-def default_run_config() -> dict[str, Any]:
-    """The built-in ``default`` profile as a run config (``world`` holding ``body``), read from
-    its TOML without importing any component: what a world or store started by hand, with no
-    ``--run-config``, runs (the launcher always passes one)."""
-    tables = default_tables()
-    return {"profile": {"name": tables.get("name", DEFAULT), "source": f"built-in {DEFAULT}"},
-            "world": {**tables.get("world", {}), "body": tables.get("body", {})},
-            "brain": tables.get("brain", {}), "pheromone": tables.get("pheromone", {})}
-
-
-def profile_defaults(table: str) -> Callable[[type], type]:
-    """Class decorator, placed under ``@dataclass``: each field's default is the value of
-    ``[table]`` in the built-in default profile, checked against the field's type as any
-    profile value is. A field declares no default of its own (its value has one home, the
-    profile), except a nested config (a dataclass-typed field such as WorldConfig's body,
-    which takes its own table); the profile must give every other field a value, and no
-    more::
-
-        @dataclass(frozen=True)
-        @profile_defaults("brain")
-        class BrainConfig:
-            population: int       # the comment says paper or chosen, and why
-    """
-    def apply(cls: type) -> type:
-        where = f"built-in {DEFAULT} (the defaults of {cls.__name__})"
-        values = default_tables().get(table, {})
-        hints = typing.get_type_hints(cls)
-        names = list(cls.__dict__.get("__annotations__", {}))
-        nested = tuple(n for n in names if dataclasses.is_dataclass(hints[n]))
-        for name in names:
-            if name in cls.__dict__ and name not in nested:
-                raise ProfileError(f"{cls.__name__}.{name} has a default of its own; write "
-                                   f"its value in antnav/profiles/{DEFAULT}.toml [{table}]")
-        check_names(where, table, values, names, nested)
-        for name in names:
-            if name in nested:
-                continue
-            if name not in values:
-                raise ProfileError(f"{where}: [{table}] has no value for {name!r}; every "
-                                   f"field of {cls.__name__} takes its default from there")
-            setattr(cls, name, _coerce(values[name], hints[name], where, table, name))
-        return cls
-    return apply
 
 
 # -- checking plain data against a config class ----------------------------------------

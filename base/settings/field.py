@@ -3,8 +3,7 @@
 Each number says where it comes from: **paper** (Cazangi et al. 2005, with the
 section) or **chosen** (the paper is silent; docs/CONFIG.md gives the reason,
 docs/DESIGN.md how the paper is read). Lengths are d.u. (1 d.u. = 1 mm). Each field's
-default is written once, in the built-in default profile (antnav/profiles/default.toml,
-[pheromone]).
+default is the value written beside it, which is the ``default`` profile's.
 """
 
 from __future__ import annotations

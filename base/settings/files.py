@@ -10,16 +10,16 @@ A profile is a TOML file (docs/CONFIG.md, "Profiles")::
     [pheromone]  # FieldConfig fields
 
 Built-in profiles ship in ``antnav/profiles/`` and are found by name; anything else is a path.
-This module reads, checks and writes such files over whatever tables it is handed: which
-config class each table fills, and how they nest, is the program's
-(:mod:`antnav.runconfig`), so this base module imports no component. Every error is a
-:class:`ProfileError` with one line naming the file, table and key. Pure: no zenoh, no
-processes.
+This module reads, checks and writes such files over whatever tables it is handed; which
+config class each table fills, and how they nest, is :mod:`antnav.base.settings.profiles`'.
+Every error is a :class:`ProfileError` with one line naming the file, table and key. Pure:
+no zenoh, no processes.
 """
 
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import json
 import re
@@ -30,16 +30,20 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from antnav.base.configs import (
-    DEFAULT,
-    PROFILE_FOLDER,
-    PROFILE_SUFFIX,
-    ProfileError,
-    builtin_profile_text,
-    toml_value,
-)
+from .checks import ProfileError, toml_value
 
+DEFAULT = "default"          # the profile a run uses when none is named
+PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
+PROFILE_SUFFIX = ".toml"
 TOP_KEYS = ("name", "description")
+
+
+@functools.cache
+def builtin_profile_text(name: str) -> str | None:
+    """The text of built-in profile ``name`` (None: there is none). Cached: the package's
+    files do not change while a process runs."""
+    resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
+    return resource.read_text(encoding="utf-8") if resource.is_file() else None
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,13 @@
-"""A run's configuration: a profile's tables as the components' config dataclasses.
-
-Program-level, not base: it imports the config of every component (world, body, brain,
-pheromone), which the base modules (base/profiles.py, base/configs.py) must not. The
-launcher, the experiments, the bridge and the Python API load their profiles here::
+"""Profiles: a named reconstruction of the paper, every value of a run, as the config classes.
 
     profile = load_profile("default")    # or "legacy", "literal", a path
     profile.world, profile.body, profile.brain, profile.field
 
-A key a profile file leaves out takes the field's default, which is the built-in
-``default`` profile's value (antnav.base.configs.profile_defaults).
+A profile file (:mod:`antnav.base.settings.files`) names values by table; a key it leaves
+out takes the field's default, written beside the field in this folder's world.py, brain.py
+and field.py (the ``default`` profile is those defaults). The launcher, the experiments, the
+bridge and the Python API load their profiles here; a component started by hand takes its
+own config from a run config (run_config.json) with :func:`config_from_dict`.
 """
 
 from __future__ import annotations
@@ -18,18 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from antnav.base.configs import ProfileError, check_names, config_from_dict
-from antnav.base.profiles import (
-    DEFAULT,
-    builtin_names,
-    check_tables,
-    profile_toml,
-    read_profile,
-    values_hash,
-)
-from antnav.pheromone.config import FieldConfig
-from antnav.robot.config import BrainConfig
-from antnav.world.config import BodyConfig, WorldConfig
+from .brain import BrainConfig
+from .checks import ProfileError, check_names, config_from_dict
+from .field import FieldConfig
+from .files import DEFAULT, builtin_names, check_tables, profile_toml, read_profile, values_hash
+from .world import BodyConfig, WorldConfig
 
 # Table name in a profile file -> the dataclass it configures.
 TABLES: dict[str, type] = {"world": WorldConfig, "body": BodyConfig, "brain": BrainConfig,
@@ -82,7 +74,8 @@ class Profile:
 
 
 def load_profile(name_or_path: str | Path) -> Profile:
-    """A built-in profile by name (``default``, ``legacy``, ``literal``) or a TOML file."""
+    """A built-in profile by name (``default``, ``legacy``, ``literal``, ...) or a TOML
+    file."""
     read = read_profile(name_or_path, list(TABLES))
     return _build(read.tables, read.source, name=read.name, description=read.description,
                   source=read.source)
@@ -118,5 +111,11 @@ def _build(values: dict, where: str, *, name: str, description: str, source: str
     return Profile(name, description, source, world, brain, field)
 
 
+def default_run_config() -> dict[str, Any]:
+    """The ``default`` profile as a run config: what a world or store started by hand, with no
+    ``--run-config``, runs (the launcher always passes one)."""
+    return load_profile(DEFAULT).run_config()
+
+
 __all__ = ["DEFAULT", "TABLES", "Profile", "ProfileError", "apply_overrides", "builtin_names",
-           "load_profile"]
+           "default_run_config", "load_profile"]
