@@ -37,7 +37,10 @@ def test_the_built_in_profiles_load_and_spell_out_every_field():
         profile = load_profile(name)
         assert profile.name == name and profile.source == f"built-in {name}"
         # Every field written out: a later change of a dataclass default cannot change what a
-        # named profile runs. A field added to a config class must be given a value here.
+        # named profile runs. A field added to a config class must be given a value here. The
+        # default profile is those defaults, and writes none (its own test below).
+        if name == "default":
+            continue
         text = (ROOT / "antnav" / "profiles" / f"{name}.toml").read_text()
         data = tomllib.loads(text)
         for table, cls in TABLES.items():
