@@ -3,6 +3,10 @@
     git worktree add /tmp/antnav-old <commit>      # or any copy of an older version
     python bench/compare.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
 
+A checkout of issue 22 on is installed under the name antnav (its folders mapped there), so
+it runs with the interpreter of an environment it is installed in: ``--python-new
+venv/bin/python`` (and ``--python-old`` likewise for a second such checkout).
+
 Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1, with
 the same profile's values in both checkouts (``--profile``, default ``default``; a checkout
 from before profiles, issue 12, has only its dataclass defaults: ``--profile legacy``); runs
@@ -19,21 +23,26 @@ import sys
 from pathlib import Path
 
 _RUN = """
-import json, sys
+import json, os, sys
 sys.path.insert(0, sys.argv[1])
-try:
-    from antnav.launcher.inprocess import run_inprocess
-except ImportError:  # a checkout from before the launcher moved into antnav/
-    from launcher.inprocess import run_inprocess
-from antnav.world.scenario import load_scenario
-robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-try:
+if os.path.isdir(os.path.join(sys.argv[1], "base", "settings")):  # issue 22 on
     from antnav.base.settings import load_profile
-except ImportError:  # before antnav.base.settings (issue 18)
+    from antnav.launcher.inprocess import run_inprocess
+    from antnav.world.scenario import load_scenario
+else:
     try:
-        from antnav.base.settings.files import load_profile
-    except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
-        load_profile = None
+        from antnav.launcher.inprocess import run_inprocess
+    except ImportError:  # a checkout from before the launcher moved into antnav/
+        from launcher.inprocess import run_inprocess
+    from world.scenario import load_scenario
+    try:
+        from antnav.runconfig import load_profile
+    except ImportError:  # before antnav.runconfig (issue 18)
+        try:
+            from antnav.profiles import load_profile
+        except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
+            load_profile = None
+robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 if load_profile is None:
     if profile != "legacy":
         sys.exit(f"{sys.argv[1]} has no profiles: only --profile legacy runs there")
@@ -46,9 +55,9 @@ print(json.dumps(ticks / run.wall_time_s))
 """
 
 
-def ticks_per_s(root: Path, robots: int, ticks: int, profile: str) -> float:
-    done = subprocess.run([sys.executable, "-c", _RUN, str(root), str(robots), str(ticks),
-                           profile], capture_output=True, text=True)
+def ticks_per_s(python: str, root: Path, robots: int, ticks: int, profile: str) -> float:
+    done = subprocess.run([python, "-c", _RUN, str(root), str(robots), str(ticks),
+                           profile], capture_output=True, text=True, cwd=root)
     if done.returncode != 0:
         sys.exit(f"error: {root}: {done.stderr.strip().splitlines()[-1]}")
     return float(json.loads(done.stdout))
@@ -63,14 +72,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=9, help="runs of each version (default 9)")
     p.add_argument("--profile", default="default", metavar="NAME|FILE",
                    help="the values both versions run (default %(default)s)")
+    p.add_argument("--python-old", default=sys.executable, metavar="PYTHON",
+                   help="the interpreter for checkout A (default: this one); a checkout from "
+                        "issue 22 on installs its folders under antnav, so each needs the "
+                        "interpreter of an environment it is installed in")
+    p.add_argument("--python-new", default=sys.executable, metavar="PYTHON",
+                   help="the interpreter for checkout B (default: this one)")
     args = p.parse_args(argv)
+    pythons = {args.old: args.python_old, args.new: args.python_new}
     for root in (args.old, args.new):
         if not any((root / d / "inprocess.py").is_file() for d in ("antnav/launcher", "launcher")):
             p.error(f"{root} is not an antnav checkout")
     samples: dict[Path, list[float]] = {args.old: [], args.new: []}
     for _ in range(args.runs):
         for root, values in samples.items():
-            values.append(ticks_per_s(root.resolve(), args.robots, args.ticks,
+            values.append(ticks_per_s(pythons[root], root.resolve(), args.robots, args.ticks,
                                       str(Path(args.profile).resolve())
                                       if Path(args.profile).is_file() else args.profile))
     for root, values in samples.items():

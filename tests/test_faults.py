@@ -92,7 +92,7 @@ def _events(out) -> list[tuple[int, int, str]]:
 def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tmp_path):
     out = tmp_path / "run"
     launch = Launch("--robots", "3", "--ticks", "3000", "--seed", "2", "--checkpoint-every",
-                    "500", "--out", str(out))
+                    "500", "--every", "250", "--out", str(out))
     assert wait_until(lambda: _ticks_done(out) >= 1000, 60)
     partial = load_summary(out)
     assert partial["partial"] and not partial["complete"]
@@ -115,6 +115,12 @@ def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tm
     assert counts["monotony"] == totals["monotony"]
     # Every robot kept going against the new world, none was left behind.
     assert [r["ticks"] for r in summary["per_robot"]] == [3000, 3000, 3000]
+    # The series too holds each tick once, and its last rows are the totals.
+    with open(out / "series.csv", newline="") as f:
+        series = list(csv.DictReader(f))
+    assert [int(r["tick"]) for r in series] == [t for t in range(250, 3001, 250) for _ in "abc"]
+    last = [r for r in series if r["tick"] == "3000"]
+    assert sum(int(r["captures"]) for r in last) == totals["captures"]
     # The resumed world is the same run: its id went through the checkpoint, so robots that
     # restart later may still resume their rule bases.
     run = load_world_checkpoint(out / CHECKPOINT_FILE)["run"]
@@ -156,7 +162,8 @@ def test_a_bad_checkpoint_is_named_and_the_world_exits_2(tmp_path):
 
 def test_a_rerun_in_the_same_folder_starts_afresh(tmp_path):
     """The logs are appended to as a run goes: a new run in an old folder must not add its
-    rows to the old ones, nor resume the old run's store or checkpoint."""
+    rows to the old ones, nor resume the old run's store or checkpoint. Without --overwrite
+    the folder's run is kept and the new one refused."""
     out = tmp_path / "run"
     args = ("--robots", "2", "--ticks", "400", "--checkpoint-every", "200", "--out", str(out))
     code, err = _finish(Launch(*args))
@@ -164,6 +171,9 @@ def test_a_rerun_in_the_same_folder_starts_afresh(tmp_path):
     first = (out / "events.csv").read_text(), (out / FIELD_FILE).read_text()
     assert first[0].count("\n") > 1
     code, err = _finish(Launch(*args))
+    assert code == 2 and "holds a run already (summary.json); give --overwrite" in err
+    assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
+    code, err = _finish(Launch(*args, "--overwrite"))
     assert code == 0, err
     assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
     assert "resumed_from_tick" not in load_summary(out)

@@ -174,7 +174,7 @@ def test_robot_processes_do_not_load_numba() -> None:
 
 
 _SHORT_RUN = ("from antnav.launcher.inprocess import run_inprocess; "
-              "from world.scenario import load_scenario; "
+              "from antnav.world.scenario import load_scenario; "
               "r = run_inprocess(load_scenario('fig4'), 3, 200, 1, True); "
               "print(sorted(r.world.totals().items()))")
 
@@ -266,8 +266,8 @@ def test_a_world_starts_without_scipy_and_numba_still_finds_blas_later():
     imports scipy.linalg); scipy and numba's linear algebra still work afterwards."""
     code = (
         "import sys, numpy as np, numba\n"
-        "from world.sim import World\n"
-        "from world.scenario import BUILTIN_SCENARIOS\n"
+        "from antnav.world.sim import World\n"
+        "from antnav.world.scenario import BUILTIN_SCENARIOS\n"
         "World(BUILTIN_SCENARIOS['fig4'], seed=1)\n"
         "print('scipy.linalg' in sys.modules)\n"
         "import scipy.linalg\n"

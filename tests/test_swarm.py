@@ -46,7 +46,8 @@ def run_to_end(*args: str, timeout: float = 90.0) -> tuple[int, str, int]:
 def robot_pid(launch: Launch, robot: int) -> int:
     for pid in launch.children():
         args = cmdline(pid)
-        if "robot" in args and "--id" in args and args[args.index("--id") + 1] == str(robot):
+        if "antnav.robot" in args and "--id" in args \
+                and args[args.index("--id") + 1] == str(robot):
             return pid
     raise AssertionError(f"no process for robot {robot}")
 

@@ -126,8 +126,8 @@ def plan_run(*, scenario: str | Path | Scenario, profile: str | Path | Profile,
     room = arena_room(scenario, robots, seed, radius)
     if room < robots:
         raise LaunchError(f"{spell('robots', robots)}: the {scenario.name} arena holds {room} "
-                          f"robots (a {radius:g} d.u. body each, kept apart; seed {seed}): ask "
-                          f"for at most {room}, or use a larger scenario")
+                          f"robots (a {radius:g} d.u. body each, kept apart; seed {seed}), not "
+                          f"{robots}: ask for at most {room}, or use a larger scenario")
     if out is None and auto_out:
         out = default_out(scenario, seed)
     if out is None and not inprocess:
