@@ -166,10 +166,14 @@ class Run:
         return results.comparable(self.summary)
 
     def same_results(self, other: Run) -> bool:
-        """Whether ``other`` computed the same run: summary, tables and field."""
+        """Whether ``other`` computed the same run: summary, tables and field, and the series
+        where both kept one at the same period (a series records a run; it changes none)."""
+        both = self.series is not None and other.series is not None
+        same_period = self.summary.get("series_every") == other.summary.get("series_every")
         return (self.comparable() == other.comparable() and self.robots == other.robots
                 and self.events == other.events and self.trails == other.trails
-                and self.field == other.field and self.series == other.series)
+                and self.field == other.field
+                and (not both or not same_period or self.series == other.series))
 
     def plot(self, path: str | Path | None = None, title: str | None = None) -> Path:
         """Draw the final field as the paper's Figure 5 (attractive blue, repulsive red,

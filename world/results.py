@@ -19,6 +19,9 @@ TIMING_FIELDS = ("ticks_per_s", "wall_time_s", "mode", "out")
 # What a distributed world counts of its peers' traffic (refused messages) and how it treats
 # their presence: no in-process run has it, and it changes nothing the run computes.
 TRANSPORT_FIELDS = ("rejections", "act_refusals", "presence_grace_s", "senses_resent")
+# What a run was asked to record besides its results (the series' period): it changes nothing
+# the run computes.
+RECORDING_FIELDS = ("series_every",)
 
 
 def summary(world: World, *, ticks_requested: int, pheromone: bool, run_config: dict,
@@ -232,6 +235,8 @@ def _read_csv(path: Path, header: list[str], parse) -> list:
 
 
 def comparable(summary_dict: dict) -> dict:
-    """The summary without its timing and transport fields: equal for equal seeds."""
+    """The summary without its timing, transport and recording fields: equal for equal
+    seeds."""
     return {k: v for k, v in summary_dict.items()
-            if k not in TIMING_FIELDS and k not in TRANSPORT_FIELDS}
+            if k not in TIMING_FIELDS and k not in TRANSPORT_FIELDS
+            and k not in RECORDING_FIELDS}
