@@ -66,7 +66,8 @@ def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
             top = name.split(".")[0]
             assert top not in ("world", "pheromone"), f"{path.name} imports {name}"
             assert not name.startswith(("antnav.launcher", "antnav.experiments",
-                                        "antnav.viewer", "antnav.bridge")), \
+                                        "antnav.viewer", "antnav.bridge",
+                                        "antnav.ros2")), \
                 f"{path.name} imports {name}"
 
 
@@ -76,7 +77,7 @@ def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
 PROGRAM_MODULES = {"api", "cli", "runconfig"}
 COMPONENTS = ("world", "robot", "pheromone")
 PROGRAMS = ("antnav.launcher", "antnav.experiments", "antnav.viewer", "antnav.bridge",
-            *(f"antnav.{m}" for m in PROGRAM_MODULES))
+            "antnav.ros2", *(f"antnav.{m}" for m in PROGRAM_MODULES))
 
 
 def _every_import(path: Path, package: str) -> set[str]:

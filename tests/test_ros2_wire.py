@@ -241,3 +241,24 @@ def _twist(vx, wz):
 def test_twist_maps_to_a_clamped_turn_and_speed_step(vx, wz, speed, expected):
     turn, step = messages.twist_command(_twist(vx, wz), speed, BODY, CONFIG)
     assert math.isclose(turn, expected[0], abs_tol=1e-9) and step == expected[1]
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["--ros2", "--inprocess"], "not with --inprocess"),
+    (["--robots", "2", "--ros2-drive", "2"], "robots 0..1"),
+    (["--ros2-drive", "a"], "robot ids are integers"),
+    (["--ros2-domain", "300"], "0..232"),
+])
+def test_launch_refuses_ros2_flags_it_cannot_run(argv, says, capsys):
+    from antnav.launcher.cli import parse_args
+    with pytest.raises(SystemExit):
+        parse_args(argv)
+    assert says in capsys.readouterr().err
+
+
+def test_launch_drives_the_robots_it_is_told_and_starts_no_brain_for_them():
+    from antnav.launcher.cli import parse_args
+    from antnav.ros2 import launching
+    assert launching.driven(parse_args(["--robots", "3", "--ros2-drive", "0,2"])) == {0, 2}
+    assert launching.wanted(parse_args(["--ros2-domain", "3"]))
+    assert not launching.wanted(parse_args([])) and launching.driven(parse_args([])) == set()

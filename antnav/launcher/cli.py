@@ -23,6 +23,7 @@ import zenoh
 from antnav.console import add_log_level
 from antnav.profiles import builtin_names
 from antnav.protocol import Keys, ProtocolError, Status, encode_control
+from antnav.ros2 import launching as ros2
 from antnav.runconfig import DEFAULT, Profile, ProfileError, load_profile
 from antnav.transport import Rejections, free_port, new_zid, open_session
 from world import results
@@ -84,8 +85,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "free one; docs/VIEWER.md)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every message of the run to an MCAP file (docs/VIEWER.md)")
+    ros2.add_arguments(p)
     args = p.parse_args(argv)
     exposure.check_arguments(p, args)
+    ros2.check_arguments(p, args)
     if args.robots is not None and args.robots < 0:
         p.error("--robots must be at least 0 (0: a world that robots attach to)")
     if args.realtime is not None and (args.inprocess or not 0 < args.realtime <= 10_000):
@@ -531,9 +534,12 @@ def _run_distributed(args: argparse.Namespace, plan: Plan, stream: TextIO,
                             "--run-config", str(config_path),
                             *level)
         for rid in range(robots):
+            if rid in ros2.driven(args):  # played by the ROS 2 drive, started below
+                continue
             procs.start(f"robot-{rid}", "robot", *exposed.robot_args(rid), "--run", run_id,
                         "--checkpoint-dir", str(out / "robots"), *level)
         viewer = _start_viewer(args, procs, exposed, level, progress, recorder_zid)
+        ros2.start(args, procs, exposed.connect, level, run_id, progress.message)
         swarm = _Swarm(procs, world, store, out, progress, viewer)
         session = _connect(exposed, swarm, interrupted)
         finished = False

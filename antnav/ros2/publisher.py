@@ -1,0 +1,236 @@
+"""``python -m antnav.ros2.publisher``: a run's robots, events and field as ROS 2 topics.
+
+A client of the world that only listens, as the viewer does: it subscribes every robot's
+Sense, the monotony events of their Acts and the world's status, polls the pheromone field,
+and republishes all of it in rmw_zenoh's format (:mod:`.topics` lists the topics) under one
+ROS 2 node, ``/antnav_swarm``. The world never waits for it: the hub drops what a slow
+listener cannot take (docs/RELIABILITY.md, "A listener"), so a run's results are the same
+with it as without.
+
+    python -m antnav.ros2.publisher --connect tcp/127.0.0.1:7447 [--domain 0]
+        [--ros2-connect tcp/ROS_HOST:7447]    # an rmw_zenohd router, if not the world's hub
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import signal
+import sys
+import threading
+import time
+
+import zenoh
+
+from antnav.console import add_log_level, run_main, zenoh_reason
+from antnav.protocol import Act, Keys, ProtocolError, Sense, Status, decode_map
+from antnav.transport import (
+    START_TIMEOUT_S,
+    Rejections,
+    exit_with_parent,
+    fetch_world_info,
+    open_session,
+)
+
+from . import messages as m
+from .cdr import Ros2Unavailable, typestore
+from .config import Ros2Config
+from .launching import robot_ids
+from .node import Context
+from .topics import SwarmTopics
+
+log = logging.getLogger("ros2")
+
+NODE_NAME = "antnav_swarm"
+FINISH_GRACE_S = 0.5  # after "finished", how long to keep taking what is still in flight
+
+
+class SwarmPublisher:
+    """The listener's loop: one thread owns both sessions' work; callbacks only queue."""
+
+    def __init__(self, world: zenoh.Session, context: Context, keys: Keys, info: dict,
+                 config: Ros2Config, skip: frozenset[int] = frozenset()) -> None:
+        self.world, self.context, self.keys, self.config = world, context, keys, config
+        self.skip = skip  # robots another process publishes (the Twist-driven ones)
+        self.rejections = Rejections(log)
+        self.node = context.node(NODE_NAME)
+        self.topics = SwarmTopics(self.node, m.Body.from_info(info), config)
+        self.grids = (self.node.publisher("/pheromone/attractive", m.OCCUPANCY_GRID),
+                      self.node.publisher("/pheromone/repulsive", m.OCCUPANCY_GRID))
+        self.pheromone = bool(info.get("pheromone", True))
+        self.stop_event = threading.Event()
+        self.finished = False
+        self.published = 0
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+
+    def run(self, exit_on_finish: bool = False) -> None:
+        k, put = self.keys, self._inbox.put
+        declared = [
+            self.world.declare_subscriber(k.sense("*"),
+                                          lambda s: put(("sense", s.payload.to_bytes()))),
+            # Most Acts carry no event: only those that name one are worth decoding.
+            self.world.declare_subscriber(k.act_all, lambda s: _monotony(s, put)),
+            self.world.declare_subscriber(k.world_status,
+                                          lambda s: put(("status", s.payload.to_bytes()))),
+        ]
+        next_field = time.monotonic()
+        finished_at = None
+        try:
+            while not self.stop_event.is_set():
+                self._drain(0.02)
+                now = time.monotonic()
+                self.published += self.topics.flush(now)
+                if self.pheromone and now >= next_field:
+                    self._field()
+                    next_field = now + 1.0 / self.config.field_hz
+                if self.finished and finished_at is None:
+                    finished_at = now
+                    self._field()  # the final field
+                if finished_at is not None and exit_on_finish \
+                        and now - finished_at >= FINISH_GRACE_S:
+                    self._drain(0.0)
+                    self.topics.flush(float("inf"))
+                    log.info("run finished; ROS 2 publisher exits")
+                    return
+        finally:
+            for entity in declared:
+                entity.undeclare()
+            self.context.close()
+
+    def _drain(self, timeout: float) -> None:
+        try:
+            item = self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
+        except queue.Empty:
+            return
+        for _ in range(10_000):
+            self._apply(*item)
+            try:
+                item = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+
+    def _apply(self, kind: str, payload: bytes) -> None:
+        try:
+            if kind == "sense":
+                sense = Sense.from_wire(payload)
+                if sense.robot not in self.skip:
+                    self.topics.take(sense)
+            elif kind == "act":
+                act = Act.from_wire(payload)
+                if "monotony" in act.events and act.robot not in self.skip:
+                    self.topics.monotony(act.tick, act.robot, act.cause)
+            elif Status.from_wire(payload).state == "finished":
+                self.finished = True
+        except ProtocolError as exc:
+            self.rejections.reject(kind, exc)
+
+    def _field(self) -> None:
+        try:
+            for reply in self.world.get(self.keys.pheromone_field,
+                                        timeout=self.config.query_timeout_s):
+                if reply.ok is None:
+                    continue
+                field = decode_map(reply.ok.payload.to_bytes())
+                for grid, publisher in zip(m.occupancy_grids(field, max(self.topics.tick, 0),
+                                                             self.config), self.grids):
+                    publisher.publish(grid)
+                return
+        except (zenoh.ZError, ProtocolError, KeyError, ValueError, TypeError) as exc:
+            self.rejections.reject("pheromone/field", exc)
+
+
+def _monotony(sample: zenoh.Sample, put) -> None:
+    raw = sample.payload.to_bytes()
+    if b"monotony" in raw:
+        put(("act", raw))
+
+
+def add_common(p: argparse.ArgumentParser) -> None:
+    """The flags the publisher and the drive share."""
+    p.add_argument("--connect", default="tcp/127.0.0.1:7447", metavar="ENDPOINT",
+                   help="the world's hub (default %(default)s)")
+    p.add_argument("--ros2-connect", default=None, metavar="ENDPOINT",
+                   help="a Zenoh router of the ROS 2 side (rmw_zenohd) to publish on, in "
+                        "client mode; default: the world's hub itself (docs/ROS2.md)")
+    p.add_argument("--domain", type=int, default=Ros2Config.domain,
+                   help="ROS_DOMAIN_ID of the ROS 2 side (default %(default)s)")
+    p.add_argument("--tick-s", type=float, default=Ros2Config.tick_s, metavar="S",
+                   help="simulated seconds a tick lasts, for /clock and velocities "
+                        "(default %(default)s; launch.py --realtime HZ passes 1/HZ)")
+    p.add_argument("--publish-hz", type=float, default=Ros2Config.publish_hz, metavar="HZ",
+                   help="at most this many samples a second of each robot's topics "
+                        "(default %(default)s; 0: every tick)")
+    p.add_argument("--namespace", default="", help="the run's namespace, if any")
+    p.add_argument("--exit-on-finish", action="store_true",
+                   help="exit once the run has finished (the launcher's do)")
+    add_log_level(p, "WARNING")
+
+
+def config_from(args: argparse.Namespace) -> Ros2Config:
+    return Ros2Config(domain=args.domain, tick_s=args.tick_s, publish_hz=args.publish_hz)
+
+
+def open_sessions(args: argparse.Namespace) -> tuple[zenoh.Session, zenoh.Session]:
+    """The world's session and the ROS 2 side's (the same one without --ros2-connect)."""
+    world = open_session("client", connect=[args.connect])
+    if not args.ros2_connect:
+        return world, world
+    try:
+        return world, open_session("client", connect=[args.ros2_connect])
+    except zenoh.ZError:
+        world.close()
+        raise
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m antnav.ros2.publisher", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common(p)
+    p.add_argument("--skip", type=robot_ids, default=frozenset(), metavar="ID[,ID...]",
+                   help="robots not to publish (those python -m antnav.ros2.drive plays)")
+    args = p.parse_args(argv)
+    try:
+        config_from(args)
+    except ValueError as exc:
+        p.error(str(exc))
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s ros2 %(levelname)s %(message)s")
+    try:
+        typestore()
+    except Ros2Unavailable as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        world, ros = open_sessions(args)
+    except zenoh.ZError as exc:
+        print(f"error: cannot connect: {zenoh_reason(exc)}", file=sys.stderr)
+        return 1
+    keys, config = Keys(args.namespace), config_from(args)
+    try:
+        info = fetch_world_info(world, keys, START_TIMEOUT_S)
+        publisher = SwarmPublisher(world, Context(ros, config.domain,
+                                                  attachment=config.attachment),
+                                   keys, info, config, skip=args.skip)
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: publisher.stop_event.set())
+        exit_with_parent(publisher.stop_event.set)
+        print(f"ROS 2 publisher: node /{NODE_NAME} on domain {config.domain}", flush=True)
+        publisher.run(exit_on_finish=args.exit_on_finish)
+    except TimeoutError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        if ros is not world:
+            ros.close()
+        world.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main, "ros2"))

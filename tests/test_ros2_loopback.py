@@ -1,0 +1,188 @@
+"""The ROS 2 side against a real run, without ROS 2: a listener that reads the graph as
+rmw_zenoh's graph cache does finds every publisher and subscription, decodes every sample and
+attachment; a Twist published as rmw_zenoh publishes one drives a robot; and a run's results
+are the same with --ros2 as without."""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+
+import pytest
+
+pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
+pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
+
+import zenoh  # noqa: E402
+from swarm_helpers import Launch, alive, load_summary  # noqa: E402
+
+from antnav.ros2 import cdr, messages  # noqa: E402
+from antnav.ros2.node import Context  # noqa: E402
+from antnav.ros2.wire import NODE, PUBLISHER, SUBSCRIPTION, Attachment, WireError, parse_token  # noqa: E402
+from antnav.transport import free_port, open_session  # noqa: E402
+from world.results import FIELD_FILE, comparable  # noqa: E402
+
+
+class GraphCache:
+    """What a ROS 2 machine's rmw_zenoh learns: every liveliness token of the domain, parsed
+    and demangled as its graph cache does (a token it would refuse is counted), and every
+    sample of every publisher found, with its attachment."""
+
+    def __init__(self, session: zenoh.Session, domain: int = 0) -> None:
+        self.session, self.lock = session, threading.Lock()
+        self.entities, self.refused = {}, []
+        self.samples: dict[str, list[tuple[bytes, bytes | None]]] = {}
+        self._new: queue.SimpleQueue = queue.SimpleQueue()
+        self._subscribers = []
+        self._tokens = session.liveliness().declare_subscriber(
+            f"@ros2_lv/{domain}/**", history=True,
+            handler=lambda s: self._new.put((str(s.key_expr), s.kind)))
+
+    def poll(self) -> None:
+        """Take the tokens that arrived; subscribe each new publisher's key (not in a
+        callback: ZENOH-NOTES)."""
+        while True:
+            try:
+                token, kind = self._new.get_nowait()
+            except queue.Empty:
+                return
+            if kind != zenoh.SampleKind.PUT:
+                continue
+            try:
+                entity = parse_token(token)
+            except WireError as exc:
+                self.refused.append((token, str(exc)))
+                continue
+            self.entities[token] = entity
+            if entity.kind == PUBLISHER and entity.key not in self.samples:
+                self.samples[entity.key] = []
+                self._subscribers.append(self.session.declare_subscriber(
+                    entity.key, lambda s, k=entity.key: self._sample(k, s)))
+
+    def _sample(self, key: str, sample: zenoh.Sample) -> None:
+        att = sample.attachment
+        with self.lock:
+            self.samples[key].append((sample.payload.to_bytes(),
+                                      None if att is None else att.to_bytes()))
+
+    def of(self, kind: str) -> dict[str, object]:
+        return {e.topic or e.fqn: e for e in self.entities.values() if e.kind == kind}
+
+    def wait_for(self, predicate, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.poll()
+            if predicate(self):
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"not seen in {timeout} s: {sorted(self.of(PUBLISHER))}")
+
+    def close(self) -> None:
+        for s in self._subscribers:
+            s.undeclare()
+        self._tokens.undeclare()
+
+
+ROBOT_TOPICS = ("odom", "ir", "light", "events")
+TYPES = {"odom": messages.ODOMETRY, "ir": messages.LASER_SCAN, "light": messages.LASER_SCAN,
+         "events": messages.STRING}
+
+
+def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    launch = Launch("--robots", "2", "--ticks", "150", "--scenario", "fig4", "--seed", "301",
+                    "--port", str(port), "--ros2-drive", "1", "--out", str(tmp_path / "run"))
+    session = cache = controller = None
+    try:
+        session = open_session("client", connect=[endpoint])
+        cache = GraphCache(session)
+        want = {f"/robot_{r}/{t}" for r in (0, 1) for t in ROBOT_TOPICS} | {
+            "/tf", "/clock", "/pheromone/attractive", "/pheromone/repulsive"}
+        # The run waits for robot 1's first Twist, so everything is declared by then.
+        cache.wait_for(lambda c: want <= set(c.of(PUBLISHER)) and
+                       "/robot_1/cmd_vel" in c.of(SUBSCRIPTION))
+        assert {"/antnav_swarm", "/antnav_drive"} <= set(cache.of(NODE))
+        assert cache.refused == []
+        sub = cache.of(SUBSCRIPTION)["/robot_1/cmd_vel"]
+        assert (sub.ros_type, sub.node_name) == (messages.TWIST, "antnav_drive")
+        odom1 = cache.of(PUBLISHER)["/robot_1/odom"]
+        assert odom1.ros_type == messages.ODOMETRY and odom1.type_hash.startswith("RIHS01_")
+        time.sleep(0.5)
+        assert not cache.samples[odom1.key][1:]  # at most tick 0's: robot 1 has no command yet
+
+        # A ROS 2 controller: its own node, a Twist as rmw_zenoh sends one (attachment too).
+        controller = Context(session)
+        cmd = controller.node("teleop").publisher("/robot_1/cmd_vel", messages.TWIST)
+        assert cmd.entity.key == sub.key  # the key the drive subscribes
+        cmd.publish(cdr.message(messages.TWIST,
+                                linear=cdr.message("geometry_msgs/msg/Vector3", x=1.0, y=0.0,
+                                                   z=0.0),
+                                angular=cdr.message("geometry_msgs/msg/Vector3", x=0.0, y=0.0,
+                                                    z=1.0)))
+        code, out, err = launch.wait(timeout=120)
+        assert code == 0, err
+        cache.poll()
+    finally:
+        for thing in (controller, cache, session):
+            if thing is not None:
+                thing.close()
+        launch.close()
+    assert not [pid for pid in launch.seen_children if alive(pid)]
+
+    publishers = cache.of(PUBLISHER)
+    by_key: dict[str, dict[bytes, object]] = {}  # /tf has two publishers: listener and drive
+    for entity in cache.entities.values():
+        if entity.kind == PUBLISHER and entity.topic != "/robot_1/cmd_vel":
+            by_key.setdefault(entity.key, {})[entity.gid] = entity
+    assert len(by_key[publishers["/tf"].key]) == 2
+    for key, entities in by_key.items():
+        samples = cache.samples[key]
+        if key.split("/")[2] == "events" and not samples:
+            continue  # a robot may have met nothing
+        assert samples, f"no sample on {key}"
+        seqs: dict[bytes, list[int]] = {}
+        for payload, raw in samples:
+            att = Attachment.decode(raw)
+            entity = entities[att.source_gid]  # the GID of a publisher on this key
+            assert abs(att.source_timestamp - time.time_ns()) < 600e9
+            seqs.setdefault(att.source_gid, []).append(att.sequence_number)
+            cdr.deserialize(payload, entity.ros_type)  # every sample decodes
+        for numbers in seqs.values():  # each publisher's numbers: from 1, one by one
+            assert numbers == list(range(numbers[0], numbers[0] + len(numbers))), key
+            assert numbers[0] >= 1
+
+    odoms = [cdr.deserialize(p, messages.ODOMETRY)
+             for p, _ in cache.samples[publishers["/robot_1/odom"].key]]
+    last = odoms[-1].twist.twist
+    # 1 m/s asks for more than the body's top speed: it reached 4 d.u. a tick (4 cm/s);
+    # +1 rad/s counter-clockwise is a turn of -5.7 degrees a tick, the heading growing.
+    assert math.isclose(last.linear.x, 4 * 0.001 / 0.1)
+    turning = [o.twist.twist.angular.z for o in odoms[1:] if o.twist.twist.angular.z]
+    assert turning and all(math.isclose(w, 1.0, rel_tol=1e-6) for w in turning[-3:])
+    clocks = [cdr.deserialize(p, messages.CLOCK).clock
+              for p, _ in cache.samples[publishers["/clock"].key]]
+    ticks = [c.sec * 10 + round(c.nanosec / 1e8) for c in clocks]
+    assert ticks == sorted(ticks) and ticks[-1] >= 100
+    summary = load_summary(tmp_path / "run")
+    assert summary["complete"] and summary["ticks"] == 150
+
+
+def test_a_runs_results_are_the_same_with_ros2_as_without(tmp_path):
+    common = ("--robots", "3", "--ticks", "300", "--scenario", "fig4", "--seed", "302")
+    for name, extra in (("plain", ()), ("ros2", ("--ros2", "--ros2-domain", "7"))):
+        launch = Launch(*common, *extra, "--out", str(tmp_path / name))
+        try:
+            code, _, err = launch.wait(timeout=120)
+        finally:
+            launch.close()
+        assert code == 0, err
+    assert (tmp_path / "ros2" / "logs" / "ros2.log").exists()
+    a, b = load_summary(tmp_path / "plain"), load_summary(tmp_path / "ros2")
+    for s in (a, b):
+        s.pop("rejections", None)
+    assert comparable(a) == comparable(b)
+    for name in ("events.csv", FIELD_FILE):
+        assert (tmp_path / "plain" / name).read_text() == (tmp_path / "ros2" / name).read_text()
