@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import queue
 import signal
 import sys
 import threading
 import time
 
 import zenoh
+from zenoh.handlers import RingChannel
 
 from antnav.console import add_log_level, run_main, zenoh_reason
 from antnav.protocol import Act, Keys, ProtocolError, Sense, Status, decode_map
@@ -31,6 +31,7 @@ from antnav.transport import (
     exit_with_parent,
     fetch_world_info,
     open_session,
+    use_one_zenoh_thread,
 )
 
 from . import messages as m
@@ -44,10 +45,12 @@ log = logging.getLogger("ros2")
 
 NODE_NAME = "antnav_swarm"
 FINISH_GRACE_S = 0.5  # after "finished", how long to keep taking what is still in flight
+POLL_S = 0.005  # chosen: the loop's nap when nothing came; 5 ms is nothing at 20 Hz
+SENSE_RING = 4096  # chosen: a second of Senses of 40 robots at 100 ticks/s
 
 
 class SwarmPublisher:
-    """The listener's loop: one thread owns both sessions' work; callbacks only queue."""
+    """The listener's loop: one thread takes every sample from zenoh's channels and publishes."""
 
     def __init__(self, world: zenoh.Session, context: Context, keys: Keys, info: dict,
                  config: Ros2Config, skip: frozenset[int] = frozenset()) -> None:
@@ -62,23 +65,23 @@ class SwarmPublisher:
         self.stop_event = threading.Event()
         self.finished = False
         self.published = 0
-        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
 
     def run(self, exit_on_finish: bool = False) -> None:
-        k, put = self.keys, self._inbox.put
-        declared = [
-            self.world.declare_subscriber(k.sense("*"),
-                                          lambda s: put(("sense", s.payload.to_bytes()))),
-            # Most Acts carry no event: only those that name one are worth decoding.
-            self.world.declare_subscriber(k.act_all, lambda s: _monotony(s, put)),
-            self.world.declare_subscriber(k.world_status,
-                                          lambda s: put(("status", s.payload.to_bytes()))),
+        k = self.keys
+        # Zenoh's own ring channels rather than Python callbacks: no Python runs on zenoh's
+        # threads, and a listener that falls behind loses the oldest samples, never holds
+        # anyone (the hub drops for it too).
+        channels = [
+            ("sense", self.world.declare_subscriber(k.sense("*"), RingChannel(SENSE_RING))),
+            ("act", self.world.declare_subscriber(k.act_all, RingChannel(SENSE_RING))),
+            ("status", self.world.declare_subscriber(k.world_status, RingChannel(16))),
         ]
         next_field = time.monotonic()
         finished_at = None
         try:
             while not self.stop_event.is_set():
-                self._drain(0.02)
+                if not self._poll(channels):
+                    time.sleep(POLL_S)
                 now = time.monotonic()
                 self.published += self.topics.flush(now)
                 if self.pheromone and now >= next_field:
@@ -89,26 +92,25 @@ class SwarmPublisher:
                     self._field()  # the final field
                 if finished_at is not None and exit_on_finish \
                         and now - finished_at >= FINISH_GRACE_S:
-                    self._drain(0.0)
+                    self._poll(channels)
                     self.topics.flush(float("inf"))
                     log.info("run finished; ROS 2 publisher exits")
                     return
         finally:
-            for entity in declared:
-                entity.undeclare()
+            for _, subscriber in channels:
+                subscriber.undeclare()
             self.context.close()
 
-    def _drain(self, timeout: float) -> None:
-        try:
-            item = self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
-        except queue.Empty:
-            return
-        for _ in range(10_000):
-            self._apply(*item)
-            try:
-                item = self._inbox.get_nowait()
-            except queue.Empty:
-                return
+    def _poll(self, channels) -> int:
+        """Apply what the channels hold; how many samples that was."""
+        n = 0
+        for kind, subscriber in channels:
+            while (sample := subscriber.try_recv()) is not None:
+                n += 1
+                raw = sample.payload.to_bytes()
+                if kind != "act" or b"monotony" in raw:  # most Acts name no event
+                    self._apply(kind, raw)
+        return n
 
     def _apply(self, kind: str, payload: bytes) -> None:
         try:
@@ -138,12 +140,6 @@ class SwarmPublisher:
                 return
         except (zenoh.ZError, ProtocolError, KeyError, ValueError, TypeError) as exc:
             self.rejections.reject("pheromone/field", exc)
-
-
-def _monotony(sample: zenoh.Sample, put) -> None:
-    raw = sample.payload.to_bytes()
-    if b"monotony" in raw:
-        put(("act", raw))
 
 
 def add_common(p: argparse.ArgumentParser) -> None:
@@ -206,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     except Ros2Unavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    use_one_zenoh_thread()  # a client: a few samples a tick (antnav.transport)
     try:
         world, ros = open_sessions(args)
     except zenoh.ZError as exc:
@@ -222,6 +219,9 @@ def main(argv: list[str] | None = None) -> int:
         exit_with_parent(publisher.stop_event.set)
         print(f"ROS 2 publisher: node /{NODE_NAME} on domain {config.domain}", flush=True)
         publisher.run(exit_on_finish=args.exit_on_finish)
+        # What it cost, for bench/bench_ros2.py and the curious (to its log under launch.py).
+        print(f"ROS 2 publisher: {publisher.published} robot samples, last tick "
+              f"{publisher.topics.tick}, CPU {time.process_time():.2f} s", flush=True)
     except TimeoutError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
