@@ -1,7 +1,7 @@
 """``python -m antnav.ros2.publisher``: a run's robots, events and field as ROS 2 topics.
 
 A client of the world that only listens, as the viewer does: it subscribes every robot's
-Sense, the monotony events of their Acts and the world's status, polls the pheromone field,
+Sense, the world's Scenes (for the brains' monotony counts) and status, polls the pheromone field,
 and republishes all of it in rmw_zenoh's format (:mod:`.topics` lists the topics) under one
 ROS 2 node, ``/antnav_swarm``. The world never waits for it: the hub drops what a slow
 listener cannot take (docs/RELIABILITY.md, "A listener"), so a run's results are the same
@@ -24,7 +24,7 @@ import zenoh
 from zenoh.handlers import RingChannel
 
 from antnav.console import add_log_level, run_main, zenoh_reason
-from antnav.protocol import Act, Keys, ProtocolError, Sense, Status, decode_map
+from antnav.protocol import Keys, ProtocolError, Scene, Sense, Status, decode_map
 from antnav.transport import (
     START_TIMEOUT_S,
     Rejections,
@@ -65,6 +65,7 @@ class SwarmPublisher:
         self.stop_event = threading.Event()
         self.finished = False
         self.published = 0
+        self._monotony_seen: dict[int, tuple[int, int]] = {}
 
     def run(self, exit_on_finish: bool = False) -> None:
         k = self.keys
@@ -73,7 +74,10 @@ class SwarmPublisher:
         # anyone (the hub drops for it too).
         channels = [
             ("sense", self.world.declare_subscriber(k.sense("*"), RingChannel(SENSE_RING))),
-            ("act", self.world.declare_subscriber(k.act_all, RingChannel(SENSE_RING))),
+            # Monotony is the brain's: its Acts say it, and Scenes count it. Subscribing every
+            # Act put this listener's link on the path of each Act to the world (measured:
+            # about -15 % ticks/s at 5 robots); a Scene comes every 10 ticks.
+            ("scene", self.world.declare_subscriber(k.world_scene, RingChannel(16))),
             ("status", self.world.declare_subscriber(k.world_status, RingChannel(16))),
         ]
         next_field = time.monotonic()
@@ -107,9 +111,7 @@ class SwarmPublisher:
         for kind, subscriber in channels:
             while (sample := subscriber.try_recv()) is not None:
                 n += 1
-                raw = sample.payload.to_bytes()
-                if kind != "act" or b"monotony" in raw:  # most Acts name no event
-                    self._apply(kind, raw)
+                self._apply(kind, sample.payload.to_bytes())
         return n
 
     def _apply(self, kind: str, payload: bytes) -> None:
@@ -118,14 +120,26 @@ class SwarmPublisher:
                 sense = Sense.from_wire(payload)
                 if sense.robot not in self.skip:
                     self.topics.take(sense)
-            elif kind == "act":
-                act = Act.from_wire(payload)
-                if "monotony" in act.events and act.robot not in self.skip:
-                    self.topics.monotony(act.tick, act.robot, act.cause)
+            elif kind == "scene":
+                self._monotony(Scene.from_wire(payload))
             elif Status.from_wire(payload).state == "finished":
                 self.finished = True
         except ProtocolError as exc:
             self.rejections.reject(kind, exc)
+
+    def _monotony(self, scene: Scene) -> None:
+        """A monotony event for each one a robot's counters gained since the last Scene, at
+        the Scene's tick (so within 10 ticks of the Act that reported it)."""
+        for row in scene.per_robot:
+            robot = row.get("robot")
+            if not isinstance(robot, int) or robot in self.skip:
+                continue
+            counts = (int(row.get("monotony_timeout", 0)), int(row.get("monotony_circling", 0)))
+            before = self._monotony_seen.get(robot, (0, 0))
+            self._monotony_seen[robot] = counts
+            for cause, now, then in zip(("timeout", "circling"), counts, before):
+                for _ in range(max(0, now - then)):
+                    self.topics.monotony(scene.tick, robot, cause)
 
     def _field(self) -> None:
         try:
