@@ -114,6 +114,12 @@ class Publisher:
             entity.key, congestion_control=zenoh.CongestionControl.DROP)
         self._token = session.liveliness().declare_token(entity.token)
 
+    @property
+    def matched(self) -> bool:
+        """Whether any subscriber anywhere matches this topic's key (zenoh's matching status):
+        with none, there is nothing to build, serialize or send."""
+        return self._publisher.matching_status.matching
+
     def publish(self, msg: Any) -> None:
         self.publish_raw(cdr.serialize(msg, self.ros_type))
 

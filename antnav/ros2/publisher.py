@@ -88,12 +88,13 @@ class SwarmPublisher:
                     time.sleep(POLL_S)
                 now = time.monotonic()
                 self.published += self.topics.flush(now)
-                if self.pheromone and now >= next_field:
+                if self.pheromone and now >= next_field and any(g.matched for g in self.grids):
                     self._field()
                     next_field = now + 1.0 / self.config.field_hz
                 if self.finished and finished_at is None:
                     finished_at = now
-                    self._field()  # the final field
+                    if any(g.matched for g in self.grids):
+                        self._field()  # the final field
                 if finished_at is not None and exit_on_finish \
                         and now - finished_at >= FINISH_GRACE_S:
                     self._poll(channels)

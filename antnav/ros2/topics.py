@@ -1,7 +1,8 @@
 """The ROS 2 topics of a run: one robot's, and the swarm's (clock, tf, pheromone field).
 
 What a Sense becomes on ROS 2, at most ``publish_hz`` times a second per robot (events every
-time), shared by the listener (:mod:`.publisher`) and the Twist-driven robots (:mod:`.drive`):
+time), and only on the topics someone subscribes (zenoh's matching status); shared by the
+listener (:mod:`.publisher`) and the Twist-driven robots (:mod:`.drive`):
 
 | topic | type |
 |---|---|
@@ -47,22 +48,27 @@ class RobotTopics:
 
     def take(self, sense: Sense) -> None:
         """A new Sense: its events go out at once, the rest when :meth:`due`."""
-        for event in m.event_strings(sense):
-            self.events.publish(event)
+        if sense.events and self.events.matched:
+            for event in m.event_strings(sense):
+                self.events.publish(event)
         self.previous, self.newest, self.fresh = self.newest, sense, True
 
     def due(self, now: float) -> bool:
         period = 1.0 / self.config.publish_hz if self.config.publish_hz > 0 else 0.0
         return self.fresh and now - self.published_at >= period
 
-    def publish(self, now: float) -> Any:
-        """Odometry and the two scans of the newest Sense; its tf transform, to send."""
+    def publish(self, now: float, tf: bool = True) -> Any:
+        """Odometry and the two scans of the newest Sense, each only if someone subscribes
+        it; its tf transform, to send (None when nobody subscribes /tf)."""
         sense, c = self.newest, self.config
-        self.odom.publish(m.odometry(sense, self.previous, c))
-        self.ir.publish(m.ir_scan(sense, self.body, c))
-        self.light.publish(m.light_scan(sense, self.body, c))
+        if self.odom.matched:
+            self.odom.publish(m.odometry(sense, self.previous, c))
+        if self.ir.matched:
+            self.ir.publish(m.ir_scan(sense, self.body, c))
+        if self.light.matched:
+            self.light.publish(m.light_scan(sense, self.body, c))
         self.published_at, self.fresh = now, False
-        return m.transform(sense, c)
+        return m.transform(sense, c) if tf else None
 
 
 class SwarmTopics:
@@ -88,15 +94,19 @@ class SwarmTopics:
         self.tick = max(self.tick, sense.tick)
 
     def monotony(self, tick: int, robot: int, cause: str) -> None:
-        self.robot(robot).events.publish(m.monotony_string(tick, robot, cause))
+        events = self.robot(robot).events
+        if events.matched:
+            events.publish(m.monotony_string(tick, robot, cause))
 
     def flush(self, now: float | None = None) -> int:
         """Publish what is due; how many robots' samples went out."""
         now = time.monotonic() if now is None else now
-        transforms = [t.publish(now) for t in self.robots.values() if t.due(now)]
-        if transforms:
-            self.tf.publish(m.tf(transforms))
-        if self.clock is not None and self.tick != self.published_tick and transforms:
+        tf = self.tf.matched
+        due = [t.publish(now, tf) for t in self.robots.values() if t.due(now)]
+        if tf and due:
+            self.tf.publish(m.tf(due))
+        if self.clock is not None and self.tick != self.published_tick and due \
+                and self.clock.matched:
             self.clock.publish(m.clock(self.tick, self.config))
             self.published_tick = self.tick
-        return len(transforms)
+        return len(due)
