@@ -16,7 +16,7 @@ pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip insta
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
 import zenoh  # noqa: E402
-from swarm_helpers import Launch, alive, load_summary  # noqa: E402
+from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  # noqa: E402
 
 from antnav.ros2 import cdr, messages  # noqa: E402
 from antnav.ros2.node import Context  # noqa: E402
@@ -168,6 +168,41 @@ def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
     assert ticks == sorted(ticks) and ticks[-1] >= 100
     summary = load_summary(tmp_path / "run")
     assert summary["complete"] and summary["ticks"] == 150
+
+
+def _twist(vx: float, wz: float):
+    vec = "geometry_msgs/msg/Vector3"
+    return cdr.message(messages.TWIST, linear=cdr.message(vec, x=vx, y=0.0, z=0.0),
+                       angular=cdr.message(vec, x=0.0, y=0.0, z=wz))
+
+
+def test_ros2_connect_publishes_on_the_ros2_sides_own_router(tmp_path):
+    router_port, port = free_port(), free_port()
+    ros_side = f"tcp/127.0.0.1:{router_port}"  # standing in for rmw_zenohd
+    router = start_module("antnav.router", "--listen", ros_side)
+    launch = Launch("--robots", "1", "--ticks", "300", "--port", str(port), "--ros2-drive", "0",
+                    "--ros2-connect", ros_side, "--out", str(tmp_path / "run"))
+    session = cache = controller = None
+    try:
+        session = open_session("client", connect=[ros_side])
+        cache = GraphCache(session)
+        cache.wait_for(lambda c: "/robot_0/cmd_vel" in c.of(SUBSCRIPTION)
+                       and "/robot_0/odom" in c.of(PUBLISHER) and "/clock" in c.of(PUBLISHER))
+        controller = Context(session)
+        controller.node("teleop").publisher("/robot_0/cmd_vel", messages.TWIST).publish(
+            _twist(0.02, 0.0))
+        code, _, err = launch.wait(timeout=120)
+        assert code == 0, err
+        cache.poll()
+    finally:
+        for thing in (controller, cache, session):
+            if thing is not None:
+                thing.close()
+        launch.close()
+        kill_all([router])
+    publishers = cache.of(PUBLISHER)
+    assert cache.samples[publishers["/robot_0/odom"].key]
+    assert cache.samples[publishers["/clock"].key]
 
 
 def test_a_runs_results_are_the_same_with_ros2_as_without(tmp_path):

@@ -103,6 +103,7 @@ class TwistDrive:
                     self._apply(*item)
                 self.topics.flush()
                 if self.finished and exit_on_finish:
+                    self.topics.flush(float("inf"))  # the last Senses' samples
                     log.info("run finished; the drive exits")
                     return
         finally:
@@ -143,6 +144,8 @@ class TwistDrive:
             # The world sent it again (a silent robot is resent its Sense): the same answer.
             driven.act_publisher.put(encode(driven.last_act))
             return
+        if driven.pending is not None and driven.pending.tick == sense.tick:
+            return  # resent while we wait for the first Twist: already held
         self.topics.take(sense)
         if driven.twist is None:
             driven.pending = sense  # stand still: no command yet

@@ -119,7 +119,9 @@ class SwarmPublisher:
         try:
             if kind == "sense":
                 sense = Sense.from_wire(payload)
-                if sense.robot not in self.skip:
+                if sense.robot in self.skip:
+                    self.topics.saw(sense.tick)  # /clock is ours even when no robot is
+                else:
                     self.topics.take(sense)
             elif kind == "scene":
                 self._monotony(Scene.from_wire(payload))

@@ -82,6 +82,7 @@ class SwarmTopics:
         self.clock = node.publisher("/clock", m.CLOCK, CLOCK_QOS) if clock else None
         self.tick = -1
         self.published_tick = -1
+        self.clock_at = -float("inf")
 
     def robot(self, robot: int) -> RobotTopics:
         topics = self.robots.get(robot)
@@ -91,7 +92,11 @@ class SwarmTopics:
 
     def take(self, sense: Sense) -> None:
         self.robot(sense.robot).take(sense)
-        self.tick = max(self.tick, sense.tick)
+        self.saw(sense.tick)
+
+    def saw(self, tick: int) -> None:
+        """The run reached ``tick`` (a Sense of any robot, published here or not)."""
+        self.tick = max(self.tick, tick)
 
     def monotony(self, tick: int, robot: int, cause: str) -> None:
         events = self.robot(robot).events
@@ -105,8 +110,9 @@ class SwarmTopics:
         due = [t.publish(now, tf) for t in self.robots.values() if t.due(now)]
         if tf and due:
             self.tf.publish(m.tf(due))
-        if self.clock is not None and self.tick != self.published_tick and due \
-                and self.clock.matched:
+        period = 1.0 / self.config.publish_hz if self.config.publish_hz > 0 else 0.0
+        if self.clock is not None and self.tick != self.published_tick \
+                and now - self.clock_at >= period and self.clock.matched:
             self.clock.publish(m.clock(self.tick, self.config))
-            self.published_tick = self.tick
+            self.published_tick, self.clock_at = self.tick, now
         return len(due)
