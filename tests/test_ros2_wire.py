@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 
 import pytest
 
@@ -262,3 +263,49 @@ def test_launch_drives_the_robots_it_is_told_and_starts_no_brain_for_them():
     assert launching.driven(parse_args(["--robots", "3", "--ros2-drive", "0,2"])) == {0, 2}
     assert launching.wanted(parse_args(["--ros2-domain", "3"]))
     assert not launching.wanted(parse_args([])) and launching.driven(parse_args([])) == set()
+
+
+def test_the_drive_stands_still_until_a_twist_then_holds_it_and_refuses_garbage():
+    import zenoh
+
+    from antnav.protocol import Act, Keys, encode
+    from antnav.ros2.drive import TwistDrive
+    from antnav.ros2.node import Context
+    from antnav.transport import zenoh_config
+
+    # One session on loopback, no peers: its own puts reach its own subscribers.
+    with zenoh.open(zenoh_config("peer", listen=["tcp/127.0.0.1:0"])) as session:
+        keys = Keys()
+        acts = session.declare_subscriber(keys.act(1), zenoh.handlers.FifoChannel(100))
+        info = {"config": {"body": dict(BodyConfig().__dict__)}}
+        drive = TwistDrive(session, Context(session), keys, info, frozenset({1}), CONFIG)
+
+        def got() -> list[Act]:
+            out = []
+            for _ in range(50):  # local delivery is quick but not instant
+                while (s := acts.try_recv()) is not None:
+                    out.append(Act.from_wire(s.payload.to_bytes()))
+                if out:
+                    break
+                time.sleep(0.01)
+            return out
+
+        sense = _sense(tick=0, robot=1)
+        drive._apply("sense", 1, encode(sense), None)
+        assert got() == []  # no Twist yet: no answer, the world waits
+        drive._apply("twist", 1, b"garbage", None)
+        drive._apply("twist", 1, cdr.serialize(_twist(0.04, 0.0), messages.TWIST), b"\x01\x02")
+        assert drive.rejections.total == 2 and got() == []  # bad CDR, bad attachment
+        att = Attachment(1, 0, bytes(16)).encode()
+        drive._apply("twist", 1, cdr.serialize(_twist(0.04, 1.0), messages.TWIST), att)
+        (first,) = got()  # the held Sense is answered on the first Twist
+        assert (first.tick, first.speed_step) == (0, 1)
+        assert math.isclose(first.turn, -math.degrees(0.1))
+        drive._apply("sense", 1, encode(sense), None)  # the world resends it
+        assert got() == [first]
+        drive._apply("sense", 1, encode(_sense(tick=1, robot=1)), None)
+        (second,) = got()  # the Twist holds
+        assert (second.tick, second.turn) == (1, first.turn)
+        drive.stop_event.set()
+        drive.run()  # undeclares everything
+        acts.undeclare()

@@ -127,7 +127,7 @@ class SwarmPublisher:
                 self._monotony(Scene.from_wire(payload))
             elif Status.from_wire(payload).state == "finished":
                 self.finished = True
-        except ProtocolError as exc:
+        except (ProtocolError, ValueError, TypeError) as exc:  # a Scene's rows are free maps
             self.rejections.reject(kind, exc)
 
     def _monotony(self, scene: Scene) -> None:
