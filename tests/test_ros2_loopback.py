@@ -20,7 +20,15 @@ from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  #
 
 from antnav.ros2 import cdr, messages  # noqa: E402
 from antnav.ros2.node import Context  # noqa: E402
-from antnav.ros2.wire import NODE, PUBLISHER, SUBSCRIPTION, Attachment, WireError, parse_token  # noqa: E402
+from antnav.ros2.wire import (  # noqa: E402
+    ATTACHMENT_SIZE,
+    NODE,
+    PUBLISHER,
+    SUBSCRIPTION,
+    Attachment,
+    WireError,
+    parse_token,
+)
 from antnav.transport import free_port, open_session  # noqa: E402
 from world.results import FIELD_FILE, comparable  # noqa: E402
 
@@ -176,12 +184,13 @@ def _twist(vx: float, wz: float):
                        angular=cdr.message(vec, x=0.0, y=0.0, z=wz))
 
 
-def test_ros2_connect_publishes_on_the_ros2_sides_own_router(tmp_path):
+def test_ros2_connect_publishes_on_the_ros2_sides_own_router_in_the_labelled_form(tmp_path):
     router_port, port = free_port(), free_port()
     ros_side = f"tcp/127.0.0.1:{router_port}"  # standing in for rmw_zenohd
     router = start_module("antnav.router", "--listen", ros_side)
     launch = Launch("--robots", "1", "--ticks", "300", "--port", str(port), "--ros2-drive", "0",
-                    "--ros2-connect", ros_side, "--out", str(tmp_path / "run"))
+                    "--ros2-connect", ros_side, "--ros2-attachment", "labelled",
+                    "--out", str(tmp_path / "run"))
     session = cache = controller = None
     try:
         session = open_session("client", connect=[ros_side])
@@ -201,8 +210,13 @@ def test_ros2_connect_publishes_on_the_ros2_sides_own_router(tmp_path):
         launch.close()
         kill_all([router])
     publishers = cache.of(PUBLISHER)
-    assert cache.samples[publishers["/robot_0/odom"].key]
-    assert cache.samples[publishers["/clock"].key]
+    for topic in ("/robot_0/odom", "/clock"):
+        entity = publishers[topic]
+        samples = cache.samples[entity.key]
+        assert samples, topic
+        for payload, raw in samples:  # Jazzy 0.2.0-0.2.3's form, as asked
+            assert len(raw) > ATTACHMENT_SIZE and Attachment.decode(raw).source_gid == entity.gid
+            cdr.deserialize(payload, entity.ros_type)
 
 
 def test_a_runs_results_are_the_same_with_ros2_as_without(tmp_path):

@@ -48,7 +48,7 @@ from . import messages as m
 from .cdr import Ros2Unavailable, typestore
 from .config import Ros2Config
 from .node import Context
-from .wire import check_namespace
+from .wire import AttachmentFormat, check_namespace
 
 log = logging.getLogger("ros2.body")
 
@@ -218,6 +218,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--domain", type=int, default=Ros2Config.domain)
     p.add_argument("--tick-s", type=float, default=Ros2Config.tick_s, metavar="S",
                    help="seconds a command lasts (default %(default)s)")
+    p.add_argument("--attachment", choices=[f.value for f in AttachmentFormat],
+                   default=Ros2Config.attachment.value,
+                   help="compact (rmw_zenoh Jazzy >= 0.2.4) or labelled (0.2.0-0.2.3)")
     p.add_argument("--sensors", type=Path, default=None, metavar="FILE.json",
                    help="how the robot's topics map to the 8 IR and 8 light sensors")
     p.add_argument("--listen", default="tcp/127.0.0.1:7450",
@@ -251,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     except (Ros2Unavailable, ScenarioError, ProfileError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    config = Ros2Config(domain=args.domain, tick_s=args.tick_s)
+    config = Ros2Config(domain=args.domain, tick_s=args.tick_s,
+                        attachment=AttachmentFormat(args.attachment))
     try:
         ros = open_session("client", connect=[args.ros2_connect])
     except zenoh.ZError as exc:

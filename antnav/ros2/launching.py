@@ -34,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--ros2-drive", type=robot_ids, default=frozenset(), metavar="ID[,ID...]",
                    help="these robots take geometry_msgs/Twist on /robot_N/cmd_vel instead "
                         "of a brain (implies --ros2)")
+    g.add_argument("--ros2-attachment", choices=("compact", "labelled"), default=None,
+                   help="rmw_zenoh's attachment: compact for Jazzy 0.2.4 and later (the "
+                        "default), labelled for 0.2.0-0.2.3")
     g.add_argument("--ros2-connect", default=None, metavar="ENDPOINT",
                    help="publish on this Zenoh router of the ROS 2 side (rmw_zenohd) "
                         "instead of the world's hub")
@@ -41,7 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def wanted(args: argparse.Namespace) -> bool:
     return bool(args.ros2 or args.ros2_domain is not None or args.ros2_drive
-                or args.ros2_connect)
+                or args.ros2_connect or args.ros2_attachment)
 
 
 def check_arguments(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -77,6 +80,8 @@ def start(args: argparse.Namespace, procs, connect: str, level: list[str],
               "--exit-on-finish", *level]
     if args.ros2_connect:
         common += ["--ros2-connect", args.ros2_connect]
+    if args.ros2_attachment:
+        common += ["--attachment", args.ros2_attachment]
     drive = sorted(args.ros2_drive)
     started = [procs.start("ros2", PUBLISHER, *common,
                            *(["--skip", ",".join(map(str, drive))] if drive else []))]

@@ -40,6 +40,7 @@ from .config import Ros2Config
 from .launching import robot_ids
 from .node import Context
 from .topics import SwarmTopics
+from .wire import AttachmentFormat
 
 log = logging.getLogger("ros2")
 
@@ -174,6 +175,10 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--publish-hz", type=float, default=Ros2Config.publish_hz, metavar="HZ",
                    help="at most this many samples a second of each robot's topics "
                         "(default %(default)s; 0: every tick)")
+    p.add_argument("--attachment", choices=[f.value for f in AttachmentFormat],
+                   default=Ros2Config.attachment.value,
+                   help="rmw_zenoh's attachment: compact for Jazzy 0.2.4 and later, labelled "
+                        "for 0.2.0-0.2.3 (default %(default)s; docs/ROS2.md)")
     p.add_argument("--namespace", default="", help="the run's namespace, if any")
     p.add_argument("--exit-on-finish", action="store_true",
                    help="exit once the run has finished (the launcher's do)")
@@ -181,7 +186,8 @@ def add_common(p: argparse.ArgumentParser) -> None:
 
 
 def config_from(args: argparse.Namespace) -> Ros2Config:
-    return Ros2Config(domain=args.domain, tick_s=args.tick_s, publish_hz=args.publish_hz)
+    return Ros2Config(domain=args.domain, tick_s=args.tick_s, publish_hz=args.publish_hz,
+                      attachment=AttachmentFormat(args.attachment))
 
 
 def open_sessions(args: argparse.Namespace) -> tuple[zenoh.Session, zenoh.Session]:
