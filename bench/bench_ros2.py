@@ -28,7 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from antnav.transport import free_port, open_session  # noqa: E402
+from antnav.base.transport import free_port, open_session  # noqa: E402
 
 
 class Counter:

@@ -9,6 +9,10 @@ import re
 import signal
 from collections import Counter
 
+from antnav.base.transport import free_port
+from antnav.world.checkpoint import CHECKPOINT_FILE
+from antnav.world.checkpoint import load as load_world_checkpoint
+from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import (
     Launch,
     alive,
@@ -19,16 +23,11 @@ from swarm_helpers import (
     wait_until,
 )
 
-from antnav.transport import free_port
-from world.checkpoint import CHECKPOINT_FILE
-from world.checkpoint import load as load_world_checkpoint
-from world.results import FIELD_FILE, comparable
-
 
 def _pid_of(launch: Launch, module: str) -> int | None:
     for pid in launch.children():
         args = cmdline(pid)
-        if len(args) > 2 and args[1:3] == ["-m", module]:
+        if len(args) > 2 and args[1:3] == ["-m", f"antnav.{module}"]:
             return pid
     return None
 

@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     AHEAD,
     BEHIND,
     Deposit,
@@ -32,10 +31,10 @@ from antnav.protocol import (
     encode,
     pack,
 )
-from antnav.transport import free_port, open_session
-from pheromone.config import FieldConfig
-from pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
-from pheromone.store import PheromoneStore, decode_field
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.config import FieldConfig
+from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
+from antnav.pheromone.store import PheromoneStore, decode_field
 
 ROOT = Path(__file__).parents[1]
 TIMEOUT = 5.0  # seconds, for every get
@@ -177,7 +176,7 @@ def exercise(session: zenoh.Session, keys: Keys) -> None:
     # Lockstep: not visible at its own tick, visible at the next.
     r = PheromoneReading.from_wire(ask_ok(session, keys.pheromone_read, query(15.0, 5.0, 0)))
     assert r.kind == "none"
-    # Tick 1 is refused until the world says it plays it (1.5): a put, which may reach the
+    # Tick 1 is refused until the world says it plays it: a put, which may reach the
     # store after a query sent later (a robot asks again, as this does).
     ok, data = ask(session, keys.pheromone_read, query(15.0, 5.0, 1))
     assert not ok and decode_map(data)["code"] == "ahead"
@@ -301,7 +300,7 @@ def test_bad_command_line_exits_non_zero(argv):
 
 
 # ---------------------------------------------------------------------------
-# The tick guarantee (protocol 1.5), whatever the order of requests
+# The store's tick guarantee (docs/PROTOCOL.md), whatever the order of requests
 
 
 def _refused(code: str, handler, *args) -> str:

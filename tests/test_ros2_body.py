@@ -16,7 +16,7 @@ pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip instal
 from swarm_helpers import Launch, kill_all, start_module  # noqa: E402
 
 from antnav.ros2.body import SensorMap  # noqa: E402
-from antnav.transport import free_port  # noqa: E402
+from antnav.base.transport import free_port  # noqa: E402
 
 
 def test_our_brain_drives_a_ros2_robot(tmp_path):
@@ -31,7 +31,7 @@ def test_our_brain_drives_a_ros2_robot(tmp_path):
                             "--listen", f"tcp/127.0.0.1:{bridge_port}", "--tick-s", "0.05",
                             "--pheromone", "off", "--ticks", "40", stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-        brain = start_module("robot", "--connect", f"tcp/127.0.0.1:{bridge_port}", "--id", "0",
+        brain = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{bridge_port}", "--id", "0",
                              "--no-checkpoint")
         out, err = body.communicate(timeout=120)
         assert body.returncode == 0, err

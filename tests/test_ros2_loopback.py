@@ -29,8 +29,8 @@ from antnav.ros2.wire import (  # noqa: E402
     WireError,
     parse_token,
 )
-from antnav.transport import free_port, open_session  # noqa: E402
-from world.results import FIELD_FILE, comparable  # noqa: E402
+from antnav.base.transport import free_port, open_session  # noqa: E402
+from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 
 
 class GraphCache:

@@ -17,7 +17,7 @@ have (docs/ROS2.md), so one of our worlds published with ``--ros2`` and driven w
     python launch.py --robots 1 --ros2-drive 0 --realtime 20 --ticks 100000 --port 7447
     python -m antnav.ros2.body --ros2-connect tcp/127.0.0.1:7447 --namespace /robot_0 \\
         --listen tcp/127.0.0.1:7450 --tick-s 0.05 --pheromone off
-    python -m robot --connect tcp/127.0.0.1:7450 --id 0
+    python -m antnav.robot --connect tcp/127.0.0.1:7450 --id 0
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ from typing import Any
 import zenoh
 
 from antnav.bridge.body import BodyBridge
-from antnav.console import add_log_level, run_main, zenoh_reason
-from antnav.protocol import Keys
+from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.protocol import Keys
 from antnav.runconfig import DEFAULT, ProfileError, load_profile
-from antnav.transport import open_session
-from world.config import BodyConfig
-from world.scenario import ScenarioError, load_scenario
+from antnav.base.transport import open_session
+from antnav.world.config import BodyConfig
+from antnav.world.scenario import ScenarioError, load_scenario
 
 from . import cdr
 from . import messages as m

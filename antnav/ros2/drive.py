@@ -26,9 +26,9 @@ from typing import Any
 
 import zenoh
 
-from antnav.console import run_main, zenoh_reason
-from antnav.protocol import Act, Keys, ProtocolError, Sense, Status, encode
-from antnav.transport import START_TIMEOUT_S, Rejections, ask_world, exit_with_parent
+from antnav.base.console import run_main, zenoh_reason
+from antnav.base.protocol import Act, Keys, ProtocolError, Sense, Status, encode
+from antnav.base.transport import START_TIMEOUT_S, Rejections, ask_world, exit_with_parent
 
 from . import cdr
 from . import messages as m

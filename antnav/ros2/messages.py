@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from antnav.protocol import Sense
+from antnav.base.protocol import Sense
 
 from .cdr import message
 from .config import Ros2Config

@@ -23,9 +23,9 @@ import time
 import zenoh
 from zenoh.handlers import RingChannel
 
-from antnav.console import add_log_level, run_main, zenoh_reason
-from antnav.protocol import Keys, ProtocolError, Scene, Sense, Status, decode_map
-from antnav.transport import (
+from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.protocol import Keys, ProtocolError, Scene, Sense, Status, decode_map
+from antnav.base.transport import (
     START_TIMEOUT_S,
     Rejections,
     exit_with_parent,
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     except Ros2Unavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    use_one_zenoh_thread()  # a client: a few samples a tick (antnav.transport)
+    use_one_zenoh_thread()  # a client: a few samples a tick (antnav.base.transport)
     try:
         world, ros = open_sessions(args)
     except zenoh.ZError as exc:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from antnav.protocol import Sense
+from antnav.base.protocol import Sense
 
 from . import messages as m
 from .config import Ros2Config

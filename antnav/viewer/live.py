@@ -1,7 +1,7 @@
 """The viewer's Zenoh side: a client of the world that only listens (and asks a few queries).
 
 One thread owns the session. Zenoh callbacks only put what arrives into a queue
-(ZENOH-NOTES: never block in a callback); the thread decodes it into the
+(docs/ZENOH.md: never block in a callback); the thread decodes it into the
 :class:`~antnav.viewer.model.ViewModel` (under the model's lock), writes it to the
 recording if there is one, polls the pheromone field a few times a second and
 publishes the page's pause/resume commands. The world never waits for any of it:
@@ -18,8 +18,8 @@ import time
 import msgpack
 import zenoh
 
-from antnav.protocol import Keys, decode_map, encode_control
-from antnav.transport import Rejections, zenoh_config
+from antnav.base.protocol import Keys, decode_map, encode_control
+from antnav.base.transport import Rejections, zenoh_config
 
 from .config import ViewerConfig
 from .model import ViewModel
@@ -45,7 +45,7 @@ class LiveSource:
                  recorder: Recorder | None = None, exit_on_finish: bool = False,
                  settings: dict | None = None) -> None:
         self.endpoint = endpoint
-        self.settings = settings  # credentials for a secured world (antnav.security)
+        self.settings = settings  # credentials for a secured world (antnav.base.security)
         self.model = model
         self.lock = lock
         self.keys = keys
