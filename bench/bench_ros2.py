@@ -53,7 +53,8 @@ class Counter:
     def rates(self) -> dict[str, float]:
         with self.lock:
             return {t: (n - 1) / (self.last[t] - self.first[t])
-                    for t, n in sorted(self.counts.items()) if n > 1 and self.last[t] > self.first[t]}
+                    for t, n in sorted(self.counts.items())
+                    if n > 1 and self.last[t] > self.first[t]}
 
     def close(self) -> None:
         self.sub.undeclare()

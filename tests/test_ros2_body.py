@@ -13,10 +13,10 @@ import pytest
 pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
+from antnav.base.transport import free_port  # noqa: E402
 from swarm_helpers import Launch, kill_all, start_module  # noqa: E402
 
 from antnav.ros2.body import SensorMap  # noqa: E402
-from antnav.base.transport import free_port  # noqa: E402
 
 
 def test_our_brain_drives_a_ros2_robot(tmp_path):
@@ -31,8 +31,8 @@ def test_our_brain_drives_a_ros2_robot(tmp_path):
                             "--listen", f"tcp/127.0.0.1:{bridge_port}", "--tick-s", "0.05",
                             "--pheromone", "off", "--ticks", "40", stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-        brain = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{bridge_port}", "--id", "0",
-                             "--no-checkpoint")
+        brain = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{bridge_port}",
+                             "--id", "0", "--no-checkpoint")
         out, err = body.communicate(timeout=120)
         assert body.returncode == 0, err
         assert brain.wait(timeout=20) == 0  # the brain stops when the bridge finishes

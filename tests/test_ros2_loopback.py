@@ -16,6 +16,8 @@ pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip insta
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
 import zenoh  # noqa: E402
+from antnav.base.transport import free_port, open_session  # noqa: E402
+from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  # noqa: E402
 
 from antnav.ros2 import cdr, messages  # noqa: E402
@@ -29,8 +31,6 @@ from antnav.ros2.wire import (  # noqa: E402
     WireError,
     parse_token,
 )
-from antnav.base.transport import free_port, open_session  # noqa: E402
-from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 
 
 class GraphCache:

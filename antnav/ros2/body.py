@@ -35,11 +35,11 @@ from typing import Any
 
 import zenoh
 
-from antnav.bridge.body import BodyBridge
 from antnav.base.console import add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
-from antnav.runconfig import DEFAULT, ProfileError, load_profile
 from antnav.base.transport import open_session
+from antnav.bridge.body import BodyBridge
+from antnav.runconfig import DEFAULT, ProfileError, load_profile
 from antnav.world.config import BodyConfig
 from antnav.world.scenario import ScenarioError, load_scenario
 
