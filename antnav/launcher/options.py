@@ -30,6 +30,12 @@ class LaunchOptions:
     # watching (docs/VIEWER.md)
     view: int | None = None
     record: Path | None = None
+    # ROS 2 through rmw_zenoh (docs/ROS2.md)
+    ros2: bool = False
+    ros2_domain: int | None = None
+    ros2_drive: frozenset[int] = frozenset()
+    ros2_attachment: str | None = None
+    ros2_connect: str | None = None
 
 
 __all__ = ["LaunchOptions"]
