@@ -3,10 +3,12 @@
 
     import antnav
     run = antnav.run(scenario="fig6b", robots=3, ticks=2000, seed=1)
-    run.totals, run.robots, run.events, run.trails, run.field, run.plot("field.png")
+    run.totals, run.robots, run.events, run.trails, run.field, run.plot()  # a Figure
     antnav.Run.load("runs/...")   # a finished run's folder, from launch.py or antnav.run
     sweep = antnav.sweep(["table4"], seeds=5, arms=("off", "on"), scale=0.2)  # many runs,
-    # on a local pool or a Dask cluster (cluster="tcp://HOST:8786"), resumable
+    # on a local pool or a Dask cluster (cluster="tcp://HOST:8786"), resumable; a table,
+    # a row per run (sweep.to_pandas(), sweep.load(0) -> antnav.Run)
+    antnav.__version__
 
 The API's names load on first use, so ``import antnav`` stays light: no numpy, numba or
 zenoh until a run needs them (a robot process imports antnav's base modules, never these).
@@ -36,6 +38,13 @@ __all__ = sorted(_LAZY)
 
 
 def __getattr__(name: str) -> Any:
+    if name == "__version__":  # the installed package's, so it cannot drift from pyproject
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("antnav")
+        except PackageNotFoundError:  # a checkout on sys.path, never installed
+            return "0+unknown"
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'antnav' has no attribute {name!r}")
@@ -43,4 +52,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
+    return sorted([*globals(), *_LAZY, "__version__"])

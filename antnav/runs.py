@@ -11,8 +11,10 @@ and what is wrong.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +25,7 @@ from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_NONE, KIND_REPULSIVE
 from antnav.world import results
 from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 
-from .tables import Table
+from .tables import Table, html_pairs
 
 
 class RunFolderError(ValueError):
@@ -70,12 +72,42 @@ class FieldMap:
 
     @property
     def repulsive(self) -> np.ndarray:
+        """Where the field is repulsive (a boolean array of the grid's shape)."""
         return (self.kinds == KIND_REPULSIVE) & (self.conc > 0)
 
     def signed(self) -> np.ndarray:
         """One array: the concentration, positive where attractive, negative where repulsive."""
         conc = self.conc.astype(np.int16)
         return np.where(self.attractive, conc, 0) - np.where(self.repulsive, conc, 0)
+
+    def plot(self, path: str | Path | None = None, title: str | None = None, *,
+             ax: Any = None, obstacles: Sequence[Sequence[float]] = (),
+             targets: Sequence[Sequence[float]] = ()) -> Any:
+        """Draw the field as the paper's Figure 5 and return the matplotlib Figure (on
+        ``ax`` when given; also written to ``path`` as a PNG when given). ``obstacles``:
+        ``(x0, y0, x1, y1)`` rectangles, ``targets``: ``(x, y)`` points, numbered in order
+        (:meth:`Run.plot` passes its scenario's)."""
+        from antnav.figures import ShownFigure
+        from antnav.pheromone.render import draw_field, field_figure
+
+        fig = field_figure(self.width, self.height, ShownFigure) if ax is None else ax.figure
+        draw_field(fig.add_subplot(1, 1, 1) if ax is None else ax, self.kinds, self.conc,
+                   self.cell_size, self.width, self.height, sigma_max=self.sigma_max,
+                   obstacles=obstacles, targets=targets, title=title)
+        if ax is None:
+            fig.tight_layout()
+        if path is not None:
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path, format="png", facecolor="white")
+        return fig
+
+    def _repr_png_(self) -> bytes:
+        """The field's picture in a notebook (as :meth:`plot` draws it, smaller)."""
+        fig = self.plot()
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", facecolor="white", dpi=60)
+        return buffer.getvalue()
 
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, FieldMap) and np.array_equal(self.kinds, other.kinds)
@@ -149,6 +181,7 @@ class Run:
 
     @property
     def totals(self) -> dict[str, Any]:
+        """The run's totals: collisions, captures, monotony, intact_trails, ..."""
         return self.summary["totals"]
 
     @property
@@ -175,23 +208,35 @@ class Run:
                 and self.field == other.field
                 and (not both or not same_period or self.series == other.series))
 
-    def plot(self, path: str | Path | None = None, title: str | None = None) -> Path:
+    def plot(self, path: str | Path | None = None, title: str | None = None, *,
+             ax: Any = None) -> Any:
         """Draw the final field as the paper's Figure 5 (attractive blue, repulsive red,
-        darker where concentrated; obstacles and targets when the scenario is known) to
-        ``path`` (default: pheromone.png in the run's folder); returns the path."""
-        from antnav.pheromone.render import render_field
-
-        if path is None:
-            if self.out is None:
-                raise ValueError("this run has no folder: give plot() a path for the picture")
-            path = self.out / "pheromone.png"
-        s, f = self.scenario, self.field
+        darker where concentrated; obstacles and targets when the scenario is known) and
+        return the matplotlib Figure. ``ax``: draw on these Axes of a figure of yours
+        instead of a new one; ``path``: also write the picture there as a PNG."""
+        s = self.scenario
         name = self.summary.get("scenario", "run")
-        return render_field(path, f.kinds, f.conc, f.cell_size, f.width, f.height,
-                            sigma_max=f.sigma_max,
-                            obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in s.obstacles] if s else (),
-                            targets=[(t.x, t.y) for t in s.targets] if s else (),
-                            title=title or f"{name}: final pheromone field")
+        return self.field.plot(path, title or f"{name}: final pheromone field", ax=ax,
+                               obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in s.obstacles]
+                               if s else (),
+                               targets=[(t.x, t.y) for t in s.targets] if s else ())
+
+    def _repr_html_(self) -> str:
+        """The run in a notebook: what was run, its totals and its robots' head."""
+        s = self.summary
+        profile = (s.get("profile") or {}).get("name")
+        what = {"scenario": s["scenario"], "robots": s["robots"],
+                "ticks": f"{s['ticks']} of {s.get('ticks_requested', s['ticks'])}",
+                "seed": s["seed"], "pheromone": "on" if s["pheromone"] else "off",
+                "profile": profile, "mode": s.get("mode"),
+                "complete": s.get("complete"), "folder": self.out}
+        totals = {k: v for k, v in self.totals.items() if not isinstance(v, dict | list)}
+        more = ["robots", "events", "trails", "field"] + (["series"] if self.series else [])
+        return (f"<div><strong>antnav.Run</strong>{html_pairs(what)}"
+                f"<div>totals</div>{html_pairs(totals)}"
+                f"<div>robots</div>{self.robots.html(limit=5)}"
+                f"<div style='color:gray'>also: {', '.join('.' + m for m in more)}, "
+                f".plot()</div></div>")
 
     def __repr__(self) -> str:
         s = self.summary
@@ -212,6 +257,7 @@ def robots_table(summary: dict) -> Table:
 
 
 def events_table(rows) -> Table:
+    """The world's event log (tick, robot, event) as events.csv holds it."""
     return Table.from_rows(results.EVENTS_HEADER, rows, (int, int, str))
 
 
@@ -225,6 +271,7 @@ SERIES_TYPES = (int, int, float, float, float, float, int, int, int, int, int)
 
 
 def series_table(rows) -> Table:
+    """Each robot's state over time as series.csv holds it."""
     return Table.from_rows(results.SERIES_HEADER, rows, SERIES_TYPES)
 
 

@@ -232,6 +232,7 @@ class Swarm:
 
     @property
     def brain_config(self):
+        """The robots' brain configuration (``profile.brain``)."""
         return self.profile.brain
 
     def __repr__(self) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
+from html import escape
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ class Table:
 
     @property
     def columns(self) -> tuple[str, ...]:
+        """The columns' names, in order."""
         return tuple(self.records.dtype.names or ())
 
     def __len__(self) -> int:
@@ -66,6 +68,7 @@ class Table:
         return [dict(zip(self.columns, row)) for row in self.records.tolist()]
 
     def to_pandas(self):
+        """The table as a pandas DataFrame, a column per column (pandas must be installed)."""
         try:
             import pandas
         except ImportError:
@@ -77,19 +80,48 @@ class Table:
         return self.text()
 
     def __repr__(self) -> str:
-        return f"Table({len(self)} rows: {', '.join(self.columns)})"
+        return f"Table({len(self)} rows: {', '.join(self.columns)})\n{self.text(limit=5)}"
 
-    def text(self, limit: int = 10) -> str:
-        """The first ``limit`` rows as aligned text, with a line saying how many are left."""
-        shown = self.records[:limit].tolist()
-        cells = [list(self.columns)] + [[_cell(v) for v in row] for row in shown]
-        widths = [max(len(r[i]) for r in cells) for i in range(len(self.columns))]
+    def text(self, limit: int = 10, columns: Sequence[str] | None = None) -> str:
+        """The first ``limit`` rows (of ``columns``, default all) as aligned text, with a
+        line saying how many are left."""
+        names = list(self.columns if columns is None else columns)
+        shown = self.records[names][:limit].tolist() if names else []
+        cells = [names] + [[_cell(v) for v in row] for row in shown]
+        widths = [max(len(r[i]) for r in cells) for i in range(len(names))]
         lines = ["  ".join(c.rjust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
-        if not len(self):
-            lines.append("(no rows)")
-        elif len(self) > limit:
-            lines.append(f"... {len(self) - limit} more rows ({len(self)} in all)")
+        lines += [line for line in [self._more(limit)] if line]
         return "\n".join(lines)
+
+    def html(self, limit: int = 10) -> str:
+        """The first ``limit`` rows as an HTML table, with a line saying how many are left
+        (what a notebook shows)."""
+        head = "".join(f"<th>{escape(c)}</th>" for c in self.columns)
+        body = "".join("<tr>" + "".join(f"<td>{escape(_cell(v))}</td>" for v in row) + "</tr>"
+                       for row in self.records[:limit].tolist())
+        more = self._more(limit)
+        note = f"<div style='color:gray'>{escape(more)}</div>" if more else ""
+        return (f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+                f"{note}")
+
+    def _repr_html_(self) -> str:
+        return self.html()
+
+    def _more(self, limit: int) -> str:
+        if not len(self):
+            return "(no rows)"
+        if len(self) > limit:
+            left = len(self) - limit
+            return f"... {left} more row{'' if left == 1 else 's'} ({len(self)} in all)"
+        return ""
+
+
+def html_pairs(pairs: dict[str, Any]) -> str:
+    """``name: value`` pairs as a two-column HTML table (a run's summary in a notebook)."""
+    rows = "".join(f"<tr><th style='text-align:left'>{escape(str(k))}</th>"
+                   f"<td style='text-align:left'>{escape(_cell(v))}</td></tr>"
+                   for k, v in pairs.items())
+    return f"<table>{rows}</table>"
 
 
 def _column_type(values: Sequence[Any], kind: type | None = None) -> Any:

@@ -38,19 +38,26 @@ def field_rgb(kinds: np.ndarray, conc: np.ndarray, sigma_max: int = 40) -> np.nd
     return img
 
 
-def render_field(path: str | Path, kinds: np.ndarray, conc: np.ndarray, cell_size: float,
-                 width: float, height: float, sigma_max: int = 40,
-                 obstacles: Sequence[Sequence[float]] = (),
-                 targets: Sequence[Sequence[float]] = (),
-                 title: str | None = None) -> Path:
-    """Write a PNG map of the field to ``path`` and return the path.
-
-    ``kinds``/``conc`` are (rows, cols) arrays with row 0 at y = 0; ``obstacles`` are
-    ``(x0, y0, x1, y1)`` rectangles; ``targets`` are ``(x, y)`` or ``(x, y, radius)``,
-    labelled 1..n in the given (capture) order. The y axis points up, as in the world.
-    """
+def field_figure(width: float, height: float, figure_class: type | None = None):
+    """An empty matplotlib Figure (Agg canvas, no pyplot) sized for an arena of
+    ``width`` x ``height``, with room for the title and the legend; ``figure_class``: a
+    subclass of Figure to make instead."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    aspect = height / width if width > 0 else 1.0
+    fig_w = 8.0
+    fig_h = min(max(fig_w * aspect, 3.0), 14.0) + 0.8  # room for title and legend
+    fig = (figure_class or Figure)(figsize=(fig_w, fig_h), dpi=100, facecolor="white")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def draw_field(ax, kinds: np.ndarray, conc: np.ndarray, cell_size: float, width: float,
+               height: float, sigma_max: int = 40, obstacles: Sequence[Sequence[float]] = (),
+               targets: Sequence[Sequence[float]] = (), title: str | None = None) -> None:
+    """Draw the map of the field on the matplotlib Axes ``ax`` (arguments as
+    :func:`render_field`'s)."""
     from matplotlib.patches import Circle, Patch, Rectangle
 
     kinds = np.asarray(kinds)
@@ -59,14 +66,6 @@ def render_field(path: str | Path, kinds: np.ndarray, conc: np.ndarray, cell_siz
         raise ValueError(f"kinds and conc must be (rows, cols) arrays of one shape, "
                          f"got {kinds.shape} and {conc.shape}")
     rows, cols = kinds.shape
-    path = Path(path)
-
-    aspect = height / width if width > 0 else 1.0
-    fig_w = 8.0
-    fig_h = min(max(fig_w * aspect, 3.0), 14.0) + 0.8  # room for title and legend
-    fig = Figure(figsize=(fig_w, fig_h), dpi=100, facecolor="white")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
     ax.set_facecolor("white")
 
     # The grid may overhang the arena by part of a cell (ceil); the axes limits crop it.
@@ -102,6 +101,23 @@ def render_field(path: str | Path, kinds: np.ndarray, conc: np.ndarray, cell_siz
               loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3, frameon=False,
               fontsize=9, title=f"tint by concentration, strongest = {sigma_max}",
               title_fontsize=9)
+
+
+def render_field(path: str | Path, kinds: np.ndarray, conc: np.ndarray, cell_size: float,
+                 width: float, height: float, sigma_max: int = 40,
+                 obstacles: Sequence[Sequence[float]] = (),
+                 targets: Sequence[Sequence[float]] = (),
+                 title: str | None = None) -> Path:
+    """Write a PNG map of the field to ``path`` and return the path.
+
+    ``kinds``/``conc`` are (rows, cols) arrays with row 0 at y = 0; ``obstacles`` are
+    ``(x0, y0, x1, y1)`` rectangles; ``targets`` are ``(x, y)`` or ``(x, y, radius)``,
+    labelled 1..n in the given (capture) order. The y axis points up, as in the world.
+    """
+    path = Path(path)
+    fig = field_figure(width, height)
+    draw_field(fig.add_subplot(1, 1, 1), kinds, conc, cell_size, width, height, sigma_max,
+               obstacles, targets, title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, format="png", facecolor="white")

@@ -59,7 +59,8 @@ def test_a_run_is_the_launchers_run_in_both_modes_and_loads_back(tmp_path):
     loaded = antnav.Run.load(tmp_path / "dist", scenario=mine)
     assert loaded.same_results(dist) and loaded.out == tmp_path / "dist"
     assert [p.name for p in loaded.figures] == ["pheromone.png"]
-    assert loaded.plot(tmp_path / "again.png").stat().st_size > 1000
+    loaded.plot(tmp_path / "again.png")
+    assert (tmp_path / "again.png").stat().st_size > 1000
 
     other = antnav.run(**{**args, "seed": 6})
     assert not other.same_results(inproc) and other.out is None
@@ -70,9 +71,10 @@ def test_a_run_without_a_folder_keeps_nothing_on_disk(tmp_path, monkeypatch):
     run = antnav.run(scenario="fig6b", robots=2, ticks=100, seed=1, progress=False)
     assert run.out is None and run.summary["ticks"] == 100 and run.figures == []
     assert list(tmp_path.iterdir()) == []
-    with pytest.raises(ValueError, match="give plot\\(\\) a path"):
-        run.plot()
-    assert run.plot(tmp_path / "f.png").is_file()
+    run.plot()  # a Figure; nothing on disk
+    assert list(tmp_path.iterdir()) == []
+    run.plot(tmp_path / "f.png")
+    assert (tmp_path / "f.png").is_file()
 
 
 def test_profiles_and_scenarios_given_as_objects_are_recorded():

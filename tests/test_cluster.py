@@ -241,7 +241,7 @@ def test_runs_with_the_learning_test_give_the_local_pools_results(two_workers, t
             cluster=two_workers.address if where == "cluster" else None, progress=None)
     local, remote = results["local"], results["cluster"]
     assert [r.label for r in local] == [r.label for r in remote] and len(local) == 2
-    for a, b in zip(local, remote):
+    for a, b in zip(local.runs, remote.runs):
         assert comparable(a.summary) == comparable(b.summary)
         assert json.loads((b.out / "learning.json").read_text())["final"]["random"] >= 0
         assert_same_files(a.out, b.out)  # learning.json among them

@@ -162,7 +162,7 @@ def test_a_sweep_killed_with_sigterm_takes_its_pool_workers_with_it(tmp_path):
     workers: list[int] = []
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and len(workers) < 3:  # 2 workers + the tracker
+        while time.monotonic() < deadline and len(workers) < 2:
             time.sleep(0.2)
             workers = _children(sweep.pid)
         assert len(workers) >= 2, "the pool never started"
@@ -174,7 +174,8 @@ def test_a_sweep_killed_with_sigterm_takes_its_pool_workers_with_it(tmp_path):
                                                   for w in workers):
             time.sleep(0.2)
         alive = [w for w in workers if Path(f"/proc/{w}").exists()
-                 and "spawn_main" in Path(f"/proc/{w}/cmdline").read_text(errors="replace")]
+                 and "antnav.experiments.worker" in Path(f"/proc/{w}/cmdline").read_text(
+                     errors="replace")]
         assert not alive, f"pool workers still running after the sweep ended: {alive}"
     finally:
         if sweep.poll() is None:

@@ -38,7 +38,7 @@ def test_a_sweep_returns_every_run_in_plan_order_and_resumes(tmp_path):
     labels = [r.label for r in result]
     assert labels == ["table4 on  seed 1", "table4 off seed 1", "table4 on  seed 2",
                       "table4 off seed 2"]
-    for run in result:
+    for run in result.runs:
         on_disk = json.loads((run.out / "summary.json").read_text())
         assert run.summary == on_disk and run.totals == on_disk["totals"]
         assert run.out == tmp_path / "runs" / "table4" / (
@@ -48,8 +48,12 @@ def test_a_sweep_returns_every_run_in_plan_order_and_resumes(tmp_path):
         assert not run.resumed and run.error is None
     assert result.failed == {} and result.timing["ran"] == 4
     again = antnav.sweep(["table4"], seeds=2, scale=0.004, out=tmp_path, progress=None)
-    assert all(r.resumed for r in again) and again.timing["ran"] == 0
-    assert [r.summary for r in again] == [r.summary for r in result]
+    assert all(r.resumed for r in again.runs) and again.timing["ran"] == 0
+    assert [r.summary for r in again.runs] == [r.summary for r in result.runs]
+    # The same table, but for each run's status.
+    assert list(result["status"]) == ["ran"] * 4 and list(again["status"]) == ["resumed"] * 4
+    same = [c for c in result.columns if c != "status"]
+    assert again[same] == result[same]
 
 
 def test_a_sweep_over_a_scenario_with_its_own_robots_ticks_and_seeds(tmp_path):
@@ -61,9 +65,9 @@ def test_a_sweep_over_a_scenario_with_its_own_robots_ticks_and_seeds(tmp_path):
     result = antnav.sweep(scenarios=["fig6a", arena], seeds=[3, 7], arms=["off"], robots=2,
                           ticks=40, profile="legacy", out=tmp_path / "out", jobs=1,
                           progress=None)
-    assert [(r.spec.table, r.spec.seed) for r in result] == [
+    assert [(r.spec.table, r.spec.seed) for r in result.runs] == [
         ("fig6a", 3), ("fig6a", 7), ("square", 3), ("square", 7)]
-    for run in result:
+    for run in result.runs:
         assert run.summary["robots"] == 2 and run.summary["ticks"] == 40
         assert run.summary["pheromone"] is False
         assert run.summary["profile"]["name"] == "legacy"
@@ -87,9 +91,9 @@ def test_profiles_by_name_get_a_folder_and_a_label_each(tmp_path):
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"tables": ["table9"]}, "no table 'table9'"),
-    ({"arms": ["maybe"]}, "'on' and/or 'off'"),
+    ({"arms": ["maybe"]}, "arms must be True, False, 'on' or 'off'"),
     ({"seeds": 0}, "at least 1"),
-    ({"seeds": [1, 1]}, "distinct seeds"),
+    ({"seeds": [1, 1]}, "seeds must be distinct"),
     ({"scale": 0}, "scale"),
 ])
 def test_bad_arguments_are_one_line_errors(kwargs, message, tmp_path):

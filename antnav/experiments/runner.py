@@ -9,17 +9,14 @@ digit; on a cluster the files travel back as data and this process writes them u
 from __future__ import annotations
 
 import argparse
-import ctypes
+import contextlib
 import dataclasses
 import json
-import multiprocessing
 import os
-import signal
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -220,31 +217,12 @@ def write_run_files(out: Path, files: dict[str, bytes]) -> None:
 Outcome = tuple[RunSpec, "tuple[float, float] | Exception"]
 
 
-def _die_with(parent: int) -> None:
-    """A pool worker's initializer: end when the process that started it ends. Without it a
-    sweep killed with SIGTERM (a job scheduler, ``kill``) leaves its workers computing runs
-    whose results nobody collects. Linux only (prctl); elsewhere nothing changes."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # the parent ended before prctl took hold
-        os._exit(1)
-
-
 def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
-    # Spawned workers: no forked copies of whatever this process has opened (docs/ZENOH.md).
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_die_with,
-                             initargs=(os.getpid(),)) as pool:
-        futures = {pool.submit(run_one, spec): spec for spec in todo}
-        for future in as_completed(futures):
-            try:
-                _, seconds, cpu = future.result()
-            except Exception as exc:
-                yield futures[future], exc
-            else:
-                yield futures[future], (seconds, cpu)
+    # Worker processes of their own (python -m antnav.experiments.worker), never forked
+    # copies of this one nor re-imports of the caller's script: antnav/experiments/pool.py.
+    from .pool import local_pool
+
+    return local_pool(todo, jobs)
 
 
 def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
@@ -271,18 +249,20 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
         jobs = backend.threads
     try:
         outcomes = (backend.run(todo) if backend is not None else _local_pool(todo, jobs)
-                    ) if todo else iter(())
-        for spec, outcome in outcomes:
-            if isinstance(outcome, Exception):
-                if not keep_going:
-                    raise outcome
-                seconds = float("nan")
-                failed[spec.label] = f"{type(outcome).__name__}: {outcome}"
-                stream.write(f"FAILED {spec.label}: {failed[spec.label]}\n")
-            else:
-                seconds, cpu = outcome
-                cpu_s += cpu
-            progress.update(spec, seconds)
+                    ) if todo else (outcome for outcome in ())
+        # Closed on the way out, so an error or Ctrl-C stops the pool's workers at once.
+        with contextlib.closing(outcomes):
+            for spec, outcome in outcomes:
+                if isinstance(outcome, Exception):
+                    if not keep_going:
+                        raise outcome
+                    seconds = float("nan")
+                    failed[spec.label] = f"{type(outcome).__name__}: {outcome}"
+                    stream.write(f"FAILED {spec.label}: {failed[spec.label]}\n")
+                else:
+                    seconds, cpu = outcome
+                    cpu_s += cpu
+                progress.update(spec, seconds)
     finally:
         if backend is not None:
             backend.close()

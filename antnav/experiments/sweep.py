@@ -4,8 +4,9 @@ The experiments' commands go through it (``reproduce``, ``calibrate``)::
 
     import antnav
     result = antnav.sweep(["table4"], seeds=5, scale=0.1, out="runs/t4")
-    for run in result:
-        print(run.label, run.totals["captures"])
+    result                        # a table, a row per run: label, seed, arm, totals ...
+    result.to_pandas()            # the same as a DataFrame
+    result.load(0)                # the first run as an antnav.Run
 
 Every run is in-process and deterministic; runs go to a local process pool or, with
 ``cluster="tcp://HOST:8786"``, to a Dask scheduler, with the same results to the last digit.
@@ -18,67 +19,29 @@ from __future__ import annotations
 import functools
 import io
 import json
+import numbers
 import os
 import sys
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
+from antnav import inputs
 from antnav.base.settings import DEFAULT, Profile, load_profile
 
 from .paper import TABLES
 from .runner import RunSpec, execute, is_done, plan_runs
 
-ARMS = {"on": True, "off": False, True: True, False: False}
+if TYPE_CHECKING:
+    from .sweep_table import SweepResult
 
+def __getattr__(name: str) -> Any:
+    # The result's types hold tables (numpy): loaded when a sweep has run, not on import.
+    if name in ("RunResult", "SweepResult"):
+        from . import sweep_table
 
-@dataclass(frozen=True)
-class RunResult:
-    """One run of a sweep: its spec, and its summary.json (None when it did not finish)."""
-
-    spec: RunSpec
-    summary: dict | None
-    error: str | None = None   # why it has no summary (a failed run)
-    resumed: bool = False      # found complete on disk, not run by this sweep
-
-    @property
-    def label(self) -> str:
-        return self.spec.label
-
-    @property
-    def out(self) -> Path:
-        return self.spec.out
-
-    @property
-    def totals(self) -> dict | None:
-        """The run's totals (collisions, captures, monotony, intact_trails, ...)."""
-        return None if self.summary is None else self.summary["totals"]
-
-
-@dataclass
-class SweepResult:
-    """Every run of a sweep in plan order, and how long they took (``timing``: runs, ran,
-    skipped, wall_time_s, cpu_s, robot_steps, jobs, failed, and cluster when there was one)."""
-
-    runs: list[RunResult]
-    timing: dict = field(default_factory=dict)
-
-    def __iter__(self) -> Iterator[RunResult]:
-        return iter(self.runs)
-
-    def __len__(self) -> int:
-        return len(self.runs)
-
-    @property
-    def specs(self) -> list[RunSpec]:
-        return [r.spec for r in self.runs]
-
-    @property
-    def failed(self) -> dict[str, str]:
-        """label -> error of every run without a summary."""
-        return {r.label: r.error or "no complete summary.json" for r in self.runs
-                if r.summary is None}
+        return getattr(sweep_table, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path] = (),
@@ -87,18 +50,25 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
           scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
           out: str | Path = "runs/sweep", jobs: int | None = None, cluster: Any = None,
-          keep_going: bool = False, progress: TextIO | None = sys.stderr,
+          keep_going: bool = False, progress: TextIO | bool | None = sys.stderr,
           learning: str = "", learning_cache: str | Path | None = None) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
-    return each run's summary.
+    return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
+    row per run with its totals; ``.to_pandas()``; ``.load(i)`` opens a run as an
+    :class:`antnav.Run`).
+
+    Works from a plain script without an ``if __name__ == "__main__":`` guard: the local
+    pool's workers are fresh ``python -m antnav.experiments.worker`` processes that never
+    import the caller's script.
 
     - ``tables``: the paper's tables (``table2``, ``table3``, ``table4``; the scenario, robots
       and iterations of each), at ``scale`` of the paper's iterations. Default: all three,
       unless ``scenarios`` are given.
     - ``scenarios``: built-in names or scenario files; ``robots`` and ``ticks`` default to the
       scenario's (ticks times ``scale``). A file's arena travels with its runs.
-    - ``seeds``: a count (from ``first_seed``) or the seeds themselves. ``arms``: ``"on"``
-      and/or ``"off"`` (pheromone).
+    - ``seeds``: a count (from ``first_seed``) or the seeds themselves (NumPy integers too:
+      ``np.arange(300, 310)``). ``arms``: the pheromone arms, ``"on"`` and/or ``"off"``
+      (or True/False; one arm alone is fine).
     - ``profile``: a built-in name, a file or a :class:`Profile`; or ``{name: Profile}``, each
       with its own folder ``out/NAME/`` and its name in the labels (calibration's variants).
     - ``out``: runs go to ``out/runs/GROUP/{on,off}-seedNN/`` (what ``launch.py --inprocess``
@@ -106,15 +76,19 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
       ``cluster``: a Dask scheduler's address, a ``distributed.Client`` or a cluster object
       (dask-jobqueue), instead of the local pool.
     - ``keep_going``: a failed run is recorded (``result.failed``) and the rest go on;
-      otherwise the first failure raises. ``progress``: where the progress lines go (None:
-      nowhere).
+      otherwise the first failure raises. ``progress``: the stream the lines go to, a line
+      per finished run (True: stderr; None or False: nowhere).
     - ``learning``: ``"final"`` or ``"all"`` puts each run's final (or every kept) rule
       bases through the direct test of learning (antnav.experiments.learning), written to
       the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
 
-    Raises ValueError (or ProfileError, ScenarioError: one line) for a bad argument, and
+    A wrong type is a TypeError and a bad value a ValueError (or ProfileError,
+    ScenarioError), each one line naming the parameter; and
     :class:`antnav.experiments.cluster.ClusterError` when the cluster cannot take the runs.
     """
+    for name, value in (("out", out), ("learning_cache", learning_cache)):
+        if not isinstance(value, str | os.PathLike) and not (value is None and name != "out"):
+            raise TypeError(f"{name} must be a folder (a str or a Path), got {value!r}")
     specs = plan_sweep(tables, scenarios=scenarios, seeds=seeds, first_seed=first_seed,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
                        out=Path(out), learning=learning,
@@ -131,24 +105,24 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
                out: Path = Path("runs/sweep"), learning: str = "",
                learning_cache: Path | None = None) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
-    if isinstance(seeds, int):
-        if seeds < 1:
-            raise ValueError(f"seeds: at least 1, got {seeds}")
-        seed_list = list(range(first_seed, first_seed + seeds))
-    else:
-        seed_list = [int(s) for s in seeds]
-    if not seed_list or any(s < 0 for s in seed_list) or len(set(seed_list)) < len(seed_list):
-        raise ValueError(f"seeds: distinct seeds >= 0 needed, got {seed_list}")
-    try:
-        arm_flags = tuple(dict.fromkeys(ARMS[a] for a in arms))
-    except (KeyError, TypeError):
-        raise ValueError(f"arms: 'on' and/or 'off', got {list(arms)}") from None
+    seed_list = _seeds(seeds, inputs.seed(first_seed, "first_seed"))
+    if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
+        arms = [arms]  # one arm: "off", or False
+    arm_flags = tuple(dict.fromkeys(inputs.pheromone(a, "arms") for a in arms))
     if not arm_flags:
-        raise ValueError("arms: 'on' and/or 'off', got none")
+        raise ValueError("arms must hold 'on' and/or 'off' (or True/False), got none")
+    if isinstance(scale, bool) or not isinstance(scale, numbers.Real):
+        raise TypeError(f"scale must be a number, got {scale!r} ({type(scale).__name__})")
     if not 0 < scale <= 100:
-        raise ValueError(f"scale: must lie in (0, 100], got {scale}")
+        raise ValueError(f"scale must lie in (0, 100], got {scale}")
+    robots = inputs.optional_integer("robots", robots, minimum=1)
+    ticks = inputs.optional_integer("ticks", ticks, minimum=1)
     if learning not in ("", "final", "all"):
-        raise ValueError(f"learning: '', 'final' or 'all', got {learning!r}")
+        raise ValueError(f"learning must be '', 'final' or 'all', got {learning!r}")
+    if isinstance(tables, str):
+        tables = [tables]
+    if isinstance(scenarios, str | os.PathLike):
+        scenarios = [scenarios]
     test = {"learning": learning, "learning_cache": learning_cache}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
@@ -174,6 +148,21 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
     return specs
 
 
+def _seeds(seeds: Any, first: int) -> list[int]:
+    """A count of seeds from ``first``, or the seeds themselves (distinct, at least 0)."""
+    if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
+        return list(range(first, first + inputs.integer("seeds", seeds, minimum=1)))
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
+        raise TypeError(f"seeds must be a count or the seeds themselves (integers), got "
+                        f"{seeds!r} ({type(seeds).__name__})")
+    seed_list = [inputs.seed(s, "seeds") for s in seeds]
+    if not seed_list:
+        raise ValueError("seeds must hold at least one seed, got none")
+    if len(set(seed_list)) < len(seed_list):
+        raise ValueError(f"seeds must be distinct, got {seed_list}")
+    return seed_list
+
+
 def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool, ...],
                    profile: Profile, variant: str, out: Path, scale: float,
                    robots: int | None, ticks: int | None, test: dict) -> list[RunSpec]:
@@ -183,8 +172,6 @@ def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool,
     builtin = isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENARIOS
     n = scenario.robots if robots is None else robots
     t = max(1, round(scenario.ticks * scale)) if ticks is None else ticks
-    if n < 1 or t < 1:
-        raise ValueError(f"scenario {scenario.name}: robots and ticks must be at least 1")
     if not builtin:
         # A run folder is named after the scenario; summary.json records only its name, so a
         # folder keeps the arena it was run on and refuses another one of the same name.
@@ -200,9 +187,16 @@ def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool,
 
 
 def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = None,
-              keep_going: bool = False, progress: TextIO | None = sys.stderr) -> SweepResult:
+              keep_going: bool = False, progress: TextIO | bool | None = sys.stderr
+              ) -> SweepResult:
     """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
-    stream = progress if progress is not None else io.StringIO()
+    jobs = inputs.optional_integer("jobs", jobs, minimum=1)
+    if progress is True:
+        progress = sys.stderr
+    if progress is not None and progress is not False and not hasattr(progress, "write"):
+        raise TypeError(f"progress must be a stream (with write), True, False or None, got "
+                        f"{progress!r}")
+    stream = progress if progress else io.StringIO()
     on_disk = {s for s in specs if is_done(s)}
     remote = None
     if cluster is not None:
@@ -211,6 +205,8 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
         remote = functools.partial(ClusterRunner, cluster)  # called with the stream
     timing = execute(specs, jobs or os.cpu_count() or 1, stream, keep_going=keep_going,
                      remote=remote)
+    from .sweep_table import RunResult, SweepResult
+
     failed = timing.get("failed", {})
     runs = []
     for s in specs:

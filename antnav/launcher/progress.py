@@ -1,10 +1,12 @@
-"""Live progress on the terminal: one line rewritten in place (or plain lines when piped)."""
+"""Live progress: on a terminal one line rewritten in place (plain lines when piped), in a
+Jupyter notebook a bar and that line in the cell's output, rewritten in place too."""
 
 from __future__ import annotations
 
 import sys
 import time
 from collections.abc import Callable
+from html import escape
 from typing import TextIO
 
 WIDTH = 79  # an 80-column terminal, with the cursor's column to spare: the line never wraps
@@ -36,6 +38,9 @@ def progress_line(tick: int, total: int, ticks_per_s: float, elapsed_s: float,
 
 
 class Progress:
+    """The progress line on a stream: rewritten in place on a terminal, a plain line every
+    few seconds when the stream is piped (CI, logs)."""
+
     def __init__(self, total_ticks: int, stream: TextIO = sys.stderr,
                  interval_s: float = 0.5) -> None:
         self.total = total_ticks
@@ -48,6 +53,7 @@ class Progress:
         self._started: float | None = None  # the first report: the run's first tick
 
     def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+        """Show the run at ``tick`` (at most every ``interval_s`` unless ``force``)."""
         now = time.monotonic()
         if self._started is None:
             self._started = now
@@ -63,6 +69,7 @@ class Progress:
         self.stream.flush()
 
     def message(self, text: str) -> None:
+        """A line of its own (a process restarted, a viewer's address) below the progress."""
         if self.tty and self._width:
             self.stream.write("\n")
             self._width = 0
@@ -70,23 +77,79 @@ class Progress:
         self.stream.flush()
 
     def close(self) -> None:
+        """The run is over: the cursor leaves the progress line."""
         if self.tty and self._width:
             self.stream.write("\n")
             self.stream.flush()
             self._width = 0
 
 
+class Notebook:
+    """Progress in a Jupyter notebook's output cell: a bar and the progress line, one
+    display updated in place by its id (IPython's display; no widgets needed). What stderr
+    shows a notebook is appended, never rewritten, hence this."""
+
+    def __init__(self, total_ticks: int, interval_s: float = 0.5) -> None:
+        from IPython.display import display
+
+        self.total = total_ticks
+        self.interval = interval_s
+        self._last = 0.0
+        self._started: float | None = None
+        self._shown: tuple | None = None  # the last report: shown once more by close()
+        self._handle = display(self._html(0, 0.0, 0.0, {}), display_id=True)
+
+    def _html(self, tick: int, ticks_per_s: float, elapsed_s: float, totals: dict):
+        from IPython.display import HTML
+
+        line = progress_line(tick, self.total, ticks_per_s, elapsed_s, totals)
+        return HTML(f"<progress value='{tick}' max='{max(self.total, 1)}' "
+                    f"style='width:40ex'></progress> <code>{escape(line)}</code>")
+
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+        """Show the run at ``tick`` (at most every ``interval_s`` unless ``force``)."""
+        now = time.monotonic()
+        if self._started is None:
+            self._started = now
+        self._shown = (tick, ticks_per_s, now - self._started, dict(totals))
+        if force or now - self._last >= self.interval:
+            self._last = now
+            self._handle.update(self._html(*self._shown))
+
+    def message(self, text: str) -> None:
+        """A line of its own, below the bar."""
+        print(text, file=sys.stderr)
+
+    def close(self) -> None:
+        """The run is over: the bar shows its last report."""
+        if self._shown is not None:
+            self._handle.update(self._html(*self._shown))
+
+
+def in_notebook() -> bool:
+    """Whether this process is a Jupyter kernel (IPython with a kernel, not IPython in a
+    terminal), where the progress is a display rewritten in place."""
+    ipython = sys.modules.get("IPython")
+    if ipython is None:  # a kernel has imported IPython long before any run
+        return False
+    try:
+        shell = ipython.get_ipython()
+    except AttributeError:
+        return False
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
 class Silent:
     """No progress at all (``progress=False``)."""
 
     def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
-        pass
+        """Nothing."""
 
     def message(self, text: str) -> None:
-        pass
+        """Nothing."""
 
     def close(self) -> None:
-        pass
+        """Nothing."""
 
 
 class Callback(Silent):
@@ -97,6 +160,7 @@ class Callback(Silent):
         self.fn, self.total = fn, total_ticks
 
     def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+        """``fn(tick, total_ticks, totals)``."""
         self.fn(tick, self.total, totals)
 
 
@@ -105,10 +169,21 @@ class Callback(Silent):
 ProgressArg = bool | Callable[[int, int, dict], None]
 
 
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
 def progress_for(progress: ProgressArg, total_ticks: int,
-                 stream: TextIO) -> Progress | Silent:
-    """The progress reporter ``progress`` asks for."""
+                 stream: TextIO) -> Progress | Notebook | Silent:
+    """The progress reporter ``progress`` asks for: with True, the line on ``stream`` (a
+    terminal's or a log's), or the notebook's bar when this is a Jupyter kernel and the
+    stream is not a terminal."""
     if progress is True:
+        if not _isatty(stream) and in_notebook():
+            return Notebook(total_ticks)
         return Progress(total_ticks, stream=stream)
     if progress is False or progress is None:
         return Silent()

@@ -30,6 +30,9 @@ TABLES: dict[str, type] = {"world": WorldConfig, "body": BodyConfig, "brain": Br
 
 @dataclass(frozen=True)
 class Profile:
+    """A named set of every value a run uses: ``world`` (with its ``body``), ``brain`` and
+    ``field`` (the pheromone's), from a built-in profile or a file (:func:`load_profile`)."""
+
     name: str
     description: str
     source: str          # "built-in <name>" or the file's absolute path
@@ -39,6 +42,7 @@ class Profile:
 
     @property
     def body(self) -> BodyConfig:
+        """The robots' body (``world.body``)."""
         return self.world.body
 
     def values(self) -> dict[str, dict[str, Any]]:
@@ -49,6 +53,7 @@ class Profile:
                 "brain": self.brain.to_dict(), "pheromone": self.field.to_dict()}
 
     def to_dict(self) -> dict[str, Any]:
+        """The profile's name, description, source and every value, as plain data."""
         return {"name": self.name, "description": self.description, "source": self.source,
                 **self.values()}
 
