@@ -32,6 +32,7 @@ _LAZY = {
     "apply_overrides": "antnav.base.settings",
     "Profile": "antnav.base.settings",
     "sweep": "antnav.experiments.sweep",
+    "SweepResult": "antnav.experiments.sweep_table",
 }
 
 __all__ = sorted(_LAZY)

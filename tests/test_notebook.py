@@ -174,10 +174,10 @@ def _public_members(obj) -> list[tuple[str, object]]:
 
 
 def _api():
-    from antnav.experiments.sweep_table import RunResult, SweepResult
+    from antnav.experiments.sweep_table import RunResult
 
     names = [(name, getattr(antnav, name)) for name in antnav.__all__]
-    return names + [("SweepResult", SweepResult), ("RunResult", RunResult)]
+    return names + [("RunResult", RunResult)]
 
 
 def _own_doc(obj) -> str:

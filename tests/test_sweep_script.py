@@ -4,6 +4,7 @@ one table whose runs open as antnav.Run, and what a caller types is checked."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -11,6 +12,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -136,7 +138,8 @@ def test_the_first_failure_stops_the_other_workers_at_once(tmp_path):
 def test_the_result_is_one_table_with_a_short_repr_whose_runs_open_as_runs(tmp_path):
     result = antnav.sweep(seeds=np.arange(300, 303), arms=("off", "on"), out=tmp_path, jobs=2,
                           **SMALL)
-    assert isinstance(result, antnav.Table) and len(result) == 6
+    assert isinstance(result, antnav.SweepResult) and isinstance(result, antnav.Table)
+    assert len(result) == 6
     assert result.columns[:9] == ("label", "table", "scenario", "seed", "arm", "profile",
                                   "variant", "robots", "ticks")
     assert {"collisions", "captures", "monotony", "intact_trails", "status", "out"} \
@@ -214,3 +217,37 @@ def test_numpy_integers_are_integers(tmp_path):
                        robots=np.int64(2), ticks=np.int16(40), arms="off", out=tmp_path)
     assert [(s.seed, s.robots, s.ticks) for s in specs] == [(300, 2, 40), (301, 2, 40)]
     assert all(type(v) is int for s in specs for v in (s.seed, s.robots, s.ticks))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
+def test_ctrl_c_stops_a_script_s_sweep_and_its_workers_at_once(tmp_path):
+    """Ctrl-C reaches the terminal's whole process group: the sweep stops its workers, which
+    print nothing of their own."""
+    script = tmp_path / "long.py"
+    script.write_text("import antnav\n"
+                      "antnav.sweep(scenarios=['fig6b'], seeds=[300, 301], arms='off', "
+                      f"robots=3, ticks=500_000, jobs=2, out={str(tmp_path / 'out')!r})\n")
+    sweep = subprocess.Popen([sys.executable, str(script)], cwd=tmp_path, text=True,
+                             stderr=subprocess.PIPE, start_new_session=True)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+            workers = [p for p in children_of(sweep.pid) if WORKER_MODULE in cmdline(p)]
+        assert len(workers) == 2, "the pool never started"
+        time.sleep(2.0)  # inside their runs
+        os.killpg(sweep.pid, signal.SIGINT)
+        _, stderr = sweep.communicate(timeout=30)
+    finally:
+        if sweep.poll() is None:
+            os.killpg(sweep.pid, signal.SIGKILL)
+            sweep.wait()
+        for w in workers:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(w, signal.SIGKILL)
+    assert sweep.returncode != 0
+    assert stderr.count("KeyboardInterrupt") == 1 and stderr.count("Traceback") == 1, stderr
+    assert not [w for w in workers if Path(f"/proc/{w}").exists()
+                and WORKER_MODULE in cmdline(w)]
+    assert not list((tmp_path / "out").glob("runs/*/*/summary.json"))
