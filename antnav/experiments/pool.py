@@ -1,14 +1,15 @@
 """The local pool of a sweep: worker processes started as ``python -m antnav.experiments.worker``.
 
-Each worker is a fresh interpreter that imports antnav and nothing of the caller: no copy of
+Each worker is a fresh interpreter that imports antnav and nothing of the caller. No copy of
 the caller's process runs Python (subprocess execs the interpreter at once, so what the caller
-has opened, a Zenoh session among them, stays its own) and no re-import of the caller's script (multiprocessing's spawn runs the main script again
-in every worker as ``__mp_main__``, so a sweep from a script without an
-``if __name__ == "__main__":`` guard ran the whole script once per worker and then broke the
-pool). A worker takes one :class:`~antnav.experiments.runner.RunSpec` at a time on its stdin
-and answers on its stdout, each message a pickle with its length in front; it computes the
-run with the same :func:`~antnav.experiments.runner.run_one` as before, so the results are
-the same to the last digit.
+has opened, a Zenoh session among them, stays its own), and the caller's script is not
+imported again (multiprocessing's spawn runs the main script again in every worker as
+``__mp_main__``, so a sweep from a script without an ``if __name__ == "__main__":`` guard ran
+the whole script once per worker and then broke the pool). A worker takes one
+:class:`~antnav.experiments.runner.RunSpec` at a time on its stdin and answers on its stdout,
+each message a pickle with its length in front; it computes the run with the same
+:func:`~antnav.experiments.runner.run_one` as before, so the results are the same to the
+last digit.
 
 A worker ends with the sweep: when its stdin closes (the sweep is done), when the sweep stops
 it (an error, Ctrl-C), and when the sweep's process dies (``PR_SET_PDEATHSIG`` on Linux,
