@@ -110,14 +110,14 @@ def test_a_worker_that_dies_fails_its_run_and_another_takes_its_place(tmp_path):
             os.kill(watch.seen[0][0], signal.SIGKILL)
 
     result = antnav.sweep(seeds=[300, 301, 302], arms="off", jobs=2, keep_going=True,
-                          out=tmp_path, **{**SMALL, "ticks": 400, "progress": Watch(kill_one)})
+                          out=tmp_path, **{**SMALL, "ticks": 2000, "progress": Watch(kill_one)})
     assert list(result["status"]).count("failed") == 1 and len(result.failed) == 1
     [error] = result.failed.values()
     assert error.startswith("WorkerError: the worker computing fig6b off seed 30")
     assert "killed by signal 9" in error
     assert _workers() == []
     again = antnav.sweep(seeds=[300, 301, 302], arms="off", jobs=2, out=tmp_path,
-                         **{**SMALL, "ticks": 400})
+                         **{**SMALL, "ticks": 2000})
     assert again.timing["ran"] == 1 and set(again["status"]) == {"ran", "resumed"}
 
 

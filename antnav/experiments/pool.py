@@ -97,7 +97,10 @@ class _Worker:
 
     def give(self, spec: RunSpec) -> None:
         self.spec = spec
-        send(self.proc.stdin, spec)
+        try:
+            send(self.proc.stdin, spec)
+        except OSError:  # it has just died: its reader reports the end, which fails the run
+            pass
 
     def finish(self) -> None:
         """No more runs: the worker ends at the end of its stdin."""
@@ -144,6 +147,10 @@ def local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
             worker, message = answers.get()
             spec = worker.spec
             worker.spec = None
+            if spec is None:  # an idle worker ended (killed between runs): nothing was lost
+                workers.remove(worker)
+                worker.stop()
+                continue
             if message is None or message[0] == "lost":
                 why = "its answer was unreadable: " + message[1] if message else \
                     _exit_reason(worker.proc.wait())
