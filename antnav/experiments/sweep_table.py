@@ -121,14 +121,14 @@ class SweepResult(Table):
         return f"<div><strong>{escape(self.headline())}</strong></div>{self.html()}"
 
     def headline(self) -> str:
-        """One line: how many runs, of what, and how they went."""
+        """One line: how many runs, of what, and how they went (the same for the same sweep:
+        its times are in ``timing``)."""
         groups = list(dict.fromkeys(r.spec.table for r in self.runs))
         seeds = sorted({r.spec.seed for r in self.runs})
         counts = {k: sum(r.status == k for r in self.runs) for k in ("ran", "resumed", "failed")}
-        wall = self.timing.get("wall_time_s")
         return (f"SweepResult: {_count(len(self), 'run')} of {', '.join(groups) or 'nothing'}, "
                 f"{_count(len(seeds), 'seed')}, {counts['ran']} ran, {counts['resumed']} resumed, "
-                f"{counts['failed']} failed" + (f", {wall:.1f} s" if wall is not None else ""))
+                f"{counts['failed']} failed")
 
     def _short_columns(self) -> list[str]:
         wanted = ["label", *TOTALS, *(f"learning_{k}" for k in ("learnt", "random")), "status"]
