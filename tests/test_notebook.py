@@ -115,6 +115,23 @@ def test_progress_in_a_notebook_is_one_display_rewritten(monkeypatch):
     assert "<progress value='200' max='200'" in shown[-1] and "tick 200/200 100%" in shown[-1]
 
 
+def test_a_sweep_s_progress_in_a_notebook_is_one_line_rewritten(monkeypatch, tmp_path,
+                                                                capsys):
+    kernel = FakeKernel(monkeypatch)
+    antnav.sweep(scenarios=["fig6b"], seeds=[300, 301], arms="off", robots=2, ticks=40,
+                 jobs=1, out=tmp_path, progress=True)
+    assert len(kernel.displays) == 1
+    lines = kernel.displays[0]
+    assert [line[:31] for line in lines[1:]] == ["<code>[  1/2] fig6b off seed 30",
+                                                 "<code>[  2/2] fig6b off seed 30"]
+    assert "0 left" in lines[-1]
+    assert capsys.readouterr().err == ""  # nothing appended
+    antnav.sweep(scenarios=["fig6b"], seeds=[300, 301], arms="off", robots=2, ticks=40,
+                 jobs=1, out=tmp_path)
+    assert kernel.displays[1][-1] == "<code>resuming: 2 of 2 runs already done</code>"
+    assert capsys.readouterr().err == "resuming: 2 of 2 runs already done\n"  # it stays
+
+
 def test_progress_outside_a_notebook_stays_the_line(monkeypatch):
     stream = io.StringIO()
     assert isinstance(progress_module.progress_for(True, 10, stream), progress_module.Progress)
@@ -142,7 +159,7 @@ def test_in_a_real_kernel_progress_updates_and_results_show_as_html_and_pictures
              "run = antnav.run(scenario='fig6b', robots=2, ticks=1000, seed=300, progress=True)",
              "run", "run.field", "run.plot()",
              f"antnav.sweep(scenarios=['fig6b'], seeds=[300], arms='off', robots=2, ticks=40, "
-             f"jobs=1, out={str(tmp_path / 'sweep')!r}, progress=None)"]
+             f"jobs=1, out={str(tmp_path / 'sweep')!r})"]
     book = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
     nbclient.NotebookClient(book, timeout=300, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}}).execute()
@@ -152,8 +169,11 @@ def test_in_a_real_kernel_progress_updates_and_results_show_as_html_and_pictures
     assert "<progress value='1000' max='1000'" in bar.data["text/html"]
     assert "antnav.Run" in outputs[1][0].data["text/html"]
     assert "image/png" in outputs[2][0].data and "image/png" in outputs[3][0].data
-    assert outputs[4][0].data["text/html"].startswith(
+    line, table = outputs[4]  # the sweep's progress, one line rewritten; then its table
+    assert line.data["text/html"].startswith("<code>[  1/1] fig6b off seed 300")
+    assert table.data["text/html"].startswith(
         "<div><strong>SweepResult: 1 run of fig6b, 1 seed, 1 ran")
+    assert not [o for o in book.cells[4].outputs if o.output_type == "stream"]
 
 
 def _public_members(obj) -> list[tuple[str, object]]:

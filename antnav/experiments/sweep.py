@@ -77,7 +77,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
       (dask-jobqueue), instead of the local pool.
     - ``keep_going``: a failed run is recorded (``result.failed``) and the rest go on;
       otherwise the first failure raises. ``progress``: the stream the lines go to, a line
-      per finished run (True: stderr; None or False: nowhere).
+      per finished run (True: stderr; None or False: nowhere); stderr in a Jupyter notebook
+      is one line rewritten in place.
     - ``learning``: ``"final"`` or ``"all"`` puts each run's final (or every kept) rule
       bases through the direct test of learning (antnav.experiments.learning), written to
       the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
@@ -193,6 +194,11 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
     jobs = inputs.optional_integer("jobs", jobs, minimum=1)
     if progress is True:
         progress = sys.stderr
+    if progress is sys.stderr:
+        from antnav.launcher.progress import NotebookLines, in_notebook
+
+        if in_notebook():  # one line rewritten in place, not a line per run
+            progress = NotebookLines()
     if progress is not None and progress is not False and not hasattr(progress, "write"):
         raise TypeError(f"progress must be a stream (with write), True, False or None, got "
                         f"{progress!r}")

@@ -126,6 +126,36 @@ class Notebook:
             self._handle.update(self._html(*self._shown))
 
 
+class NotebookLines:
+    """A text stream for a sweep's progress in a Jupyter notebook: its latest line ("[ 12/40]
+    ... about 3:10 to go") is one display rewritten in place; any other line (a failed run,
+    "resuming ...") also stays, on stderr. A sweep of 600 runs is then one line, not 600."""
+
+    def __init__(self) -> None:
+        from IPython.display import display
+
+        self._partial = ""
+        self._handle = display(self._html(""), display_id=True)
+
+    @staticmethod
+    def _html(line: str):
+        from IPython.display import HTML
+
+        return HTML(f"<code>{escape(line)}</code>")
+
+    def write(self, text: str) -> int:
+        """Take ``text``; each line it completes is shown."""
+        *lines, self._partial = (self._partial + text).split("\n")
+        for line in lines:
+            self._handle.update(self._html(line))
+            if not line.startswith("["):
+                print(line, file=sys.stderr)
+        return len(text)
+
+    def flush(self) -> None:
+        """Nothing to flush: each line is shown when it is complete."""
+
+
 def in_notebook() -> bool:
     """Whether this process is a Jupyter kernel (IPython with a kernel, not IPython in a
     terminal), where the progress is a display rewritten in place."""
