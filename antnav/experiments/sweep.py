@@ -50,7 +50,7 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
           scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
           out: str | Path = "runs/sweep", jobs: int | None = None, cluster: Any = None,
-          keep_going: bool = False, progress: TextIO | bool | None = sys.stderr,
+          keep_going: bool = False, progress: TextIO | bool | None = True,
           learning: str = "", learning_cache: str | Path | None = None) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
@@ -77,8 +77,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
       (dask-jobqueue), instead of the local pool.
     - ``keep_going``: a failed run is recorded (``result.failed``) and the rest go on;
       otherwise the first failure raises. ``progress``: the stream the lines go to, a line
-      per finished run (True: stderr; None or False: nowhere); stderr in a Jupyter notebook
-      is one line rewritten in place.
+      per finished run (True, the default: stderr as it is at the call; None or False:
+      nowhere); stderr in a Jupyter notebook is one line rewritten in place.
     - ``learning``: ``"final"`` or ``"all"`` puts each run's final (or every kept) rule
       bases through the direct test of learning (antnav.experiments.learning), written to
       the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
@@ -188,7 +188,7 @@ def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool,
 
 
 def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = None,
-              keep_going: bool = False, progress: TextIO | bool | None = sys.stderr
+              keep_going: bool = False, progress: TextIO | bool | None = True
               ) -> SweepResult:
     """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
     jobs = inputs.optional_integer("jobs", jobs, minimum=1)
