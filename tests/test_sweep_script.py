@@ -104,21 +104,27 @@ def test_the_pool_has_as_many_workers_as_jobs_and_none_after(jobs, tmp_path):
     assert _workers() == []
 
 
-def test_a_worker_that_dies_fails_its_run_and_another_takes_its_place(tmp_path):
-    def kill_one(watch: Watch) -> None:
-        if len(watch.seen) == 1:
-            os.kill(watch.seen[0][0], signal.SIGKILL)
+def test_a_worker_that_dies_fails_its_run_and_the_others_go_on(tmp_path):
+    from antnav.experiments.sweep import run_sweep
 
-    result = antnav.sweep(seeds=[300, 301, 302], arms="off", jobs=2, keep_going=True,
-                          out=tmp_path, **{**SMALL, "ticks": 2000, "progress": Watch(kill_one)})
-    assert list(result["status"]).count("failed") == 1 and len(result.failed) == 1
-    [error] = result.failed.values()
-    assert error.startswith("WorkerError: the worker computing fig6b off seed 30")
-    assert "killed by signal 9" in error
-    assert _workers() == []
-    again = antnav.sweep(seeds=[300, 301, 302], arms="off", jobs=2, out=tmp_path,
-                         **{**SMALL, "ticks": 2000})
-    assert again.timing["ran"] == 1 and set(again["status"]) == {"ran", "resumed"}
+    # The long run goes first (largest first) to the first worker started; the short ones
+    # pass through the second, so at the first line the first is inside the long run.
+    long = plan_sweep(scenarios=["fig6b"], seeds=[300], arms="off", robots=2, ticks=100_000,
+                      out=tmp_path / "long")
+    short = plan_sweep(scenarios=["fig6b"], seeds=[301, 302, 303], arms="off", robots=2,
+                       ticks=40, out=tmp_path / "short")
+
+    def kill_the_first_worker(watch: Watch) -> None:
+        if len(watch.seen) == 1:
+            os.kill(min(watch.seen[0]), signal.SIGKILL)  # pids grow: the first started
+
+    result = run_sweep([*long, *short], jobs=2, keep_going=True,
+                       progress=Watch(kill_the_first_worker))
+    assert list(result["status"]) == ["failed", "ran", "ran", "ran"]
+    assert result.failed == {long[0].label: "WorkerError: the worker computing fig6b off seed "
+                                            "300 was killed by signal 9"}
+    assert result.timing["ran"] == 4 and _workers() == []
+    assert all((s.out / "summary.json").exists() for s in short)
 
 
 def test_the_first_failure_stops_the_other_workers_at_once(tmp_path):
