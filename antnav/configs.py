@@ -33,6 +33,8 @@ import msgspec
 DEFAULT = "default"          # the built-in profile every config field takes its default from
 PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
 PROFILE_SUFFIX = ".toml"
+# Old names of built-in profiles, so that recorded commands still run: old name -> file name.
+PROFILE_ALIASES = {"issue12": "first-search"}
 
 
 class ProfileError(ValueError):
@@ -46,6 +48,7 @@ class ProfileError(ValueError):
 def builtin_profile_text(name: str) -> str | None:
     """The text of built-in profile ``name`` (None: there is none). Cached: the package's
     files do not change while a process runs, and every config module reads the default."""
+    name = PROFILE_ALIASES.get(name, name)
     resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
     return resource.read_text(encoding="utf-8") if resource.is_file() else None
 

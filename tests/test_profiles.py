@@ -59,11 +59,14 @@ def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
         0, "negative", "parents", "least_similar")
     assert default.field.deposit_increment == "point"
     # The first search's default, kept as a profile: the second search's two changes apart.
-    issue12 = load_profile("issue12")
-    assert issue12.body.light_half_distance == 1500.0 and issue12.brain.capture_replacement == ""
-    assert apply_overrides(issue12, {"body": {"light_half_distance": 3000.0},
-                                     "brain": {"capture_replacement": "least_similar"}}
+    first = load_profile("first-search")
+    assert first.body.light_half_distance == 1500.0 and first.brain.capture_replacement == ""
+    assert apply_overrides(first, {"body": {"light_half_distance": 3000.0},
+                                   "brain": {"capture_replacement": "least_similar"}}
                            ).values_hash() == default.values_hash()
+    # Its old name still finds it, so the commands recorded with it still run the same runs.
+    old = load_profile("issue12")
+    assert old.name == "first-search" and old.values_hash() == first.values_hash()
     # What a brain assumes of its body when no world told it: the default profile's body.
     assert BodyInfo() == BodyInfo.from_wire(BodyConfig().announce())
     # Types as the fields declare them, whatever the TOML wrote (35.0, not 35).
@@ -148,7 +151,7 @@ def test_every_bad_profile_is_one_line_naming_file_table_and_key(tmp_path, text,
 
 def test_unknown_profiles_name_the_built_ins_or_the_missing_file(tmp_path):
     with pytest.raises(ProfileError,
-                       match="built-in ones are default, issue12, legacy, literal, pheromone"):
+                       match="built-in ones are default, first-search, legacy, literal, pheromone"):
         load_profile("nosuch")
     with pytest.raises(ProfileError, match="no such profile file"):
         load_profile(tmp_path / "nosuch.toml")
