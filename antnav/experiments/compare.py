@@ -4,7 +4,10 @@ Each OUT is a folder ``reproduce`` wrote (its ``runs/TABLE/{on,off}-seedNN/``). 
 table and column the command prints, per folder, the off and on means over its seeds, the
 increment and the two-sided Mann-Whitney p, beside the paper's increment; then, per folder,
 the paper's five headline effects (captures up in Tables 2-4, mean distance down in Tables 3
-and 4) and whether collisions rise anywhere, and the learning test of the final rule bases.
+and 4) and whether collisions rise anywhere, and the learning test of the final rule bases:
+each robot against the random rule base it started from (Wilcoxon signed-rank over the
+robots), the unpaired test over runs the record used before beside it, and the random rule
+bases' spread per robot.
 Every figure comes from the runs' own files, so the same folders print the same table.
 """
 
@@ -16,9 +19,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .learning import LEARNING_FILE, ratio
+from .learning import LEARNING_FILE, RunTest, ratio, robot_pairs
 from .paper import COLUMNS, LABELS, TABLES
-from .stats import ALPHA, Comparison, compare
+from .stats import ALPHA, Comparison, compare, paired
 
 # The paper's headline effects (section 4): (table, column, the sign the paper reports).
 HEADLINE = (("table2", "captures", +1), ("table3", "captures", +1), ("table4", "captures", +1),
@@ -34,6 +37,7 @@ class Experiment:
     seeds: tuple[int, ...]
     totals: dict[tuple[str, bool], list[dict]]
     learning: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per run
+    robots: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per robot
 
     def comparison(self, table: str, column: str) -> Comparison | None:
         on, off = self.totals.get((table, True)), self.totals.get((table, False))
@@ -46,6 +50,7 @@ def load_experiment(out: Path) -> Experiment:
     """Every complete run under ``out/runs``; ValueError when there is none."""
     totals: dict[tuple[str, bool], list[dict]] = {}
     learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
+    robots: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     profiles, seeds = set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
         summary = json.loads(path.read_text())
@@ -58,13 +63,17 @@ def load_experiment(out: Path) -> Experiment:
         seeds.add(int(summary["seed"]))
         test = path.parent / LEARNING_FILE
         if test.is_file():
-            final = json.loads(test.read_text()).get("final") or {}
+            doc = json.loads(test.read_text())
+            final = doc.get("final") or {}
             if "learnt" in final:
                 learning.setdefault(key, []).append((final["learnt"], final["random"]))
+                robots.setdefault(key, []).extend(
+                    robot_pairs([RunTest.from_dict(path.parent, doc)]))
     if not totals:
         raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
                          "folder?)")
-    return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning)
+    return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
+                      robots)
 
 
 def _mean(value: float | None, column: str) -> str:
@@ -112,7 +121,9 @@ def render(experiments: list[Experiment]) -> str:
         rows["collisions up with pheromone (p < 0.05)"].append(
             "Table " + ", ".join(up) if up else "none")
     for arm, pheromone in (("off", False), ("on", True)):
-        label = f"learning test, pheromone {arm}: learnt / random captures (ratio, p) T2; T3; T4"
+        label = (f"learning test, pheromone {arm}: learnt / random captures (ratio, p paired "
+                 "Wilcoxon over robots, p unpaired Mann–Whitney over runs: the old test) "
+                 "T2; T3; T4")
         rows[label] = []
         for e in experiments:
             parts = []
@@ -123,8 +134,19 @@ def render(experiments: list[Experiment]) -> str:
                     continue
                 learnt, random = [a for a, _ in pairs], [b for _, b in pairs]
                 c = compare(learnt, random)
-                parts.append(f"{ratio(sum(learnt), sum(random)):.2f} ({_p(c.p)})")
+                pr = paired(e.robots.get((table, pheromone), []))
+                parts.append(f"{ratio(sum(learnt), sum(random)):.2f} ({_p(pr.p)}, {_p(c.p)})")
             rows[label].append("; ".join(parts))
+    label = "random rule bases, captures per robot (mean ± sd, range) T2; T3; T4"
+    rows[label] = []
+    for e in experiments:  # the same seeds draw the same random rule bases on both arms
+        parts = []
+        for table in TABLES:
+            pr = paired(e.robots.get((table, False)) or e.robots.get((table, True)) or [])
+            parts.append("—" if pr.n == 0 else
+                         f"{pr.baseline.mean:.1f} ± {pr.baseline.sd or 0:.1f} "
+                         f"({pr.low:.0f}–{pr.high:.0f})")
+        rows[label].append("; ".join(parts))
     for label, cells in rows.items():
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -7,8 +7,9 @@ and driven through fixed trials, the same for every run and scenario
 behind a wall, a corridor), each until a capture or for at most 1,500 ticks. The random rule
 base each robot started from (its own generator: exactly its rules at tick 0) and a
 hand-written light seeker run the same trials. The report compares the captures per robot,
-per run and per scenario (Mann–Whitney over runs); its last line reads
-``learnt N captures, random M, ratio R``.
+per run and per scenario: paired, each robot's final rule base against the random rule base
+that same robot started from (a Wilcoxon signed-rank test over the robots), with the random
+rule bases' spread; its last line reads ``learnt N captures, random M, ratio R``.
 """
 
 from __future__ import annotations
@@ -278,6 +279,28 @@ def find_runs(paths: Sequence[Path]) -> list[Path]:
     return found
 
 
+def robot_pairs(tests: Sequence[RunTest], situation: str | None = None,
+                ) -> list[tuple[int, int]]:
+    """(final rule base's captures, its own random rule base's) for every robot of every run,
+    over all the trials or one situation's (``open``, ``wall``, ``corridor``)."""
+    def captures(s: Score) -> int:
+        return s.total if situation is None else s.captures[situation]
+    return [(captures(t.learnt[t.final_tick][r]), captures(t.random[r]))
+            for t in tests for r in t.robots]
+
+
+def paired_line(tests: Sequence[RunTest], situation: str | None = None) -> str:
+    """The paired test in words: per robot, learnt against its own random rule base."""
+    from .stats import paired
+
+    pr = paired(robot_pairs(tests, situation))
+    sd = "" if pr.baseline.sd is None else f" ± {pr.baseline.sd:.1f}"
+    p = "—" if pr.p is None else f"{pr.p:.3g}"
+    return (f"per robot learnt {pr.mean:.1f}, random {pr.baseline.mean:.1f}{sd} (range "
+            f"{pr.low:.0f}–{pr.high:.0f}), median learnt − random {pr.median_difference:+.1f}, "
+            f"p {p} (Wilcoxon signed-rank, {pr.n} robots)")
+
+
 def ratio(learnt: int, random: int) -> float:
     """Learnt over random captures; a random total of 0 counts as half a capture."""
     return learnt / (random if random else 0.5)
@@ -342,10 +365,13 @@ def report_lines(tests: Sequence[RunTest]) -> list[str]:
         group = [t for t in tests if t.scenario == scenario]
         learnt = [t.total() for t in group]
         random = [t.random_total for t in group]
-        c = compare(learnt, random)
-        p = f", p {c.p:.3g} (Mann–Whitney over {len(group)} runs)" if len(group) > 1 else ""
         lines.append(f"{scenario}: learnt {sum(learnt)} captures, random {sum(random)}, "
-                     f"ratio {ratio(sum(learnt), sum(random)):.2f}{p}")
+                     f"ratio {ratio(sum(learnt), sum(random)):.2f}; {paired_line(group)}")
+        lines.append(f"  open trials: {paired_line(group, 'open')}")
+        if len(group) > 1:  # the test the record used before issue 23, kept labelled
+            c = compare(learnt, random)
+            lines.append(f"  unpaired (the old test, runs' totals): p {c.p:.3g} "
+                         f"(Mann–Whitney over {len(group)} runs)")
     return lines
 
 

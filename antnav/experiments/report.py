@@ -105,7 +105,8 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     """The learning test of each arm's final rule bases against the random rules the same
     robots started from (antnav.experiments.learning), and the figure of test captures
     against the tick the rule bases were taken at."""
-    from .learning import LEARNING_FILE, RunTest, plot_curve, ratio
+    from .learning import LEARNING_FILE, RunTest, plot_curve, ratio, robot_pairs
+    from .stats import paired, spread
 
     tests = {}
     for spec in specs:
@@ -117,10 +118,14 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     lines = ["### The learning test", "",
              "Captures of each run's final rule bases in the learning test's 38 trials per "
              "robot (python -m antnav.experiments learning; docs/EXPERIMENTS.md), against "
-             "the random rule bases the same robots started from; p: two-sided Mann–Whitney "
-             "U test over the seeds.", "",
-             "| arm | learnt (mean ± sd) | random (mean ± sd) | ratio | p | seeker per robot |",
-             "|---|---|---|---|---|---|"]
+             "the random rule base the same robot started from. Per robot: learnt and random "
+             "(mean ± sd over the robots of every seed, the random ones' range), and p of a "
+             "two-sided Wilcoxon signed-rank test of each robot's learnt minus its own random "
+             "(all 38 trials, then the 24 open ones). p unpaired: the Mann–Whitney test over "
+             "the seeds' totals the record used before issue 23, kept for comparison.", "",
+             "| arm | learnt per robot | random per robot (range) | ratio | p paired | "
+             "p paired, open trials | p unpaired | seeker per robot |",
+             "|---|---|---|---|---|---|---|---|"]
     for pheromone, arm in ((False, "off"), (True, "on")):
         group = [t for s, t in tests.items() if s.pheromone == pheromone]
         if not group:
@@ -128,8 +133,12 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
         learnt = [t.total() for t in group]
         random = [t.random_total for t in group]
         c = compare(learnt, random)
-        lines.append(f"| pheromone {arm} | {_spread_mean(c.on)} | {_spread_mean(c.off)} | "
-                     f"{ratio(sum(learnt), sum(random)):.2f} | {_fmt(c.p, 3)} | "
+        robots = paired(robot_pairs(group))
+        mine = [a for a, _ in robot_pairs(group)]
+        lines.append(f"| pheromone {arm} | {_spread_mean(spread(mine))} | "
+                     f"{_spread_mean(robots.baseline)} ({robots.low:.0f}–{robots.high:.0f}) | "
+                     f"{ratio(sum(learnt), sum(random)):.2f} | {_pval(robots.p)} | "
+                     f"{_pval(paired(robot_pairs(group, 'open')).p)} | {_pval(c.p)} | "
                      f"{group[0].seeker.total} |")
     path = out / f"{name}_learning.png"
     on = {id(t): s.pheromone for s, t in tests.items()}
@@ -137,6 +146,10 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     if plot_curve(off_first, path, label=lambda t: f"pheromone {'on' if on[id(t)] else 'off'}"):
         lines += ["", f"![the learning test against the tick of the rule bases]({path.name})"]
     return lines + [""]
+
+
+def _pval(p: float | None) -> str:
+    return "—" if p is None else (f"{p:.2g}" if p < 0.001 else f"{p:.3f}")
 
 
 def _spread_mean(s) -> str:

@@ -56,6 +56,38 @@ def compare(on: list[float], off: list[float]) -> Comparison:
     return Comparison(a, b, increment, u, p)
 
 
+@dataclass(frozen=True)
+class Paired:
+    """Paired values (learnt, its own baseline): the baseline's spread and a signed-rank test
+    of the differences."""
+
+    n: int
+    mean: float | None          # of the first values
+    baseline: Spread            # of the second values (mean, sd)
+    low: float | None           # the baseline's range
+    high: float | None
+    median_difference: float | None
+    p: float | None             # two-sided Wilcoxon signed-rank; 1.0 when every pair ties
+
+
+def paired(pairs: list[tuple[float, float]]) -> Paired:
+    """Each pair is (value, its own baseline), e.g. a robot's final rule base's test captures
+    and those of the random rule base the same robot started from. The test ranks the
+    differences (scipy.stats.wilcoxon, zero differences dropped, as Wilcoxon's own method)."""
+    if not pairs:
+        return Paired(0, None, spread([]), None, None, None, None)
+    first = [a for a, _ in pairs]
+    base = [b for _, b in pairs]
+    differences = np.asarray(first, dtype=float) - np.asarray(base, dtype=float)
+    p = None
+    if np.any(differences != 0):
+        p = float(stats.wilcoxon(differences, alternative="two-sided").pvalue)
+    elif len(pairs) > 1:
+        p = 1.0  # every pair ties: no difference at all
+    return Paired(len(pairs), float(np.mean(first)), spread(base), float(min(base)),
+                  float(max(base)), float(np.median(differences)), p)
+
+
 def verdict(ours: float | None, paper: float | None, p: float | None) -> str:
     """One line: does our effect go the paper's way, and is it significant?"""
     if ours is None or p is None:
