@@ -9,6 +9,7 @@ from antnav.experiments.learning import RunTest, Score
 from antnav.experiments.paper import COLUMNS
 
 SEEDS = range(1, 6)
+TICKS = {"table2": 150_000, "table3": 40_000, "table4": 50_000}  # the paper's lengths
 LOW, HIGH = [10, 11, 12, 13, 14], [20, 21, 22, 23, 24]  # every HIGH above every LOW
 MIXED_A, MIXED_B = [10, 12, 14, 16, 18], [11, 13, 15, 17, 19]  # interleaved: no effect
 
@@ -20,7 +21,7 @@ def _write_run(out: Path, table: str, pheromone: bool, seed: int, totals: dict) 
     run.mkdir(parents=True)
     (run / "summary.json").write_text(json.dumps({
         "complete": True, "pheromone": pheromone, "seed": seed, "scenario": "x",
-        "profile": {"name": "handmade"}, "totals": totals}))
+        "profile": {"name": "handmade"}, "ticks": TICKS[table], "totals": totals}))
     return run
 
 
@@ -87,6 +88,25 @@ def test_headline_effects_and_collision_rises_are_counted_exactly(tmp_path):
     assert capture[2:5] == ["+35.9 %", "12.0 → 22.0 (+83.3 %)", "0.008"]  # 2/C(10,5)
     no_effect = _row(text, "| 4 (`fig6b`) | Capture |")
     assert no_effect[3] == "14.0 → 15.0 (+7.1 %)" and float(no_effect[4]) > 0.05
+
+
+def test_the_distance_row_is_calibrates_distance_of_each_arm(tmp_path):
+    import math
+
+    from antnav.experiments.paper import TABLES
+
+    # Every cell of the off arm at exactly the paper's off mean, but Table 2's collisions at
+    # e times it: one cell of nine at |ln| = 1. The on arm at half the paper's on means.
+    columns = {}
+    for table in TABLES:
+        for c in ("collisions", "captures", "monotony"):
+            off = [TABLES[table].mean(False, c)] * 5
+            if (table, c) == ("table2", "collisions"):
+                off = [v * math.e for v in off]
+            columns[(table, c)] = (off, [TABLES[table].mean(True, c) / 2] * 5)
+    out = _experiment(tmp_path / "d", columns)
+    text = compare.render([compare.load_experiment(out)])
+    assert _row(text, "| distance to the paper")[1] == f"{1 / 9:.3f}; {math.log(2):.3f}"
 
 
 def test_the_learning_row_pairs_each_robot_with_its_own_random_rule_base(tmp_path):

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .calibrate import distance, paper_scaled
 from .learning import LEARNING_FILE, RunTest, ratio, robot_pairs
 from .paper import COLUMNS, LABELS, TABLES
 from .stats import ALPHA, Comparison, compare, paired
@@ -38,6 +40,20 @@ class Experiment:
     totals: dict[tuple[str, bool], list[dict]]
     learning: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per run
     robots: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per robot
+    ticks: dict[str, int]  # table -> the runs' iterations
+
+    def distance(self, pheromone: bool = False) -> float | None:
+        """calibrate's distance of one arm to the paper's nine cells of that arm (None when
+        a table's runs are missing)."""
+        ours, paper = {}, {}
+        for table in TABLES:
+            runs = self.totals.get((table, pheromone))
+            if not runs:
+                return None
+            for column, value in paper_scaled(table, self.ticks[table], pheromone).items():
+                ours[(table, column)] = statistics.fmean(t[column] for t in runs)
+                paper[(table, column)] = value
+        return distance(ours, paper)
 
     def comparison(self, table: str, column: str) -> Comparison | None:
         on, off = self.totals.get((table, True)), self.totals.get((table, False))
@@ -51,6 +67,7 @@ def load_experiment(out: Path) -> Experiment:
     totals: dict[tuple[str, bool], list[dict]] = {}
     learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     robots: dict[tuple[str, bool], list[tuple[int, int]]] = {}
+    ticks: dict[str, int] = {}
     profiles, seeds = set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
         summary = json.loads(path.read_text())
@@ -59,6 +76,7 @@ def load_experiment(out: Path) -> Experiment:
             continue
         key = (table, bool(summary["pheromone"]))
         totals.setdefault(key, []).append(summary["totals"])
+        ticks[table] = int(summary["ticks"])
         profiles.add((summary.get("profile") or {}).get("name", "?"))
         seeds.add(int(summary["seed"]))
         test = path.parent / LEARNING_FILE
@@ -73,7 +91,7 @@ def load_experiment(out: Path) -> Experiment:
         raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
                          "folder?)")
     return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
-                      robots)
+                      robots, ticks)
 
 
 def _mean(value: float | None, column: str) -> str:
@@ -108,7 +126,8 @@ def render(experiments: list[Experiment]) -> str:
                          f"{_inc(paper.increment(column))} | " + " | ".join(cells) + " |")
     lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
     rows = {"headline effects the paper's way at p < 0.05 (of 5)": [],
-            "collisions up with pheromone (p < 0.05)": []}
+            "collisions up with pheromone (p < 0.05)": [],
+            "distance to the paper's nine cells (calibrate's), off arm; on arm": []}
     for e in experiments:
         held = 0
         for table, column, sign in HEADLINE:
@@ -120,6 +139,9 @@ def render(experiments: list[Experiment]) -> str:
         rows["headline effects the paper's way at p < 0.05 (of 5)"].append(str(held))
         rows["collisions up with pheromone (p < 0.05)"].append(
             "Table " + ", ".join(up) if up else "none")
+        off, on = e.distance(False), e.distance(True)
+        rows["distance to the paper's nine cells (calibrate's), off arm; on arm"].append(
+            "; ".join("—" if d is None else f"{d:.3f}" for d in (off, on)))
     for arm, pheromone in (("off", False), ("on", True)):
         label = (f"learning test, pheromone {arm}: learnt / random captures (ratio, p paired "
                  "Wilcoxon over robots, p unpaired Mann–Whitney over runs: the old test) "
