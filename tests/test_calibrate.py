@@ -262,7 +262,7 @@ def test_the_pheromone_stage_runs_the_on_arm_against_the_papers_on_arm_cells(tmp
     cell = next(r for r in doc["variants"] if r["name"] == "cell-20")
     assert readings_off_the_text(cell) == 1
     chosen, near = pheromone_choice(doc["variants"])
-    assert f"By the declared rule (docs/EXPERIMENTS.md, \"The pheromone readings\"): " \
+    assert f"By the declared rule (docs/research/pheromone-readings.md): " \
            f"**{chosen['name']}**" in report
 
 

@@ -193,8 +193,7 @@ def readings_off_the_text(result: dict) -> int:
 
 
 def pheromone_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
-    """The declared rule of the pheromone stage (docs/EXPERIMENTS.md, "The pheromone
-    readings"): among the variants within the noise of the closest on the on arm, the one
+    """The declared rule of the pheromone stage (docs/research/pheromone-readings.md): among the variants within the noise of the closest on the on arm, the one
     with the fewest readings away from the text's, ties to the lower distance."""
     near = _within_noise(results)
     if not near:
@@ -215,7 +214,7 @@ def _within_noise(results: list[dict]) -> list[dict]:
                   key=lambda r: r["distance"])
 
 
-# The declared rule of the second search (docs/EXPERIMENTS.md, committed before its runs):
+# The declared rule of the second search (docs/research/second-search.md, committed before its runs):
 # two variants' distances are within the noise when they differ by less than the spread of
 # their difference, sqrt(sd1^2 + sd2^2); among the variants within the noise of the closest,
 # the one whose robots learnt most (learning_score) is chosen, and learning scores within
@@ -387,8 +386,8 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
     arm = doc.get("arm", "off")
     if arm == "on":
         arm_text = ("Only the pheromone-**on** arm is run: this stage chooses the pheromone "
-                    "mechanism's readings, which the off arm cannot see (docs/EXPERIMENTS.md, "
-                    "\"The pheromone readings\").")
+                    "mechanism's readings, which the off arm cannot see "
+                    "(docs/research/pheromone-readings.md).")
     else:
         arm_text = ("Only the pheromone-**off** arm of Tables 2, 3 and 4 is run: the "
                     "reconstruction is chosen without looking at the pheromone effect it is "
@@ -429,15 +428,15 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
                          _cell(r["cells"][t][c]) for t in tables for c in CELLS) + " |")
     if arm == "on":
         chosen, near = pheromone_choice(results)
-        rule = "The pheromone readings"
+        rule = "pheromone-readings.md"
         notes = {id(r): f"{readings_off_the_text(r)} off the text" for r in near}
     else:
         chosen, near = declared_choice(results)
-        rule = "The second search"
+        rule = "second-search.md"
         notes = {id(r): "learning " + ("—" if (s := learning_score(r)) is None else f"{s:.2f}")
                  for r in near}
     if chosen is not None:
-        lines += ["", f"By the declared rule (docs/EXPERIMENTS.md, \"{rule}\"): "
+        lines += ["", f"By the declared rule (docs/research/{rule}): "
                   f"**{chosen['name']}**; within the noise of the closest: "
                   + ", ".join(f"{r['name']} ({r['distance']:.3f}, {notes[id(r)]})"
                               for r in near) + "."]
