@@ -25,10 +25,8 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-
-from antnav.protocol import ATTRACTIVE, NONE, REPULSIVE
-
-from .config import FieldConfig
+from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE
+from antnav.base.settings.field import FieldConfig
 
 KIND_NONE, KIND_ATTRACTIVE, KIND_REPULSIVE = 0, 1, 2
 # Code (the uint8 stored in ``kinds``) -> the protocol's string, and back.

@@ -1,8 +1,8 @@
 """The autonomous navigation system of one robot: competition, evolution, pheromone trails.
 
-The brain sees only :class:`~antnav.protocol.Sense` messages and pheromone
-readings, and emits only :class:`~antnav.protocol.Act` commands and
-:class:`~antnav.protocol.Deposit` batches. It knows nothing of the world or the
+The brain sees only :class:`~antnav.base.protocol.Sense` messages and pheromone
+readings, and emits only :class:`~antnav.base.protocol.Act` commands and
+:class:`~antnav.base.protocol.Deposit` batches. It knows nothing of the world or the
 store, so the same brain drives a simulated body or a bridge to real hardware.
 
 One tick is two calls: :meth:`Brain.observe` (events, evolution, monotony,
@@ -18,8 +18,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     ATTRACTIVE,
     CAPTURE,
     COLLISION,
@@ -31,9 +30,9 @@ from antnav.protocol import (
     PheromoneReading,
     Sense,
 )
+from antnav.base.settings.brain import BodyInfo, BrainConfig
 
 from . import evolution
-from .config import BodyInfo, BrainConfig
 from .rules import RulePopulation
 
 FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
@@ -183,7 +182,7 @@ class Brain:
     def _on_collision(self, event: Event) -> list[Deposit]:
         self.stats.collisions += 1
         ir = np.asarray(event.ir, dtype=np.float64)
-        left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # SPEC-NOTES: "left collision"
+        left = ir[FRONT_LEFT].sum() > ir[FRONT_RIGHT].sum()  # "left collision": docs/CONFIG.md
         acted = self._last_turn if self.config.reflex == "relative" else None
         error = evolution.collision_direction_error(self.rules.turn, left, acted,
                                                     self.body.max_turn)

@@ -9,15 +9,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from antnav.base.settings import apply_overrides, load_profile
+from antnav.base.settings.checks import ProfileError
+from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
 from swarm_helpers import children_of
 from test_swarm import run_to_end, same_results
 
 import antnav
-from antnav.api import Table
-from antnav.configs import ProfileError
 from antnav.launcher.inprocess import run_inprocess
-from antnav.runconfig import apply_overrides, load_profile
-from world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
+from antnav.tables import Table
 
 
 def test_a_run_is_the_launchers_run_in_both_modes_and_loads_back(tmp_path):
@@ -59,7 +59,8 @@ def test_a_run_is_the_launchers_run_in_both_modes_and_loads_back(tmp_path):
     loaded = antnav.Run.load(tmp_path / "dist", scenario=mine)
     assert loaded.same_results(dist) and loaded.out == tmp_path / "dist"
     assert [p.name for p in loaded.figures] == ["pheromone.png"]
-    assert loaded.plot(tmp_path / "again.png").stat().st_size > 1000
+    loaded.plot(tmp_path / "again.png")
+    assert (tmp_path / "again.png").stat().st_size > 1000
 
     other = antnav.run(**{**args, "seed": 6})
     assert not other.same_results(inproc) and other.out is None
@@ -70,9 +71,10 @@ def test_a_run_without_a_folder_keeps_nothing_on_disk(tmp_path, monkeypatch):
     run = antnav.run(scenario="fig6b", robots=2, ticks=100, seed=1, progress=False)
     assert run.out is None and run.summary["ticks"] == 100 and run.figures == []
     assert list(tmp_path.iterdir()) == []
-    with pytest.raises(ValueError, match="give plot\\(\\) a path"):
-        run.plot()
-    assert run.plot(tmp_path / "f.png").is_file()
+    run.plot()  # a Figure; nothing on disk
+    assert list(tmp_path.iterdir()) == []
+    run.plot(tmp_path / "f.png")
+    assert (tmp_path / "f.png").is_file()
 
 
 def test_profiles_and_scenarios_given_as_objects_are_recorded():
@@ -89,12 +91,19 @@ def test_profiles_and_scenarios_given_as_objects_are_recorded():
 
 
 @pytest.mark.parametrize("kwargs, error, needle", [
-    ({"robots": 0}, ValueError, "robots must be an integer of at least 1, got 0"),
-    ({"ticks": 2.5}, ValueError, "ticks must be an integer of at least 1, got 2.5"),
-    ({"seed": "1"}, ValueError, "seed must be an integer"),
+    ({"robots": 0}, ValueError, "robots must be at least 1, got 0"),
+    ({"robots": -1}, ValueError, "robots must be at least 1, got -1"),
+    ({"ticks": 2.5}, TypeError, "ticks must be an integer, got 2.5 (float)"),
+    ({"ticks": "10"}, TypeError, "ticks must be an integer, got '10' (str)"),
+    ({"seed": "1"}, TypeError, "seed must be an integer, got '1' (str)"),
+    ({"seed": -5}, ValueError, "seed must be at least 0, got -5"),
+    ({"robots": True}, TypeError, "robots must be an integer, got True (bool)"),
+    ({"pheromone": "yes"}, ValueError, "pheromone must be True, False, 'on' or 'off', got 'yes'"),
+    ({"pheromone": 1}, TypeError, "pheromone must be True, False, 'on' or 'off', got 1 (int)"),
+    ({"every": -1}, ValueError, "every must be at least 0, got -1"),
     ({"scenario": "nosuch"}, ScenarioError, "unknown scenario 'nosuch'"),
     ({"profile": "nosuch"}, ProfileError, "unknown profile 'nosuch'"),
-    ({"scenario": "fig6b", "robots": 200}, ValueError, "the fig6b arena holds"),
+    ({"scenario": "fig6b", "robots": 200}, ValueError, "robots=200: the fig6b arena holds"),
 ])
 def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, tmp_path,
                                                         monkeypatch):
@@ -102,6 +111,7 @@ def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, t
     with pytest.raises(error) as raised:
         antnav.run(**{"ticks": 10, **kwargs}, progress=False)
     assert needle in str(raised.value) and "\n" not in str(raised.value)
+    assert "--" not in str(raised.value)  # a Python caller is told of parameters, not flags
     assert list(tmp_path.iterdir()) == []  # nothing left behind
 
 

@@ -21,7 +21,7 @@ import pytest
 distributed = pytest.importorskip(
     "distributed", reason="the cluster tests need dask.distributed: pip install -e '.[cluster]'")
 
-from world.results import comparable  # noqa: E402
+from antnav.world.results import comparable  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # The `dask` command beside this Python (a venv's bin/, or the interpreter's scripts folder).
@@ -241,7 +241,7 @@ def test_runs_with_the_learning_test_give_the_local_pools_results(two_workers, t
             cluster=two_workers.address if where == "cluster" else None, progress=None)
     local, remote = results["local"], results["cluster"]
     assert [r.label for r in local] == [r.label for r in remote] and len(local) == 2
-    for a, b in zip(local, remote):
+    for a, b in zip(local.runs, remote.runs):
         assert comparable(a.summary) == comparable(b.summary)
         assert json.loads((b.out / "learning.json").read_text())["final"]["random"] >= 0
         assert_same_files(a.out, b.out)  # learning.json among them
@@ -316,9 +316,10 @@ def test_a_scheduler_lost_mid_sweep_is_one_line_and_keeps_the_finished_runs(clus
 def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tmp_path):
     import io
 
+    from antnav.base.settings import load_profile
+
     from antnav.experiments.runner import RunSpec
     from antnav.experiments.sweep import run_sweep
-    from antnav.runconfig import load_profile
 
     cluster = two_workers
     # A spec no plan would make: its scenario does not exist where the run loads it.

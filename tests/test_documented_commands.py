@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from antnav.experiments.__main__ import parse_args
-from antnav.runconfig import load_profile
+from antnav.base.settings import load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = "python -m antnav.experiments "

@@ -16,11 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from world import sensing
-from world.config import BodyConfig
-from world.kernels import CompiledSensing, exact_exponent
-from world.scenario import BUILTIN_SCENARIOS
+from antnav.base.settings.world import BodyConfig
+from antnav.world import sensing
+from antnav.world.kernels import CompiledSensing, exact_exponent
+from antnav.world.scenario import BUILTIN_SCENARIOS
 
 # Legacy's body (light halving at 200 d.u., cosine lobe): LIGHT_MODELS below are the others,
 # the default profile's 1,500 d.u. among them.
@@ -175,7 +174,7 @@ def test_robot_processes_do_not_load_numba() -> None:
 
 
 _SHORT_RUN = ("from antnav.launcher.inprocess import run_inprocess; "
-              "from world.scenario import load_scenario; "
+              "from antnav.world.scenario import load_scenario; "
               "r = run_inprocess(load_scenario('fig4'), 3, 200, 1, True); "
               "print(sorted(r.world.totals().items()))")
 
@@ -242,9 +241,9 @@ def test_light_options_reach_the_readings_as_the_reference_computes_them(half, e
 
 
 def test_a_world_reads_light_with_its_bodys_model() -> None:
-    from world.config import WorldConfig
-    from world.scenario import Pose
-    from world.sim import World
+    from antnav.base.settings.world import WorldConfig
+    from antnav.world.scenario import Pose
+    from antnav.world.sim import World
 
     scenario = BUILTIN_SCENARIOS["fig6b"]
     target = scenario.targets[0]
@@ -267,8 +266,8 @@ def test_a_world_starts_without_scipy_and_numba_still_finds_blas_later():
     imports scipy.linalg); scipy and numba's linear algebra still work afterwards."""
     code = (
         "import sys, numpy as np, numba\n"
-        "from world.sim import World\n"
-        "from world.scenario import BUILTIN_SCENARIOS\n"
+        "from antnav.world.sim import World\n"
+        "from antnav.world.scenario import BUILTIN_SCENARIOS\n"
         "World(BUILTIN_SCENARIOS['fig4'], seed=1)\n"
         "print('scipy.linalg' in sys.modules)\n"
         "import scipy.linalg\n"

@@ -1,4 +1,4 @@
-"""The declared messages (antnav/protocol.py): they accept and refuse what the hand-written
+"""The declared messages (base/protocol.py): they accept and refuse what the hand-written
 checks they replaced did, say why in words that name the field, encode to the same bytes,
 and docs/PROTOCOL.md's field tables and the recordings' JSON schemas are the ones their
 declarations give (antnav/protocol_docs.py)."""
@@ -7,27 +7,30 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import subprocess
 import sys
 import types
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, get_type_hints
 
 import msgpack
 import msgspec
 import pytest
+from antnav.base import protocol
+from antnav.base.protocol import PROTOCOL_VERSION, Finite, ProtocolError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from antnav import protocol, protocol_docs
-from antnav.protocol import PROTOCOL_VERSION, Finite, ProtocolError
+from antnav import protocol_docs
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-# The decoders before the declarations: antnav/protocol.py as it was at this commit (revision
-# 1.5, hand-written checks and fast paths), read from the repository's history: the oracle
-# the declared decoders are held to. A checkout without that history skips these tests.
+# The decoders before the declarations: the protocol module as it was at this commit (then
+# antnav/protocol.py; revision 1.5, hand-written checks and fast paths), read from the
+# repository's history: the oracle the declared decoders are held to. A checkout without that
+# history skips these tests.
 HANDWRITTEN_AT = "dbcc97b"
 
 
@@ -317,6 +320,27 @@ def test_protocol_md_field_tables_are_the_declared_ones():
     assert protocol_docs.render_markdown(drifted) == text
 
 
+def changelog_revisions(text: str) -> list[str]:
+    """The revisions docs/PROTOCOL.md's "Changelog" section lists, in the page's order."""
+    section = text.split("\n## Changelog\n", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"^### (\d+\.\d+)$", section, re.M)
+
+
+def test_protocol_md_changelog_has_every_revision_up_to_the_current_one_in_order():
+    """Raising PROTOCOL_MINOR, or marking a field with a new revision, needs its entry."""
+    text = (ROOT / "docs" / "PROTOCOL.md").read_text(encoding="utf-8")
+    revisions = changelog_revisions(text)
+    assert revisions == [f"{PROTOCOL_VERSION}.{minor}"
+                         for minor in range(protocol.PROTOCOL_MINOR + 1)]
+    assert text.splitlines()[0].endswith(f"(revision {revisions[-1]})")
+    marked = {meta.extra["since"] for cls in protocol.DECLARED
+              for hint in get_type_hints(cls, include_extras=True).values()
+              for meta in protocol_docs._metas(hint)[1] if meta.extra and "since" in meta.extra}
+    assert marked and marked <= set(revisions)
+    # The check can fail: an entry left out is found.
+    assert changelog_revisions(text.replace("### 1.3\n", "")) != revisions
+
+
 class ActWithGrip(protocol.Act):
     """The same message with one field more, as a later revision would add it."""
 
@@ -357,6 +381,6 @@ def test_the_recorded_json_schemas_are_the_declared_ones():
 
 
 def test_the_runtime_codec_imports_no_generator():
-    """antnav/protocol.py stands alone: the docs generator imports it, never the reverse."""
-    code = "import sys, antnav.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
+    """base/protocol.py stands alone: the docs generator imports it, never the reverse."""
+    code = "import sys, antnav.base.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0

@@ -1,4 +1,5 @@
-"""The viewer's pure parts: protocol 1.1 messages, the view model, the recorder's file."""
+"""The viewer's pure parts: the scene and deposit messages, the view model, the recorder's
+file."""
 
 from __future__ import annotations
 
@@ -6,8 +7,7 @@ import base64
 import json
 
 import pytest
-
-from antnav.protocol import (
+from antnav.base.protocol import (
     Keys,
     ProtocolError,
     Scene,
@@ -17,6 +17,7 @@ from antnav.protocol import (
     encode_control,
     pack,
 )
+
 from antnav.viewer.config import ViewerConfig
 from antnav.viewer.model import Series, ViewModel
 from antnav.viewer.recorder import Recorder, _grid

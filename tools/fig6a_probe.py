@@ -56,7 +56,7 @@ import numpy as np
 NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target (issue 17)
 CELL = 10.0  # d.u.: occupancy map cells
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
-# The legacy circling test's window and threshold (robot/config.py): moving in circles.
+# The legacy circling test's window and threshold (base/settings/brain.py): moving in circles.
 SPIN_WINDOW = 50
 SPIN_DEGREES = 360.0
 TRACE_FILE = "trace.npz"
@@ -337,24 +337,11 @@ EVENT_KINDS = ("collision", "capture", "monotony", "contact")
 
 
 def probe_run(scenario, robots: int, ticks: int, seed: int, profile):
-    """One pheromone-off run, exactly as antnav.launcher.inprocess.run_inprocess makes it
-    (same components, same order), recorded: (InProcessRun, Trace)."""
-    from antnav.launcher.inprocess import InProcessRun
-    from pheromone.field import PheromoneField
-    from robot import rulebase
-    from robot.brain import Brain
-    from robot.config import BodyInfo
-    from robot.rulebase import RuleBase
-    from robot.rules import joint_winners
-    from world.sim import World
+    """One pheromone-off run, stepped as every in-process run is (antnav.Swarm), and its
+    trace recorded tick by tick by an observer: (the swarm after its run, Trace)."""
+    from antnav.swarm import Swarm
 
-    world = World(scenario, profile.world, seed=seed)
-    field = PheromoneField(scenario.width, scenario.height, profile.field)
-    body = BodyInfo.from_wire(world.info()["body"])
-    brains = {}
-    for rid in range(robots):
-        world.add_robot(rid)
-        brains[rid] = Brain(rid, seed, profile.brain, body, pheromone=False)
+    swarm = Swarm(scenario, robots, seed, False, profile, ticks=ticks)
     genes = profile.brain.ro_genes + profile.brain.ra_genes
     xy = np.zeros((ticks, robots, 2), np.float64)
     heading = np.zeros((ticks, robots), np.float64)
@@ -362,44 +349,25 @@ def probe_run(scenario, robots: int, ticks: int, seed: int, profile):
     inputs = np.zeros((ticks, robots, genes), np.int16)
     turn = np.zeros((ticks, robots), np.int8)
     speed = np.zeros((ticks, robots), np.int8)
-    snapshots = set(rulebase.snapshot_ticks(ticks))
-    rule_bases: list[RuleBase] = []
-    started = time.perf_counter()
-    while world.tick < ticks:
-        t = world.tick
-        rows, crs, cas, deciding, poses = [], [], [], [], []
-        for rid, sense in world.senses().items():
-            brain = brains[rid]
-            for batch in brain.observe(sense):  # none with the pheromone off
-                field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
-            x, cr, ca = brain.competition_inputs(None)
-            rows.append(x)
-            crs.append(cr)
-            cas.append(ca)
-            deciding.append(brain)
-            poses.append((sense.x, sense.y, sense.heading, sense.target))
-        acts = {}
-        if deciding:
-            winners = joint_winners([b.rules for b in deciding], rows, crs, cas)
-            for brain, winner in zip(deciding, winners):
-                acts[brain.robot] = brain.act_on(winner)
-        p = np.asarray(poses)
-        xy[t] = p[:, :2]
-        heading[t] = p[:, 2]
-        target[t] = p[:, 3]
-        inputs[t] = rows
-        turn[t] = [acts[b.robot].turn for b in deciding]
-        speed[t] = [acts[b.robot].speed_step for b in deciding]
-        world.step(acts)
-        if world.tick in snapshots:
-            rule_bases += [RuleBase.of(rid, world.tick, b.rules) for rid, b in brains.items()]
-    run = InProcessRun(world, field, brains, profile.brain, time.perf_counter() - started,
-                       True, rule_bases)
+
+    def record(s: Swarm) -> None:  # after each tick: what that tick sensed and did
+        t = s.tick - 1
+        senses = list(s.senses.values())
+        xy[t] = [(c.x, c.y) for c in senses]
+        heading[t] = [c.heading for c in senses]
+        target[t] = [c.target for c in senses]
+        inputs[t] = s.inputs
+        turn[t] = [s.acts[c.robot].turn for c in senses]
+        speed[t] = [s.acts[c.robot].speed_step for c in senses]
+
+    swarm.observe(record)
+    swarm.run(ticks)
+    world = swarm.world
     kind = {k: i for i, k in enumerate(EVENT_KINDS)}
     events = np.array([(t, r, kind[k]) for t, r, k in world.event_log],
                       dtype=np.int64).reshape(-1, 3)
     trails = np.array(world.trail_log, dtype=np.float64).reshape(-1, 3)
-    return run, Trace(xy, heading, target, inputs, turn, speed, events, trails)
+    return swarm, Trace(xy, heading, target, inputs, turn, speed, events, trails)
 
 
 @dataclass(frozen=True)
@@ -420,7 +388,7 @@ def _meta(job: Job, profile) -> dict:
 
 
 def build_profile(name: str, overrides: dict):
-    from antnav.runconfig import apply_overrides, load_profile
+    from antnav.base.settings import apply_overrides, load_profile
 
     profile = load_profile(name)
     if overrides:
@@ -432,9 +400,10 @@ def build_profile(name: str, overrides: dict):
 def run_seed(job: Job) -> tuple[int, float, bool]:
     """Run (unless already on disk for the same values), write the run folder, the trace and
     the learning test. (seed, seconds, ran)."""
+    from antnav.world.scenario import load_scenario
+
     from antnav.experiments.learning import examine_run
     from antnav.launcher.outputs import write_inprocess_run
-    from world.scenario import load_scenario
 
     profile = build_profile(job.profile, job.overrides)
     folder = job.out / f"seed-{job.seed}"
@@ -718,7 +687,7 @@ class Bases:
 
 
 def bases_from(rule_bases, brain_config, body) -> Bases:
-    from robot.rules import decode_direction, decode_speed
+    from antnav.robot.rules import decode_direction, decode_speed
 
     max_o = body.ir_max * np.sqrt(brain_config.ro_genes) * brain_config.max_o_scale
     max_a = body.light_max * np.sqrt(brain_config.ra_genes) * brain_config.max_a_scale
@@ -849,7 +818,7 @@ def light_probe(arena: Arena, body, near_target: int = 0, far_target: int = 1) -
     False and True."""
     import dataclasses
 
-    from world import sensing
+    from antnav.world import sensing
 
     if not len(arena.rects):
         return {}
@@ -935,9 +904,10 @@ def mean_sd(values: Sequence[float]) -> tuple[float, float]:
 
 
 def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> dict:
+    from antnav.base.settings.brain import BodyInfo
+    from antnav.robot import rulebase
+
     from antnav.experiments.learning import random_bases
-    from robot import rulebase
-    from robot.config import BodyInfo
 
     arena = Arena.of(scenario, profile.world)
     body_info = BodyInfo.from_wire(profile.world.body.announce())
@@ -1268,8 +1238,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="seeds at a time (default 1)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
-    from antnav.runconfig import ProfileError
-    from world.scenario import ScenarioError, load_scenario
+    from antnav.base.settings import ProfileError
+    from antnav.world.scenario import ScenarioError, load_scenario
 
     try:
         seeds = parse_seeds(args.seeds)

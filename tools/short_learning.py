@@ -18,8 +18,8 @@ import sys
 from antnav.experiments import learning
 from antnav.experiments.stats import paired
 from antnav.launcher.inprocess import run_inprocess
-from antnav.runconfig import load_profile
-from world.scenario import load_scenario
+from antnav.base.settings import load_profile
+from antnav.world.scenario import load_scenario
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,8 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import msgpack
-
-from antnav.protocol import Event, ProtocolError
+from antnav.base.protocol import Event, ProtocolError
 
 from .results import CHECKPOINT_FILE as CHECKPOINT_FILE  # its file, named where it is light
 from .scenario import Pose
@@ -61,6 +60,7 @@ def world_state(world: World, extra: dict | None = None) -> dict:
             "departed": [[rid, _stats_to_dict(s)] for rid, s in sorted(world.departed.items())],
             "contacts": sorted(list(pair) for pair in world._contacts),
             "events_logged": len(world.event_log), "trails_logged": len(world.trail_log),
+            "series_logged": len(world.series_log),
             **(extra or {})}
 
 

@@ -11,8 +11,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from antnav.protocol import ProtocolError, decode_map
-from antnav.transport import Rejections
+from antnav.base.protocol import ProtocolError, decode_map
+from antnav.base.transport import Rejections
 
 from . import checkpoint, results
 from .checkpoint import CHECKPOINT_FILE, world_state
@@ -68,6 +68,7 @@ class Outputs:
             field = self._empty_field()  # nothing was deposited: no store needed to say so
         if field is not None:
             results.write_field(out, field)
+        self.world.sample_series()  # the last tick: each robot's last row holds its totals
         if self.log is not None:
             self.log.close()
             results.write_summary(out, summary)

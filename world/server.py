@@ -2,7 +2,7 @@
 
 One thread does everything. Each turn of the loop takes one message the link received
 (:mod:`world.wire`; the Zenoh shell, :mod:`world.zenoh_link`, only queues in its
-callbacks: ZENOH-NOTES, never block inside a callback), hands it to the part it is for by
+callbacks: docs/ZENOH.md, never block inside a callback), hands it to the part it is for by
 its type, and then does what became due: start the run, end the tick in play and step the
 world, hold while paused, open the next tick. The parts:
 
@@ -27,8 +27,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.protocol import Keys, ProtocolError, decode_control, encode
-from antnav.transport import Rejections
+from antnav.base.protocol import Keys, ProtocolError, decode_control, encode
+from antnav.base.transport import Rejections
 
 from . import results
 from .broadcast import Broadcast, answer
@@ -393,6 +393,8 @@ class WorldServer:
             misses = self.clock.deadline_misses
             extra["tick_deadline"] = {"seconds": options.tick_deadline_s, "missed": misses,
                                       "fired": misses > 0}
+        if self.world.series_every:
+            extra["series_every"] = self.world.series_every
         if self.startup.resumed_from is not None:
             extra["resumed_from_tick"] = self.startup.resumed_from
         if self.clock.senses_resent:  # how the transport went, not what the robots did

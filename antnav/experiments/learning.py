@@ -26,13 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.configs import config_from_dict
-from robot import rulebase
-from robot.brain import robot_rng
-from robot.config import BodyInfo, BrainConfig
-from robot.rulebase import RuleBase
-from robot.rules import RulePopulation, decode_direction, decode_speed
-from world.config import BodyConfig, WorldConfig
+from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.checks import config_from_dict
+from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.robot import rulebase
+from antnav.robot.brain import robot_rng
+from antnav.robot.rulebase import RuleBase
+from antnav.robot.rules import RulePopulation, decode_direction, decode_speed
 
 from . import trials
 from .trials import BUDGET

@@ -7,7 +7,7 @@ import json
 import statistics
 from pathlib import Path
 
-from antnav.runconfig import Profile
+from antnav.base.settings import Profile
 
 from .curves import PAPER_CLAIMS, SETTLED, curve_table, mean_curve, plot_curves
 from .paper import COLUMNS, LABELS, TABLES
@@ -225,7 +225,7 @@ def representative(specs: list[RunSpec], pheromone: bool) -> RunSpec:
 
 def _figure_field(out: Path, name: str, specs: list[RunSpec]) -> str:
     from antnav.launcher.outputs import render_pheromone_png
-    from world.scenario import load_scenario
+    from antnav.world.scenario import load_scenario
 
     spec = representative(specs, True)
     path = out / f"{name}_field.png"
