@@ -3,7 +3,7 @@
 from collections import Counter
 
 from antnav.base.settings import load_profile
-from antnav.world.scenario import Pose, Scenario, Target
+from antnav.world.scenario import Pose, Scenario, Target, load_scenario
 
 from antnav.launcher.inprocess import run_inprocess
 
@@ -32,3 +32,25 @@ def test_collisions_fall_and_captures_rise_over_a_short_run():
     assert per_1000("collision", late=True) < 0.8 * per_1000("collision", late=False)
     assert per_1000("capture", late=True) > 1.1 * per_1000("capture", late=False)
     assert per_1000("monotony", late=True) < per_1000("monotony", late=False)
+
+
+def test_the_default_profiles_robots_collide_less_and_capture_more_as_they_run():
+    # The profile the results use, in Table 4's arena with the pheromone off: over four seeds
+    # the collisions of the last 5,000 of 20,000 ticks are under half those of the first
+    # 5,000, and the captures are more (measured on the full-length runs of these seeds,
+    # docs/research/paper-test-fresh-seeds.md: collisions 39 then 9, captures 84 then 93).
+    # The learning test's frozen rule bases show no robust gain over random ones in runs this
+    # short (docs/EXPERIMENTS.md, "A short run does not show it"), so this checks learning in
+    # the run itself; first-search's robots pass it too (collisions 54 then 19, captures 37
+    # then 51): it guards the default's learning, it does not tell the profiles apart.
+    default = load_profile("default")
+    scenario = load_scenario("fig6b")
+    ticks, seeds = 20_000, range(310, 314)
+    counts: Counter = Counter()
+    for seed in seeds:
+        run = run_inprocess(scenario, scenario.robots, ticks, seed, pheromone=False,
+                            world_config=default.world, brain_config=default.brain,
+                            field_config=default.field)
+        counts.update((kind, tick // 5000) for tick, _, kind in run.world.event_log)
+    assert counts[("collision", 3)] < 0.5 * counts[("collision", 0)]
+    assert counts[("capture", 3)] > counts[("capture", 0)]
