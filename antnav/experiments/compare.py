@@ -4,7 +4,10 @@ Each OUT is a folder ``reproduce`` wrote (its ``runs/TABLE/{on,off}-seedNN/``). 
 table and column the command prints, per folder, the off and on means over its seeds, the
 increment and the two-sided Mann-Whitney p, beside the paper's increment; then, per folder,
 the paper's five headline effects (captures up in Tables 2-4, mean distance down in Tables 3
-and 4) and whether collisions rise anywhere, and the learning test of the final rule bases.
+and 4) and whether collisions rise anywhere, and the learning test of the final rule bases:
+each robot against the random rule base it started from (Wilcoxon signed-rank over the
+robots), the unpaired test over runs the record used before beside it, and the random rule
+bases' spread per robot.
 Every figure comes from the runs' own files, so the same folders print the same table.
 """
 
@@ -12,13 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .learning import LEARNING_FILE, ratio
+from .calibrate import distance, paper_scaled
+from .learning import LEARNING_FILE, RunTest, ratio, robot_pairs
 from .paper import COLUMNS, LABELS, TABLES
-from .stats import ALPHA, Comparison, compare
+from .stats import ALPHA, Comparison, compare, paired
 
 # The paper's headline effects (section 4): (table, column, the sign the paper reports).
 HEADLINE = (("table2", "captures", +1), ("table3", "captures", +1), ("table4", "captures", +1),
@@ -34,6 +39,21 @@ class Experiment:
     seeds: tuple[int, ...]
     totals: dict[tuple[str, bool], list[dict]]
     learning: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per run
+    robots: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per robot
+    ticks: dict[str, int]  # table -> the runs' iterations
+
+    def distance(self, pheromone: bool = False) -> float | None:
+        """calibrate's distance of one arm to the paper's nine cells of that arm (None when
+        a table's runs are missing)."""
+        ours, paper = {}, {}
+        for table in TABLES:
+            runs = self.totals.get((table, pheromone))
+            if not runs:
+                return None
+            for column, value in paper_scaled(table, self.ticks[table], pheromone).items():
+                ours[(table, column)] = statistics.fmean(t[column] for t in runs)
+                paper[(table, column)] = value
+        return distance(ours, paper)
 
     def comparison(self, table: str, column: str) -> Comparison | None:
         on, off = self.totals.get((table, True)), self.totals.get((table, False))
@@ -46,6 +66,8 @@ def load_experiment(out: Path) -> Experiment:
     """Every complete run under ``out/runs``; ValueError when there is none."""
     totals: dict[tuple[str, bool], list[dict]] = {}
     learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
+    robots: dict[tuple[str, bool], list[tuple[int, int]]] = {}
+    ticks: dict[str, int] = {}
     profiles, seeds = set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
         summary = json.loads(path.read_text())
@@ -54,17 +76,22 @@ def load_experiment(out: Path) -> Experiment:
             continue
         key = (table, bool(summary["pheromone"]))
         totals.setdefault(key, []).append(summary["totals"])
+        ticks[table] = int(summary["ticks"])
         profiles.add((summary.get("profile") or {}).get("name", "?"))
         seeds.add(int(summary["seed"]))
         test = path.parent / LEARNING_FILE
         if test.is_file():
-            final = json.loads(test.read_text()).get("final") or {}
+            doc = json.loads(test.read_text())
+            final = doc.get("final") or {}
             if "learnt" in final:
                 learning.setdefault(key, []).append((final["learnt"], final["random"]))
+                robots.setdefault(key, []).extend(
+                    robot_pairs([RunTest.from_dict(path.parent, doc)]))
     if not totals:
         raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
                          "folder?)")
-    return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning)
+    return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
+                      robots, ticks)
 
 
 def _mean(value: float | None, column: str) -> str:
@@ -99,7 +126,8 @@ def render(experiments: list[Experiment]) -> str:
                          f"{_inc(paper.increment(column))} | " + " | ".join(cells) + " |")
     lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
     rows = {"headline effects the paper's way at p < 0.05 (of 5)": [],
-            "collisions up with pheromone (p < 0.05)": []}
+            "collisions up with pheromone (p < 0.05)": [],
+            "distance to the paper's nine cells (calibrate's), off arm; on arm": []}
     for e in experiments:
         held = 0
         for table, column, sign in HEADLINE:
@@ -111,8 +139,13 @@ def render(experiments: list[Experiment]) -> str:
         rows["headline effects the paper's way at p < 0.05 (of 5)"].append(str(held))
         rows["collisions up with pheromone (p < 0.05)"].append(
             "Table " + ", ".join(up) if up else "none")
+        off, on = e.distance(False), e.distance(True)
+        rows["distance to the paper's nine cells (calibrate's), off arm; on arm"].append(
+            "; ".join("—" if d is None else f"{d:.3f}" for d in (off, on)))
     for arm, pheromone in (("off", False), ("on", True)):
-        label = f"learning test, pheromone {arm}: learnt / random captures (ratio, p) T2; T3; T4"
+        label = (f"learning test, pheromone {arm}: learnt / random captures (ratio, p paired "
+                 "Wilcoxon over robots, p unpaired Mann–Whitney over runs: the old test) "
+                 "T2; T3; T4")
         rows[label] = []
         for e in experiments:
             parts = []
@@ -123,8 +156,19 @@ def render(experiments: list[Experiment]) -> str:
                     continue
                 learnt, random = [a for a, _ in pairs], [b for _, b in pairs]
                 c = compare(learnt, random)
-                parts.append(f"{ratio(sum(learnt), sum(random)):.2f} ({_p(c.p)})")
+                pr = paired(e.robots.get((table, pheromone), []))
+                parts.append(f"{ratio(sum(learnt), sum(random)):.2f} ({_p(pr.p)}, {_p(c.p)})")
             rows[label].append("; ".join(parts))
+    label = "random rule bases, captures per robot (mean ± sd, range) T2; T3; T4"
+    rows[label] = []
+    for e in experiments:  # the same seeds draw the same random rule bases on both arms
+        parts = []
+        for table in TABLES:
+            pr = paired(e.robots.get((table, False)) or e.robots.get((table, True)) or [])
+            parts.append("—" if pr.n == 0 else
+                         f"{pr.baseline.mean:.1f} ± {pr.baseline.sd or 0:.1f} "
+                         f"({pr.low:.0f}–{pr.high:.0f})")
+        rows[label].append("; ".join(parts))
     for label, cells in rows.items():
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -35,6 +35,8 @@ from .checks import ProfileError, toml_value
 DEFAULT = "default"          # the profile a run uses when none is named
 PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
 PROFILE_SUFFIX = ".toml"
+# Old names of built-in profiles, so that recorded commands still run: old name -> file name.
+PROFILE_ALIASES = {"issue12": "first-search"}
 TOP_KEYS = ("name", "description")
 
 
@@ -42,6 +44,7 @@ TOP_KEYS = ("name", "description")
 def builtin_profile_text(name: str) -> str | None:
     """The text of built-in profile ``name`` (None: there is none). Cached: the package's
     files do not change while a process runs."""
+    name = PROFILE_ALIASES.get(name, name)
     resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
     return resource.read_text(encoding="utf-8") if resource.is_file() else None
 
