@@ -6,9 +6,9 @@ import shlex
 from pathlib import Path
 
 import pytest
+from antnav.base.settings import load_profile
 
 from antnav.experiments.__main__ import parse_args
-from antnav.base.settings import load_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = "python -m antnav.experiments "

@@ -193,8 +193,9 @@ def readings_off_the_text(result: dict) -> int:
 
 
 def pheromone_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
-    """The declared rule of the pheromone stage (docs/research/pheromone-readings.md): among the variants within the noise of the closest on the on arm, the one
-    with the fewest readings away from the text's, ties to the lower distance."""
+    """The declared rule of the pheromone stage (docs/research/pheromone-readings.md): among
+    the variants within the noise of the closest on the on arm, the one with the fewest
+    readings away from the text's, ties to the lower distance."""
     near = _within_noise(results)
     if not near:
         return None, []
@@ -214,11 +215,11 @@ def _within_noise(results: list[dict]) -> list[dict]:
                   key=lambda r: r["distance"])
 
 
-# The declared rule of the second search (docs/research/second-search.md, committed before its runs):
-# two variants' distances are within the noise when they differ by less than the spread of
-# their difference, sqrt(sd1^2 + sd2^2); among the variants within the noise of the closest,
-# the one whose robots learnt most (learning_score) is chosen, and learning scores within
-# LEARNING_TIE of each other go to the lower distance.
+# The declared rule of the second search (docs/research/second-search.md, committed before
+# its runs): two variants' distances are within the noise when they differ by less than the
+# spread of their difference, sqrt(sd1^2 + sd2^2); among the variants within the noise of the
+# closest, the one whose robots learnt most (learning_score) is chosen, and learning scores
+# within LEARNING_TIE of each other go to the lower distance.
 LEARNING_TIE = 0.1
 
 
