@@ -32,7 +32,7 @@ class BodyConfig:
     light_max: int = 500
     # chosen: intensity halves at this distance from the sensor: 1 / (1 + (d / d_half)^2).
     # The default profile: 3,000 d.u., the target visible across the arena (calibrated on the
-    # pheromone-off arm, docs/EXPERIMENTS.md, the second search; issue12: 1,500); legacy and
+    # pheromone-off arm, docs/research/second-search.md; first-search: 1,500); legacy and
     # literal: 200.
     light_half_distance: float = 3000.0
     # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
