@@ -21,8 +21,7 @@ import warnings
 from pathlib import Path
 
 from antnav.base.settings import DEFAULT, Profile
-from antnav.base.settings.checks import ProfileError
-from antnav.world.scenario import Scenario, ScenarioError
+from antnav.world.scenario import Scenario
 
 from . import inputs
 from .launcher.progress import ProgressArg
@@ -53,7 +52,7 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
     holds a run, FileExistsError; a run that fails, RuntimeError."""
     from .launcher.cli import execute
     from .launcher.options import LaunchOptions
-    from .launcher.plan import LaunchError, keyword, plan_run
+    from .launcher.plan import LaunchError, RunFolderTaken, keyword, plan_run
 
     robots = inputs.optional_integer("robots", robots, minimum=1)
     ticks = inputs.optional_integer("ticks", ticks, minimum=1)
@@ -70,9 +69,6 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
     if out is not None and not isinstance(out, str | Path):
         raise TypeError(f"out must be a folder (a str or a Path) or None, got {out!r}")
     folder = Path(out) if out is not None else None
-    if folder is not None and overwrite is False and _holds_run(folder):
-        raise FileExistsError(f"out={str(folder)!r}: holds a run already; give overwrite=True "
-                              f"to replace it, or another folder")
     scratch = None
     if distributed and folder is None:  # the processes write files: a folder, then none
         scratch = folder = Path(tempfile.mkdtemp(prefix="antnav-run-"))
@@ -81,8 +77,8 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
             plan = plan_run(scenario=scenario, profile=profile, robots=robots, ticks=ticks,
                             seed=seed, pheromone=arm, inprocess=not distributed, out=folder,
                             every=every, overwrite=overwrite, spell=keyword)
-        except (ScenarioError, ProfileError):
-            raise
+        except RunFolderTaken as exc:
+            raise FileExistsError(str(exc)) from None
         except LaunchError as exc:  # no room in the arena, an unusable folder ...
             raise ValueError(str(exc)) from None
         stream = sys.stderr if progress is True else io.StringIO()
@@ -105,12 +101,6 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
         warnings.warn(f"the run stopped at tick {result.summary['ticks']} of {plan.ticks}",
                       PartialRunWarning, stacklevel=2)
     return result
-
-
-def _holds_run(folder: Path) -> bool:
-    from .launcher.plan import RUN_FILES
-
-    return folder.is_dir() and any((folder / name).exists() for name in RUN_FILES)
 
 
 __all__ = ["run"]

@@ -26,12 +26,13 @@ from antnav.base.protocol import Act, PheromoneReading, Sense
 from antnav.base.settings import DEFAULT, Profile, load_profile
 from antnav.base.settings.brain import BodyInfo
 from antnav.launcher.outputs import inprocess_summary, write_inprocess_run
+from antnav.launcher.plan import arena_room
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
-from antnav.world.scenario import Scenario, free_start_poses, load_scenario
+from antnav.world.scenario import Scenario, load_scenario
 from antnav.world.sim import World
 
 from . import inputs
@@ -66,8 +67,7 @@ class Swarm:
         self.ticks = inputs.optional_integer("ticks", ticks, minimum=1) or self.scenario.ticks
         self.every = inputs.integer("every", every, minimum=0)
         self.robot_count = self.scenario.robots if count is None else count
-        room = len(free_start_poses(self.scenario, self.robot_count, self.profile.body.radius,
-                                    self.seed, partial=True))
+        room = arena_room(self.scenario, self.robot_count, self.seed, self.profile.body.radius)
         if room < self.robot_count:
             raise ValueError(
                 f"robots={self.robot_count}: the {self.scenario.name} arena holds {room} "
@@ -146,7 +146,7 @@ class Swarm:
 
     def _tick(self) -> None:
         world, field, brains, pheromone = self.world, self.store, self.brains, self.pheromone
-        inputs_, crs, cas, deciding = [], [], [], []
+        rows, crs, cas, deciding = [], [], [], []
         concentrations = {}  # the readings under the robots, for the world's diagnostics
         senses = world.senses()
         for rid, sense in senses.items():
@@ -159,7 +159,7 @@ class Swarm:
                 reading = PheromoneReading(sense.tick, kind, concentration)
                 concentrations[rid] = concentration
             x, cr, ca = brain.competition_inputs(reading)
-            inputs_.append(x)
+            rows.append(x)
             crs.append(cr)
             cas.append(ca)
             deciding.append(brain)
@@ -168,12 +168,12 @@ class Swarm:
         acts = {}
         if deciding:
             if [b.robot for b in deciding] == self._order:
-                winners = self._competition.winners(inputs_, crs, cas)
+                winners = self._competition.winners(rows, crs, cas)
             else:
-                winners = joint_winners([b.rules for b in deciding], inputs_, crs, cas)
+                winners = joint_winners([b.rules for b in deciding], rows, crs, cas)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
-        self.senses, self.inputs, self.acts = senses, inputs_, acts
+        self.senses, self.inputs, self.acts = senses, rows, acts
         world.step(acts)
         tick = world.tick
         if tick in self._snapshots:

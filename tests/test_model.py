@@ -123,7 +123,7 @@ def test_a_progress_function_is_called_with_tick_and_total():
 def test_an_existing_run_folder_is_refused_unless_overwritten(tmp_path):
     args = dict(scenario="fig6b", robots=2, ticks=30, progress=False, out=tmp_path / "r")
     first = antnav.run(**args)
-    with pytest.raises(FileExistsError, match="holds a run already; give overwrite=True"):
+    with pytest.raises(FileExistsError, match=r"holds a run already .*; give overwrite=True"):
         antnav.run(**{**args, "seed": 9})
     assert antnav.Run.load(tmp_path / "r").same_results(first)  # nothing lost
     again = antnav.run(**{**args, "seed": 9}, overwrite=True)

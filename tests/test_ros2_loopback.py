@@ -50,7 +50,7 @@ class GraphCache:
 
     def poll(self) -> None:
         """Take the tokens that arrived; subscribe each new publisher's key (not in a
-        callback: ZENOH-NOTES)."""
+        callback: docs/ZENOH.md)."""
         while True:
             try:
                 token, kind = self._new.get_nowait()

@@ -16,10 +16,6 @@ from antnav.world.scenario import Scenario
 
 ProgressFn = Callable[[int, float, dict], None]
 
-# What run_inprocess returns: the swarm after its run (world, field, brains, rule_bases, ...).
-InProcessRun = Swarm
-
-
 def configs_profile(world_config: WorldConfig, brain_config: BrainConfig,
                     field_config: FieldConfig) -> Profile:
     """A profile of bare configs, for callers that hold configs rather than a profile."""

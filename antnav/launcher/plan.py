@@ -37,6 +37,10 @@ class LaunchError(Exception):
         self.code, self.note = code, note
 
 
+class RunFolderTaken(LaunchError):
+    """The results folder holds a run and the caller did not ask to overwrite it."""
+
+
 # How a caller spells a parameter and its value: "--out runs/x" or "out='runs/x'".
 Spelling = Callable[[str, object], str]
 
@@ -146,12 +150,12 @@ def _prepare_out(out: Path, record: Path | None, overwrite: bool, spell: Spellin
     """``out`` absolute (the children run in the project folder, not in the caller's), made,
     checked writable, refused if it holds a run and ``overwrite`` is not given, and cleared
     of the state (checkpoints, a store's journal) that would change this run's results."""
-    out = out.resolve()
+    given, out = out, out.resolve()  # errors name the folder as the caller gave it
     held = [name for name in RUN_FILES if (out / name).exists()] if out.is_dir() else []
     if held and not overwrite:
         hint = "--overwrite" if spell is flag else "overwrite=True"
-        raise LaunchError(f"{spell('out', out)}: holds a run already ({held[0]}); give "
-                          f"{hint} to replace it, or another folder")
+        raise RunFolderTaken(f"{spell('out', given)}: holds a run already ({held[0]}); give "
+                             f"{hint} to replace it, or another folder")
     problem = _check_outputs(out, record, spell)
     if problem:
         raise LaunchError(problem)

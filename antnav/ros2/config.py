@@ -30,7 +30,7 @@ class Ros2Config:
     frame: str = "map"
     # the attachment rmw_zenoh expects: COMPACT for Jazzy 0.2.4 and later (docs/ROS2.md).
     attachment: AttachmentFormat = AttachmentFormat.COMPACT
-    # chosen: explicit timeout of every query (ZENOH-NOTES: always give one).
+    # chosen: explicit timeout of every query (docs/ZENOH.md: every wait has a timeout).
     query_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:

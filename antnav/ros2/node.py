@@ -8,7 +8,7 @@ subscriber. ``ros2 node list``, ``ros2 topic list`` and ``ros2 topic echo`` on a
 whose rmw_zenoh sessions reach the same Zenoh network find them (docs/ROS2.md).
 
 Zenoh callbacks only hand what arrives to the handler given, which must not block
-(ZENOH-NOTES); publishing happens on the caller's thread.
+(docs/ZENOH.md: callbacks only queue work); publishing happens on the caller's thread.
 """
 
 from __future__ import annotations
