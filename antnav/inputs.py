@@ -48,8 +48,18 @@ def pheromone(value: Any, name: str = "pheromone") -> bool:
     raise TypeError(f"{name} must be True, False, 'on' or 'off', got {_show(value)}")
 
 
+def flag(name: str, value: Any) -> bool:
+    """A yes/no switch: True or False (a NumPy bool too), never a truthy string or number."""
+    if isinstance(value, bool):
+        return value
+    if hasattr(value, "dtype") and getattr(value, "shape", None) == () and \
+            value.dtype.kind == "b":
+        return bool(value)
+    raise TypeError(f"{name} must be True or False, got {_show(value)}")
+
+
 def _show(value: Any) -> str:
     return f"{value!r} ({type(value).__name__})"
 
 
-__all__ = ["integer", "optional_integer", "pheromone", "seed"]
+__all__ = ["flag", "integer", "optional_integer", "pheromone", "seed"]

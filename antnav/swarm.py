@@ -51,14 +51,16 @@ class Swarm:
     profile file or a :class:`~antnav.base.settings.Profile`; ``ticks``: the run's length
     (default the scenario's iterations), which places the rule-base snapshots at its quarters
     and is what :meth:`run` runs to; ``every``: keep the series (each robot's state every
-    ``every`` ticks, :attr:`series`; 0: none).
+    ``every`` ticks, :attr:`series`; 0: none); ``learning``: False freezes every robot's
+    rule base as the random one it starts with (a control for the same robots without
+    learning; summary.json then records ``"learning": false``).
 
     Stepping 1,000 ticks and then 1,000 more gives exactly the run of 2,000."""
 
     def __init__(self, scenario: str | Path | Scenario = "fig4", robots: int | None = None,
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
-                 every: int = 0) -> None:
+                 every: int = 0, learning: bool = True) -> None:
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self.profile = profile if isinstance(profile, Profile) else load_profile(profile)
         self.seed = inputs.seed(seed)
@@ -66,6 +68,7 @@ class Swarm:
         count = inputs.optional_integer("robots", robots, minimum=1)
         self.ticks = inputs.optional_integer("ticks", ticks, minimum=1) or self.scenario.ticks
         self.every = inputs.integer("every", every, minimum=0)
+        self.learning = inputs.flag("learning", learning)
         self.robot_count = self.scenario.robots if count is None else count
         room = arena_room(self.scenario, self.robot_count, self.seed, self.profile.body.radius)
         if room < self.robot_count:
@@ -81,7 +84,8 @@ class Swarm:
         self.brains: dict[int, Brain] = {}
         for rid in range(self.robot_count):
             self.world.add_robot(rid)
-            self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone)
+            self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone,
+                                    learning=self.learning)
         # Every brain's competition in one compiled call; the same winners as each brain's own
         # decide() (robot.rules.JointCompetition), which the distributed robots run.
         self._order = list(self.brains)

@@ -75,11 +75,16 @@ def robot_rng(seed: int, robot: int) -> np.random.Generator:
 
 class Brain:
     def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
-                 body: BodyInfo = BodyInfo(), pheromone: bool = True) -> None:
+                 body: BodyInfo = BodyInfo(), pheromone: bool = True, *,
+                 learning: bool = True) -> None:
         self.robot = robot
         self.config = config
         self.body = body
         self.pheromone = pheromone
+        # A control, not a reading of the paper: with learning off the rule base stays the
+        # random one it started as (no event rewrites it); events, counts and deposits are
+        # as with learning on.
+        self.learning = learning
         self.rng = robot_rng(seed, robot)
         self.rules = RulePopulation(config, body, self.rng)
         self.stats = BrainStats()
@@ -237,13 +242,16 @@ class Brain:
             self.stats.monotony_timeout += 1
         else:
             self.stats.monotony_circling += 1
-        self.stats.evolutions += 1
         self.consecutive_captures = 0
-        count = config.monotony_replace_count \
-            or evolution.offspring_count(config.procreation_reset, config.population)
-        evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
-                                     np.array(self._strength, dtype=np.float64), count, self.rng,
-                                     negative_only=config.monotony_replace_scope == "negative")
+        if self.learning:
+            self.stats.evolutions += 1
+            count = config.monotony_replace_count \
+                or evolution.offspring_count(config.procreation_reset, config.population)
+            evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
+                                         np.array(self._strength, dtype=np.float64), count,
+                                         self.rng,
+                                         negative_only=config.monotony_replace_scope
+                                         == "negative")
         self._pending_events.append(MONOTONY)
         self._cause = cause
         self._steps_since_capture = 0
@@ -251,6 +259,9 @@ class Brain:
 
     def _evolve(self, event: Event, direction_error: np.ndarray, rate: int, kind: str,
                 speed: str) -> None:
+        if not self.learning:
+            self._reset_stretch()
+            return
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)

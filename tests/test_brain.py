@@ -257,6 +257,29 @@ def test_robot_contact_triggers_no_evolution():
     assert brain.stats.evolutions == 0
 
 
+def test_with_learning_off_no_event_rewrites_the_rules_but_every_event_counts():
+    # The frozen control (Brain(learning=False)): the same random rules, the same deposits
+    # and counts; with learning on the same events rewrite rules.
+    def events_of(learning):
+        brain = Brain(0, seed=4, config=BrainConfig(monotony_steps=30), learning=learning)
+        start = brain.rules.state()
+        drive(brain, 5)
+        deposits = brain.observe(sense(5, events=[collision()]))
+        brain.decide(None)
+        deposits += brain.observe(sense(6, events=[capture()]))
+        brain.decide(None)
+        drive(brain, 40, start=7)  # a monotony event at the 30th step after the capture
+        return brain, start, [(d.kind, d.points) for d in deposits]
+
+    frozen, start, frozen_deposits = events_of(False)
+    learning, _, learning_deposits = events_of(True)
+    assert frozen.rules.state() == start and frozen.stats.evolutions == 0
+    assert learning.rules.state() != start and learning.stats.evolutions == 3
+    for brain in (frozen, learning):
+        assert (brain.stats.collisions, brain.stats.captures, brain.stats.monotony) == (1, 1, 1)
+    assert frozen_deposits == learning_deposits
+
+
 def test_consecutive_captures_lower_the_procreation_rate_and_collision_resets_it():
     brain = Brain(0, seed=4)
     changed = []

@@ -171,3 +171,16 @@ def test_a_partial_run_says_so_when_loaded(tmp_path):
         summary["complete"] = True
         (out / "summary.json").write_text(json.dumps(summary))
         antnav.Run.load(out)
+
+
+def test_a_frozen_control_keeps_its_first_rules_and_says_so():
+    frozen = antnav.Swarm("fig6b", seed=3, pheromone=False, ticks=600, learning=False)
+    first = [b.rules.state() for b in frozen.brains.values()]
+    frozen.run()
+    assert frozen.totals["collisions"] + frozen.totals["captures"] > 0  # events happened
+    assert [b.rules.state() for b in frozen.brains.values()] == first
+    assert frozen.result().summary["learning"] is False
+    learning = antnav.Swarm("fig6b", seed=3, pheromone=False, ticks=600).run()
+    assert "learning" not in learning.summary  # a learning run's summary is as it always was
+    with pytest.raises(TypeError, match="learning must be True or False"):
+        antnav.Swarm("fig6b", learning="no")

@@ -44,7 +44,10 @@ def inprocess_summary(run: Swarm, *, ticks: int, pheromone: bool,
                            wall_time_s=run.wall_time_s, mode="inprocess",
                            complete=run.complete,
                            extra={"rejections": {}, "timing": "lockstep",
-                                  **({"series_every": every} if every else {})})
+                                  **({"series_every": every} if every else {}),
+                                  # only a frozen control says so: learning runs keep the
+                                  # summary they always had
+                                  **({} if run.learning else {"learning": False})})
 
 
 def field_doc(run: Swarm) -> dict:
