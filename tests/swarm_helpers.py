@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -44,6 +45,14 @@ class Launch:
         kids = children_of(self.proc.pid)
         self.seen_children.update(kids)
         return kids
+
+    def ticks_shown(self) -> int:
+        """The last tick the launcher's progress line has shown (0 before the first)."""
+        # pread, not seek and read: the launcher writes through the same file offset.
+        fd = self._err.fileno()
+        text = os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
+        shown = re.findall(r"tick (\d+)/", text)
+        return int(shown[-1]) if shown else 0
 
     def wait(self, timeout: float) -> tuple[int, str, str]:
         self.proc.wait(timeout=timeout)

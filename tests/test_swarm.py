@@ -114,7 +114,9 @@ def test_ctrl_c_stops_every_process_and_writes_partial_results(tmp_path):
                     "--out", str(tmp_path))
     try:
         assert wait_until(lambda: len(launch.children()) == 5, 30)
-        time.sleep(3.0)
+        # Interrupted once the run is under way (a fixed wait found no tick done on a loaded
+        # machine, where the robots take longer to join).
+        assert wait_until(lambda: launch.ticks_shown() > 0, 60)
         launch.proc.send_signal(signal.SIGINT)
         code, _, err = launch.wait(timeout=40)
     finally:
