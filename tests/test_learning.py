@@ -1,10 +1,12 @@
-"""Robots that start from random rules learn: fewer collisions, more captures, less monotony."""
+"""Robots that start from random rules learn: fewer collisions, more captures, less monotony,
+and against themselves with learning off."""
 
 from collections import Counter
 
 from antnav.base.settings import load_profile
-from antnav.world.scenario import Pose, Scenario, Target, load_scenario
+from antnav.world.scenario import Pose, Scenario, Target
 
+from antnav import Swarm
 from antnav.launcher.inprocess import run_inprocess
 
 # A simple arena: no obstacles, two targets 283 d.u. apart, two robots.
@@ -34,23 +36,36 @@ def test_collisions_fall_and_captures_rise_over_a_short_run():
     assert per_1000("monotony", late=True) < per_1000("monotony", late=False)
 
 
-def test_the_default_profiles_robots_collide_less_and_capture_more_as_they_run():
-    # The profile the results use, in Table 4's arena with the pheromone off: over four seeds
-    # the collisions of the last 5,000 of 20,000 ticks are under half those of the first
-    # 5,000, and the captures are more (measured on the full-length runs of these seeds,
-    # docs/research/paper-test-fresh-seeds.md: collisions 39 then 9, captures 84 then 93).
-    # The learning test's frozen rule bases show no robust gain over random ones in runs this
-    # short (docs/EXPERIMENTS.md, "A short run does not show it"), so this checks learning in
-    # the run itself; first-search's robots pass it too (collisions 54 then 19, captures 37
-    # then 51): it guards the default's learning, it does not tell the profiles apart.
-    default = load_profile("default")
-    scenario = load_scenario("fig6b")
+def test_the_default_profiles_robots_learn_against_themselves_frozen():
+    # The profile the results use, in Table 4's arena with the pheromone off, four seeds of
+    # 20,000 ticks, each run twice: as it is, and with every rule base frozen as the random one
+    # it starts with (Swarm(learning=False)): same seed, same start, same first rules.
+    # - Over the run: the collisions of the last 5,000 ticks are under half those of the first
+    #   5,000, and the captures more (39 then 9, 84 then 93).
+    # - Paired, robot by robot (12 robots): with learning they collide less (10 of 12; Wilcoxon
+    #   p 0.0024) and capture more (10 of 12; sign test p 0.039). Frozen, most robots never
+    #   capture, and the few whose random rules seek the light well capture more than with
+    #   learning (223 against 22): hence a sign test for captures, not a sum.
+    # Measured: `python tools/frozen_control.py --ticks 20000 --seeds 310-313`; on seeds
+    # 314-317 the same holds (10 of 12 and 10 of 12; docs/EXPERIMENTS.md).
+    from scipy import stats
+
     ticks, seeds = 20_000, range(310, 314)
     counts: Counter = Counter()
+    learnt, frozen = [], []
     for seed in seeds:
-        run = run_inprocess(scenario, scenario.robots, ticks, seed, pheromone=False,
-                            world_config=default.world, brain_config=default.brain,
-                            field_config=default.field)
-        counts.update((kind, tick // 5000) for tick, _, kind in run.world.event_log)
+        for learning, rows in ((True, learnt), (False, frozen)):
+            swarm = Swarm("fig6b", seed=seed, pheromone=False, ticks=ticks, learning=learning)
+            swarm.run()
+            robots = swarm.world.all_stats()
+            rows += [(robots[r].captures, robots[r].collisions) for r in sorted(robots)]
+            if learning:
+                counts.update((kind, tick // 5000) for tick, _, kind in swarm.world.event_log)
     assert counts[("collision", 3)] < 0.5 * counts[("collision", 0)]
     assert counts[("capture", 3)] > counts[("capture", 0)]
+    more = sum(a[0] > b[0] for a, b in zip(learnt, frozen))
+    fewer = sum(a[0] < b[0] for a, b in zip(learnt, frozen))
+    assert stats.binomtest(more, more + fewer).pvalue < 0.05 and more > fewer
+    collisions = stats.wilcoxon([a[1] for a in learnt], [b[1] for b in frozen])
+    assert collisions.pvalue < 0.01
+    assert sum(a[1] for a in learnt) < sum(b[1] for b in frozen)
