@@ -75,8 +75,14 @@ def robot_rng(seed: int, robot: int) -> np.random.Generator:
 
 class Brain:
     def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
-                 body: BodyInfo = BodyInfo(), pheromone: bool = True) -> None:
+                 body: BodyInfo = BodyInfo(), pheromone: bool = True,
+                 learning: bool = True) -> None:
+        """``learning`` False freezes the rule base: events are still counted and acted on
+        (the retrace after a collision, trails, monotony's timer), but no evolution rewrites
+        a rule. That is a frozen controller driven in a world (the learning test's rule bases
+        in an arena of their own, tools/fig6a_learnable.py); a run's robots always learn."""
         self.robot = robot
+        self.learning = learning
         self.config = config
         self.body = body
         self.pheromone = pheromone
@@ -177,6 +183,12 @@ class Brain:
                    speed_step=rules.speed.item(winner), retrace=self._retrace,
                    events=self._pending_events, cause=self._cause)
 
+    @property
+    def last_winner(self) -> int:
+        """The rule that acted this tick (after :meth:`decide`; -1 before it): for probes that
+        follow which rules act where."""
+        return self._last_winner
+
     # -- events -------------------------------------------------------------
 
     def _on_collision(self, event: Event) -> list[Deposit]:
@@ -237,13 +249,15 @@ class Brain:
             self.stats.monotony_timeout += 1
         else:
             self.stats.monotony_circling += 1
-        self.stats.evolutions += 1
         self.consecutive_captures = 0
         count = config.monotony_replace_count \
             or evolution.offspring_count(config.procreation_reset, config.population)
-        evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
-                                     np.array(self._strength, dtype=np.float64), count, self.rng,
-                                     negative_only=config.monotony_replace_scope == "negative")
+        if self.learning:
+            self.stats.evolutions += 1
+            evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
+                                         np.array(self._strength, dtype=np.float64), count,
+                                         self.rng,
+                                         negative_only=config.monotony_replace_scope == "negative")
         self._pending_events.append(MONOTONY)
         self._cause = cause
         self._steps_since_capture = 0
@@ -254,9 +268,10 @@ class Brain:
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)
-        evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
-                         replacement=self.config.replacement_for(kind), speed=speed)
-        self.stats.evolutions += 1
+        if self.learning:
+            evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
+                             replacement=self.config.replacement_for(kind), speed=speed)
+            self.stats.evolutions += 1
         self._reset_stretch()
 
     def _reset_stretch(self) -> None:

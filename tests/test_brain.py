@@ -681,3 +681,27 @@ def test_eq1_normalisers_scale_each_term():
     np.testing.assert_allclose(scaled.similarity(eo, ea), o / 4 + 2 * a)
     with pytest.raises(ValueError, match="max_o_scale"):
         BrainConfig(max_o_scale=0.0)
+
+
+def test_a_frozen_brain_acts_on_events_but_never_rewrites_a_rule():
+    config = BrainConfig(monotony_steps=30)
+    learner = Brain(0, seed=7, config=config)
+    frozen = Brain(0, seed=7, config=config, learning=False)
+    start = frozen.rules.state()
+    acts = {}
+    for brain in (learner, frozen):
+        drive(brain, 12)
+        brain.observe(sense(12, x=124.0, events=[collision()]))
+        collided = brain.decide(None)
+        brain.observe(sense(13, events=[capture()]))
+        brain.decide(None)
+        out = []
+        for t in range(14, 50):
+            brain.observe(sense(t))
+            out += brain.decide(None).events
+        acts[brain is frozen] = (collided.retrace, out)
+    # The same events and retrace, but only the learner's rules changed (3 evolutions).
+    assert acts[True] == acts[False] == (10, [MONOTONY])
+    assert frozen.rules.state() == start and frozen.stats.evolutions == 0
+    assert learner.rules.state() != start and learner.stats.evolutions == 3
+    assert frozen.stats.collisions == frozen.stats.captures == frozen.stats.monotony == 1
