@@ -278,3 +278,67 @@ def test_the_pheromone_rule_prefers_the_text_within_the_noise():
     assert pheromone_choice([closer, one_off, far])[0] is one_off  # 1 off beats 2 off
     text["distance"] = 0.60  # outside the noise of the closest: not a candidate
     assert pheromone_choice([closer, one_off, text])[0] is one_off
+
+
+ARENA = """
+name = "fig6a-narrow"
+width = 1000.0
+height = 600.0
+robots = 5
+ticks = 40000
+
+[[obstacles]]
+x0 = 490.0
+y0 = 250.0
+x1 = 510.0
+y1 = 350.0
+
+[[targets]]
+x = 360.0
+y = 300.0
+
+[[targets]]
+x = 640.0
+y = 300.0
+"""
+
+ARENA_VARIANTS = """
+[[variant]]
+name = "narrow"
+reading = "Figure 6(a) is lost: a narrower obstacle"
+[variant.scenarios]
+table3 = "narrow.toml"
+"""
+
+
+def test_tables_restricts_the_runs_and_a_variant_can_replace_a_tables_arena(tmp_path):
+    (tmp_path / "narrow.toml").write_text(ARENA)
+    variants = tmp_path / "arenas.toml"
+    variants.write_text(ARENA_VARIANTS)
+    done = calibrate(tmp_path / "out", variants, "--tables", "table3")
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "out"
+    summaries = {p.relative_to(out).parts[1]: json.loads(p.read_text())
+                 for p in out.glob("variants/*/runs/*/*/summary.json")}
+    # Table 3 alone, two seeds per variant; the variant's runs in its own arena.
+    assert sorted(p.parts[-2] for p in out.glob("variants/*/runs/*/*")) == ["table3"] * 4
+    assert {p.relative_to(out).parts[1]: json.loads(p.read_text())["scenario"]
+            for p in out.glob("variants/*/runs/*/*/summary.json")} == \
+        {"base": "fig6a", "narrow": "fig6a-narrow"}
+    doc = json.loads((out / "calibration.json").read_text())
+    assert list(doc["tables"]) == ["table3"]
+    for r in doc["variants"]:
+        assert list(r["cells"]) == ["table3"]
+        ours = {("table3", c): r["cells"]["table3"][c]["mean"] for c in ("collisions",
+                                                                         "captures", "monotony")}
+        scaled = {k: r["cells"]["table3"][k[1]]["paper_scaled"] for k in ours}
+        assert r["distance"] == pytest.approx(distance(ours, scaled))
+    report = (out / "calibration.md").read_text()
+    assert "arm of Table 3 is run" in report and "T3 arena `fig6a-narrow`" in report
+    assert summaries  # the arena file was read relative to the variants file
+    bad = tmp_path / "bad.toml"
+    bad.write_text(ARENA_VARIANTS.replace("table3 =", "table9 ="))
+    done = calibrate(tmp_path / "bad-out", bad, "--tables", "table3")
+    assert done.returncode == 2 and "scenarios: no table 'table9'" in done.stderr
+    done = calibrate(tmp_path / "bad-out", variants, "--tables", "table5")
+    assert done.returncode == 2 and "--tables" in done.stderr

@@ -48,7 +48,7 @@ CELLS = ("collisions", "captures", "monotony")  # the paper's three columns of e
 FLOOR = 0.5
 # Diagnostics a run's summary.json may carry in totals (skipped quietly when absent).
 DIAGNOSTICS = (*REPORT_DIAGNOSTICS, "test_learnt", "test_random", "test_ratio")
-VARIANT_KEYS = ("name", "reading", *PROFILE_TABLES)
+VARIANT_KEYS = ("name", "reading", "scenarios", *PROFILE_TABLES)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
 
@@ -58,6 +58,9 @@ class Variant:
     reading: str
     overrides: dict = field(hash=False, compare=False)
     profile: Profile
+    # A reading of a lost figure: table -> the arena its runs use instead of the table's
+    # scenario (a built-in name or a scenario file, relative to the variants file).
+    scenarios: dict = field(default_factory=dict, hash=False, compare=False)
 
 
 def add_parser(sub) -> None:
@@ -78,10 +81,26 @@ def add_parser(sub) -> None:
     c.add_argument("--only", default=None, metavar="NAME,...",
                    help="run only these variants (and the base); the report still lists "
                         "every variant of the file")
+    c.add_argument("--tables", default=",".join(TABLES), metavar="TABLE,...",
+                   help="the tables run and compared (default all: %(default)s); the "
+                        "distance is over their cells only")
 
 
 def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     check_run_arguments(p, args, min_seeds=1)
+    try:
+        args.tables = parse_tables(args.tables)
+    except ValueError as exc:
+        p.error(str(exc))
+
+
+def parse_tables(text: str) -> list[str]:
+    """``table3`` or ``table2,table4``: the tables, in the paper's order."""
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    unknown = [t for t in names if t not in TABLES]
+    if unknown or not names:
+        raise ValueError(f"--tables {text!r}: expected some of {', '.join(TABLES)}")
+    return [t for t in TABLES if t in names]
 
 
 def load_variants(path: Path | None, base: Profile) -> list[Variant]:
@@ -115,6 +134,7 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
         if not isinstance(reading, str):
             raise ProfileError(f"{where}: reading must be a string")
         overrides = {t: entry[t] for t in PROFILE_TABLES if t in entry}
+        scenarios = _scenarios(entry.get("scenarios", {}), path, where)
         if any(v.name == name for v in variants):
             if name == BASE and not any(overrides.values()):
                 variants[0] = Variant(BASE, reading or variants[0].reading, {}, base)
@@ -124,8 +144,47 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
                                   if name == BASE else ""))
         profile = apply_overrides(base, overrides, name=f"{base.name}+{name}",
                                   description=reading, where=where)
-        variants.append(Variant(name, reading, overrides, profile))
+        variants.append(Variant(name, reading, overrides, profile, scenarios))
     return variants
+
+
+def _scenarios(given, path: Path, where: str) -> dict:
+    """A variant's ``[variant.scenarios]``: table -> the arena loaded (a built-in name, or a
+    file relative to the variants file), checked before any run."""
+    from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+
+    if not isinstance(given, dict):
+        raise ProfileError(f"{where}: scenarios must be a table of table = scenario")
+    out = {}
+    for table, name in given.items():
+        if table not in TABLES:
+            raise ProfileError(f"{where}: scenarios: no table {table!r}; the tables are "
+                               f"{', '.join(TABLES)}")
+        if not isinstance(name, str) or not name:
+            raise ProfileError(f"{where}: scenarios.{table} must be a scenario name or file")
+        source = name if name in BUILTIN_SCENARIOS else path.parent / name
+        try:
+            out[table] = load_scenario(source)
+        except ScenarioError as exc:
+            raise ProfileError(f"{where}: scenarios.{table}: {exc}") from None
+    return out
+
+
+def with_scenarios(specs: list[RunSpec], scenarios: dict) -> list[RunSpec]:
+    """The runs of a variant with each table's arena replaced as its scenarios say (the run
+    folders keep the table's name; summary.json records the arena's)."""
+    import dataclasses
+
+    from antnav.world.scenario import BUILTIN_SCENARIOS
+
+    out = []
+    for s in specs:
+        arena = scenarios.get(s.table)
+        if arena is not None:
+            builtin = arena.name in BUILTIN_SCENARIOS
+            s = dataclasses.replace(s, scenario=arena.name, arena=None if builtin else arena)
+        out.append(s)
+    return out
 
 
 def select(variants: list[Variant], only: str | None) -> list[Variant]:
@@ -243,6 +302,7 @@ def main(args: argparse.Namespace) -> int:
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    tables = getattr(args, "tables", None) or list(TABLES)
     args.out.mkdir(parents=True, exist_ok=True)
     specs: dict[str, list[RunSpec]] = {}
     for v in variants:
@@ -251,15 +311,14 @@ def main(args: argparse.Namespace) -> int:
         (folder / "profile.toml").write_text(v.profile.to_toml())
         # One arm: off while choosing the navigation system's readings (the on arm is never run
         # then), on only in a stage declared for the pheromone readings.
-        specs[v.name] = plan_sweep(list(TABLES), seeds=args.seeds, first_seed=args.first_seed,
-                                   arms=(args.arm,), profile={v.name: v.profile},
-                                   scale=args.scale,
-                                   out=args.out / "variants", learning="final",
-                                   learning_cache=args.out / "learning-cache")
+        specs[v.name] = with_scenarios(plan_sweep(
+            tables, seeds=args.seeds, first_seed=args.first_seed, arms=(args.arm,),
+            profile={v.name: v.profile}, scale=args.scale, out=args.out / "variants",
+            learning="final", learning_cache=args.out / "learning-cache"), v.scenarios)
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
-    print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(TABLES)} tables "
+    print(f"calibrate: {len(chosen)} variants of profile {base.name} x {len(tables)} tables "
           f"x {args.seeds} seeds, pheromone {args.arm} = {len(every)} runs, "
           f"scale {args.scale:g}, {where}; output in {args.out}", file=sys.stderr)
     try:
@@ -276,13 +335,13 @@ def main(args: argparse.Namespace) -> int:
     not_run = {s.label: "not run (not in --only)" for name, group in specs.items()
                if name not in chosen for s in group}
     on = args.arm == "on"
-    results = summarise(variants, specs, {**not_run, **timing.get("failed", {})}, on)
+    results = summarise(variants, specs, {**not_run, **timing.get("failed", {})}, on, tables)
     ticks = {s.table: s.ticks for s in specs[BASE]}
     doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds,
            "first_seed": args.first_seed, "floor": FLOOR, "arm": args.arm,
            "tables": {t: {"ticks": ticks[t], "paper_ticks": TABLES[t].ticks,
                           f"paper_{args.arm}_scaled": paper_scaled(t, ticks[t], on)}
-                      for t in TABLES},
+                      for t in tables},
            "timing": timing, "variants": results}
     (args.out / "calibration.json").write_text(json.dumps(doc, indent=2) + "\n")
     report = args.out / "calibration.md"
@@ -295,14 +354,16 @@ def main(args: argparse.Namespace) -> int:
 
 
 def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
-              failed: dict[str, str], pheromone: bool = False) -> list[dict]:
-    """Per variant: the nine cells (mean, sd, every seed), diagnostics, distance; sorted by
-    distance, failed variants (no distance) last."""
+              failed: dict[str, str], pheromone: bool = False,
+              tables: list[str] | None = None) -> list[dict]:
+    """Per variant: the cells of ``tables`` (default all three; mean, sd, every seed),
+    diagnostics, distance; sorted by distance, failed variants (no distance) last."""
+    tables = tables or list(TABLES)
     results = []
     for v in variants:
         cells, diagnostics, problems, learning = {}, {}, {}, {}
         ours, paper = {}, {}
-        for table in TABLES:
+        for table in tables:
             runs = [s for s in specs[v.name] if s.table == table]
             totals, tests = [], []
             for s in runs:
@@ -334,8 +395,9 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
                                           test_ratio=learning_ratio(learnt, randoms))
                 learning[table] = {"learnt": [t["learnt"] for t in tests],
                                    "random": [t["random"] for t in tests]}
-        complete = not problems and len(ours) == len(TABLES) * len(CELLS)
+        complete = not problems and len(ours) == len(tables) * len(CELLS)
         results.append({"name": v.name, "reading": v.reading, "overrides": v.overrides,
+                        "scenarios": {t: a.name for t, a in v.scenarios.items()},
                         "profile_hash": v.profile.values_hash(),
                         "distance": distance(ours, paper) if complete else None,
                         "distance_sd": distance_spread(cells) if complete else None,
@@ -390,9 +452,11 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
                     "mechanism's readings, which the off arm cannot see "
                     "(docs/research/pheromone-readings.md).")
     else:
-        arm_text = ("Only the pheromone-**off** arm of Tables 2, 3 and 4 is run: the "
-                    "reconstruction is chosen without looking at the pheromone effect it is "
-                    "meant to test.")
+        names = [t.replace("table", "") for t in tables]
+        which = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        arm_text = (f"Only the pheromone-**off** arm of Table{'s' * (len(names) > 1)} {which} "
+                    "is run: the reconstruction is chosen without looking at the pheromone "
+                    "effect it is meant to test.")
     lines = [f"# antnav: calibration of the reconstruction on the pheromone-{arm} arm", "",
              f"Base profile **{doc['base']['name']}** ({doc['base']['source']}, values hash "
              f"`{doc['base']['hash']}`); {len(results)} variants, {doc['seeds']} seeds each "
@@ -404,7 +468,9 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
              f"Events are compared per iteration: the paper's {arm}-arm means (3 runs each) are "
              f"scaled by our iterations over the paper's (× {doc['scale']:.4g}). Each cell is "
              "our mean over seeds ± the standard deviation between seeds. The **distance** is "
-             "the mean over the nine cells (collisions, captures, monotony × 3 tables) of "
+             + ("the mean over the nine cells (collisions, captures, monotony × 3 tables) of "
+                if len(tables) == 3 else f"the mean over the {3 * len(tables)} cells "
+                "(collisions, captures, monotony of the tables run) of ") +
              "|ln(ours / paper scaled)|: 0 is the paper exactly, 0.41 is a factor of 1.5 in "
              f"every cell. A mean of 0 events is floored at {FLOOR:g} events before the "
              "logarithm; ± is its spread over seeds (the standard deviation of the distance "
@@ -445,7 +511,8 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
               "| variant | reading | overrides of the base |", "|---|---|---|"]
     for r in results:
         reading = " ".join(r["reading"].split()).replace("|", "\\|") or "—"
-        lines.append(f"| {r['name']} | {reading} | {_overrides(r['overrides'])} |")
+        arenas = "".join(f", {_short(t)} arena `{a}`" for t, a in r.get("scenarios", {}).items())
+        lines.append(f"| {r['name']} | {reading} | {_overrides(r['overrides'])}{arenas} |")
     failed = [r for r in results if r["failed"]]
     if failed:
         lines += ["", "## Failed or missing runs", ""]
