@@ -1,0 +1,123 @@
+"""tools/fig6a_learnable.py: approaches, rule lives and their ends, and frozen rule bases
+driven in a world."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from antnav.base.settings import load_profile
+from antnav.world.scenario import load_scenario
+
+from antnav.launcher.inprocess import run_inprocess
+
+_TOOLS = Path(__file__).resolve().parents[1] / "tools"
+_spec = importlib.util.spec_from_file_location("fig6a_learnable", _TOOLS / "fig6a_learnable.py")
+tool = importlib.util.module_from_spec(_spec)
+sys.modules["fig6a_learnable"] = tool  # dataclasses look their module up by name
+_spec.loader.exec_module(tool)
+
+
+def test_seeds_refuse_the_reserved_range():
+    assert tool.parse_seeds("330-332,340") == [330, 331, 332, 340]
+    for bad in ("299-300", "150", "5-3", "x", ""):
+        with pytest.raises(ValueError):
+            tool.parse_seeds(bad)
+
+
+def test_behind_the_obstacle_is_near_it_with_the_line_to_the_target_crossing_it():
+    rects = np.array([[475.0, 250.0, 525.0, 350.0]])
+    targets = np.array([[360.0, 300.0], [640.0, 300.0]])
+    xy = np.array([[[420.0, 300.0], [420.0, 300.0], [420.0, 420.0], [200.0, 300.0]]])
+    target = np.array([[1, 0, 1, 1]])
+    inside, blocked = tool.behind(rects, targets, xy, target)
+    # Facing T2 through the obstacle; T1 in sight; above the obstacle; far from it.
+    assert inside.tolist() == [[True, False, False, False]]
+    assert blocked.tolist() == [[True, False, False, True]]
+
+
+def test_approaches_end_round_in_a_collision_in_monotony_or_backing_off():
+    inside = np.array([0, 1, 1, 0, 1, 1, 0, 1, 0, 1, 0, 1, 1], bool)
+    blocked = np.array([0, 1, 1, 0, 1, 1, 0, 1, 1, 1, 1, 1, 1], bool)
+    collided = np.zeros(13, bool)
+    monotony = np.zeros(13, bool)
+    collided[5] = True
+    monotony[9] = True
+    assert tool.approaches(inside, blocked, collided, monotony) == [
+        (1, 3, "round"), (4, 6, "collision"), (7, 8, "backed off"), (9, 10, "monotony"),
+        (11, 13, "run ended")]
+
+
+def test_a_rule_life_runs_from_one_write_of_its_slot_to_the_next():
+    ticks, robots = 6, 1
+    winner = np.array([[0], [0], [1], [0], [0], [1]])
+    inside = np.array([[0], [1], [1], [0], [0], [0]], bool)
+    round_ticks = np.array([[0], [1], [1], [0], [0], [0]], bool)
+    capture = np.array([[0], [0], [0], [0], [1], [0]], bool)
+    # Slot 0 rewritten by a collision at tick 3 (before that tick's competition, which the
+    # new rule already wins), slot 1 by monotony at tick 5.
+    writes = [(3, 0, ("collision",), [0]), (5, 0, ("monotony",), [1])]
+    lives = tool.follow_lives(ticks, robots, winner, inside, round_ticks, capture, writes, 3)
+    by = {(x.slot, x.born): x for x in lives}
+    first = by[(0, 0)]
+    assert (first.acted, first.behind, first.round, first.ended, first.ended_by) == \
+        (2, 1, 1, 3, "collision")
+    second = by[(0, 3)]
+    assert (second.acted, second.before_capture, second.ended, second.by) == (2, 1, -1, "collision")
+    assert (by[(1, 0)].acted, by[(1, 0)].ended_by) == (1, "monotony")
+    assert by[(1, 5)].acted == 1 and by[(2, 0)].acted == 0
+    summary = tool.lives_summary(lives)
+    assert summary["took a robot round"]["ended_by"]["collision"] == 1
+    assert summary["took a robot round"]["ended_by"]["monotony"] == 1
+    counts = tool.write_counts(writes, lives)
+    assert counts["collision"]["had taken a robot round"] == 1
+    assert counts["monotony"]["had acted behind"] == 1
+
+
+def test_the_followed_run_is_the_inprocess_run_and_sees_every_generation():
+    profile = load_profile("default")
+    scenario = load_scenario("fig6a")
+    ticks, seed = 600, 331
+    plain = run_inprocess(scenario, 5, ticks, seed, False, profile.world, profile.brain,
+                          profile.field)
+    swarm, xy, target, winner, writes = tool.followed_run(scenario, 5, ticks, seed, profile)
+    assert swarm.world.event_log == plain.world.event_log
+    generations = sum(b.stats.evolutions for b in swarm.brains.values())
+    assert len(writes) == generations > 0
+    assert (winner >= 0).all() and xy.shape == (ticks, 5, 2)
+    kinds = sum(w[2] == ("collision",) for w in writes)
+    assert kinds == sum(1 for _, _, k in swarm.world.event_log if k == "collision")
+
+
+def test_frozen_rule_bases_drive_the_legs_and_the_wall_trials_in_a_world():
+    from antnav.base.settings.brain import BodyInfo
+    from antnav.robot.brain import Brain
+    from antnav.robot.rulebase import RuleBase
+
+    profile = load_profile("default")
+    body = BodyInfo.from_wire(profile.world.body.announce())
+    brain = Brain(0, 1, profile.brain, body)
+    # Every rule goes straight on at full speed: from T1's centre facing T2 it meets the
+    # obstacle and never captures; facing away it drives into the wall.
+    brain.rules.rd[:] = 0
+    brain.rules.rd[:, :3] = 1  # sign bits, magnitude 0
+    brain.rules.rv[:] = 1
+    brain.rules.refresh()
+    straight = RuleBase.of(0, 0, brain.rules)
+    legs = tool.leg_trials(load_scenario("fig6a"))
+    assert len(legs) == 16 and legs[0].scenario.targets[0].x == 640.0
+    captured, collisions = tool.drive(straight, legs[0], profile.world, profile.brain, 400)
+    assert captured == -1 and collisions >= 1
+    # The wall trials' rooms: straight on meets the wall; with the wall taken away it
+    # reaches the target, 600 d.u. ahead, on the tick the loop's model gives at full speed.
+    import dataclasses
+
+    wall = tool.wall_trials()
+    assert len(wall) == 9 and all(len(t.scenario.obstacles) == 1 for t in wall)
+    ahead = next(t for t in wall if t.heading == 0.0)
+    assert tool.drive(straight, ahead, profile.world, profile.brain, 1500)[0] == -1
+    clear = dataclasses.replace(ahead, scenario=dataclasses.replace(ahead.scenario,
+                                                                    obstacles=()))
+    captured, collisions = tool.drive(straight, clear, profile.world, profile.brain, 1500)
+    assert 0 < captured < 200 and collisions == 0
