@@ -121,3 +121,28 @@ def test_frozen_rule_bases_drive_the_legs_and_the_wall_trials_in_a_world():
                                                                     obstacles=()))
     captured, collisions = tool.drive(straight, clear, profile.world, profile.brain, 1500)
     assert 0 < captured < 200 and collisions == 0
+
+
+def test_the_stage_distance_and_its_declared_rule():
+    paper = tool.PAPER_OFF
+    assert tool.stage_distance(dict(paper)) == 0.0
+    doubled = {k: 2 * v for k, v in paper.items()}
+    assert tool.stage_distance(doubled) == pytest.approx(np.log(2))
+    assert tool.stage_distance({**paper, "intact_trails": 0.0}) == \
+        pytest.approx(abs(np.log(0.5 / 51.0)) / 4)
+
+    def row(name, d, sd, gain):
+        return {"name": name, "distance": d, "sd": sd, "solo_gain": gain}
+
+    base = row("base", 0.9, 0.05, 0.0)
+    # b and c are within the noise of the closest, a; c gains most in the solo trials.
+    a, b, c, far = row("a", 0.50, 0.05, 0.1), row("b", 0.55, 0.05, 0.2), \
+        row("c", 0.56, 0.04, 1.5), row("far", 0.80, 0.05, 9.0)
+    chosen, near = tool.stage_choice([base, a, b, c, far])
+    assert chosen["name"] == "c" and [r["name"] for r in near] == ["a", "b", "c"]
+    # Gains within the tie go to the lower distance.
+    chosen, _ = tool.stage_choice([base, a, b, row("c", 0.56, 0.04, 0.5)])
+    assert chosen["name"] == "a"
+    # Nothing is chosen unless it is closer than the base by more than the noise.
+    chosen, near = tool.stage_choice([row("base", 0.52, 0.05, 0.0), a])
+    assert chosen is None and {r["name"] for r in near} == {"a", "base"}
