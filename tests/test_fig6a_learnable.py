@@ -81,7 +81,8 @@ def test_the_followed_run_is_the_inprocess_run_and_sees_every_generation():
     ticks, seed = 600, 331
     plain = run_inprocess(scenario, 5, ticks, seed, False, profile.world, profile.brain,
                           profile.field)
-    swarm, xy, target, winner, writes = tool.followed_run(scenario, 5, ticks, seed, profile)
+    swarm, xy, target, winner, writes, turn, speed = tool.followed_run(scenario, 5, ticks,
+                                                                       seed, profile)
     assert swarm.world.event_log == plain.world.event_log
     generations = sum(b.stats.evolutions for b in swarm.brains.values())
     assert len(writes) == generations > 0
@@ -146,3 +147,22 @@ def test_the_stage_distance_and_its_declared_rule():
     # Nothing is chosen unless it is closer than the base by more than the noise.
     chosen, near = tool.stage_choice([row("base", 0.52, 0.05, 0.0), a])
     assert chosen is None and {r["name"] for r in near} == {"a", "base"}
+
+
+def test_extras_place_collisions_and_count_spinning_and_touching():
+    scenario = load_scenario("fig6a")
+    ticks, robots = 8, 2
+    xy = np.zeros((ticks, robots, 2))
+    xy[:, 0] = (420.0, 300.0)  # behind the obstacle on T1's side
+    xy[:, 1] = (40.0, 300.0)  # at the left wall
+    xy[4:, 1] = (420.0, 370.0)  # from tick 4 on beside robot 0: centres 70 apart
+    target = np.ones((ticks, robots), np.int8)
+    turn = np.full((ticks, robots), 15, np.int8)
+    speed = np.full((ticks, robots), 0.5, np.float32)
+    log = [(1, 0, "collision"), (1, 1, "collision"), (2, 1, "capture"), (6, 1, "monotony")]
+    ex = tool.extras(scenario, 35.0, xy, target, turn, speed, log, 0.5)
+    assert ex["collision_places"] == {"wall": 1, "obstacle": 1, "obstacle, target beyond": 1}
+    assert ex["at_min_speed"] == [1.0] * 4 and ex["touching"] == [0.0, 0.0, 1.0, 1.0]
+    assert ex["monotony_after_a_capture"] == 1 and ex["monotony_median_ticks_after_capture"] == 4
+    spin = tool.spinning(np.full((60, 1), 15.0))
+    assert not spin[:49].any() and spin[49:].all()

@@ -179,7 +179,8 @@ def followed_run(scenario, robots: int, ticks: int, seed: int, profile):
     """One pheromone-off run (antnav.Swarm, as every in-process run) with, every tick and
     robot, the pose at the tick's start, the current target and the slot that acted, and
     every write of a rule: (swarm, xy (T, R, 2), target (T, R), winner (T, R), writes:
-    list of (tick, robot, event kinds, slots))."""
+    list of (tick, robot, event kinds, slots), turn (T, R), speed (T, R): the command and
+    the speed it was given at)."""
     from antnav.swarm import Swarm
 
     swarm = Swarm(scenario, robots, seed, False, profile, ticks=ticks)
@@ -187,6 +188,8 @@ def followed_run(scenario, robots: int, ticks: int, seed: int, profile):
     xy = np.zeros((ticks, robots, 2), np.float64)
     target = np.zeros((ticks, robots), np.int8)
     winner = np.zeros((ticks, robots), np.int16)
+    turn = np.zeros((ticks, robots), np.int8)
+    speed = np.zeros((ticks, robots), np.float32)
     writes: list[tuple[int, int, tuple[str, ...], list[int]]] = []
     genes = {rid: _genes(swarm.brains[rid]) for rid in order}
     counts = {rid: (0, 0, 0, 0) for rid in order}
@@ -198,6 +201,8 @@ def followed_run(scenario, robots: int, ticks: int, seed: int, profile):
             xy[t, i] = sense.x, sense.y
             target[t, i] = sense.target
             winner[t, i] = brain.last_winner
+            turn[t, i] = s.acts[rid].turn
+            speed[t, i] = sense.speed
             st = brain.stats
             now = (st.evolutions, st.collisions, st.captures, st.monotony)
             if now[0] != counts[rid][0]:
@@ -210,7 +215,72 @@ def followed_run(scenario, robots: int, ticks: int, seed: int, profile):
 
     swarm.observe(record)
     swarm.run(ticks)
-    return swarm, xy, target, winner, writes
+    return swarm, xy, target, winner, writes, turn, speed
+
+
+SPIN_WINDOW, SPIN_DEGREES = 50, 360.0  # the legacy circling test's window and threshold
+TOUCH_GAP = 5.0  # d.u.: two rims this close are touching
+
+
+def spinning(turn: np.ndarray, window: int = SPIN_WINDOW,
+             threshold: float = SPIN_DEGREES) -> np.ndarray:
+    """(T, R): the turns of the last ``window`` ticks sum to ``threshold`` degrees or more
+    either way (what the circling test, off in default, would call moving in circles)."""
+    c = np.cumsum(np.asarray(turn, float), axis=0)
+    out = np.zeros(turn.shape, dtype=bool)
+    if len(turn) >= window:
+        prev = np.vstack([np.zeros((1,) + turn.shape[1:]), c[:-window]])
+        out[window - 1:] = np.abs(c[window - 1:] - prev) >= threshold
+    return out
+
+
+def extras(scenario, radius: float, xy: np.ndarray, target: np.ndarray, turn: np.ndarray,
+           speed: np.ndarray, event_log, min_speed: float) -> dict:
+    """What else the run shows, per quarter where it moves: where collisions happen (the
+    nearest solid a wall or the obstacle, and at the obstacle with the target beyond it);
+    the share of robot-ticks spinning (the circling test's window) and at the minimum speed;
+    touching another robot; the ticks from a capture to the next monotony."""
+    ticks, robots = target.shape
+    rects = np.array([[o.x0, o.y0, o.x1, o.y1] for o in scenario.obstacles],
+                     float).reshape(-1, 4)
+    targets = np.array([[t.x, t.y] for t in scenario.targets], float)
+    q = ticks // 4
+    quarters = [slice(i * q, (i + 1) * q) for i in range(4)]
+    spin = spinning(turn)
+    slow = speed <= min_speed + 1e-9
+    d = np.hypot(xy[:, :, None, 0] - xy[:, None, :, 0], xy[:, :, None, 1] - xy[:, None, :, 1])
+    d[:, np.arange(robots), np.arange(robots)] = np.inf
+    touching = d.min(axis=2) < 2 * radius + TOUCH_GAP
+    col = [(t, r) for t, r, k in event_log if k == "collision"]
+    places = {"wall": 0, "obstacle": 0, "obstacle, target beyond": 0}
+    for t, r in col:
+        at = min(t + 1, ticks - 1)  # the pose the collision was detected at
+        x, y = xy[at, r]
+        wall = min(x, scenario.width - x, y, scenario.height - y)
+        obstacle = rect_distance(rects, np.array([x]), np.array([y]))[0]
+        if wall <= obstacle:
+            places["wall"] += 1
+        else:
+            places["obstacle"] += 1
+            cur = int(target[at, r])
+            if segments_cross(rects, np.array([x]), np.array([y]), targets[cur:cur + 1, 0],
+                              targets[cur:cur + 1, 1])[0]:
+                places["obstacle, target beyond"] += 1
+    since = []
+    last = {}
+    for t, r, k in event_log:
+        if k == "capture":
+            last[r] = t
+        elif k == "monotony" and r in last:
+            since.append(t - last.pop(r))
+    return {"collision_places": places,
+            "spinning": [round(float(spin[p].mean()), 3) for p in quarters],
+            "spinning_at_min_speed": [round(float((spin & slow)[p].mean()), 3)
+                                      for p in quarters],
+            "at_min_speed": [round(float(slow[p].mean()), 3) for p in quarters],
+            "touching": [round(float(touching[p].mean()), 3) for p in quarters],
+            "monotony_after_a_capture": len(since),
+            "monotony_median_ticks_after_capture": float(np.median(since)) if since else None}
 
 
 def follow_lives(ticks: int, robots: int, winner: np.ndarray, inside: np.ndarray,
@@ -685,14 +755,15 @@ def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | No
 
     folder = out / f"seed-{seed}"
     done = folder / "lives.json"
-    if done.is_file() and (folder / "trials.json").is_file():
+    if done.is_file() and (folder / "trials.json").is_file() \
+            and "extras" in json.loads(done.read_text()):
         return {"seed": seed, "ran": False, "lives": json.loads(done.read_text()),
                 "trials": json.loads((folder / "trials.json").read_text())}
     profile = load_profile(profile_name)
     scenario = load_scenario(scenario_name)
     ticks = ticks or scenario.ticks
-    swarm, xy, target, winner, writes = followed_run(scenario, scenario.robots, ticks, seed,
-                                                     profile)
+    swarm, xy, target, winner, writes, turn, speed = followed_run(
+        scenario, scenario.robots, ticks, seed, profile)
     run_dir = folder / "run"
     run_dir.mkdir(parents=True, exist_ok=True)
     write_inprocess_run(swarm, run_dir, ticks=ticks, pheromone=False, render=False,
@@ -700,7 +771,12 @@ def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | No
     lives = analyse_run(scenario, profile, xy, target, winner, writes, swarm.world.event_log)
     lives["totals"] = {k: swarm.world.totals()[k] for k in
                        ("collisions", "captures", "monotony", "intact_trails")}
+    lives["extras"] = extras(scenario, profile.body.radius, xy, target, turn, speed,
+                             swarm.world.event_log, profile.body.min_speed)
     done.write_text(json.dumps(lives, indent=1) + "\n")
+    if (folder / "trials.json").is_file():  # an earlier probe's trials of the same run
+        return {"seed": seed, "ran": True, "lives": lives,
+                "trials": json.loads((folder / "trials.json").read_text())}
     trials = run_trials(run_dir)
     (folder / "trials.json").write_text(json.dumps(trials, indent=1) + "\n")
     return {"seed": seed, "ran": True, "lives": lives, "trials": trials}
@@ -778,6 +854,24 @@ def report(result: dict, command: str) -> str:
     lines += ["", "Rule-ticks behind the obstacle by what wrote the acting rule: "
               + ", ".join(f"{k} {v} ({100 * v / total:.0f} %)" for k, v in sorted(wr.items()))
               + ".", ""]
+    ex = [lv.get("extras") for lv in lives]
+    if all(ex):
+        places = _sum([e["collision_places"] for e in ex])
+        lines += ["## What else the runs show (mean over seeds, by quarter)", "",
+                  "Collisions by the nearest solid (sum): " + ", ".join(
+                      f"{k} {v}" for k, v in places.items()) + ".", ""]
+        for key, label in (("spinning", "spinning (the last 50 turns sum to 360° or more)"),
+                           ("spinning_at_min_speed", "spinning at the minimum speed"),
+                           ("at_min_speed", "at the minimum speed"),
+                           ("touching", "touching another robot")):
+            vals = np.mean([e[key] for e in ex], axis=0)
+            lines.append(f"- share of robot-ticks {label}: "
+                         + ", ".join(f"{v:.3f}" for v in vals))
+        meds = [e["monotony_median_ticks_after_capture"] for e in ex
+                if e["monotony_median_ticks_after_capture"] is not None]
+        lines += [f"- monotony events that follow a capture (the robot's first monotony after "
+                  f"it): {sum(e['monotony_after_a_capture'] for e in ex)}, median ticks after "
+                  f"the capture per seed {', '.join(f'{m:.0f}' for m in meds)}", ""]
     pt = result["paired_trials"]
     lines += ["## Frozen rule bases in a world (final against the random ones they started "
               "from, paired per robot)", "",
