@@ -748,7 +748,7 @@ def stage_report(rows: Sequence[dict], command: str) -> str:
 
 
 def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | None,
-               out: Path) -> dict:
+               out: Path, sets: Sequence[str] = ("solo", "leg", "wall")) -> dict:
     from antnav.base.settings import load_profile
     from antnav.launcher.outputs import write_inprocess_run
     from antnav.world.scenario import load_scenario
@@ -777,7 +777,7 @@ def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | No
     if (folder / "trials.json").is_file():  # an earlier probe's trials of the same run
         return {"seed": seed, "ran": True, "lives": lives,
                 "trials": json.loads((folder / "trials.json").read_text())}
-    trials = run_trials(run_dir)
+    trials = run_trials(run_dir, scenario_name, sets)
     (folder / "trials.json").write_text(json.dumps(trials, indent=1) + "\n")
     return {"seed": seed, "ran": True, "lives": lives, "trials": trials}
 
@@ -897,6 +897,8 @@ def main(argv: list[str] | None = None) -> int:
     pr.add_argument("--scenario", default="fig6a")
     pr.add_argument("--seeds", default="330-334")
     pr.add_argument("--ticks", type=int, default=None, help="default: the scenario's")
+    pr.add_argument("--sets", default="solo,leg,wall", help="which world trials (default "
+                    "%(default)s)")
     pr.add_argument("--out", type=Path, required=True)
     tr = sub.add_parser("trials", help="the world trials of finished run folders, paired")
     tr.add_argument("runs", nargs="+", type=Path, help="run folders (summary.json, rules.npz)")
@@ -948,7 +950,8 @@ def main(argv: list[str] | None = None) -> int:
     per_seed = []
     for seed in seeds:
         started = time.perf_counter()
-        res = probe_seed(args.scenario, seed, args.profile, args.ticks, args.out)
+        res = probe_seed(args.scenario, seed, args.profile, args.ticks, args.out,
+                         tuple(x.strip() for x in args.sets.split(",") if x.strip()))
         print(f"seed {seed}: " + (f"ran in {time.perf_counter() - started:.0f} s"
                                   if res["ran"] else "on disk"), file=sys.stderr)
         per_seed.append(res)
