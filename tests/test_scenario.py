@@ -30,6 +30,7 @@ from antnav.world.scenario import (
 R = BodyConfig().radius
 CAPTURE = WorldConfig().capture_radius
 NAMES = sorted(BUILTIN_SCENARIOS)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def segment_hits_rect(ax: float, ay: float, bx: float, by: float, r: Rect) -> bool:
@@ -57,7 +58,7 @@ def legs(s: Scenario) -> list[tuple[Target, Target]]:
 
 
 def test_builtin_names() -> None:
-    assert NAMES == ["fig4", "fig6a", "fig6b"]
+    assert NAMES == ["fig4", "fig6a", "fig6a-small-obstacle", "fig6b"]
     for name, s in BUILTIN_SCENARIOS.items():
         assert s.name == name
         assert load_scenario(name) is s
@@ -109,6 +110,21 @@ def test_fig6a_matches_paper() -> None:
     # Blocked for a robot too: the straight corridor of the robot's width crosses it.
     for off in (-R, R):
         assert segment_hits_rect(a.x, a.y + off, b.x, b.y + off, o)
+
+
+def test_fig6a_small_obstacle_is_fig6a_with_a_smaller_obstacle_and_the_stages_arena() -> None:
+    s, big = BUILTIN_SCENARIOS["fig6a-small-obstacle"], BUILTIN_SCENARIOS["fig6a"]
+    assert (s.width, s.height, s.robots, s.ticks, s.starts) == \
+        (big.width, big.height, big.robots, big.ticks, big.starts)
+    (o,), (a, b) = s.obstacles, s.targets
+    assert segment_hits_rect(a.x, a.y, b.x, b.y, o)
+    # Each capture circle (radius 50) 100 d.u. from the obstacle, fig6a's 65.
+    assert [rect_distance(o, t.x, t.y) - 50 for t in s.targets] == [100.0, 100.0]
+    # The arena the declared stage ran (docs/research/fig6a-learnable.md) is this one.
+    stage = ROOT / "antnav" / "experiments" / "variants" / "arenas" / "fig6a-small-obstacle.toml"
+    ran = load_scenario(stage)
+    assert (ran.name, ran.width, ran.height, ran.obstacles, ran.targets, ran.starts) == \
+        (s.name, s.width, s.height, s.obstacles, s.targets, s.starts)
 
 
 def test_fig6b_matches_paper() -> None:

@@ -161,6 +161,25 @@ _FIG6A = Scenario(
     ),
 )
 
+# Another reading of the lost Figure 6(a), chosen by issue 23's declared stage on Table 3's
+# pheromone-off arm (docs/research/fig6a-learnable.md): fig6a's arena and starts, a 20 x 40
+# obstacle and the targets 320 apart (docs/SCENARIOS.md).
+_FIG6A_SMALL = Scenario(
+    name="fig6a-small-obstacle",
+    width=1000.0,
+    height=600.0,
+    # Still blocks the line between the targets; each capture circle is 100 d.u. from it.
+    obstacles=(Rect(490.0, 280.0, 510.0, 320.0),),
+    targets=_targets((340, 300), (660, 300)),
+    starts=_FIG6A.starts,
+    robots=5,
+    ticks=40_000,
+    description=(
+        "Paper Figure 6(a), another reconstruction (issue 23): fig6a with a 20 x 40 central "
+        "obstacle and the two targets 320 apart; 5 robots, 40000 iterations (Table 3)."
+    ),
+)
+
 _FIG6B = Scenario(
     name="fig6b",
     width=600.0,
@@ -182,7 +201,7 @@ _FIG6B = Scenario(
 
 # Read-only view: the built-ins are shared constants.
 BUILTIN_SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
-    {s.name: s for s in (_FIG4, _FIG6A, _FIG6B)}
+    {s.name: s for s in (_FIG4, _FIG6A, _FIG6A_SMALL, _FIG6B)}
 )
 
 

@@ -47,7 +47,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--robots", type=int, default=None,
                    help="number of robot processes (default: the scenario's)")
     p.add_argument("--scenario", default="fig4",
-                   help="built-in scenario (fig4, fig6a, fig6b) or a scenario file")
+                   help="built-in scenario (fig4, fig6a, fig6a-small-obstacle, fig6b) or a "
+                        "scenario file")
     p.add_argument("--ticks", type=int, default=None,
                    help="ticks (iterations) to run (default: the scenario's)")
     p.add_argument("--seed", type=int, default=1, help="run seed (default 1)")
