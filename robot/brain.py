@@ -75,16 +75,18 @@ def robot_rng(seed: int, robot: int) -> np.random.Generator:
 
 class Brain:
     def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
-                 body: BodyInfo = BodyInfo(), pheromone: bool = True, *,
+                 body: BodyInfo = BodyInfo(), pheromone: bool = True,
                  learning: bool = True) -> None:
+        """``learning`` False freezes the rule base: events are still counted and acted on
+        (the retrace after a collision, trails, monotony's timer), but no evolution rewrites
+        a rule: a frozen controller driven in a world (the learning test's rule bases in an
+        arena of their own, tools/fig6a_learnable.py), or a run's robots without learning
+        (``antnav.Swarm(learning=False)``, the control of tools/frozen_control.py)."""
         self.robot = robot
+        self.learning = learning
         self.config = config
         self.body = body
         self.pheromone = pheromone
-        # A control, not a reading of the paper: with learning off the rule base stays the
-        # random one it started as (no event rewrites it); events, counts and deposits are
-        # as with learning on.
-        self.learning = learning
         self.rng = robot_rng(seed, robot)
         self.rules = RulePopulation(config, body, self.rng)
         self.stats = BrainStats()
@@ -182,6 +184,12 @@ class Brain:
                    speed_step=rules.speed.item(winner), retrace=self._retrace,
                    events=self._pending_events, cause=self._cause)
 
+    @property
+    def last_winner(self) -> int:
+        """The rule that acted this tick (after :meth:`decide`; -1 before it): for probes that
+        follow which rules act where."""
+        return self._last_winner
+
     # -- events -------------------------------------------------------------
 
     def _on_collision(self, event: Event) -> list[Deposit]:
@@ -243,15 +251,14 @@ class Brain:
         else:
             self.stats.monotony_circling += 1
         self.consecutive_captures = 0
+        count = config.monotony_replace_count \
+            or evolution.offspring_count(config.procreation_reset, config.population)
         if self.learning:
             self.stats.evolutions += 1
-            count = config.monotony_replace_count \
-                or evolution.offspring_count(config.procreation_reset, config.population)
             evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
                                          np.array(self._strength, dtype=np.float64), count,
                                          self.rng,
-                                         negative_only=config.monotony_replace_scope
-                                         == "negative")
+                                         negative_only=config.monotony_replace_scope == "negative")
         self._pending_events.append(MONOTONY)
         self._cause = cause
         self._steps_since_capture = 0
@@ -259,15 +266,13 @@ class Brain:
 
     def _evolve(self, event: Event, direction_error: np.ndarray, rate: int, kind: str,
                 speed: str) -> None:
-        if not self.learning:
-            self._reset_stretch()
-            return
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)
-        evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
-                         replacement=self.config.replacement_for(kind), speed=speed)
-        self.stats.evolutions += 1
+        if self.learning:
+            evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
+                             replacement=self.config.replacement_for(kind), speed=speed)
+            self.stats.evolutions += 1
         self._reset_stretch()
 
     def _reset_stretch(self) -> None:
