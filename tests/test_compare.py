@@ -6,7 +6,7 @@ import pytest
 
 from antnav.experiments import compare, learning
 from antnav.experiments.learning import RunTest, Score
-from antnav.experiments.paper import COLUMNS
+from antnav.experiments.paper import COLUMNS, TABLES
 
 SEEDS = range(1, 6)
 TICKS = {"table2": 150_000, "table3": 40_000, "table4": 50_000}  # the paper's lengths
@@ -14,13 +14,15 @@ LOW, HIGH = [10, 11, 12, 13, 14], [20, 21, 22, 23, 24]  # every HIGH above every
 MIXED_A, MIXED_B = [10, 12, 14, 16, 18], [11, 13, 15, 17, 19]  # interleaved: no effect
 
 
-def _write_run(out: Path, table: str, pheromone: bool, seed: int, totals: dict) -> Path:
+def _write_run(out: Path, table: str, pheromone: bool, seed: int, totals: dict,
+               scenario: str | None = None) -> Path:
     import json
 
     run = out / "runs" / table / f"{'on' if pheromone else 'off'}-seed{seed:02d}"
     run.mkdir(parents=True)
     (run / "summary.json").write_text(json.dumps({
-        "complete": True, "pheromone": pheromone, "seed": seed, "scenario": "x",
+        "complete": True, "pheromone": pheromone, "seed": seed,
+        "scenario": scenario or TABLES[table].scenario,
         "profile": {"name": "handmade"}, "ticks": TICKS[table], "totals": totals}))
     return run
 
@@ -146,3 +148,21 @@ def test_paired_test_in_words_matches_the_hand_count(tmp_path):
 def test_ties_everywhere_give_p_one(values):
     from antnav.experiments.stats import paired
     assert paired(values).p == 1.0 and paired(values).median_difference == 0.0
+
+
+def test_a_table_run_in_another_arena_is_named_in_the_labels(tmp_path):
+    # reproduce --arena table3=fig6a-small-obstacle: the folder is still table3's, summary.json
+    # records the arena; compare names it beside the profile and in the table's rows.
+    paper = _experiment(tmp_path / "paper", {})
+    moved = tmp_path / "moved"
+    for pheromone in (False, True):
+        for i, seed in enumerate(SEEDS):
+            _write_run(moved, "table3", pheromone, seed, {c: MIXED_A[i] for c in COLUMNS},
+                       scenario="fig6a-small-obstacle")
+    text = compare.render([compare.load_experiment(paper), compare.load_experiment(moved)])
+    assert _row(text, "| table |")[3:] == ["`handmade` (seeds 1–5): off → on", "p",
+                                            "`handmade` (seeds 1–5, Table 3 in "
+                                            "`fig6a-small-obstacle`): off → on", "p"]
+    assert _row(text, "| 3 (`fig6a`, `fig6a-small-obstacle`) | Capture |")[3:] == \
+        ["14.0 → 14.0 (+0.0 %)", "1.000", "14.0 → 14.0 (+0.0 %)", "1.000"]
+    assert _row(text, "| 2 (`fig4`) | Capture |")[5:] == ["—", "—"]  # no Table 2 runs there

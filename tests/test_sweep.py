@@ -99,3 +99,23 @@ def test_profiles_by_name_get_a_folder_and_a_label_each(tmp_path):
 def test_bad_arguments_are_one_line_errors(kwargs, message, tmp_path):
     with pytest.raises(ValueError, match=message):
         plan_sweep(**{"out": tmp_path, **kwargs})
+
+
+def test_a_tables_arena_can_be_replaced_and_a_bad_one_is_one_line(tmp_path):
+    # reproduce --arena table3=fig6a-small-obstacle: the table's robots, length and folders,
+    # another arena; the other tables as they were.
+    plain = plan_sweep(["table3", "table4"], seeds=1, scale=0.01, out=tmp_path)
+    moved = plan_sweep(["table3", "table4"], seeds=1, scale=0.01, out=tmp_path,
+                       arenas={"table3": "fig6a-small-obstacle"})
+    assert [s.scenario for s in plain] == ["fig6a", "fig6a", "fig6b", "fig6b"]
+    assert [s.scenario for s in moved] == ["fig6a-small-obstacle"] * 2 + ["fig6b"] * 2
+    assert [(s.out, s.robots, s.ticks) for s in moved] == \
+        [(s.out, s.robots, s.ticks) for s in plain]
+    with pytest.raises(ValueError, match="arenas: no table 'table9'"):
+        plan_sweep(["table3"], seeds=1, out=tmp_path, arenas={"table9": "fig6a"})
+    for arena, says in (("table3=nosuch", "--arena arenas.table3"), ("table3", "TABLE=SCENARIO")):
+        done = subprocess.run([sys.executable, "-m", "antnav.experiments", "reproduce", "table3",
+                               "--seeds", "2", "--scale", "0.01", "--out", str(tmp_path / "x"),
+                               "--arena", arena], capture_output=True, text=True)
+        assert done.returncode == 2 and says in done.stderr, done.stderr
+        assert "Traceback" not in done.stderr and not (tmp_path / "x" / "runs").exists()

@@ -10,6 +10,7 @@ import json
 import sys
 
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
+from antnav.world.scenario import ScenarioError
 
 from . import calibrate, compare, learning
 from .cluster import ClusterError, dask_logs_to
@@ -29,6 +30,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     r.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
                    help="the reconstruction's values: built-in profile or file (default "
                         "%(default)s; docs/CONFIG.md)")
+    r.add_argument("--arena", action="append", default=[], metavar="TABLE=SCENARIO",
+                   help="run a table in another arena, a built-in scenario or a file (e.g. "
+                        "table3=fig6a-small-obstacle, the reading of the lost Figure 6(a) "
+                        "chosen in docs/research/fig6a-learnable.md); repeatable")
     calibrate.add_parser(sub)
     learning.add_parser(sub)
     compare.add_parser(sub)
@@ -39,6 +44,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         calibrate.check_args(p, args)
         return args
     check_run_arguments(p, args, min_seeds=2, why=" (a test needs two runs per arm)")
+    arenas = {}
+    for given in args.arena:
+        table, sep, scenario = given.partition("=")
+        if not sep or table not in TABLES or not scenario:
+            p.error(f"--arena {given}: expected TABLE=SCENARIO with TABLE one of "
+                    f"{', '.join(TABLES)}")
+        arenas[table] = scenario
+    args.arena = arenas
     return args
 
 
@@ -57,8 +70,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
-    specs = plan_sweep(tables, seeds=args.seeds, first_seed=args.first_seed, profile=profile,
-                       scale=args.scale, out=args.out, learning="all")
+    try:
+        specs = plan_sweep(tables, seeds=args.seeds, first_seed=args.first_seed,
+                           profile=profile, scale=args.scale, out=args.out, learning="all",
+                           arenas=args.arena)
+    except (ScenarioError, ValueError) as exc:  # an --arena that names no scenario
+        print(f"error: --arena {exc}", file=sys.stderr)
+        return 2
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
           f"scale {args.scale:g}, profile {profile.name}, {where}; output in "

@@ -37,7 +37,7 @@ from .learning import ratio as learning_ratio
 from .paper import TABLES
 from .report import DIAGNOSTICS as REPORT_DIAGNOSTICS
 from .runner import RunSpec, add_run_arguments, check_run_arguments, is_done
-from .sweep import plan_sweep, run_sweep
+from .sweep import plan_sweep, run_sweep, table_arenas
 from .trials import TRIALS
 
 BASE = "base"
@@ -151,40 +151,14 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
 def _scenarios(given, path: Path, where: str) -> dict:
     """A variant's ``[variant.scenarios]``: table -> the arena loaded (a built-in name, or a
     file relative to the variants file), checked before any run."""
-    from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, load_scenario
+    from antnav.world.scenario import ScenarioError
 
     if not isinstance(given, dict):
         raise ProfileError(f"{where}: scenarios must be a table of table = scenario")
-    out = {}
-    for table, name in given.items():
-        if table not in TABLES:
-            raise ProfileError(f"{where}: scenarios: no table {table!r}; the tables are "
-                               f"{', '.join(TABLES)}")
-        if not isinstance(name, str) or not name:
-            raise ProfileError(f"{where}: scenarios.{table} must be a scenario name or file")
-        source = name if name in BUILTIN_SCENARIOS else path.parent / name
-        try:
-            out[table] = load_scenario(source)
-        except ScenarioError as exc:
-            raise ProfileError(f"{where}: scenarios.{table}: {exc}") from None
-    return out
-
-
-def with_scenarios(specs: list[RunSpec], scenarios: dict) -> list[RunSpec]:
-    """The runs of a variant with each table's arena replaced as its scenarios say (the run
-    folders keep the table's name; summary.json records the arena's)."""
-    import dataclasses
-
-    from antnav.world.scenario import BUILTIN_SCENARIOS
-
-    out = []
-    for s in specs:
-        arena = scenarios.get(s.table)
-        if arena is not None:
-            builtin = arena.name in BUILTIN_SCENARIOS
-            s = dataclasses.replace(s, scenario=arena.name, arena=None if builtin else arena)
-        out.append(s)
-    return out
+    try:
+        return table_arenas(given, base=path.parent, name="scenarios")
+    except (TypeError, ValueError, ScenarioError) as exc:
+        raise ProfileError(f"{where}: {exc}") from None
 
 
 def select(variants: list[Variant], only: str | None) -> list[Variant]:
@@ -311,10 +285,10 @@ def main(args: argparse.Namespace) -> int:
         (folder / "profile.toml").write_text(v.profile.to_toml())
         # One arm: off while choosing the navigation system's readings (the on arm is never run
         # then), on only in a stage declared for the pheromone readings.
-        specs[v.name] = with_scenarios(plan_sweep(
+        specs[v.name] = plan_sweep(
             tables, seeds=args.seeds, first_seed=args.first_seed, arms=(args.arm,),
             profile={v.name: v.profile}, scale=args.scale, out=args.out / "variants",
-            learning="final", learning_cache=args.out / "learning-cache"), v.scenarios)
+            learning="final", learning_cache=args.out / "learning-cache", arenas=v.scenarios)
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"

@@ -41,6 +41,14 @@ class Experiment:
     learning: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per run
     robots: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per robot
     ticks: dict[str, int]  # table -> the runs' iterations
+    arenas: dict[str, str]  # table -> the scenario its runs used (the table's, or --arena's)
+
+    @property
+    def label(self) -> str:
+        """The profile and seeds, and any table run in an arena other than the paper's."""
+        moved = "".join(f", {t.replace('table', 'Table ')} in `{a}`"
+                        for t, a in sorted(self.arenas.items()) if a != TABLES[t].scenario)
+        return f"`{self.profile}` (seeds {self.seeds[0]}–{self.seeds[-1]}{moved})"
 
     def distance(self, pheromone: bool = False) -> float | None:
         """calibrate's distance of one arm to the paper's nine cells of that arm (None when
@@ -68,6 +76,7 @@ def load_experiment(out: Path) -> Experiment:
     learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     robots: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     ticks: dict[str, int] = {}
+    arenas: dict[str, set[str]] = {}
     profiles, seeds = set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
         summary = json.loads(path.read_text())
@@ -77,6 +86,7 @@ def load_experiment(out: Path) -> Experiment:
         key = (table, bool(summary["pheromone"]))
         totals.setdefault(key, []).append(summary["totals"])
         ticks[table] = int(summary["ticks"])
+        arenas.setdefault(table, set()).add(str(summary.get("scenario", TABLES[table].scenario)))
         profiles.add((summary.get("profile") or {}).get("name", "?"))
         seeds.add(int(summary["seed"]))
         test = path.parent / LEARNING_FILE
@@ -91,7 +101,7 @@ def load_experiment(out: Path) -> Experiment:
         raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
                          "folder?)")
     return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
-                      robots, ticks)
+                      robots, ticks, {t: "/".join(sorted(a)) for t, a in arenas.items()})
 
 
 def _mean(value: float | None, column: str) -> str:
@@ -109,7 +119,7 @@ def _inc(value: float | None) -> str:
 
 
 def render(experiments: list[Experiment]) -> str:
-    names = [f"`{e.profile}` (seeds {e.seeds[0]}–{e.seeds[-1]})" for e in experiments]
+    names = [e.label for e in experiments]
     head = "| table | column | paper | " + " | ".join(f"{n}: off → on | p" for n in names) + " |"
     lines = [head, "|---|---|---|" + "---|---|" * len(experiments)]
     for table, paper in TABLES.items():
@@ -122,7 +132,9 @@ def render(experiments: list[Experiment]) -> str:
                     continue
                 cells += [f"{_mean(c.off.mean, column)} → {_mean(c.on.mean, column)} "
                           f"({_inc(c.increment)})", _p(c.p)]
-            lines.append(f"| {table[-1]} (`{paper.scenario}`) | {LABELS[column]} | "
+            used = sorted({e.arenas.get(table, paper.scenario) for e in experiments})
+            lines.append(f"| {table[-1]} ({', '.join(f'`{a}`' for a in used)}) | "
+                         f"{LABELS[column]} | "
                          f"{_inc(paper.increment(column))} | " + " | ".join(cells) + " |")
     lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
     rows = {"headline effects the paper's way at p < 0.05 (of 5)": [],

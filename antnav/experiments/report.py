@@ -60,8 +60,10 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     ticks = specs[0].ticks
     runs = {(s.pheromone, s.seed): load_totals(s) for s in specs}
     lines = [f"## {paper.title}", "",
-             f"Scenario `{paper.scenario}`, {paper.robots} robots, {ticks} iterations "
-             f"(paper: {paper.ticks}).", ""]
+             f"Scenario `{specs[0].scenario}`"
+             + ("" if specs[0].scenario == paper.scenario else
+                f" (the table's arena replaced; the paper's table: `{paper.scenario}`)")
+             + f", {paper.robots} robots, {ticks} iterations (paper: {paper.ticks}).", ""]
     header = "| pheromone | seed | " + " | ".join(LABELS[c] for c in COLUMNS) + " |"
     lines += [header, "|" + "---|" * (len(COLUMNS) + 2)]
     for pheromone in (False, True):
@@ -229,7 +231,7 @@ def _figure_field(out: Path, name: str, specs: list[RunSpec]) -> str:
 
     spec = representative(specs, True)
     path = out / f"{name}_field.png"
-    render_pheromone_png(spec.out, load_scenario(spec.scenario), path=path,
+    render_pheromone_png(spec.out, spec.arena or load_scenario(spec.scenario), path=path,
                          title=f"{TABLES[name].title.split(':')[0]}: final pheromone field "
                                f"(pheromone on, seed {spec.seed}, median captures)")
     return path.name

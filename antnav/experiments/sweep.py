@@ -51,7 +51,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
           scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
           out: str | Path = "runs/sweep", jobs: int | None = None, cluster: Any = None,
           keep_going: bool = False, progress: TextIO | bool | None = True,
-          learning: str = "", learning_cache: str | Path | None = None) -> SweepResult:
+          learning: str = "", learning_cache: str | Path | None = None,
+          arenas: Mapping[str, str | Path] | None = None) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
     row per run with its totals; ``.to_pandas()``; ``.load(i)`` opens a run as an
@@ -82,6 +83,10 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     - ``learning``: ``"final"`` or ``"all"`` puts each run's final (or every kept) rule
       bases through the direct test of learning (antnav.experiments.learning), written to
       the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
+    - ``arenas``: ``{table: scenario}``, a table's runs in another arena (a built-in name or a
+      scenario file: another reading of a lost figure, e.g. ``{"table3": "fig6a"}``, the
+      reconstruction Table 3 used before issue 23); the table's robots, iterations and paper
+      figures stay, its run folders keep the table's name, summary.json records the arena.
 
     A wrong type is a TypeError and a bad value a ValueError (or ProfileError,
     ScenarioError), each one line naming the parameter; and
@@ -93,7 +98,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     specs = plan_sweep(tables, scenarios=scenarios, seeds=seeds, first_seed=first_seed,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
                        out=Path(out), learning=learning,
-                       learning_cache=None if learning_cache is None else Path(learning_cache))
+                       learning_cache=None if learning_cache is None else Path(learning_cache),
+                       arenas=arenas)
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
                      progress=progress)
 
@@ -104,7 +110,8 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
                profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
                scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
                out: Path = Path("runs/sweep"), learning: str = "",
-               learning_cache: Path | None = None) -> list[RunSpec]:
+               learning_cache: Path | None = None,
+               arenas: Mapping[str, str | Path] | None = None) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
     seed_list = _seeds(seeds, inputs.seed(first_seed, "first_seed"))
     if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
@@ -130,6 +137,7 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
     unknown = [t for t in tables if t not in TABLES]
     if unknown:
         raise ValueError(f"tables: no table {unknown[0]!r}; the tables are {', '.join(TABLES)}")
+    replaced = table_arenas(arenas or {})
     if isinstance(profile, Mapping):
         profiles = dict(profile)
         folders = {name: out / name for name in profiles}
@@ -140,13 +148,58 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
     for name, p in profiles.items():
         for t in tables:
             table = TABLES[t]
-            specs += plan_runs(t, table.scenario, table.robots,
-                               max(1, round(table.ticks * scale)), seed_list, folders[name], p,
-                               arm_flags, name, **test)
+            specs += with_arenas(plan_runs(t, table.scenario, table.robots,
+                                           max(1, round(table.ticks * scale)), seed_list,
+                                           folders[name], p, arm_flags, name, **test),
+                                 replaced)
         for s in scenarios:
             specs += _scenario_runs(s, seed_list, arm_flags, p, name, folders[name], scale,
                                     robots, ticks, test)
     return specs
+
+
+def table_arenas(arenas: Mapping[str, Any], base: Path | None = None,
+                 name: str = "arenas") -> dict:
+    """``{table: scenario}`` checked and loaded: each key a table, each value a built-in
+    scenario's name, a scenario file (relative to ``base`` when given) or a Scenario. Errors
+    name the mapping as ``name``."""
+    from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, ScenarioError, load_scenario
+
+    if not isinstance(arenas, Mapping):
+        raise TypeError(f"{name} must map a table to a scenario, got {arenas!r}")
+    out = {}
+    for table, source in arenas.items():
+        if table not in TABLES:
+            raise ValueError(f"{name}: no table {table!r}; the tables are {', '.join(TABLES)}")
+        if isinstance(source, Scenario):
+            out[table] = source
+            continue
+        if not isinstance(source, str | os.PathLike) or not str(source):
+            raise TypeError(f"{name}.{table} must be a scenario name or file, got {source!r}")
+        if base is not None and str(source) not in BUILTIN_SCENARIOS:
+            source = base / source
+        try:
+            out[table] = load_scenario(source)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{name}.{table}: {exc}") from None
+    return out
+
+
+def with_arenas(specs: list[RunSpec], arenas: Mapping[str, Any]) -> list[RunSpec]:
+    """The runs with each table's arena replaced as ``arenas`` (loaded: table -> Scenario)
+    says; the run folders keep the table's name, summary.json records the arena's."""
+    import dataclasses
+
+    from antnav.world.scenario import BUILTIN_SCENARIOS
+
+    out = []
+    for s in specs:
+        arena = arenas.get(s.table)
+        if arena is not None:
+            builtin = arena.name in BUILTIN_SCENARIOS
+            s = dataclasses.replace(s, scenario=arena.name, arena=None if builtin else arena)
+        out.append(s)
+    return out
 
 
 def _seeds(seeds: Any, first: int) -> list[int]:
