@@ -166,3 +166,20 @@ def test_extras_place_collisions_and_count_spinning_and_touching():
     assert ex["monotony_after_a_capture"] == 1 and ex["monotony_median_ticks_after_capture"] == 4
     spin = tool.spinning(np.full((60, 1), 15.0))
     assert not spin[:49].any() and spin[49:].all()
+
+
+def test_a_rule_base_that_turns_fully_and_slows_down_stands_still_in_the_solo_trial():
+    from antnav.base.settings.brain import BodyInfo
+    from antnav.robot.brain import Brain
+    from antnav.robot.rulebase import RuleBase
+
+    profile = load_profile("default")
+    brain = Brain(0, 1, profile.brain, BodyInfo.from_wire(profile.world.body.announce()))
+    brain.rules.rd[:] = 1  # +15 degrees
+    brain.rules.rv[:] = 0  # slow down
+    brain.rules.refresh()
+    spinner = RuleBase.of(0, 0, brain.rules)
+    captures, collisions, span, speed, turn = tool.solo(
+        spinner, load_scenario("fig6a"), 0, profile.world, profile.brain, ticks=400)
+    assert (captures, collisions) == (0, 0)
+    assert span < tool.STILL and speed == profile.body.min_speed and turn == 15.0

@@ -489,12 +489,16 @@ def drive(base, trial: WorldTrial, world_config, brain_config, budget: int = BUD
 
 
 SOLO_TICKS = 8000  # ticks a frozen robot drives alone in the arena: a fifth of a fig6a run
+# d.u.: a robot whose positions over the solo trial's second half span less stands still.
+STILL = 50.0
 
 
 def solo(base, scenario, start: int, world_config, brain_config, ticks: int = SOLO_TICKS,
-         ) -> tuple[int, int]:
+         ) -> tuple[int, int, float, float, float]:
     """One frozen rule base alone in the arena from the scenario's start ``start`` for
-    ``ticks`` ticks, capturing the targets in order as in a run: (captures, collisions)."""
+    ``ticks`` ticks, capturing the targets in order as in a run: (captures, collisions, the
+    span of its positions over the second half (the larger side of their box, d.u.), its
+    mean speed and mean absolute turn there)."""
     import dataclasses
 
     trial = WorldTrial("solo", dataclasses.replace(scenario, robots=1),
@@ -507,11 +511,21 @@ def solo(base, scenario, start: int, world_config, brain_config, ticks: int = SO
     world = World(trial.scenario, world_config, seed=0)
     world.add_robot(0, Pose(trial.x, trial.y, trial.heading))
     brain = _frozen(base, brain_config, BodyInfo.from_wire(world.info()["body"]))
-    for _ in range(ticks):
-        brain.observe(world.senses()[0])
-        world.step({0: brain.decide(None)})
+    path, turns, speeds = [], [], []
+    for t in range(ticks):
+        sense = world.senses()[0]
+        brain.observe(sense)
+        act = brain.decide(None)
+        world.step({0: act})
+        if t >= ticks // 2:
+            path.append((sense.x, sense.y))
+            turns.append(abs(act.turn))
+            speeds.append(sense.speed)
     stats = world.robots[0].stats
-    return stats.captures, stats.collisions
+    span = float(np.ptp(np.array(path), axis=0).max()) if path else 0.0
+    return (stats.captures, stats.collisions, round(span, 1),
+            round(float(np.mean(speeds)), 3) if speeds else 0.0,
+            round(float(np.mean(turns)), 2) if turns else 0.0)
 
 
 def _frozen(base, brain_config, body):
@@ -570,8 +584,10 @@ def run_trials(run_dir: Path, scenario: str | Path | None = None,
         row: dict = {"robot": rid}
         for which, base in (("final", final[i]), ("random", random[i])):
             if "solo" in sets:
-                row[f"{which} solo captures"], row[f"{which} solo collisions"] = \
-                    solo(base, scenario, i % len(scenario.starts), world_config, brain_config)
+                (row[f"{which} solo captures"], row[f"{which} solo collisions"],
+                 row[f"{which} solo span"], row[f"{which} solo speed"],
+                 row[f"{which} solo abs turn"]) = solo(base, scenario, i % len(scenario.starts),
+                                                       world_config, brain_config)
             for name, group in groups.items():
                 res = [drive(base, t, world_config, brain_config) for t in group]
                 row[f"{which} {name} captures"] = sum(c >= 0 for c, _ in res)
@@ -606,6 +622,15 @@ def paired_trials(tests: Sequence[dict]) -> dict:
             out[key] = {"robots": p.n, "final": p.mean, "random": p.baseline.mean,
                         "random_sd": p.baseline.sd, "median_difference": p.median_difference,
                         "p": p.p}
+        if name == "solo" and rows and "final solo span" in rows[0]:
+            for which in ("final", "random"):
+                mine = [r for r in rows if f"{which} solo span" in r]
+                out[f"solo, {which}"] = {
+                    "standing still": sum(r[f"{which} solo span"] < STILL for r in mine),
+                    "of": len(mine),
+                    "mean speed": float(np.mean([r[f"{which} solo speed"] for r in mine])),
+                    "mean abs turn": float(np.mean([r[f"{which} solo abs turn"]
+                                                    for r in mine]))}
         if rows and f"final {name} collisions" in rows[0]:
             out[f"{name} collisions"] = {
                 "final": float(np.mean([r[f"final {name} collisions"] for r in rows])),
@@ -883,7 +908,12 @@ def report(result: dict, command: str) -> str:
                          f"{v['random_sd']:.2f} | {v['median_difference']:.1f} | "
                          f"{_p(v['p'])} |")
     for k, v in pt.items():
-        if "robots" not in v:
+        if "standing still" in v:
+            lines.append(f"\n{k}: {v['standing still']} of {v['of']} stand still (their positions "
+                         f"over the second half span under {STILL:g} d.u.); mean speed "
+                         f"{v['mean speed']:.2f} d.u. a tick, mean |turn| "
+                         f"{v['mean abs turn']:.1f}° (second half).")
+        elif "robots" not in v:
             lines.append(f"\n{k} per robot: final {v['final']:.2f}, random {v['random']:.2f}.")
     return "\n".join(lines) + "\n"
 
