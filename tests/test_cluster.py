@@ -140,8 +140,10 @@ def two_workers(tmp_path_factory):
 
 
 def reproduce(out: Path, *extra: str, scale: str = SCALE) -> list[str]:
+    # --learning none: the learning test was most of these sweeps' time; on a worker it is
+    # test_runs_with_the_learning_test_give_the_local_pools_results's subject.
     return [sys.executable, "-m", "antnav.experiments", "reproduce", "all", "--seeds", "2",
-            "--scale", scale, "--out", str(out), *extra]
+            "--scale", scale, "--learning", "none", "--out", str(out), *extra]
 
 
 def run(argv: list[str], env: dict | None = None, timeout: float = 180):
@@ -199,8 +201,8 @@ def assert_same_runs(local: Path, other: Path) -> None:
 
     assert tables(other / "report.md") == tables(local / "report.md")
     figures = sorted(p.name for p in local.glob("*.png"))
-    # Per table: the field, the mean distance, the learning curves and the learning test.
-    assert len(figures) == 12
+    # Per table: the field, the mean distance and the learning curves (no learning test).
+    assert len(figures) == 9
     for name in figures:
         assert (other / name).read_bytes() == (local / name).read_bytes(), name
 
@@ -211,6 +213,9 @@ def test_a_sweep_on_the_cluster_gives_the_local_pools_results(two_workers, local
     done = run(reproduce(out, "--cluster", cluster.address))
     assert done.returncode == 0, done.stderr
     assert_same_runs(local, out)
+    # --learning none: no run was tested, and the report says so rather than staying silent.
+    assert not list(out.glob("runs/*/*/learning.json"))
+    assert (out / "report.md").read_text().count("Not run (reproduce --learning none)") == 3
     lines = done.stderr.splitlines()
     assert any(line.startswith(f"cluster: {cluster.address}, 2 workers, 2 threads; dashboard "
                                "http://127.0.0.1:") for line in lines), done.stderr

@@ -183,3 +183,12 @@ def test_a_sweep_killed_with_sigterm_takes_its_pool_workers_with_it(tmp_path):
         for w in workers:  # what a failure would leave behind
             with contextlib.suppress(ProcessLookupError):
                 os.kill(w, signal.SIGKILL)
+
+
+def test_reproduce_runs_the_whole_learning_test_unless_told_otherwise():
+    from antnav.experiments.__main__ import parse_args
+
+    assert parse_args(["reproduce", "all"]).learning == "all"
+    assert parse_args(["reproduce", "all", "--learning", "none"]).learning == "none"
+    with pytest.raises(SystemExit):
+        parse_args(["reproduce", "all", "--learning", "some"])

@@ -18,6 +18,9 @@ from .report import write_report
 from .runner import add_run_arguments, check_run_arguments
 from .sweep import plan_sweep, run_sweep
 
+# reproduce --learning: the test's depth; "none" maps to plan_sweep's "".
+LEARNING = ("all", "final", "none")
+
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m antnav.experiments", description=__doc__)
@@ -29,6 +32,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     r.add_argument("--profile", default=DEFAULT, metavar="NAME|FILE",
                    help="the reconstruction's values: built-in profile or file (default "
                         "%(default)s; docs/CONFIG.md)")
+    r.add_argument("--learning", choices=LEARNING, default="all",
+                   help="the learning test after each run: on every kept rule base (all, the "
+                        "default), the final one only (final: no figure of captures against "
+                        "the tick) or none (the report says it was not run); "
+                        "docs/EXPERIMENTS.md")
     calibrate.add_parser(sub)
     learning.add_parser(sub)
     compare.add_parser(sub)
@@ -58,7 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     tables = list(TABLES) if args.table == "all" else [args.table]
     args.out.mkdir(parents=True, exist_ok=True)
     specs = plan_sweep(tables, seeds=args.seeds, first_seed=args.first_seed, profile=profile,
-                       scale=args.scale, out=args.out, learning="all")
+                       scale=args.scale, out=args.out,
+                       learning="" if args.learning == "none" else args.learning,
+                       # The random baselines depend on the seed, not on the arm: the on and
+                       # off run of a seed share them (antnav.experiments.learning).
+                       learning_cache=args.out / "learning-cache")
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
     print(f"experiment: {', '.join(tables)}; {args.seeds} seeds x on/off = {len(specs)} runs, "
           f"scale {args.scale:g}, profile {profile.name}, {where}; output in "
@@ -75,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 130
     (args.out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
-    report = write_report(args.out, specs, args.scale, timing, profile)
+    report = write_report(args.out, specs, args.scale, timing, profile,
+                          learning=args.learning)
     print(f"report: {report}", file=sys.stderr)
     return 0
 

@@ -32,7 +32,10 @@ def _cell(column: str, value: float | None) -> str:
 
 
 def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | None,
-                 profile: Profile) -> Path:
+                 profile: Profile, learning: str = "all") -> Path:
+    """OUT/report.md of a finished sweep; ``learning``: the depth of the learning test the
+    sweep ran (reproduce --learning), "none" leaving its section out with a line that says
+    so."""
     lines = ["# antnav: the paper's experiments, reproduced", ""]
     lines += [f"Profile **{profile.name}** ({profile.source}; values hash "
               f"`{profile.values_hash()}`): {profile.description or 'no description'}. Every "
@@ -49,13 +52,14 @@ def write_report(out: Path, specs: list[RunSpec], scale: float, timing: dict | N
                   + (f" ({timing['cpu_s'] / 60:.1f} CPU-minutes)" if timing.get("cpu_s") else "")
                   + ".", ""]
     for name in dict.fromkeys(s.table for s in specs):
-        lines += _table_section(out, name, [s for s in specs if s.table == name])
+        lines += _table_section(out, name, [s for s in specs if s.table == name], learning)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
+def _table_section(out: Path, name: str, specs: list[RunSpec], learning: str = "all"
+                   ) -> list[str]:
     paper = TABLES[name]
     ticks = specs[0].ticks
     runs = {(s.pheromone, s.seed): load_totals(s) for s in specs}
@@ -96,7 +100,13 @@ def _table_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
     lines += ["", f"![final pheromone field]({_figure_field(out, name, specs)})",
               f"![mean distance of intact trails]({_figure_distance(out, name, specs)})", ""]
     lines += _diagnostics_section(runs)
-    lines += _learning_section(out, name, specs)
+    if learning == "none":
+        lines += ["### The learning test", "",
+                  "Not run (reproduce --learning none): without it, nothing here says whether "
+                  "the robots' rule bases got better than the random ones they started from.",
+                  ""]
+    else:
+        lines += _learning_section(out, name, specs)
     lines += _curves_section(out, name, specs)
     return lines
 
