@@ -20,9 +20,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def reproduce(out: Path, *extra: str) -> subprocess.CompletedProcess:
+    # --learning final: the learning test's rows in the report and in compare, at a third of
+    # the default's cost (every kept rule base); the default's own plumbing is checked below.
     return subprocess.run([sys.executable, "-m", "antnav.experiments", "reproduce", "all",
-                           "--seeds", "2", "--scale", "0.005", "--jobs", "2", "--out", str(out),
-                           *extra], cwd=ROOT, capture_output=True, text=True, timeout=300)
+                           "--seeds", "2", "--scale", "0.005", "--jobs", "2", "--learning",
+                           "final", "--out", str(out), *extra],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
 def report_rows(report: str, title: str) -> dict:
@@ -81,6 +84,11 @@ def test_every_run_is_on_disk_and_the_report_matches_them(experiment):
     assert "Mann–Whitney" in report and "verdict" in report
     assert "Profile **default** (built-in default" in report
     assert report.count("### Learning curves") == 3 and "24,000 iterations" in report
+    # The final rule bases' learning test per table; no figure against the tick without
+    # --learning all.
+    assert report.count("### The learning test") == 3 and "Not run" not in report
+    assert len(list(out.glob("runs/*/*/learning.json"))) == 12
+    assert not list(out.glob("*_learning.png"))
 
 
 def test_an_experiment_resumes_without_redoing_finished_runs(experiment):
@@ -192,3 +200,26 @@ def test_reproduce_runs_the_whole_learning_test_unless_told_otherwise():
     assert parse_args(["reproduce", "all", "--learning", "none"]).learning == "none"
     with pytest.raises(SystemExit):
         parse_args(["reproduce", "all", "--learning", "some"])
+
+
+def test_the_whole_learning_test_puts_its_figure_in_the_report(experiment, tmp_path):
+    """What --learning all adds to final: every kept rule base tested, and the figure of the
+    test's captures against the tick (on table4's runs alone, copied)."""
+    import shutil
+
+    from antnav.experiments.learning import examine_run
+    from antnav.experiments.report import write_report
+    from antnav.experiments.runner import plan
+
+    out, _ = experiment
+    shutil.copytree(out / "runs" / "table4", tmp_path / "runs" / "table4")
+    profile = load_profile("default")
+    specs = plan(["table4"], seeds=2, scale=0.005, out=tmp_path, profile=profile,
+                 learning="all")
+    # One run's every rule base makes the figure; the others' final ones fill the table.
+    assert len(examine_run(specs[0].out, cache=tmp_path / "cache").learnt) > 1
+    for spec in specs[1:]:
+        examine_run(spec.out, final_only=True, cache=tmp_path / "cache")
+    report = write_report(tmp_path, specs, 0.005, None, profile).read_text()
+    assert "(table4_learning.png)" in report
+    assert (tmp_path / "table4_learning.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
