@@ -223,7 +223,10 @@ def test_by_default_every_process_listens_on_loopback_only(tmp_path):
 
         assert wait_until(lambda: len(launch.children()) == 4 and any(
             s[2] == "0A" for s in sockets()), 30)
-        time.sleep(1.0)  # every process has opened its session by now
+        # Every process has opened its session once the run is under way: the world writes
+        # its tick-0 checkpoint when every robot and the store have joined (a fixed wait was
+        # not enough on a loaded machine, and then saw fewer sockets than there are).
+        assert wait_until(lambda: (tmp_path / "summary.json").exists(), 60)
         found = sockets()
     finally:
         launch.close()
