@@ -60,6 +60,12 @@ class SwarmPublisher:
         self.rejections = Rejections(log)
         self.node = context.node(NODE_NAME)
         self.topics = SwarmTopics(self.node, m.Body.from_info(info), config)
+        # The robots already in the world get their topics now, not on their first Sense: a
+        # publisher that joins after tick 0 would otherwise show none of them while the run
+        # waits (for a Twist-driven robot, say) and sends no next Sense.
+        for robot in info.get("robots", []):
+            if isinstance(robot, int) and robot not in skip:
+                self.topics.robot(robot)
         self.grids = (self.node.publisher("/pheromone/attractive", m.OCCUPANCY_GRID),
                       self.node.publisher("/pheromone/repulsive", m.OCCUPANCY_GRID))
         self.pheromone = bool(info.get("pheromone", True))

@@ -32,7 +32,8 @@ CLOCK_QOS = QoS(depth=1)
 
 
 class RobotTopics:
-    """One robot's publishers, created on its first Sense."""
+    """One robot's publishers, created when the listener learns of the robot (world/info, or
+    its first Sense)."""
 
     def __init__(self, node: Node, robot: int, body: m.Body, config: Ros2Config) -> None:
         self.robot, self.body, self.config = robot, body, config
