@@ -36,10 +36,7 @@ ARMS = {"on": True, "off": False}
 def pheromone(value: Any, name: str = "pheromone") -> bool:
     """The pheromone arm: True or False, or "on" or "off" as the command line says it. Any
     other value is refused: a non-empty string is truthy, and "off" must never mean on."""
-    if isinstance(value, bool):
-        return value
-    if hasattr(value, "dtype") and getattr(value, "shape", None) == () and \
-            value.dtype.kind == "b":  # numpy.bool_
+    if _is_bool(value):
         return bool(value)
     if isinstance(value, str):
         if value.lower() in ARMS:
@@ -50,12 +47,16 @@ def pheromone(value: Any, name: str = "pheromone") -> bool:
 
 def flag(name: str, value: Any) -> bool:
     """A yes/no switch: True or False (a NumPy bool too), never a truthy string or number."""
-    if isinstance(value, bool):
-        return value
-    if hasattr(value, "dtype") and getattr(value, "shape", None) == () and \
-            value.dtype.kind == "b":
+    if _is_bool(value):
         return bool(value)
     raise TypeError(f"{name} must be True or False, got {_show(value)}")
+
+
+def _is_bool(value: Any) -> bool:
+    """Python's bool, or a NumPy bool scalar."""
+    return isinstance(value, bool) or (hasattr(value, "dtype") and
+                                       getattr(value, "shape", None) == () and
+                                       value.dtype.kind == "b")
 
 
 def _show(value: Any) -> str:

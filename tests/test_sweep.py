@@ -111,6 +111,15 @@ def test_a_tables_arena_can_be_replaced_and_a_bad_one_is_one_line(tmp_path):
     assert [s.scenario for s in moved] == ["fig6a-small-obstacle"] * 2 + ["fig6b"] * 2
     assert [(s.out, s.robots, s.ticks) for s in moved] == \
         [(s.out, s.robots, s.ticks) for s in plain]
+    # A file that borrows a built-in's name with other geometry is run as the file says.
+    from antnav.world.scenario import load_scenario, scenario_to_toml
+
+    borrowed = tmp_path / "fig6a.toml"
+    borrowed.write_text(scenario_to_toml(load_scenario("fig6a-small-obstacle"))
+                        .replace('name = "fig6a-small-obstacle"', 'name = "fig6a"'))
+    kept = plan_sweep(["table3"], seeds=1, out=tmp_path, arenas={"table3": borrowed})
+    assert kept[0].scenario == "fig6a" and kept[0].arena == load_scenario(borrowed)
+    assert plain[0].arena is None and moved[0].arena is None  # built-ins travel by name
     with pytest.raises(ValueError, match="arenas: no table 'table9'"):
         plan_sweep(["table3"], seeds=1, out=tmp_path, arenas={"table9": "fig6a"})
     for arena, says in (("table3=nosuch", "--arena arenas.table3"), ("table3", "TABLE=SCENARIO")):

@@ -47,8 +47,13 @@ from pathlib import Path
 
 import numpy as np
 
-NEAR = 100.0  # d.u.: "near" the obstacle, as tools/fig6a_probe.py
-BUDGET = 1500  # ticks per trial, as the learning test's (antnav.experiments.trials.BUDGET)
+from antnav.experiments.trials import BUDGET  # ticks per trial, as the learning test's
+
+# The earlier probe's geometry and its "near" (within 100 d.u.), from the sibling tool: this
+# file runs as a script from tools/, or is loaded by path in the tests.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fig6a_probe import NEAR, rect_distance, segments_cross  # noqa: E402
+
 RESERVED = range(100, 300)
 EVENTS = ("collision", "capture", "monotony")
 BEFORE_CAPTURE = 20  # ticks: the rules that acted this close before a capture "captured"
@@ -79,33 +84,6 @@ def parse_seeds(text: str) -> list[int]:
 
 
 # -- geometry (pure) ------------------------------------------------------------------
-
-
-def rect_distance(rects: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(N,) distance from each point to the nearest rectangle (M, 4); inf without one."""
-    x = np.asarray(x, float)[:, None]
-    y = np.asarray(y, float)[:, None]
-    if len(rects) == 0:
-        return np.full(x.shape[0], np.inf)
-    dx = np.maximum(np.maximum(rects[:, 0] - x, x - rects[:, 2]), 0.0)
-    dy = np.maximum(np.maximum(rects[:, 1] - y, y - rects[:, 3]), 0.0)
-    return np.hypot(dx, dy).min(axis=1)
-
-
-def segments_cross(rects: np.ndarray, x, y, tx, ty) -> np.ndarray:
-    """(N,) whether the segment (x, y)-(tx, ty) crosses any rectangle (slab method)."""
-    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[:, None]
-    vx, vy = np.asarray(tx, float)[:, None] - x, np.asarray(ty, float)[:, None] - y
-    if len(rects) == 0:
-        return np.zeros(x.shape[0], dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ix = 1.0 / np.where(np.abs(vx) < 1e-12, 1e-12, vx)
-        iy = 1.0 / np.where(np.abs(vy) < 1e-12, 1e-12, vy)
-        ax, bx = (rects[:, 0] - x) * ix, (rects[:, 2] - x) * ix
-        ay, by = (rects[:, 1] - y) * iy, (rects[:, 3] - y) * iy
-    t_near = np.maximum(np.minimum(ax, bx), np.minimum(ay, by))
-    t_far = np.minimum(np.maximum(ax, bx), np.maximum(ay, by))
-    return ((t_near <= t_far) & (t_far >= 0.0) & (t_near <= 1.0)).any(axis=1)
 
 
 def behind(rects: np.ndarray, targets: np.ndarray, xy: np.ndarray, target: np.ndarray,
@@ -775,8 +753,9 @@ def stage_report(rows: Sequence[dict], command: str) -> str:
 def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | None,
                out: Path, sets: Sequence[str] = ("solo", "leg", "wall")) -> dict:
     from antnav.base.settings import load_profile
-    from antnav.launcher.outputs import write_inprocess_run
     from antnav.world.scenario import load_scenario
+
+    from antnav.launcher.outputs import write_inprocess_run
 
     folder = out / f"seed-{seed}"
     done = folder / "lives.json"

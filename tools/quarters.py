@@ -10,26 +10,29 @@ runs (docs/research/paper-test-fresh-seeds.md). Deterministic: the runs' own fil
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
-from collections import Counter
 from pathlib import Path
 
-KINDS = ("capture", "collision", "monotony")
+from antnav.experiments.curves import run_counts
+
+# What the research page reports per quarter (the curves' columns of those events).
+COLUMNS = ("captures", "collisions", "monotony")
 
 
 def quarters(folder: Path, table: str, arm: str) -> tuple[int, dict[str, list[float]]]:
-    """(runs, {event kind: mean count per run in each quarter})."""
-    counts: Counter = Counter()
+    """(runs, {column: mean count per run in each quarter}), from the learning curves' own
+    counting (antnav.experiments.curves.run_counts) with bins of a quarter of the run."""
+    sums = {c: [0] * 4 for c in COLUMNS}
     runs = sorted((folder / "runs" / table).glob(f"{arm}-seed*/summary.json"))
     for summary in runs:
         ticks = json.loads(summary.read_text())["ticks"]
-        with open(summary.parent / "events.csv", newline="") as f:
-            for row in csv.DictReader(f):
-                counts[(row["event"], min(3, int(row["tick"]) * 4 // ticks))] += 1
+        counts, _ = run_counts(summary.parent, ticks, size=-(-ticks // 4))
+        for c in COLUMNS:
+            for q, v in enumerate(counts[c]):
+                sums[c][q] += v
     n = max(1, len(runs))
-    return len(runs), {k: [round(counts[(k, q)] / n, 1) for q in range(4)] for k in KINDS}
+    return len(runs), {c: [round(v / n, 1) for v in sums[c]] for c in COLUMNS}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{arm}: no runs under {args.folder / 'runs' / args.table}")
             continue
         print(f"{arm} ({runs} runs): " + "; ".join(
-            f"{k} {', '.join(f'{v:g}' for v in per[k])}" for k in KINDS))
+            f"{c} {', '.join(f'{v:g}' for v in per[c])}" for c in COLUMNS))
     return 0
 
 

@@ -31,13 +31,15 @@ class Curve:
     trail_length: tuple[float | None, ...]
 
 
-def bins_of(ticks: int) -> tuple[tuple[int, int], ...]:
-    return tuple((start, min(start + BIN, ticks)) for start in range(0, ticks, BIN))
+def bins_of(ticks: int, size: int = BIN) -> tuple[tuple[int, int], ...]:
+    return tuple((start, min(start + size, ticks)) for start in range(0, ticks, size))
 
 
-def run_counts(run_dir: Path, ticks: int) -> tuple[dict[str, list[int]], list[list[float]]]:
-    """Events of one run (all robots) counted per bin, and the intact trails' lengths per bin."""
-    n = len(bins_of(ticks))
+def run_counts(run_dir: Path, ticks: int, size: int = BIN
+               ) -> tuple[dict[str, list[int]], list[list[float]]]:
+    """Events of one run (all robots) counted per bin of ``size`` ticks, and the intact trails'
+    lengths per bin."""
+    n = len(bins_of(ticks, size))
     counts = {c: [0] * n for c in CURVE_COLUMNS}
     lengths: list[list[float]] = [[] for _ in range(n)]
     column = dict(zip(EVENTS, CURVE_COLUMNS))
@@ -45,10 +47,10 @@ def run_counts(run_dir: Path, ticks: int) -> tuple[dict[str, list[int]], list[li
         for row in csv.DictReader(f):
             kind = column.get(row["event"])
             if kind is not None:
-                counts[kind][min(int(row["tick"]) // BIN, n - 1)] += 1
+                counts[kind][min(int(row["tick"]) // size, n - 1)] += 1
     with open(run_dir / "trails.csv") as f:
         for row in csv.DictReader(f):
-            b = min(int(row["tick"]) // BIN, n - 1)
+            b = min(int(row["tick"]) // size, n - 1)
             counts["intact_trails"][b] += 1
             lengths[b].append(float(row["length"]))
     return counts, lengths

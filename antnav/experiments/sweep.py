@@ -190,13 +190,15 @@ def with_arenas(specs: list[RunSpec], arenas: Mapping[str, Any]) -> list[RunSpec
     says; the run folders keep the table's name, summary.json records the arena's."""
     import dataclasses
 
-    from antnav.world.scenario import BUILTIN_SCENARIOS
+    from antnav.world.scenario import BUILTIN_SCENARIOS, load_scenario
 
     out = []
     for s in specs:
         arena = arenas.get(s.table)
         if arena is not None:
-            builtin = arena.name in BUILTIN_SCENARIOS
+            # By name only when it is the built-in itself: a file that borrows a built-in's
+            # name with other geometry travels with its runs.
+            builtin = arena.name in BUILTIN_SCENARIOS and arena == load_scenario(arena.name)
             s = dataclasses.replace(s, scenario=arena.name, arena=None if builtin else arena)
         out.append(s)
     return out
