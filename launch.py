@@ -4,7 +4,6 @@
 import sys
 
 from antnav.base.console import run_main
-
 from antnav.launcher.cli import main
 
 if __name__ == "__main__":

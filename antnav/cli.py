@@ -1,7 +1,7 @@
 """``antnav``: one command for every process and tool, beside ``python launch.py``.
 
     antnav run --robots 5                 # = python launch.py --robots 5
-    antnav world|pheromone|robot ...      # = python -m world|pheromone|robot ...
+    antnav world|pheromone|robot ...      # = python -m antnav.world|pheromone|robot ...
     antnav experiments reproduce all      # = python -m antnav.experiments ...
     antnav view --replay run.mcap         # = python -m antnav.viewer ...
     antnav bridge ...                     # = python -m antnav.bridge ...
@@ -21,11 +21,11 @@ from antnav.base.console import run_main
 # subcommand -> (module holding main(argv), the name errors carry, one line of help)
 SUBCOMMANDS: dict[str, tuple[str, str, str]] = {
     "run": ("antnav.launcher.cli", "launch", "start a swarm (python launch.py)"),
-    "world": ("antnav.world.__main__", "world", "a world server (python -m world)"),
+    "world": ("antnav.world.__main__", "world", "a world server (python -m antnav.world)"),
     "pheromone": ("antnav.pheromone.__main__", "pheromone",
-                  "a pheromone store (python -m pheromone)"),
+                  "a pheromone store (python -m antnav.pheromone)"),
     "robot": ("antnav.robot.__main__", "robot",
-              "one robot, attaching to a world (python -m robot)"),
+              "one robot, attaching to a world (python -m antnav.robot)"),
     "experiments": ("antnav.experiments.__main__", "experiments",
                     "the paper's experiments and calibration (python -m antnav.experiments)"),
     "view": ("antnav.viewer.__main__", "viewer",

@@ -1,5 +1,5 @@
 """docs/PROTOCOL.md's field tables and the recordings' JSON schemas, generated from the
-messages as base/protocol.py declares them (which does not import this: decoding and
+messages as antnav/base/protocol.py declares them (which does not import this: decoding and
 encoding need none of it; the viewer's recorder does, for the schemas).
 
     python -m antnav.protocol_docs markdown [--write FILE | --check FILE]
@@ -103,8 +103,8 @@ def render_markdown(text: str) -> str:
     def block(m: re.Match) -> str:
         name = m["name"]
         if name not in MESSAGES:
-            raise KeyError(f"docs name a message base/protocol.py does not declare: {name}")
-        return (f"<!-- fields:{name} (generated from base/protocol.py: python -m "
+            raise KeyError(f"docs name a message antnav/base/protocol.py does not declare: {name}")
+        return (f"<!-- fields:{name} (generated from antnav/base/protocol.py: python -m "
                 f"antnav.protocol_docs markdown --write docs/PROTOCOL.md) -->\n"
                 f"{table(MESSAGES[name])}\n<!-- /fields:{name} -->")
 
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     new = render_markdown(text)
     if args.check:
         if new != text:
-            print(f"{path}: field tables differ from base/protocol.py; run python -m "
+            print(f"{path}: field tables differ from antnav/base/protocol.py; run python -m "
                   f"antnav.protocol_docs markdown --write {path}", file=sys.stderr)
             return 1
         return 0

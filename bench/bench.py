@@ -33,7 +33,12 @@ for _p in (ROOT, ROOT / "bench"):
         sys.path.insert(0, str(_p))
 
 import pymunk  # noqa: E402
+from floor import positive, run_floor, sigint_deferred  # noqa: E402
+
+import antnav.launcher.inprocess  # noqa: E402
 from antnav.base.settings import DEFAULT, Profile, ProfileError, load_profile  # noqa: E402
+from antnav.launcher.inprocess import run_inprocess  # noqa: E402
+from antnav.launcher.processes import cmdline, program_of  # noqa: E402
 from antnav.pheromone.field import PheromoneField  # noqa: E402
 from antnav.robot.brain import Brain  # noqa: E402
 from antnav.world.kernels import CompiledSensing  # noqa: E402
@@ -46,10 +51,6 @@ from antnav.world.scenario import (  # noqa: E402
     scenario_to_toml,
 )
 from antnav.world.sim import World  # noqa: E402
-from floor import positive, run_floor, sigint_deferred  # noqa: E402
-
-import antnav.launcher.inprocess  # noqa: E402
-from antnav.launcher.inprocess import run_inprocess  # noqa: E402
 
 FIG4_MAX_ROBOTS = 50  # above this, the tiled 3 x 3 arena (fig4 has no room for 200)
 SEED = 1  # launch.py's default seed: the in-process and distributed runs do the same work
@@ -228,11 +229,7 @@ def children_of(ppid: int) -> dict[int, str]:
 
 
 def is_robot(pid: int) -> bool:
-    try:
-        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return False
-    return any(a == b"-m" and b == b"robot" for a, b in zip(argv, argv[1:]))
+    return program_of(cmdline(pid)) == "robot"
 
 
 def peak_rss_mb(pid: int) -> float | None:

@@ -28,8 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from antnav.launcher.processes import program_of
+
 ROOT = Path(__file__).resolve().parents[1]
-ROLES = ("world", "pheromone", "robot")  # as ``python -m ROLE`` in launch.py's children
+ROLES = ("world", "pheromone", "robot")  # as ``python -m antnav.ROLE`` in launch.py's children
 PROGRESS = re.compile(r"tick\s+(\d+)/")
 
 
@@ -52,8 +54,8 @@ def _children(out: str) -> dict[int, str]:
             cmd = Path(f"/proc/{entry}/cmdline").read_bytes().decode().split("\0")
         except OSError:
             continue
-        role = cmd[2].removeprefix("antnav.") if len(cmd) > 2 else ""
-        if cmd[1:2] == ["-m"] and role in ROLES and any(out in c for c in cmd):
+        role = program_of(cmd)
+        if role in ROLES and any(out in c for c in cmd):
             found[int(entry)] = role
     return found
 

@@ -40,6 +40,7 @@ if str(ROOT) not in sys.path:
 
 import msgpack  # noqa: E402
 import zenoh  # noqa: E402
+
 from antnav.base.protocol import Keys  # noqa: E402
 from antnav.base.transport import (  # noqa: E402
     PARENT_ENV,

@@ -1,5 +1,5 @@
-"""Decode and encode speed of the declared messages (base/protocol.py, msgspec Structs)
-against an earlier base/protocol.py read from git: by default the hand-written checks and
+"""Decode and encode speed of the declared messages (antnav/base/protocol.py, msgspec Structs)
+against an earlier antnav/base/protocol.py read from git: by default the hand-written checks and
 fast paths of commit dbcc97b; ``--old 5e16383`` the dataclasses with msgspec shadow structs
 that came before the Structs.
 
@@ -29,6 +29,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import msgpack  # noqa: E402
+
 from antnav.base import protocol as new  # noqa: E402
 
 # The protocol module (then antnav/protocol.py) before its messages were declared (revision
@@ -109,7 +110,7 @@ def main() -> None:
     parser.add_argument("--number", type=int, default=20_000, help="calls per timed loop")
     parser.add_argument("--repeat", type=int, default=7, help="timed loops (median)")
     parser.add_argument("--old", default=HANDWRITTEN_AT,
-                        help="the commit whose base/protocol.py is the baseline")
+                        help="the commit whose antnav/base/protocol.py is the baseline")
     args = parser.parse_args()
     old = load_old(args.old)
     print(f"{'message':32s} {'decode old':>10s} {'new µs':>7s} {'×':>5s}   "

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import zenoh
+
 from antnav.base.protocol import (
     Act,
     Keys,

@@ -1,8 +1,8 @@
-"""``python -m pheromone``: run the pheromone store as its own process.
+"""``python -m antnav.pheromone``: run the pheromone store as its own process.
 
 Example::
 
-    python -m pheromone --connect tcp/127.0.0.1:7447 --width 1000 --height 800
+    python -m antnav.pheromone --connect tcp/127.0.0.1:7447 --width 1000 --height 800
 
 Exits 0 on SIGTERM or SIGINT after closing its session; 2 on a bad command line or a
 state folder that cannot be loaded; 1 when the session cannot be opened.
@@ -52,7 +52,7 @@ def _positive(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     defaults = FieldConfig()
-    p = argparse.ArgumentParser(prog="python -m pheromone",
+    p = argparse.ArgumentParser(prog="python -m antnav.pheromone",
                                 description="The antnav pheromone store (a Zenoh client).")
     p.add_argument("--connect", action="append", required=True, metavar="ENDPOINT",
                    help="Zenoh endpoint of the router, e.g. tcp/127.0.0.1:7447 (repeatable)")

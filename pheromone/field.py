@@ -25,6 +25,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+
 from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE
 from antnav.base.settings.field import FieldConfig
 

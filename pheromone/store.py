@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import zenoh
+
 from antnav.base.protocol import (
     AHEAD,
     BEHIND,

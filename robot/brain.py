@@ -18,6 +18,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
 from antnav.base.protocol import (
     ATTRACTIVE,
     CAPTURE,

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
+
 from antnav.base.protocol import (
     AHEAD,
     BEHIND,

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from antnav.base.settings.brain import BodyInfo, BrainConfig
 
 SIGN_BITS = 5  # paper 3.1.1: the five most significant bits of RD vote the sign

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 
 import msgpack
+from hypothesis import strategies as st
+
 from antnav.base.protocol import (
     PROTOCOL_VERSION,
     Act,
@@ -20,7 +22,6 @@ from antnav.base.protocol import (
     Status,
     encode,
 )
-from hypothesis import strategies as st
 
 EVENT = Event(kind="collision", ir=[0] * 8, light=[0] * 8, target=-1, other=-1)
 SAMPLES = [

@@ -12,7 +12,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from antnav.launcher.processes import children_of, cmdline  # noqa: F401 (tests import both here)
+from antnav.launcher.processes import (  # noqa: F401 (tests import them from here)
+    children_of,
+    cmdline,
+    program_of,
+    robot_id_of,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 

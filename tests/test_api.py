@@ -9,15 +9,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from antnav.base.settings import apply_overrides, load_profile
-from antnav.base.settings.checks import ProfileError
-from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
 from swarm_helpers import children_of
 from test_swarm import run_to_end, same_results
 
 import antnav
+from antnav.base.settings import apply_overrides, load_profile
+from antnav.base.settings.checks import ProfileError
 from antnav.launcher.inprocess import run_inprocess
 from antnav.tables import Table
+from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
 
 
 def test_a_run_is_the_launchers_run_in_both_modes_and_loads_back(tmp_path):

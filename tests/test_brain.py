@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from antnav.base.protocol import (
     ATTRACTIVE,
     CAPTURE,
@@ -402,7 +403,7 @@ def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
 
 
 def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, caplog):
-    """A folder reused across runs (python -m robot's default runs/robots) must not carry a
+    """A folder reused across runs (python -m antnav.robot's default runs/robots) must not carry a
     rule base into another run: that run would not be the one its seed names."""
     from antnav.robot import checkpoint
     from antnav.robot.node import RobotNode

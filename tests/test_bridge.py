@@ -3,11 +3,11 @@
 import json
 import subprocess
 
-from antnav.base.transport import free_port
-from antnav.world.scenario import Pose, load_scenario
 from swarm_helpers import kill_all, start_module
 
+from antnav.base.transport import free_port
 from antnav.bridge.simulated import SerialDriver, SimulatedDevice, simulated_robot
+from antnav.world.scenario import Pose, load_scenario
 
 
 def test_simulated_robot_speaks_its_line_protocol():
@@ -60,9 +60,9 @@ def test_brain_runs_unchanged_against_the_bridge():
     endpoint = f"tcp/127.0.0.1:{port}"
     bridge = start_module("antnav.bridge", "--listen", endpoint, "--ticks", "400",
                           "--scenario", "fig6b", stdout=subprocess.PIPE, text=True)
-    others = [start_module("pheromone", "--connect", endpoint, "--width", "600",
+    others = [start_module("antnav.pheromone", "--connect", endpoint, "--width", "600",
                            "--height", "600"),
-              start_module("robot", "--connect", endpoint, "--id", "0", "--no-checkpoint")]
+              start_module("antnav.robot", "--connect", endpoint, "--id", "0", "--no-checkpoint")]
     try:
         out, _ = bridge.communicate(timeout=60)
         assert bridge.returncode == 0

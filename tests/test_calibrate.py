@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from antnav.base.settings import apply_overrides, load_profile
 
+from antnav.base.settings import apply_overrides, load_profile
 from antnav.experiments.calibrate import (
     FLOOR,
     declared_choice,

@@ -322,7 +322,6 @@ def test_a_run_that_fails_on_a_worker_fails_as_on_the_local_pool(two_workers, tm
     import io
 
     from antnav.base.settings import load_profile
-
     from antnav.experiments.runner import RunSpec
     from antnav.experiments.sweep import run_sweep
 

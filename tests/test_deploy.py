@@ -18,11 +18,11 @@ import subprocess
 import sys
 
 import pytest
-from antnav.world.results import FIELD_FILE, comparable
-from antnav.world.scenario import load_scenario
 from swarm_helpers import ROOT, kill_all, load_summary, wait_until
 
 from antnav.launcher.outputs import run_config
+from antnav.world.results import FIELD_FILE, comparable
+from antnav.world.scenario import load_scenario
 
 PORT = 7447  # each namespace has its own ports: a fixed one cannot clash with anything
 

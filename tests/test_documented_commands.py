@@ -6,8 +6,8 @@ import shlex
 from pathlib import Path
 
 import pytest
-from antnav.base.settings import load_profile
 
+from antnav.base.settings import load_profile
 from antnav.experiments.__main__ import parse_args
 
 ROOT = Path(__file__).resolve().parents[1]

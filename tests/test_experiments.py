@@ -11,8 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
-from antnav.base.settings import load_profile
 
+from antnav.base.settings import load_profile
 from antnav.experiments.paper import COLUMNS, TABLES
 from antnav.experiments.stats import compare, verdict
 

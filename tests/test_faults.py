@@ -9,25 +9,26 @@ import re
 import signal
 from collections import Counter
 
-from antnav.base.transport import free_port
-from antnav.world.checkpoint import CHECKPOINT_FILE
-from antnav.world.checkpoint import load as load_world_checkpoint
-from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import (
     Launch,
     alive,
     cmdline,
     kill_all,
     load_summary,
+    program_of,
     start_module,
     wait_until,
 )
 
+from antnav.base.transport import free_port
+from antnav.world.checkpoint import CHECKPOINT_FILE
+from antnav.world.checkpoint import load as load_world_checkpoint
+from antnav.world.results import FIELD_FILE, comparable
+
 
 def _pid_of(launch: Launch, module: str) -> int | None:
     for pid in launch.children():
-        args = cmdline(pid)
-        if len(args) > 2 and args[1:3] == ["-m", f"antnav.{module}"]:
+        if program_of(cmdline(pid)) == module:
             return pid
     return None
 
@@ -149,7 +150,7 @@ def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):
 
 def test_a_bad_checkpoint_is_named_and_the_world_exits_2(tmp_path):
     (tmp_path / CHECKPOINT_FILE).write_bytes(b"\x81\xa1v\x07 not a checkpoint")
-    proc = start_module("world", "--listen", "tcp/127.0.0.1:0", "--out", str(tmp_path),
+    proc = start_module("antnav.world", "--listen", "tcp/127.0.0.1:0", "--out", str(tmp_path),
                         "--resume", stderr=-1, text=True)
     try:
         _, err = proc.communicate(timeout=30)
@@ -187,7 +188,7 @@ def test_a_second_process_with_a_taken_id_is_counted_and_stalls_nothing(tmp_path
     impostor = None
     try:
         assert wait_until(lambda: _ticks_done(out) >= 0, 60)
-        impostor = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "1",
+        impostor = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "1",
                                 "--no-checkpoint")
         code, err = _finish(launch)
     finally:

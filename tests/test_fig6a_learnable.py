@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from antnav.base.settings import load_profile
-from antnav.world.scenario import load_scenario
 
+from antnav.base.settings import load_profile
 from antnav.launcher.inprocess import run_inprocess
+from antnav.world.scenario import load_scenario
 
 _TOOLS = Path(__file__).resolve().parents[1] / "tools"
 _spec = importlib.util.spec_from_file_location("fig6a_learnable", _TOOLS / "fig6a_learnable.py")

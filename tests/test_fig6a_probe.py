@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from antnav.base.settings import load_profile
 from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.launcher.inprocess import run_inprocess
 from antnav.robot.rules import RulePopulation
 from antnav.world.scenario import load_scenario
-
-from antnav.launcher.inprocess import run_inprocess
 
 _PATH = Path(__file__).resolve().parents[1] / "tools" / "fig6a_probe.py"
 _spec = importlib.util.spec_from_file_location("fig6a_probe", _PATH)

@@ -13,15 +13,15 @@ import threading
 import time
 
 import pytest
+
 from antnav.base.console import run_main, zenoh_reason
 from antnav.base.protocol import Keys, Scene
 from antnav.base.transport import free_port
-from antnav.world.scenario import load_scenario
-
 from antnav.launcher.progress import WIDTH, progress_line
 from antnav.viewer.model import ViewModel
 from antnav.viewer.recorder import Recorder
 from antnav.viewer.replay import ReplaySource
+from antnav.world.scenario import load_scenario
 from tests.swarm_helpers import ROOT, Launch, kill_all, start_module, wait_until
 
 KEYS = Keys()
@@ -138,7 +138,7 @@ def test_a_viewer_that_fails_ends_the_run_with_its_reason(tmp_path, busy_port):
 
 def test_a_robot_with_no_world_gives_up_in_its_time_naming_the_cause():
     port = free_port()
-    code, output = run("-m", "robot", "--connect", f"tcp/127.0.0.1:{port}",
+    code, output = run("-m", "antnav.robot", "--connect", f"tcp/127.0.0.1:{port}",
                        "--start-timeout", "2")
     assert code == 1
     line = one_error_line(output)
@@ -148,7 +148,7 @@ def test_a_robot_with_no_world_gives_up_in_its_time_naming_the_cause():
 def test_a_robot_let_in_by_nobody_names_credentials(busy_port):
     """Something listens but does not let the robot in (as a --secure world refuses a robot
     without credentials)."""
-    code, output = run("-m", "robot", "--connect", f"tcp/127.0.0.1:{busy_port}",
+    code, output = run("-m", "antnav.robot", "--connect", f"tcp/127.0.0.1:{busy_port}",
                        "--start-timeout", "2")
     assert code == 1
     assert "--credentials" in one_error_line(output)
@@ -156,11 +156,11 @@ def test_a_robot_let_in_by_nobody_names_credentials(busy_port):
 
 def test_a_robot_says_which_world_it_found(tmp_path):
     port = free_port()
-    world = start_module("world", "--listen", f"tcp/127.0.0.1:{port}", "--robots", "0",
+    world = start_module("antnav.world", "--listen", f"tcp/127.0.0.1:{port}", "--robots", "0",
                          "--ticks", "5", "--run-id", "first-run", "--out", str(tmp_path),
                          "--pheromone", "off")
     try:
-        code, output = run("-m", "robot", "--connect", f"tcp/127.0.0.1:{port}",
+        code, output = run("-m", "antnav.robot", "--connect", f"tcp/127.0.0.1:{port}",
                            "--run", "second-run", "--no-checkpoint")
         assert code == 1
         line = one_error_line(output)
@@ -170,10 +170,10 @@ def test_a_robot_says_which_world_it_found(tmp_path):
 
 
 def test_the_world_refuses_a_busy_port_and_an_open_address(busy_port):
-    code, output = run("-m", "world", "--listen", f"tcp/127.0.0.1:{busy_port}")
+    code, output = run("-m", "antnav.world", "--listen", f"tcp/127.0.0.1:{busy_port}")
     assert code == 2
     assert str(busy_port) in one_error_line(output)
-    code, output = run("-m", "world", "--listen", f"tcp/0.0.0.0:{free_port()}")
+    code, output = run("-m", "antnav.world", "--listen", f"tcp/0.0.0.0:{free_port()}")
     assert code == 2
     assert "--security" in output and "--insecure" in output and not NOISE.search(output)
 
@@ -317,9 +317,10 @@ def test_a_world_without_robots_says_it_waits_and_announces_who_attaches(tmp_pat
     robot = None
     try:
         err = lambda: os.pread(launch._err.fileno(), 1 << 16, 0).decode()  # noqa: E731
-        assert wait_until(lambda: "waiting for robots: python -m robot --connect" in err(), 60)
-        robot = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--no-checkpoint",
-                             stderr=subprocess.PIPE, text=True)
+        hint = "waiting for robots: python -m antnav.robot --connect"
+        assert wait_until(lambda: hint in err(), 60)
+        robot = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}",
+                             "--no-checkpoint", stderr=subprocess.PIPE, text=True)
         code, _, out = launch.wait(timeout=60)
         _, robot_err = robot.communicate(timeout=30)
     finally:

@@ -10,6 +10,12 @@ import json
 
 import msgpack
 import pytest
+from fuzz_payloads import payloads
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+from swarm_helpers import Launch, load_summary, start_module, wait_until
+from world_harness import memory_server
+
 from antnav.base.protocol import (
     Act,
     Deposit,
@@ -34,11 +40,6 @@ from antnav.world.scenario import ScenarioError, load_scenario
 from antnav.world.server import WorldServer
 from antnav.world.sim import World
 from antnav.world.wire import ActArrived, ControlArrived
-from fuzz_payloads import payloads
-from hypothesis import HealthCheck, example, given, settings
-from hypothesis import strategies as st
-from swarm_helpers import Launch, load_summary, start_module, wait_until
-from world_harness import memory_server
 
 INTS = st.integers(-2**63, 2**63 - 1)  # what msgpack can carry
 FUZZ = settings(max_examples=400, deadline=None, database=None,
@@ -297,7 +298,7 @@ def test_fuzzing_every_key_during_a_run_changes_nothing(tmp_path):
 def test_a_run_config_that_does_not_parse_is_named(tmp_path):
     bad = tmp_path / "run_config.json"
     bad.write_text("{not json")
-    proc = start_module("world", "--listen", "tcp/127.0.0.1:0", "--run-config", str(bad),
+    proc = start_module("antnav.world", "--listen", "tcp/127.0.0.1:0", "--run-config", str(bad),
                         stderr=-1, text=True)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "run_config.json" in err

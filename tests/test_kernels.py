@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from antnav.base.settings.world import BodyConfig
 from antnav.world import sensing
 from antnav.world.kernels import CompiledSensing, exact_exponent

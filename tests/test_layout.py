@@ -14,32 +14,49 @@ from antnav import cli
 ROOT = Path(__file__).resolve().parents[1]
 
 
+# Where each package's code is: installed package -> the repository folder that holds it.
+PACKAGES = {"antnav": "antnav", "antnav.base": "antnav/base", "antnav.world": "world",
+            "antnav.robot": "robot", "antnav.pheromone": "pheromone"}
+COMPONENTS = ("world", "robot", "pheromone")
+
+
 def _package_dirs() -> dict[str, str]:
-    """pyproject.toml's map: installed package -> the repository folder that holds it."""
-    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    return setuptools["package-dir"]
+    return PACKAGES
 
 
 def test_everything_installs_under_the_one_name_antnav():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
     setuptools = project["tool"]["setuptools"]
     assert "py-modules" not in setuptools  # launch.py is a script, not the module "launch"
-    assert {name.split(".")[0] for name in setuptools["packages"]} == {"antnav"}
-    assert _package_dirs() == {"antnav": "antnav", "antnav.base": "base",
-                               "antnav.world": "world", "antnav.robot": "robot",
-                               "antnav.pheromone": "pheromone"}
+    assert setuptools["packages"]["find"]["include"] == ["antnav", "antnav.*"]
     assert project["project"]["scripts"] == {"antnav": "antnav.cli:main"}
 
 
-def test_every_package_folder_is_installed():
-    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())
-                 ["tool"]["setuptools"]["packages"])
-    folders = {v: k for k, v in _package_dirs().items()}
-    for init in ROOT.glob("*/**/__init__.py"):
-        rel = init.parent.relative_to(ROOT).parts
-        if rel[0] not in folders:
-            continue
-        assert ".".join([folders[rel[0]], *rel[1:]]) in listed, f"{init.parent} not installed"
+@pytest.mark.parametrize("name", COMPONENTS)
+def test_a_component_is_its_top_level_folder_linked_into_antnav(name):
+    """The card's world/, robot/ and pheromone/ hold the code; antnav/NAME is a link to it,
+    so antnav.NAME is found at a real path by Python, mypy, editors and the wheel alike."""
+    link = ROOT / "antnav" / name
+    assert link.is_symlink() and link.readlink() == Path("..") / name
+    assert (ROOT / name / "__init__.py").is_file()
+
+
+@pytest.mark.parametrize("name", COMPONENTS)
+def test_a_component_has_one_import_name_and_refuses_the_other(name):
+    """From the repository's root ``import NAME`` would load a second copy of every module;
+    it refuses, naming the right import, and ``python -m NAME`` is one error line."""
+    done = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True,
+                          text=True, cwd=ROOT, timeout=60)
+    assert done.returncode == 1
+    assert f"ImportError: {name} is antnav.{name}: import antnav.{name}" in done.stderr
+    done = subprocess.run([sys.executable, "-m", name, "--help"], capture_output=True,
+                          text=True, cwd=ROOT, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == [
+        f"error: {name} is antnav.{name}: run python -m antnav.{name} (or antnav {name})"]
+    done = subprocess.run([sys.executable, "-m", f"antnav.{name}", "--help"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert done.returncode == 0 and f"python -m antnav.{name}" in done.stdout
 
 
 USER_MODULES = ("robot", "world", "pheromone", "base")
@@ -108,11 +125,19 @@ def _imports_by_folder() -> dict[str, dict[Path, set[str]]]:
     out: dict[str, dict[Path, set[str]]] = {}
     for package, folder in _package_dirs().items():
         files = out.setdefault(folder, {})
-        for path in sorted((ROOT / folder).rglob("*.py")):
+        for path in _files_of(folder):
             rel = path.relative_to(ROOT / folder).with_suffix("").parts
             inside = ".".join([package, *rel[:-1]])
             files[path] = _every_import(path, inside)
     return out
+
+
+def _files_of(folder: str) -> list[Path]:
+    """The Python files of one package folder, leaving out those of a package inside it
+    (antnav/base/ is its own floor)."""
+    inner = [ROOT / f for f in PACKAGES.values() if f != folder and f.startswith(folder + "/")]
+    return [p for p in sorted((ROOT / folder).rglob("*.py"))
+            if not any(p.is_relative_to(d) for d in inner)]
 
 
 def _floor_of(module: str) -> str | None:
@@ -126,7 +151,7 @@ def _floor_of(module: str) -> str | None:
 
 
 # The floors, from the ground up (docs/ARCHITECTURE.md): each imports only floors below it.
-FLOORS = {"base": 0, "world": 1, "robot": 1, "pheromone": 1, "antnav": 2}
+FLOORS = {"antnav/base": 0, "world": 1, "robot": 1, "pheromone": 1, "antnav": 2}
 
 
 def test_no_import_runs_up_a_floor_or_across_the_components():
@@ -143,13 +168,13 @@ def test_no_import_runs_up_a_floor_or_across_the_components():
 def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
     for path, names in _imports_by_folder()["robot"].items():
         for name in names:
-            assert _floor_of(name) in (None, "base", "robot"), f"{path.name} imports {name}"
+            assert _floor_of(name) in (None, "antnav/base", "robot"), f"{path.name} imports {name}"
 
 
 def test_no_import_cycle_among_the_project_modules():
     modules: dict[str, tuple[Path, str]] = {}
     for package, folder in _package_dirs().items():
-        for path in (ROOT / folder).rglob("*.py"):
+        for path in _files_of(folder):
             rel = list(path.relative_to(ROOT / folder).with_suffix("").parts)
             if rel[-1] == "__init__":
                 rel.pop()

@@ -3,11 +3,10 @@ and against themselves with learning off."""
 
 from collections import Counter
 
-from antnav.base.settings import load_profile
-from antnav.world.scenario import Pose, Scenario, Target
-
 from antnav import Swarm
+from antnav.base.settings import load_profile
 from antnav.launcher.inprocess import run_inprocess
+from antnav.world.scenario import Pose, Scenario, Target
 
 # A simple arena: no obstacles, two targets 283 d.u. apart, two robots.
 SIMPLE = Scenario(name="simple", width=500.0, height=500.0, obstacles=(),

@@ -8,16 +8,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from antnav.base.settings import load_profile
 from antnav.base.settings.brain import BodyInfo
+from antnav.experiments import learning, trials
+from antnav.launcher.inprocess import run_inprocess
+from antnav.launcher.outputs import write_inprocess_run
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain
 from antnav.robot.rulebase import RuleBase
 from antnav.world.scenario import load_scenario
-
-from antnav.experiments import learning, trials
-from antnav.launcher.inprocess import run_inprocess
-from antnav.launcher.outputs import write_inprocess_run
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = load_profile("default")

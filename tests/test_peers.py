@@ -11,9 +11,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from antnav.base.transport import free_port  # noqa: E402
 from swarm_helpers import wait_until  # noqa: E402
 
+from antnav.base.transport import free_port  # noqa: E402
 from tools.chaos import peer_run  # noqa: E402
 
 
@@ -76,9 +76,9 @@ def test_reads_out_of_order_are_refused_and_change_nothing(tmp_path):
 
 def test_every_refused_act_is_counted_by_reason_and_told_to_the_robot_of_its_key():
     import msgpack
+
     from antnav.base.protocol import Act, ActRefused, Keys, encode, pack
     from antnav.world.wire import ActArrived
-
     from tests.world_harness import memory_server
 
     server, keys = memory_server(3), Keys()  # tick 0 in play
@@ -174,7 +174,6 @@ def test_a_robot_still_silent_is_sent_its_sense_again():
     from antnav.world.clock import SENSE_REPEAT_S
     from antnav.world.results import comparable
     from antnav.world.wire import ActArrived, RobotToken
-
     from tests.world_harness import FakeTime, memory_server
 
     keys, now = Keys(), FakeTime()

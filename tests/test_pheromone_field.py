@@ -7,6 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from antnav.base.settings.field import FieldConfig
 from antnav.pheromone.field import (
     DEDUP_WINDOW,
@@ -18,8 +21,6 @@ from antnav.pheromone.field import (
     PheromoneField,
     kind_code,
 )
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 A, R = "attractive", "repulsive"
 

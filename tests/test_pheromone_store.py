@@ -1,5 +1,5 @@
 """The pheromone store: pure handlers, the Zenoh shell in-process, and the real
-``python -m pheromone`` process against a router opened by the test."""
+``python -m antnav.pheromone`` process against a router opened by the test."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
+
 from antnav.base.protocol import (
     AHEAD,
     BEHIND,
@@ -243,7 +244,7 @@ def start_store(port: int, keys_ns: str, log_path: Path, *extra: str) -> subproc
     log = log_path.open("wb")
     try:
         return subprocess.Popen(
-            [sys.executable, "-m", "pheromone", "--connect", f"tcp/127.0.0.1:{port}",
+            [sys.executable, "-m", "antnav.pheromone", "--connect", f"tcp/127.0.0.1:{port}",
              "--width", "400", "--height", "300", "--namespace", keys_ns, *extra],
             cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     finally:
@@ -293,7 +294,7 @@ def test_store_process(router, tmp_path, signum):
     ["--connect", "tcp/127.0.0.1:1", "--width", "10", "--height", "10", "--bogus"],
 ])
 def test_bad_command_line_exits_non_zero(argv):
-    result = subprocess.run([sys.executable, "-m", "pheromone", *argv], cwd=ROOT,
+    result = subprocess.run([sys.executable, "-m", "antnav.pheromone", *argv], cwd=ROOT,
                             capture_output=True, text=True, timeout=30)
     assert result.returncode != 0
     assert "error" in result.stderr

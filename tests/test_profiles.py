@@ -11,6 +11,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from swarm_helpers import ROOT, Launch, alive
+
 from antnav.base.settings import (
     TABLES,
     ProfileError,
@@ -22,7 +24,6 @@ from antnav.base.settings.brain import BodyInfo, BrainConfig
 from antnav.base.settings.field import FieldConfig
 from antnav.base.settings.world import BodyConfig, WorldConfig
 from antnav.world.results import FIELD_FILE, comparable
-from swarm_helpers import ROOT, Launch, alive
 
 
 def write(tmp_path: Path, text: str, name: str = "p.toml") -> Path:

@@ -5,6 +5,9 @@ import math
 import msgpack
 import msgspec
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from antnav.base.protocol import (
     AHEAD,
     MONOTONY,
@@ -29,8 +32,6 @@ from antnav.base.protocol import (
     error_payload,
     pack,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 SENSE = Sense(tick=7, robot=3, ir=[0, 10, 900, 1023, 5, 0, 0, 1], light=[0, 0, 20, 100, 350, 100,
                                                                         20, 0],

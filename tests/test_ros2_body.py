@@ -13,9 +13,9 @@ import pytest
 pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
-from antnav.base.transport import free_port  # noqa: E402
 from swarm_helpers import Launch, kill_all, start_module  # noqa: E402
 
+from antnav.base.transport import free_port  # noqa: E402
 from antnav.ros2.body import SensorMap  # noqa: E402
 
 

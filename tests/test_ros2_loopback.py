@@ -16,10 +16,9 @@ pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip insta
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
 import zenoh  # noqa: E402
-from antnav.base.transport import free_port, open_session  # noqa: E402
-from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  # noqa: E402
 
+from antnav.base.transport import free_port, open_session  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
 from antnav.ros2.node import Context  # noqa: E402
 from antnav.ros2.wire import (  # noqa: E402
@@ -31,6 +30,7 @@ from antnav.ros2.wire import (  # noqa: E402
     WireError,
     parse_token,
 )
+from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 
 
 class GraphCache:

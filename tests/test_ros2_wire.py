@@ -13,11 +13,10 @@ import pytest
 pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
-from antnav.base.protocol import Event, Sense  # noqa: E402
-from antnav.base.settings.world import BodyConfig  # noqa: E402
-from antnav.world.sensing import proximity_reading  # noqa: E402
 from zenoh.ext import Int64, z_serialize  # noqa: E402
 
+from antnav.base.protocol import Event, Sense  # noqa: E402
+from antnav.base.settings.world import BodyConfig  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
 from antnav.ros2.config import Ros2Config  # noqa: E402
 from antnav.ros2.wire import (  # noqa: E402
@@ -35,6 +34,7 @@ from antnav.ros2.wire import (  # noqa: E402
     parse_token,
     topic_key,
 )
+from antnav.world.sensing import proximity_reading  # noqa: E402
 
 STRING_HASH = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
 ADD_TWO_INTS_HASH = "RIHS01_e118de6bf5eeb66a2491b5bda11202e7b68f198d6f67922cf30364858239c81a"
@@ -267,9 +267,9 @@ def test_launch_drives_the_robots_it_is_told_and_starts_no_brain_for_them():
 
 def test_the_drive_stands_still_until_a_twist_then_holds_it_and_refuses_garbage():
     import zenoh
+
     from antnav.base.protocol import Act, Keys, encode
     from antnav.base.transport import zenoh_config
-
     from antnav.ros2.drive import TwistDrive
     from antnav.ros2.node import Context
 

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+
 from antnav.base.settings.world import BodyConfig, WorldConfig
 from antnav.world.scenario import (
     BUILTIN_SCENARIOS,

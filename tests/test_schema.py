@@ -1,4 +1,4 @@
-"""The declared messages (base/protocol.py): they accept and refuse what the hand-written
+"""The declared messages (antnav/base/protocol.py): they accept and refuse what the hand-written
 checks they replaced did, say why in words that name the field, encode to the same bytes,
 and docs/PROTOCOL.md's field tables and the recordings' JSON schemas are the ones their
 declarations give (antnav/protocol_docs.py)."""
@@ -17,12 +17,12 @@ from typing import Annotated, get_type_hints
 import msgpack
 import msgspec
 import pytest
-from antnav.base import protocol
-from antnav.base.protocol import PROTOCOL_VERSION, Finite, ProtocolError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from antnav import protocol_docs
+from antnav.base import protocol
+from antnav.base.protocol import PROTOCOL_VERSION, Finite, ProtocolError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -381,6 +381,6 @@ def test_the_recorded_json_schemas_are_the_declared_ones():
 
 
 def test_the_runtime_codec_imports_no_generator():
-    """base/protocol.py stands alone: the docs generator imports it, never the reverse."""
+    """antnav/base/protocol.py stands alone: the docs generator imports it, never the reverse."""
     code = "import sys, antnav.base.protocol; sys.exit('antnav.protocol_docs' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0

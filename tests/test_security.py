@@ -16,6 +16,16 @@ from pathlib import Path
 
 import msgpack
 import pytest
+from swarm_helpers import (
+    ROOT,
+    Launch,
+    children_of,
+    kill_all,
+    load_summary,
+    start_module,
+    wait_until,
+)
+
 from antnav.base.protocol import Act, Deposit, Keys, ProtocolError, Status, encode
 from antnav.base.security import (
     ROBOT,
@@ -27,21 +37,11 @@ from antnav.base.security import (
 )
 from antnav.base.settings.field import FieldConfig
 from antnav.base.transport import free_port, open_session
+from antnav.launcher.cli import parse_args
+from antnav.launcher.exposure import parse_endpoint, plan
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.store import PheromoneStore
 from antnav.world.results import comparable
-from swarm_helpers import (
-    ROOT,
-    Launch,
-    children_of,
-    kill_all,
-    load_summary,
-    start_module,
-    wait_until,
-)
-
-from antnav.launcher.cli import parse_args
-from antnav.launcher.exposure import parse_endpoint, plan
 
 KEYS = Keys()
 
@@ -271,8 +271,8 @@ def test_wrong_or_no_credentials_are_refused_and_valid_ones_join(tmp_path):
             "no credentials": ["--id", "1"],
         }
         for args in attempts.values():
-            robots.append(start_module("robot", "--connect", endpoint, "--start-timeout", "3",
-                                       "--no-checkpoint", *args, stderr=subprocess.PIPE,
+            robots.append(start_module("antnav.robot", "--connect", endpoint, "--start-timeout",
+                                       "3", "--no-checkpoint", *args, stderr=subprocess.PIPE,
                                        text=True))
         for (name, _), robot, needle in zip(attempts.items(), robots,
                                             ("with the credentials in", "needs --credentials")):
@@ -286,7 +286,7 @@ def test_wrong_or_no_credentials_are_refused_and_valid_ones_join(tmp_path):
             seen, sub = _status_watch(session)
             assert wait_until(lambda: seen and seen[-1].state == "running", 30)
             assert all(1 not in s.robots for s in seen)  # nobody got in as robot 1
-            robots.append(start_module("robot", "--connect", endpoint, "--no-checkpoint",
+            robots.append(start_module("antnav.robot", "--connect", endpoint, "--no-checkpoint",
                                        "--credentials", str(security / "robot-1.json")))
             assert wait_until(lambda: 1 in seen[-1].robots, 30), "the real robot 1 joins"
             sub.undeclare()
@@ -451,7 +451,7 @@ def test_a_tls_run_completes_and_an_untrusting_robot_is_refused(tmp_path):
         # The right password but no trust in the world's certificate: no link.
         untrusting = tmp_path / "untrusting.json"
         untrusting.write_text(json.dumps({**creds, "tls_root_ca_pem": None}))
-        stranger = start_module("robot", "--connect", f"tls/localhost:{port}",
+        stranger = start_module("antnav.robot", "--connect", f"tls/localhost:{port}",
                                 "--credentials", str(untrusting), "--start-timeout", "3",
                                 "--no-checkpoint", stderr=subprocess.PIPE, text=True)
         _, err = stranger.communicate(timeout=30)

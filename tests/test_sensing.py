@@ -8,6 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pymunk
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from antnav.base.settings.world import BodyConfig
 from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, Target, free_start_poses
 from antnav.world.sensing import (
@@ -20,8 +23,6 @@ from antnav.world.sensing import (
     robot_gaps,
     sensor_rays,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 # Legacy's light model, light halving at 200 d.u. (the hand-computed readings below use it).
 BODY = BodyConfig(light_half_distance=200.0, light_exponent=1.0)

@@ -11,10 +11,6 @@ import time
 
 import msgpack
 import pytest
-from antnav.base.protocol import Keys
-from antnav.base.transport import free_port, open_session
-from antnav.robot import rulebase
-from antnav.world.results import FIELD_FILE, comparable
 from swarm_helpers import (
     ROOT,
     Launch,
@@ -22,19 +18,33 @@ from swarm_helpers import (
     cmdline,
     kill_all,
     load_summary,
+    program_of,
+    robot_id_of,
     start_module,
     wait_until,
 )
 
+from antnav.base.protocol import Keys
+from antnav.base.transport import free_port, open_session
+from antnav.robot import rulebase
+from antnav.world.results import FIELD_FILE, comparable
 
-def run_to_end(*args: str, timeout: float = 90.0) -> tuple[int, str, int]:
-    """Run launch.py to completion; return (exit code, stderr, most children seen at once)."""
+
+def run_to_end(*args: str, timeout: float = 90.0,
+               programs: list | None = None) -> tuple[int, str, int]:
+    """Run launch.py to completion; return (exit code, stderr, most children seen at once).
+    ``programs`` gets what those children run, as the tools that look for them see it
+    (``program_of``, ``robot_id_of``: bench/ and tools/chaos.py use the same matchers)."""
     launch = Launch(*args)
     most = 0
     try:
         deadline = time.monotonic() + timeout
         while launch.proc.poll() is None and time.monotonic() < deadline:
-            most = max(most, len(launch.children()))
+            children = launch.children()
+            if len(children) > most and programs is not None:
+                lines = [cmdline(p) for p in children]
+                programs[:] = sorted(((program_of(a), robot_id_of(a)) for a in lines), key=str)
+            most = max(most, len(children))
             time.sleep(0.05)
         code, _, err = launch.wait(timeout=10)
     finally:
@@ -45,9 +55,7 @@ def run_to_end(*args: str, timeout: float = 90.0) -> tuple[int, str, int]:
 
 def robot_pid(launch: Launch, robot: int) -> int:
     for pid in launch.children():
-        args = cmdline(pid)
-        if "antnav.robot" in args and "--id" in args \
-                and args[args.index("--id") + 1] == str(robot):
+        if robot_id_of(cmdline(pid)) == robot:
             return pid
     raise AssertionError(f"no process for robot {robot}")
 
@@ -63,9 +71,11 @@ def same_results(a, b) -> None:
 
 def test_five_robots_are_seven_processes_and_reproduce_the_inprocess_run(tmp_path):
     common = ("--robots", "5", "--ticks", "400", "--scenario", "fig4", "--seed", "3")
-    code, err, most = run_to_end(*common, "--out", str(tmp_path / "dist"))
+    programs: list = []
+    code, err, most = run_to_end(*common, "--out", str(tmp_path / "dist"), programs=programs)
     assert code == 0, err
     assert most == 7  # world, pheromone store and five robots
+    assert programs == [("pheromone", None), *(("robot", i) for i in range(5)), ("world", None)]
     summary = load_summary(tmp_path / "dist")
     assert summary["complete"] and summary["ticks"] == 400 and summary["mode"] == "distributed"
     assert [r["robot"] for r in summary["per_robot"]] == [0, 1, 2, 3, 4]
@@ -203,13 +213,13 @@ def test_a_store_that_starts_late_changes_nothing(tmp_path):
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     out = tmp_path / "late"
-    procs = [start_module("world", "--listen", endpoint, "--scenario", "fig6b", "--robots", "2",
-                   "--ticks", "300", "--seed", "4", "--out", str(out))]
+    procs = [start_module("antnav.world", "--listen", endpoint, "--scenario", "fig6b",
+                          "--robots", "2", "--ticks", "300", "--seed", "4", "--out", str(out))]
     try:
-        procs += [start_module("robot", "--connect", endpoint, "--id", str(i),
+        procs += [start_module("antnav.robot", "--connect", endpoint, "--id", str(i),
                                "--no-checkpoint") for i in (0, 1)]
         time.sleep(3.0)
-        procs.append(start_module("pheromone", "--connect", endpoint, "--width", "600",
+        procs.append(start_module("antnav.pheromone", "--connect", endpoint, "--width", "600",
                                   "--height", "600"))
         assert procs[0].wait(timeout=60) == 0
     finally:
@@ -230,7 +240,7 @@ def test_robots_attach_to_a_running_world_and_get_ids(tmp_path):
     attached = []
     try:
         assert wait_until(lambda: len(launch.children()) == 2, 30)  # world and store
-        attached = [start_module("robot", "--connect", f"tcp/127.0.0.1:{port}",
+        attached = [start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}",
                                  "--checkpoint-dir", str(tmp_path / "robots"))
                     for _ in range(2)]
         # Watch the world's status until the attached robots have captured a target.
@@ -291,7 +301,7 @@ def test_a_robot_that_comes_back_resumes_its_rule_base(tmp_path):
 
     def robot():
         with open(log, "a") as err:  # the child keeps its own descriptor
-            return start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "7",
+            return start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "7",
                                 "--checkpoint-dir", str(store), "--log-level", "INFO",
                                 stderr=err)
 
@@ -330,7 +340,7 @@ def test_realtime_keeps_its_rate_with_a_slow_robot(tmp_path):
                     "--port", str(port), "--out", str(tmp_path))
     slow = None
     try:
-        slow = start_module("robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "9",
+        slow = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "9",
                             "--think-ms", "60", "--no-checkpoint")
         code, _, err = launch.wait(timeout=60)
     finally:

@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from antnav.base.settings import load_profile
 
 import antnav
+from antnav.base.settings import load_profile
 from antnav.experiments.paper import TABLES
 from antnav.experiments.sweep import plan_sweep
 

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from antnav.world import results
 
 import antnav
 from antnav import load_profile
@@ -25,6 +24,7 @@ from antnav.experiments.pool import WORKER_MODULE
 from antnav.experiments.runner import RunSpec, run_one
 from antnav.experiments.sweep import plan_sweep
 from antnav.launcher.processes import children_of, cmdline
+from antnav.world import results
 
 SMALL = {"scenarios": ["fig6b"], "robots": 2, "ticks": 40, "progress": None}
 

@@ -5,6 +5,7 @@ import os
 
 import pytest
 import zenoh
+
 from antnav.base.transport import (
     ONE_THREAD_RUNTIME,
     RUNTIME_ENV,

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from antnav.base.protocol import Act
 from antnav.base.settings import WorldConfig
+from antnav.experiments import trials
 from antnav.world.scenario import Pose, Rect, Scenario, Target
 from antnav.world.sim import World
-
-from antnav.experiments import trials
 
 POPULATION = 4
 

@@ -7,6 +7,7 @@ import base64
 import json
 
 import pytest
+
 from antnav.base.protocol import (
     Keys,
     ProtocolError,
@@ -17,7 +18,6 @@ from antnav.base.protocol import (
     encode_control,
     pack,
 )
-
 from antnav.viewer.config import ViewerConfig
 from antnav.viewer.model import Series, ViewModel
 from antnav.viewer.recorder import Recorder, _grid

@@ -9,14 +9,14 @@ import time
 import urllib.request
 
 import pytest
-from antnav.base.protocol import Keys, Scene, ScenePose, encode_control
-from antnav.base.transport import free_port, open_session
-from antnav.pheromone.store import decode_field
-from antnav.world.scenario import load_scenario
 from browser import MISSING, Browser, chromium_or_skip, find_chromium, in_ci
 from swarm_helpers import Launch, kill_all, start_module, wait_until
 
+from antnav.base.protocol import Keys, Scene, ScenePose, encode_control
+from antnav.base.transport import free_port, open_session
+from antnav.pheromone.store import decode_field
 from antnav.viewer.recorder import Recorder
+from antnav.world.scenario import load_scenario
 
 KEYS = Keys()
 # Without chromium the whole module skips, in one line. Not in CI: there the fixture fails each
@@ -146,7 +146,7 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
         assert browser.evaluate("document.getElementById('banner').hidden") is False
         assert "not reachable" in browser.evaluate("document.getElementById('banner').textContent")
 
-        world = start_module("world", "--listen", endpoint, "--robots", "0", "--ticks",
+        world = start_module("antnav.world", "--listen", endpoint, "--robots", "0", "--ticks",
                              "100000", "--pheromone", "off", "--scenario", "fig6b",
                              "--log-level", "WARNING")
         drawn = browser.wait_drawn(lambda d: d["reachable"] and d["arena"] is not None,
@@ -154,7 +154,7 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
         assert drawn["arena"]["targets"] == 4 and drawn["robots"] == []
         assert browser.evaluate("document.getElementById('banner').hidden") is True
 
-        robot = start_module("robot", "--connect", endpoint, "--id", "4")
+        robot = start_module("antnav.robot", "--connect", endpoint, "--id", "4")
         browser.wait_drawn(lambda d: d["state"] == "running"
                            and [r["robot"] for r in d["robots"]] == [4], timeout=30)
         robot.kill()

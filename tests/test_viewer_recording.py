@@ -10,13 +10,13 @@ import urllib.request
 from collections import Counter
 
 import pytest
-from antnav.base.protocol import Keys
-from antnav.base.transport import free_port
-from antnav.world.results import FIELD_FILE, comparable
 from mcap.reader import make_reader
 from swarm_helpers import ROOT, Launch, kill_all, load_summary, start_module, wait_until
 
+from antnav.base.protocol import Keys
+from antnav.base.transport import free_port
 from antnav.viewer.schemas import FOXGLOVE_GRID_TOPIC, FOXGLOVE_SCENE_TOPIC, SCHEMAS
+from antnav.world.results import FIELD_FILE, comparable
 
 K = Keys()
 TICKS, ROBOTS = 300, 2

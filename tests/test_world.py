@@ -3,6 +3,7 @@
 import math
 
 import pytest
+
 from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
 from antnav.base.settings.world import BodyConfig, WorldConfig
 from antnav.world.scenario import Pose, Rect, Scenario, Target

@@ -6,6 +6,7 @@ import random
 
 import msgpack
 import pytest
+
 from antnav.base.protocol import Act
 from antnav.base.settings.world import WorldConfig
 from antnav.world import checkpoint

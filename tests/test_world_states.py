@@ -15,6 +15,17 @@ from pathlib import Path
 
 import msgpack
 import zenoh
+from hypothesis import HealthCheck, event, settings
+from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
+from hypothesis.stateful import (
+    RuleBasedStateMachine,
+    initialize,
+    invariant,
+    precondition,
+    rule,
+)
+
 from antnav.base.protocol import (
     Act,
     ActRefused,
@@ -47,17 +58,6 @@ from antnav.world.wire import (
     SceneAsked,
     StoreToken,
 )
-from hypothesis import HealthCheck, event, settings
-from hypothesis import strategies as st
-from hypothesis.control import currently_in_test_context
-from hypothesis.stateful import (
-    RuleBasedStateMachine,
-    initialize,
-    invariant,
-    precondition,
-    rule,
-)
-
 from tests.fuzz_payloads import broken_message, msgpack_values, truncated
 from tests.swarm_helpers import kill_all, start_module, wait_until
 from tests.world_harness import KEYS, FakeTime, memory_server
@@ -70,7 +70,7 @@ def test_an_act_while_paused_before_the_first_tick_is_refused_and_the_run_goes_o
     it is resumed."""
     port = free_port()
     out = tmp_path / "run"
-    world = start_module("world", "--listen", f"tcp/127.0.0.1:{port}", "--robots", "1",
+    world = start_module("antnav.world", "--listen", f"tcp/127.0.0.1:{port}", "--robots", "1",
                          "--ticks", "5", "--pheromone", "off", "--out", str(out),
                          "--scenario", "fig6b", stderr=-1, text=True)
     conf = zenoh_config("client", connect=[f"tcp/127.0.0.1:{port}"])

@@ -35,9 +35,13 @@ sys.path.insert(0, str(ROOT))
 
 from antnav.base.protocol import Keys  # noqa: E402
 from antnav.base.transport import free_port, open_session  # noqa: E402
+from antnav.launcher.processes import (  # noqa: E402
+    children_of,
+    cmdline,
+    program_of,
+    robot_id_of,
+)
 from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
-
-from antnav.launcher.processes import children_of, cmdline  # noqa: E402
 from tools.peers import BadActor, Flooder, TickReader, freeze  # noqa: E402
 
 PEERS = ("flood", "freeze", "bad-act", "reads")
@@ -62,8 +66,7 @@ def _wait(predicate, timeout: float, proc: subprocess.Popen) -> bool:
 def _robot_pid(launcher: int, robot: int) -> int:
     for pid in children_of(launcher):
         cl = cmdline(pid)
-        if cl[1:3] == ["-m", "antnav.robot"] and "--id" in cl \
-                and cl[cl.index("--id") + 1] == str(robot):
+        if robot_id_of(cl) == robot:
             return pid
     raise RuntimeError(f"no process for robot {robot}")
 
@@ -231,9 +234,9 @@ def main(argv: list[str] | None = None) -> int:
         pids = {}
         candidates = children_of(launch.pid) + [p.pid for p in mine.values() if p.poll() is None]
         for pid in candidates:
-            cl = cmdline(pid)
-            if "robot" in cl and "--id" in cl:
-                pids[int(cl[cl.index("--id") + 1])] = pid
+            rid = robot_id_of(cmdline(pid))
+            if rid is not None:
+                pids[rid] = pid
         return pids
 
     try:
@@ -244,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
                 if at and ticks_done(out) >= at[0]:
                     for pid in children_of(launch.pid):
                         # none while it restarts
-                        if cmdline(pid)[1:3] == ["-m", f"antnav.{module}"]:
+                        if program_of(cmdline(pid)) == module:
                             os.kill(pid, signal.SIGKILL)
                             at.pop(0)
                             store_kills += module == "pheromone"
@@ -262,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
                     time.sleep(args.down)
                     if launch.poll() is None:
                         mine[rid] = subprocess.Popen(
-                            [sys.executable, "-m", "robot", "--connect", endpoint, "--id",
+                            [sys.executable, "-m", "antnav.robot", "--connect", endpoint, "--id",
                              str(rid), "--checkpoint-dir", str(out / "robots"),
                              "--log-level", "WARNING"],
                             cwd=ROOT, env=env, stdin=subprocess.DEVNULL,

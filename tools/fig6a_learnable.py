@@ -430,9 +430,8 @@ def leg_trials(scenario) -> list[WorldTrial]:
 
 def wall_trials() -> list[WorldTrial]:
     """The learning test's wall trials, each as a world scenario (its room, its wall)."""
-    from antnav.world.scenario import Pose, Rect, Scenario, Target
-
     from antnav.experiments import trials
+    from antnav.world.scenario import Pose, Rect, Scenario, Target
 
     out = []
     for t in trials.TRIALS:
@@ -521,7 +520,6 @@ def _frozen(base, brain_config, body):
 def loop_wall(bases, brain_config, world_config) -> list[tuple[int, int]]:
     """The learning test's own loop on the wall trials: (captures, collisions) per base."""
     from antnav.base.settings.brain import BodyInfo
-
     from antnav.experiments import trials
     from antnav.experiments.learning import controllers
 
@@ -539,10 +537,9 @@ def run_trials(run_dir: Path, scenario: str | Path | None = None,
     and the wall trials in the learning test's loop, per robot. ``scenario``: the run's arena
     (default the built-in its summary names; a file for a run in an arena of its own);
     ``sets``: which trials (solo: each robot alone from its start for SOLO_TICKS)."""
+    from antnav.experiments.learning import random_bases, run_configs
     from antnav.robot import rulebase
     from antnav.world.scenario import load_scenario
-
-    from antnav.experiments.learning import random_bases, run_configs
 
     summary = json.loads((run_dir / "summary.json").read_text())
     world_config, brain_config = run_configs(summary)
@@ -753,9 +750,8 @@ def stage_report(rows: Sequence[dict], command: str) -> str:
 def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | None,
                out: Path, sets: Sequence[str] = ("solo", "leg", "wall")) -> dict:
     from antnav.base.settings import load_profile
-    from antnav.world.scenario import load_scenario
-
     from antnav.launcher.outputs import write_inprocess_run
+    from antnav.world.scenario import load_scenario
 
     folder = out / f"seed-{seed}"
     done = folder / "lives.json"

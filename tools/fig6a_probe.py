@@ -56,7 +56,8 @@ import numpy as np
 NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target (issue 17)
 CELL = 10.0  # d.u.: occupancy map cells
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
-# The legacy circling test's window and threshold (base/settings/brain.py): moving in circles.
+# The legacy circling test's window and threshold (antnav/base/settings/brain.py): moving in
+# circles.
 SPIN_WINDOW = 50
 SPIN_DEGREES = 360.0
 TRACE_FILE = "trace.npz"
@@ -400,10 +401,9 @@ def build_profile(name: str, overrides: dict):
 def run_seed(job: Job) -> tuple[int, float, bool]:
     """Run (unless already on disk for the same values), write the run folder, the trace and
     the learning test. (seed, seconds, ran)."""
-    from antnav.world.scenario import load_scenario
-
     from antnav.experiments.learning import examine_run
     from antnav.launcher.outputs import write_inprocess_run
+    from antnav.world.scenario import load_scenario
 
     profile = build_profile(job.profile, job.overrides)
     folder = job.out / f"seed-{job.seed}"
@@ -905,9 +905,8 @@ def mean_sd(values: Sequence[float]) -> tuple[float, float]:
 
 def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> dict:
     from antnav.base.settings.brain import BodyInfo
-    from antnav.robot import rulebase
-
     from antnav.experiments.learning import random_bases
+    from antnav.robot import rulebase
 
     arena = Arena.of(scenario, profile.world)
     body_info = BodyInfo.from_wire(profile.world.body.announce())

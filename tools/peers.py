@@ -22,6 +22,7 @@ import time
 
 import msgpack
 import zenoh
+
 from antnav.base.protocol import (
     Act,
     ActRefused,

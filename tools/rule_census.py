@@ -15,10 +15,10 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from antnav.base.settings import ProfileError, load_profile
-from antnav.world.scenario import ScenarioError, load_scenario
 
+from antnav.base.settings import ProfileError, load_profile
 from antnav.launcher.inprocess import run_inprocess
+from antnav.world.scenario import ScenarioError, load_scenario
 
 
 def census(rules, open_below: float, bright_above: float) -> dict:

@@ -16,11 +16,10 @@ import argparse
 import sys
 
 from antnav.base.settings import load_profile
-from antnav.world.scenario import load_scenario
-
 from antnav.experiments import learning
 from antnav.experiments.stats import paired
 from antnav.launcher.inprocess import run_inprocess
+from antnav.world.scenario import load_scenario
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-"""``python -m world``: run the world server."""
+"""``python -m antnav.world``: run the world server."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import threading
 from pathlib import Path
 
 import zenoh
+
 from antnav.base.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.base.protocol import Keys
 from antnav.base.security import SecurityError, load_router_settings
@@ -36,7 +37,7 @@ from .zenoh_link import ZenohLink
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m world", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m antnav.world", description=__doc__)
     p.add_argument("--listen", action="append", default=None,
                    help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447); repeatable")
     p.add_argument("--connect", action="append", default=None,

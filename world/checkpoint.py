@@ -19,6 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import msgpack
+
 from antnav.base.protocol import Event, ProtocolError
 
 from .results import CHECKPOINT_FILE as CHECKPOINT_FILE  # its file, named where it is light

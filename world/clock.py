@@ -149,7 +149,7 @@ class LockstepClock(Clock):
             log.warning("tick %d: still waiting for robots %s%s", self.tick,
                         sorted(self.missing()),
                         "" if self.deadline_s is not None else
-                        " (python -m world --tick-deadline S ends such waits)")
+                        " (python -m antnav.world --tick-deadline S ends such waits)")
             self._warned = now
         self._schedule()
         return None

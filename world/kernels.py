@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from antnav.base.jit import njit_cached, no_blas_probe
 from antnav.base.settings.world import BodyConfig
 

@@ -22,6 +22,7 @@ from types import MappingProxyType
 from typing import Any, NoReturn
 
 import numpy as np
+
 from antnav.base.settings.checks import check_value
 from antnav.base.settings.world import BodyConfig, WorldConfig
 

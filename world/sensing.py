@@ -1,10 +1,10 @@
 """Analytic sensor model: IR proximity and light readings for all robots at once.
 
 Everything is vectorised over robots and sensors with numpy; there is no per-robot Python
-loop. Geometry follows base/settings/world.py: robots are discs of ``BodyConfig.radius``; robot i
-has centre (x_i, y_i) and heading h_i (degrees, counter-clockwise from +x). Sensor k sits on
-the rim at angle ``sensor_mounts[k]`` from the heading and looks along
-``sensor_directions[k]`` from the heading (+ = left).
+loop. Geometry follows antnav/base/settings/world.py: robots are discs of
+``BodyConfig.radius``; robot i has centre (x_i, y_i) and heading h_i (degrees,
+counter-clockwise from +x). Sensor k sits on the rim at angle ``sensor_mounts[k]`` from the
+heading and looks along ``sensor_directions[k]`` from the heading (+ = left).
 
 Proximity is a ray cast from each sensor along its direction, up to ``ir_range``, against the
 four walls, the obstacle rectangles and the other robots' discs. Light is read from each
@@ -17,8 +17,9 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from antnav.base.settings.world import BodyConfig
 from numpy.typing import ArrayLike, NDArray
+
+from antnav.base.settings.world import BodyConfig
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -96,7 +96,8 @@ class ServerOptions:
     # store and viewer check, so they never join another run's world by mistake.
     run_id: str | None = None
     # The store's field as the world needs it (an empty final field when pheromone is off);
-    # None: as run_config gives it (world.run_config.field_shape_of), as python -m world does.
+    # None: as run_config gives it (world.run_config.field_shape_of), as python -m antnav.world
+    # does.
     field: FieldShape | None = None
 
     def __post_init__(self) -> None:

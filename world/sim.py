@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
+
 from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
 from antnav.base.settings.world import WorldConfig
 

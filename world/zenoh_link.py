@@ -11,6 +11,7 @@ import queue
 from collections.abc import Iterable, Iterator
 
 import zenoh
+
 from antnav.base.protocol import Keys
 from antnav.base.transport import LOCKSTEP_PRIORITY
 

@@ -75,10 +75,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "is restarted (default 1000; 0: never)")
     p.add_argument("--presence-grace", type=float, default=None, metavar="S",
                    help="seconds a robot whose presence went may take to come back before it "
-                        "is declared gone (python -m world --presence-grace; default 5)")
+                        "is declared gone (python -m antnav.world --presence-grace; default 5)")
     p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
                    help="lockstep: a robot silent for S seconds coasts for that tick "
-                        "(python -m world --tick-deadline; default: wait for every act)")
+                        "(python -m antnav.world --tick-deadline; default: wait for every act)")
     p.add_argument("--port", type=int, default=LaunchOptions.port,
                    help="loopback port the world listens on (default: a free one)")
     add_log_level(p, LaunchOptions.log_level)

@@ -142,11 +142,11 @@ class Exposure:
         else:
             where = self.connect
         if self.security is None:
-            return f"python -m robot --connect {where}"
+            return f"python -m antnav.robot --connect {where}"
         spare = sorted(rid for rid in self.security.robots if rid >= started)
         if not spare:
             return "no spare ids (--spare-ids 0)"
-        return (f"python -m robot --connect {where} --credentials "
+        return (f"python -m antnav.robot --connect {where} --credentials "
                 f"{self.security.folder}/robot-<id>.json, <id> in {spare[0]}..{spare[-1]}")
 
 

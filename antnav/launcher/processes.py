@@ -15,7 +15,24 @@ from antnav.base.transport import PARENT_ENV
 
 log = logging.getLogger(__name__)
 
-ROOT = Path(__file__).resolve().parents[2]  # the folder that holds antnav/, world/, robot/ ...
+ROOT = Path(__file__).resolve().parents[2]  # the folder that holds the package antnav/
+
+
+def program_of(argv: list[str]) -> str | None:
+    """Which of antnav's programs a command line runs (``"robot"`` for ``python -m
+    antnav.robot --id 3 ...``, as :meth:`Processes.start` starts it), or None: the one
+    matcher tools that look for a run's processes use (bench/, tools/chaos.py)."""
+    for flag, module in zip(argv, argv[1:]):
+        if flag == "-m":
+            return module.removeprefix("antnav.") if module.startswith("antnav.") else None
+    return None
+
+
+def robot_id_of(argv: list[str]) -> int | None:
+    """The ``--id`` of a robot's command line, or None (not a robot, or no id given)."""
+    if program_of(argv) != "robot" or "--id" not in argv[:-1]:
+        return None
+    return int(argv[argv.index("--id") + 1])
 
 
 @dataclass

@@ -2,7 +2,7 @@
 well-known types the recorder derives from them (``foxglove.SceneUpdate``, ``foxglove.Grid``),
 so Foxglove and Lichtblick draw the arena in their 3D panel.
 
-The schemas of antnav's declared messages come from their declarations in base/protocol.py
+The schemas of antnav's declared messages come from their declarations in antnav/base/protocol.py
 (:func:`antnav.protocol_docs.json_schema`), so a recording cannot describe a message otherwise than
 the decoders check it. The rest is written here: the maps that have no declaration yet
 (WorldInfo, Field), the recorder's own liveliness record, and Foxglove's types, which are not

@@ -1,6 +1,6 @@
 """What a process tells its user: one clear line per failure, the details in the logs.
 
-Every entry point (``launch.py``, ``python -m world|robot|pheromone|viewer|bridge``) runs its
+Every entry point (``launch.py``, ``python -m antnav.world|robot|pheromone|viewer|bridge``) runs its
 ``main`` through :func:`run_main`: a failure nobody foresaw still ends in one ``error:`` line
 and a non-zero exit, and its traceback goes to the log (a file, never the terminal).
 """
