@@ -21,9 +21,9 @@ import warnings
 from pathlib import Path
 
 from antnav.base.settings import DEFAULT, Profile
+from antnav.base.values import KEYWORD
 from antnav.world.scenario import Scenario
 
-from . import inputs
 from .launcher.progress import ProgressArg
 from .runs import PartialRunWarning, Run
 
@@ -50,22 +50,13 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
     False). A wrong type is a TypeError and a bad value a ValueError naming the parameter (a
     bad scenario ScenarioError, a bad profile ProfileError, both ValueErrors); a folder that
     holds a run, FileExistsError; a run that fails, RuntimeError."""
-    from .launcher.cli import execute
+    from .launcher.execute import execute
     from .launcher.options import LaunchOptions
-    from .launcher.plan import LaunchError, RunFolderTaken, keyword, plan_run
+    from .launcher.plan import LaunchError, RunFolderTaken, plan_run
 
-    robots = inputs.optional_integer("robots", robots, minimum=1)
-    ticks = inputs.optional_integer("ticks", ticks, minimum=1)
-    seed = inputs.seed(seed)
-    arm = inputs.pheromone(pheromone)
-    every = inputs.integer("every", every, minimum=0)
     for name, value in (("distributed", distributed), ("overwrite", overwrite)):
         if not isinstance(value, bool):
             raise TypeError(f"{name} must be True or False, got {value!r}")
-    if not isinstance(scenario, str | Path | Scenario):
-        raise TypeError(f"scenario must be a name, a file or a Scenario, got {scenario!r}")
-    if not isinstance(profile, str | Path | Profile):
-        raise TypeError(f"profile must be a name, a file or a Profile, got {profile!r}")
     if out is not None and not isinstance(out, str | Path):
         raise TypeError(f"out must be a folder (a str or a Path) or None, got {out!r}")
     folder = Path(out) if out is not None else None
@@ -75,15 +66,15 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
     try:
         try:
             plan = plan_run(scenario=scenario, profile=profile, robots=robots, ticks=ticks,
-                            seed=seed, pheromone=arm, inprocess=not distributed, out=folder,
-                            every=every, overwrite=overwrite, spell=keyword)
+                            seed=seed, pheromone=pheromone, inprocess=not distributed,
+                            out=folder, every=every, overwrite=overwrite, spell=KEYWORD)
         except RunFolderTaken as exc:
             raise FileExistsError(str(exc)) from None
         except LaunchError as exc:  # no room in the arena, an unusable folder ...
             raise ValueError(str(exc)) from None
         stream = sys.stderr if progress is True else io.StringIO()
         try:
-            _, result = execute(LaunchOptions(every=every), plan, stream=stream,
+            _, result = execute(LaunchOptions(), plan, stream=stream,
                                 render=out is not None, progress=progress)
         except LaunchError as exc:
             logs = folder / "logs" if folder is not None else None

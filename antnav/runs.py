@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +27,8 @@ from antnav.world import results
 from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 
 from .tables import Table, html_pairs
+
+log = logging.getLogger(__name__)
 
 
 class RunFolderError(ValueError):
@@ -328,3 +331,23 @@ def _check_totals(out: Path, summary: dict, events: Table, trails: Table) -> Non
         raise RunFolderError(
             f"{out / 'trails.csv'}: {len(trails)} trails, but summary.json's totals count "
             f"{totals['intact_trails']}: truncated, or the files come from different runs")
+
+
+def draw_field_png(out: Path, scenario: Scenario, path: Path | None = None,
+                   title: str | None = None) -> Path | None:
+    """pheromone.png, like the paper's Figure 5, from the field a run saved in ``out``
+    (None, and a warning in the log, when there is none)."""
+    from antnav.pheromone.render import render_field
+
+    source = out / results.FIELD_FILE
+    if not source.exists():
+        log.warning("no %s: pheromone.png not drawn", source)
+        return None
+    field = json.loads(source.read_text())
+    return render_field(path or out / "pheromone.png", np.array(field["kinds"], dtype=np.uint8),
+                        np.array(field["conc"], dtype=np.uint8), field["cell"], scenario.width,
+                        scenario.height, sigma_max=field["sigma_max"],
+                        obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in scenario.obstacles],
+                        targets=[(t.x, t.y) for t in scenario.targets],
+                        title=title or f"{scenario.name}: final pheromone field")
+

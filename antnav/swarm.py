@@ -22,21 +22,29 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from antnav.base import values
 from antnav.base.protocol import Act, PheromoneReading, Sense
-from antnav.base.settings import DEFAULT, Profile, load_profile
+from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain import BodyInfo
-from antnav.launcher.outputs import inprocess_summary, write_inprocess_run
-from antnav.launcher.plan import arena_room
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
-from antnav.world.scenario import Scenario, load_scenario
+from antnav.world import results
+from antnav.world.scenario import Scenario
 from antnav.world.sim import World
 
-from . import inputs
-from .runs import FieldMap, Run, events_table, robots_table, series_table, trails_table
+from .run_inputs import RunInputs, resolve_inputs
+from .runs import (
+    FieldMap,
+    Run,
+    draw_field_png,
+    events_table,
+    robots_table,
+    series_table,
+    trails_table,
+)
 from .tables import Table
 
 Observer = Callable[["Swarm"], None]
@@ -61,21 +69,22 @@ class Swarm:
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
                  every: int = 0, learning: bool = True) -> None:
-        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self.profile = profile if isinstance(profile, Profile) else load_profile(profile)
-        self.seed = inputs.seed(seed)
-        self.pheromone = inputs.pheromone(pheromone)
-        count = inputs.optional_integer("robots", robots, minimum=1)
-        self.ticks = inputs.optional_integer("ticks", ticks, minimum=1) or self.scenario.ticks
-        self.every = inputs.integer("every", every, minimum=0)
-        self.learning = inputs.flag("learning", learning)
-        self.robot_count = self.scenario.robots if count is None else count
-        room = arena_room(self.scenario, self.robot_count, self.seed, self.profile.body.radius)
-        if room < self.robot_count:
-            raise ValueError(
-                f"robots={self.robot_count}: the {self.scenario.name} arena holds {room} "
-                f"robots (a {self.profile.body.radius:g} d.u. body each, kept apart; seed "
-                f"{self.seed}); ask for at most {room}, or use a larger scenario")
+        self._build(resolve_inputs(scenario=scenario, profile=profile, robots=robots,
+                                   ticks=ticks, seed=seed, pheromone=pheromone, every=every),
+                    values.flag("learning", learning))
+
+    @classmethod
+    def of(cls, inputs: RunInputs, *, learning: bool = True) -> Swarm:
+        """The swarm of inputs resolved already (``antnav.run_inputs.resolve_inputs``, as the
+        launcher's plan holds them)."""
+        swarm = cls.__new__(cls)
+        swarm._build(inputs, values.flag("learning", learning))
+        return swarm
+
+    def _build(self, inputs: RunInputs, learning: bool) -> None:
+        self.scenario, self.profile = inputs.scenario, inputs.profile
+        self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
+        self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
         p = self.profile
         self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every)
         #: The pheromone store's field (the core the store process serves), stepped here.
@@ -117,12 +126,12 @@ class Swarm:
 
     def observe(self, observer: Observer, every: int = 1) -> Swarm:
         """Call ``observer(swarm)`` after every ``every``-th tick (tick % every == 0)."""
-        self._observers.append((inputs.integer("every", every, minimum=1), observer))
+        self._observers.append((values.integer("every", every, minimum=1), observer))
         return self
 
     def step(self, n: int = 1) -> Swarm:
         """Advance ``n`` ticks."""
-        n = inputs.integer("n", n, minimum=0)
+        n = values.integer("n", n, minimum=0)
         started = time.perf_counter()
         try:
             for _ in range(n):
@@ -136,7 +145,7 @@ class Swarm:
         """Step until tick ``ticks`` (default: the run's length) and return the run so far
         (:meth:`result`). ``should_stop()``, asked before each tick, ends it early (the
         run is then not complete)."""
-        until = self.ticks if ticks is None else inputs.integer("ticks", ticks, minimum=0)
+        until = self.ticks if ticks is None else values.integer("ticks", ticks, minimum=0)
         started = time.perf_counter()
         try:
             while self.world.tick < until:
@@ -217,27 +226,48 @@ class Swarm:
     def result(self) -> Run:
         """The run so far as a :class:`~antnav.runs.Run`, in memory (``out`` is None): what
         ``launch.py --inprocess`` would write after this many ticks."""
-        self.world.sample_series()
         # As summary.json holds it (lists, not tuples): the same dict a loaded run has.
-        summary = json.loads(json.dumps(inprocess_summary(
-            self, ticks=self.ticks, pheromone=self.pheromone, profile=self.profile)))
+        summary = json.loads(json.dumps(self.summary()))
         return Run(summary, robots_table(summary), events_table(self.world.event_log),
                    trails_table(self.world.trail_log), _field_map(self), None, self.scenario,
                    series_table(self.world.series_log) if self.every else None)
+
+    def summary(self) -> dict[str, Any]:
+        """summary.json of the run so far: its counters, the profile's every value, and how
+        it ran."""
+        self.world.sample_series()  # the last tick: each robot's last row holds its totals
+        every = self.world.series_every
+        return results.summary(self.world, ticks_requested=self.ticks,
+                               pheromone=self.pheromone, run_config=self.profile.run_config(),
+                               wall_time_s=self.wall_time_s, mode="inprocess",
+                               complete=self.complete,
+                               extra={"rejections": {}, "timing": "lockstep",
+                                      **({"series_every": every} if every else {}),
+                                      # only a frozen control says so: learning runs keep
+                                      # the summary they always had
+                                      **({} if self.learning else {"learning": False})})
 
     def write(self, out: str | Path, *, render: bool = True) -> Path:
         """The run so far in folder ``out``, as ``launch.py --inprocess`` writes it:
         summary.json, events.csv, trails.csv, series.csv (with ``every``),
         pheromone_field.json, rules.npz and, with ``render``, pheromone.png."""
         out = Path(out)
-        write_inprocess_run(self, out, ticks=self.ticks, pheromone=self.pheromone,
-                            render=render, profile=self.profile)
+        summary = self.summary()
+        results.write_field(out, self._field_doc())
+        rulebase.save(out / rulebase.RULES_FILE, self.rule_bases)
+        results.write_results(out, summary, self.world)
+        if render:
+            draw_field_png(out, self.scenario)
         return out
 
-    @property
-    def brain_config(self):
-        """The robots' brain configuration (``profile.brain``)."""
-        return self.profile.brain
+    def _field_doc(self) -> dict[str, Any]:
+        """pheromone_field.json of the field now."""
+        config = self.store.config
+        kinds, conc = self.store.snapshot(commit=False)  # a look: the run may go on
+        return {"cell": config.cell_size, "width": self.scenario.width,
+                "height": self.scenario.height, "rows": kinds.shape[0], "cols": kinds.shape[1],
+                "sigma_max": config.sigma_max, "kinds": kinds.tobytes(),
+                "conc": conc.tobytes()}
 
     def __repr__(self) -> str:
         return (f"Swarm(scenario={self.scenario.name!r}, robots={self.robot_count}, "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import math
 import os
 from dataclasses import replace
@@ -14,8 +13,11 @@ from test_swarm import run_to_end, same_results
 
 import antnav
 from antnav.base.settings import apply_overrides, load_profile
+from antnav.base.settings.brain import BrainConfig
 from antnav.base.settings.checks import ProfileError
-from antnav.launcher.inprocess import run_inprocess
+from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.world import WorldConfig
+from antnav.swarm import Swarm
 from antnav.tables import Table
 from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml
 
@@ -115,12 +117,11 @@ def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, t
     assert list(tmp_path.iterdir()) == []  # nothing left behind
 
 
-def test_run_inprocess_and_bare_configs_run_the_default_profile():
+def test_a_swarm_and_bare_configs_run_the_default_profile():
     default = load_profile("default")
-    params = inspect.signature(run_inprocess).parameters
-    assert params["world_config"].default == default.world
-    assert params["brain_config"].default == default.brain
-    assert params["field_config"].default == default.field
+    assert Swarm("fig6b", 1, ticks=10).profile == default
+    assert (WorldConfig(), BrainConfig(), FieldConfig()) == \
+        (default.world, default.brain, default.field)
     assert default.world.body.light_half_distance == 3000.0  # not legacy's 200
 
 

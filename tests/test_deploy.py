@@ -20,7 +20,7 @@ import sys
 import pytest
 from swarm_helpers import ROOT, kill_all, load_summary, wait_until
 
-from antnav.launcher.outputs import run_config
+from antnav.base.settings import load_profile
 from antnav.world.results import FIELD_FILE, comparable
 from antnav.world.scenario import load_scenario
 
@@ -108,18 +108,18 @@ def test_robots_on_other_hosts_run_the_swarm_and_reproduce_the_inprocess_run(hos
     seed, ticks, robots = "3", "300", 4
     world_at = f"tcp/{hosts.address['hub']}:{PORT}"
     config_path = tmp_path / "run_config.json"
-    config_path.write_text(json.dumps(run_config()))
-    field = run_config()["pheromone"]
+    config_path.write_text(json.dumps(load_profile("default").run_config()))
+    field = load_profile("default").run_config()["pheromone"]
     arena = load_scenario("fig4")
     out = tmp_path / "dist"
     procs = []
     try:
-        world = hosts.start("hub", "world", "--listen", world_at, "--scenario", "fig4",
+        world = hosts.start("hub", "antnav.world", "--listen", world_at, "--scenario", "fig4",
                             "--robots", str(robots), "--ticks", ticks, "--seed", seed,
                             "--out", str(out), "--run-config", str(config_path),
                             "--start-timeout", "60", "--insecure")  # a netns of its own
         procs.append(world)
-        procs.append(hosts.start("hub", "pheromone", "--connect", world_at,
+        procs.append(hosts.start("hub", "antnav.pheromone", "--connect", world_at,
                                  "--width", str(arena.width), "--height", str(arena.height),
                                  "--cell-size", str(field["cell_size"]),
                                  "--sigma-max", str(field["sigma_max"]),
@@ -131,7 +131,7 @@ def test_robots_on_other_hosts_run_the_swarm_and_reproduce_the_inprocess_run(hos
                                  "--connect", world_at))
         for rid in range(robots):
             host, endpoint = ("a", world_at) if rid < 2 else ("b", local)
-            procs.append(hosts.start(host, "robot", "--connect", endpoint, "--id", str(rid),
+            procs.append(hosts.start(host, "antnav.robot", "--connect", endpoint, "--id", str(rid),
                                      "--checkpoint-dir", str(tmp_path / "robots")))
         assert wait_until(lambda: world.poll() is not None, 90, interval=0.2), \
             "the world did not finish"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from antnav.base.settings import load_profile
-from antnav.launcher.inprocess import run_inprocess
+from antnav.swarm import Swarm
 from antnav.world.scenario import load_scenario
 
 _TOOLS = Path(__file__).resolve().parents[1] / "tools"
@@ -79,8 +79,8 @@ def test_the_followed_run_is_the_inprocess_run_and_sees_every_generation():
     profile = load_profile("default")
     scenario = load_scenario("fig6a")
     ticks, seed = 600, 331
-    plain = run_inprocess(scenario, 5, ticks, seed, False, profile.world, profile.brain,
-                          profile.field)
+    plain = Swarm(scenario, 5, seed, False, profile, ticks=ticks)
+    plain.run()
     swarm, xy, target, winner, writes, turn, speed = tool.followed_run(scenario, 5, ticks,
                                                                        seed, profile)
     assert swarm.world.event_log == plain.world.event_log

@@ -10,8 +10,8 @@ import pytest
 
 from antnav.base.settings import load_profile
 from antnav.base.settings.brain import BodyInfo, BrainConfig
-from antnav.launcher.inprocess import run_inprocess
 from antnav.robot.rules import RulePopulation
+from antnav.swarm import Swarm
 from antnav.world.scenario import load_scenario
 
 _PATH = Path(__file__).resolve().parents[1] / "tools" / "fig6a_probe.py"
@@ -25,8 +25,8 @@ def test_the_recorded_run_is_the_inprocess_run_and_its_trace_gives_the_steering_
     profile = load_profile("default")
     scenario = load_scenario("fig6a")
     ticks, seed = 400, 3
-    plain = run_inprocess(scenario, 5, ticks, seed, False, profile.world, profile.brain,
-                          profile.field)
+    plain = Swarm(scenario, 5, seed, False, profile, ticks=ticks)
+    plain.run()
     run, trace = probe.probe_run(scenario, 5, ticks, seed, profile)
     assert run.world.event_log == plain.world.event_log
     assert run.world.totals() == plain.world.totals()

@@ -166,7 +166,8 @@ def test_numpy_powers_the_kernels_rely_on_are_exact() -> None:
 def test_robot_processes_do_not_load_numba() -> None:
     """The compiled competition is for the in-process runner only: a robot process imports
     robot.rules but must stay small (<= 80 MB), so numba stays out of it."""
-    code = ("import sys, robot.node, robot.brain, robot.rules, robot.checkpoint; "
+    code = ("import sys, antnav.robot.node, antnav.robot.brain, antnav.robot.rules, "
+            "antnav.robot.checkpoint; "
             "print('numba' in sys.modules)")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -174,10 +175,9 @@ def test_robot_processes_do_not_load_numba() -> None:
     assert done.stdout.strip() == "False"
 
 
-_SHORT_RUN = ("from antnav.launcher.inprocess import run_inprocess; "
-              "from antnav.world.scenario import load_scenario; "
-              "r = run_inprocess(load_scenario('fig4'), 3, 200, 1, True); "
-              "print(sorted(r.world.totals().items()))")
+_SHORT_RUN = ("from antnav.swarm import Swarm; "
+              "s = Swarm('fig4', 3, 1, True, ticks=200); s.run(); "
+              "print(sorted(s.world.totals().items()))")
 
 
 def _short_run(extra_env: dict[str, str]) -> subprocess.Popen:

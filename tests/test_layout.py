@@ -171,6 +171,20 @@ def test_the_brain_imports_neither_the_world_nor_the_store_nor_the_programs():
             assert _floor_of(name) in (None, "antnav/base", "robot"), f"{path.name} imports {name}"
 
 
+# The model (antnav.Swarm and what it returns) stands below every program that runs it.
+MODEL = ("swarm", "run_inputs", "runs", "tables", "figures")
+PROGRAMS = ("api", "cli", "launcher", "experiments", "viewer", "bridge", "ros2", "router",
+            "protocol_docs")
+
+
+def test_the_model_imports_no_program_that_runs_it():
+    for module in MODEL:
+        path = ROOT / "antnav" / f"{module}.py"
+        for name in _every_import(path, "antnav"):
+            assert name.split(".")[:2] not in [["antnav", p] for p in PROGRAMS], \
+                f"antnav/{module}.py imports {name}"
+
+
 def test_no_import_cycle_among_the_project_modules():
     modules: dict[str, tuple[Path, str]] = {}
     for package, folder in _package_dirs().items():
@@ -183,7 +197,10 @@ def test_no_import_cycle_among_the_project_modules():
                 continue
             modules[name] = (path, name if path.name == "__init__.py" else name.rpartition(".")[0])
     known = set(modules)
-    graph = {m: _module_level_imports(p, pkg, known) for m, (p, pkg) in modules.items()}
+    # Every import counts, at any depth: one inside a function (loaded late, for speed) or
+    # under ``if TYPE_CHECKING`` (for the type checker) still makes the two modules one knot.
+    graph = {m: {n for n in _every_import(p, pkg) if n in known and n != m}
+             for m, (p, pkg) in modules.items()}
     done: set[str] = set()
 
     def visit(module: str, stack: list[str]) -> None:
@@ -197,19 +214,6 @@ def test_no_import_cycle_among_the_project_modules():
     for module in sorted(graph):
         if module not in done:
             visit(module, [module])
-
-
-def _module_level_imports(path: Path, package: str, known: set[str]) -> set[str]:
-    """What importing ``path`` imports at once: the import statements of its module level
-    (those under ``if TYPE_CHECKING`` never run), as modules of ``known``."""
-    names = set()
-    nodes = [n for n in ast.parse(path.read_text()).body if not isinstance(n, ast.If)]
-    for node in nodes:
-        for inner in ast.walk(node):
-            if isinstance(inner, ast.Import | ast.ImportFrom) and not isinstance(
-                    node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-                names |= _every_import_of(inner, package)
-    return {n for n in names if n in known}
 
 
 def _every_import(path: Path, package: str) -> set[str]:

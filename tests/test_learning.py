@@ -5,7 +5,6 @@ from collections import Counter
 
 from antnav import Swarm
 from antnav.base.settings import load_profile
-from antnav.launcher.inprocess import run_inprocess
 from antnav.world.scenario import Pose, Scenario, Target
 
 # A simple arena: no obstacles, two targets 283 d.u. apart, two robots.
@@ -22,10 +21,9 @@ def test_collisions_fall_and_captures_rise_over_a_short_run():
     ticks, seeds = SIMPLE.ticks, range(1, 5)
     counts: Counter = Counter()
     for seed in seeds:
-        run = run_inprocess(SIMPLE, SIMPLE.robots, ticks, seed, pheromone=True,
-                            world_config=legacy.world, brain_config=legacy.brain,
-                            field_config=legacy.field)
-        counts.update((kind, tick >= ticks // 2) for tick, _, kind in run.world.event_log)
+        swarm = Swarm(SIMPLE, SIMPLE.robots, seed, True, legacy, ticks=ticks)
+        swarm.run()
+        counts.update((kind, tick >= ticks // 2) for tick, _, kind in swarm.world.event_log)
 
     def per_1000(kind: str, late: bool) -> float:
         return 1000 * counts[(kind, late)] / (len(seeds) * ticks / 2)

@@ -12,12 +12,10 @@ import pytest
 from antnav.base.settings import load_profile
 from antnav.base.settings.brain import BodyInfo
 from antnav.experiments import learning, trials
-from antnav.launcher.inprocess import run_inprocess
-from antnav.launcher.outputs import write_inprocess_run
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain
 from antnav.robot.rulebase import RuleBase
-from antnav.world.scenario import load_scenario
+from antnav.swarm import Swarm
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILE = load_profile("default")
@@ -79,8 +77,9 @@ def test_random_rule_bases_are_the_rules_each_robot_started_from():
 def short_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("learning") / "run"
     p = PROFILE
-    run = run_inprocess(load_scenario("fig6b"), 2, 800, 3, False, p.world, p.brain, p.field)
-    write_inprocess_run(run, out, ticks=800, pheromone=False, render=False, profile=p)
+    swarm = Swarm("fig6b", 2, 3, False, p, ticks=800)
+    swarm.run()
+    swarm.write(out, render=False)
     return out
 
 
@@ -91,7 +90,8 @@ def test_a_run_keeps_every_robots_rules_at_each_quarter_and_at_its_end(short_run
                                                   for r in (0, 1)]
     # The last snapshot is the brains' rules at the end of the run.
     p = PROFILE
-    again = run_inprocess(load_scenario("fig6b"), 2, 800, 3, False, p.world, p.brain, p.field)
+    again = Swarm("fig6b", 2, 3, False, p, ticks=800)
+    again.run()
     for base in bases[-2:]:
         rules = again.brains[base.robot].rules
         assert (rules.ro == base.ro).all() and (rules.rd == base.rd).all()

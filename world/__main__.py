@@ -13,6 +13,7 @@ from pathlib import Path
 
 import zenoh
 
+from antnav.base import values
 from antnav.base.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.base.protocol import Keys
 from antnav.base.security import SecurityError, load_router_settings
@@ -30,7 +31,7 @@ from antnav.base.transport import (
 
 from .checkpoint import CheckpointError
 from .run_config import field_shape_of, world_config_of
-from .scenario import ScenarioError, load_scenario
+from .scenario import ScenarioError, load_scenario, robot_count
 from .server import ServerOptions, WorldServer
 from .sim import World
 from .zenoh_link import ZenohLink
@@ -101,14 +102,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"--listen {endpoint} exposes the world beyond this host: add --security "
                     f"(launch.py --secure writes one), or --insecure to accept that anyone "
                     f"who reaches the port can drive any robot")
-    if args.robots is not None and args.robots < 0:
-        p.error("--robots must be >= 0")
-    if args.ticks is not None and args.ticks < 0:
-        p.error("--ticks must be >= 0")
-    if args.seed < 0:
-        p.error(f"--seed must be at least 0, got {args.seed}")
-    if args.every < 0:
-        p.error(f"--every must be at least 0 (0: no series), got {args.every}")
     if args.checkpoint_every < 0:
         p.error("--checkpoint-every must be >= 0")
     if args.resume and args.out is None:
@@ -156,8 +149,16 @@ def main(argv: list[str] | None = None) -> int:
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    robots = scenario.robots if args.robots is None else args.robots
-    ticks = scenario.ticks if args.ticks is None else args.ticks
+    try:  # by the rules every entry point checks these with (antnav.base.values)
+        seed = values.seed(args.seed, "--seed")
+        every = values.integer("--every", args.every, minimum=0)
+        ticks = values.optional_integer("--ticks", args.ticks, minimum=0)
+        robots = robot_count(scenario, args.robots, seed=seed, radius=world_config.body.radius,
+                             minimum=0, spell=values.FLAG)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    ticks = scenario.ticks if ticks is None else ticks
     options = ServerOptions(ticks=ticks, expected_robots=list(range(robots)),
                             pheromone=args.pheromone == "on", out=args.out,
                             run_config=run_config, field=field,
@@ -212,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
         # cache) takes seconds, during which robots can already connect.
-        world = World(scenario, world_config, seed=args.seed, series_every=args.every)
+        world = World(scenario, world_config, seed=seed, series_every=every)
         link = ZenohLink(session, Keys(args.namespace), wait_recorder=args.wait_recorder)
         try:
             server = WorldServer(link, world, options, stop_requested)

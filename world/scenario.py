@@ -23,6 +23,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from antnav.base import values
 from antnav.base.settings.checks import check_value
 from antnav.base.settings.world import BodyConfig, WorldConfig
 
@@ -558,3 +559,26 @@ def free_start_poses(
             if len(poses) == n:
                 break
     return poses
+
+
+def arena_room(scenario: Scenario, robots: int, seed: int, radius: float) -> int:
+    """How many of ``robots`` (bodies of ``radius``) the arena has start poses for: the world
+    places them so."""
+    return len(free_start_poses(scenario, robots, radius, seed, partial=True))
+
+
+def robot_count(scenario: Scenario, robots: Any, *, seed: int, radius: float,
+                minimum: int = 1, spell: values.Spelling = values.KEYWORD) -> int:
+    """How many robots a run in ``scenario`` has: the scenario's own when ``robots`` is None,
+    else ``robots``, an integer of at least ``minimum`` that the arena has room for (bodies
+    of ``radius`` placed as ``seed`` places them). The one check of a run's robot count, for
+    every entry point; a bad one is a TypeError or ValueError naming it as ``spell`` does."""
+    count = values.optional_integer(spell.name("robots"), robots, minimum=minimum)
+    count = scenario.robots if count is None else count
+    room = arena_room(scenario, count, seed, radius)
+    if room < count:
+        raise ValueError(f"{spell('robots', count)}: the {scenario.name} arena holds {room} "
+                         f"robots (a {radius:g} d.u. body each, kept apart; seed {seed}), not "
+                         f"{count}: ask for at most {room}, or use a larger scenario")
+    return count
+

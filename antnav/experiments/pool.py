@@ -27,10 +27,17 @@ import subprocess
 import sys
 import threading
 from collections.abc import Iterator
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any, Protocol, TypeVar
 
-if TYPE_CHECKING:
-    from .runner import Outcome, RunSpec
+
+class Job(Protocol):
+    """What the pool hands a worker (a run's spec): picklable, with a label for errors."""
+
+    @property
+    def label(self) -> str: ...
+
+
+J = TypeVar("J", bound=Job)
 
 WORKER_MODULE = "antnav.experiments.worker"
 _HEADER = struct.Struct("!Q")  # a message's length in bytes, before its pickle
@@ -80,7 +87,7 @@ class _Worker:
         self.proc = subprocess.Popen(
             [sys.executable, "-P", "-m", WORKER_MODULE, str(os.getpid())],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
-        self.spec: RunSpec | None = None
+        self.spec: Job | None = None
         self._reader = threading.Thread(target=self._read, args=(answers,), daemon=True,
                                         name=f"antnav-pool-{self.proc.pid}")
         self._reader.start()
@@ -95,7 +102,7 @@ class _Worker:
             if message is None or message[0] == "lost":
                 return
 
-    def give(self, spec: RunSpec) -> None:
+    def give(self, spec: Job) -> None:
         self.spec = spec
         try:
             send(self.proc.stdin, spec)
@@ -127,7 +134,7 @@ class _Worker:
             self.proc.stdout.close()
 
 
-def local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
+def local_pool(todo: list[J], jobs: int) -> Iterator[tuple[J, Any]]:
     """Run ``todo`` on ``jobs`` worker processes (fewer when there are fewer runs), handing
     out the runs in their order; yield each run's spec and (wall s, CPU s) or its exception as
     it finishes. A worker that dies fails its run with :class:`WorkerError` and another takes

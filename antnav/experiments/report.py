@@ -236,14 +236,14 @@ def representative(specs: list[RunSpec], pheromone: bool) -> RunSpec:
 
 
 def _figure_field(out: Path, name: str, specs: list[RunSpec]) -> str:
-    from antnav.launcher.outputs import render_pheromone_png
+    from antnav.runs import draw_field_png
     from antnav.world.scenario import load_scenario
 
     spec = representative(specs, True)
     path = out / f"{name}_field.png"
-    render_pheromone_png(spec.out, spec.arena or load_scenario(spec.scenario), path=path,
-                         title=f"{TABLES[name].title.split(':')[0]}: final pheromone field "
-                               f"(pheromone on, seed {spec.seed}, median captures)")
+    draw_field_png(spec.out, spec.arena or load_scenario(spec.scenario), path=path,
+                   title=f"{TABLES[name].title.split(':')[0]}: final pheromone field "
+                         f"(pheromone on, seed {spec.seed}, median captures)")
     return path.name
 
 

@@ -160,17 +160,14 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), and
     its learning test when the spec asks for one. Returns the spec, its wall time and its CPU
     time (which a busy machine does not inflate)."""
-    from antnav.launcher.inprocess import run_inprocess
-    from antnav.launcher.outputs import write_inprocess_run
-    from antnav.world.scenario import load_scenario
+    from antnav.swarm import Swarm  # the simulation and numba: only where a run is computed
 
     started, cpu = time.perf_counter(), time.process_time()
-    p = spec.profile
     if not simulated(spec):
-        run = run_inprocess(spec.arena or load_scenario(spec.scenario), spec.robots,
-                            spec.ticks, spec.seed, spec.pheromone, p.world, p.brain, p.field)
-        write_inprocess_run(run, spec.out, ticks=spec.ticks, pheromone=spec.pheromone,
-                            render=False, profile=p)
+        swarm = Swarm(spec.arena or spec.scenario, spec.robots, spec.seed, spec.pheromone,
+                      spec.profile, ticks=spec.ticks)
+        swarm.run()
+        swarm.write(spec.out, render=False)
     if spec.learning:
         from .learning import examine_run
 

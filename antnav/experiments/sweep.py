@@ -26,7 +26,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from antnav import inputs
+from antnav.base import values
 from antnav.base.settings import DEFAULT, Profile, load_profile
 
 from .paper import TABLES
@@ -113,18 +113,18 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
                learning_cache: Path | None = None,
                arenas: Mapping[str, str | Path] | None = None) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
-    seed_list = _seeds(seeds, inputs.seed(first_seed, "first_seed"))
+    seed_list = _seeds(seeds, values.seed(first_seed, "first_seed"))
     if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
         arms = [arms]  # one arm: "off", or False
-    arm_flags = tuple(dict.fromkeys(inputs.pheromone(a, "arms") for a in arms))
+    arm_flags = tuple(dict.fromkeys(values.pheromone(a, "arms") for a in arms))
     if not arm_flags:
         raise ValueError("arms must hold 'on' and/or 'off' (or True/False), got none")
     if isinstance(scale, bool) or not isinstance(scale, numbers.Real):
         raise TypeError(f"scale must be a number, got {scale!r} ({type(scale).__name__})")
     if not 0 < scale <= 100:
         raise ValueError(f"scale must lie in (0, 100], got {scale}")
-    robots = inputs.optional_integer("robots", robots, minimum=1)
-    ticks = inputs.optional_integer("ticks", ticks, minimum=1)
+    robots = values.optional_integer("robots", robots, minimum=1)
+    ticks = values.optional_integer("ticks", ticks, minimum=1)
     if learning not in ("", "final", "all"):
         raise ValueError(f"learning must be '', 'final' or 'all', got {learning!r}")
     if isinstance(tables, str):
@@ -207,11 +207,11 @@ def with_arenas(specs: list[RunSpec], arenas: Mapping[str, Any]) -> list[RunSpec
 def _seeds(seeds: Any, first: int) -> list[int]:
     """A count of seeds from ``first``, or the seeds themselves (distinct, at least 0)."""
     if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
-        return list(range(first, first + inputs.integer("seeds", seeds, minimum=1)))
+        return list(range(first, first + values.integer("seeds", seeds, minimum=1)))
     if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
         raise TypeError(f"seeds must be a count or the seeds themselves (integers), got "
                         f"{seeds!r} ({type(seeds).__name__})")
-    seed_list = [inputs.seed(s, "seeds") for s in seeds]
+    seed_list = [values.seed(s, "seeds") for s in seeds]
     if not seed_list:
         raise ValueError("seeds must hold at least one seed, got none")
     if len(set(seed_list)) < len(seed_list):
@@ -246,7 +246,7 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
               keep_going: bool = False, progress: TextIO | bool | None = True
               ) -> SweepResult:
     """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
-    jobs = inputs.optional_integer("jobs", jobs, minimum=1)
+    jobs = values.optional_integer("jobs", jobs, minimum=1)
     if progress is True:
         progress = sys.stderr
     if progress is sys.stderr:

@@ -9,7 +9,7 @@ from html import escape
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from antnav import inputs
+from antnav.base import values
 from antnav.tables import Table
 
 from .runner import RunSpec
@@ -110,7 +110,7 @@ class SweepResult(Table):
             if not found:
                 raise KeyError(f"no run labelled {run!r} in this sweep")
             return found[0].load()
-        return self.runs[inputs.integer("run", run)].load()
+        return self.runs[values.integer("run", run)].load()
 
     def __repr__(self) -> str:
         return f"{self.headline()}\n{self.text(limit=5, columns=self._short_columns())}"

@@ -18,7 +18,6 @@ class LaunchOptions:
     tick_deadline: float | None = None   # lockstep: seconds before a silent robot coasts
     port: int = 0                      # loopback port of the world (0: a free one)
     log_level: str = "WARNING"         # the processes' log level
-    every: int = 0                     # series.csv every this many ticks (0: none)
     # exposure (docs/SECURITY.md)
     listen: str | None = None
     secure: bool = False

@@ -1,25 +1,21 @@
-"""A run resolved once, before anything starts: which scenario, profile, robots, ticks, seed,
-arm and folder, each checked. ``launch.py`` and ``antnav.run`` both plan here; an error names
-the parameter as its caller spells it (``--robots`` on the command line, ``robots=`` in
-Python)."""
+"""A run resolved once, before anything starts: its inputs (scenario, profile, robots, ticks,
+seed, arm, series; :mod:`antnav.run_inputs`), where it runs and its folder, each checked.
+``launch.py`` and ``antnav.run`` both plan here; an error names the parameter as its caller
+spells it (``--robots`` on the command line, ``robots=`` in Python)."""
 
 from __future__ import annotations
 
 import shutil
-from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
-from antnav.base.settings import Profile, load_profile
+from antnav.base.settings import Profile
+from antnav.base.values import FLAG, Spelling
+from antnav.run_inputs import RunInputs, resolve_inputs
 from antnav.world import results
-from antnav.world.scenario import (
-    BUILTIN_SCENARIOS,
-    Scenario,
-    free_start_poses,
-    load_scenario,
-    scenario_to_toml,
-)
+from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, scenario_to_toml
 
 # measured: a robot process's peak resident memory (docs/PERFORMANCE.md, "peak RSS per robot").
 ROBOT_RSS_MB = 53
@@ -41,34 +37,43 @@ class RunFolderTaken(LaunchError):
     """The results folder holds a run and the caller did not ask to overwrite it."""
 
 
-# How a caller spells a parameter and its value: "--out runs/x" or "out='runs/x'".
-Spelling = Callable[[str, object], str]
-
-
-def flag(name: str, value: object) -> str:
-    """The command line's spelling: ``--robots 7``."""
-    return f"--{name.replace('_', '-')} {value}"
-
-
-def keyword(name: str, value: object) -> str:
-    """Python's spelling: ``robots=7``."""
-    return f"{name}={str(value)!r}" if isinstance(value, Path) else f"{name}={value!r}"
-
-
 @dataclass(frozen=True)
 class Plan:
     """A run as its caller resolved it, once: every mode starts from this."""
 
-    scenario: Scenario
+    inputs: RunInputs
     scenario_arg: str | None  # how a world process finds the scenario: a built-in or a file
-    profile: Profile
-    robots: int          # the scenario's unless asked
-    ticks: int           # the scenario's unless asked
-    seed: int
-    pheromone: bool
     inprocess: bool
     out: Path | None     # absolute and created; None: nothing written (in-process only)
-    every: int = 0       # series every this many ticks (0: none)
+
+    # The inputs by name, as every mode reads them.
+    @property
+    def scenario(self) -> Scenario:
+        return self.inputs.scenario
+
+    @property
+    def profile(self) -> Profile:
+        return self.inputs.profile
+
+    @property
+    def robots(self) -> int:
+        return self.inputs.robots
+
+    @property
+    def ticks(self) -> int:
+        return self.inputs.ticks
+
+    @property
+    def seed(self) -> int:
+        return self.inputs.seed
+
+    @property
+    def pheromone(self) -> bool:
+        return self.inputs.pheromone
+
+    @property
+    def every(self) -> int:
+        return self.inputs.every
 
 
 def default_out(scenario: Scenario, seed: int) -> Path:
@@ -79,12 +84,6 @@ def default_out(scenario: Scenario, seed: int) -> Path:
         n += 1
         out = base.with_name(f"{base.name}-{n}")
     return out
-
-
-def arena_room(scenario: Scenario, robots: int, seed: int, radius: float) -> int:
-    """How many of ``robots`` (bodies of ``radius``) the arena has start poses for: the world
-    places them so."""
-    return len(free_start_poses(scenario, robots, radius, seed, partial=True))
 
 
 def available_memory_mb() -> float | None:
@@ -98,52 +97,47 @@ def available_memory_mb() -> float | None:
     return None
 
 
-def plan_run(*, scenario: str | Path | Scenario, profile: str | Path | Profile,
-             robots: int | None, ticks: int | None, seed: int, pheromone: bool,
-             inprocess: bool, out: Path | None, every: int = 0, auto_out: bool = False,
+def plan_run(*, scenario: Any, profile: Any, robots: Any = None, ticks: Any = None,
+             seed: Any = 1, pheromone: Any = True, inprocess: bool = True,
+             out: Path | None = None, every: Any = 0, auto_out: bool = False,
              overwrite: bool = False, record: Path | None = None,
-             spell: Spelling = flag) -> Plan:
-    """The run asked for, checked before anything starts: a bad scenario raises
-    ScenarioError, a bad profile ProfileError, anything else that stops the run LaunchError.
-    ``out`` None with ``auto_out``: a new folder under runs/; without: nothing is written (an
-    in-process run only). A folder that holds a run is refused unless ``overwrite``. Leaves
-    the results folder created and cleared of an earlier run's state."""
+             spell: Spelling = FLAG) -> Plan:
+    """The run asked for, checked before anything starts: bad inputs raise as
+    :func:`antnav.run_inputs.resolve_inputs` says (ScenarioError, ProfileError, TypeError,
+    ValueError); anything else that stops the run, LaunchError. ``robots`` 0 is a
+    distributed world that robots attach to, for the command line only. ``out`` None with
+    ``auto_out``: a new folder under runs/; without: nothing is written (an in-process run
+    only). A folder that holds a run is refused unless ``overwrite``. Leaves the results
+    folder created and cleared of an earlier run's state."""
+    attach = spell is FLAG and not inprocess
+    if robots == 0 and spell is FLAG and inprocess:
+        raise LaunchError("--robots 0 (a world robots attach to) needs the distributed mode, "
+                          "not --inprocess")
+    if not inprocess and isinstance(robots, int):  # before the arena is searched for room
+        _check_machine(robots, spell)
+    inputs = resolve_inputs(scenario=scenario, profile=profile, robots=robots, ticks=ticks,
+                            seed=seed, pheromone=pheromone, every=every,
+                            min_robots=0 if attach else 1, spell=spell)
+    if not inprocess:
+        _check_machine(inputs.robots, spell)
     scenario_arg: str | None
     if isinstance(scenario, Scenario):
         scenario_arg = scenario.name if BUILTIN_SCENARIOS.get(scenario.name) == scenario \
             else None  # written to the results folder below, once it exists
     else:
-        scenario_arg = str(scenario)
-        path = Path(scenario)
-        scenario = load_scenario(scenario)
-        if path.is_file():  # absolute: the children run in the project folder
-            scenario_arg = str(path.resolve())
-    if not isinstance(profile, Profile):
-        profile = load_profile(profile)
-    robots = scenario.robots if robots is None else robots
-    ticks = scenario.ticks if ticks is None else ticks
-    if not inprocess:
-        problem = _check_machine(robots, spell)
-        if problem:
-            raise LaunchError(problem)
-    radius = profile.body.radius
-    room = arena_room(scenario, robots, seed, radius)
-    if room < robots:
-        raise LaunchError(f"{spell('robots', robots)}: the {scenario.name} arena holds {room} "
-                          f"robots (a {radius:g} d.u. body each, kept apart; seed {seed}), not "
-                          f"{robots}: ask for at most {room}, or use a larger scenario")
+        path = Path(scenario)  # absolute: the children run in the project folder
+        scenario_arg = str(path.resolve()) if path.is_file() else str(scenario)
     if out is None and auto_out:
-        out = default_out(scenario, seed)
+        out = default_out(inputs.scenario, inputs.seed)
     if out is None and not inprocess:
         raise LaunchError("a distributed run needs a folder for its results")
     if out is not None:
         out = _prepare_out(Path(out), record, overwrite, spell)
         if scenario_arg is None:
             path = out / "scenario.toml"
-            path.write_text(scenario_to_toml(scenario))
+            path.write_text(scenario_to_toml(inputs.scenario))
             scenario_arg = str(path)
-    return Plan(scenario, scenario_arg, profile, robots, ticks, seed, pheromone, inprocess,
-                out, every)
+    return Plan(inputs, scenario_arg, inprocess, out)
 
 
 def _prepare_out(out: Path, record: Path | None, overwrite: bool, spell: Spelling) -> Path:
@@ -153,7 +147,7 @@ def _prepare_out(out: Path, record: Path | None, overwrite: bool, spell: Spellin
     given, out = out, out.resolve()  # errors name the folder as the caller gave it
     held = [name for name in RUN_FILES if (out / name).exists()] if out.is_dir() else []
     if held and not overwrite:
-        hint = "--overwrite" if spell is flag else "overwrite=True"
+        hint = "--overwrite" if spell is FLAG else "overwrite=True"
         raise RunFolderTaken(f"{spell('out', given)}: holds a run already ({held[0]}); give "
                              f"{hint} to replace it, or another folder")
     problem = _check_outputs(out, record, spell)
@@ -170,16 +164,16 @@ def _prepare_out(out: Path, record: Path | None, overwrite: bool, spell: Spellin
     return out
 
 
-def _check_machine(robots: int, spell: Spelling) -> str | None:
-    """Why this machine cannot hold ``robots`` robot processes (None: it can)."""
+def _check_machine(robots: int, spell: Spelling) -> None:
+    """Raise LaunchError when this machine cannot hold ``robots`` robot processes."""
     available = available_memory_mb()
     needed = robots * ROBOT_RSS_MB
     if available is not None and needed > available:
-        return (f"{spell('robots', robots)}: {robots} robot processes need "
-                f"~{needed / 1024:.1f} GB ({ROBOT_RSS_MB} MB each); this machine has "
-                f"{available / 1024:.1f} GB available: ask for fewer robots, or run them in "
-                f"one process ({'--inprocess' if spell is flag else 'distributed=False'})")
-    return None
+        raise LaunchError(
+            f"{spell('robots', robots)}: {robots} robot processes need "
+            f"~{needed / 1024:.1f} GB ({ROBOT_RSS_MB} MB each); this machine has "
+            f"{available / 1024:.1f} GB available: ask for fewer robots, or run them in one "
+            f"process ({'--inprocess' if spell is FLAG else 'distributed=False'})")
 
 
 def _check_outputs(out: Path, record: Path | None, spell: Spelling) -> str | None:

@@ -1,12 +1,37 @@
-"""What a Python caller types, checked once for every entry point (antnav.run, antnav.Swarm,
-antnav.sweep): a wrong type is a TypeError, a bad value a ValueError, each naming the
-parameter and the value, so that a mistake is one line at the call rather than a traceback
-from inside numpy. NumPy integers count as integers (``for seed in np.arange(5)``)."""
+"""What a caller gives, checked by one rule for every entry point (antnav.run, antnav.Swarm,
+antnav.sweep, launch.py, the world process): a wrong type is a TypeError, a bad value a
+ValueError, each naming the parameter as its caller spells it (``--robots`` on a command
+line, ``robots`` in Python) and the value, so that a mistake is one line at the call rather
+than a traceback from inside numpy. NumPy integers count as integers (``for seed in
+np.arange(5)``)."""
 
 from __future__ import annotations
 
 import numbers
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+
+
+@dataclass(frozen=True)
+class Spelling:
+    """How a caller spells a parameter: :data:`FLAG` (``--robots 7``, a command line) or
+    :data:`KEYWORD` (``robots=7``, Python)."""
+
+    flags: bool
+
+    def name(self, param: str) -> str:
+        return f"--{param.replace('_', '-')}" if self.flags else param
+
+    def __call__(self, param: str, value: object) -> str:
+        """The parameter with its value, as the caller wrote it."""
+        if self.flags:
+            return f"{self.name(param)} {value}"
+        return f"{param}={str(value)!r}" if isinstance(value, Path) else f"{param}={value!r}"
+
+
+FLAG = Spelling(flags=True)
+KEYWORD = Spelling(flags=False)
 
 
 def integer(name: str, value: Any, *, minimum: int | None = None) -> int:
@@ -63,4 +88,5 @@ def _show(value: Any) -> str:
     return f"{value!r} ({type(value).__name__})"
 
 
-__all__ = ["flag", "integer", "optional_integer", "pheromone", "seed"]
+__all__ = ["FLAG", "KEYWORD", "Spelling", "flag", "integer", "optional_integer", "pheromone",
+           "seed"]
