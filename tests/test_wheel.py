@@ -5,6 +5,7 @@ and a small ``reproduce`` work, and every data file the code reads is there."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -17,11 +18,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+# What a build must not see: a checkout's own build/ can hold modules deleted since, which
+# setuptools would put in the wheel again.
+NOT_SOURCE = shutil.ignore_patterns(".git", "build", "runs", "*.egg-info", "__pycache__",
+                                    ".*_cache", ".hypothesis", ".venv")
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    source = tmp_path_factory.mktemp("source") / "antnav"
+    shutil.copytree(ROOT, source, symlinks=True, ignore=NOT_SOURCE)
     out = tmp_path_factory.mktemp("wheel")
     done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
-                           str(out), str(ROOT)], capture_output=True, text=True, timeout=300)
+                           str(out), str(source)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     (built,) = out.glob("antnav-*.whl")
     return built
@@ -63,6 +72,8 @@ def test_the_wheel_holds_every_module_and_data_file_once(wheel):
                      if p.is_file() and "__pycache__" not in p.parts}
     missing = sorted(expected - files)
     assert not missing, missing
+    stray = sorted(n for n in files - expected if n.startswith("antnav/"))
+    assert not stray, stray  # nothing the source does not hold (a stale build's modules)
     assert "antnav/experiments/variants/arenas/fig6a-small-obstacle.toml" in files
     assert "antnav/py.typed" in files
 
