@@ -20,6 +20,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
+from antnav.base import values
 from antnav.base.settings import DEFAULT, Profile
 from antnav.base.values import KEYWORD
 from antnav.world.scenario import Scenario
@@ -54,9 +55,8 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
     from .launcher.options import LaunchOptions
     from .launcher.plan import LaunchError, RunFolderTaken, plan_run
 
-    for name, value in (("distributed", distributed), ("overwrite", overwrite)):
-        if not isinstance(value, bool):
-            raise TypeError(f"{name} must be True or False, got {value!r}")
+    distributed = values.flag("distributed", distributed)
+    overwrite = values.flag("overwrite", overwrite)
     if out is not None and not isinstance(out, str | Path):
         raise TypeError(f"out must be a folder (a str or a Path) or None, got {out!r}")
     folder = Path(out) if out is not None else None

@@ -106,6 +106,8 @@ def test_profiles_and_scenarios_given_as_objects_are_recorded():
     ({"scenario": "nosuch"}, ScenarioError, "unknown scenario 'nosuch'"),
     ({"profile": "nosuch"}, ProfileError, "unknown profile 'nosuch'"),
     ({"scenario": "fig6b", "robots": 200}, ValueError, "robots=200: the fig6b arena holds"),
+    ({"distributed": "no"}, TypeError, "distributed must be True or False, got 'no' (str)"),
+    ({"overwrite": 1}, TypeError, "overwrite must be True or False, got 1 (int)"),
 ])
 def test_bad_arguments_raise_with_the_launchers_message(kwargs, error, needle, tmp_path,
                                                         monkeypatch):
@@ -147,3 +149,10 @@ def test_tables_type_their_columns_print_and_convert():
     frame = table.to_pandas()
     assert isinstance(frame, pandas.DataFrame) and list(frame.columns) == list(table.columns)
     assert frame["name"].tolist() == ["a", "bcd"]
+
+
+def test_switches_take_numpy_bools_as_the_arm_does():
+    run = antnav.run(scenario="fig6b", robots=1, ticks=20, distributed=np.bool_(False),
+                     overwrite=np.bool_(False), pheromone=np.bool_(True), progress=False)
+    assert run.summary["mode"] == "inprocess" and run.summary["pheromone"] is True
+

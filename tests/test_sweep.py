@@ -128,3 +128,31 @@ def test_a_tables_arena_can_be_replaced_and_a_bad_one_is_one_line(tmp_path):
                                "--arena", arena], capture_output=True, text=True)
         assert done.returncode == 2 and says in done.stderr, done.stderr
         assert "Traceback" not in done.stderr and not (tmp_path / "x" / "runs").exists()
+
+
+def test_another_sweep_into_a_folder_is_refused_and_a_row_never_loads_another_run(tmp_path):
+    """The same call resumes; another (here: other ticks) would replace the runs an earlier
+    result describes: refused unless asked, and then the old result's rows refuse to load
+    the new runs rather than misreport them."""
+    asked = dict(scenarios=["fig6b"], seeds=[300], arms=("on",), robots=2, out=tmp_path,
+                 progress=None)
+    first = antnav.sweep(ticks=120, **asked)
+    assert antnav.sweep(ticks=120, **asked).timing["ran"] == 0  # the same call: resumed
+    with pytest.raises(FileExistsError, match=r"holds another sweep \(its fig6b on  seed 300 "
+                                              r"has ticks 120, not 60\); give overwrite=True"):
+        antnav.sweep(ticks=60, **asked)
+    assert first.load(0).summary["ticks"] == 120  # nothing was touched
+    second = antnav.sweep(ticks=60, overwrite=True, **asked)
+    assert second.load(0).summary["ticks"] == 60
+    with pytest.raises(antnav.RunFolderError, match="holds another run than this row's"):
+        first.load(0)
+
+
+def test_without_out_each_sweep_has_a_folder_of_its_own(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    asked = dict(scenarios=["fig6b"], seeds=[300], arms=("off",), robots=1, progress=None)
+    a, b = antnav.sweep(ticks=40, **asked), antnav.sweep(ticks=30, **asked)
+    folders = {r.out.parents[2] for r in (*a.runs, *b.runs)}
+    assert len(folders) == 2 and all(f.parent == Path("runs") for f in folders)
+    assert a.load(0).summary["ticks"] == 40 and b.load(0).summary["ticks"] == 30
+

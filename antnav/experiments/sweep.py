@@ -10,8 +10,11 @@ The experiments' commands go through it (``reproduce``, ``calibrate``)::
 
 Every run is in-process and deterministic; runs go to a local process pool or, with
 ``cluster="tcp://HOST:8786"``, to a Dask scheduler, with the same results to the last digit.
-A sweep resumes: with the same ``out``, every run already complete there (same spec, same
-profile values) is kept, not redone.
+A sweep resumes: the same call with the same ``out`` keeps every run already complete there
+(same spec, same profile values) and redoes none of them. The folder records what it was
+asked (``sweep.json``): another sweep into it is refused unless ``overwrite=True``, so a
+result's rows and the runs they load can never disagree. Without ``out``, each call has a
+folder of its own (``runs/sweep-<time>``).
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ import io
 import json
 import numbers
 import os
+import shutil
 import sys
 from collections.abc import Iterable, Mapping, Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -49,9 +54,10 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
           arms: Sequence[str | bool] = ("on", "off"),
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
           scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
-          out: str | Path = "runs/sweep", jobs: int | None = None, cluster: Any = None,
-          keep_going: bool = False, progress: TextIO | bool | None = True,
-          learning: str = "", learning_cache: str | Path | None = None,
+          out: str | Path | None = None, overwrite: bool = False, jobs: int | None = None,
+          cluster: Any = None, keep_going: bool = False,
+          progress: TextIO | bool | None = True, learning: str = "",
+          learning_cache: str | Path | None = None,
           arenas: Mapping[str, str | Path] | None = None) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
@@ -73,7 +79,10 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     - ``profile``: a built-in name, a file or a :class:`Profile`; or ``{name: Profile}``, each
       with its own folder ``out/NAME/`` and its name in the labels (calibration's variants).
     - ``out``: runs go to ``out/runs/GROUP/{on,off}-seedNN/`` (what ``launch.py --inprocess``
-      writes, without the picture). ``jobs``: local processes (default: the cores).
+      writes, without the picture); default: a new folder ``runs/sweep-<time>`` for this
+      call. ``out/sweep.json`` records the sweep: the same call resumes it; another is
+      refused (FileExistsError) unless ``overwrite``, which replaces its runs.
+      ``jobs``: local processes (default: the cores).
       ``cluster``: a Dask scheduler's address, a ``distributed.Client`` or a cluster object
       (dask-jobqueue), instead of the local pool.
     - ``keep_going``: a failed run is recorded (``result.failed``) and the rest go on;
@@ -93,15 +102,82 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     :class:`antnav.experiments.cluster.ClusterError` when the cluster cannot take the runs.
     """
     for name, value in (("out", out), ("learning_cache", learning_cache)):
-        if not isinstance(value, str | os.PathLike) and not (value is None and name != "out"):
+        if not isinstance(value, str | os.PathLike) and value is not None:
             raise TypeError(f"{name} must be a folder (a str or a Path), got {value!r}")
+    overwrite = values.flag("overwrite", overwrite)
+    folder = default_sweep_out() if out is None else Path(out)
     specs = plan_sweep(tables, scenarios=scenarios, seeds=seeds, first_seed=first_seed,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
-                       out=Path(out), learning=learning,
+                       out=folder, learning=learning,
                        learning_cache=None if learning_cache is None else Path(learning_cache),
                        arenas=arenas)
+    claim_folder(folder, specs, overwrite=overwrite, given=out)
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
                      progress=progress)
+
+
+SWEEP_FILE = "sweep.json"
+
+
+def default_sweep_out() -> Path:
+    """A new folder under runs/ for one sweep call."""
+    base = Path("runs") / f"sweep-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def claim_folder(out: Path, specs: list[RunSpec], *, overwrite: bool = False,
+                 given: Any = None) -> None:
+    """Record in ``out/sweep.json`` which runs ``specs`` are. A folder that records another
+    sweep is refused (FileExistsError naming the first difference) unless ``overwrite``,
+    which removes that sweep's runs. ``given``: ``out`` as the caller spelled it."""
+    record = {"runs": [_run_record(s, out) for s in specs]}
+    path = out / SWEEP_FILE
+    try:
+        held = json.loads(path.read_text()) if path.exists() else None
+    except (OSError, ValueError):
+        held = {"runs": []}  # unreadable: another sweep's, whatever it was
+    if held is not None and held != record:
+        if not overwrite:
+            raise FileExistsError(
+                f"out={str(given if given is not None else out)!r}: holds another sweep "
+                f"({_difference(held, record)}); give overwrite=True to replace it, or "
+                f"another folder")
+        for run in held.get("runs", []):
+            if isinstance(run, dict) and isinstance(run.get("out"), str):
+                shutil.rmtree(out / run["out"], ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=1) + "\n")
+
+
+def _run_record(spec: RunSpec, out: Path) -> dict[str, Any]:
+    """What a run of the sweep is: everything that changes its results, and its folder."""
+    from antnav.world.scenario import scenario_to_toml
+
+    return {"out": spec.out.relative_to(out).as_posix(), "label": spec.label,
+            "scenario": spec.scenario, "robots": spec.robots, "ticks": spec.ticks,
+            "seed": spec.seed, "pheromone": spec.pheromone,
+            "profile": spec.profile.values_hash(), "learning": spec.learning,
+            "arena": None if spec.arena is None else scenario_to_toml(spec.arena)}
+
+
+def _difference(held: dict, asked: dict) -> str:
+    """The first way the sweep a folder holds differs from the one asked for, in words."""
+    runs = {r.get("out"): r for r in held.get("runs", []) if isinstance(r, dict)}
+    for run in asked["runs"]:
+        old = runs.get(run["out"])
+        if old is None:
+            continue
+        for key, value in run.items():
+            if old.get(key) != value and key not in ("label", "arena", "profile"):
+                return f"its {run['label']} has {key} {old.get(key)!r}, not {value!r}"
+        if old != run:
+            what = "profile values" if old.get("profile") != run["profile"] else "arena"
+            return f"its {run['label']} has other {what}"
+    return f"{len(runs)} runs, where this sweep has {len(asked['runs'])}"
 
 
 def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path] = (),

@@ -61,11 +61,17 @@ class RunResult:
 
     def load(self) -> Run:
         """The run as an :class:`antnav.Run`, from its folder."""
-        from antnav.runs import Run
+        from antnav.runs import Run, RunFolderError
+        from antnav.world.results import comparable
 
         if self.summary is None:
             raise ValueError(f"{self.label}: the run did not finish ({self.error})")
-        return Run.load(self.out)
+        run = Run.load(self.out)
+        if comparable(run.summary) != comparable(self.summary):
+            raise RunFolderError(f"{self.out}: holds another run than this row's ({self.label}"
+                                 f", {self.summary['ticks']} ticks): the folder was run "
+                                 f"again since")
+        return run
 
 
 # The totals every run has, as the sweep's table's columns (a failed run's are NaN).
