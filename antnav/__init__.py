@@ -8,6 +8,9 @@
     sweep = antnav.sweep(["table4"], seeds=5, arms=("off", "on"), scale=0.2)  # many runs,
     # on a local pool or a Dask cluster (cluster="tcp://HOST:8786"), resumable; a table,
     # a row per run (sweep.to_pandas(), sweep.load(0) -> antnav.Run)
+    arena = antnav.Scenario("mine", 800, 600, targets=[antnav.Target(200, 300),
+                                                       antnav.Target(600, 300)])
+    antnav.run(scenario=arena, robots=2)   # an arena of your own, wherever a name goes
     antnav.__version__
 
 The API's names load on first use, so ``import antnav`` stays light: no numpy, numba or
@@ -31,6 +34,12 @@ _LAZY = {
     "load_profile": "antnav.base.settings",
     "apply_overrides": "antnav.base.settings",
     "Profile": "antnav.base.settings",
+    "Scenario": "antnav.world.scenario",
+    "Rect": "antnav.world.scenario",
+    "Target": "antnav.world.scenario",
+    "Pose": "antnav.world.scenario",
+    "ScenarioError": "antnav.world.scenario",
+    "load_scenario": "antnav.world.scenario",
     "sweep": "antnav.experiments.sweep",
     "SweepResult": "antnav.experiments.sweep_table",
 }

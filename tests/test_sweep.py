@@ -156,3 +156,15 @@ def test_without_out_each_sweep_has_a_folder_of_its_own(tmp_path, monkeypatch):
     assert len(folders) == 2 and all(f.parent == Path("runs") for f in folders)
     assert a.load(0).summary["ticks"] == 40 and b.load(0).summary["ticks"] == 30
 
+
+
+def test_a_sweep_takes_an_arena_built_in_python_and_refuses_an_empty_list(tmp_path):
+    arena = antnav.Scenario("two-targets", 600, 600,
+                            targets=[antnav.Target(150, 300), antnav.Target(450, 300)])
+    result = antnav.sweep(scenarios=[arena], seeds=[300], arms=("off",), robots=2, ticks=50,
+                          out=tmp_path, progress=None)
+    assert result.load(0).summary["scenario"] == "two-targets"
+    with pytest.raises(ValueError, match="scenarios must name at least one scenario"):
+        antnav.sweep(scenarios=[], seeds=1, out=tmp_path / "none", progress=None)
+    with pytest.raises(TypeError, match=r"scenarios\[0\] must be a name, a file or a Scenario"):
+        antnav.sweep(scenarios=[3], seeds=1, out=tmp_path / "bad", progress=None)

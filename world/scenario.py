@@ -40,6 +40,15 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the source and the problem."""
 
 
+def _numbers(kind: str, fields: dict[str, Any]) -> None:
+    """A geometry's fields are real numbers (never a bool, nor a string), as a file's are."""
+    for key, value in fields.items():
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating |
+                                                            np.integer):
+            raise TypeError(f"{kind}.{key} must be a number, got {value!r} "
+                            f"({type(value).__name__})")
+
+
 @dataclass(frozen=True)
 class Rect:
     """Axis-aligned obstacle, x0 < x1 and y0 < y1."""
@@ -49,14 +58,22 @@ class Rect:
     x1: float
     y1: float
 
+    def __post_init__(self) -> None:
+        _numbers("Rect", self.to_dict())
+
     def to_dict(self) -> dict[str, float]:
         return {"x0": self.x0, "y0": self.y0, "x1": self.x1, "y1": self.y1}
 
 
 @dataclass(frozen=True)
 class Target:
+    """A target's centre; a robot captures it with its centre within the capture radius."""
+
     x: float
     y: float
+
+    def __post_init__(self) -> None:
+        _numbers("Target", self.to_dict())
 
     def to_dict(self) -> dict[str, float]:
         return {"x": self.x, "y": self.y}
@@ -70,23 +87,55 @@ class Pose:
     y: float
     heading: float
 
+    def __post_init__(self) -> None:
+        _numbers("Pose", self.to_dict())
+
     def to_dict(self) -> dict[str, float]:
         return {"x": self.x, "y": self.y, "heading": self.heading}
 
 
 @dataclass(frozen=True)
 class Scenario:
+    """An arena: its size, rectangular obstacles, targets in capture order, start poses, and
+    the robots and iterations a run in it has unless told otherwise.
+
+    Built in Python (``Scenario("mine", 800, 600, targets=[Target(200, 300), ...])``) it is
+    usable wherever a scenario's name or file is; lists become tuples and a wrong type is a
+    TypeError at once. Its geometry is checked where a run uses it, for the run's body
+    radius (:func:`validate_scenario`, as a file's is: a ScenarioError naming the problem).
+    """
+
     name: str
     width: float
     height: float
-    obstacles: tuple[Rect, ...]
+    obstacles: tuple[Rect, ...] = ()
     # In capture order; every robot captures them cyclically.
-    targets: tuple[Target, ...]
-    starts: tuple[Pose, ...]
+    targets: tuple[Target, ...] = ()
+    starts: tuple[Pose, ...] = ()
     # The paper's robot count and iteration count for this environment.
-    robots: int
-    ticks: int
+    robots: int = DEFAULT_ROBOTS
+    ticks: int = DEFAULT_TICKS
     description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise TypeError(f"Scenario.name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise TypeError(f"Scenario.description must be a string, got "
+                            f"{self.description!r}")
+        _numbers("Scenario", {"width": self.width, "height": self.height})
+        for key in ("robots", "ticks"):
+            values.integer(f"Scenario.{key}", getattr(self, key))
+        for key, kind in (("obstacles", Rect), ("targets", Target), ("starts", Pose)):
+            items = getattr(self, key)
+            if isinstance(items, str | bytes) or not isinstance(items, Sequence):
+                raise TypeError(f"Scenario.{key} must be a sequence of {kind.__name__}, got "
+                                f"{items!r}")
+            for i, item in enumerate(items):
+                if not isinstance(item, kind):
+                    raise TypeError(f"Scenario.{key}[{i}] must be a {kind.__name__}, got "
+                                    f"{item!r}")
+            object.__setattr__(self, key, tuple(items))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data in the file format (``json.dumps`` of it is a valid scenario file)."""

@@ -38,6 +38,8 @@ from .paper import TABLES
 from .runner import RunSpec, execute, is_done, plan_runs
 
 if TYPE_CHECKING:
+    from antnav.world.scenario import Scenario
+
     from .sweep_table import SweepResult
 
 def __getattr__(name: str) -> Any:
@@ -49,7 +51,8 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path] = (),
+def sweep(tables: Sequence[str] | None = None, *,
+          scenarios: Sequence[str | Path | Scenario] | None = None,
           seeds: int | Iterable[int] = 10, first_seed: int = 1,
           arms: Sequence[str | bool] = ("on", "off"),
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
@@ -71,8 +74,9 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
     - ``tables``: the paper's tables (``table2``, ``table3``, ``table4``; the scenario, robots
       and iterations of each), at ``scale`` of the paper's iterations. Default: all three,
       unless ``scenarios`` are given.
-    - ``scenarios``: built-in names or scenario files; ``robots`` and ``ticks`` default to the
-      scenario's (ticks times ``scale``). A file's arena travels with its runs.
+    - ``scenarios``: built-in names, scenario files or :class:`antnav.Scenario` objects;
+      ``robots`` and ``ticks`` default to the scenario's (ticks times ``scale``). An arena
+      that is not a built-in travels with its runs.
     - ``seeds``: a count (from ``first_seed``) or the seeds themselves (NumPy integers too:
       ``np.arange(300, 310)``). ``arms``: the pheromone arms, ``"on"`` and/or ``"off"``
       (or True/False; one arm alone is fine).
@@ -180,7 +184,8 @@ def _difference(held: dict, asked: dict) -> str:
     return f"{len(runs)} runs, where this sweep has {len(asked['runs'])}"
 
 
-def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path] = (),
+def plan_sweep(tables: Sequence[str] | None = None, *,
+               scenarios: Sequence[str | Path | Scenario] | None = None,
                seeds: int | Iterable[int] = 10, first_seed: int = 1,
                arms: Sequence[str | bool] = ("on", "off"),
                profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
@@ -189,6 +194,8 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
                learning_cache: Path | None = None,
                arenas: Mapping[str, str | Path] | None = None) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
+    from antnav.world.scenario import Scenario  # numpy: not on import
+
     seed_list = _seeds(seeds, values.seed(first_seed, "first_seed"))
     if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
         arms = [arms]  # one arm: "off", or False
@@ -205,8 +212,14 @@ def plan_sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str |
         raise ValueError(f"learning must be '', 'final' or 'all', got {learning!r}")
     if isinstance(tables, str):
         tables = [tables]
-    if isinstance(scenarios, str | os.PathLike):
+    if isinstance(scenarios, str | os.PathLike | Scenario):
         scenarios = [scenarios]
+    if scenarios is not None and not scenarios and not tables:
+        raise ValueError("scenarios must name at least one scenario, got none")
+    scenarios = list(scenarios or ())
+    for i, s in enumerate(scenarios):
+        if not isinstance(s, str | os.PathLike | Scenario):
+            raise TypeError(f"scenarios[{i}] must be a name, a file or a Scenario, got {s!r}")
     test = {"learning": learning, "learning_cache": learning_cache}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
@@ -295,13 +308,24 @@ def _seeds(seeds: Any, first: int) -> list[int]:
     return seed_list
 
 
-def _scenario_runs(name_or_path: str | Path, seeds: list[int], arms: tuple[bool, ...],
+def _scenario_runs(name_or_path: str | Path | Scenario, seeds: list[int],
+                   arms: tuple[bool, ...],
                    profile: Profile, variant: str, out: Path, scale: float,
                    robots: int | None, ticks: int | None, test: dict) -> list[RunSpec]:
-    from antnav.world.scenario import BUILTIN_SCENARIOS, load_scenario, scenario_to_toml
+    from antnav.world.scenario import (
+        BUILTIN_SCENARIOS,
+        load_scenario,
+        scenario_to_toml,
+        validate_scenario,
+    )
 
-    scenario = load_scenario(name_or_path)
-    builtin = isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENARIOS
+    if not isinstance(name_or_path, str | os.PathLike):
+        scenario = name_or_path
+        validate_scenario(scenario, radius=profile.body.radius)
+        builtin = BUILTIN_SCENARIOS.get(scenario.name) == scenario
+    else:
+        scenario = load_scenario(name_or_path, radius=profile.body.radius)
+        builtin = isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENARIOS
     n = scenario.robots if robots is None else robots
     t = max(1, round(scenario.ticks * scale)) if ticks is None else ticks
     if not builtin:
