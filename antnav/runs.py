@@ -134,13 +134,14 @@ class Run:
     statistics, a row per robot), ``events`` (tick, robot, event), ``trails`` (tick, robot,
     length of each intact trail), ``field`` (the final pheromone field), ``out`` (its
     folder, or None when it was run without one), ``scenario`` and ``series`` (each robot
-    over time, with ``every``)."""
+    over time, with ``every``). A run whose processes were killed has no final field
+    (``field`` None) and what it logged up to its last checkpoint's summary."""
 
     summary: dict
     robots: Table
     events: Table
     trails: Table
-    field: FieldMap
+    field: FieldMap | None
     out: Path | None = None
     scenario: Scenario | None = None
     #: Each robot's state every ``summary["series_every"]`` ticks (tick, robot, x, y,
@@ -153,28 +154,43 @@ class Run:
         """A run from its folder (as ``launch.py`` or :func:`antnav.run` wrote it, in either
         mode). ``scenario`` (an object, a name or a file) is only for :meth:`plot`; a
         built-in is found by the name the summary records. A folder that is not a whole run
-        raises :class:`RunFolderError` (a FileNotFoundError where there is no folder or no
-        summary.json); a run that stopped before its length loads with a
-        :class:`PartialRunWarning`."""
+        raises :class:`RunFolderError` naming the file and line (a FileNotFoundError where
+        there is no folder or no summary.json); a run that stopped before its length loads
+        with a :class:`PartialRunWarning`, and so does one whose processes were killed: its
+        summary is its last checkpoint's, its tables are cut back to that tick (the logs go
+        on between checkpoints) and it has no final field."""
         out = Path(path)
         if not out.is_dir():
             raise FileNotFoundError(f"{out}: no such folder")
         summary = _read_summary(out)
-        field = FieldMap.from_dict(_read(out / results.FIELD_FILE, results.read_field, out))
-        events = Table.from_rows(results.EVENTS_HEADER,
-                                 _read(out / "events.csv", results.read_events, out),
-                                 (int, int, str))
-        trails = Table.from_rows(results.TRAILS_HEADER,
-                                 _read(out / "trails.csv", results.read_trails, out),
-                                 (int, int, float))
-        series = None
+        # Written while the run went on (at its checkpoints): the logs may hold later ticks.
+        going = bool(summary.get("partial"))
+        ticks = int(summary["ticks"])
+        field_file = out / results.FIELD_FILE
+        field = None if going and not field_file.exists() else \
+            FieldMap.from_dict(_read(field_file, results.read_field, out))
+        event_rows = _read(out / "events.csv", results.read_events, out)
+        trail_rows = _read(out / "trails.csv", results.read_trails, out)
+        series_rows = None
         if summary.get("series_every"):
-            series = series_table(_read(out / results.SERIES_FILE, results.read_series, out))
+            series_rows = _read(out / results.SERIES_FILE, results.read_series, out)
+        if going:  # a tick's events carry it as they happen; its series row comes after
+            event_rows = [r for r in event_rows if r[0] < ticks]
+            trail_rows = [r for r in trail_rows if r[0] < ticks]
+            series_rows = None if series_rows is None else \
+                [r for r in series_rows if r[0] <= ticks]
+        events = Table.from_rows(results.EVENTS_HEADER, event_rows, (int, int, str))
+        trails = Table.from_rows(results.TRAILS_HEADER, trail_rows, (int, int, float))
+        series = None if series_rows is None else series_table(series_rows)
         _check_totals(out, summary, events, trails)
-        if not summary.get("complete") or summary.get("partial"):
-            warnings.warn(f"{out}: a partial run: it stopped at tick {summary['ticks']} of "
+        if series is not None and not going:
+            _check_series(out, summary, series)
+        if not summary.get("complete") or going:
+            warnings.warn(f"{out}: a partial run: it stopped at tick {ticks} of "
                           f"{summary.get('ticks_requested', '?')}"
-                          + (" (written while it went on)" if summary.get("partial") else ""),
+                          + (" (written while it went on: its last checkpoint"
+                             + ("" if field is not None else ", no final field") + ")"
+                             if going else ""),
                           PartialRunWarning, stacklevel=2)
         if isinstance(scenario, str | Path):
             scenario = load_scenario(scenario)
@@ -219,6 +235,9 @@ class Run:
         instead of a new one; ``path``: also write the picture there as a PNG."""
         s = self.scenario
         name = self.summary.get("scenario", "run")
+        if self.field is None:
+            raise ValueError(f"{self.out}: the run has no final field to draw (its processes "
+                             f"were killed before it ended)")
         return self.field.plot(path, title or f"{name}: final pheromone field", ax=ax,
                                obstacles=[(o.x0, o.y0, o.x1, o.y1) for o in s.obstacles]
                                if s else (),
@@ -234,7 +253,8 @@ class Run:
                 "profile": profile, "mode": s.get("mode"),
                 "complete": s.get("complete"), "folder": self.out}
         totals = {k: v for k, v in self.totals.items() if not isinstance(v, dict | list)}
-        more = ["robots", "events", "trails", "field"] + (["series"] if self.series else [])
+        more = ["robots", "events", "trails"] + (["field"] if self.field is not None else []) \
+            + (["series"] if self.series else [])
         return (f"<div><strong>antnav.Run</strong>{html_pairs(what)}"
                 f"<div>totals</div>{html_pairs(totals)}"
                 f"<div>robots</div>{self.robots.html(limit=5)}"
@@ -331,6 +351,27 @@ def _check_totals(out: Path, summary: dict, events: Table, trails: Table) -> Non
         raise RunFolderError(
             f"{out / 'trails.csv'}: {len(trails)} trails, but summary.json's totals count "
             f"{totals['intact_trails']}: truncated, or the files come from different runs")
+
+
+def _check_series(out: Path, summary: dict, series: Table) -> None:
+    """series.csv ends at the run's last tick, each robot's last row holding its totals."""
+    path = out / results.SERIES_FILE
+    if not len(series):
+        raise RunFolderError(f"{path}: no rows, but the run kept a series: truncated")
+    last = int(series["tick"].max())
+    if last != summary["ticks"]:
+        raise RunFolderError(f"{path}: its last tick is {last}, the run's {summary['ticks']}: "
+                             f"truncated, or the files come from different runs")
+    final = {int(row["robot"]): row for row in series.records if row["tick"] == last}
+    for robot in summary["per_robot"]:
+        row = final.get(int(robot["robot"]))
+        counts = None if row is None else {k: int(row[k]) for k in
+                                           ("collisions", "captures", "monotony",
+                                            "intact_trails")}
+        if counts is None or any(counts[k] != robot.get(k, counts[k]) for k in counts):
+            raise RunFolderError(f"{path}: robot {robot['robot']}'s last row does not hold "
+                                 f"its totals in summary.json: truncated, or the files come "
+                                 f"from different runs")
 
 
 def draw_field_png(out: Path, scenario: Scenario, path: Path | None = None,

@@ -9,6 +9,7 @@ import re
 import signal
 from collections import Counter
 
+import pytest
 from swarm_helpers import (
     Launch,
     alive,
@@ -200,3 +201,32 @@ def test_a_second_process_with_a_taken_id_is_counted_and_stalls_nothing(tmp_path
     assert summary["rejections"]["robot/act"] > 0  # its answers, or the other's, were refused
     world_log = (out / "logs" / "world.log").read_text()
     assert re.search(r"rejected on robot/act: .*robot 1\b", world_log), world_log
+
+
+def test_a_run_whose_every_process_was_killed_loads_as_its_last_checkpoint(tmp_path):
+    """SIGKILL of the world, the store, the robots and the launcher at once, mid-run: the
+    folder holds the last checkpoint's summary, logs that went on past it and no final
+    field; it loads as that checkpoint's partial run, its tables agreeing with its totals."""
+    import warnings
+
+    import antnav
+
+    launch = Launch("--robots", "2", "--ticks", "1000000", "--scenario", "fig6b",
+                    "--checkpoint-every", "300", "--out", str(tmp_path))
+    try:
+        assert wait_until(lambda: _ticks_done(tmp_path) >= 600, 180)
+        for pid in launch.children():
+            os.kill(pid, signal.SIGKILL)
+    finally:
+        launch.close()
+    assert not (tmp_path / FIELD_FILE).exists()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run = antnav.Run.load(tmp_path)
+    assert any("its last checkpoint, no final field" in str(w.message) for w in caught)
+    assert run.field is None and run.summary["partial"] and not run.summary["complete"]
+    ticks = run.summary["ticks"]
+    assert ticks % 300 == 0 and ticks >= 600
+    assert len(run.events) == 0 or run.events["tick"].max() < ticks
+    with pytest.raises(ValueError, match="no final field"):
+        run.plot()

@@ -184,3 +184,33 @@ def test_a_frozen_control_keeps_its_first_rules_and_says_so():
     assert "learning" not in learning.summary  # a learning run's summary is as it always was
     with pytest.raises(TypeError, match="learning must be True or False"):
         antnav.Swarm("fig6b", learning="no")
+
+
+@pytest.mark.parametrize("name, cut, needle", [
+    ("events.csv", lambda t: t[:t.rindex(",") + 3], r"events.csv: line \d+ is cut short"),
+    ("trails.csv", lambda t: t.rstrip("\n")[:-2], r"trails.csv: line \d+ is cut short"),
+    ("series.csv", lambda t: t.rstrip("\n")[:-1], r"series.csv: line \d+ is cut short"),
+    ("events.csv", lambda t: t + "7,0,co\n",
+     r"events.csv: line \d+ \('7,0,co'\) is not a row of tick,robot,event: 'co' is not an "
+     r"event"),
+    ("trails.csv", lambda t: t + "7,0\n", r"trails.csv: line \d+ \('7,0'\) is not a row"),
+])
+def test_a_cut_or_garbled_line_is_one_error_naming_the_file_and_line(tmp_path, name, cut,
+                                                                       needle):
+    out = _folder(tmp_path)
+    assert antnav.Run.load(out).trails.records.size > 0  # trails.csv has a line to cut
+    path = out / name
+    path.write_text(cut(path.read_text()))
+    with pytest.raises(RunFolderError, match=needle):
+        antnav.Run.load(out)
+
+
+def test_a_series_without_its_last_tick_is_refused(tmp_path):
+    out = _folder(tmp_path)
+    lines = (out / "series.csv").read_text().splitlines(keepends=True)
+    kept = [line for line in lines if not line.startswith("200,")]
+    assert len(kept) == len(lines) - 2  # the two robots' rows of the last tick
+    (out / "series.csv").write_text("".join(kept))
+    with pytest.raises(RunFolderError, match=r"series.csv: its last tick is 150, the run's "
+                                             r"200: truncated"):
+        antnav.Run.load(out)

@@ -11,6 +11,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from antnav.base.protocol import BRAIN_EVENTS, WORLD_EVENTS
+
 if TYPE_CHECKING:  # the simulation loads numba: a launcher that only reads results need not
     from .sim import World
 
@@ -63,17 +65,24 @@ SERIES_FILE = "series.csv"
 
 
 def _event_row(row: list[str]) -> tuple[int, int, str]:
-    return int(row[0]), int(row[1]), row[2]
+    tick, robot, event = row
+    if event not in EVENTS:
+        raise ValueError(f"{event!r} is not an event ({', '.join(EVENTS)})")
+    return int(tick), int(robot), event
+
+
+EVENTS = (*WORLD_EVENTS, *BRAIN_EVENTS)
 
 
 def _trail_row(row: list[str]) -> tuple[int, int, float]:
-    return int(row[0]), int(row[1]), float(row[2])
+    tick, robot, length = row
+    return int(tick), int(robot), float(length)
 
 
 def _series_row(row: list[str]) -> tuple:
-    t, r, x, y, h, v, target, *counts = row
+    t, r, x, y, h, v, target, collisions, captures, monotony, trails = row
     return (int(t), int(r), float(x), float(y), float(h), float(v), int(target),
-            *map(int, counts))
+            int(collisions), int(captures), int(monotony), int(trails))
 
 
 def _trail_rows(rows):
@@ -227,11 +236,25 @@ def read_field(out_dir: Path) -> dict:
 
 
 def _read_csv(path: Path, header: list[str], parse) -> list:
+    """The rows of one of a run's CSV files, each parsed; a ValueError naming the file and
+    the line for a bad header, a row that does not parse, or a last line cut short (every
+    row the run writes ends with a line break)."""
     with open(path, newline="") as f:
-        reader = csv.reader(f)
-        if next(reader, None) != header:
-            raise ValueError(f"{path}: the first line is not {','.join(header)}")
-        return [parse(row) for row in reader]
+        text = f.read()
+    lines = text.splitlines()
+    if text and not text.endswith(("\n", "\r")):
+        raise ValueError(f"{path}: line {len(lines)} is cut short ({lines[-1]!r})")
+    reader = csv.reader(lines)
+    if next(reader, None) != header:
+        raise ValueError(f"{path}: line 1 is not {','.join(header)}")
+    rows = []
+    for number, row in enumerate(reader, start=2):
+        try:
+            rows.append(parse(row))
+        except ValueError as exc:  # a wrong count of fields, or a field that is not its type
+            raise ValueError(f"{path}: line {number} ({','.join(row)!r}) is not a row of "
+                             f"{','.join(header)}: {exc}") from None
+    return rows
 
 
 def comparable(summary_dict: dict) -> dict:
