@@ -75,7 +75,8 @@ def run(scenario: str | Path | Scenario = "fig4", robots: int | None = None,
         stream = sys.stderr if progress is True else io.StringIO()
         try:
             _, result = execute(LaunchOptions(), plan, stream=stream,
-                                render=out is not None, progress=progress)
+                                render=out is not None, progress=progress,
+                                kept=scratch is None)
         except LaunchError as exc:
             logs = folder / "logs" if folder is not None else None
             where = f"; the logs are in {logs}" if logs is not None and logs.is_dir() else ""

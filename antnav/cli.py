@@ -53,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module, prog, _ = SUBCOMMANDS[name]
     program = importlib.import_module(module)
+    if name == "run":  # the one program that is not python -m antnav.NAME: say what was typed
+        return run_main(lambda: program.main(rest, prog="antnav run"), prog)
     return run_main(lambda: program.main(rest), prog)
 
 

@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal
 import msgspec
 
 from antnav.base import protocol
+from antnav.base.console import Parser
 
 _FINITE = (-sys.float_info.max, sys.float_info.max)  # protocol.Finite's bounds
 
@@ -145,8 +146,8 @@ def json_schema(cls: type) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m antnav.protocol_docs", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = Parser(prog="python -m antnav.protocol_docs", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="what", required=True)
     md = sub.add_parser("markdown", help="the field tables of docs/PROTOCOL.md")
     where = md.add_mutually_exclusive_group()

@@ -17,15 +17,15 @@ import signal
 import sys
 import threading
 
-from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.transport import exit_with_parent, open_session
 
 log = logging.getLogger("router")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.router", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m antnav.router", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--listen", action="append", required=True, metavar="ENDPOINT",
                    help="endpoint local processes connect to, e.g. tcp/127.0.0.1:7448 "
                         "(repeatable)")

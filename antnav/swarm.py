@@ -45,7 +45,7 @@ from .runs import (
     series_table,
     trails_table,
 )
-from .tables import Table
+from .tables import Table, html_pairs
 
 Observer = Callable[["Swarm"], None]
 
@@ -273,6 +273,18 @@ class Swarm:
         return (f"Swarm(scenario={self.scenario.name!r}, robots={self.robot_count}, "
                 f"seed={self.seed}, pheromone={self.pheromone}, profile={self.profile.name!r}, "
                 f"tick={self.tick} of {self.ticks})")
+
+
+    def _repr_html_(self) -> str:
+        """The swarm in a notebook: what it runs, how far it is, its totals and robots now."""
+        what = {"scenario": self.scenario.name, "robots": self.robot_count,
+                "tick": f"{self.tick} of {self.ticks}", "seed": self.seed,
+                "pheromone": "on" if self.pheromone else "off", "profile": self.profile.name,
+                "learning": self.learning}
+        totals = {k: v for k, v in self.totals.items() if not isinstance(v, dict | list)}
+        return (f"<div><strong>antnav.Swarm</strong>{html_pairs(what)}"
+                f"<div>totals</div>{html_pairs(totals)}"
+                f"<div>robots</div>{self.robots.html(limit=5)}</div>")
 
 
 NOW_COLUMNS = ("robot", "x", "y", "heading", "speed", "target", "collisions", "captures",

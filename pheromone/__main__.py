@@ -19,7 +19,7 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.base.console import add_log_level, listening, no_world, run_main
+from antnav.base.console import Parser, add_log_level, listening, no_world, run_main
 from antnav.base.protocol import Keys
 from antnav.base.security import STORE, load_credentials
 from antnav.base.settings import ProfileError, config_from_dict, default_run_config
@@ -52,8 +52,8 @@ def _positive(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     defaults = FieldConfig()
-    p = argparse.ArgumentParser(prog="python -m antnav.pheromone",
-                                description="The antnav pheromone store (a Zenoh client).")
+    p = Parser(prog="python -m antnav.pheromone",
+               description="The antnav pheromone store (a Zenoh client).")
     p.add_argument("--connect", action="append", required=True, metavar="ENDPOINT",
                    help="Zenoh endpoint of the router, e.g. tcp/127.0.0.1:7447 (repeatable)")
     p.add_argument("--width", type=_positive, required=True, help="arena width, d.u.")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import zenoh
 
-from antnav.base.console import add_log_level, listening, no_world, run_main
+from antnav.base.console import Parser, add_log_level, listening, no_world, run_main
 from antnav.base.protocol import Keys
 from antnav.base.security import ROBOT, SecurityError, load_credentials
 from antnav.base.settings.checks import ProfileError
@@ -28,7 +28,7 @@ from .node import RobotNode, request_id
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.robot", description=__doc__)
+    p = Parser(prog="python -m antnav.robot", description=__doc__)
     p.add_argument("--connect", action="append", required=True,
                    help="Zenoh endpoint of the world, e.g. tcp/127.0.0.1:7447; repeatable")
     p.add_argument("--id", type=int, default=None,

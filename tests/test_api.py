@@ -156,3 +156,17 @@ def test_switches_take_numpy_bools_as_the_arm_does():
                      overwrite=np.bool_(False), pheromone=np.bool_(True), progress=False)
     assert run.summary["mode"] == "inprocess" and run.summary["pheromone"] is True
 
+
+
+def test_a_distributed_run_without_a_folder_names_none(capfd):
+    run = antnav.run(scenario="fig6b", robots=1, ticks=30, distributed=True)
+    err = capfd.readouterr().err
+    assert run.out is None and "antnav-run-" not in err and "results in" not in err
+    assert "done: 30 ticks" in err
+
+
+def test_a_swarm_shows_itself_in_a_notebook():
+    swarm = Swarm("fig6b", 2, ticks=40).step(20)
+    html = swarm._repr_html_()
+    assert "antnav.Swarm" in html and "20 of 40" in html and "captures" in html
+    assert html.count("<tr") >= 2  # the robots' table, a row a robot

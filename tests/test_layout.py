@@ -245,3 +245,17 @@ def test_import_antnav_stays_light_and_its_api_is_there():
                           cwd=ROOT, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == ["[]", "True Run load_profile"]
+
+
+def test_a_bad_flag_is_one_error_line_naming_the_help_as_typed():
+    for argv, prog in (([sys.executable, str(ROOT / "launch.py")], "python launch.py"),
+                       ([sys.executable, "-m", "antnav.cli", "run"], "antnav run"),
+                       ([sys.executable, "-m", "antnav.world"], "python -m antnav.world")):
+        done = subprocess.run([*argv, "--seed", "x"], capture_output=True, text=True,
+                              cwd=ROOT, timeout=60)
+        assert done.returncode == 2
+        assert done.stderr.splitlines() == [
+            f"error: argument --seed: invalid int value: 'x' ({prog} --help lists the options)"]
+    done = subprocess.run([sys.executable, "-m", "antnav.cli", "run", "--help"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert done.stdout.startswith("usage: antnav run ")

@@ -14,7 +14,7 @@ from pathlib import Path
 import zenoh
 
 from antnav.base import values
-from antnav.base.console import add_log_level, endpoint_address, run_main, zenoh_reason, zid
+from antnav.base.console import Parser, add_log_level, endpoint_address, run_main, zenoh_reason, zid
 from antnav.base.protocol import Keys
 from antnav.base.security import SecurityError, load_router_settings
 from antnav.base.settings import ProfileError, default_run_config
@@ -38,7 +38,7 @@ from .zenoh_link import ZenohLink
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.world", description=__doc__)
+    p = Parser(prog="python -m antnav.world", description=__doc__)
     p.add_argument("--listen", action="append", default=None,
                    help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447); repeatable")
     p.add_argument("--connect", action="append", default=None,

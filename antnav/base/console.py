@@ -17,6 +17,7 @@ import tempfile
 import traceback
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 from .transport import PARENT_ENV, check_zid
 
@@ -25,6 +26,14 @@ LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 # zenoh's errors end with the place in its Rust sources that raised them
 # (" at /root/.cargo/.../orchestrator.rs:388."): of no use to a user.
 _RUST_LOCATION = re.compile(r"\s+at \S+\.rs:\d+\.?")
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose every refusal is one ``error:`` line, as every other failure
+    of a program is, naming how to see the options (argparse would print the usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"error: {message} ({self.prog} --help lists the options)\n")
 
 
 def log_level(text: str) -> str:

@@ -11,7 +11,7 @@ from dataclasses import asdict
 
 import zenoh
 
-from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.base.transport import open_session
@@ -22,7 +22,7 @@ from .simulated import simulated_robot
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.bridge", description=__doc__)
+    p = Parser(prog="python -m antnav.bridge", description=__doc__)
     p.add_argument("--listen", action="append", default=None,
                    help="endpoint the bridge listens on as the hub (default tcp/127.0.0.1:7447)")
     p.add_argument("--connect", action="append", default=None,

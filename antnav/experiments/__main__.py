@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from antnav.base.console import Parser
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.world.scenario import ScenarioError
 
@@ -24,7 +25,7 @@ LEARNING = ("all", "final", "none")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.experiments", description=__doc__)
+    p = Parser(prog="python -m antnav.experiments", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reproduce", help="run a table's experiment and write its report")
     r.add_argument("table", choices=[*TABLES, "all"])

@@ -11,7 +11,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from antnav.base.console import add_log_level
+from antnav.base.console import Parser, add_log_level
 from antnav.base.settings import DEFAULT, ProfileError
 from antnav.base.settings.files import builtin_names
 from antnav.ros2 import launching as ros2
@@ -23,8 +23,9 @@ from .options import LaunchOptions
 from .plan import LaunchError, plan_run
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python launch.py", description=__doc__)
+def parse_args(argv: list[str] | None = None, prog: str = "python launch.py"
+               ) -> argparse.Namespace:
+    p = Parser(prog=prog, description=__doc__)
     p.add_argument("--robots", type=int, default=None,
                    help="number of robot processes (default: the scenario's)")
     p.add_argument("--scenario", default="fig4",
@@ -97,8 +98,9 @@ def options_of(args: argparse.Namespace) -> LaunchOptions:
     return LaunchOptions(**{f.name: getattr(args, f.name) for f in fields(LaunchOptions)})
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+def main(argv: list[str] | None = None, prog: str = "python launch.py") -> int:
+    """``python launch.py``, or ``antnav run`` (``prog``: how the usage names it)."""
+    args = parse_args(argv, prog)
     logging.basicConfig(level=args.log_level,
                         format="%(asctime)s launch %(levelname)s %(message)s")
     try:

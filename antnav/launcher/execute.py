@@ -19,14 +19,18 @@ from .sigint import on_sigint
 
 
 def execute(options: LaunchOptions, plan: Plan, *, stream: TextIO | None = None,
-            render: bool = True, progress: ProgressArg = True) -> tuple[int, Run]:
+            render: bool = True, progress: ProgressArg = True,
+            kept: bool = True) -> tuple[int, Run]:
     """Run ``plan`` (in this process or as processes over Zenoh), write its results to
     ``plan.out`` (an in-process run without one writes nothing) and give the exit code (0,
     or 130 for a run stopped early) and the run. Raises LaunchError when the run cannot start
     or fails. ``stream``: where the lines about the run and its progress go (default
-    stderr); ``render``: draw pheromone.png; ``progress``: as antnav.run takes it."""
+    stderr); ``render``: draw pheromone.png; ``progress``: as antnav.run takes it; ``kept``:
+    False when ``plan.out`` is a scratch folder its caller removes (the lines do not name
+    it)."""
     stream = stream or sys.stderr
-    where = f"; results in {plan.out}" if plan.out is not None else ""
+    kept = kept and plan.out is not None
+    where = f"; results in {plan.out}" if kept else ""
     print(f"antnav: scenario {plan.scenario.name}, {plan.robots} robots, {plan.ticks} ticks, "
           f"seed {plan.seed}, pheromone {'on' if plan.pheromone else 'off'}, profile "
           f"{plan.profile.name}, {'in-process' if plan.inprocess else 'distributed'}{where}",
@@ -41,7 +45,7 @@ def execute(options: LaunchOptions, plan: Plan, *, stream: TextIO | None = None,
     t = summary["totals"]
     ended = ("done" if summary["complete"] else
              f"stopped early at tick {summary['ticks']} of {plan.ticks}")
-    written = f"; {plan.out / 'summary.json'}" if plan.out is not None else ""
+    written = f"; {plan.out / 'summary.json'}" if kept else ""
     print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
           f"collisions {t['collisions']}, captures {t['captures']}, "
           f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "

@@ -35,7 +35,7 @@ from typing import Any
 
 import zenoh
 
-from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.base.settings.world import BodyConfig
@@ -210,8 +210,8 @@ def _clamp(value: float, top: int) -> int:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.ros2.body", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m antnav.ros2.body", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ros2-connect", required=True, metavar="ENDPOINT",
                    help="the Zenoh router of the ROS 2 side (client mode)")
     p.add_argument("--namespace", required=True, help="the robot's ROS 2 namespace (/robot_0)")

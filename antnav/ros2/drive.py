@@ -26,7 +26,7 @@ from typing import Any
 
 import zenoh
 
-from antnav.base.console import run_main, zenoh_reason
+from antnav.base.console import Parser, run_main, zenoh_reason
 from antnav.base.protocol import Act, Keys, ProtocolError, Sense, Status, encode
 from antnav.base.transport import START_TIMEOUT_S, Rejections, ask_world, exit_with_parent
 
@@ -162,8 +162,8 @@ class TwistDrive:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.ros2.drive", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m antnav.ros2.drive", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots", type=robot_ids, required=True, metavar="ID[,ID...]",
                    help="the robots this process plays")
     p.add_argument("--run", default=None, metavar="RUN_ID",

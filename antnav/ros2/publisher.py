@@ -23,7 +23,7 @@ import time
 import zenoh
 from zenoh.handlers import RingChannel
 
-from antnav.base.console import add_log_level, run_main, zenoh_reason
+from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys, ProtocolError, Scene, Sense, Status, decode_map
 from antnav.base.transport import (
     START_TIMEOUT_S,
@@ -209,8 +209,8 @@ def open_sessions(args: argparse.Namespace) -> tuple[zenoh.Session, zenoh.Sessio
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.ros2.publisher", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m antnav.ros2.publisher", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common(p)
     p.add_argument("--skip", type=robot_ids, default=frozenset(), metavar="ID[,ID...]",
                    help="robots not to publish (those python -m antnav.ros2.drive plays)")

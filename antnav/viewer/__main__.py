@@ -15,7 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
-from antnav.base.console import add_log_level, run_main, zid
+from antnav.base.console import Parser, add_log_level, run_main, zid
 from antnav.base.protocol import PREFIX, Keys
 from antnav.base.security import OPERATOR, SecurityError, load_credentials
 from antnav.base.transport import exit_with_parent
@@ -31,8 +31,8 @@ log = logging.getLogger("viewer")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m antnav.viewer", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m antnav.viewer", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--connect", default=None, metavar="ENDPOINT",
                      help="Zenoh endpoint of the world (default tcp/127.0.0.1:7447)")
