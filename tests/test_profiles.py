@@ -66,9 +66,6 @@ def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
     assert apply_overrides(first, {"body": {"light_half_distance": 3000.0},
                                    "brain": {"capture_replacement": "least_similar"}}
                            ).values_hash() == default.values_hash()
-    # Its old name still finds it, so the commands recorded with it still run the same runs.
-    old = load_profile("issue12")
-    assert old.name == "first-search" and old.values_hash() == first.values_hash()
     # What a brain assumes of its body when no world told it: the default profile's body.
     assert BodyInfo() == BodyInfo.from_wire(BodyConfig().announce())
     # Types as the fields declare them, whatever the TOML wrote (35.0, not 35).
@@ -146,6 +143,29 @@ def test_unknown_profiles_name_the_built_ins_or_the_missing_file(tmp_path):
         load_profile("nosuch")
     with pytest.raises(ProfileError, match="no such profile file"):
         load_profile(tmp_path / "nosuch.toml")
+
+
+def test_an_old_profile_name_is_refused_naming_the_new_one(tmp_path):
+    with pytest.raises(ProfileError) as refused:
+        load_profile("issue12")
+    assert str(refused.value) == "issue12: that profile is now called first-search"
+    # A file of that name is a file like any other: only the built-in name is refused.
+    (tmp_path / "issue12").write_text('name = "mine"\n')
+    assert load_profile(tmp_path / "issue12").name == "mine"
+
+
+@pytest.mark.parametrize("command, flag", [
+    (["launch.py", "--inprocess", "--ticks", "1"], "--profile"),
+    (["-m", "antnav.experiments", "reproduce", "table4", "--seeds", "2"], "--profile"),
+    (["-m", "antnav.experiments", "calibrate"], "--base"),
+])
+def test_every_command_refuses_an_old_profile_name_in_one_line(tmp_path, command, flag):
+    done = subprocess.run([sys.executable, *command, flag, "issue12",
+                           "--out", str(tmp_path / "out")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stderr) == (
+        2, f"error: {flag} issue12: that profile is now called first-search\n")
+    assert not (tmp_path / "out").exists()  # refused before anything was written
 
 
 def test_overrides_replace_values_with_the_same_checks():

@@ -271,6 +271,10 @@ def declared_choice(results: list[dict]) -> tuple[dict | None, list[dict]]:
 def main(args: argparse.Namespace) -> int:
     try:
         base = load_profile(args.base)
+    except ProfileError as exc:
+        print(f"error: --base {exc}", file=sys.stderr)
+        return 2
+    try:
         variants = load_variants(args.variants, base)
         chosen = {v.name for v in select(variants, args.only)}
     except ProfileError as exc:

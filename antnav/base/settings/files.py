@@ -35,8 +35,9 @@ from .checks import ProfileError, toml_value
 DEFAULT = "default"          # the profile a run uses when none is named
 PROFILE_FOLDER = "profiles"  # built-in profiles: antnav/profiles/NAME.toml
 PROFILE_SUFFIX = ".toml"
-# Old names of built-in profiles, so that recorded commands still run: old name -> file name.
-PROFILE_ALIASES = {"issue12": "first-search"}
+# Names built-in profiles no longer answer to: old name -> the name now. Refused, naming the
+# new one, so that an old command fails saying what to type instead of running something else.
+RENAMED_PROFILES = {"issue12": "first-search"}
 TOP_KEYS = ("name", "description")
 
 
@@ -44,7 +45,6 @@ TOP_KEYS = ("name", "description")
 def builtin_profile_text(name: str) -> str | None:
     """The text of built-in profile ``name`` (None: there is none). Cached: the package's
     files do not change while a process runs."""
-    name = PROFILE_ALIASES.get(name, name)
     resource = resources.files("antnav") / PROFILE_FOLDER / f"{name}{PROFILE_SUFFIX}"
     return resource.read_text(encoding="utf-8") if resource.is_file() else None
 
@@ -72,6 +72,8 @@ def read_profile(name_or_path: str | Path, tables: Sequence[str]) -> ProfileFile
     text = str(name_or_path)
     path = Path(text)
     if re.fullmatch(r"[A-Za-z0-9_-]+", text) and not path.is_file():
+        if text in RENAMED_PROFILES:
+            raise ProfileError(f"{text}: that profile is now called {RENAMED_PROFILES[text]}")
         builtin = builtin_profile_text(text)
         if builtin is None:
             raise ProfileError(f"unknown profile {text!r}: the built-in ones are "
@@ -133,5 +135,5 @@ def _parse(text: str, where: str, default_name: str, tables: Sequence[str]) -> P
                        {t: given.get(t, {}) for t in tables})
 
 
-__all__ = ["DEFAULT", "ProfileError", "ProfileFile", "builtin_names", "check_tables",
-           "profile_toml", "read_profile", "values_hash"]
+__all__ = ["DEFAULT", "RENAMED_PROFILES", "ProfileError", "ProfileFile", "builtin_names",
+           "check_tables", "profile_toml", "read_profile", "values_hash"]
