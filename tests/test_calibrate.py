@@ -11,9 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from antnav.base.settings import apply_overrides, load_profile
+from antnav.base.settings import ProfileError, apply_overrides, load_profile
 from antnav.experiments.calibrate import (
     FLOOR,
+    RENAMED_VARIANTS,
+    VARIANTS_FOLDER,
     declared_choice,
     distance,
     distance_spread,
@@ -206,6 +208,30 @@ def test_bad_variants_exit_2_with_one_line(tmp_path):
     bad.write_text(VARIANTS)
     done = calibrate(tmp_path / "out", bad, "--only", "nosuch")
     assert done.returncode == 2 and "--only nosuch: no such variant" in done.stderr
+
+
+def test_every_variants_file_of_the_searches_loads():
+    files = sorted(VARIANTS_FOLDER.glob("*.toml"))
+    assert len(files) >= 9 and not [f for f in files if f.is_symlink()]
+    for f in files:
+        assert len(load_variants(f, load_profile("default"))) > 1, f
+
+
+@pytest.mark.parametrize("old", sorted(RENAMED_VARIANTS))
+def test_an_old_variants_file_name_is_refused_naming_the_new_one(tmp_path, old):
+    new = RENAMED_VARIANTS[old]
+    assert not (VARIANTS_FOLDER / old).exists() and (VARIANTS_FOLDER / new).is_file()
+    given = f"antnav/experiments/variants/{old}"
+    done = subprocess.run([sys.executable, "-m", "antnav.experiments", "calibrate",
+                           "--variants", given, "--out", str(tmp_path / "out")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stderr) == (
+        2, f"error: --variants {given}: that file is now called "
+           f"antnav/experiments/variants/{new}\n")
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+    # Elsewhere the name is a file like any other: a missing one cannot be read.
+    with pytest.raises(ProfileError, match="cannot read"):
+        load_variants(tmp_path / old, load_profile("default"))
 
 
 def test_a_variant_with_a_missing_run_is_listed_last_as_failed(calibration, tmp_path):

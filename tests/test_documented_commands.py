@@ -13,8 +13,7 @@ from antnav.experiments.__main__ import parse_args
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = "python -m antnav.experiments "
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
-VARIANTS = sorted(p for p in (ROOT / "antnav" / "experiments" / "variants").glob("*.toml")
-                  if not p.is_symlink())  # an old name of a file listed under its new one
+VARIANTS = sorted((ROOT / "antnav" / "experiments" / "variants").glob("*.toml"))
 
 
 def _joined(lines: list[str]) -> list[str]:

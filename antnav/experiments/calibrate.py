@@ -49,6 +49,19 @@ FLOOR = 0.5
 # Diagnostics a run's summary.json may carry in totals (skipped quietly when absent).
 DIAGNOSTICS = (*REPORT_DIAGNOSTICS, "test_learnt", "test_random", "test_ratio")
 VARIANT_KEYS = ("name", "reading", "scenarios", *PROFILE_TABLES)
+VARIANTS_FOLDER = Path(__file__).parent / "variants"  # the searches' variants files
+# Files of VARIANTS_FOLDER no longer under these names: old name -> the name now. Refused,
+# naming the new one, so that an old command says what to type instead of failing to read.
+RENAMED_VARIANTS = {
+    "readings.toml": "first-search-readings.toml",
+    "combinations.toml": "first-search-combinations.toml",
+    "full-length.toml": "first-search-full-length.toml",
+    "issue17-readings.toml": "second-search-readings.toml",
+    "issue17-combinations.toml": "second-search-combinations.toml",
+    "issue17-full-length.toml": "second-search-full-length.toml",
+    "issue17-pheromone.toml": "pheromone-readings.toml",
+    "issue17-pheromone-full-length.toml": "pheromone-full-length.toml",
+}
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
 
@@ -108,6 +121,9 @@ def load_variants(path: Path | None, base: Profile) -> list[Variant]:
     variants = [Variant(BASE, f"the base profile {base.name!r} as it is", {}, base)]
     if path is None:
         return variants
+    renamed = RENAMED_VARIANTS.get(path.name)
+    if renamed and not path.exists() and path.parent.resolve() == VARIANTS_FOLDER.resolve():
+        raise ProfileError(f"{path}: that file is now called {path.with_name(renamed)}")
     try:
         data = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError) as exc:
@@ -276,6 +292,10 @@ def main(args: argparse.Namespace) -> int:
         return 2
     try:
         variants = load_variants(args.variants, base)
+    except ProfileError as exc:
+        print(f"error: --variants {exc}", file=sys.stderr)
+        return 2
+    try:
         chosen = {v.name for v in select(variants, args.only)}
     except ProfileError as exc:
         print(f"error: {exc}", file=sys.stderr)
