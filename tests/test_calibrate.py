@@ -234,6 +234,24 @@ def test_an_old_variants_file_name_is_refused_naming_the_new_one(tmp_path, old):
         load_variants(tmp_path / old, load_profile("default"))
 
 
+def test_a_variant_names_a_built_in_arena_and_its_runs_take_the_built_in(tmp_path):
+    from antnav.experiments.sweep import plan_sweep
+    from antnav.world.scenario import BUILTIN_SCENARIOS
+
+    # fig6a-learnable's arena is the built-in itself, not a copy of it beside the file.
+    variants = {v.name: v for v in load_variants(VARIANTS_FOLDER / "fig6a-learnable.toml",
+                                                 load_profile("default"))}
+    small = variants["small-obstacle"]
+    assert small.scenarios["table3"] is BUILTIN_SCENARIOS["fig6a-small-obstacle"]
+    assert variants["circling-acted+small-obstacle"].scenarios == small.scenarios
+    assert variants["circling"].scenarios == {}
+    # Its runs name the built-in and carry no arena of their own (none travels to a worker).
+    specs = plan_sweep(["table3"], seeds=1, first_seed=1, arms="off", profile=small.profile,
+                       out=tmp_path, arenas=small.scenarios)
+    assert [(s.table, s.scenario, s.arena) for s in specs] == [
+        ("table3", "fig6a-small-obstacle", None)]
+
+
 def test_a_variant_with_a_missing_run_is_listed_last_as_failed(calibration, tmp_path):
     out, variants, _ = calibration
     copy = tmp_path / "copy"

@@ -121,11 +121,15 @@ def test_fig6a_small_obstacle_is_fig6a_with_a_smaller_obstacle_and_the_stages_ar
     assert segment_hits_rect(a.x, a.y, b.x, b.y, o)
     # Each capture circle (radius 50) 100 d.u. from the obstacle, fig6a's 65.
     assert [rect_distance(o, t.x, t.y) - 50 for t in s.targets] == [100.0, 100.0]
-    # The arena the declared stage ran (docs/research/fig6a-learnable.md) is this one.
-    stage = ROOT / "antnav" / "experiments" / "variants" / "arenas" / "fig6a-small-obstacle.toml"
-    ran = load_scenario(stage)
-    assert (ran.name, ran.width, ran.height, ran.obstacles, ran.targets, ran.starts) == \
-        (s.name, s.width, s.height, s.obstacles, s.targets, s.starts)
+    # The arena the declared stage ran, as docs/research/fig6a-learnable.md records it: the
+    # built-in must stay that arena, or the stage's figures are not its.
+    assert (s.width, s.height) == (1000.0, 600.0)
+    assert s.obstacles == (Rect(490.0, 280.0, 510.0, 320.0),)
+    assert s.targets == (Target(340.0, 300.0), Target(660.0, 300.0))
+    assert [(p.x, p.y, p.heading) for p in s.starts] == [
+        (100, 300, 0), (900, 300, 180), (500, 100, 90), (500, 500, 270), (100, 100, 45),
+        (900, 500, 225), (100, 500, 315), (900, 100, 135), (250, 500, 0), (750, 100, 180),
+        (250, 100, 90), (750, 500, 270)]
 
 
 def test_fig6b_matches_paper() -> None:
@@ -343,8 +347,19 @@ def test_unknown_name_lists_builtins() -> None:
 
 
 def test_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match=r"nope\.toml: no such file"):
+    with pytest.raises(ScenarioError, match=r"nope\.toml: no such file$"):
         load_scenario(str(tmp_path / "nope.toml"))
+
+
+def test_a_missing_file_named_after_a_built_in_names_the_built_in() -> None:
+    # The arena files that were copies of fig6a-small-obstacle, gone: the built-in is it.
+    for gone in ("tools/scenarios/fig6a-small-obstacle.toml",
+                 "antnav/experiments/variants/arenas/fig6a-small-obstacle.toml"):
+        assert not (ROOT / gone).exists()
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(ROOT / gone)
+        assert str(info.value) == (f"scenario file {ROOT / gone}: no such file; "
+                                   "'fig6a-small-obstacle' is a built-in scenario: give its name")
 
 
 def test_unsupported_extension(tmp_path: Path) -> None:

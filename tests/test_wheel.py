@@ -63,7 +63,7 @@ def test_the_wheel_holds_every_module_and_data_file_once(wheel):
                      if p.is_file() and "__pycache__" not in p.parts}
     missing = sorted(expected - files)
     assert not missing, missing
-    assert "antnav/experiments/variants/arenas/fig6a-small-obstacle.toml" in files
+    assert "antnav/experiments/variants/fig6a-learnable.toml" in files
     assert "antnav/py.typed" in files
 
 

@@ -423,7 +423,10 @@ def load_scenario(name_or_path: str | Path, *, radius: float = _BODY_RADIUS) -> 
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise ScenarioError(f"{where}: no such file") from None
+        # Arenas once shipped as files are built-ins now: say so rather than only "missing".
+        hint = (f"; {path.stem!r} is a built-in scenario: give its name"
+                if path.stem in BUILTIN_SCENARIOS else "")
+        raise ScenarioError(f"{where}: no such file{hint}") from None
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read: {exc.strerror or exc}") from None
     try:
