@@ -3,13 +3,13 @@
     git worktree add /tmp/antnav-old <commit>      # or any copy of an older version
     python bench/compare.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
 
-A checkout of issue 22 on is installed under the name antnav (its folders mapped there), so
-it runs with the interpreter of an environment it is installed in: ``--python-new
+A checkout with a top-level base/settings/ is installed under the name antnav (its folders
+mapped there), so it runs with the interpreter of an environment it is installed in: ``--python-new
 venv/bin/python`` (and ``--python-old`` likewise for a second such checkout).
 
 Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1, with
 the same profile's values in both checkouts (``--profile``, default ``default``; a checkout
-from before profiles, issue 12, has only its dataclass defaults: ``--profile legacy``); runs
+from before profiles has only its dataclass defaults: ``--profile legacy``); runs
 of the two versions alternate, so load that drifts hits both alike. Prints the medians.
 """
 
@@ -25,7 +25,7 @@ from pathlib import Path
 _RUN = """
 import json, os, sys
 sys.path.insert(0, sys.argv[1])
-if os.path.isdir(os.path.join(sys.argv[1], "base", "settings")):  # issue 22 on
+if os.path.isdir(os.path.join(sys.argv[1], "base", "settings")):  # folders mapped under antnav
     from antnav.base.settings import load_profile
     from antnav.launcher.inprocess import run_inprocess
     from antnav.world.scenario import load_scenario
@@ -37,10 +37,10 @@ else:
     from world.scenario import load_scenario
     try:
         from antnav.runconfig import load_profile
-    except ImportError:  # before antnav.runconfig (issue 18)
+    except ImportError:  # before antnav.runconfig
         try:
             from antnav.profiles import load_profile
-        except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
+        except ImportError:  # before profiles: the dataclass defaults are legacy's
             load_profile = None
 robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 if load_profile is None:
@@ -73,8 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile", default="default", metavar="NAME|FILE",
                    help="the values both versions run (default %(default)s)")
     p.add_argument("--python-old", default=sys.executable, metavar="PYTHON",
-                   help="the interpreter for checkout A (default: this one); a checkout from "
-                        "issue 22 on installs its folders under antnav, so each needs the "
+                   help="the interpreter for checkout A (default: this one); a checkout with a "
+                        "top-level base/ installs its folders under antnav, so each needs the "
                         "interpreter of an environment it is installed in")
     p.add_argument("--python-new", default=sys.executable, metavar="PYTHON",
                    help="the interpreter for checkout B (default: this one)")

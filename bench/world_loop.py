@@ -6,8 +6,8 @@ so no IPC and no other process is measured: the world's loop, its parts, World.s
 the messages' encoding. ``--no-physics`` replaces World.step by a tick count, leaving the
 loop alone. CPU time is taken from tick 500 (start-up and compilation left out) to the end.
 
-``--against CHECKOUT`` loads that checkout's world/server.py (the one-class server from
-before issue 18 part 3, or one over a Link) into this same process, beside this tree's
+``--against CHECKOUT`` loads that checkout's world/server.py (the one-class server of
+older versions, or one over a Link) into this same process, beside this tree's
 (the rest of world/ is this tree's), and alternates the two: a fair before/after on a
 noisy machine, where separate processes differ by more than the loops do.
 

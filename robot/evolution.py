@@ -196,7 +196,7 @@ def _replacement_slots(count: int, similarity: np.ndarray) -> np.ndarray:
 def _parent_slots(parents: np.ndarray, similarity: np.ndarray) -> np.ndarray:
     """The literal reading: each offspring replaces its antecedent parent. A parent drawn
     twice gives way to the most similar rule not yet replaced, so ``len(parents)`` distinct
-    rules are replaced (as before 091f2f7, when this was the only reading)."""
+    rules are replaced (the only reading before the others were added)."""
     taken: list[int] = []
     seen: set[int] = set()
     fallback = iter(np.argsort(similarity, kind="stable").tolist())

@@ -1,5 +1,5 @@
 """Every ``python -m antnav.experiments`` command the docs print parses, and names files and
-profiles that exist: a documented command that no longer runs fails here (issue 23)."""
+profiles that exist: a documented command that no longer runs fails here."""
 
 import re
 import shlex

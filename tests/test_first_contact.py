@@ -1,5 +1,5 @@
 """A new user's first contact: the main job works from a cold start, and every failure a
-newcomer met is one clear line, a non-zero exit and no traceback (issue 13)."""
+newcomer met is one clear line, a non-zero exit and no traceback."""
 
 from __future__ import annotations
 

@@ -212,7 +212,7 @@ def test_no_writable_cache_still_runs(tmp_path: Path) -> None:
     assert "no writable numba cache" in err and "('collisions'" in out
 
 
-# Issue 12, readings 7 and 10: the light model's fall-off and angular width are options
+# Readings of the text: the light model's fall-off and angular width are options
 # (BodyConfig.light_half_distance, light_exponent); each value must reach the readings
 # exactly, compiled (exponents 1 and 2) or through the reference (any other).
 LIGHT_MODELS = [(1500.0, 1.0), (200.0, 2.0), (1500.0, 2.0), (200.0, 4.0), (1500.0, 3.0),

@@ -87,7 +87,7 @@ def test_each_default_is_written_once_beside_its_field():
                    for f in dataclasses.fields(cls)), cls.__name__
 
 
-def test_legacy_is_the_reconstruction_before_issue_12():
+def test_legacy_is_the_reconstruction_before_the_first_search():
     legacy = load_profile("legacy")
     assert legacy.brain.replacement == "least_similar"
     assert legacy.brain.monotony_turn_window == 50 and legacy.brain.monotony_steps == 1500

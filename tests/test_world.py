@@ -227,7 +227,7 @@ def test_on_moved_gets_the_new_positions_in_robot_order():
     assert [(senses[r].x, senses[r].y) for r in robots] == list(zip(xs, ys))
 
 
-# -- issue 12, reading 4: retrace_mode "ticks" ---------------------------------------------
+# -- a reading of 3.2: retrace_mode "ticks" -----------------------------------------------
 
 def _drive_a_wiggly_path(world, r, moves=12):
     """Moves with turns and speed changes; the pose (x, y, heading, speed) before each."""
@@ -316,7 +316,7 @@ def test_unknown_modes_are_refused_naming_the_choices():
         WorldConfig(capture_light_threshold=501)
 
 
-# -- issue 12, reading 9: capture_mode "light" ---------------------------------------------
+# -- a reading of 3.1.3.1.2: capture_mode "light" -----------------------------------------
 
 def _light_after_one_step(config, start):
     world = World(arena(targets=((700.0, 500.0), (100.0, 100.0))), config)

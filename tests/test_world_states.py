@@ -1,6 +1,6 @@
 """The world server through its states: waiting, paused before the first tick, running,
 paused, resumed, restarted from a checkpoint and finished, with peers sending anything at
-any time (issue 18: a peer could crash the world)."""
+any time (a peer once could crash the world)."""
 
 from __future__ import annotations
 
@@ -477,7 +477,7 @@ def test_the_states_in_order():
     try:
         m.open_a_world(pause=True, up="all")
         assert m.server.phase == "running" and m.server.holding and m.server.clock.tick is None
-        m.an_act_for_another_tick_or_key(0, 0, 0)  # the crash of issue 18: now refused
+        m.an_act_for_another_tick_or_key(0, 0, 0)  # once a crash of the world: now refused
         assert m.server.intake.refusals["wrong_tick"] == 1 and m.link.senses == []
         m.control("resume")
         assert m.server.clock.tick == 0 and not m.server.holding

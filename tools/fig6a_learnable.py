@@ -1,4 +1,4 @@
-"""Why nothing is learnt in fig6a (issue 23, deliverable 3): which evolution events rewrite
+"""Why nothing is learnt in fig6a (docs/research/fig6a-learnable.md): which evolution events rewrite
 the rules that act at the obstacle, and what frozen rule bases do in the arena itself.
 
     python tools/fig6a_learnable.py probe --seeds 330-334 --out runs/fig6a-learnable

@@ -1,5 +1,6 @@
-"""Explain Table 3 (issue 17, part 3): where fig6a's robots spend their time, which rules win
-there, what the light sensors read behind the obstacle, and the learning test of the runs.
+"""Explain Table 3 (docs/research/table3-probe.md): where fig6a's robots spend their time,
+which rules win there, what the light sensors read behind the obstacle, and the learning test
+of the runs.
 
     python tools/fig6a_probe.py --profile default --seeds 1-5 --ticks 40000 --out DIR
     python tools/fig6a_probe.py --profile default --seeds 1-3 --ticks 13333 --out DIR \\
@@ -53,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target (issue 17)
+NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target
 CELL = 10.0  # d.u.: occupancy map cells
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
 # The legacy circling test's window and threshold (antnav/base/settings/brain.py): moving in

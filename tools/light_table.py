@@ -1,6 +1,7 @@
-"""The eight light readings of a robot facing its target, per light model (issue 12,
-readings 7 and 10), as docs/CONFIG.md shows them, and the capture_light_threshold that
-captures a robot driving straight at its target nearest to it under each model.
+"""The eight light readings of a robot facing its target, per light model (its
+light_half_distance and light_exponent), as docs/CONFIG.md shows them, and the
+capture_light_threshold that captures a robot driving straight at its target nearest to it
+under each model.
 
     python tools/light_table.py [--distances 100 300 700] [--half 200 1500] [--exponent 1 4]
 

@@ -162,9 +162,9 @@ _FIG6A = Scenario(
     ),
 )
 
-# Another reading of the lost Figure 6(a), chosen by issue 23's declared stage on Table 3's
-# pheromone-off arm (docs/research/fig6a-learnable.md): fig6a's arena and starts, a 20 x 40
-# obstacle and the targets 320 apart (docs/SCENARIOS.md).
+# Another reading of the lost Figure 6(a), chosen by a declared stage on Table 3's pheromone-off
+# arm (docs/research/fig6a-learnable.md): fig6a's arena and starts, a 20 x 40 obstacle and the
+# targets 320 apart (docs/SCENARIOS.md). The one copy of this arena: the stage's variants name it.
 _FIG6A_SMALL = Scenario(
     name="fig6a-small-obstacle",
     width=1000.0,
@@ -176,8 +176,9 @@ _FIG6A_SMALL = Scenario(
     robots=5,
     ticks=40_000,
     description=(
-        "Paper Figure 6(a), another reconstruction (issue 23): fig6a with a 20 x 40 central "
-        "obstacle and the two targets 320 apart; 5 robots, 40000 iterations (Table 3)."
+        "Paper Figure 6(a), another reconstruction, chosen for Table 3 by a declared stage: "
+        "fig6a with a 20 x 40 central obstacle and the two targets 320 apart; 5 robots, "
+        "40000 iterations (Table 3)."
     ),
 )
 

@@ -1,6 +1,6 @@
 """``python -m antnav.experiments learning RUN_DIR ...``: did the robots learn?
 
-A direct test of learning (issue 17): each rule base a run kept (robot/rulebase.py: every
+A direct test of learning: each rule base a run kept (robot/rulebase.py: every
 robot's rules at each quarter of the run) is frozen — no evolution, no pheromone, CR = CA = 1 —
 and driven through fixed trials, the same for every run and scenario
 (antnav/experiments/trials.py: a target in the open at 8 bearings x 3 distances, a target
@@ -181,7 +181,7 @@ def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET,
     bases = rulebase.load_run(run_dir)
     if not bases:
         raise LearningError(f"{run_dir}: the run kept no rule bases ({rulebase.RULES_FILE} or "
-                            "robots/rules/robot-N.tick-T.json); runs made before issue 17 did not")
+                            "robots/rules/robot-N.tick-T.json); older versions kept none")
     world, brain = run_configs(summary)
     if final_only:
         last = max(b.tick for b in bases)
@@ -368,7 +368,7 @@ def report_lines(tests: Sequence[RunTest]) -> list[str]:
         lines.append(f"{scenario}: learnt {sum(learnt)} captures, random {sum(random)}, "
                      f"ratio {ratio(sum(learnt), sum(random)):.2f}; {paired_line(group)}")
         lines.append(f"  open trials: {paired_line(group, 'open')}")
-        if len(group) > 1:  # the test the record used before issue 23, kept labelled
+        if len(group) > 1:  # the test of the older records, kept labelled
             c = compare(learnt, random)
             lines.append(f"  unpaired (the old test, runs' totals): p {c.p:.3g} "
                          f"(Mann–Whitney over {len(group)} runs)")

@@ -134,7 +134,7 @@ def _learning_section(out: Path, name: str, specs: list[RunSpec]) -> list[str]:
              "(mean ± sd over the robots of every seed, the random ones' range), and p of a "
              "two-sided Wilcoxon signed-rank test of each robot's learnt minus its own random "
              "(all 38 trials, then the 24 open ones). p unpaired: the Mann–Whitney test over "
-             "the seeds' totals the record used before issue 23, kept for comparison.", "",
+             "the seeds' totals, the test of the older records, kept for comparison.", "",
              "| arm | learnt per robot | random per robot (range) | ratio | p paired | "
              "p paired, open trials | p unpaired | seeker per robot |",
              "|---|---|---|---|---|---|---|---|"]

@@ -84,8 +84,8 @@ def sweep(tables: Sequence[str] | None = None, *, scenarios: Sequence[str | Path
       bases through the direct test of learning (antnav.experiments.learning), written to
       the run's learning.json; ``learning_cache``: a folder for its baselines' scores.
     - ``arenas``: ``{table: scenario}``, a table's runs in another arena (a built-in name or a
-      scenario file: another reading of a lost figure, e.g. ``{"table3": "fig6a"}``, the
-      reconstruction Table 3 used before issue 23); the table's robots, iterations and paper
+      scenario file: another reading of a lost figure, e.g. ``{"table3":
+      "fig6a-small-obstacle"}``, docs/SCENARIOS.md); the table's robots, iterations and paper
       figures stay, its run folders keep the table's name, summary.json records the arena.
 
     A wrong type is a TypeError and a bad value a ValueError (or ProfileError,

@@ -77,7 +77,7 @@ class BrainConfig:
     # similarity, direction error, speed pattern). The default profile: "parents" (calibrated,
     # tied with others and preferred as the text's words); legacy: "least_similar".
     replacement: str = "parents"
-    # reading (issue 17): the same sentence read per event. "" takes `replacement`; a value
+    # reading: the same sentence read per event. "" takes `replacement`; a value
     # overrides it for capture (or collision) generations only. The Table 1 paragraph ("a
     # natural trend toward the predominance of rules associated with target capturing";
     # "rules associated with obstacle avoidance should not be discarded") presumes capture

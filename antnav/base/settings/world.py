@@ -37,7 +37,7 @@ class BodyConfig:
     light_half_distance: float = 3000.0
     # chosen: angular sensitivity cos(off-axis angle) ** light_exponent, 0 behind the sensor.
     light_exponent: float = 1.0
-    # reading (issue 17; the paper is silent on what the light sensors see through):
+    # reading (the paper is silent on what the light sensors see through):
     # False: obstacles do not shadow the target, so the gradient exists everywhere (our first
     # choice); True: a light sensor whose line to the target crosses an obstacle reads 0.
     light_blocked: bool = False
@@ -69,7 +69,7 @@ class WorldConfig:
     collision_gap: float = 2.0
     # chosen: a capture is the robot centre within 50 d.u. of its current target's centre.
     capture_radius: float = 50.0
-    # Reading 9 (issue 12), paper 3.1.3.1.2: "The evaluation of D(r) (consequent RD) is given
+    # reading, paper 3.1.3.1.2: "The evaluation of D(r) (consequent RD) is given
     # by the sensor that detected the capture". chosen: "centre" (today's: the centre within
     # capture_radius of the target). "light": a capture when any light sensor's reading of
     # the current target reaches capture_light_threshold, i.e. a light sensor detects it.
@@ -90,7 +90,7 @@ class WorldConfig:
     substeps: int = 4
     # chosen: publish progress every this many ticks.
     status_every: int = 100
-    # Reading 4 (issue 12), paper 3.2: "Immediately after the collision, the robot repeats
+    # reading, paper 3.2: "Immediately after the collision, the robot repeats
     # backwardly the last 10 movements, marking each discrete point of the trajectory
     # (performed just before the collision) with repulsive pheromone." chosen: "jump"
     # (today's: the body is put back along its undo stack in one tick, heading unchanged).
