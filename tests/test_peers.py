@@ -30,7 +30,7 @@ def test_a_flood_on_every_key_changes_nothing_and_the_run_keeps_going(tmp_path):
     report = peer_run("flood", tmp_path, robots=3, ticks=2500, seconds=3.0, rate_mb_s=50)
     _ok(report)
     flood = report["flood"]
-    assert flood["mb_per_s"] > 20, flood  # the target rate, from one client
+    assert flood["mb_per_s"] > 20, flood  # a real flood, from one client
     assert flood["ticks_during"][1] > flood["ticks_during"][0], flood  # no stall
     assert report["departures"] == []  # nobody's presence went
     assert report["same_results"]  # summary, events and field: the clean run's

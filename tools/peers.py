@@ -210,7 +210,7 @@ class TickReader:
         self._ask(name, self.keys.deposit(self.robot), encode(body))
 
     def out_of_order(self, now: int) -> None:
-        """The requests of the issue, around tick ``now`` (one the world has passed)."""
+        """Requests out of turn, around tick ``now`` (one the world has passed)."""
         self.read("ahead", now + 1000)
         self.read("far ahead", 10**12)
         self.read("far ahead, shared key", 10**12, key=self.keys.pheromone_read)

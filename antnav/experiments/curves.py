@@ -6,7 +6,7 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
-BIN = 5_000  # ticks per bin, the "events per 5,000 ticks"
+BIN = 5_000  # ticks per bin: the curves count events per 5,000 ticks
 EVENTS = ("collision", "capture", "monotony")  # as events.csv names them
 CURVE_COLUMNS = ("collisions", "captures", "monotony", "intact_trails")
 CURVE_LABELS = {"collisions": "collisions", "captures": "captures", "monotony": "monotony",
