@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -351,7 +353,7 @@ def test_missing_file(tmp_path: Path) -> None:
         load_scenario(str(tmp_path / "nope.toml"))
 
 
-def test_a_missing_file_named_after_a_built_in_names_the_built_in() -> None:
+def test_a_missing_file_named_after_a_built_in_names_the_built_in(tmp_path: Path) -> None:
     # The arena files that were copies of fig6a-small-obstacle, gone: the built-in is it.
     for gone in ("tools/scenarios/fig6a-small-obstacle.toml",
                  "antnav/experiments/variants/arenas/fig6a-small-obstacle.toml"):
@@ -360,6 +362,15 @@ def test_a_missing_file_named_after_a_built_in_names_the_built_in() -> None:
             load_scenario(ROOT / gone)
         assert str(info.value) == (f"scenario file {ROOT / gone}: no such file; "
                                    "'fig6a-small-obstacle' is a built-in scenario: give its name")
+    # And a command given one says so in one line, before anything starts.
+    gone = "tools/scenarios/fig6a-small-obstacle.toml"
+    done = subprocess.run([sys.executable, "launch.py", "--scenario", gone, "--inprocess",
+                           "--ticks", "1", "--out", str(tmp_path / "out")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stderr) == (
+        2, f"error: scenario file {gone}: no such file; 'fig6a-small-obstacle' is a built-in "
+           "scenario: give its name\n")
+    assert not (tmp_path / "out").exists()
 
 
 def test_unsupported_extension(tmp_path: Path) -> None:
