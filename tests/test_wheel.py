@@ -74,7 +74,7 @@ def test_the_wheel_holds_every_module_and_data_file_once(wheel):
     assert not missing, missing
     stray = sorted(n for n in files - expected if n.startswith("antnav/"))
     assert not stray, stray  # nothing the source does not hold (a stale build's modules)
-    assert "antnav/experiments/variants/arenas/fig6a-small-obstacle.toml" in files
+    assert "antnav/experiments/variants/fig6a-learnable.toml" in files
     assert "antnav/py.typed" in files
 
 
