@@ -9,6 +9,7 @@ import math
 import queue
 import threading
 import time
+from functools import partial
 
 import pytest
 
@@ -16,16 +17,19 @@ pytest.importorskip("rosbags", reason='the ROS 2 side needs its extra: pip insta
 pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip install -e ".[ros2]"')
 
 import zenoh  # noqa: E402
+import zenoh.ext  # noqa: E402
 from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  # noqa: E402
 
 from antnav.base.transport import free_port, open_session  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
 from antnav.ros2.node import Context  # noqa: E402
+from antnav.ros2.topics import LATCHED_QOS  # noqa: E402
 from antnav.ros2.wire import (  # noqa: E402
     ATTACHMENT_SIZE,
     NODE,
     PUBLISHER,
     SUBSCRIPTION,
+    TRANSIENT_LOCAL,
     Attachment,
     WireError,
     parse_token,
@@ -66,8 +70,16 @@ class GraphCache:
             self.entities[token] = entity
             if entity.kind == PUBLISHER and entity.key not in self.samples:
                 self.samples[entity.key] = []
-                self._subscribers.append(self.session.declare_subscriber(
-                    entity.key, lambda s, k=entity.key: self._sample(k, s)))
+                handler = partial(self._sample, entity.key)
+                if entity.qos.durability == TRANSIENT_LOCAL:
+                    # As `ros2 topic echo` matches a latched publisher: transient local, so
+                    # rmw_zenoh's subscriber asks the publisher's cache.
+                    self._subscribers.append(zenoh.ext.declare_advanced_subscriber(
+                        self.session, entity.key, handler, history=zenoh.ext.HistoryConfig(
+                            detect_late_publishers=True, max_samples=entity.qos.depth)))
+                else:
+                    self._subscribers.append(self.session.declare_subscriber(entity.key,
+                                                                             handler))
 
     def _sample(self, key: str, sample: zenoh.Sample) -> None:
         att = sample.attachment
@@ -108,7 +120,8 @@ def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
         session = open_session("client", connect=[endpoint])
         cache = GraphCache(session)
         want = {f"/robot_{r}/{t}" for r in (0, 1) for t in ROBOT_TOPICS} | {
-            "/tf", "/clock", "/pheromone/attractive", "/pheromone/repulsive"}
+            "/tf", "/tf_static", "/clock", "/pheromone/attractive", "/pheromone/repulsive",
+            "/arena", "/world_info"}
         # The run waits for robot 1's first Twist, so everything is declared by then.
         cache.wait_for(lambda c: want <= set(c.of(PUBLISHER)) and
                        "/robot_1/cmd_vel" in c.of(SUBSCRIPTION))
@@ -120,9 +133,28 @@ def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
         assert odom1.ros_type == messages.ODOMETRY and odom1.type_hash.startswith("RIHS01_")
         time.sleep(0.5)
         assert not cache.samples[odom1.key][1:]  # at most tick 0's: robot 1 has no command yet
+        # A display joining late, as rviz2's Map and MarkerArray displays subscribe
+        # (transient local): the arena, published once at the start, and the static
+        # transforms come from the publishers' caches.
+        late: queue.SimpleQueue = queue.SimpleQueue()
+        controller = Context(session)
+        rviz = controller.node("rviz2")
+        for topic, ros_type in (("/arena", messages.MARKER_ARRAY),
+                                ("/tf_static", messages.TF_MESSAGE),
+                                ("/pheromone/attractive", messages.OCCUPANCY_GRID)):
+            rviz.subscription(topic, ros_type, lambda raw, att, t=topic, r=ros_type:
+                              late.put((t, cdr.deserialize(raw, r))), LATCHED_QOS)
+        served: dict[str, object] = {}
+        while len(served) < 3:  # the field may be published meanwhile as well
+            topic, msg = late.get(timeout=5)
+            served.setdefault(topic, msg)
+        assert {"walls", "targets"} <= {m.ns for m in served["/arena"].markers}
+        assert [(t.header.frame_id, t.child_frame_id) for t in
+                served["/tf_static"].transforms] == [("map", "robot_0/odom"),
+                                                     ("map", "robot_1/odom")]
+        assert served["/pheromone/attractive"].header.frame_id == "map"
 
         # A ROS 2 controller: its own node, a Twist as rmw_zenoh sends one (attachment too).
-        controller = Context(session)
         cmd = controller.node("teleop").publisher("/robot_1/cmd_vel", messages.TWIST)
         assert cmd.entity.key == sub.key  # the key the drive subscribes
         cmd.publish(cdr.message(messages.TWIST,
@@ -141,11 +173,13 @@ def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
     assert not [pid for pid in launch.seen_children if alive(pid)]
 
     publishers = cache.of(PUBLISHER)
-    by_key: dict[str, dict[bytes, object]] = {}  # /tf has two publishers: listener and drive
+    by_key: dict[str, dict[bytes, object]] = {}
     for entity in cache.entities.values():
         if entity.kind == PUBLISHER and entity.topic != "/robot_1/cmd_vel":
             by_key.setdefault(entity.key, {})[entity.gid] = entity
-    assert len(by_key[publishers["/tf"].key]) == 2
+    # One publisher of each topic, the listener (the drive only subscribes cmd_vel).
+    assert all(len(entities) == 1 for entities in by_key.values())
+    assert {e.node_name for es in by_key.values() for e in es.values()} == {"antnav_swarm"}
     for key, entities in by_key.items():
         samples = cache.samples[key]
         if key.split("/")[2] == "events" and not samples:
@@ -164,10 +198,14 @@ def test_ros2_sees_every_topic_and_a_twist_drives_robot_1(tmp_path):
 
     odoms = [cdr.deserialize(p, messages.ODOMETRY)
              for p, _ in cache.samples[publishers["/robot_1/odom"].key]]
-    last = odoms[-1].twist.twist
-    # 1 m/s asks for more than the body's top speed: it reached 4 d.u. a tick (4 cm/s);
-    # +1 rad/s counter-clockwise is a turn of -5.7 degrees a tick, the heading growing.
-    assert math.isclose(last.linear.x, 4 * 0.001 / 0.1)
+    assert {(o.header.frame_id, o.child_frame_id) for o in odoms} == {
+        ("robot_1/odom", "robot_1/base_link")}
+    # 1 m/s asks for more than the body's top speed: it reached 4 d.u. a tick (4 cm/s),
+    # which the motion shows while no wall holds it; +1 rad/s counter-clockwise is a turn
+    # of -5.7 degrees a tick, the heading growing.
+    speeds = [o.twist.twist.linear.x for o in odoms]
+    assert max(speeds) < 4 * 0.001 / 0.1 * 1.001  # a collision's push may add a hair
+    assert any(math.isclose(v, 4 * 0.001 / 0.1, rel_tol=1e-6) for v in speeds)
     turning = [o.twist.twist.angular.z for o in odoms[1:] if o.twist.twist.angular.z]
     assert turning and all(math.isclose(w, 1.0, rel_tol=1e-6) for w in turning[-3:])
     clocks = [cdr.deserialize(p, messages.CLOCK).clock

@@ -4,6 +4,7 @@ known RIHS01 hashes, byte-exact CDR, and the conversions of antnav.ros2.messages
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 import time
@@ -168,9 +169,9 @@ BODY = messages.Body.from_info({"config": {"body": {
     k: v for k, v in BodyConfig().__dict__.items()}}})
 
 
-def _sense(tick=7, robot=2, heading=90.0, ir=None, events=()):
+def _sense(tick=7, robot=2, heading=90.0, ir=None, events=(), y=250.0):
     return Sense(tick=tick, robot=robot, ir=ir or [0, 0, 511, 1023, 0, 0, 0, 0],
-                 light=[0, 10, 300, 500, 20, 0, 0, 0], x=1000.0, y=250.0, heading=heading,
+                 light=[0, 10, 300, 500, 20, 0, 0, 0], x=1000.0, y=y, heading=heading,
                  speed=2.0, target=1, events=list(events))
 
 
@@ -180,16 +181,81 @@ def _round_trip(msg, ros_type):
     return cdr.deserialize(raw, ros_type)
 
 
-def test_odometry_is_the_pose_in_metres_and_the_heading_as_yaw():
-    odom = _round_trip(messages.odometry(_sense(heading=90.0), _sense(tick=6, heading=80.0),
-                                         CONFIG), messages.ODOMETRY)
+def test_odometry_is_the_pose_in_its_odom_frame_and_the_motion_the_body_made():
+    # From tick 6 to 7 the body turned 10 degrees left and moved 2 d.u. along its heading (90).
+    before = _sense(tick=6, heading=80.0, y=248.0)
+    odom = _round_trip(messages.odometry(_sense(heading=90.0), before, CONFIG),
+                       messages.ODOMETRY)
     assert (odom.pose.pose.position.x, odom.pose.pose.position.y) == (1.0, 0.25)
     q = odom.pose.pose.orientation
     assert math.isclose(2 * math.atan2(q.z, q.w), math.pi / 2)
-    assert math.isclose(odom.twist.twist.linear.x, 2.0 * 0.001 / 0.1)  # 2 d.u./tick = 2 cm/s
-    assert math.isclose(odom.twist.twist.angular.z, math.radians(10) / 0.1)
+    v = odom.twist.twist
+    assert math.isclose(v.linear.x, 2.0 * 0.001 / 0.1)  # 2 d.u. a tick = 2 cm/s, forward
+    assert abs(v.linear.y) < 1e-12
+    assert math.isclose(v.angular.z, math.radians(10) / 0.1)
     assert odom.header.stamp.sec == 0 and odom.header.stamp.nanosec == 700_000_000
-    assert (odom.header.frame_id, odom.child_frame_id) == ("map", "robot_2/base_link")
+    # REP-105: the pose of base_link in the robot's odom frame.
+    assert (odom.header.frame_id, odom.child_frame_id) == ("robot_2/odom", "robot_2/base_link")
+
+
+def test_odometry_reads_still_against_a_wall_and_backwards_in_a_retrace():
+    # Held by a wall: the Sense says speed 2 (what the body tries), the pose did not move.
+    wall = messages.odometry(_sense(), _sense(tick=6), CONFIG).twist.twist
+    assert (wall.linear.x, wall.linear.y, wall.angular.z) == (0.0, 0.0, 0.0)
+    ahead = _sense(tick=6, y=253.0)  # it was 3 d.u. further on
+    back = messages.odometry(_sense(), ahead, CONFIG).twist.twist
+    assert math.isclose(back.linear.x, -0.03)
+    # Senses lost in between: the motion over the ticks that passed, not over one.
+    far = _sense(tick=5, y=246.0)
+    assert math.isclose(messages.odometry(_sense(), far, CONFIG).twist.twist.linear.x, 0.02)
+    # No earlier Sense, or one from after a rewind: no motion known.
+    assert messages.body_velocity(_sense(), None, CONFIG) == (0.0, 0.0, 0.0)
+    assert messages.body_velocity(_sense(tick=3), _sense(tick=9), CONFIG) == (0.0, 0.0, 0.0)
+
+
+def test_tf_is_odom_to_base_link_and_a_static_map_to_odom():
+    t = messages.transform(_sense(), CONFIG)
+    assert (t.header.frame_id, t.child_frame_id) == ("robot_2/odom", "robot_2/base_link")
+    assert (t.transform.translation.x, t.transform.translation.y) == (1.0, 0.25)
+    static = _round_trip(messages.tf([messages.static_transform(2, CONFIG)]),
+                         messages.TF_MESSAGE).transforms[0]
+    assert (static.header.frame_id, static.child_frame_id) == ("map", "robot_2/odom")
+    assert (static.header.stamp.sec, static.header.stamp.nanosec) == (0, 0)
+    r, d = static.transform.rotation, static.transform.translation
+    assert (r.x, r.y, r.z, r.w, d.x, d.y, d.z) == (0, 0, 0, 1, 0, 0, 0)
+
+
+def _drawn(scan) -> list[int]:
+    """The bins laser_geometry (rviz2's LaserScan display) turns into points: a range
+    below range_max and at least range_min."""
+    return [i for i, r in enumerate(scan.ranges) if scan.range_min <= r < scan.range_max]
+
+
+def test_rviz2_draws_every_light_sensor_and_every_ir_sensor_that_sees_something():
+    readings = [1, 100, 511, 1023, 0, 0, 0, 0]
+    ir = _round_trip(messages.ir_scan(_sense(ir=readings), BODY, CONFIG), messages.LASER_SCAN)
+    bins = BODY.scan_bins()
+    assert _drawn(ir) == sorted(bins[:4])  # a reading of 0 is +inf: nothing there
+    light = _round_trip(messages.light_scan(_sense(), BODY, CONFIG), messages.LASER_SCAN)
+    assert _drawn(light) == sorted(bins)  # on the rim, coloured by intensity
+    assert [light.intensities[b] for b in bins] == [0, 10, 300, 500, 20, 0, 0, 0]
+
+
+def test_the_arena_and_the_worlds_facts_are_messages_rviz2_and_ros2_topic_echo_read():
+    info = {"scenario": {"name": "t", "width": 1000, "height": 500,
+                         "obstacles": [{"x0": 100, "y0": 100, "x1": 300, "y1": 200}],
+                         "targets": [{"x": 900, "y": 400}, {"x": 100, "y": 400}]},
+            "config": {"capture_radius": 50.0}, "tick": 7, "robots": [0, 1]}
+    markers = _round_trip(messages.arena_markers(info, CONFIG), messages.MARKER_ARRAY).markers
+    assert [(mk.ns, mk.id) for mk in markers] == [("walls", 0), ("obstacles", 0),
+                                                   ("targets", 0), ("targets", 1)]
+    assert {mk.header.frame_id for mk in markers} == {"map"}
+    box = markers[1]
+    got = (box.pose.position.x, box.pose.position.y, box.scale.x, box.scale.y)
+    assert all(math.isclose(a, b) for a, b in zip(got, (0.2, 0.15, 0.2, 0.1)))
+    assert math.isclose(markers[2].scale.x, 0.1) and markers[2].text == "0"
+    facts = json.loads(_round_trip(messages.world_facts(info), messages.STRING).data)
+    assert facts["scenario"]["name"] == "t" and "tick" not in facts and "robots" not in facts
 
 
 def test_ir_scan_puts_each_sensor_at_its_mount_and_inverts_the_worlds_model():

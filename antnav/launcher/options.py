@@ -34,6 +34,7 @@ class LaunchOptions:
     ros2_domain: int | None = None
     ros2_drive: frozenset[int] = frozenset()
     ros2_attachment: str | None = None
+    ros2_distro: str | None = None
     ros2_connect: str | None = None
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .wire import AttachmentFormat
+from .wire import AttachmentFormat, Distro
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,9 @@ class Ros2Config:
     field_hz: float = 1.0
     # chosen: the fixed frame of poses, grids and tf (rviz2's default fixed frame).
     frame: str = "map"
-    # the attachment rmw_zenoh expects: COMPACT for Jazzy 0.2.4 and later (docs/ROS2.md).
+    # the ROS 2 side's distribution: the type hash form of keys and tokens (docs/ROS2.md).
+    distro: Distro = Distro.JAZZY
+    # the attachment rmw_zenoh expects: COMPACT for all but its oldest releases (docs/ROS2.md).
     attachment: AttachmentFormat = AttachmentFormat.COMPACT
     # chosen: explicit timeout of every query (docs/ZENOH.md: every wait has a timeout).
     query_timeout_s: float = 2.0

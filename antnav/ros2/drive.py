@@ -6,10 +6,10 @@ needs no change and a lockstep world waits for these robots as for any. Each tak
 command from ``geometry_msgs/msg/Twist`` on ``/robot_N/cmd_vel`` (``messages.twist_command``:
 the mapping and the clamps); the last Twist holds; before the first one the robot does not
 answer, so in lockstep the run waits (the robot stands still, and so does everything else:
-the world logs whom it waits for), and in real time (``--realtime HZ``) it coasts. Its
-sensors go out on its ROS 2 topics every tick, or at most ``--publish-hz`` a second
-(:mod:`.topics`), from one node, ``/antnav_drive``. It reads no pheromone and deposits
-none: it has no brain.
+the world logs whom it waits for), and in real time (``--realtime HZ``) it coasts. Its node,
+``/antnav_drive``, only subscribes: the robots' sensors, tf and /clock are the listener's
+(:mod:`.publisher`, which the launcher starts beside it), one publisher of each topic. It
+reads no pheromone and deposits none: it has no brain.
 """
 
 from __future__ import annotations
@@ -36,8 +36,7 @@ from .cdr import Ros2Unavailable, typestore
 from .config import Ros2Config
 from .launching import robot_ids
 from .node import Context
-from .publisher import add_common, config_from, open_sessions
-from .topics import SwarmTopics
+from .publisher import add_common, config_from, context_for, open_sessions
 from .wire import Attachment, WireError
 
 log = logging.getLogger("ros2.drive")
@@ -65,8 +64,6 @@ class TwistDrive:
         self.body = m.Body.from_info(info)
         self.rejections = Rejections(log)
         self.node = context.node(NODE_NAME)
-        # /clock is the listener's (antnav.ros2.publisher); tf and sensors are ours.
-        self.topics = SwarmTopics(self.node, self.body, config, clock=False)
         self.stop_event = threading.Event()
         self.finished = False
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -80,7 +77,6 @@ class TwistDrive:
                                           congestion_control=zenoh.CongestionControl.BLOCK)
             self._declared.append(act)
             self.robots[robot] = DrivenRobot(robot, act)
-            self.topics.robot(robot)
         for robot in sorted(robots):
             self._declared.append(world.declare_subscriber(
                 keys.sense(robot), lambda s, r=robot: put(("sense", r, s.payload.to_bytes(),
@@ -93,6 +89,7 @@ class TwistDrive:
             self._declared.append(world.liveliness().declare_token(keys.robot_alive(robot)))
 
     def run(self, exit_on_finish: bool = True) -> None:
+        self.context.peers.start()
         try:
             while not self.stop_event.is_set():
                 try:
@@ -101,9 +98,8 @@ class TwistDrive:
                     item = None
                 if item is not None:
                     self._apply(*item)
-                self.topics.flush()
+                self.context.peers.poll()
                 if self.finished and exit_on_finish:
-                    self.topics.flush(float("inf"))  # the last Senses' samples
                     log.info("run finished; the drive exits")
                     return
         finally:
@@ -123,6 +119,7 @@ class TwistDrive:
             try:
                 if attachment is not None:
                     Attachment.decode(attachment)  # rmw_zenoh always sends one; garbage is not
+                    self.context.peers.attachment(attachment, f"/robot_{robot}/cmd_vel")
                 driven.twist = cdr.deserialize(payload, m.TWIST)
             except (ValueError, WireError) as exc:
                 self.rejections.reject(f"/robot_{robot}/cmd_vel", exc)
@@ -146,7 +143,6 @@ class TwistDrive:
             return
         if driven.pending is not None and driven.pending.tick == sense.tick:
             return  # resent while we wait for the first Twist: already held
-        self.topics.take(sense)
         if driven.twist is None:
             driven.pending = sense  # stand still: no command yet
             return
@@ -195,8 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         info = ask_world(world, keys.world_info, START_TIMEOUT_S,
                          valid=lambda i: args.run is None or i.get("run") == args.run)
-        drive = TwistDrive(world, Context(ros, config.domain, attachment=config.attachment),
-                           keys, info, args.robots, config)
+        drive = TwistDrive(world, context_for(ros, config), keys, info, args.robots, config)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: drive.stop_event.set())
         exit_with_parent(drive.stop_event.set)

@@ -1,5 +1,6 @@
-"""``launch.py --ros2``, ``--ros2-domain N``, ``--ros2-drive ID[,ID...]``: the flags and the
-processes they start. Imports nothing heavy (the launcher loads it for every run)."""
+"""``launch.py --ros2``, ``--ros2-domain N``, ``--ros2-drive ID[,ID...]``, ``--ros2-distro``:
+the flags and the processes they start. Imports nothing heavy (the launcher loads it for every
+run)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import argparse
 from importlib.util import find_spec
 
 from .config import Ros2Config
+from .wire import Distro
 
 PUBLISHER = "antnav.ros2.publisher"
 DRIVE = "antnav.ros2.drive"
@@ -34,9 +36,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--ros2-drive", type=robot_ids, default=frozenset(), metavar="ID[,ID...]",
                    help="these robots take geometry_msgs/Twist on /robot_N/cmd_vel instead "
                         "of a brain (implies --ros2)")
+    g.add_argument("--ros2-distro", choices=[d.value for d in Distro], default=None,
+                   help="the ROS 2 distribution on the other side, whose rmw_zenoh's keys "
+                        f"and tokens to write (default {Ros2Config.distro.value}; implies "
+                        "--ros2; docs/ROS2.md's table)")
     g.add_argument("--ros2-attachment", choices=("compact", "labelled"), default=None,
-                   help="rmw_zenoh's attachment: compact for Jazzy 0.2.4 and later (the "
-                        "default), labelled for 0.2.0-0.2.3")
+                   help="rmw_zenoh's attachment: compact (the default) for Jazzy 0.2.4 and "
+                        "later, Humble 0.1.2 and later, Kilted, Rolling; labelled for Jazzy "
+                        "0.2.0-0.2.3 and Humble 0.1.0-0.1.1")
     g.add_argument("--ros2-connect", default=None, metavar="ENDPOINT",
                    help="publish on this Zenoh router of the ROS 2 side (rmw_zenohd) "
                         "instead of the world's hub")
@@ -44,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def wanted(args: argparse.Namespace) -> bool:
     return bool(args.ros2 or args.ros2_domain is not None or args.ros2_drive
-                or args.ros2_connect or args.ros2_attachment)
+                or args.ros2_connect or args.ros2_attachment or args.ros2_distro)
 
 
 def check_arguments(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -82,9 +89,11 @@ def start(args: argparse.Namespace, procs, connect: str, level: list[str],
         common += ["--ros2-connect", args.ros2_connect]
     if args.ros2_attachment:
         common += ["--attachment", args.ros2_attachment]
+    if args.ros2_distro:
+        common += ["--distro", args.ros2_distro]
     drive = sorted(args.ros2_drive)
-    started = [procs.start("ros2", PUBLISHER, *common,
-                           *(["--skip", ",".join(map(str, drive))] if drive else []))]
+    # The listener publishes every robot's topics, the driven ones' too: one publisher each.
+    started = [procs.start("ros2", PUBLISHER, *common)]
     where = args.ros2_connect or connect
     message(f"ROS 2: domain {domain} on {where} (docs/ROS2.md)")
     if drive:

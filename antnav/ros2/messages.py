@@ -4,6 +4,10 @@ Units and frames (REP-103): metres (``Ros2Config.metres_per_du`` per d.u.), radi
 of simulated time (``tick * tick_s``); the arena's frame ``map`` has x to the right and y up
 as ours, so a pose maps one to one; a heading (degrees counter-clockwise from +x) is the
 yaw. Our turn is + clockwise, ROS's angular.z + counter-clockwise: the signs are opposite.
+
+Frames (REP-105): each robot has ``robot_N/odom``, fixed in ``map`` (a static identity
+transform: the world's poses are ground truth, so odometry never drifts from the map), and
+``robot_N/base_link``, moving in its odom frame; Odometry and tf give that second transform.
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ CLOCK = "rosgraph_msgs/msg/Clock"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 TWIST = "geometry_msgs/msg/Twist"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+RANGE = "sensor_msgs/msg/Range"
+ILLUMINANCE = "sensor_msgs/msg/Illuminance"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 
 SCAN_BINS = 360  # one bin a degree: every sensor's mount angle gets a bin of its own
 
@@ -80,6 +88,10 @@ def base_frame(robot: int) -> str:
     return f"robot_{robot}/base_link"
 
 
+def odom_frame(robot: int) -> str:
+    return f"robot_{robot}/odom"
+
+
 def clock(tick: int, config: Ros2Config) -> Any:
     return message(CLOCK, clock=stamp(tick, config))
 
@@ -93,25 +105,35 @@ def _vector(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
     return message("geometry_msgs/msg/Vector3", x=x, y=y, z=z)
 
 
-def yaw_rate(sense: Sense, previous: Sense | None, config: Ros2Config) -> float:
-    """rad/s between two consecutive Senses of a robot (0 when they are not consecutive)."""
-    if previous is None or sense.tick != previous.tick + 1:
-        return 0.0
+def body_velocity(sense: Sense, previous: Sense | None,
+                  config: Ros2Config) -> tuple[float, float, float]:
+    """How the body actually moved from ``previous`` to ``sense``, in its own frame at
+    ``sense``: forward and leftward m/s, yaw rate rad/s. A robot held by a wall reads 0
+    whatever it commanded; a retrace reads backwards. Zero without an earlier Sense (or
+    across a rewind)."""
+    if previous is None or sense.tick <= previous.tick:
+        return 0.0, 0.0, 0.0
+    dt = (sense.tick - previous.tick) * config.tick_s  # more than a tick when Senses were lost
+    dx = (sense.x - previous.x) * config.metres_per_du
+    dy = (sense.y - previous.y) * config.metres_per_du
+    h = math.radians(sense.heading)
     turned = (sense.heading - previous.heading + 180.0) % 360.0 - 180.0
-    return math.radians(turned) / config.tick_s
+    return ((dx * math.cos(h) + dy * math.sin(h)) / dt,
+            (-dx * math.sin(h) + dy * math.cos(h)) / dt, math.radians(turned) / dt)
 
 
 def odometry(sense: Sense, previous: Sense | None, config: Ros2Config) -> Any:
-    """nav_msgs/Odometry: the ground-truth pose in ``map``, the velocity in the body frame
-    (forward speed, yaw rate); covariances zero (ground truth)."""
+    """nav_msgs/Odometry in ``robot_N/odom`` (REP-105): the ground-truth pose, and the
+    velocity the body really had since ``previous`` (:func:`body_velocity`) in
+    ``robot_N/base_link``; covariances zero (ground truth)."""
     s = config.metres_per_du
     pose = message("geometry_msgs/msg/Pose",
                    position=message("geometry_msgs/msg/Point", x=sense.x * s, y=sense.y * s,
                                     z=0.0),
                    orientation=_quaternion(math.radians(sense.heading)))
-    twist = message(TWIST, linear=_vector(sense.speed * s / config.tick_s),
-                    angular=_vector(z=yaw_rate(sense, previous, config)))
-    return message(ODOMETRY, header=header(sense.tick, config.frame, config),
+    vx, vy, wz = body_velocity(sense, previous, config)
+    twist = message(TWIST, linear=_vector(vx, vy), angular=_vector(z=wz))
+    return message(ODOMETRY, header=header(sense.tick, odom_frame(sense.robot), config),
                    child_frame_id=base_frame(sense.robot),
                    pose=message("geometry_msgs/msg/PoseWithCovariance", pose=pose,
                                 covariance=np.zeros(36)),
@@ -120,14 +142,25 @@ def odometry(sense: Sense, previous: Sense | None, config: Ros2Config) -> Any:
 
 
 def transform(sense: Sense, config: Ros2Config) -> Any:
-    """The robot's pose as one tf transform, ``map`` -> ``robot_N/base_link``."""
+    """The robot's pose as one tf transform, ``robot_N/odom`` -> ``robot_N/base_link``."""
     s = config.metres_per_du
     return message("geometry_msgs/msg/TransformStamped",
-                   header=header(sense.tick, config.frame, config),
+                   header=header(sense.tick, odom_frame(sense.robot), config),
                    child_frame_id=base_frame(sense.robot),
                    transform=message("geometry_msgs/msg/Transform",
                                      translation=_vector(sense.x * s, sense.y * s),
                                      rotation=_quaternion(math.radians(sense.heading))))
+
+
+def static_transform(robot: int, config: Ros2Config) -> Any:
+    """``map`` -> ``robot_N/odom``: the identity, for all time (stamp 0, as tf2's static
+    broadcasters send; static transforms are not looked up by time)."""
+    return message("geometry_msgs/msg/TransformStamped",
+                   header=message("std_msgs/msg/Header", stamp=stamp(0, config),
+                                  frame_id=config.frame),
+                   child_frame_id=odom_frame(robot),
+                   transform=message("geometry_msgs/msg/Transform", translation=_vector(),
+                                     rotation=_quaternion(0.0)))
 
 
 def tf(transforms: list[Any]) -> Any:
@@ -145,7 +178,11 @@ def ir_distance(reading: int, body: Body) -> float:
 
 
 def _scan(sense: Sense, body: Body, config: Ros2Config, ranges: list[float],
-          intensities: list[int], range_max: float) -> Any:
+          intensities: list[int]) -> Any:
+    # Both scans share range_max = the IR's reach from the centre: every finite range lies
+    # strictly inside (range_min, range_max), which laser_geometry (rviz2's LaserScan
+    # display) requires of a point it draws.
+    range_max = (body.radius + body.ir_range) * config.metres_per_du
     r = np.full(SCAN_BINS, np.nan, dtype=np.float32)
     i = np.zeros(SCAN_BINS, dtype=np.float32)
     for k, b in enumerate(body.scan_bins()):
@@ -164,14 +201,15 @@ def ir_scan(sense: Sense, body: Body, config: Ros2Config) -> Any:
     when it reads 0), its intensity the raw reading 0..1023; the other bins NaN."""
     s = config.metres_per_du
     ranges = [(body.radius + ir_distance(v, body)) * s for v in sense.ir]
-    return _scan(sense, body, config, ranges, sense.ir, (body.radius + body.ir_range) * s)
+    return _scan(sense, body, config, ranges, sense.ir)
 
 
 def light_scan(sense: Sense, body: Body, config: Ros2Config) -> Any:
-    """The 8 light readings (of the current target) in the same shape: range the rim
-    (radius, metres: light has no distance), intensity the raw reading 0..500."""
+    """The 8 light readings (of the current target) in the same shape: each a point on the
+    rim (range the radius, metres: light has no distance, and the rim lies inside the scan's
+    range limits, so rviz2 draws it), intensity the raw reading 0..500 (rviz2 colours by it)."""
     rim = body.radius * config.metres_per_du
-    return _scan(sense, body, config, [rim] * len(sense.light), sense.light, rim)
+    return _scan(sense, body, config, [rim] * len(sense.light), sense.light)
 
 
 def event_strings(sense: Sense) -> list[Any]:
@@ -209,6 +247,55 @@ def occupancy_grids(field: dict, tick: int, config: Ros2Config) -> tuple[Any, An
     return tuple(message(OCCUPANCY_GRID, header=header(tick, config.frame, config), info=info,
                          data=np.where(kinds == code, scaled, 0).astype(np.int8))
                  for code in (1, 2))
+
+
+def world_facts(info: dict) -> Any:
+    """What does not change during a run (the world/info reply less its tick and robots:
+    scenario, configuration, body) as std_msgs/String holding one JSON object."""
+    facts = {k: v for k, v in info.items() if k not in ("tick", "robots")}
+    return message(STRING, data=json.dumps(facts, separators=(",", ":"), sort_keys=True))
+
+
+def arena_markers(info: dict, config: Ros2Config) -> Any:
+    """The arena as visualization_msgs/MarkerArray in ``map`` for rviz2: the walls (a grey
+    line strip), each obstacle (a grey box) and each target (a yellow disc of the capture
+    radius, labelled by its place in the capture order)."""
+    scenario, s = info["scenario"], config.metres_per_du
+    w, h = float(scenario["width"]) * s, float(scenario["height"]) * s
+    radius = float(info.get("config", {}).get("capture_radius", 50.0)) * s
+    head = message("std_msgs/msg/Header", stamp=stamp(0, config), frame_id=config.frame)
+    grey = message("std_msgs/msg/ColorRGBA", r=0.5, g=0.5, b=0.5, a=1.0)
+    yellow = message("std_msgs/msg/ColorRGBA", r=1.0, g=0.85, b=0.1, a=0.8)
+
+    def marker(ns: str, ident: int, kind: int, x: float, y: float, sx: float, sy: float,
+               color: Any, points: list[Any] | None = None, text: str = "") -> Any:
+        pose = message("geometry_msgs/msg/Pose",
+                       position=message("geometry_msgs/msg/Point", x=x, y=y, z=0.0),
+                       orientation=_quaternion(0.0))
+        return message("visualization_msgs/msg/Marker", header=head, ns=ns, id=ident,
+                       type=kind, action=0, pose=pose, scale=_vector(sx, sy, 0.01),
+                       color=color, lifetime=message("builtin_interfaces/msg/Duration",
+                                                     sec=0, nanosec=0),
+                       frame_locked=False, points=points or [], colors=[], texture_resource="",
+                       texture=message("sensor_msgs/msg/CompressedImage", header=head,
+                                       format="", data=np.zeros(0, dtype=np.uint8)),
+                       uv_coordinates=[], text=text, mesh_resource="",
+                       mesh_file=message("visualization_msgs/msg/MeshFile", filename="",
+                                         data=np.zeros(0, dtype=np.uint8)),
+                       mesh_use_embedded_materials=False)
+
+    corners = [message("geometry_msgs/msg/Point", x=x, y=y, z=0.0)
+               for x, y in ((0, 0), (w, 0), (w, h), (0, h), (0, 0))]
+    LINE_STRIP, CUBE, CYLINDER = 4, 1, 3  # visualization_msgs/Marker's types
+    markers = [marker("walls", 0, LINE_STRIP, 0.0, 0.0, 0.005, 0.0, grey, corners)]
+    for i, o in enumerate(scenario.get("obstacles", [])):
+        x0, y0, x1, y1 = (float(o[k]) * s for k in ("x0", "y0", "x1", "y1"))
+        markers.append(marker("obstacles", i, CUBE, (x0 + x1) / 2, (y0 + y1) / 2,
+                              abs(x1 - x0), abs(y1 - y0), grey))
+    for i, t in enumerate(scenario.get("targets", [])):
+        markers.append(marker("targets", i, CYLINDER, float(t["x"]) * s, float(t["y"]) * s,
+                              2 * radius, 2 * radius, yellow, text=str(i)))
+    return message(MARKER_ARRAY, markers=markers)
 
 
 def twist_command(twist: Any, speed: float, body: Body, config: Ros2Config) -> tuple[float, int]:

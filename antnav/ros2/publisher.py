@@ -3,9 +3,12 @@
 A client of the world that only listens, as the viewer does: it subscribes every robot's
 Sense, the world's Scenes (for the brains' monotony counts) and status, polls the pheromone field,
 and republishes all of it in rmw_zenoh's format (:mod:`.topics` lists the topics) under one
-ROS 2 node, ``/antnav_swarm``. The world never waits for it: the hub drops what a slow
-listener cannot take (docs/RELIABILITY.md, "A listener"), so a run's results are the same
-with it as without.
+ROS 2 node, ``/antnav_swarm``, the one publisher of every topic of the run (robots driven by
+``cmd_vel`` included). What does not change, or changes slowly, is transient local, kept for
+subscribers that join later as rmw_zenoh keeps it: the pheromone grids, ``/tf_static``, the
+arena's markers (``/arena``) and the world's facts (``/world_info``). The world never waits
+for it: the hub drops what a slow listener cannot take (docs/RELIABILITY.md, "A listener"),
+so a run's results are the same with it as without.
 
     python -m antnav.ros2.publisher --connect tcp/127.0.0.1:7447 [--domain 0]
         [--ros2-connect tcp/ROS_HOST:7447]    # an rmw_zenohd router, if not the world's hub
@@ -37,10 +40,9 @@ from antnav.base.transport import (
 from . import messages as m
 from .cdr import Ros2Unavailable, typestore
 from .config import Ros2Config
-from .launching import robot_ids
 from .node import Context
-from .topics import SwarmTopics
-from .wire import AttachmentFormat
+from .topics import LATCHED_QOS, SwarmTopics
+from .wire import AttachmentFormat, Distro
 
 log = logging.getLogger("ros2")
 
@@ -54,9 +56,8 @@ class SwarmPublisher:
     """The listener's loop: one thread takes every sample from zenoh's channels and publishes."""
 
     def __init__(self, world: zenoh.Session, context: Context, keys: Keys, info: dict,
-                 config: Ros2Config, skip: frozenset[int] = frozenset()) -> None:
+                 config: Ros2Config) -> None:
         self.world, self.context, self.keys, self.config = world, context, keys, config
-        self.skip = skip  # robots another process publishes (the Twist-driven ones)
         self.rejections = Rejections(log)
         self.node = context.node(NODE_NAME)
         self.topics = SwarmTopics(self.node, m.Body.from_info(info), config)
@@ -64,10 +65,17 @@ class SwarmPublisher:
         # publisher that joins after tick 0 would otherwise show none of them while the run
         # waits (for a Twist-driven robot, say) and sends no next Sense.
         for robot in info.get("robots", []):
-            if isinstance(robot, int) and robot not in skip:
+            if isinstance(robot, int):
                 self.topics.robot(robot)
-        self.grids = (self.node.publisher("/pheromone/attractive", m.OCCUPANCY_GRID),
-                      self.node.publisher("/pheromone/repulsive", m.OCCUPANCY_GRID))
+        # Latched (transient local, depth 1), as map_server's map and rviz2's Map display
+        # default: a display that joins late draws the field from the publisher's cache.
+        self.grids = (self.node.publisher("/pheromone/attractive", m.OCCUPANCY_GRID,
+                                          LATCHED_QOS),
+                      self.node.publisher("/pheromone/repulsive", m.OCCUPANCY_GRID,
+                                          LATCHED_QOS))
+        self.node.publisher("/arena", m.MARKER_ARRAY, LATCHED_QOS).publish(
+            m.arena_markers(info, config))
+        self.node.publisher("/world_info", m.STRING, LATCHED_QOS).publish(m.world_facts(info))
         self.pheromone = bool(info.get("pheromone", True))
         self.stop_event = threading.Event()
         self.finished = False
@@ -86,21 +94,29 @@ class SwarmPublisher:
             # about -15 % ticks/s at 5 robots); a Scene comes every 10 ticks.
             ("scene", self.world.declare_subscriber(k.world_scene, RingChannel(16))),
             ("status", self.world.declare_subscriber(k.world_status, RingChannel(16))),
+            # Robots that joined after world/info answered: a lockstep world waiting for a
+            # Twist-driven robot sends the others no Sense to learn them from.
+            ("alive", self.world.liveliness().declare_subscriber(
+                k.robot_alive_all, RingChannel(256), history=True)),
         ]
+        self.context.peers.start()
         next_field = time.monotonic()
         finished_at = None
         try:
             while not self.stop_event.is_set():
                 if not self._poll(channels):
                     time.sleep(POLL_S)
+                self.context.peers.poll()
                 now = time.monotonic()
                 self.published += self.topics.flush(now)
-                if self.pheromone and now >= next_field and any(g.matched for g in self.grids):
+                # The grids are latched: their cache must hold the newest field whether or
+                # not anyone listens now (one store query a second).
+                if self.pheromone and now >= next_field:
                     self._field()
                     next_field = now + 1.0 / self.config.field_hz
                 if self.finished and finished_at is None:
                     finished_at = now
-                    if any(g.matched for g in self.grids):
+                    if self.pheromone:
                         self._field()  # the final field
                 if finished_at is not None and exit_on_finish \
                         and now - finished_at >= FINISH_GRACE_S:
@@ -119,17 +135,21 @@ class SwarmPublisher:
         for kind, subscriber in channels:
             while (sample := subscriber.try_recv()) is not None:
                 n += 1
-                self._apply(kind, sample.payload.to_bytes())
+                if kind == "alive":
+                    self._alive(sample)
+                else:
+                    self._apply(kind, sample.payload.to_bytes())
         return n
+
+    def _alive(self, sample: zenoh.Sample) -> None:
+        robot = str(sample.key_expr).rsplit("/", 1)[-1]
+        if sample.kind == zenoh.SampleKind.PUT and robot.isdigit():
+            self.topics.robot(int(robot))
 
     def _apply(self, kind: str, payload: bytes) -> None:
         try:
             if kind == "sense":
-                sense = Sense.from_wire(payload)
-                if sense.robot in self.skip:
-                    self.topics.saw(sense.tick)  # /clock is ours even when no robot is
-                else:
-                    self.topics.take(sense)
+                self.topics.take(Sense.from_wire(payload))
             elif kind == "scene":
                 self._monotony(Scene.from_wire(payload))
             elif Status.from_wire(payload).state == "finished":
@@ -142,7 +162,7 @@ class SwarmPublisher:
         the Scene's tick (so within 10 ticks of the Act that reported it)."""
         for row in scene.per_robot:
             robot = row.get("robot")
-            if not isinstance(robot, int) or robot in self.skip:
+            if not isinstance(robot, int):
                 continue
             counts = (int(row.get("monotony_timeout", 0)), int(row.get("monotony_circling", 0)))
             before = self._monotony_seen.get(robot, (0, 0))
@@ -158,8 +178,10 @@ class SwarmPublisher:
                 if reply.ok is None:
                     continue
                 field = decode_map(reply.ok.payload.to_bytes())
-                for grid, publisher in zip(m.occupancy_grids(field, max(self.topics.tick, 0),
-                                                             self.config), self.grids):
+                tick = max(self.topics.tick, 0)
+                self.topics.clock_to(tick)  # no stamp ahead of /clock
+                for grid, publisher in zip(m.occupancy_grids(field, tick, self.config),
+                                           self.grids):
                     publisher.publish(grid)
                 return
         except (zenoh.ZError, ProtocolError, KeyError, ValueError, TypeError) as exc:
@@ -181,10 +203,15 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--publish-hz", type=float, default=Ros2Config.publish_hz, metavar="HZ",
                    help="at most this many samples a second of each robot's topics "
                         "(default %(default)s; 0: every tick)")
+    p.add_argument("--distro", choices=[d.value for d in Distro],
+                   default=Ros2Config.distro.value,
+                   help="the ROS 2 distribution of the other side: its rmw_zenoh's keys and "
+                        "tokens (default %(default)s; docs/ROS2.md)")
     p.add_argument("--attachment", choices=[f.value for f in AttachmentFormat],
                    default=Ros2Config.attachment.value,
-                   help="rmw_zenoh's attachment: compact for Jazzy 0.2.4 and later, labelled "
-                        "for 0.2.0-0.2.3 (default %(default)s; docs/ROS2.md)")
+                   help="rmw_zenoh's attachment: compact (default) for Jazzy 0.2.4 and later, "
+                        "Humble 0.1.2 and later, Kilted, Rolling; labelled for Jazzy "
+                        "0.2.0-0.2.3 and Humble 0.1.0-0.1.1 (docs/ROS2.md)")
     p.add_argument("--namespace", default="", help="the run's namespace, if any")
     p.add_argument("--exit-on-finish", action="store_true",
                    help="exit once the run has finished (the launcher's do)")
@@ -193,7 +220,11 @@ def add_common(p: argparse.ArgumentParser) -> None:
 
 def config_from(args: argparse.Namespace) -> Ros2Config:
     return Ros2Config(domain=args.domain, tick_s=args.tick_s, publish_hz=args.publish_hz,
-                      attachment=AttachmentFormat(args.attachment))
+                      attachment=AttachmentFormat(args.attachment), distro=Distro(args.distro))
+
+
+def context_for(session: zenoh.Session, config: Ros2Config) -> Context:
+    return Context(session, config.domain, attachment=config.attachment, distro=config.distro)
 
 
 def open_sessions(args: argparse.Namespace) -> tuple[zenoh.Session, zenoh.Session]:
@@ -212,8 +243,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m antnav.ros2.publisher", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common(p)
-    p.add_argument("--skip", type=robot_ids, default=frozenset(), metavar="ID[,ID...]",
-                   help="robots not to publish (those python -m antnav.ros2.drive plays)")
     args = p.parse_args(argv)
     try:
         config_from(args)
@@ -240,13 +269,12 @@ def main(argv: list[str] | None = None) -> int:
     keys, config = Keys(args.namespace), config_from(args)
     try:
         info = fetch_world_info(world, keys, START_TIMEOUT_S)
-        publisher = SwarmPublisher(world, Context(ros, config.domain,
-                                                  attachment=config.attachment),
-                                   keys, info, config, skip=args.skip)
+        publisher = SwarmPublisher(world, context_for(ros, config), keys, info, config)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: publisher.stop_event.set())
         exit_with_parent(publisher.stop_event.set)
-        print(f"ROS 2 publisher: node /{NODE_NAME} on domain {config.domain}", flush=True)
+        print(f"ROS 2 publisher: node /{NODE_NAME} on domain {config.domain} "
+              f"({config.distro.value})", flush=True)
         publisher.run(exit_on_finish=args.exit_on_finish)
         # What it cost, for bench/bench_ros2.py and the curious (to its log under launch.py).
         print(f"ROS 2 publisher: {publisher.published} robot samples, last tick "

@@ -12,10 +12,13 @@ mangling, the QoS chunk, the GID), ``attachment_helpers.cpp`` and ``rmw_publishe
   <namespace>/<node name>`` and, for a publisher (MP) or subscription (MS),
   ``/<topic>/<dds type>/<type hash>/<qos>``; every name mangled (``/`` -> ``%``), so an
   empty namespace or the root enclave is ``%``.
-- Attachment (rmw_zenoh Jazzy 0.2.4 and later, Rolling and Kilted since the change of
-  ros2/rmw_zenoh#601): int64 sequence number, int64 source timestamp (ns since the Unix
-  epoch), both little-endian, then the 16-byte GID behind a one-byte length: 33 bytes. Jazzy
-  0.2.0-0.2.3 put a string label before each of the three (``LABELLED``).
+- Attachment (rmw_zenoh Jazzy 0.2.4 and later, Humble 0.1.2 and later, Kilted, Rolling):
+  int64 sequence number, int64 source timestamp (ns since the Unix epoch), both
+  little-endian, then the 16-byte GID behind a one-byte length: 33 bytes. Jazzy 0.2.0-0.2.3
+  and Humble 0.1.0-0.1.1 put a string label before each of the three (``LABELLED``).
+- Type hash: Humble has none (REP-2016 came with Iron): its rmw_zenoh writes
+  ``TypeHashNotSupported`` where later distros write ``RIHS01_...``, in keys and tokens alike,
+  so the two never match (:class:`Distro`).
 """
 
 from __future__ import annotations
@@ -40,6 +43,34 @@ DEFAULT_RELIABILITY, DEFAULT_DURABILITY = RELIABLE, VOLATILE
 DEFAULT_HISTORY, DEFAULT_DEPTH = KEEP_LAST, 42
 
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+# What Humble's rmw_zenoh (rmw_publisher_data.cpp and the others, 0.1.x) writes for every type.
+TYPE_HASH_NOT_SUPPORTED = "TypeHashNotSupported"
+
+
+class Distro(Enum):
+    """The ROS 2 distribution whose rmw_zenoh we speak to: what its keys and tokens hold in
+    the type hash's place. Jazzy 0.2.10, Kilted 0.6.7 and Rolling 0.12.0 write keys, tokens
+    and attachments alike (Rolling adds an optional chunk for buffer types, none of ours)."""
+
+    HUMBLE = "humble"
+    JAZZY = "jazzy"
+    KILTED = "kilted"
+    ROLLING = "rolling"
+
+    def type_hash(self, rihs01: str) -> str:
+        """The type hash chunk for a type whose REP-2016 hash is ``rihs01``."""
+        return TYPE_HASH_NOT_SUPPORTED if self is Distro.HUMBLE else rihs01
+
+    @staticmethod
+    def hashes_of(type_hash: str) -> str:
+        """Which hash form a token's or key's type hash chunk shows: ``"RIHS01"`` (Iron and
+        later) or ``"none"`` (Humble)."""
+        return "none" if type_hash == TYPE_HASH_NOT_SUPPORTED else "RIHS01"
+
+    @property
+    def hash_form(self) -> str:
+        return "none" if self is Distro.HUMBLE else "RIHS01"
 
 
 class WireError(ValueError):
@@ -246,8 +277,17 @@ def parse_token(token: str) -> Entity:
 
 
 class AttachmentFormat(Enum):
-    COMPACT = "compact"    # rmw_zenoh Jazzy >= 0.2.4, Rolling/Kilted after ros2/rmw_zenoh#601
-    LABELLED = "labelled"  # rmw_zenoh Jazzy 0.2.0-0.2.3 (zenoh 1.x, before #601)
+    COMPACT = "compact"    # rmw_zenoh Jazzy >= 0.2.4, Humble >= 0.1.2, Kilted, Rolling
+    LABELLED = "labelled"  # rmw_zenoh Jazzy 0.2.0-0.2.3, Humble 0.1.0-0.1.1
+
+    @classmethod
+    def of(cls, raw: bytes) -> AttachmentFormat:
+        """Which form an attachment is in (by its length and first label; :meth:`Attachment.
+        decode` checks the rest)."""
+        label = _LABELS[0]
+        if raw[:1 + len(label)] == bytes([len(label)]) + label:
+            return cls.LABELLED
+        return cls.COMPACT
 
 
 _LABELS = (b"sequence_number", b"source_timestamp", b"source_gid")
