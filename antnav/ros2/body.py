@@ -7,12 +7,15 @@ publishes ``cmd_vel``, on rmw_zenoh's wire (:mod:`.node`). Each command is one T
 one control period (``tick_s``); the bridge's next tick waits for the odometry that follows
 it, so the brain decides once per robot update.
 
-What the brain sees is configurable (:class:`SensorMap`, a JSON file of its fields): which
-entries of the robot's two LaserScan-shaped topics are the paper's eight IR and eight light
-sensors, and whether an IR reading is the scan's intensity (as antnav publishes it) or comes
-from the range through the world's IR model. The default is the layout antnav's own topics
-have (docs/ROS2.md), so one of our worlds published with ``--ros2`` and driven with
-``--ros2-drive`` is the stand-in robot:
+What the brain sees is configurable (:class:`SensorMap`, a JSON file of its fields): either
+one LaserScan for the eight IR sensors (which entries, and whether a reading is the scan's
+intensity, as antnav publishes it, or comes from the range through the world's IR model) or
+one ``sensor_msgs/Range`` topic per sensor, as most small robots publish; the light sensors
+likewise from one scan's intensities or one ``sensor_msgs/Illuminance`` topic per sensor; and
+the command as ``geometry_msgs/Twist`` or ``TwistStamped`` (Jazzy's diff_drive_controller
+takes the latter). The default is the layout antnav's own topics have (docs/ROS2.md), so one
+of our worlds published with ``--ros2`` and driven with ``--ros2-drive`` is the stand-in
+robot:
 
     python launch.py --robots 1 --ros2-drive 0 --realtime 20 --ticks 100000 --port 7447
     python -m antnav.ros2.body --ros2-connect tcp/127.0.0.1:7447 --namespace /robot_0 \\
@@ -48,7 +51,7 @@ from . import messages as m
 from .cdr import Ros2Unavailable, typestore
 from .config import Ros2Config
 from .node import Context
-from .wire import AttachmentFormat, check_namespace
+from .wire import AttachmentFormat, Distro, check_namespace
 
 log = logging.getLogger("ros2.body")
 
@@ -58,9 +61,10 @@ class SensorMap:
     """How a ROS 2 robot's topics become the paper's sensors (a JSON file of these fields)."""
 
     odom: str = "odom"            # nav_msgs/msg/Odometry, relative to the namespace
-    ir: str = "ir"                # sensor_msgs/msg/LaserScan
-    light: str = "light"          # sensor_msgs/msg/LaserScan
-    cmd_vel: str = "cmd_vel"      # geometry_msgs/msg/Twist, published
+    ir: str = "ir"                # sensor_msgs/msg/LaserScan (unless ir_ranges is given)
+    light: str = "light"          # sensor_msgs/msg/LaserScan (unless light_topics is given)
+    cmd_vel: str = "cmd_vel"      # published
+    cmd_vel_type: str = "Twist"   # "Twist" or "TwistStamped" (geometry_msgs)
     # the scan entries of sensors 0..7 (left, 45 left, 10 left, 10 right, 45 right, right,
     # rear pair); empty: antnav's layout, each sensor at its mount angle (docs/ROS2.md)
     ir_bins: tuple[int, ...] = ()
@@ -68,6 +72,10 @@ class SensorMap:
     # "intensity": the reading is the scan's intensity (antnav's topics); "range": from the
     # range (metres from the robot's centre) through the world's IR model
     ir_from: str = "intensity"
+    # instead of the scans: 8 sensor_msgs/msg/Range topics, sensors 0..7 (the range is from
+    # the sensor, through the world's IR model), and 8 sensor_msgs/msg/Illuminance topics
+    ir_ranges: tuple[str, ...] = ()
+    light_topics: tuple[str, ...] = ()
     # readings are multiplied by these, then clamped to 0..ir_max and 0..light_max
     ir_scale: float = 1.0
     light_scale: float = 1.0
@@ -81,13 +89,34 @@ class SensorMap:
         for key in ("ir_bins", "light_bins"):
             if key in data:
                 data[key] = tuple(int(i) for i in data[key])
+        for key in ("ir_ranges", "light_topics"):
+            if key in data:
+                data[key] = tuple(str(t) for t in data[key])
         made = cls(**data)
         if made.ir_from not in ("intensity", "range"):
             raise ValueError(f"{path}: ir_from must be 'intensity' or 'range'")
-        for key in ("ir_bins", "light_bins"):
+        if made.cmd_vel_type not in CMD_TYPES:
+            raise ValueError(f"{path}: cmd_vel_type must be one of {sorted(CMD_TYPES)}")
+        for key in ("ir_bins", "light_bins", "ir_ranges", "light_topics"):
             if getattr(made, key) and len(getattr(made, key)) != 8:
                 raise ValueError(f"{path}: {key} lists the 8 sensors' entries")
         return made
+
+    def topics(self) -> dict[str, tuple[str, str]]:
+        """What to subscribe: a name for each message held -> (relative topic, type)."""
+        out = {"odom": (self.odom, m.ODOMETRY)}
+        if self.ir_ranges:
+            out |= {f"ir{k}": (t, m.RANGE) for k, t in enumerate(self.ir_ranges)}
+        else:
+            out["ir"] = (self.ir, m.LASER_SCAN)
+        if self.light_topics:
+            out |= {f"light{k}": (t, m.ILLUMINANCE) for k, t in enumerate(self.light_topics)}
+        else:
+            out["light"] = (self.light, m.LASER_SCAN)
+        return out
+
+
+CMD_TYPES = {"Twist": m.TWIST, "TwistStamped": m.TWIST_STAMPED}
 
 
 class RosRobot:
@@ -111,13 +140,13 @@ class RosRobot:
         self.rejected = 0
         ns = namespace.rstrip("/")
         self.node = context.node("antnav_brain", namespace)
-        for name, topic, ros_type in (("odom", sensors.odom, m.ODOMETRY),
-                                      ("ir", sensors.ir, m.LASER_SCAN),
-                                      ("light", sensors.light, m.LASER_SCAN)):
+        self._wanted = sensors.topics()
+        for name, (topic, ros_type) in self._wanted.items():
             # Decoding here, on zenoh's thread, is short and takes no lock but ours.
             self.node.subscription(f"{ns}/{topic}", ros_type,
                                    lambda raw, _att, n=name, t=ros_type: self._take(n, t, raw))
-        self.cmd = self.node.publisher(f"{ns}/{sensors.cmd_vel}", m.TWIST)
+        self.cmd_type = CMD_TYPES[sensors.cmd_vel_type]
+        self.cmd = self.node.publisher(f"{ns}/{sensors.cmd_vel}", self.cmd_type)
         self._speed = body.start_speed
 
     def _take(self, name: str, ros_type: str, raw: bytes) -> None:
@@ -133,34 +162,49 @@ class RosRobot:
             self._lock.notify_all()
 
     def wait_ready(self, timeout_s: float) -> bool:
-        """Whether odometry and both scans arrived within ``timeout_s``."""
+        """Whether odometry and every sensor topic arrived within ``timeout_s``."""
         with self._lock:
-            return self._lock.wait_for(lambda: len(self._latest) == 3, timeout=timeout_s)
+            return self._lock.wait_for(lambda: len(self._latest) == len(self._wanted),
+                                       timeout=timeout_s)
 
     def _msg(self, name: str) -> Any:
         with self._lock:
             return self._latest[name]
 
+    def _ir_model(self, gap_du: float) -> float:
+        """The world's IR model: the reading of something ``gap_du`` from the sensor."""
+        b = self.body
+        if not math.isfinite(gap_du) or gap_du >= b.ir_range:
+            return 0.0
+        return b.ir_max * (1 - max(gap_du, 0.0) / b.ir_range) ** b.ir_exponent
+
     # -- the Driver -------------------------------------------------------------------------
 
     def proximity(self) -> list[int]:
-        scan, s = self._msg("ir"), self.sensors
-        out = []
-        for b in self.ir_bins:
+        s, du = self.sensors, self.config.metres_per_du
+        if s.ir_ranges:  # one Range a sensor, measured from the sensor; beyond max_range: none
+            values = []
+            for k in range(8):
+                r = self._msg(f"ir{k}")
+                gap = float(r.range) / du if float(r.range) < float(r.max_range) else math.inf
+                values.append(self._ir_model(gap))
+        else:
+            scan = self._msg("ir")
             if s.ir_from == "intensity":
-                value = float(scan.intensities[b])
-            else:  # the range through the world's model, from the rim
-                gap = float(scan.ranges[b]) / self.config.metres_per_du - self.body.radius
-                value = 0.0 if not math.isfinite(gap) or gap >= self.body.ir_range else \
-                    self.body.ir_max * (1 - max(gap, 0.0) / self.body.ir_range) \
-                    ** self.body.ir_exponent
-            out.append(_clamp(value * s.ir_scale, self.body.ir_max))
-        return out
+                values = [float(scan.intensities[b]) for b in self.ir_bins]
+            else:  # the range from the centre through the world's model, from the rim
+                values = [self._ir_model(float(scan.ranges[b]) / du - self.body.radius)
+                          for b in self.ir_bins]
+        return [_clamp(v * s.ir_scale, self.body.ir_max) for v in values]
 
     def light(self, target: tuple[float, float]) -> list[int]:
-        scan = self._msg("light")  # the robot's own sensors see its lamp: target unused
-        return [_clamp(float(scan.intensities[b]) * self.sensors.light_scale,
-                       self.body.light_max) for b in self.light_bins]
+        # The robot's own sensors see its lamp: target unused.
+        if self.sensors.light_topics:
+            values = [float(self._msg(f"light{k}").illuminance) for k in range(8)]
+        else:
+            scan = self._msg("light")
+            values = [float(scan.intensities[b]) for b in self.light_bins]
+        return [_clamp(v * self.sensors.light_scale, self.body.light_max) for v in values]
 
     def pose(self) -> tuple[float, float, float]:
         odom, s = self._msg("odom"), self.config.metres_per_du
@@ -184,14 +228,28 @@ class RosRobot:
         for _ in range(steps):
             self._send(-self._speed, 0.0)
 
-    def _send(self, speed_du: float, turn: float) -> None:
+    def _twist(self, speed_du: float, turn: float) -> Any:
+        """The command as the robot takes it. A TwistStamped carries the stamp and child frame
+        of the robot's newest odometry: its own clock (simulated or not), so a controller's
+        command timeout measures from its own last report."""
         c = self.config
+        vec = "geometry_msgs/msg/Vector3"
         twist = cdr.message(m.TWIST,
-                            linear=cdr.message("geometry_msgs/msg/Vector3",
-                                               x=speed_du * c.metres_per_du / c.tick_s,
+                            linear=cdr.message(vec, x=speed_du * c.metres_per_du / c.tick_s,
                                                y=0.0, z=0.0),
-                            angular=cdr.message("geometry_msgs/msg/Vector3", x=0.0, y=0.0,
+                            angular=cdr.message(vec, x=0.0, y=0.0,
                                                 z=-math.radians(turn) / c.tick_s))
+        if self.cmd_type == m.TWIST:
+            return twist
+        with self._lock:
+            odom = self._latest.get("odom")
+        head = cdr.message("std_msgs/msg/Header",
+                           stamp=odom.header.stamp if odom is not None else m.stamp(0, c),
+                           frame_id=odom.child_frame_id if odom is not None else "base_link")
+        return cdr.message(m.TWIST_STAMPED, header=head, twist=twist)
+
+    def _send(self, speed_du: float, turn: float) -> None:
+        twist = self._twist(speed_du, turn)
         with self._lock:
             seen = self._odoms
         self.cmd.publish(twist)
@@ -200,8 +258,7 @@ class RosRobot:
 
     def close(self) -> None:
         """Stop: a zero Twist (the robot holds it until told otherwise)."""
-        zero = cdr.message("geometry_msgs/msg/Vector3", x=0.0, y=0.0, z=0.0)
-        self.cmd.publish(cdr.message(m.TWIST, linear=zero, angular=zero))
+        self.cmd.publish(self._twist(0.0, 0.0))
         self.node.close()
 
 
@@ -216,11 +273,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="the Zenoh router of the ROS 2 side (client mode)")
     p.add_argument("--namespace", required=True, help="the robot's ROS 2 namespace (/robot_0)")
     p.add_argument("--domain", type=int, default=Ros2Config.domain)
+    p.add_argument("--distro", choices=[d.value for d in Distro],
+                   default=Ros2Config.distro.value,
+                   help="the robot's ROS 2 distribution (default %(default)s; docs/ROS2.md)")
     p.add_argument("--tick-s", type=float, default=Ros2Config.tick_s, metavar="S",
                    help="seconds a command lasts (default %(default)s)")
     p.add_argument("--attachment", choices=[f.value for f in AttachmentFormat],
                    default=Ros2Config.attachment.value,
-                   help="compact (rmw_zenoh Jazzy >= 0.2.4) or labelled (0.2.0-0.2.3)")
+                   help="compact (the default) or labelled (rmw_zenoh Jazzy 0.2.0-0.2.3, "
+                        "Humble 0.1.0-0.1.1)")
     p.add_argument("--sensors", type=Path, default=None, metavar="FILE.json",
                    help="how the robot's topics map to the 8 IR and 8 light sensors")
     p.add_argument("--listen", default="tcp/127.0.0.1:7450",
@@ -255,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     config = Ros2Config(domain=args.domain, tick_s=args.tick_s,
-                        attachment=AttachmentFormat(args.attachment))
+                        attachment=AttachmentFormat(args.attachment), distro=Distro(args.distro))
     try:
         ros = open_session("client", connect=[args.ros2_connect])
     except zenoh.ZError as exc:
@@ -263,9 +324,13 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 1
     with ros:
-        context = Context(ros, config.domain, attachment=config.attachment)
+        context = Context(ros, config.domain, attachment=config.attachment,
+                          distro=config.distro)
+        context.peers.start()
         robot = RosRobot(context, args.namespace, profile.body, sensors, config)
-        if not robot.wait_ready(60.0):
+        ready = robot.wait_ready(60.0)
+        context.peers.poll()  # a peer we cannot talk to is the likeliest reason for silence
+        if not ready:
             robot.close()
             print(f"error: no odometry and scans under {args.namespace} within 60 s",
                   file=sys.stderr)
