@@ -16,12 +16,16 @@ from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, Target, fre
 from antnav.world.sensing import (
     Geometry,
     light,
+    lines_blocked,
+    obstacle_distances,
     obstacle_gaps,
     proximity,
     proximity_reading,
     ray_distances,
+    rect_distances,
     robot_gaps,
     sensor_rays,
+    wall_distances,
 )
 
 # Legacy's light model, light halving at 200 d.u. (the hand-computed readings below use it).
@@ -233,6 +237,30 @@ def test_obstacle_gaps() -> None:
         -10 - R,  # just inside the bottom face
     ]
     np.testing.assert_allclose(gaps, expected)
+
+
+def test_distances_to_walls_and_obstacles_are_signed_and_per_point() -> None:
+    g = Geometry(1000.0, 800.0, [(400.0, 300.0, 600.0, 500.0), (700.0, 0.0, 800.0, 100.0)])
+    xs, ys = [100.0, 500.0, 650.0, 1010.0], [400.0, 310.0, 550.0, 50.0]
+    np.testing.assert_allclose(wall_distances(1000.0, 800.0, xs, ys), [100, 310, 250, -10])
+    each = rect_distances(g.obstacles, xs, ys)
+    assert each.shape == (4, 2)
+    np.testing.assert_allclose(each[:, 0], [300, -10, math.hypot(50, 50),
+                                            math.hypot(410, 250)])
+    # The nearest of the two, and inf in an arena without any.
+    np.testing.assert_allclose(obstacle_distances(g, xs, ys),
+                               [300, -10, math.hypot(50, 50), 210])
+    assert np.isinf(obstacle_distances(EMPTY, xs, ys)).all()
+
+
+def test_a_line_to_the_target_is_blocked_only_through_an_obstacle() -> None:
+    g = Geometry(1000.0, 600.0, [(475.0, 250.0, 525.0, 350.0)])
+    # Through the obstacle; beside it; ending short of it; vertical, through it; vertical,
+    # beside it.
+    xs, ys = [360.0, 360.0, 360.0, 500.0, 450.0], [300.0, 400.0, 300.0, 100.0, 100.0]
+    txs, tys = [640.0, 640.0, 470.0, 500.0, 450.0], [300.0, 400.0, 300.0, 500.0, 500.0]
+    assert lines_blocked(g, xs, ys, txs, tys).tolist() == [True, False, False, True, False]
+    assert not lines_blocked(EMPTY, xs, ys, txs, tys).any()
 
 
 def test_robot_gaps() -> None:

@@ -25,6 +25,7 @@ import numpy as np
 
 from antnav.base.settings.checks import check_value
 from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.world import sensing
 
 _BODY_RADIUS = BodyConfig().radius
 _CAPTURE_RADIUS = WorldConfig().capture_radius
@@ -207,21 +208,17 @@ BUILTIN_SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
 
 
 # ---------------------------------------------------------------------------------------
-# Geometry helpers (scalar; scenarios are small)
+# Geometry helpers: one point (world.sensing computes the same for many)
 
 
 def rect_distance(rect: Rect, x: float, y: float) -> float:
     """Signed distance from a point to a rectangle: negative inside (depth to the nearest edge)."""
-    dx = max(rect.x0 - x, 0.0, x - rect.x1)
-    dy = max(rect.y0 - y, 0.0, y - rect.y1)
-    if dx == 0.0 and dy == 0.0:
-        return -min(x - rect.x0, rect.x1 - x, y - rect.y0, rect.y1 - y)
-    return math.hypot(dx, dy)
+    return float(sensing.rect_distances([(rect.x0, rect.y0, rect.x1, rect.y1)], [x], [y])[0, 0])
 
 
 def wall_distance(scenario: Scenario, x: float, y: float) -> float:
     """Distance from a point to the nearest wall (negative outside the arena)."""
-    return min(x, scenario.width - x, y, scenario.height - y)
+    return float(sensing.wall_distances(scenario.width, scenario.height, [x], [y])[0])
 
 
 def _num(v: float) -> str:

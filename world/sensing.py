@@ -332,23 +332,54 @@ def facing_light_peak(body: BodyConfig, step: float = 0.5,
     return int(values[best]), float(distances[best])
 
 
-def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
-    """(N,) distance from each robot's rim to the nearest wall or obstacle; negative on overlap."""
+def wall_distances(width: float, height: float, xs: ArrayLike, ys: ArrayLike) -> FloatArray:
+    """(N,) distance from each point to the nearest wall of a ``width`` x ``height`` arena
+    (negative outside it)."""
     x = np.asarray(xs, dtype=float).reshape(-1)
     y = np.asarray(ys, dtype=float).reshape(-1)
-    gap = np.minimum(np.minimum(x, geometry.width - x), np.minimum(y, geometry.height - y))
+    return np.minimum(np.minimum(x, width - x), np.minimum(y, height - y))
+
+
+def rect_distances(rects: ArrayLike, xs: ArrayLike, ys: ArrayLike) -> FloatArray:
+    """(N, M) signed distance from each point to each rectangle (x0, y0, x1, y1) of
+    ``rects``: Euclidean outside, minus the depth to the nearest edge inside."""
+    r = np.asarray(rects, dtype=float).reshape(-1, 4)
+    x = np.asarray(xs, dtype=float).reshape(-1, 1)
+    y = np.asarray(ys, dtype=float).reshape(-1, 1)
+    # mx > 0 is how far the point lies left or right of the rectangle, mx <= 0 minus how
+    # deep it lies in its x range (likewise my): the depth inside is -max(mx, my).
+    mx = np.maximum(r[:, 0] - x, x - r[:, 2])
+    my = np.maximum(r[:, 1] - y, y - r[:, 3])
+    inside = (mx <= 0.0) & (my <= 0.0)
+    outside = np.hypot(np.maximum(mx, 0.0), np.maximum(my, 0.0))
+    return np.where(inside, np.maximum(mx, my), outside)
+
+
+def obstacle_distances(geometry: Geometry, xs: ArrayLike, ys: ArrayLike) -> FloatArray:
+    """(N,) signed distance from each point to the nearest obstacle (negative inside one);
+    +inf in an arena without obstacles."""
+    x = np.asarray(xs, dtype=float).reshape(-1)
+    if len(geometry.obstacles) == 0:
+        return np.full(x.shape, np.inf)
+    return rect_distances(geometry.obstacles, x, ys).min(axis=1)
+
+
+def lines_blocked(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, target_xs: ArrayLike,
+                  target_ys: ArrayLike) -> np.ndarray:
+    """(N,) whether the straight line from each point to its target crosses an obstacle:
+    what ``light_blocked`` darkens (:func:`shadowed` for points rather than sensors)."""
+    x = np.asarray(xs, dtype=float).reshape(-1, 1)
+    y = np.asarray(ys, dtype=float).reshape(-1, 1)
+    vx = np.asarray(target_xs, dtype=float).reshape(-1, 1) - x
+    vy = np.asarray(target_ys, dtype=float).reshape(-1, 1) - y
+    return shadowed(geometry, x, y, vx, vy)[:, 0]
+
+
+def obstacle_gaps(geometry: Geometry, xs: ArrayLike, ys: ArrayLike, radius: float) -> FloatArray:
+    """(N,) distance from each robot's rim to the nearest wall or obstacle; negative on overlap."""
+    gap = wall_distances(geometry.width, geometry.height, xs, ys)
     if len(geometry.obstacles):
-        x2, y2 = x[:, None], y[:, None]
-        x0, y0, x1, y1 = geometry._x0[0], geometry._y0[0], geometry._x1[0], geometry._y1[0]
-        # Signed point-rectangle distance over (N, M): Euclidean outside, minus depth inside.
-        # mx > 0 is how far the point lies left or right of the rectangle, mx <= 0 minus how
-        # deep it lies in its x range (likewise my): the depth inside is -max(mx, my).
-        mx = np.maximum(x0 - x2, x2 - x1)
-        my = np.maximum(y0 - y2, y2 - y1)
-        inside = (mx <= 0.0) & (my <= 0.0)
-        outside = np.hypot(np.maximum(mx, 0.0), np.maximum(my, 0.0))
-        signed = np.where(inside, np.maximum(mx, my), outside)
-        gap = np.minimum(gap, signed.min(axis=1))
+        gap = np.minimum(gap, obstacle_distances(geometry, xs, ys))
     return gap - radius
 
 
