@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from antnav.base.settings.brain import BodyInfo, BrainConfig
+
 from .rules import RulePopulation
 
 RULES_FILE = "rules.npz"
@@ -40,6 +42,13 @@ class RuleBase:
     def of(cls, robot: int, tick: int, rules: RulePopulation) -> RuleBase:
         return cls(robot, tick, rules.ro.astype(np.int16), rules.ra.astype(np.int16),
                    rules.rd.copy(), rules.rv.copy())
+
+    def population(self, config: BrainConfig, body: BodyInfo) -> RulePopulation:
+        """These rules as a population of ``config`` and ``body`` (its competition's
+        normalisers), for competitions outside a run."""
+        rules = RulePopulation(config, body, np.random.default_rng(0))  # every rule replaced
+        rules.set_rules(self.ro, self.ra, self.rd, self.rv)
+        return rules
 
     @classmethod
     def from_state(cls, robot: int, tick: int, state: dict) -> RuleBase:

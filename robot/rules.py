@@ -90,6 +90,19 @@ class RulePopulation:
         self.ro[slot], self.ra[slot], self.rd[slot], self.rv[slot] = ro, ra, rd, rv
         self.refresh(np.array([slot]))
 
+    def set_rules(self, ro: np.ndarray, ra: np.ndarray, rd: np.ndarray, rv: np.ndarray) -> None:
+        """Every rule at once, from gene arrays of this population's shapes (a rule base kept
+        from a run, say, to drive a frozen robot or put it through trials)."""
+        genes = {"ro": ro, "ra": ra, "rd": rd, "rv": rv}
+        for name, value in genes.items():
+            shape = np.shape(value)
+            if shape != getattr(self, name).shape:
+                raise ValueError(f"{name} of shape {shape} for a population of "
+                                 f"{getattr(self, name).shape}")
+        # Written in place: a population bound to a joint competition keeps its buffers.
+        self.ro[:], self.ra[:], self.rd[:], self.rv[:] = ro, ra, rd, rv
+        self.refresh()
+
     # -- competition --------------------------------------------------------
 
     def similarity(self, eo: np.ndarray, ea: np.ndarray, cr: float = 1.0,
@@ -116,6 +129,23 @@ class RulePopulation:
     def joint_winner(self, reading: np.ndarray, cr: float = 1.0, ca: float = 1.0) -> int:
         """:meth:`winner` with the readings as one vector (eo, ea)."""
         return int(self.joint_similarity(reading, cr, ca).argmin())
+
+    def winners(self, readings: np.ndarray, cr: float = 1.0, ca: float = 1.0,
+                chunk: int = 4096) -> np.ndarray:
+        """:meth:`joint_winner` of each row of ``readings`` (N, ro + ra genes), at once: (N,)
+        slots. ``ca = 0`` gives the winners of the obstacle term of eq. 1 alone, ``cr = 0``
+        those of the light term alone. ``chunk`` rows at a time bound the memory."""
+        rows = np.asarray(readings, dtype=np.float64).reshape(-1, self._antecedents.shape[1])
+        out = np.zeros(len(rows), dtype=np.int64)
+        for a in range(0, len(rows), chunk):
+            d = self._antecedents[None, :, :] - rows[a:a + chunk, None, :]
+            d *= d
+            # As joint_similarity, row by row: exact integer sums, the same weights.
+            norms = np.sqrt(d @ self._halves)
+            s = norms[..., 0] * (cr / self.max_o)
+            s += norms[..., 1] * (ca / self.max_a)
+            out[a:a + chunk] = s.argmin(axis=1)
+        return out
 
     # -- persistence --------------------------------------------------------
 

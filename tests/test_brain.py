@@ -18,7 +18,7 @@ from antnav.base.protocol import (
     Sense,
 )
 from antnav.base.settings.brain import BodyInfo, BrainConfig
-from antnav.robot import evolution
+from antnav.robot import evolution, rulebase
 from antnav.robot.brain import Brain, pheromone_factors
 from antnav.robot.rules import (
     JointCompetition,
@@ -442,6 +442,52 @@ def test_joint_winners_are_each_populations_own_winners_bit_for_bit():
         expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
         assert joint_winners(pops, readings, cr, ca) == expected
         assert expected[0] == 3
+
+
+def test_winners_of_many_readings_are_joint_winner_of_each_and_each_term_alone():
+    rules = RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(4))
+    rng = np.random.default_rng(5)
+    readings = np.concatenate([rng.integers(0, 1024, (300, 6)), rng.integers(0, 501, (300, 8))],
+                              axis=1).astype(float)
+    readings[:100, :6] = 0  # the open: no obstacle in sight
+    readings[100] = rules._antecedents[17]  # an exact match
+    for cr, ca in ((1.0, 1.0), (2.25, 1.0), (1.0, 3.0)):
+        win = rules.winners(readings, cr, ca, chunk=64)  # chunks of the rows: the same winners
+        assert win.tolist() == [rules.joint_winner(r, cr, ca) for r in readings]
+    assert win[100] == 17
+    # Either term alone: the nearest obstacle antecedent, the nearest light antecedent.
+    assert rules.winners(readings, 1.0, 0.0).tolist() == \
+        [int(np.linalg.norm(rules.ro - r[:6], axis=1).argmin()) for r in readings]
+    assert rules.winners(readings, 0.0, 1.0).tolist() == \
+        [int(np.linalg.norm(rules.ra - r[6:], axis=1).argmin()) for r in readings]
+
+
+def test_set_rules_replaces_every_rule_and_what_the_competition_derives_from_it():
+    config = BrainConfig()
+    source = RulePopulation(config, BodyInfo(), np.random.default_rng(1))
+    pops = [RulePopulation(config, BodyInfo(), np.random.default_rng(i)) for i in (2, 3)]
+    competition = JointCompetition(pops)  # bound to a shared buffer: set in place
+    target = pops[0]
+    target.set_rules(source.ro.astype(np.int16), source.ra.astype(np.int16), source.rd,
+                     source.rv)
+    assert target.state() == source.state()
+    assert (target.turn == source.turn).all() and (target.speed == source.speed).all()
+    readings = np.random.default_rng(6).integers(0, 501, (20, 14)).astype(float)
+    assert [competition.winners([r, r], [1.0, 1.0], [1.0, 1.0])[0] for r in readings] == \
+        [source.joint_winner(r) for r in readings]
+    with pytest.raises(ValueError, match="ro of shape"):
+        target.set_rules(source.ro[:10], source.ra, source.rd, source.rv)
+    assert target.state() == source.state()  # refused before anything was written
+
+
+def test_a_kept_rule_base_becomes_a_population_with_the_same_rules():
+    config = BrainConfig(max_o_scale=3.0)
+    brain = Brain(2, seed=7, config=config)
+    base = rulebase.RuleBase.of(2, 100, brain.rules)
+    rules = base.population(config, BodyInfo())
+    assert rules.state() == brain.rules.state() and rules.max_o == brain.rules.max_o
+    reading = np.full(14, 200.0)
+    assert rules.joint_winner(reading) == brain.rules.joint_winner(reading)
 
 
 def test_one_compiled_competition_of_every_brain_stays_each_brains_own_as_rules_evolve():
