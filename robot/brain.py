@@ -81,8 +81,8 @@ class Brain:
         """``learning`` False freezes the rule base: events are still counted and acted on
         (the retrace after a collision, trails, monotony's timer), but no evolution rewrites
         a rule: a frozen controller driven in a world (the learning test's rule bases in an
-        arena of their own, tools/fig6a_learnable.py), or a run's robots without learning
-        (``antnav.Swarm(learning=False)``, the control of tools/frozen_control.py)."""
+        arena of their own, antnav.experiments.probes.world_trials), or a run's robots without
+        learning (``antnav.Swarm(learning=False)``, the control of tools/frozen_control.py)."""
         self.robot = robot
         self.learning = learning
         self.config = config

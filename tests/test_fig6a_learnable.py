@@ -1,29 +1,27 @@
-"""tools/fig6a_learnable.py: approaches, rule lives and their ends, and frozen rule bases
-driven in a world."""
-
-import importlib.util
-import sys
-from pathlib import Path
+"""The fig6a learnable probe (antnav.experiments.probes.learnable): approaches, rule lives
+and their ends, and frozen rule bases driven in a world."""
 
 import numpy as np
 import pytest
 
+from antnav import Swarm
 from antnav.base.settings import load_profile
-from antnav.launcher.inprocess import run_inprocess
+from antnav.experiments.probes import arena, learnable, lives, stage, world_trials
 from antnav.world.scenario import load_scenario
 
-_TOOLS = Path(__file__).resolve().parents[1] / "tools"
-_spec = importlib.util.spec_from_file_location("fig6a_learnable", _TOOLS / "fig6a_learnable.py")
-tool = importlib.util.module_from_spec(_spec)
-sys.modules["fig6a_learnable"] = tool  # dataclasses look their module up by name
-_spec.loader.exec_module(tool)
+
+def _rules_of(brain, rd, rv) -> None:
+    """Every rule of ``brain`` with the consequents ``rd``, ``rv`` (its antecedents kept)."""
+    rules = brain.rules
+    rules.set_rules(rules.ro, rules.ra, np.broadcast_to(rd, rules.rd.shape),
+                    np.broadcast_to(rv, rules.rv.shape))
 
 
 def test_seeds_refuse_the_reserved_range():
-    assert tool.parse_seeds("330-332,340") == [330, 331, 332, 340]
+    assert learnable.parse_seeds("330-332,340") == [330, 331, 332, 340]
     for bad in ("299-300", "150", "5-3", "x", ""):
         with pytest.raises(ValueError):
-            tool.parse_seeds(bad)
+            learnable.parse_seeds(bad)
 
 
 def test_behind_the_obstacle_is_near_it_with_the_line_to_the_target_crossing_it():
@@ -31,7 +29,8 @@ def test_behind_the_obstacle_is_near_it_with_the_line_to_the_target_crossing_it(
     targets = np.array([[360.0, 300.0], [640.0, 300.0]])
     xy = np.array([[[420.0, 300.0], [420.0, 300.0], [420.0, 420.0], [200.0, 300.0]]])
     target = np.array([[1, 0, 1, 1]])
-    inside, blocked = tool.behind(rects, targets, xy, target)
+    inside, blocked = arena.behind(arena.Arena(1000.0, 600.0, rects, targets, 35.0, 50.0), xy,
+                                   target)
     # Facing T2 through the obstacle; T1 in sight; above the obstacle; far from it.
     assert inside.tolist() == [[True, False, False, False]]
     assert blocked.tolist() == [[True, False, False, True]]
@@ -44,7 +43,7 @@ def test_approaches_end_round_in_a_collision_in_monotony_or_backing_off():
     monotony = np.zeros(13, bool)
     collided[5] = True
     monotony[9] = True
-    assert tool.approaches(inside, blocked, collided, monotony) == [
+    assert lives.approaches(inside, blocked, collided, monotony) == [
         (1, 3, "round"), (4, 6, "collision"), (7, 8, "backed off"), (9, 10, "monotony"),
         (11, 13, "run ended")]
 
@@ -58,8 +57,9 @@ def test_a_rule_life_runs_from_one_write_of_its_slot_to_the_next():
     # Slot 0 rewritten by a collision at tick 3 (before that tick's competition, which the
     # new rule already wins), slot 1 by monotony at tick 5.
     writes = [(3, 0, ("collision",), [0]), (5, 0, ("monotony",), [1])]
-    lives = tool.follow_lives(ticks, robots, winner, inside, round_ticks, capture, writes, 3)
-    by = {(x.slot, x.born): x for x in lives}
+    followed = lives.follow_lives(ticks, robots, winner, inside, round_ticks, capture, writes,
+                                  3)
+    by = {(x.slot, x.born): x for x in followed}
     first = by[(0, 0)]
     assert (first.acted, first.behind, first.round, first.ended, first.ended_by) == \
         (2, 1, 1, 3, "collision")
@@ -67,10 +67,10 @@ def test_a_rule_life_runs_from_one_write_of_its_slot_to_the_next():
     assert (second.acted, second.before_capture, second.ended, second.by) == (2, 1, -1, "collision")
     assert (by[(1, 0)].acted, by[(1, 0)].ended_by) == (1, "monotony")
     assert by[(1, 5)].acted == 1 and by[(2, 0)].acted == 0
-    summary = tool.lives_summary(lives)
+    summary = lives.lives_summary(followed)
     assert summary["took a robot round"]["ended_by"]["collision"] == 1
     assert summary["took a robot round"]["ended_by"]["monotony"] == 1
-    counts = tool.write_counts(writes, lives)
+    counts = lives.write_counts(writes, followed)
     assert counts["collision"]["had taken a robot round"] == 1
     assert counts["monotony"]["had acted behind"] == 1
 
@@ -79,10 +79,10 @@ def test_the_followed_run_is_the_inprocess_run_and_sees_every_generation():
     profile = load_profile("default")
     scenario = load_scenario("fig6a")
     ticks, seed = 600, 331
-    plain = run_inprocess(scenario, 5, ticks, seed, False, profile.world, profile.brain,
-                          profile.field)
-    swarm, xy, target, winner, writes, turn, speed = tool.followed_run(scenario, 5, ticks,
-                                                                       seed, profile)
+    plain = Swarm(scenario, 5, seed, False, profile, ticks=ticks)
+    plain.run()
+    swarm, xy, target, winner, writes, turn, speed = lives.followed_run(scenario, 5, ticks,
+                                                                        seed, profile)
     assert swarm.world.event_log == plain.world.event_log
     generations = sum(b.stats.evolutions for b in swarm.brains.values())
     assert len(writes) == generations > 0
@@ -101,35 +101,32 @@ def test_frozen_rule_bases_drive_the_legs_and_the_wall_trials_in_a_world():
     brain = Brain(0, 1, profile.brain, body)
     # Every rule goes straight on at full speed: from T1's centre facing T2 it meets the
     # obstacle and never captures; facing away it drives into the wall.
-    brain.rules.rd[:] = 0
-    brain.rules.rd[:, :3] = 1  # sign bits, magnitude 0
-    brain.rules.rv[:] = 1
-    brain.rules.refresh()
+    _rules_of(brain, [1, 1, 1, 0, 0, 0, 0, 0, 0], 1)  # sign bits, magnitude 0; speed up
     straight = RuleBase.of(0, 0, brain.rules)
-    legs = tool.leg_trials(load_scenario("fig6a"))
+    legs = world_trials.leg_trials(load_scenario("fig6a"))
     assert len(legs) == 16 and legs[0].scenario.targets[0].x == 640.0
-    captured, collisions = tool.drive(straight, legs[0], profile.world, profile.brain, 400)
+    captured, collisions = world_trials.drive(straight, legs[0], profile.world, profile.brain, 400)
     assert captured == -1 and collisions >= 1
     # The wall trials' rooms: straight on meets the wall; with the wall taken away it
     # reaches the target, 600 d.u. ahead, on the tick the loop's model gives at full speed.
     import dataclasses
 
-    wall = tool.wall_trials()
+    wall = world_trials.wall_trials()
     assert len(wall) == 9 and all(len(t.scenario.obstacles) == 1 for t in wall)
     ahead = next(t for t in wall if t.heading == 0.0)
-    assert tool.drive(straight, ahead, profile.world, profile.brain, 1500)[0] == -1
+    assert world_trials.drive(straight, ahead, profile.world, profile.brain, 1500)[0] == -1
     clear = dataclasses.replace(ahead, scenario=dataclasses.replace(ahead.scenario,
                                                                     obstacles=()))
-    captured, collisions = tool.drive(straight, clear, profile.world, profile.brain, 1500)
+    captured, collisions = world_trials.drive(straight, clear, profile.world, profile.brain, 1500)
     assert 0 < captured < 200 and collisions == 0
 
 
 def test_the_stage_distance_and_its_declared_rule():
-    paper = tool.PAPER_OFF
-    assert tool.stage_distance(dict(paper)) == 0.0
+    paper = stage.PAPER_OFF
+    assert stage.stage_distance(dict(paper)) == 0.0
     doubled = {k: 2 * v for k, v in paper.items()}
-    assert tool.stage_distance(doubled) == pytest.approx(np.log(2))
-    assert tool.stage_distance({**paper, "intact_trails": 0.0}) == \
+    assert stage.stage_distance(doubled) == pytest.approx(np.log(2))
+    assert stage.stage_distance({**paper, "intact_trails": 0.0}) == \
         pytest.approx(abs(np.log(0.5 / 51.0)) / 4)
 
     def row(name, d, sd, gain):
@@ -139,18 +136,18 @@ def test_the_stage_distance_and_its_declared_rule():
     # b and c are within the noise of the closest, a; c gains most in the solo trials.
     a, b, c, far = row("a", 0.50, 0.05, 0.1), row("b", 0.55, 0.05, 0.2), \
         row("c", 0.56, 0.04, 1.5), row("far", 0.80, 0.05, 9.0)
-    chosen, near = tool.stage_choice([base, a, b, c, far])
+    chosen, near = stage.stage_choice([base, a, b, c, far])
     assert chosen["name"] == "c" and [r["name"] for r in near] == ["a", "b", "c"]
     # Gains within the tie go to the lower distance.
-    chosen, _ = tool.stage_choice([base, a, b, row("c", 0.56, 0.04, 0.5)])
+    chosen, _ = stage.stage_choice([base, a, b, row("c", 0.56, 0.04, 0.5)])
     assert chosen["name"] == "a"
     # Nothing is chosen unless it is closer than the base by more than the noise.
-    chosen, near = tool.stage_choice([row("base", 0.52, 0.05, 0.0), a])
+    chosen, near = stage.stage_choice([row("base", 0.52, 0.05, 0.0), a])
     assert chosen is None and {r["name"] for r in near} == {"a", "base"}
 
 
 def test_extras_place_collisions_and_count_spinning_and_touching():
-    scenario = load_scenario("fig6a")
+    room = arena.Arena.of(load_scenario("fig6a"), load_profile("default").world)
     ticks, robots = 8, 2
     xy = np.zeros((ticks, robots, 2))
     xy[:, 0] = (420.0, 300.0)  # behind the obstacle on T1's side
@@ -160,11 +157,11 @@ def test_extras_place_collisions_and_count_spinning_and_touching():
     turn = np.full((ticks, robots), 15, np.int8)
     speed = np.full((ticks, robots), 0.5, np.float32)
     log = [(1, 0, "collision"), (1, 1, "collision"), (2, 1, "capture"), (6, 1, "monotony")]
-    ex = tool.extras(scenario, 35.0, xy, target, turn, speed, log, 0.5)
+    ex = lives.extras(room, xy, target, turn, speed, log, 0.5)
     assert ex["collision_places"] == {"wall": 1, "obstacle": 1, "obstacle, target beyond": 1}
     assert ex["at_min_speed"] == [1.0] * 4 and ex["touching"] == [0.0, 0.0, 1.0, 1.0]
     assert ex["monotony_after_a_capture"] == 1 and ex["monotony_median_ticks_after_capture"] == 4
-    spin = tool.spinning(np.full((60, 1), 15.0))
+    spin = arena.spinning(np.full((60, 1), 15.0))
     assert not spin[:49].any() and spin[49:].all()
 
 
@@ -175,11 +172,9 @@ def test_a_rule_base_that_turns_fully_and_slows_down_stands_still_in_the_solo_tr
 
     profile = load_profile("default")
     brain = Brain(0, 1, profile.brain, BodyInfo.from_wire(profile.world.body.announce()))
-    brain.rules.rd[:] = 1  # +15 degrees
-    brain.rules.rv[:] = 0  # slow down
-    brain.rules.refresh()
+    _rules_of(brain, 1, 0)  # +15 degrees; slow down
     spinner = RuleBase.of(0, 0, brain.rules)
-    captures, collisions, span, speed, turn = tool.solo(
+    captures, collisions, span, speed, turn = world_trials.solo(
         spinner, load_scenario("fig6a"), 0, profile.world, profile.brain, ticks=400)
     assert (captures, collisions) == (0, 0)
-    assert span < tool.STILL and speed == profile.body.min_speed and turn == 15.0
+    assert span < world_trials.STILL and speed == profile.body.min_speed and turn == 15.0
