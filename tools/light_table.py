@@ -10,14 +10,10 @@ Readings come from world.sensing (the reference the compiled kernels equal bit f
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import replace
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from antnav.base.settings.world import BodyConfig, WorldConfig  # noqa: E402
-from antnav.world.sensing import (  # noqa: E402
+from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.world.sensing import (
     facing_light_peak,
     facing_light_reading,
     facing_light_readings,

@@ -17,7 +17,7 @@ import argparse
 import numpy as np
 
 from antnav.base.settings import ProfileError, load_profile
-from antnav.launcher.inprocess import run_inprocess
+from antnav.swarm import Swarm
 from antnav.world.scenario import ScenarioError, load_scenario
 
 
@@ -49,9 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, ProfileError) as exc:
         p.error(str(exc))
     robots = args.robots or scenario.robots
-    run = run_inprocess(scenario, robots, args.ticks, args.seed, False,
-                        world_config=profile.world, brain_config=profile.brain,
-                        field_config=profile.field)
+    run = Swarm(scenario, robots, args.seed, False, profile, ticks=args.ticks)
+    run.run()
     totals = run.world.totals()
     print(f"{scenario.name}, {robots} robots, {args.ticks} ticks, seed {args.seed}, profile "
           f"{profile.name}: collisions {totals['collisions']}, captures {totals['captures']}, "

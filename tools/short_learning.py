@@ -18,7 +18,7 @@ import sys
 from antnav.base.settings import load_profile
 from antnav.experiments import learning
 from antnav.experiments.stats import paired
-from antnav.launcher.inprocess import run_inprocess
+from antnav.swarm import Swarm
 from antnav.world.scenario import load_scenario
 
 
@@ -36,9 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     scenario = load_scenario(args.scenario)
     robots = args.robots or scenario.robots
     for seed in (int(s) for s in args.seeds.split(",")):
-        run = run_inprocess(scenario, robots, args.ticks, seed, pheromone=False,
-                            world_config=profile.world, brain_config=profile.brain,
-                            field_config=profile.field)
+        run = Swarm(scenario, robots, seed, False, profile, ticks=args.ticks)
+        run.run()
         ids = sorted({b.robot for b in run.rule_bases})
         randoms = learning.random_bases(ids, seed, profile.brain, profile.world)
         scores, _ = learning.score([*run.rule_bases, *randoms], profile.world, profile.brain,
