@@ -1,20 +1,15 @@
-"""One bad, slow or noisy peer cannot stall, split or reshape a run (tools/chaos.py --peer):
-each test is one short lockstep run with one misbehaving peer in it, against the clean
-in-process run of the same seed."""
+"""One bad, slow or noisy peer cannot stall, split or reshape a run (antnav.reliability;
+tools/chaos.py --peer): each test is one short lockstep run with one misbehaving peer in it,
+against the clean in-process run of the same seed."""
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from swarm_helpers import wait_until
 
-from swarm_helpers import wait_until  # noqa: E402
-
-from antnav.base.transport import free_port  # noqa: E402
-from tools.chaos import peer_run  # noqa: E402
+from antnav.base.transport import free_port
+from antnav.reliability.peer_runs import peer_run
 
 
 def _ok(report: dict) -> dict:
@@ -123,7 +118,7 @@ def test_a_listener_on_every_key_neither_slows_nor_stalls_the_run(tmp_path, monk
     nor, SIGSTOPped with a 1 s lease, a stall when the hub drops it, nor anyone's presence
     (docs/RELIABILITY.md, "A listener"). Loose bounds for a shared two-core machine: half
     the pace, a 2.5 s gap."""
-    from tools.listener_probe import (
+    from antnav.reliability.listeners import (
         FROZEN_LEASE_ENV,
         TickWatch,
         attach,
