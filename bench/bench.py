@@ -27,22 +27,18 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-for _p in (ROOT, ROOT / "bench"):
-    if str(_p) not in sys.path:
-        sys.path.insert(0, str(_p))
+import pymunk
+from floor import positive, run_floor, sigint_deferred  # bench/ is this script's sys.path[0]
 
-import pymunk  # noqa: E402
-from floor import positive, run_floor, sigint_deferred  # noqa: E402
-
-import antnav.launcher.inprocess  # noqa: E402
-from antnav.base.settings import DEFAULT, Profile, ProfileError, load_profile  # noqa: E402
-from antnav.launcher.inprocess import run_inprocess  # noqa: E402
-from antnav.launcher.processes import cmdline, program_of  # noqa: E402
-from antnav.pheromone.field import PheromoneField  # noqa: E402
-from antnav.robot.brain import Brain  # noqa: E402
-from antnav.world.kernels import CompiledSensing  # noqa: E402
-from antnav.world.scenario import (  # noqa: E402
+import antnav.swarm
+from antnav.base.settings import DEFAULT, Profile, ProfileError, load_profile
+from antnav.launcher.processes import cmdline, program_of
+from antnav.pheromone.field import PheromoneField
+from antnav.robot.brain import Brain
+from antnav.robot.rules import JointCompetition
+from antnav.swarm import Swarm
+from antnav.world.kernels import CompiledSensing
+from antnav.world.scenario import (
     Rect,
     Scenario,
     ScenarioError,
@@ -50,7 +46,9 @@ from antnav.world.scenario import (  # noqa: E402
     load_scenario,
     scenario_to_toml,
 )
-from antnav.world.sim import World  # noqa: E402
+from antnav.world.sim import World
+
+ROOT = Path(__file__).resolve().parents[1]
 
 FIG4_MAX_ROBOTS = 50  # above this, the tiled 3 x 3 arena (fig4 has no room for 200)
 SEED = 1  # launch.py's default seed: the in-process and distributed runs do the same work
@@ -114,7 +112,7 @@ def distributed_ticks(n: int, args: argparse.Namespace) -> int:
 def instrumented() -> Iterator[dict[str, float]]:
     """Patch the hot functions with time accumulators (seconds per category) for the
     duration of the block, then restore them. Only the outermost timed call counts, and
-    nothing counts inside World.add_robot (set-up, outside run_inprocess's wall time)."""
+    nothing counts inside World.add_robot (set-up, outside the run's wall time)."""
     totals = dict.fromkeys(CATEGORIES, 0.0)
     busy = [0]  # > 0 while inside a timed call or add_robot
     patches: list[tuple[Any, str, Any]] = []
@@ -157,7 +155,8 @@ def instrumented() -> Iterator[dict[str, float]]:
         # The in-process runner decides in three steps, the competition batched over brains.
         patch(Brain, "competition_inputs", timer("deciding"))
         patch(Brain, "act_on", timer("deciding"))
-        patch(antnav.launcher.inprocess, "joint_winners", timer("deciding"))
+        patch(antnav.swarm, "joint_winners", timer("deciding"))
+        patch(JointCompetition, "winners", timer("deciding"))
         patch(PheromoneField, "read", timer("pheromone"))
         patch(PheromoneField, "deposit", timer("pheromone"))
         patch(pymunk.Space, "step", timer("physics"))
@@ -187,12 +186,13 @@ class InProcess:
 def measure_inprocess(n: int, ticks: int, repeat: int, profile: Profile) -> InProcess:
     scenario = arena_for(n)
     result = InProcess(ticks, split_us={k: [] for k in (*CATEGORIES, "other")})
-    configs = (profile.world, profile.brain, profile.field)
     for r in range(repeat):
-        run = run_inprocess(scenario, n, ticks, SEED, True, *configs)  # plain: speed
+        run = Swarm(scenario, n, SEED, True, profile, ticks=ticks)  # plain: speed
+        run.run()
         result.ticks_per_s.append(run.world.tick / run.wall_time_s)
         with instrumented() as totals:  # separate run: instrumentation costs time
-            timed = run_inprocess(scenario, n, ticks, SEED, True, *configs)
+            timed = Swarm(scenario, n, SEED, True, profile, ticks=ticks)
+            timed.run()
         if not all(totals.values()):
             log(f"  warning: nothing timed for {[k for k, v in totals.items() if not v]}; "
                 "has a patched function been renamed?")

@@ -25,10 +25,9 @@ import threading
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from antnav.base.transport import free_port, open_session
 
-from antnav.base.transport import free_port, open_session  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 class Counter:

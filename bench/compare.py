@@ -7,7 +7,7 @@ A checkout of issue 22 on is installed under the name antnav (its folders mapped
 it runs with the interpreter of an environment it is installed in: ``--python-new
 venv/bin/python`` (and ``--python-old`` likewise for a second such checkout).
 
-Each run is a fresh process timing ``run_inprocess`` (set-up excluded) on fig4, seed 1, with
+Each run is a fresh process timing an in-process run (set-up excluded) on fig4, seed 1, with
 the same profile's values in both checkouts (``--profile``, default ``default``; a checkout
 from before profiles, issue 12, has only its dataclass defaults: ``--profile legacy``); runs
 of the two versions alternate, so load that drifts hits both alike. Prints the medians.
@@ -24,24 +24,30 @@ from pathlib import Path
 
 _RUN = """
 import json, os, sys
-sys.path.insert(0, sys.argv[1])
-if os.path.isdir(os.path.join(sys.argv[1], "base", "settings")):  # issue 22 on
+# python -c runs in the checkout (cwd), whose folders come first on sys.path.
+try:  # a checkout whose swarm steps itself
     from antnav.base.settings import load_profile
-    from antnav.launcher.inprocess import run_inprocess
+    from antnav.swarm import Swarm
     from antnav.world.scenario import load_scenario
-else:
-    try:
+except ImportError:
+    Swarm = None
+    if os.path.isdir(os.path.join(sys.argv[1], "base", "settings")):  # base/ at the root
+        from antnav.base.settings import load_profile
         from antnav.launcher.inprocess import run_inprocess
-    except ImportError:  # a checkout from before the launcher moved into antnav/
-        from launcher.inprocess import run_inprocess
-    from world.scenario import load_scenario
-    try:
-        from antnav.runconfig import load_profile
-    except ImportError:  # before antnav.runconfig (issue 18)
+        from antnav.world.scenario import load_scenario
+    else:
         try:
-            from antnav.profiles import load_profile
-        except ImportError:  # before profiles (issue 12): the dataclass defaults are legacy's
-            load_profile = None
+            from antnav.launcher.inprocess import run_inprocess
+        except ImportError:  # a checkout from before the launcher moved into antnav/
+            from launcher.inprocess import run_inprocess
+        from world.scenario import load_scenario
+        try:
+            from antnav.runconfig import load_profile
+        except ImportError:  # before antnav.runconfig
+            try:
+                from antnav.profiles import load_profile
+            except ImportError:  # before profiles: the dataclass defaults are legacy's
+                load_profile = None
 robots, ticks, profile = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 if load_profile is None:
     if profile != "legacy":
@@ -50,7 +56,11 @@ if load_profile is None:
 else:
     p = load_profile(profile)
     configs = (p.world, p.brain, p.field)
-run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True, *configs)
+if Swarm is not None:
+    run = Swarm(load_scenario("fig4"), robots, 1, True, p, ticks=ticks)
+    run.run()
+else:
+    run = run_inprocess(load_scenario("fig4"), robots, ticks, 1, True, *configs)
 print(json.dumps(ticks / run.wall_time_s))
 """
 

@@ -34,15 +34,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+import msgpack
+import zenoh
 
-import msgpack  # noqa: E402
-import zenoh  # noqa: E402
-
-from antnav.base.protocol import Keys  # noqa: E402
-from antnav.base.transport import (  # noqa: E402
+from antnav.base.protocol import Keys
+from antnav.base.transport import (
     PARENT_ENV,
     exit_with_parent,
     free_port,
@@ -50,6 +46,8 @@ from antnav.base.transport import (  # noqa: E402
     use_one_zenoh_thread,
     zenoh_config,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @dataclass(frozen=True)

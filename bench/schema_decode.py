@@ -25,12 +25,11 @@ import tempfile
 import timeit
 from pathlib import Path
 
+import msgpack
+
+from antnav.base import protocol as new
+
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-
-import msgpack  # noqa: E402
-
-from antnav.base import protocol as new  # noqa: E402
 
 # The protocol module (then antnav/protocol.py) before its messages were declared (revision
 # 1.5, hand-written checks and fast paths), read from the repository's history.
@@ -52,7 +51,12 @@ def load_old(rev: str = HANDWRITTEN_AT):
                 continue  # before the declarations, and after the Structs: none
             sys.exit(f"error: cannot read antnav/{name} at {rev} from git: {exc}")
         (package / name).write_text(source)
-    sys.path.insert(0, str(package.parent))
+    # A package of its own, imported from its folder (its modules import one another).
+    spec = importlib.util.spec_from_file_location("old_antnav", package / "__init__.py",
+                                                  submodule_search_locations=[str(package)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["old_antnav"] = module
+    spec.loader.exec_module(module)
     return importlib.import_module("old_antnav.protocol")
 
 

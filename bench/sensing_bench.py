@@ -11,18 +11,14 @@ random (overlapping) poses, the worst case for the neighbour cull, and on fig4 t
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from antnav.base.settings.world import BodyConfig  # noqa: E402
-from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, free_start_poses  # noqa: E402
-from antnav.world.sensing import Geometry, light, obstacle_gaps, proximity, robot_gaps  # noqa: E402
+from antnav.base.settings.world import BodyConfig
+from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, free_start_poses
+from antnav.world.sensing import Geometry, light, obstacle_gaps, proximity, robot_gaps
 
 
 def tiled(s: Scenario, k: int) -> Scenario:
