@@ -99,7 +99,7 @@ def start_listener(endpoint: str, kind: str, key: str) -> subprocess.Popen:
                             stdin=subprocess.DEVNULL)
 
 
-def attach(endpoint: str, kind: str, key: str, settle_s: float = 1.0):
+def attach(endpoint: str, kind: str, key: str, settle_s: float = 1.0) -> subprocess.Popen:
     """Start a listener and give it ``settle_s`` to subscribe (then freeze it if frozen)."""
     proc = start_listener(endpoint, kind, key)
     time.sleep(settle_s)

@@ -13,7 +13,9 @@ from functools import cached_property
 
 import numpy as np
 
+from antnav.base.settings.world import WorldConfig
 from antnav.world import sensing
+from antnav.world.scenario import Scenario
 
 NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
@@ -37,7 +39,7 @@ class Arena:
     capture_radius: float
 
     @classmethod
-    def of(cls, scenario, world_config) -> Arena:
+    def of(cls, scenario: Scenario, world_config: WorldConfig) -> Arena:
         return cls(scenario.width, scenario.height,
                    np.array([[o.x0, o.y0, o.x1, o.y1] for o in scenario.obstacles],
                             float).reshape(-1, 4),
@@ -94,7 +96,8 @@ def nearest_is_wall(arena: Arena, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         <= sensing.obstacle_distances(arena.geometry, x, y)
 
 
-def bearing_off(x, y, heading, tx, ty) -> np.ndarray:
+def bearing_off(x: np.ndarray, y: np.ndarray, heading: np.ndarray, tx: np.ndarray,
+                ty: np.ndarray) -> np.ndarray:
     """Degrees from the heading to the target, in [-180, 180): + the target is to the left."""
     bearing = np.degrees(np.arctan2(np.asarray(ty) - y, np.asarray(tx) - x))
     return (bearing - np.asarray(heading) + 180.0) % 360.0 - 180.0

@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from antnav.base.settings import Profile
 from antnav.swarm import Swarm
 from antnav.world import sensing
+from antnav.world.scenario import Scenario
 
 from .arena import Arena, behind, nearest_is_wall, spinning
 
@@ -80,7 +82,13 @@ def _genes(brain) -> np.ndarray:
     return np.concatenate([r.ro, r.ra, r.rd, r.rv], axis=1)
 
 
-def followed_run(scenario, robots: int, ticks: int, seed: int, profile):
+Write = tuple[int, int, tuple[str, ...], list[int]]  # tick, robot, event kinds, slots
+EventLog = Sequence[tuple[int, int, str]]  # the world's: tick, robot, kind
+
+
+def followed_run(scenario: Scenario, robots: int, ticks: int, seed: int, profile: Profile,
+                 ) -> tuple[Swarm, np.ndarray, np.ndarray, np.ndarray, list[Write], np.ndarray,
+                            np.ndarray]:
     """One pheromone-off run (antnav.Swarm, as every in-process run) with, every tick and
     robot, the pose at the tick's start, the current target and the slot that acted, and
     every write of a rule: (swarm, xy (T, R, 2), target (T, R), winner (T, R), writes:
@@ -125,7 +133,7 @@ TOUCH_GAP = 5.0  # d.u.: two rims this close are touching
 
 
 def extras(arena: Arena, xy: np.ndarray, target: np.ndarray, turn: np.ndarray,
-           speed: np.ndarray, event_log, min_speed: float) -> dict:
+           speed: np.ndarray, event_log: EventLog, min_speed: float) -> dict:
     """What else the run shows, per quarter where it moves: where collisions happen (the
     nearest solid a wall or the obstacle, and at the obstacle with the target beyond it);
     the share of robot-ticks spinning (the circling test's window) and at the minimum speed;
@@ -243,7 +251,7 @@ def lives_summary(lives: Sequence[Life]) -> dict:
     return out
 
 
-def write_counts(writes, lives: Sequence[Life]) -> dict:
+def write_counts(writes: Sequence[Write], lives: Sequence[Life]) -> dict:
     """Per event kind: the generations, rules written, and how many of the rules they
     overwrote had acted behind the obstacle / taken a robot round / acted just before a
     capture in the life that ended."""
@@ -265,7 +273,8 @@ def write_counts(writes, lives: Sequence[Life]) -> dict:
     return out
 
 
-def analyse_run(scenario, profile, xy, target, winner, writes, event_log) -> dict:
+def analyse_run(scenario: Scenario, profile: Profile, xy: np.ndarray, target: np.ndarray,
+                winner: np.ndarray, writes: Sequence[Write], event_log: EventLog) -> dict:
     """Approaches to the obstacle and their endings; the rule lives and what ended them."""
     ticks, robots = target.shape
     inside, blocked = behind(Arena.of(scenario, profile.world), xy, target)

@@ -52,12 +52,12 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.base.settings import ProfileError, apply_overrides, load_profile
+from antnav.base.settings import Profile, ProfileError, apply_overrides, load_profile
 from antnav.base.settings.brain import BodyInfo
 from antnav.experiments import trials
 from antnav.experiments.learning import examine_run, load_or_test, random_bases
 from antnav.robot import rulebase
-from antnav.world.scenario import ScenarioError, load_scenario
+from antnav.world.scenario import Scenario, ScenarioError, load_scenario
 
 from . import behaviour
 from .arena import Arena, bearing_off, seeking, share
@@ -142,7 +142,7 @@ def _meta(job: Job, profile) -> dict:
             "values_hash": profile.values_hash(), "pheromone": False}
 
 
-def build_profile(name: str, overrides: dict):
+def build_profile(name: str, overrides: dict) -> Profile:
     profile = load_profile(name)
     if overrides:
         label = ",".join(f"{t}.{k}={v}" for t, kv in overrides.items() for k, v in kv.items())
@@ -187,7 +187,8 @@ def learning_summary(run_dir: Path) -> dict:
 # -- putting it together -----------------------------------------------------------------
 
 
-def analyse(out: Path, scenario, profile, seeds: Sequence[int], ticks: int) -> dict:
+def analyse(out: Path, scenario: Scenario, profile: Profile, seeds: Sequence[int],
+            ticks: int) -> dict:
     arena = Arena.of(scenario, profile.world)
     body_info = BodyInfo.from_wire(profile.world.body.announce())
     per_seed = {}

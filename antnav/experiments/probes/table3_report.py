@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -20,7 +21,7 @@ def _ms(values, digits: int = 1, scale: float = 1.0) -> str:
     return f"{_f(m, digits)} ± {_f(s, digits)}"
 
 
-def mean_sd(values) -> tuple[float, float]:
+def mean_sd(values: Sequence[float | None]) -> tuple[float, float]:
     a = np.asarray([v for v in values if v is not None], float)
     if a.size == 0:
         return float("nan"), float("nan")

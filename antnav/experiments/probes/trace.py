@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from antnav.base.settings import Profile
 from antnav.swarm import Swarm
+from antnav.world.scenario import Scenario
 
 EVENT_KINDS = ("collision", "capture", "monotony", "contact")
 
@@ -35,7 +37,8 @@ class Trace:
             return cls(**{k: f[k] for k in cls.__dataclass_fields__})
 
 
-def probe_run(scenario, robots: int, ticks: int, seed: int, profile) -> tuple[Swarm, Trace]:
+def probe_run(scenario: Scenario, robots: int, ticks: int, seed: int, profile: Profile,
+              ) -> tuple[Swarm, Trace]:
     """One pheromone-off run, stepped as every in-process run is (antnav.Swarm), and its
     trace recorded tick by tick by an observer: (the swarm after its run, Trace)."""
     swarm = Swarm(scenario, robots, seed, False, profile, ticks=ticks)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.world import WorldConfig
 from antnav.experiments import trials
 from antnav.experiments.learning import controllers, random_bases, run_configs
 from antnav.experiments.stats import paired
@@ -43,7 +44,7 @@ class WorldTrial:
     heading: float
 
 
-def leg_trials(scenario) -> list[WorldTrial]:
+def leg_trials(scenario: Scenario) -> list[WorldTrial]:
     """From each target's centre, the next target current, at 8 headings: the legs of the
     capture cycle in the arena itself."""
     out = []
@@ -71,7 +72,8 @@ def wall_trials() -> list[WorldTrial]:
     return out
 
 
-def drive(base, trial: WorldTrial, world_config, brain_config, budget: int = BUDGET,
+def drive(base: RuleBase, trial: WorldTrial, world_config: WorldConfig,
+          brain_config: BrainConfig, budget: int = BUDGET,
           ) -> tuple[int, int]:
     """One frozen rule base (a RuleBase) through one trial in a world: (capture tick or -1,
     collisions)."""
@@ -92,7 +94,8 @@ SOLO_TICKS = 8000  # ticks a frozen robot drives alone in the arena: a fifth of 
 STILL = 50.0
 
 
-def solo(base, scenario, start: int, world_config, brain_config, ticks: int = SOLO_TICKS,
+def solo(base: RuleBase, scenario: Scenario, start: int, world_config: WorldConfig,
+         brain_config: BrainConfig, ticks: int = SOLO_TICKS,
          ) -> tuple[int, int, float, float, float]:
     """One frozen rule base alone in the arena from the scenario's start ``start`` for
     ``ticks`` ticks, capturing the targets in order as in a run: (captures, collisions, the
@@ -128,7 +131,8 @@ def frozen_brain(base: RuleBase, config: BrainConfig, body: BodyInfo) -> Brain:
     return brain
 
 
-def loop_wall(bases, brain_config, world_config) -> list[tuple[int, int]]:
+def loop_wall(bases: Sequence[RuleBase], brain_config: BrainConfig, world_config: WorldConfig,
+              ) -> list[tuple[int, int]]:
     """The learning test's own loop on the wall trials: (captures, collisions) per base."""
     body = BodyInfo.from_wire(world_config.body.announce())
     captured, collisions = trials.run(controllers(bases, brain_config, body), world_config,
