@@ -100,11 +100,19 @@ def _reading(reading):
         (reading.kind, reading.concentration)
 
 
+# Optional fields added after the oracle's revision (1.5): left out, as the oracle's messages
+# had them, when they hold their default.
+NEWER_FIELDS = {("Status", "missing"): []}
+
+
 def _value(message):
     """A decoded message as comparable plain values, with their exact types."""
     if isinstance(message, msgspec.Struct) or dataclasses.is_dataclass(message):
         names = message.__struct_fields__ if isinstance(message, msgspec.Struct) else \
             [f.name for f in dataclasses.fields(message)]
+        cls = type(message).__name__
+        names = [n for n in names if (cls, n) not in NEWER_FIELDS
+                 or getattr(message, n) != NEWER_FIELDS[cls, n]]
         return (type(message).__name__,
                 tuple(_reading(getattr(message, n)) if n == "reading" else
                       _value(getattr(message, n)) for n in names))

@@ -19,6 +19,7 @@ from antnav.base.protocol import Keys
 from antnav.base.security import SecurityError, load_router_settings
 from antnav.base.settings import ProfileError, default_run_config
 from antnav.base.transport import (
+    GAVE_UP,
     START_TIMEOUT_S,
     exit_with_parent,
     is_loopback,
@@ -32,7 +33,7 @@ from antnav.base.transport import (
 from .checkpoint import CheckpointError
 from .run_config import field_shape_of, world_config_of
 from .scenario import ScenarioError, load_scenario, robot_count
-from .server import ServerOptions, WorldServer
+from .server import REALTIME_GRACE_S, ServerOptions, WorldServer
 from .sim import World
 from .zenoh_link import ZenohLink
 
@@ -75,10 +76,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    "launch.py --record gives both): the world waits for its link when it is "
                    "full, so it gets every message; any other listener's full link drops "
                    "what does not fit (docs/RELIABILITY.md; repeatable)")
-    p.add_argument("--presence-grace", type=float, default=ServerOptions.presence_grace_s,
+    p.add_argument("--presence-grace", type=float, default=None,
                    metavar="S", help="seconds a robot whose presence went stays in the world "
-                   "before it is declared gone; back within it, it never left (default "
-                   "%(default)s; 0: at once)")
+                   "before it is declared gone; back within it, it never left (default: "
+                   f"lockstep keeps its seat for as long as it takes, real time "
+                   f"{REALTIME_GRACE_S:g} s; 0: at once)")
+    p.add_argument("--give-up-after", type=float, default=None, metavar="S",
+                   help="lockstep: end the run, as partial and with exit code "
+                        f"{GAVE_UP}, when a tick has waited S seconds for its robots "
+                        "(default: wait as long as it takes)")
     p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
                    help="lockstep: a robot with no act after S seconds coasts for the tick and "
                         "misses it; summary.json then marks the run (default: wait for every "
@@ -106,8 +112,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--checkpoint-every must be >= 0")
     if args.resume and args.out is None:
         p.error("--resume needs --out, the folder that holds the checkpoint")
-    if not (math.isfinite(args.presence_grace) and args.presence_grace >= 0):
+    if args.presence_grace is not None and not (math.isfinite(args.presence_grace)
+                                                and args.presence_grace >= 0):
         p.error("--presence-grace must be a finite number of seconds >= 0")
+    if args.give_up_after is not None and not (math.isfinite(args.give_up_after)
+                                               and args.give_up_after > 0):
+        p.error("--give-up-after must be a finite number of seconds > 0")
     if args.tick_deadline is not None and not (math.isfinite(args.tick_deadline)
                                                and args.tick_deadline > 0):
         p.error("--tick-deadline must be a finite number of seconds > 0")
@@ -167,7 +177,8 @@ def main(argv: list[str] | None = None) -> int:
                             resume=args.resume, wait_recorder=args.wait_recorder,
                             run_id=args.run_id,
                             presence_grace_s=args.presence_grace,
-                            tick_deadline_s=args.tick_deadline)
+                            tick_deadline_s=args.tick_deadline,
+                            give_up_after_s=args.give_up_after)
     listen = args.listen if args.listen or args.connect else ["tcp/127.0.0.1:7447"]
     stop_requested = threading.Event()
     # From the start: a stop during start-up (compiling) still ends in results, not a kill.
@@ -231,6 +242,11 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         finally:
             server.close()
+    if server.gave_up is not None:
+        print(f"error: gave up at tick {server.gave_up['tick']}: waited "
+              f"{server.gave_up['after_s']:g} s for robots {server.gave_up['waiting_for']} "
+              f"(--give-up-after); the results written are partial", file=sys.stderr)
+        return GAVE_UP
     return 0
 
 

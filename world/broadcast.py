@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 from antnav.base.protocol import (
     PROTOCOL_MINOR,
+    Missing,
     ProtocolError,
     Scene,
     ScenePose,
@@ -34,16 +35,19 @@ class Broadcast:
         self.pheromone = pheromone
         self.run_config = run_config
         self.run_id = run_id
+        self.realtime_hz = realtime_hz
         # A scene every scene_every ticks in lockstep; in real time about every 1/30 s.
         self.scene_every = (max(1, int(realtime_hz // 30)) if realtime_hz
                             else max(1, scene_every))
 
-    def status(self, state: str, ticks_per_s: float) -> None:
+    def status(self, state: str, ticks_per_s: float, missing: list[Missing] | None = None
+               ) -> None:
+        """``missing``: the robots a lockstep tick is waiting for, while it waits."""
         world = self.world
         totals = {k: v for k, v in world.totals().items() if isinstance(v, int)}
         self.link.publish_status(encode(Status(
             tick=world.tick, ticks=self.ticks, state=state, ticks_per_s=round(ticks_per_s, 1),
-            robots=sorted(world.robots), totals=totals)))
+            robots=sorted(world.robots), totals=totals, missing=missing or [])))
 
     def scene_now(self, state: str, paused: bool) -> Scene:
         stats = summarise_stats(self.world.all_stats())
@@ -59,7 +63,9 @@ class Broadcast:
     def info(self) -> dict:
         return {"v": 1, "minor": PROTOCOL_MINOR, **self.world.info(), "run": self.run_id,
                 "seed": self.world.seed, "pheromone": self.pheromone,
-                "run_config": self.run_config, "ticks": self.ticks}
+                "run_config": self.run_config, "ticks": self.ticks,
+                # A robot waits for a lockstep world for as long as it takes (1.6).
+                **({"realtime_hz": self.realtime_hz} if self.realtime_hz else {})}
 
 
 def answer(query: Query, where: str, make: Callable[[], dict], rejections: Rejections) -> None:

@@ -34,6 +34,10 @@ SENSE_REPEAT_S = 2.0
 TICK_REPEAT_S = 0.5
 # The longest a lockstep world waits for one message before it looks at its timers.
 POLL_S = 0.5
+# chosen: while a lockstep tick has waited this long, the world says so every this often
+# (a Status naming who is missing, and the give-up limit checked): a progress line that
+# moves each second, for a run that only waits.
+WAIT_REPORT_S = 1.0
 
 
 class Clock:
@@ -107,21 +111,24 @@ class Clock:
 class LockstepClock(Clock):
     def __init__(self, world: World, link: Link, intake: ActIntake, presence: Presence,
                  readings: Readings, deadline_s: float | None,
-                 now: Callable[[], float]) -> None:
+                 now: Callable[[], float],
+                 on_wait: Callable[[float], None] | None = None) -> None:
         super().__init__(world, link, intake, now)
         self.presence = presence
         self.readings = readings
         # None: wait as long as it takes, so a run depends on nothing but its seed.
         self.deadline_s = deadline_s
         self.fixed_patience = POLL_S if deadline_s is None else None
+        # Told how long the tick has waited, every WAIT_REPORT_S once it has waited that long.
+        self.on_wait = on_wait
         self._repeat_tick = False
-        self._started = self._said = self._resent = self._warned = 0.0
+        self._started = self._said = self._resent = self._warned = self._reported = 0.0
         self._due = 0.0  # nothing of the timers below is due before this
 
     def open(self, tick: int, senses: dict[int, bytes], repeat_tick: bool) -> None:
         super().open(tick, senses, repeat_tick)
         self._repeat_tick = repeat_tick
-        self._started = self._said = self._resent = self._warned = self._now()
+        self._started = self._said = self._resent = self._warned = self._reported = self._now()
         self._schedule()
 
     def patience(self) -> float:
@@ -151,11 +158,21 @@ class LockstepClock(Clock):
                         "" if self.deadline_s is not None else
                         " (python -m antnav.world --tick-deadline S ends such waits)")
             self._warned = now
+        if self.on_wait is not None and now - self._reported >= WAIT_REPORT_S:
+            self._reported = now
+            self.on_wait(now - self._started)
         self._schedule()
         return None
 
+    @property
+    def waited(self) -> float:
+        """How long the tick in play has waited for its Acts (0 between ticks)."""
+        return 0.0 if self.tick is None else self._now() - self._started
+
     def _schedule(self) -> None:
         due = min(self._resent + SENSE_REPEAT_S, self._warned + STALL_WARNING_S)
+        if self.on_wait is not None:
+            due = min(due, self._reported + WAIT_REPORT_S)
         if self._repeat_tick:
             due = min(due, self._said + TICK_REPEAT_S)
         if self.deadline_s is not None:

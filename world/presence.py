@@ -14,7 +14,9 @@ log = logging.getLogger(__name__)
 
 
 class Presence:
-    def __init__(self, grace_s: float, now: Callable[[], float]) -> None:
+    def __init__(self, grace_s: float | None, now: Callable[[], float]) -> None:
+        # None: a robot whose token went keeps its seat for as long as it takes (lockstep: a
+        # partition of any length is a pause); else it leaves after this many seconds.
         self.grace_s = grace_s
         self._now = now
         self.alive: set[int] = set()  # robots whose token is up
@@ -43,16 +45,20 @@ class Presence:
         self.joining.discard(rid)
         if not in_world:
             return False
-        if self.grace_s <= 0:
+        if self.grace_s is not None and self.grace_s <= 0:
             return True
         self.gone[rid] = self._now()
-        log.warning("robot %d's presence went at tick %d; it leaves unless it is back within "
-                    "%g s", rid, tick, self.grace_s)
+        if self.grace_s is None:
+            log.warning("robot %d's presence went at tick %d; its seat is kept and the world "
+                        "waits for it", rid, tick)
+        else:
+            log.warning("robot %d's presence went at tick %d; it leaves unless it is back "
+                        "within %g s", rid, tick, self.grace_s)
         return False
 
     def expired(self) -> list[int]:
-        """The robots whose grace has just run out: they leave."""
-        if not self.gone:
+        """The robots whose grace has just run out: they leave (never, with no grace)."""
+        if not self.gone or self.grace_s is None:
             return []
         now = self._now()
         over = [rid for rid, since in self.gone.items() if now - since >= self.grace_s]

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from antnav.base.protocol import Keys, ProtocolError, decode_control, encode
+from antnav.base.protocol import Keys, Missing, ProtocolError, decode_control, encode
 from antnav.base.transport import Rejections
 
 from . import results
@@ -59,6 +59,9 @@ WAITING, RUNNING, FINISHED = "waiting", "running", "finished"
 # How long the loop waits for a message while nothing else can become due: paused, or no
 # robot to tick for.
 IDLE_S = 0.2
+# chosen: in real time a robot whose presence went leaves after this long unless given
+# another grace (5 s covers a Wi-Fi reconnection); a lockstep world keeps its seat instead.
+REALTIME_GRACE_S = 5.0
 
 
 @dataclass
@@ -81,12 +84,17 @@ class ServerOptions:
     # chosen: a scene (poses and counters, for viewers) every 10 ticks: ~70 a second in a
     # 5-robot lockstep run, more than a page draws; in real time every ~1/30 s.
     scene_every: int = 10
-    # chosen: how long a robot whose presence went (its link closed: killed, or a network gap
-    # or freeze beyond the 10 s lease) stays in the world before it is declared gone. One that
+    # How long a robot whose presence went (its link closed: killed, or a network gap or
+    # freeze beyond the 10 s lease) stays in the world before it is declared gone. One that
     # comes back within it (zenoh clients reconnect by themselves in ~1-2 s) never left: it is
-    # sent its Sense again and the run goes on as if nothing happened. 5 s covers a Wi-Fi
-    # reconnection; a lockstep world waits for the robot meanwhile. 0: gone at once.
-    presence_grace_s: float = 5.0
+    # sent its Sense again and the run goes on as if nothing happened. None (the default): a
+    # lockstep world keeps its seat for as long as it takes, so a partition of any length is
+    # a pause; real time gives REALTIME_GRACE_S. 0: gone at once.
+    presence_grace_s: float | None = None
+    # Lockstep: a tick that has waited this many seconds for its robots ends the run, as
+    # partial (summary.json's ``gave_up``), instead of waiting on. None (the default): wait as
+    # long as it takes.
+    give_up_after_s: float | None = None
     # Lockstep: after this many seconds without a robot's Act the robot coasts for the tick
     # (turn 0, speed kept, no retrace) and the tick counts as missed for it; summary.json then
     # records the run as timed. None (the default): wait as long as it takes, so a run depends
@@ -123,13 +131,13 @@ class WorldServer:
                                pheromone=options.pheromone, wait_recorder=options.wait_recorder,
                                out=options.out, resume=options.resume, run_id=options.run_id,
                                start_timeout_s=options.start_timeout_s, now=now)
-        self.presence = Presence(options.presence_grace_s, now)
+        self.presence = Presence(self.presence_grace_s, now)
         self.intake = ActIntake(world, link, self.rejections, realtime=bool(hz))
         self.readings = Readings(world, link, self.rejections, pheromone=options.pheromone,
                                  batched=not hz, ticks=options.ticks)
         self.clock = (RealtimeClock(world, link, self.intake, hz, now) if hz else
                       LockstepClock(world, link, self.intake, self.presence, self.readings,
-                                    options.tick_deadline_s, now))
+                                    options.tick_deadline_s, now, on_wait=self._waiting))
         self.broadcast = Broadcast(world, link, ticks=options.ticks,
                                    pheromone=options.pheromone, run_config=options.run_config,
                                    run_id=self.startup.run_id, realtime_hz=hz,
@@ -141,6 +149,8 @@ class WorldServer:
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.holding = False  # a pause has begun between two ticks (and been announced)
         self._started = time.perf_counter()  # for ticks/s: from the start of tick 0
+        # Why the run was ended before its last tick by the give-up limit, if it was.
+        self.gave_up: dict | None = None
         self._handlers: dict[type, Callable] = {
             ActArrived: self.intake.take, ControlArrived: self._on_control,
             RobotToken: self._on_robot, StoreToken: self._on_store,
@@ -150,6 +160,14 @@ class WorldServer:
     @property
     def run_id(self) -> str:
         return self.startup.run_id
+
+    @property
+    def presence_grace_s(self) -> float | None:
+        """The grace in force: None keeps a vanished robot's seat for as long as it takes."""
+        grace = self.options.presence_grace_s
+        if grace is None and self.options.realtime_hz:
+            return REALTIME_GRACE_S
+        return grace
 
     # -- the loop -----------------------------------------------------------
 
@@ -314,6 +332,24 @@ class WorldServer:
         self.outputs.checkpoint(extra, self.summary(time.perf_counter() - self._started,
                                                     complete=False, partial=True))
 
+    def _waiting(self, waited: float) -> None:
+        """A lockstep tick has waited ``waited`` seconds: say whom for, and end the run if
+        that is beyond the operator's limit."""
+        gone = self.presence.gone
+        missing = [Missing(robot=rid, seconds=round(waited, 1), present=rid not in gone)
+                   for rid in sorted(self.clock.missing())]
+        elapsed = time.perf_counter() - self._started
+        self.broadcast.status(RUNNING, self.world.tick / elapsed if elapsed > 0 else 0.0,
+                              missing)
+        limit = self.options.give_up_after_s
+        if limit is None or waited < limit or self.stop_requested.is_set():
+            return
+        robots = [m.robot for m in missing]
+        self.gave_up = {"after_s": limit, "tick": self.world.tick, "waiting_for": robots}
+        log.error("gave up at tick %d: waited %.0f s for robots %s (--give-up-after %g); "
+                  "ending the run as partial", self.world.tick, waited, robots, limit)
+        self.stop_requested.set()
+
     def _depart(self, rid: int) -> None:
         self.clock.forget(rid)
         if rid in self.world.robots:
@@ -386,7 +422,7 @@ class WorldServer:
         options = self.options
         extra = {"rejections": dict(self.rejections.counts),
                  "act_refusals": dict(self.intake.refusals),
-                 "presence_grace_s": options.presence_grace_s,
+                 "presence_grace_s": self.presence_grace_s,
                  "timing": (f"realtime {options.realtime_hz:g} Hz"
                             if options.realtime_hz else "lockstep")}
         if options.tick_deadline_s is not None and not options.realtime_hz:
@@ -398,6 +434,8 @@ class WorldServer:
             extra["series_every"] = self.world.series_every
         if self.startup.resumed_from is not None:
             extra["resumed_from_tick"] = self.startup.resumed_from
+        if self.gave_up is not None:
+            extra["gave_up"] = self.gave_up
         if self.clock.senses_resent:  # how the transport went, not what the robots did
             extra["senses_resent"] = self.clock.senses_resent
         if self.readings.unseen:  # pheromone_share and its concentration miss these ticks

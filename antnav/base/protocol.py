@@ -33,7 +33,7 @@ PROTOCOL_VERSION = 1
 # The minor revision, which world/info announces as ``minor``: a revision only adds what old
 # peers may ignore (new keys, new optional fields). docs/PROTOCOL.md, "Changelog", lists what
 # each one added; raise this with an entry there (tests/test_schema.py holds the two equal).
-PROTOCOL_MINOR = 5
+PROTOCOL_MINOR = 6
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Every enumeration is written once, as the Literal the messages use; the tuples of its
@@ -671,6 +671,16 @@ class DepositAck(Versioned):
         "applied twice)"))]
 
 
+class Missing(Message):
+    """One robot of a :class:`Status`'s ``missing``: a lockstep tick waits for its Act."""
+
+    robot: Annotated[Count, Meta(description="the robot")]
+    seconds: Annotated[Finite, Meta(description="how long the tick has waited for it")]
+    present: Annotated[bool, Meta(description=(
+        "whether its presence is up (it is slow, frozen, or its link not yet timed out); "
+        "false: its presence went, and the world keeps its seat"))]
+
+
 class Status(Versioned):
     """World -> anyone (``world/status``): progress, published periodically and at the end."""
 
@@ -680,6 +690,9 @@ class Status(Versioned):
     ticks_per_s: Annotated[Finite, Meta(description="the world's speed so far")]
     robots: Annotated[list, Meta(description="ids of the robots present")]
     totals: Annotated[dict, Meta(description="counter names to ints, as summary.json's totals")]
+    missing: Annotated[list[Missing], Meta(description=(
+        "the robots a lockstep tick has waited for at least a second, sent while it waits "
+        "(absent: none)"), extra={"since": "1.6"})] = []
 
 
 class Control(Versioned):
@@ -728,4 +741,4 @@ class Scene(Versioned):
 # Every declared message, in the order docs/PROTOCOL.md presents them.
 DECLARED = (Sense, Event, SenseReading, Act, ActRefused, WorldTick, PheromoneQuery,
             PheromoneReading, PheromoneBatchQuery, PheromoneBatchReading, Deposit, DepositAck,
-            Status, Control, Scene, ScenePose)
+            Status, Missing, Control, Scene, ScenePose)

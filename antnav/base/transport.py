@@ -35,6 +35,9 @@ LOCKSTEP_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH
 # no client gives up on a world the launcher still waits for (a cold first start under load
 # compiles the world's kernels for tens of seconds). docs/HIL.md.
 START_TIMEOUT_S = 60.0
+# The exit code of a world or robot that gave up waiting (--give-up-after), and of a launcher
+# whose run ended so: its results are partial, and no process is left waiting.
+GAVE_UP = 3
 # chosen: a client retries a hub that is not up yet every 0.1 s at first, then every 0.5 s
 # at most (zenoh's default, 1 s doubling to 4 s, lost up to 4 s of every start).
 CONNECT_RETRY = "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}"
