@@ -15,6 +15,7 @@ from antnav.base.protocol import Keys
 from antnav.base.security import ROBOT, SecurityError, load_credentials
 from antnav.base.settings.checks import ProfileError
 from antnav.base.transport import (
+    GAVE_UP,
     START_TIMEOUT_S,
     exit_with_parent,
     fetch_world_info,
@@ -24,7 +25,7 @@ from antnav.base.transport import (
 )
 
 from .checkpoint import CheckpointError
-from .node import RobotNode, request_id
+from .node import WORLD_PATIENCE_S, RobotNode, request_id
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -48,6 +49,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="where the robot keeps its rule base (robot-<id>.json); a robot that "
                         "comes back with the same id resumes from it (default runs/robots)")
     p.add_argument("--no-checkpoint", action="store_true", help="neither load nor save one")
+    p.add_argument("--give-up-after", type=float, default=None, metavar="S",
+                   help=f"give up (exit code {GAVE_UP}) on a world gone for S seconds "
+                        "(default: wait as long as it takes for a lockstep world, "
+                        f"{WORLD_PATIENCE_S:g} s for a real-time one)")
     p.add_argument("--think-ms", type=float, default=0.0,
                    help="an artificial delay per decision, to emulate a slow robot (testing)")
     add_log_level(p, "WARNING")
@@ -56,6 +61,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--start-timeout must be > 0")
     if args.id is not None and args.id < 0:
         p.error("--id must be >= 0")
+    if args.give_up_after is not None and not 0 < args.give_up_after < float("inf"):
+        p.error("--give-up-after must be a finite number of seconds > 0")
     if args.think_ms < 0:
         p.error("--think-ms must be >= 0")
     return args
@@ -117,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
             node = RobotNode(session, rid, keys, info=info,
                              start_timeout_s=args.start_timeout,
                              checkpoint_dir=None if args.no_checkpoint else args.checkpoint_dir,
-                             think_s=args.think_ms / 1000.0)
+                             think_s=args.think_ms / 1000.0,
+                             give_up_s=args.give_up_after)
             running["node"] = node
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: node.stop())
@@ -130,6 +138,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 0
+    if node.gave_up:
+        print(f"error: robot {rid}: the world did not come back in "
+              f"{node.world_patience_s:g} s; gave up", file=sys.stderr)
+        return GAVE_UP
     return 0
 
 

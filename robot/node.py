@@ -9,6 +9,7 @@ The brain never sees Zenoh.
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -44,10 +45,19 @@ log = logging.getLogger(__name__)
 QUERY_TIMEOUT_S = 2.0
 SEQ_PER_TICK = 8  # above the brain's at most 3 marking actions per tick
 CHECKPOINT_EVERY = 200  # ticks between checkpoints of the rule base
-READ_PATIENCE_S = 10.0  # how long a robot keeps asking for a reading no store answers
-DEPOSIT_PATIENCE_S = 60.0  # how long a robot resends a deposit no store acknowledges
-WORLD_PATIENCE_S = 30.0  # how long a robot waits for a world that went away to come back
+# In real time: how long a robot keeps asking for a reading no store answers, resends a
+# deposit no store acknowledges, and waits for a world that went away to come back. In
+# lockstep it does each for as long as it takes (a partition of any length is a pause, and a
+# reading or deposit given up would change the run): only an operator's --give-up-after, or
+# the world's end, stops it.
+READ_PATIENCE_S = 10.0
+DEPOSIT_PATIENCE_S = 60.0
+WORLD_PATIENCE_S = 30.0
 SENSE_QUEUE = 100_000  # senses zenoh holds for the tick thread (a lockstep world sends one)
+
+
+class Stopped(Exception):
+    """The run ended (or the robot was stopped) while a tick waited for the store."""
 
 
 def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
@@ -60,7 +70,11 @@ def request_id(session: zenoh.Session, keys: Keys, timeout_s: float) -> int:
 class RobotNode:
     def __init__(self, session: zenoh.Session, robot: int, keys: Keys = Keys(),
                  info: dict | None = None, start_timeout_s: float = 60.0,
-                 checkpoint_dir: Path | None = None, think_s: float = 0.0) -> None:
+                 checkpoint_dir: Path | None = None, think_s: float = 0.0,
+                 give_up_s: float | None = None) -> None:
+        """``give_up_s``: how long to wait for a world that went away before giving up (exit
+        with :attr:`gave_up` set); None: for as long as it takes in lockstep, and
+        WORLD_PATIENCE_S in real time."""
         self.session = session
         self.robot = robot
         self.keys = keys
@@ -73,6 +87,12 @@ class RobotNode:
         self.brain = Brain(robot, int(info["seed"]), brain_config,
                            BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
         self.missed_readings = 0
+        lockstep = not info.get("realtime_hz")
+        self.world_patience_s = give_up_s if give_up_s is not None else \
+            (math.inf if lockstep else WORLD_PATIENCE_S)
+        self.read_patience_s = math.inf if lockstep else READ_PATIENCE_S
+        self.deposit_patience_s = math.inf if lockstep else DEPOSIT_PATIENCE_S
+        self.gave_up = False  # the world went away for longer than world_patience_s
         self.think_s = think_s  # an artificial delay per decision, to test timing
         self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
                                                                                   robot)
@@ -152,15 +172,17 @@ class RobotNode:
                     kind, payload = self._inbox.get(timeout=0.5)
                 except queue.Empty:
                     gone_for = 0.0 if world_gone_at is None else time.monotonic() - world_gone_at
-                    if gone_for > WORLD_PATIENCE_S:
-                        log.warning("robot %d: the world did not come back in %.0f s; "
-                                    "stopping", self.robot, WORLD_PATIENCE_S)
-                        self.finished = True
+                    if gone_for > self.world_patience_s:
+                        log.error("robot %d: the world did not come back in %.0f s; giving "
+                                  "up", self.robot, self.world_patience_s)
+                        self.gave_up = self.finished = True
                     elif gone_for > 0 and not said_gone:
                         # Said only now: a world that finished goes away as its last status
                         # arrives (not always in that order), and that is no news.
-                        log.warning("robot %d: the world went away; waiting for it",
-                                    self.robot)
+                        log.warning("robot %d: the world went away at tick %d; waiting for "
+                                    "it%s", self.robot, self._last_tick,
+                                    "" if math.isinf(self.world_patience_s) else
+                                    f" up to {self.world_patience_s:g} s")
                         said_gone = True
                     continue
                 if kind == "status":
@@ -203,6 +225,8 @@ class RobotNode:
                 except zenoh.ZError:  # run() undeclared the subscriber: the run is over
                     return
                 self._on_sense(self._newest_sense(sample.payload.to_bytes(), more))
+        except Stopped:
+            return  # the tick is left unanswered: the run is over
         except Exception as exc:  # a bug: end the run as an exception in run() would have
             self._tick_error = exc
             self.finished = True
@@ -277,9 +301,10 @@ class RobotNode:
         self._act.put(act)
 
     def _collect_reading(self, replies, query: PheromoneQuery) -> PheromoneReading | None:
-        """The store's reading; asked again while no store answers (it may be restarting),
-        for up to READ_PATIENCE_S, since a missing reading would change the run."""
-        deadline = time.monotonic() + READ_PATIENCE_S
+        """The store's reading; asked again while no store answers (it may be restarting, or
+        the link be down), for up to ``read_patience_s``, since a missing reading would
+        change the run. Raises Stopped when the run ends meanwhile."""
+        deadline = time.monotonic() + self.read_patience_s
         while True:
             pause = 0.05  # no store answered: it may be restarting
             for reply in replies:
@@ -301,6 +326,8 @@ class RobotNode:
                         self.rejections.reject("pheromone/read", reason)
             if time.monotonic() > deadline:
                 break
+            if self.finished:
+                raise Stopped
             time.sleep(pause)
             replies = self._read.get(payload=encode(query))
         self.missed_readings += 1
@@ -309,8 +336,9 @@ class RobotNode:
         return None
 
     def _confirm_deposit(self, batch: Deposit, replies) -> None:
-        """Wait for the store's acknowledgement, resending the batch if none comes."""
-        deadline = time.monotonic() + DEPOSIT_PATIENCE_S
+        """Wait for the store's acknowledgement, resending the batch if none comes, for up
+        to ``deposit_patience_s``. Raises Stopped when the run ends meanwhile."""
+        deadline = time.monotonic() + self.deposit_patience_s
         attempt = 0
         while True:
             for reply in replies:
@@ -322,12 +350,16 @@ class RobotNode:
                         self.rejections.reject("pheromone/deposit reply", exc)
             if time.monotonic() > deadline:
                 break
+            if self.finished:
+                raise Stopped
             attempt += 1
-            log.warning("robot %d: deposit %d not acknowledged, resending", self.robot, batch.seq)
+            if attempt == 1 or attempt % 60 == 0:  # about once a minute while it lasts
+                log.warning("robot %d: deposit %d not acknowledged, resending (attempt %d)",
+                            self.robot, batch.seq, attempt)
             time.sleep(min(1.0, 0.1 * attempt))  # no store may be there: let it come back
             replies = self._deposit.get(payload=encode(batch))
         log.error("robot %d: deposit %d lost: no store acknowledged it in %.0f s", self.robot,
-                  batch.seq, DEPOSIT_PATIENCE_S)
+                  batch.seq, self.deposit_patience_s)
 
     def _on_refusal(self, payload: bytes) -> None:
         """The world refused one of our Acts and says why: a bug on our side, logged
