@@ -57,10 +57,15 @@ def parse_args(argv: list[str] | None = None, prog: str = "python launch.py"
                         "is restarted (default 1000; 0: never)")
     p.add_argument("--presence-grace", type=float, default=None, metavar="S",
                    help="seconds a robot whose presence went may take to come back before it "
-                        "is declared gone (python -m antnav.world --presence-grace; default 5)")
+                        "is declared gone (python -m antnav.world --presence-grace; default: "
+                        "lockstep keeps its seat for as long as it takes, real time 5)")
     p.add_argument("--tick-deadline", type=float, default=None, metavar="S",
                    help="lockstep: a robot silent for S seconds coasts for that tick "
                         "(python -m antnav.world --tick-deadline; default: wait for every act)")
+    p.add_argument("--give-up-after", type=float, default=None, metavar="S",
+                   help="end the run as partial (exit code 3) when a tick has waited S seconds "
+                        "for a robot, and let robots give up on a world gone that long "
+                        "(default: a lockstep run waits as long as it takes)")
     p.add_argument("--port", type=int, default=LaunchOptions.port,
                    help="loopback port the world listens on (default: a free one)")
     add_log_level(p, LaunchOptions.log_level)
@@ -80,6 +85,8 @@ def parse_args(argv: list[str] | None = None, prog: str = "python launch.py"
         p.error("--presence-grace must be a finite number of seconds >= 0")
     if args.tick_deadline is not None and not 0 < args.tick_deadline < float("inf"):
         p.error("--tick-deadline must be a finite number of seconds > 0")
+    if args.give_up_after is not None and not 0 < args.give_up_after < float("inf"):
+        p.error("--give-up-after must be a finite number of seconds > 0")
     if args.checkpoint_every < 0:
         p.error("--checkpoint-every must be >= 0")
     if not 0 <= args.port <= 65535:

@@ -18,7 +18,7 @@ from typing import TextIO
 import zenoh
 
 from antnav.base.protocol import Keys, ProtocolError, Status, encode_control
-from antnav.base.transport import Rejections, free_port, new_zid, open_session
+from antnav.base.transport import GAVE_UP, Rejections, free_port, new_zid, open_session
 from antnav.ros2 import launching as ros2
 from antnav.runs import PartialRunWarning, Run, draw_field_png
 from antnav.world import results
@@ -27,7 +27,7 @@ from . import exposure
 from .options import LaunchOptions
 from .plan import LaunchError, Plan
 from .processes import Child, Processes
-from .progress import Progress, ProgressArg, progress_for
+from .progress import Progress, ProgressArg, progress_for, waiting_text
 from .sigint import on_sigint
 
 log = logging.getLogger("launch")
@@ -80,7 +80,8 @@ class Supervisor:
 
     def world_should_restart(self) -> bool:
         code = self.world.process.returncode
-        return (code not in (0, 2) and self.world.restarts < MAX_RESTARTS
+        # A world that gave up (--give-up-after) ended the run on purpose.
+        return (code not in (0, 2, GAVE_UP) and self.world.restarts < MAX_RESTARTS
                 and (self.out / results.CHECKPOINT_FILE).exists())
 
 
@@ -109,6 +110,7 @@ def _watch(session, keys: Keys, swarm: Supervisor, progress: Progress, interrupt
         keys.robot_alive_all, history=True,
         handler=lambda s: inbox.put(("alive", (str(s.key_expr), s.kind))))
     stop_sent = finished = False
+    shown_waiting = ""  # whom the progress line says the world waits for
     rejections = Rejections(log)
     while swarm.world.alive or (not stop_sent and swarm.world_should_restart()):
         if (interrupted["count"] or swarm.viewer_failed()) and not stop_sent:
@@ -138,8 +140,11 @@ def _watch(session, keys: Keys, swarm: Supervisor, progress: Progress, interrupt
         except ProtocolError as exc:
             rejections.reject("world/status", exc)
             continue
+        waiting = waiting_text(status.missing)
         progress.update(status.tick, status.ticks_per_s, status.totals,
-                        force=status.state == "finished")
+                        force=status.state == "finished" or waiting != shown_waiting,
+                        waiting=waiting)
+        shown_waiting = waiting
         if status.state == "finished":
             finished = True
             break
@@ -206,6 +211,7 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
     # The recorder's zenoh id, known to the world before it connects: the one listener whose
     # full link the world waits for (antnav.base.transport.listener_qos).
     recorder_zid = new_zid()
+    give_up = ["--give-up-after", str(args.give_up_after)] if args.give_up_after else []
     try:
         world = procs.start("world", "antnav.world", *exposed.world_args(),
                             "--scenario", plan.scenario_arg,
@@ -221,6 +227,7 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
                               if args.presence_grace is not None else []),
                             *(["--tick-deadline", str(args.tick_deadline)]
                               if args.tick_deadline is not None else []),
+                            *give_up,
                             *(["--wait-recorder", "--recorder-zid", recorder_zid]
                               if args.record else []))
         # A --secure run's credentials are its own: no other run's world lets its store in
@@ -235,7 +242,7 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
             if rid in ros2.driven(args):  # played by the ROS 2 drive, started below
                 continue
             procs.start(f"robot-{rid}", "antnav.robot", *exposed.robot_args(rid), "--run", run_id,
-                        "--checkpoint-dir", str(out / "robots"), *level)
+                        "--checkpoint-dir", str(out / "robots"), *give_up, *level)
         viewer = _start_viewer(args, procs, exposed, level, progress, recorder_zid)
         ros2.start(args, procs, exposed.connect, level, run_id, progress.message)
         swarm = Supervisor(procs, world, store, out, progress, viewer)
@@ -270,6 +277,11 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
     if swarm.failure is not None:
         raise LaunchError(swarm.failure, code=1)
     summary_path = out / "summary.json"
+    if code == GAVE_UP and summary_path.exists():
+        partial = json.loads(summary_path.read_text())
+        raise LaunchError(f"the world {procs.last_error(swarm.world)}",
+                          code=GAVE_UP, note=f"partial results up to tick {partial['ticks']} "
+                                             f"are in {summary_path}")
     if code != 0 or not summary_path.exists():
         note = None
         if summary_path.exists():

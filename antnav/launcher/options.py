@@ -16,6 +16,7 @@ class LaunchOptions:
     realtime: float | None = None      # wall-clock ticks per second (None: lockstep)
     presence_grace: float | None = None  # seconds a vanished robot may take to come back
     tick_deadline: float | None = None   # lockstep: seconds before a silent robot coasts
+    give_up_after: float | None = None   # lockstep: seconds a tick may wait before the run ends
     port: int = 0                      # loopback port of the world (0: a free one)
     log_level: str = "WARNING"         # the processes' log level
     # exposure (docs/SECURITY.md)

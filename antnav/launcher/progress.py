@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from html import escape
 from typing import TextIO
+
+from antnav.base.protocol import Missing
 
 WIDTH = 79  # an 80-column terminal, with the cursor's column to spare: the line never wraps
 
@@ -19,15 +21,27 @@ def clock(seconds: float) -> str:
     return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
 
 
+def waiting_text(missing: Sequence[Missing]) -> str:
+    """``waiting 0:23 for robot 1 (gone), robot 2``: whom a lockstep world's tick waits for
+    (a Status's ``missing``), "" when it waits for no one."""
+    if not missing:
+        return ""
+    who = ", ".join(f"robot {m.robot}" + ("" if m.present else " (gone)") for m in missing)
+    return f"waiting {clock(max(m.seconds for m in missing))} for {who}"
+
+
 def progress_line(tick: int, total: int, ticks_per_s: float, elapsed_s: float,
-                  totals: dict) -> str:
+                  totals: dict, waiting: str = "") -> str:
     """``tick 1200/150000 1% 720/s 0:02 left 3:27 | capt 3 coll 41 mono 2 trails 0``,
-    shortened to :data:`WIDTH` columns when the counts grow large."""
+    shortened to :data:`WIDTH` columns when the counts grow large; while the world waits for
+    robots, ``waiting`` (:func:`waiting_text`) in place of the counts."""
     pct = 100.0 * tick / total if total else 100.0
     left = clock((total - tick) / ticks_per_s) if ticks_per_s > 0 else "?"
     count = totals.get
     line = (f"tick {tick}/{total} {pct:.0f}% {ticks_per_s:.0f}/s {clock(elapsed_s)} "
             f"left {left} |")
+    if waiting:
+        return f"{line} {waiting}"[:WIDTH]
     for name, key in (("capt", "captures"), ("coll", "collisions"), ("mono", "monotony"),
                       ("trails", "intact_trails")):
         more = f" {name} {count(key, 0)}"
@@ -52,15 +66,18 @@ class Progress:
         self._width = 0
         self._started: float | None = None  # the first report: the run's first tick
 
-    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
-        """Show the run at ``tick`` (at most every ``interval_s`` unless ``force``)."""
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False,
+               waiting: str = "") -> None:
+        """Show the run at ``tick`` (at most every ``interval_s`` unless ``force``), and
+        whom it waits for (``waiting``)."""
         now = time.monotonic()
         if self._started is None:
             self._started = now
         if not force and now - self._last < self.interval:
             return
         self._last = now
-        line = progress_line(tick, self.total, ticks_per_s, now - self._started, totals)
+        line = progress_line(tick, self.total, ticks_per_s, now - self._started, totals,
+                             waiting)
         if self.tty:
             self.stream.write("\r" + line.ljust(self._width))
             self._width = len(line)
@@ -99,19 +116,21 @@ class Notebook:
         self._shown: tuple | None = None  # the last report: shown once more by close()
         self._handle = display(self._html(0, 0.0, 0.0, {}), display_id=True)
 
-    def _html(self, tick: int, ticks_per_s: float, elapsed_s: float, totals: dict):
+    def _html(self, tick: int, ticks_per_s: float, elapsed_s: float, totals: dict,
+              waiting: str = ""):
         from IPython.display import HTML
 
-        line = progress_line(tick, self.total, ticks_per_s, elapsed_s, totals)
+        line = progress_line(tick, self.total, ticks_per_s, elapsed_s, totals, waiting)
         return HTML(f"<progress value='{tick}' max='{max(self.total, 1)}' "
                     f"style='width:40ex'></progress> <code>{escape(line)}</code>")
 
-    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False,
+               waiting: str = "") -> None:
         """Show the run at ``tick`` (at most every ``interval_s`` unless ``force``)."""
         now = time.monotonic()
         if self._started is None:
             self._started = now
-        self._shown = (tick, ticks_per_s, now - self._started, dict(totals))
+        self._shown = (tick, ticks_per_s, now - self._started, dict(totals), waiting)
         if force or now - self._last >= self.interval:
             self._last = now
             self._handle.update(self._html(*self._shown))
@@ -172,7 +191,8 @@ def in_notebook() -> bool:
 class Silent:
     """No progress at all (``progress=False``)."""
 
-    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False,
+               waiting: str = "") -> None:
         """Nothing."""
 
     def message(self, text: str) -> None:
@@ -189,7 +209,8 @@ class Callback(Silent):
     def __init__(self, fn: Callable[[int, int, dict], None], total_ticks: int) -> None:
         self.fn, self.total = fn, total_ticks
 
-    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False) -> None:
+    def update(self, tick: int, ticks_per_s: float, totals: dict, force: bool = False,
+               waiting: str = "") -> None:
         """``fn(tick, total_ticks, totals)``."""
         self.fn(tick, self.total, totals)
 
