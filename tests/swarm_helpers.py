@@ -51,12 +51,15 @@ class Launch:
         self.seen_children.update(kids)
         return kids
 
-    def ticks_shown(self) -> int:
-        """The last tick the launcher's progress line has shown (0 before the first)."""
+    def stderr_so_far(self) -> str:
+        """What the launcher has written to stderr so far (its progress lines, messages)."""
         # pread, not seek and read: the launcher writes through the same file offset.
         fd = self._err.fileno()
-        text = os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
-        shown = re.findall(r"tick (\d+)/", text)
+        return os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
+
+    def ticks_shown(self) -> int:
+        """The last tick the launcher's progress line has shown (0 before the first)."""
+        shown = re.findall(r"tick (\d+)/", self.stderr_so_far())
         return int(shown[-1]) if shown else 0
 
     def wait(self, timeout: float) -> tuple[int, str, str]:
