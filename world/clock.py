@@ -164,11 +164,6 @@ class LockstepClock(Clock):
         self._schedule()
         return None
 
-    @property
-    def waited(self) -> float:
-        """How long the tick in play has waited for its Acts (0 between ticks)."""
-        return 0.0 if self.tick is None else self._now() - self._started
-
     def _schedule(self) -> None:
         due = min(self._resent + SENSE_REPEAT_S, self._warned + STALL_WARNING_S)
         if self.on_wait is not None:
