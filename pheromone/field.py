@@ -26,12 +26,12 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE
+from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE, Kind
 from antnav.base.settings.field import FieldConfig
 
 KIND_NONE, KIND_ATTRACTIVE, KIND_REPULSIVE = 0, 1, 2
 # Code (the uint8 stored in ``kinds``) -> the protocol's string, and back.
-KIND_NAMES: tuple[str, str, str] = (NONE, ATTRACTIVE, REPULSIVE)
+KIND_NAMES: tuple[Kind, Kind, Kind] = (NONE, ATTRACTIVE, REPULSIVE)
 KIND_CODES: dict[str, int] = {NONE: KIND_NONE, ATTRACTIVE: KIND_ATTRACTIVE,
                               REPULSIVE: KIND_REPULSIVE}
 
@@ -340,7 +340,7 @@ class PheromoneField:
 
     # ------------------------------------------------------------------ reads
 
-    def read(self, x: float, y: float, tick: int) -> tuple[str, int]:
+    def read(self, x: float, y: float, tick: int) -> tuple[Kind, int]:
         """The pheromone sensor at (x, y) for ``tick``: ``(kind name, concentration)``.
 
         Commits first every batch of a tick before ``tick``. This is the hot path (one
@@ -377,7 +377,7 @@ class PheromoneField:
         rr, cc = np.nonzero(inside)
         return (rr + rows.start) * self.cols + (cc + cols.start)
 
-    def _read_footprint(self, x: float, y: float) -> tuple[str, int]:
+    def _read_footprint(self, x: float, y: float) -> tuple[Kind, int]:
         """The reading over every cell whose centre lies within ``sense_radius`` of (x, y),
         and the cell under (x, y) itself: repulsive prevails, at its highest concentration;
         else attractive at its highest; else none."""
@@ -407,7 +407,7 @@ class PheromoneField:
         return self._kflat[idx], self._cflat[idx]
 
     def read_list(self, xs: Sequence[float], ys: Sequence[float], tick: int,
-                  ) -> tuple[list[str], list[int]]:
+                  ) -> tuple[list[Kind], list[int]]:
         """:meth:`read_many` as kind names and ints, point by point in plain Python as
         :meth:`read` (the same cells: :meth:`cell_of` equals the vectorised clamping). For
         the few points of a tick's batched read, cheaper than numpy's per-call cost,

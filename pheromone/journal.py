@@ -25,6 +25,7 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import msgpack
 import numpy as np
@@ -70,7 +71,7 @@ class FieldJournal:
         self.records = 0  # since the last snapshot
         self.replayed = 0
         self.torn_bytes = 0
-        self._log = None
+        self._log: BinaryIO | None = None  # open from load() or snapshot() to close()
 
     # -- loading ------------------------------------------------------------
 
@@ -144,6 +145,7 @@ class FieldJournal:
         self._append(["h", tick])
 
     def _append(self, record: list) -> None:
+        assert self._log is not None, "a record before load() or after close()"
         self._log.write(msgpack.packb(record))
         if self.config.fsync:
             os.fsync(self._log.fileno())

@@ -158,7 +158,8 @@ class PheromoneStore:
                                             concentrations=concentrations))
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
-        d = Deposit.from_wire(_require(payload))
+        raw = _require(payload)
+        d = Deposit.from_wire(raw)
         if d.tick > self.world_tick:
             self._refuse(f"deposit for tick {d.tick}: the world is at tick {self.world_tick}",
                          AHEAD)
@@ -168,7 +169,7 @@ class PheromoneStore:
             self.journal.record_deposit(d.tick, d.robot, d.seq, code, idx)
         self.deposits += 1
         if self.on_deposit is not None and not duplicate:
-            self.on_deposit(payload)
+            self.on_deposit(raw)
         return encode(DepositAck(robot=d.robot, seq=d.seq, cells=cells, duplicate=duplicate))
 
     def handle_robot_deposit(self, key: str, payload: bytes | None) -> bytes:
@@ -215,8 +216,8 @@ class PheromoneStore:
         with query:
             where, handler = self.handlers[key]
             try:
-                payload = query.payload
-                payload = None if payload is None else payload.to_bytes()
+                body = query.payload
+                payload = None if body is None else body.to_bytes()
                 if key == self.keys.deposit_all:  # the reply goes on the robot's own key
                     key = str(query.key_expr)
                     reply = self.handle_robot_deposit(key, payload)
@@ -242,10 +243,13 @@ class PheromoneStore:
 
         Runs in the calling thread, which is the only one touching the field.
         """
-        inbox: queue.SimpleQueue[tuple[str, zenoh.Query]] = queue.SimpleQueue()
+        inbox: queue.SimpleQueue[tuple[str, zenoh.Query | bytes]] = queue.SimpleQueue()
+
         # The callbacks only enqueue: no work, no blocking, no Zenoh call inside them.
-        queryables = [session.declare_queryable(key, lambda q, k=key: inbox.put((k, q)))
-                      for key in self.handlers]
+        def enqueue(key: str) -> Callable[[zenoh.Query], None]:
+            return lambda q: inbox.put((key, q))
+        queryables: list[zenoh.Queryable[None] | zenoh.Subscriber[None]] = [
+            session.declare_queryable(key, enqueue(key)) for key in self.handlers]
         # The world's tick, through the same inbox, so it is taken in arrival order with
         # the queries. Declared before the token: a world that sees the store can pace it.
         queryables.append(session.declare_subscriber(
@@ -254,7 +258,12 @@ class PheromoneStore:
         # Every accepted deposit (pheromone/deposits), for viewers and recorders; nothing is sent
         # when nobody listens.
         relay = session.declare_publisher(self.keys.pheromone_deposits)
-        self.on_deposit = lambda p: relay.put(p) if relay.matching_status.matching else None
+
+        def relay_deposit(p: bytes) -> None:
+            # zenoh's stub types matching_status as bool; it is a MatchingStatus (zenoh 1.x).
+            if relay.matching_status.matching:  # type: ignore[attr-defined]
+                relay.put(p)
+        self.on_deposit = relay_deposit
         log.info("serving %s (%d x %d cells of %g d.u.)", self.keys.root,
                  self.field.cols, self.field.rows, self.field.cell_size)
         if ready_event is not None:
@@ -283,8 +292,8 @@ class PheromoneStore:
                 self.journal.close()
             log.info("stopped: %s", self.stats())
 
-    def _answer_logged(self, key: str, query: zenoh.Query) -> None:
-        if key == TICK:
+    def _answer_logged(self, key: str, query: zenoh.Query | bytes) -> None:
+        if isinstance(query, bytes):  # TICK's: the world's tick, no query
             try:
                 self.handle_world_tick(query)
             except ProtocolError as exc:

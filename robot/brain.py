@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import asdict, dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -26,10 +27,14 @@ from antnav.base.protocol import (
     MONOTONY,
     REPULSIVE,
     Act,
+    BrainEvent,
     Deposit,
+    DepositKind,
     Event,
+    MonotonyCause,
     PheromoneReading,
     Sense,
+    SenseReading,
 )
 from antnav.base.settings.brain import BodyInfo, BrainConfig
 
@@ -57,7 +62,8 @@ class BrainStats:
         return asdict(self)
 
 
-def pheromone_factors(reading: PheromoneReading | None, divisor: float) -> tuple[float, float]:
+def pheromone_factors(reading: PheromoneReading | SenseReading | None,
+                      divisor: float) -> tuple[float, float]:
     """CR and CA of eq. 4 from the pheromone under the robot."""
     if reading is None or reading.concentration == 0:
         return 1.0, 1.0
@@ -112,8 +118,8 @@ class Brain:
         self._seq = 0
         self._tick = -1
         self._sense: Sense | None = None
-        self._pending_events: list[str] = []
-        self._cause = ""
+        self._pending_events: list[BrainEvent] = []
+        self._cause: Literal["", MonotonyCause] = ""
         self._retrace = 0
 
     # -- one tick -----------------------------------------------------------
@@ -150,12 +156,12 @@ class Brain:
             self._on_monotony(cause)
         return deposits
 
-    def decide(self, reading: PheromoneReading | None = None) -> Act:
+    def decide(self, reading: PheromoneReading | SenseReading | None = None) -> Act:
         """The winner's consequents as the actuator command of this tick (paper 3.1.2)."""
         inputs, cr, ca = self.competition_inputs(reading)
         return self.act_on(self.rules.joint_winner(np.array(inputs, dtype=np.float64), cr, ca))
 
-    def competition_inputs(self, reading: PheromoneReading | None = None,
+    def competition_inputs(self, reading: PheromoneReading | SenseReading | None = None,
                            ) -> tuple[list[float], float, float]:
         """What this tick's competition needs: the readings (eo, ea) and CR, CA of eq. 4.
         :meth:`decide` is ``act_on(winner of these)``; the split lets a caller holding many
@@ -170,6 +176,8 @@ class Brain:
     def act_on(self, winner: int) -> Act:
         """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""
         sense = self._sense
+        if sense is None:
+            raise RuntimeError("act_on() before observe()")
         rules = self.rules
         turn = rules.turn.item(winner)  # Python scalars straight from the arrays, as float()/int()
         self._usage[winner] += 1
@@ -234,7 +242,7 @@ class Brain:
         self._reset_stretch()
         return deposits
 
-    def _monotony_cause(self) -> str:
+    def _monotony_cause(self) -> Literal["", MonotonyCause]:
         """Why this tick is monotonous: "timeout" (tested first), "circling", or "" (it is not)."""
         if self._steps_since_capture >= self.config.monotony_steps:
             return "timeout"
@@ -244,7 +252,7 @@ class Brain:
             return "circling"
         return ""
 
-    def _on_monotony(self, cause: str) -> None:
+    def _on_monotony(self, cause: MonotonyCause) -> None:
         config = self.config
         self.stats.monotony += 1
         if cause == "timeout":
@@ -290,7 +298,7 @@ class Brain:
         self._recent.clear()
         self._reset_stretch()
 
-    def _deposit(self, kind: str, points: list[tuple[float, float]]) -> list[Deposit]:
+    def _deposit(self, kind: DepositKind, points: list[tuple[float, float]]) -> list[Deposit]:
         """One marking action as a batch; none when pheromone is off or there is nothing to mark."""
         if not self.pheromone or not points:
             return []

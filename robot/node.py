@@ -28,6 +28,7 @@ from antnav.base.protocol import (
     PheromoneReading,
     ProtocolError,
     Sense,
+    SenseReading,
     Status,
     decode_error,
     encode,
@@ -178,7 +179,8 @@ class RobotNode:
             senses.undeclare()  # the tick thread finishes the tick it is in, then returns
             ticker.join()
             self.save_checkpoint()
-            if self._last_tick + 1 in self._snapshots:  # the run's last tick was answered
+            # The run's last tick was answered (snapshots are taken only with a folder).
+            if self.snapshot_dir is not None and self._last_tick + 1 in self._snapshots:
                 rulebase.save_snapshot(self.snapshot_dir, self.robot, self._last_tick + 1,
                                        self.brain.rules)
             token.undeclare()
@@ -257,11 +259,12 @@ class RobotNode:
         self._last_tick = sense.tick
         if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
             self.save_checkpoint()
-        if sense.tick in self._snapshots:
+        if self.snapshot_dir is not None and sense.tick in self._snapshots:
             rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick, self.brain.rules)
         deposits = self.brain.observe(sense)
         query = reading_replies = None
-        reading = (sense.reading or None) if self.brain.pheromone else None  # UNSET: none sent
+        reading: PheromoneReading | SenseReading | None = \
+            (sense.reading or None) if self.brain.pheromone else None  # UNSET: none sent
         if self.brain.pheromone and reading is None:  # else the world brought it
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))

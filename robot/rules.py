@@ -55,6 +55,10 @@ class RulePopulation:
         self._halves = np.zeros((config.ro_genes + config.ra_genes, 2))
         self._halves[:config.ro_genes, 0] = 1.0
         self._halves[config.ro_genes:, 1] = 1.0
+        # The joint antecedents (ro, ra) the competition reads, made by refresh(): a view of
+        # a JointCompetition's buffer once one binds this population.
+        self._antecedents: np.ndarray
+        self._bound = False
         self.randomise(np.arange(self.size), rng)
 
     # -- construction -------------------------------------------------------
@@ -77,7 +81,7 @@ class RulePopulation:
             self.turn = decode_direction(self.rd)
             self.speed = decode_speed(self.rv)
             joint = np.concatenate([self.ro, self.ra], axis=1)
-            if getattr(self, "_bound", False):  # written into the shared buffer it is bound to
+            if self._bound:  # written into the shared buffer it is bound to
                 self._antecedents[:] = joint
             else:
                 self._antecedents = joint

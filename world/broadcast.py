@@ -12,6 +12,7 @@ from antnav.base.protocol import (
     ProtocolError,
     Scene,
     ScenePose,
+    State,
     Status,
     check_any_query,
     encode,
@@ -38,20 +39,20 @@ class Broadcast:
         self.scene_every = (max(1, int(realtime_hz // 30)) if realtime_hz
                             else max(1, scene_every))
 
-    def status(self, state: str, ticks_per_s: float) -> None:
+    def status(self, state: State, ticks_per_s: float) -> None:
         world = self.world
         totals = {k: v for k, v in world.totals().items() if isinstance(v, int)}
         self.link.publish_status(encode(Status(
             tick=world.tick, ticks=self.ticks, state=state, ticks_per_s=round(ticks_per_s, 1),
             robots=sorted(world.robots), totals=totals)))
 
-    def scene_now(self, state: str, paused: bool) -> Scene:
+    def scene_now(self, state: State, paused: bool) -> Scene:
         stats = summarise_stats(self.world.all_stats())
         return Scene(tick=self.world.tick, ticks=self.ticks, state=state, paused=paused,
                      robots=[ScenePose(**pose) for pose in self.world.snapshot()],
                      per_robot=stats["per_robot"], totals=stats["totals"])
 
-    def scene(self, state: str, paused: bool, force: bool = False) -> None:
+    def scene(self, state: State, paused: bool, force: bool = False) -> None:
         # Built only for someone listening: without a viewer a run pays nothing for it.
         if force or self.link.scene_wanted():
             self.link.publish_scene(encode(self.scene_now(state, paused)))

@@ -17,6 +17,7 @@ import os
 from collections import deque
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import msgpack
 
@@ -41,8 +42,9 @@ def _stats_to_dict(s: RobotStats) -> dict:
 
 
 def _stats_from_dict(d: dict) -> RobotStats:
-    return RobotStats(**{k: (list(map(float, v)) if k == "trail_lengths" else v)
-                         for k, v in d.items()})
+    counters: dict[str, Any] = {k: (list(map(float, v)) if k == "trail_lengths" else v)
+                                for k, v in d.items()}
+    return RobotStats(**counters)
 
 
 def world_state(world: World, extra: dict | None = None) -> dict:

@@ -179,10 +179,12 @@ class LockstepClock(Clock):
 
     def _coast_missing(self) -> None:
         """The tick deadline passed: every robot still silent coasts and misses the tick."""
+        tick = self.tick
+        assert tick is not None, "a deadline outside a tick"
         for rid in sorted(self.missing()):
             if rid in self.world.robots:
                 self.world.robots[rid].stats.missed_ticks += 1
-                self.intake.acts[rid] = Act.coast(self.tick, rid)
+                self.intake.acts[rid] = Act.coast(tick, rid)
                 self.deadline_misses += 1
                 log.warning("tick %d: no act from robot %d within the %g s deadline; it "
                             "coasts", self.tick, rid, self.deadline_s)
@@ -200,14 +202,15 @@ class RealtimeClock(Clock):
 
     def open(self, tick: int, senses: dict[int, bytes], repeat_tick: bool) -> None:
         super().open(tick, senses, repeat_tick)
-        if self._ends is None:
-            self._ends = self._now()
-        self._ends += self.period
+        ends = self._now() if self._ends is None else self._ends
+        self._ends = ends + self.period
 
     def patience(self) -> float:
+        assert self._ends is not None, "patience() before open()"
         return max(0.0, self._ends - self._now())
 
     def poll(self) -> dict[int, Act] | None:
+        assert self._ends is not None, "poll() before open()"
         now = self._now()
         if now < self._ends:
             return None

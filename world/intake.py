@@ -9,7 +9,15 @@ paused, while a played tick is written) there is none to answer, so an Act then 
 
 from __future__ import annotations
 
-from antnav.base.protocol import ACT_REFUSALS, Act, ActRefused, Keys, ProtocolError, encode
+from antnav.base.protocol import (
+    ACT_REFUSALS,
+    Act,
+    ActRefusal,
+    ActRefused,
+    Keys,
+    ProtocolError,
+    encode,
+)
 from antnav.base.transport import Rejections
 
 from .sim import World
@@ -100,7 +108,7 @@ class ActIntake:
         detail = f"robot {act.robot} answered tick {act.tick} during tick {self.world.tick}"
         return detail if self.open_tick is not None else f"{detail}, before its Senses went out"
 
-    def _refuse(self, key: str, reason: str, detail: str) -> None:
+    def _refuse(self, key: str, reason: ActRefusal, detail: str) -> None:
         """Count a refused Act by reason and tell the robot of the key why, at most
         ERRORS_PER_TICK times a tick; a key that names no robot gets no answer."""
         self.refusals[reason] += 1

@@ -53,9 +53,11 @@ class Outputs:
         """Logs flushed, then the checkpoint (with ``extra`` beside the world's state), then a
         partial summary: a crash at any point leaves a checkpoint whose log rows are all on
         disk."""
-        self.log.flush()
-        checkpoint.save(self.out / CHECKPOINT_FILE, world_state(self.world, extra=extra))
-        results.write_summary(self.out, summary)
+        logs, out = self.log, self.out
+        assert logs is not None and out is not None, "checkpoint() with no run folder open"
+        logs.flush()
+        checkpoint.save(out / CHECKPOINT_FILE, world_state(self.world, extra=extra))
+        results.write_summary(out, summary)
 
     def finish(self, summary: dict, store_alive: bool) -> None:
         """The final field, the logs closed and summary.json, written last: the final one

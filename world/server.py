@@ -26,8 +26,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Final
 
-from antnav.base.protocol import Keys, ProtocolError, decode_control, encode
+from antnav.base.protocol import Keys, ProtocolError, State, decode_control, encode
 from antnav.base.transport import Rejections
 
 from . import results
@@ -55,7 +56,9 @@ from .wire import (
 
 log = logging.getLogger(__name__)
 
-WAITING, RUNNING, FINISHED = "waiting", "running", "finished"
+WAITING: Final = "waiting"
+RUNNING: Final = "running"
+FINISHED: Final = "finished"
 # How long the loop waits for a message while nothing else can become due: paused, or no
 # robot to tick for.
 IDLE_S = 0.2
@@ -134,10 +137,11 @@ class WorldServer:
                                    pheromone=options.pheromone, run_config=options.run_config,
                                    run_id=self.startup.run_id, realtime_hz=hz,
                                    scene_every=options.scene_every)
+        assert options.field is not None  # ServerOptions.__post_init__ fills it in
         self.outputs = Outputs(world, link, self.rejections, out=options.out,
                                checkpoint_every=options.checkpoint_every,
                                pheromone=options.pheromone, field=options.field)
-        self.phase = WAITING
+        self.phase: State = WAITING
         self.paused = False  # world/control "pause": hold between two ticks until "resume"
         self.holding = False  # a pause has begun between two ticks (and been announced)
         self._started = time.perf_counter()  # for ticks/s: from the start of tick 0

@@ -18,7 +18,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
-from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
+from antnav.base.protocol import (
+    CAPTURE,
+    COLLISION,
+    CONTACT,
+    MONOTONY,
+    Act,
+    Event,
+    Sense,
+    WorldEvent,
+)
 from antnav.base.settings.world import WorldConfig
 
 from . import sensing
@@ -281,24 +290,24 @@ class World:
             self._end_retrace_ticks(retracing, xl, yl)
         if on_moved is not None:
             on_moved(self._order, xl, yl)
-        for r, x, y, start in zip(self._bodies, xl, yl, before):
-            if start is not None:
-                moved = math.hypot(x - start[0], y - start[1])
+        for r, x, y, began in zip(self._bodies, xl, yl, before):
+            if began is not None:
+                moved = math.hypot(x - began[0], y - began[1])
                 if moved > 0.0:
-                    r.history.append(start)
+                    r.history.append(began)
                     r.stats.distance += moved
         xs, ys = np.array(xl, dtype=np.float64), np.array(yl, dtype=np.float64)
         if self._order:
             # The tick's readings and event geometry in one compiled call.
             self._xy = (xl, yl)
-            cfg = self.config
+            world = self.config
             self._ir, self._light, colliding, near, close = self._sensing.tick(
                 xs, ys, self._headings(), self._targets, self._target_indices(),
-                cfg.collision_gap, cfg.capture_radius, cfg.contact_gap)
+                world.collision_gap, world.capture_radius, world.contact_gap)
             if self._light_capture:
                 # A light sensor detects the capture: the readings just computed (those of
                 # the current target) at or above the threshold.
-                near = self._light.max(axis=1) >= cfg.capture_light_threshold
+                near = self._light.max(axis=1) >= world.capture_light_threshold
             self._detect_events(xs, ys, colliding, near, close)
         else:
             self._refresh_readings(xs, ys)
@@ -437,7 +446,8 @@ class World:
                 self._event(r, index[me], CONTACT, other=other)
         self._contacts = pairs
 
-    def _event(self, r: RobotBody, i: int, kind: str, target: int = -1, other: int = -1) -> None:
+    def _event(self, r: RobotBody, i: int, kind: WorldEvent, target: int = -1,
+               other: int = -1) -> None:
         r.events.append(Event(kind=kind, ir=self._ir[i].tolist(), light=self._light[i].tolist(),
                               target=target, other=other))
         self.event_log.append((self.tick, r.id, kind))
@@ -468,7 +478,7 @@ class World:
             self._light = np.zeros((0, 8), dtype=np.int64)
             self._xy = ([], [])
             return
-        if xs is None:
+        if xs is None or ys is None:
             xs, ys = self._positions()
         # Positions as floats, for senses() and the next step: bodies move only in step().
         self._xy = (xs.tolist(), ys.tolist())
@@ -527,8 +537,11 @@ STEERING_CONE = 15.0
 _RETRACE_SNAP = 1e-6
 
 # pymunk's property accessors without its __setattr__ wrapper (a Python frame per call).
-_SET_VELOCITY = pymunk.Body.velocity.fset
-_GET_POSITION = pymunk.Body.position.fget
+# (mypy reads a property with a setter, taken from its class, as an overloaded function.)
+_SET_VELOCITY: Callable[[pymunk.Body, tuple[float, float]], None] = \
+    pymunk.Body.velocity.fset  # type: ignore[attr-defined]
+_GET_POSITION: Callable[[pymunk.Body], pymunk.Vec2d] = \
+    pymunk.Body.position.fget  # type: ignore[attr-defined]
 
 
 def _box(body: pymunk.Body, x0: float, y0: float, x1: float, y1: float) -> pymunk.Poly:

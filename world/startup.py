@@ -97,10 +97,12 @@ class Startup:
                 admit(rid)
             log.info("all %d robots present, starting", len(self.robots))
             return
-        state, path = self.saved, self.out / CHECKPOINT_FILE
+        out = self.out
+        assert out is not None  # a checkpoint is loaded from the run's folder only
+        state, path = self.saved, out / CHECKPOINT_FILE
         try:
             restore_world(world, state)
-            results.ResultsLog.resume(self.out, world, int(state["events_logged"]),
+            results.ResultsLog.resume(out, world, int(state["events_logged"]),
                                       int(state["trails_logged"]),
                                       int(state.get("series_logged", 0)))
             presence.reserve(int(r) for r in state.get("reserved", []))

@@ -67,10 +67,11 @@ class ZenohLink:
         self._inbox: queue.SimpleQueue[Arrival] = queue.SimpleQueue()
         self._declared: list = []
         self._senses: dict[int, zenoh.Publisher] = {}
-        self._status: zenoh.Publisher | None = None
-        self._scene: zenoh.Publisher | None = None
-        self._tick: zenoh.Publisher | None = None
-        self._read_all: zenoh.Querier | None = None
+        # Declared by open(), which the world calls before it sends anything.
+        self._status: zenoh.Publisher
+        self._scene: zenoh.Publisher
+        self._tick: zenoh.Publisher
+        self._read_all: zenoh.Querier
 
     def open(self) -> None:
         s, k, put = self.session, self.keys, self._inbox.put
@@ -143,7 +144,8 @@ class ZenohLink:
         self._scene.put(payload)
 
     def scene_wanted(self) -> bool:
-        return self._scene.matching_status.matching
+        # zenoh's stub types matching_status as bool; it is a MatchingStatus (zenoh 1.x).
+        return self._scene.matching_status.matching  # type: ignore[attr-defined]
 
     def ask_readings(self, payload: bytes) -> Iterable[bytes | None]:
         return _payloads(self._read_all.get(payload=payload))  # asked now, read later

@@ -40,26 +40,28 @@ PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 # values (and the names of single values) are read from it.
 DepositKind = Literal["attractive", "repulsive"]
 Kind = Literal["none", DepositKind]  # the pheromone kinds as they appear on the wire
-PHEROMONE_KINDS = get_args(Kind)
-NONE, ATTRACTIVE, REPULSIVE = PHEROMONE_KINDS
+PHEROMONE_KINDS: tuple[Kind, ...] = get_args(Kind)
+DEPOSIT_KINDS: tuple[DepositKind, ...] = get_args(DepositKind)  # PHEROMONE_KINDS[1:]
+NONE = PHEROMONE_KINDS[0]
+ATTRACTIVE, REPULSIVE = DEPOSIT_KINDS
 # Events the world reports in a sense message, and the one the brain reports back.
 WorldEvent = Literal["collision", "capture", "contact"]
-WORLD_EVENTS = get_args(WorldEvent)
+WORLD_EVENTS: tuple[WorldEvent, ...] = get_args(WorldEvent)
 COLLISION, CAPTURE, CONTACT = WORLD_EVENTS
 BrainEvent = Literal["monotony"]
-BRAIN_EVENTS = get_args(BrainEvent)
+BRAIN_EVENTS: tuple[BrainEvent, ...] = get_args(BrainEvent)
 (MONOTONY,) = BRAIN_EVENTS
 # Why the brain declared monotony: no capture for long, or turning in circles.
 MonotonyCause = Literal["timeout", "circling"]
-MONOTONY_CAUSES = get_args(MonotonyCause)
+MONOTONY_CAUSES: tuple[MonotonyCause, ...] = get_args(MonotonyCause)
 # Why the world refuses an Act (summary.json: act_refusals): "malformed" (not a valid Act:
 # the detail names the field), "wrong_key" (its robot is not the key's), "unknown_robot" (not
 # in the world), "wrong_tick" (not the tick being played), "duplicate" (a second Act of the
 # tick).
 ActRefusal = Literal["malformed", "wrong_key", "unknown_robot", "wrong_tick", "duplicate"]
-ACT_REFUSALS = get_args(ActRefusal)
+ACT_REFUSALS: tuple[ActRefusal, ...] = get_args(ActRefusal)
 ControlCommand = Literal["stop", "pause", "resume"]
-CONTROL_COMMANDS = get_args(ControlCommand)
+CONTROL_COMMANDS: tuple[ControlCommand, ...] = get_args(ControlCommand)
 State = Literal["waiting", "running", "finished"]
 
 MAX_DEPOSIT_POINTS = 100_000
@@ -377,7 +379,7 @@ _TYPES = {mi.IntType: (int,), mi.FloatType: (int, float), mi.StrType: (str,),
           mi.TupleType: (list,), mi.StructType: (dict,), mi.NoneType: (type(None),)}
 
 
-def _refusal(cls: type, payload: bytes, exc: Exception) -> str:
+def _refusal(cls: type[Message], payload: bytes, exc: Exception) -> str:
     try:  # not msgpack, not a map, another version: the envelope says so
         obj = _as_map(payload) if cls.versioned else _unpack(payload)
     except ProtocolError as err:
@@ -399,8 +401,8 @@ def _wrong(t: mi.Type, value: Any, path: str) -> str | None:
     """What is wrong with ``value`` as a ``t`` at ``path`` (``events[0].ir``), or None."""
     if isinstance(t, mi.Metadata):
         t = t.type
-    if isinstance(t, mi.UnionType):  # one that fits will do; UnsetType (left out) is never sent
-        reasons = [_wrong(u, value, path) for u in t.types if not isinstance(u, mi.UnsetType)]
+    if isinstance(t, mi.UnionType):  # one that fits will do (type_info leaves UnsetType out)
+        reasons = [_wrong(u, value, path) for u in t.types]
         return None if None in reasons else reasons[0]
     where = f"field {path!r}"
     if isinstance(t, mi.LiteralType):
@@ -690,13 +692,13 @@ class Control(Versioned):
         "`resume`"))]
 
 
-def decode_control(payload: bytes | dict) -> str:
+def decode_control(payload: bytes | dict) -> ControlCommand:
     """``world/control``: ``{"v": 1, "command": "stop"}`` ends the run after the current tick;
     ``"pause"`` holds the world between two ticks until ``"resume"``."""
     return Control.from_wire(payload).command
 
 
-def encode_control(command: str) -> bytes:
+def encode_control(command: ControlCommand) -> bytes:
     return encode(Control(command))
 
 
