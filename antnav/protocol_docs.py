@@ -73,7 +73,7 @@ def describe(annotation: Any, top: bool = True) -> str:
     return {bool: "bool", str: "string", dict: "map"}.get(tp, getattr(tp, "__name__", str(tp)))
 
 
-def table(cls: type) -> str:
+def table(cls: type[msgspec.Struct]) -> str:
     """The markdown field table of one message."""
     rows = ["| field | type | meaning |", "|---|---|---|"]
     tag = cls.__struct_config__.tag

@@ -26,7 +26,7 @@ class Table:
         float, bool or str), or else follows its values: integers, numbers (None becomes
         NaN), booleans or text."""
         values = list(zip(*rows)) if rows else [() for _ in columns]
-        kinds = types or [None] * len(columns)
+        kinds: Sequence[type | None] = types or [None] * len(columns)
         dtype = [(name, _column_type(col, kind))
                  for name, col, kind in zip(columns, values, kinds)]
         clean = [tuple(math.nan if v is None and np.dtype(t).kind == "f" else

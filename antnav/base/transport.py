@@ -150,7 +150,7 @@ def use_one_zenoh_thread() -> None:
 PARENT_ENV = "ANTNAV_PARENT_PID"
 
 
-def exit_with_parent(stop: Callable[[], None], interval_s: float = 0.5,
+def exit_with_parent(stop: Callable[[], object], interval_s: float = 0.5,
                      grace_s: float = 10.0) -> None:
     """When started by a launcher (``ANTNAV_PARENT_PID`` set), call ``stop`` once that
     launcher is gone, so a killed launcher leaves no orphaned processes behind; a process

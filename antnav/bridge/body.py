@@ -70,6 +70,7 @@ class BodyBridge:
         self._target = 0
         self._in_collision = False
         self._robot_alive = self._store_alive = False
+        self._act: Act | None = None  # the Act of the tick being waited for
         # A reading at or above this is a gap under collision_gap (the world's rule).
         body = config.body
         self._collision_ir = body.ir_max * (1 - config.collision_gap / body.ir_range) ** \
@@ -83,7 +84,7 @@ class BodyBridge:
 
     def run(self) -> BridgeStats:
         s, k, put = self.session, self.keys, self._inbox.put
-        declared = [
+        declared: list[zenoh.Subscriber[None] | zenoh.Queryable[None] | zenoh.LivelinessToken] = [
             s.declare_subscriber(k.act(self.robot),
                                  lambda smp: put(("act", smp.payload.to_bytes()))),
             s.liveliness().declare_subscriber(k.robot_alive(self.robot), history=True,

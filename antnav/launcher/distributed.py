@@ -27,7 +27,7 @@ from . import exposure
 from .options import LaunchOptions
 from .plan import LaunchError, Plan
 from .processes import Child, Processes
-from .progress import Progress, ProgressArg, progress_for
+from .progress import ProgressArg, Reporter, progress_for
 from .sigint import on_sigint
 
 log = logging.getLogger("launch")
@@ -45,7 +45,7 @@ class Supervisor:
     viewer, whose failure ends the run (a recording world waits for it)."""
 
     def __init__(self, procs: Processes, world: Child, store: Child | None, out: Path,
-                 progress: Progress, viewer: Child | None = None) -> None:
+                 progress: Reporter, viewer: Child | None = None) -> None:
         self.procs, self.world, self.store = procs, world, store
         self.out, self.progress, self.viewer = out, progress, viewer
         self.failure: str | None = None  # why the launcher ended the run, if it did
@@ -96,7 +96,7 @@ def _connect(exposed: exposure.Exposure, swarm: Supervisor, interrupted: dict):
     return None
 
 
-def _watch(session, keys: Keys, swarm: Supervisor, progress: Progress, interrupted: dict,
+def _watch(session, keys: Keys, swarm: Supervisor, progress: Reporter, interrupted: dict,
            own_robots: int) -> bool:
     """Show the world's progress until it says it has finished (True: its results are
     written) or exits for good, restarting what dies; on Ctrl-C ask the world to stop, on a
@@ -149,7 +149,7 @@ def _watch(session, keys: Keys, swarm: Supervisor, progress: Progress, interrupt
     return finished
 
 
-def _announce(progress: Progress, alive: tuple[str, zenoh.SampleKind], own_robots: int) -> None:
+def _announce(progress: Reporter, alive: tuple[str, zenoh.SampleKind], own_robots: int) -> None:
     key, kind = alive
     try:
         rid = Keys.robot_of(key)
@@ -160,7 +160,7 @@ def _announce(progress: Progress, alive: tuple[str, zenoh.SampleKind], own_robot
 
 
 def _start_viewer(args: LaunchOptions, procs: Processes, exposed: exposure.Exposure,
-                  level: list[str], progress: Progress, recorder_zid: str):
+                  level: list[str], progress: Reporter, recorder_zid: str):
     """The viewer process (``python -m antnav.viewer``) for --view and --record, or None."""
     if args.view is None and args.record is None:
         return None
@@ -183,6 +183,8 @@ def _start_viewer(args: LaunchOptions, procs: Processes, exposed: exposure.Expos
 def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: bool,
                      progress: ProgressArg) -> tuple[int, Run]:
     scenario, robots, ticks, out = plan.scenario, plan.robots, plan.ticks, plan.out
+    # plan_run gives a distributed run its folder, and with it a scenario the world can read.
+    assert out is not None and plan.scenario_arg is not None
     try:
         exposed = exposure.plan(args, robots, Keys(), out)
         _, host, port = exposure.parse_endpoint(exposed.listen)
@@ -194,7 +196,7 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
     config_path.write_text(json.dumps(plan.profile.run_config(), indent=2) + "\n")
     level = ["--log-level", args.log_level]
     procs = Processes(log_dir=out / "logs")
-    progress = progress_for(progress, ticks, stream)
+    shown = progress_for(progress, ticks, stream)
     interrupted = {"count": 0}
 
     def count_sigint(*_):
@@ -236,18 +238,18 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
                 continue
             procs.start(f"robot-{rid}", "antnav.robot", *exposed.robot_args(rid), "--run", run_id,
                         "--checkpoint-dir", str(out / "robots"), *level)
-        viewer = _start_viewer(args, procs, exposed, level, progress, recorder_zid)
-        ros2.start(args, procs, exposed.connect, level, run_id, progress.message)
-        swarm = Supervisor(procs, world, store, out, progress, viewer)
+        viewer = _start_viewer(args, procs, exposed, level, shown, recorder_zid)
+        ros2.start(args, procs, exposed.connect, level, run_id, shown.message)
+        swarm = Supervisor(procs, world, store, out, shown, viewer)
         session = _connect(exposed, swarm, interrupted)
         finished = False
         if session is not None:
-            progress.message(f"world listening on {exposed.listen}; {len(procs.children)} "
-                             f"processes started; "
-                             f"{'waiting for robots: ' if robots == 0 else 'attach more with: '}"
-                             f"{exposed.attach_hint(robots)}")
+            shown.message(f"world listening on {exposed.listen}; {len(procs.children)} "
+                          f"processes started; "
+                          f"{'waiting for robots: ' if robots == 0 else 'attach more with: '}"
+                          f"{exposed.attach_hint(robots)}")
             with session:
-                finished = _watch(session, Keys(), swarm, progress, interrupted, robots)
+                finished = _watch(session, Keys(), swarm, shown, interrupted, robots)
         elif swarm.world.alive:  # stopped (Ctrl-C, a failed viewer) before it got in
             swarm.world.process.send_signal(signal.SIGTERM)
         drawn = False
@@ -266,7 +268,7 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
     finally:
         procs.stop_all()
         restore()
-        progress.close()
+        shown.close()
     if swarm.failure is not None:
         raise LaunchError(swarm.failure, code=1)
     summary_path = out / "summary.json"

@@ -13,7 +13,7 @@ import ipaddress
 import socket
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from antnav.base.protocol import Keys
 from antnav.base.security import Provisioned, SecurityError, TlsFiles, provision
@@ -166,7 +166,29 @@ def check_port_free(host: str, port: int) -> None:
             raise ExposureError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
 
 
-def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposure:
+class ExposureOptions(Protocol):
+    """What :func:`plan` reads of a run's options (launcher.options.LaunchOptions, which
+    imports this module, hence a protocol)."""
+
+    @property
+    def listen(self) -> str | None: ...
+    @property
+    def port(self) -> int: ...
+    @property
+    def secure(self) -> bool: ...
+    @property
+    def spare_ids(self) -> int: ...
+    @property
+    def insecure(self) -> bool: ...
+    @property
+    def tls_cert(self) -> Path | None: ...
+    @property
+    def tls_key(self) -> Path | None: ...
+    @property
+    def tls_ca(self) -> Path | None: ...
+
+
+def plan(args: ExposureOptions, robots: int, keys: Keys, out: Path) -> Exposure:
     """The endpoints (and, with --secure, the credentials) of one distributed run."""
     if args.listen is None:
         proto, host, port = "tcp", "127.0.0.1", args.port
@@ -178,9 +200,13 @@ def plan(args: argparse.Namespace, robots: int, keys: Keys, out: Path) -> Exposu
                         connect=f"{proto}/{_local_host(proto, host)}:{port}",
                         insecure=args.insecure)
     if args.secure:
-        tls = (TlsFiles(args.tls_cert.resolve(), args.tls_key.resolve(),
-                        args.tls_ca.resolve() if args.tls_ca else None)
-               if proto == "tls" else None)
+        tls = None
+        if proto == "tls":
+            cert, key = args.tls_cert, args.tls_key
+            if cert is None or key is None:  # check_arguments says so to a command line
+                raise ExposureError(f"{proto}/{bracket}:{port} needs a certificate and its key")
+            tls = TlsFiles(cert.resolve(), key.resolve(),
+                           args.tls_ca.resolve() if args.tls_ca else None)
         try:
             exposure.security = provision(out / "security", keys,
                                           list(range(robots + args.spare_ids)), tls=tls)

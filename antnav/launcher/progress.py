@@ -206,8 +206,11 @@ def _isatty(stream: TextIO) -> bool:
         return False
 
 
-def progress_for(progress: ProgressArg, total_ticks: int,
-                 stream: TextIO) -> Progress | Notebook | Silent:
+# What shows a run's progress (progress_for's answer).
+Reporter = Progress | Notebook | Silent
+
+
+def progress_for(progress: ProgressArg, total_ticks: int, stream: TextIO) -> Reporter:
     """The progress reporter ``progress`` asks for: with True, the line on ``stream`` (a
     terminal's or a log's), or the notebook's bar when this is a Jupyter kernel and the
     stream is not a terminal."""

@@ -115,8 +115,9 @@ class RosRobot:
                                       ("ir", sensors.ir, m.LASER_SCAN),
                                       ("light", sensors.light, m.LASER_SCAN)):
             # Decoding here, on zenoh's thread, is short and takes no lock but ours.
-            self.node.subscription(f"{ns}/{topic}", ros_type,
-                                   lambda raw, _att, n=name, t=ros_type: self._take(n, t, raw))
+            def take(raw: bytes, _att: bytes | None, n: str = name, t: str = ros_type) -> None:
+                self._take(n, t, raw)
+            self.node.subscription(f"{ns}/{topic}", ros_type, take)
         self.cmd = self.node.publisher(f"{ns}/{sensors.cmd_vel}", m.TWIST)
         self._speed = body.start_speed
 

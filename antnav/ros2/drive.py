@@ -74,17 +74,18 @@ class TwistDrive:
         self.robots: dict[int, DrivenRobot] = {}
         put = self._inbox.put
         for robot in sorted(robots):
-            self.node.subscription(f"/robot_{robot}/cmd_vel", m.TWIST,
-                                   lambda raw, att, r=robot: put(("twist", r, raw, att)))
+            def twist(raw: bytes, att: bytes | None, r: int = robot) -> None:
+                put(("twist", r, raw, att))
+            self.node.subscription(f"/robot_{robot}/cmd_vel", m.TWIST, twist)
             act = world.declare_publisher(keys.act(robot), express=True,  # BLOCK: as a robot
                                           congestion_control=zenoh.CongestionControl.BLOCK)
             self._declared.append(act)
             self.robots[robot] = DrivenRobot(robot, act)
             self.topics.robot(robot)
         for robot in sorted(robots):
-            self._declared.append(world.declare_subscriber(
-                keys.sense(robot), lambda s, r=robot: put(("sense", r, s.payload.to_bytes(),
-                                                            None))))
+            def sense(s: zenoh.Sample, r: int = robot) -> None:
+                put(("sense", r, s.payload.to_bytes(), None))
+            self._declared.append(world.declare_subscriber(keys.sense(robot), sense))
         self._declared.append(world.declare_subscriber(
             keys.world_status, lambda s: put(("status", -1, s.payload.to_bytes(), None))))
         # Last, as a robot does: the world admits a robot when it sees its token, by when its

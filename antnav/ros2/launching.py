@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import argparse
 from importlib.util import find_spec
+from typing import TYPE_CHECKING
 
 from .config import Ros2Config
+
+if TYPE_CHECKING:
+    from antnav.launcher.options import LaunchOptions
 
 PUBLISHER = "antnav.ros2.publisher"
 DRIVE = "antnav.ros2.drive"
@@ -42,7 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "instead of the world's hub")
 
 
-def wanted(args: argparse.Namespace) -> bool:
+def wanted(args: argparse.Namespace | LaunchOptions) -> bool:
     return bool(args.ros2 or args.ros2_domain is not None or args.ros2_drive
                 or args.ros2_connect or args.ros2_attachment)
 
@@ -64,12 +68,12 @@ def check_arguments(p: argparse.ArgumentParser, args: argparse.Namespace) -> Non
         p.error('--ros2 needs its extra: pip install -e ".[ros2]"')
 
 
-def driven(args: argparse.Namespace) -> frozenset[int]:
+def driven(args: argparse.Namespace | LaunchOptions) -> frozenset[int]:
     """The robot ids the launcher must not start a brain for."""
     return args.ros2_drive if wanted(args) else frozenset()
 
 
-def start(args: argparse.Namespace, procs, connect: str, level: list[str],
+def start(args: argparse.Namespace | LaunchOptions, procs, connect: str, level: list[str],
           run_id: str, message) -> list:
     """The ROS 2 publisher (and the drive, with --ros2-drive), started like the viewer."""
     if not wanted(args):

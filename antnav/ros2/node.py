@@ -118,7 +118,8 @@ class Publisher:
     def matched(self) -> bool:
         """Whether any subscriber anywhere matches this topic's key (zenoh's matching status):
         with none, there is nothing to build, serialize or send."""
-        return self._publisher.matching_status.matching
+        # zenoh's stub types matching_status as bool; it is a MatchingStatus (zenoh 1.x).
+        return self._publisher.matching_status.matching  # type: ignore[attr-defined]
 
     def publish(self, msg: Any) -> None:
         self.publish_raw(cdr.serialize(msg, self.ros_type))

@@ -62,6 +62,7 @@ class RobotTopics:
         """Odometry and the two scans of the newest Sense, each only if someone subscribes
         it; its tf transform, to send (None when nobody subscribes /tf)."""
         sense, c = self.newest, self.config
+        assert sense is not None, "publish() before any Sense"
         if self.odom.matched:
             self.odom.publish(m.odometry(sense, self.previous, c))
         if self.ir.matched:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import re
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 ADMIN_SPACE = "@ros2_lv"
@@ -230,16 +230,16 @@ def parse_token(token: str) -> Entity:
         domain, node_id, entity_id = int(parts[1]), int(parts[3]), int(parts[4])
     except ValueError:
         raise WireError(f"token {token!r}: domain and ids must be numbers") from None
-    common = dict(domain=domain, zid=parts[2], node_id=node_id, entity_id=entity_id,
-                  kind=kind, enclave=demangle(parts[6]), namespace=demangle(parts[7]),
-                  node_name=demangle(parts[8]))
+    common = Entity(domain=domain, zid=parts[2], node_id=node_id, entity_id=entity_id,
+                    kind=kind, enclave=demangle(parts[6]), namespace=demangle(parts[7]),
+                    node_name=demangle(parts[8]))
     if kind == NODE:
-        return Entity(**common)
+        return common
     if len(parts) < 13:
         raise WireError(f"token {token!r}: a {kind} token needs 13 chunks, has {len(parts)}")
-    return Entity(**common, topic=demangle(parts[9]),
-                  ros_type=ros_type_name(demangle(parts[10])), type_hash=demangle(parts[11]),
-                  qos=QoS.from_keyexpr(parts[12]))
+    return replace(common, topic=demangle(parts[9]),
+                   ros_type=ros_type_name(demangle(parts[10])), type_hash=demangle(parts[11]),
+                   qos=QoS.from_keyexpr(parts[12]))
 
 
 # -- the attachment ---------------------------------------------------------------------------

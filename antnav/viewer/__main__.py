@@ -82,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s viewer %(levelname)s %(message)s")
     config = ViewerConfig()
     lock = threading.Lock()
+    source: ReplaySource | LiveSource
     if args.replay is not None:
         try:
             root = recorded_root(args.replay)

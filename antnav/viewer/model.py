@@ -100,7 +100,7 @@ class ViewModel:
         """Back to having seen nothing (a replay that restarts). The versions go on rising,
         so pages take the info and field again."""
         info_version, field_version = self.info_version, self.field_version
-        self.__init__(self.keys, self.config, self.mode, self.source)
+        ViewModel.__init__(self, self.keys, self.config, self.mode, self.source)
         self.info_version, self.field_version = info_version + 1, field_version + 1
 
     # -- input ----------------------------------------------------------------
@@ -221,7 +221,7 @@ class ViewModel:
         if scene is not None:
             present = {p.robot for p in scene.robots}
             for row in scene.per_robot:
-                rid = row.get("robot")
+                rid: Any = row.get("robot")  # a summary row's, as the wire brought it
                 per_robot.append({**row, "present": rid in present,
                                   "attractive_deposits": self.deposits[(rid, "attractive")],
                                   "repulsive_deposits": self.deposits[(rid, "repulsive")]})

@@ -88,7 +88,7 @@ class Recorder:
             self._info = message
         elif key == self.keys.world_scene and self._info is not None:
             self.write(FOXGLOVE_SCENE_TOPIC, "foxglove.SceneUpdate",
-                       self._scene_update(message, at), at)
+                       self._scene_update(self._info, message, at), at)
         elif key == self.keys.pheromone_field:
             self.write(FOXGLOVE_GRID_TOPIC, "foxglove.Grid", _grid(message, at), at)
 
@@ -103,10 +103,10 @@ class Recorder:
 
     # -- Foxglove ---------------------------------------------------------------
 
-    def _scene_update(self, scene: dict, at: int) -> dict:
+    def _scene_update(self, info: dict, scene: dict, at: int) -> dict:
         stamp = _stamp(at)
-        scenario = self._info.get("scenario", {})
-        radius = float(self._info.get("config", {}).get("body", {}).get("radius", 35.0))
+        scenario = info.get("scenario", {})
+        radius = float(info.get("config", {}).get("body", {}).get("radius", 35.0))
         w, h = float(scenario.get("width", 0)), float(scenario.get("height", 0))
         cubes = [_cube(w / 2, h / 2, -1, w, h, 1, (0.93, 0.93, 0.9, 1))]
         for o in scenario.get("obstacles", []):
