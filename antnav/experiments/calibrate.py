@@ -179,7 +179,12 @@ def paper_scaled(table: str, ticks: int, pheromone: bool = False) -> dict[str, f
     iterations (events per iteration compared: a run of a third of the paper's length should
     see a third of its events)."""
     paper = TABLES[table]
-    return {c: paper.mean(pheromone, c) * ticks / paper.ticks for c in CELLS}
+    scaled = {}
+    for c in CELLS:
+        mean = paper.mean(pheromone, c)
+        assert mean is not None, f"the paper reports every {c} of {table}"
+        scaled[c] = mean * ticks / paper.ticks
+    return scaled
 
 
 def distance(ours: dict[tuple[str, str], float], paper: dict[tuple[str, str], float]) -> float:
@@ -335,7 +340,8 @@ def summarise(variants: list[Variant], specs: dict[str, list[RunSpec]],
     tables = tables or list(TABLES)
     results = []
     for v in variants:
-        cells, diagnostics, problems, learning = {}, {}, {}, {}
+        cells: dict[str, dict[str, dict]] = {}
+        diagnostics, problems, learning = {}, {}, {}
         ours, paper = {}, {}
         for table in tables:
             runs = [s for s in specs[v.name] if s.table == table]

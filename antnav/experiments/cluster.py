@@ -29,7 +29,7 @@ import pickle
 import platform
 import traceback
 import uuid
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -300,7 +300,7 @@ class ClusterRunner:
         except (KeyError, AttributeError):
             return None
 
-    def run(self, todo: list[RunSpec]) -> Iterator[Outcome]:
+    def run(self, todo: list[RunSpec]) -> Generator[Outcome, None, None]:
         """Submit every run (largest first), then yield each as it finishes, its files
         written under its folder; a worker that cannot run antnav raises ClusterError."""
         from distributed import as_completed

@@ -137,9 +137,10 @@ def render(experiments: list[Experiment]) -> str:
                          f"{LABELS[column]} | "
                          f"{_inc(paper.increment(column))} | " + " | ".join(cells) + " |")
     lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
-    rows = {"headline effects the paper's way at p < 0.05 (of 5)": [],
-            "collisions up with pheromone (p < 0.05)": [],
-            "distance to the paper's nine cells (calibrate's), off arm; on arm": []}
+    rows: dict[str, list[str]] = {
+        "headline effects the paper's way at p < 0.05 (of 5)": [],
+        "collisions up with pheromone (p < 0.05)": [],
+        "distance to the paper's nine cells (calibrate's), off arm; on arm": []}
     for e in experiments:
         held = 0
         for table, column, sign in HEADLINE:

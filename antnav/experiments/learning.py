@@ -192,14 +192,15 @@ def examine_run(run_dir: Path, final_only: bool = False, budget: int = BUDGET,
     if cached is None:
         randoms = random_bases(robots, seed, brain, world)
         scores, seeker = score([*bases, *randoms], world, brain, budget)
+        assert seeker is not None  # score() was asked for it
         random = dict(zip(robots, scores[len(bases):]))
         _cache_baselines(cache, robots, seed, world, brain, budget, random, seeker)
     else:
         random, seeker = cached
         scores, _ = score(bases, world, brain, budget, seeker=False)
     learnt: dict[int, dict[int, Score]] = {}
-    for base, result in zip(bases, scores):
-        learnt.setdefault(base.tick, {})[base.robot] = result
+    for base, got in zip(bases, scores):
+        learnt.setdefault(base.tick, {})[base.robot] = got
     result = RunTest(run_dir, summary["scenario"], seed, int(summary["ticks"]), robots,
                      learnt, random, seeker, budget)
     (run_dir / LEARNING_FILE).write_text(json.dumps(result.to_dict(), indent=1) + "\n")
@@ -301,7 +302,7 @@ def paired_line(tests: Sequence[RunTest], situation: str | None = None) -> str:
             f"p {p} (Wilcoxon signed-rank, {pr.n} robots)")
 
 
-def ratio(learnt: int, random: int) -> float:
+def ratio(learnt: float, random: float) -> float:
     """Learnt over random captures; a random total of 0 counts as half a capture."""
     return learnt / (random if random else 0.5)
 
@@ -397,8 +398,8 @@ def plot_curve(tests: Sequence[RunTest], path: Path,
         ys += [np.mean([t.total(tick) / len(t.robots) for t in group if tick in t.learnt])
                for tick in ticks]
         (line,) = ax.plot(xs, ys, marker="o", label=name)
-        ax.axhline(np.mean([t.seeker.total for t in group]), ls="--", color=line.get_color(),
-                   lw=0.8)
+        ax.axhline(float(np.mean([t.seeker.total for t in group])), ls="--",
+                   color=line.get_color(), lw=0.8)
     total = len(trials.TRIALS)
     ax.set(xlabel="tick the rule base was taken at (0: random rules)",
            ylabel=f"test captures per robot (of {total})",

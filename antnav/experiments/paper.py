@@ -22,7 +22,8 @@ class PaperTable:
     def mean(self, pheromone: bool, column: str) -> float | None:
         rows = self.on if pheromone else self.off
         values = [row[COLUMNS.index(column)] for row in rows]
-        return None if None in values else sum(values) / len(values)
+        reported = [v for v in values if v is not None]
+        return None if len(reported) < len(values) else sum(reported) / len(reported)
 
     def increment(self, column: str) -> float | None:
         off, on = self.mean(False, column), self.mean(True, column)

@@ -26,7 +26,7 @@ import struct
 import subprocess
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Generator
 from typing import IO, Any, Protocol, TypeVar
 
 
@@ -87,6 +87,8 @@ class _Worker:
         self.proc = subprocess.Popen(
             [sys.executable, "-P", "-m", WORKER_MODULE, str(os.getpid())],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        assert self.proc.stdin is not None and self.proc.stdout is not None  # both PIPE
+        self.stdin, self.stdout = self.proc.stdin, self.proc.stdout
         self.spec: Job | None = None
         self._reader = threading.Thread(target=self._read, args=(answers,), daemon=True,
                                         name=f"antnav-pool-{self.proc.pid}")
@@ -95,7 +97,7 @@ class _Worker:
     def _read(self, answers: queue.Queue) -> None:
         while True:
             try:
-                message = receive(self.proc.stdout)
+                message = receive(self.stdout)
             except Exception as exc:  # a garbled answer: the worker is of no more use
                 message = ("lost", f"{type(exc).__name__}: {exc}")
             answers.put((self, message))
@@ -105,20 +107,20 @@ class _Worker:
     def give(self, spec: Job) -> None:
         self.spec = spec
         try:
-            send(self.proc.stdin, spec)
+            send(self.stdin, spec)
         except OSError:  # it has just died: its reader reports the end, which fails the run
             pass
 
     def finish(self) -> None:
         """No more runs: the worker ends at the end of its stdin."""
         with contextlib.suppress(OSError):
-            self.proc.stdin.close()
+            self.stdin.close()
         self._end(terminate=False)
 
     def stop(self) -> None:
         """End now, in the middle of a run if need be."""
         with contextlib.suppress(OSError):
-            self.proc.stdin.close()
+            self.stdin.close()
         self._end(terminate=True)
 
     def _end(self, terminate: bool) -> None:
@@ -131,10 +133,10 @@ class _Worker:
             self.proc.kill()
             self.proc.wait()
         with contextlib.suppress(OSError):
-            self.proc.stdout.close()
+            self.stdout.close()
 
 
-def local_pool(todo: list[J], jobs: int) -> Iterator[tuple[J, Any]]:
+def local_pool(todo: list[J], jobs: int) -> Generator[tuple[J, Any], None, None]:
     """Run ``todo`` on ``jobs`` worker processes (fewer when there are fewer runs), handing
     out the runs in their order; yield each run's spec and (wall s, CPU s) or its exception as
     it finishes. A worker that dies fails its run with :class:`WorkerError` and another takes

@@ -16,7 +16,7 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -214,7 +214,7 @@ def write_run_files(out: Path, files: dict[str, bytes]) -> None:
 Outcome = tuple[RunSpec, "tuple[float, float] | Exception"]
 
 
-def _local_pool(todo: list[RunSpec], jobs: int) -> Iterator[Outcome]:
+def _local_pool(todo: list[RunSpec], jobs: int) -> Generator[Outcome, None, None]:
     # Worker processes of their own (python -m antnav.experiments.worker), never forked
     # copies of this one nor re-imports of the caller's script: antnav/experiments/pool.py.
     from .pool import local_pool
@@ -244,9 +244,11 @@ def execute(specs: list[RunSpec], jobs: int, stream: TextIO = sys.stderr,
     if todo and remote is not None:
         backend = remote(stream)
         jobs = backend.threads
+    none: tuple[Outcome, ...] = ()
     try:
-        outcomes = (backend.run(todo) if backend is not None else _local_pool(todo, jobs)
-                    ) if todo else (outcome for outcome in ())
+        outcomes: Generator[Outcome, None, None] = (
+            backend.run(todo) if backend is not None else _local_pool(todo, jobs)
+        ) if todo else (outcome for outcome in none)
         # Closed on the way out, so an error or Ctrl-C stops the pool's workers at once.
         with contextlib.closing(outcomes):
             for spec, outcome in outcomes:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,7 @@ class Spread:
     ci95: tuple[float, float] | None  # Student-t interval of the mean
 
 
-def spread(values: list[float]) -> Spread:
+def spread(values: Sequence[float | None]) -> Spread:
     x = np.asarray([v for v in values if v is not None], dtype=float)
     if x.size == 0:
         return Spread(0, None, None, None)
@@ -40,7 +41,7 @@ class Comparison:
     p: float | None           # two-sided Mann-Whitney U
 
 
-def compare(on: list[float], off: list[float]) -> Comparison:
+def compare(on: Sequence[float | None], off: Sequence[float | None]) -> Comparison:
     a, b = spread(on), spread(off)
     increment = None
     if a.mean is not None and b.mean:
@@ -70,7 +71,7 @@ class Paired:
     p: float | None             # two-sided Wilcoxon signed-rank; 1.0 when every pair ties
 
 
-def paired(pairs: list[tuple[float, float]]) -> Paired:
+def paired(pairs: Sequence[tuple[float, float]]) -> Paired:
     """Each pair is (value, its own baseline), e.g. a robot's final rule base's test captures
     and those of the random rule base the same robot started from. The test ranks the
     differences (scipy.stats.wilcoxon, zero differences dropped, as Wilcoxon's own method)."""

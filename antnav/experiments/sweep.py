@@ -24,7 +24,7 @@ import os
 import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO, cast
 
 from antnav.base import values
 from antnav.base.settings import DEFAULT, Profile, load_profile
@@ -253,7 +253,8 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
         from antnav.launcher.progress import NotebookLines, in_notebook
 
         if in_notebook():  # one line rewritten in place, not a line per run
-            progress = NotebookLines()
+            # A text stream as far as a sweep uses one: write and flush.
+            progress = cast(TextIO, NotebookLines())
     if progress is not None and progress is not False and not hasattr(progress, "write"):
         raise TypeError(f"progress must be a stream (with write), True, False or None, got "
                         f"{progress!r}")
