@@ -15,10 +15,10 @@ import io
 import json
 import logging
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -27,6 +27,8 @@ from antnav.world import results
 from antnav.world.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 
 from .tables import Table, html_pairs
+
+T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 
@@ -259,12 +261,12 @@ def robots_table(summary: dict) -> Table:
     return Table.from_rows(columns, [[r.get(c) for c in columns] for r in per_robot])
 
 
-def events_table(rows) -> Table:
+def events_table(rows: Sequence[tuple[int, int, str]]) -> Table:
     """The world's event log (tick, robot, event) as events.csv holds it."""
     return Table.from_rows(results.EVENTS_HEADER, rows, (int, int, str))
 
 
-def trails_table(rows) -> Table:
+def trails_table(rows: Iterable[tuple[int, int, float]]) -> Table:
     """The world's trail log as trails.csv holds it (lengths to 6 decimals)."""
     return Table.from_rows(results.TRAILS_HEADER, [(t, r, round(length, 6))
                                                    for t, r, length in rows], (int, int, float))
@@ -273,7 +275,7 @@ def trails_table(rows) -> Table:
 SERIES_TYPES = (int, int, float, float, float, float, int, int, int, int, int)
 
 
-def series_table(rows) -> Table:
+def series_table(rows: Sequence[tuple]) -> Table:
     """Each robot's state over time as series.csv holds it."""
     return Table.from_rows(results.SERIES_HEADER, rows, SERIES_TYPES)
 
@@ -303,7 +305,7 @@ def _read_summary(out: Path) -> dict:
     return summary
 
 
-def _read(path: Path, reader, out: Path):
+def _read(path: Path, reader: Callable[[Path], T], out: Path) -> T:
     """``reader(out)`` for the file at ``path``, its failures as one RunFolderError."""
     if not path.is_file():
         raise RunFolderError(f"{path}: missing (a finished run writes it)")

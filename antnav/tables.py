@@ -6,9 +6,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from html import escape
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas
 
 
 class Table:
@@ -45,7 +48,15 @@ class Table:
     def __iter__(self) -> Iterator[np.record]:
         return iter(self.records)
 
-    def __getitem__(self, key):
+    @overload
+    def __getitem__(self, key: str) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, key: int | np.integer) -> np.record: ...
+    @overload
+    def __getitem__(self, key: list[str] | slice | np.ndarray) -> Table: ...
+
+    def __getitem__(self, key: str | int | np.integer | list[str] | slice | np.ndarray,
+                    ) -> np.ndarray | np.record | Table:
         """A column by name, a table of several columns by a list of names, a row by index,
         a table of rows by a slice or a boolean mask."""
         if isinstance(key, str):
@@ -67,7 +78,7 @@ class Table:
         """Every row as a dict of plain Python values."""
         return [dict(zip(self.columns, row)) for row in self.records.tolist()]
 
-    def to_pandas(self):
+    def to_pandas(self) -> pandas.DataFrame:
         """The table as a pandas DataFrame, a column per column (pandas must be installed)."""
         try:
             import pandas
