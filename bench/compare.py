@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     pythons = {args.old: args.python_old, args.new: args.python_new}
     for root in (args.old, args.new):
-        if not any((root / d / "inprocess.py").is_file() for d in ("antnav/launcher", "launcher")):
+        if not any((root / f).is_file() for f in ("antnav/swarm.py", "antnav/launcher/inprocess.py",
+                                                  "launcher/inprocess.py")):
             p.error(f"{root} is not an antnav checkout")
     samples: dict[Path, list[float]] = {args.old: [], args.new: []}
     for _ in range(args.runs):

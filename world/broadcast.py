@@ -13,6 +13,7 @@ from antnav.base.protocol import (
     ProtocolError,
     Scene,
     ScenePose,
+    State,
     Status,
     check_any_query,
     encode,
@@ -40,7 +41,7 @@ class Broadcast:
         self.scene_every = (max(1, int(realtime_hz // 30)) if realtime_hz
                             else max(1, scene_every))
 
-    def status(self, state: str, ticks_per_s: float, missing: list[Missing] | None = None
+    def status(self, state: State, ticks_per_s: float, missing: list[Missing] | None = None
                ) -> None:
         """``missing``: the robots a lockstep tick is waiting for, while it waits."""
         world = self.world
@@ -49,13 +50,13 @@ class Broadcast:
             tick=world.tick, ticks=self.ticks, state=state, ticks_per_s=round(ticks_per_s, 1),
             robots=sorted(world.robots), totals=totals, missing=missing or [])))
 
-    def scene_now(self, state: str, paused: bool) -> Scene:
+    def scene_now(self, state: State, paused: bool) -> Scene:
         stats = summarise_stats(self.world.all_stats())
         return Scene(tick=self.world.tick, ticks=self.ticks, state=state, paused=paused,
                      robots=[ScenePose(**pose) for pose in self.world.snapshot()],
                      per_robot=stats["per_robot"], totals=stats["totals"])
 
-    def scene(self, state: str, paused: bool, force: bool = False) -> None:
+    def scene(self, state: State, paused: bool, force: bool = False) -> None:
         # Built only for someone listening: without a viewer a run pays nothing for it.
         if force or self.link.scene_wanted():
             self.link.publish_scene(encode(self.scene_now(state, paused)))

@@ -143,8 +143,9 @@ class RosRobot:
         self._wanted = sensors.topics()
         for name, (topic, ros_type) in self._wanted.items():
             # Decoding here, on zenoh's thread, is short and takes no lock but ours.
-            self.node.subscription(f"{ns}/{topic}", ros_type,
-                                   lambda raw, _att, n=name, t=ros_type: self._take(n, t, raw))
+            def take(raw: bytes, _att: bytes | None, n: str = name, t: str = ros_type) -> None:
+                self._take(n, t, raw)
+            self.node.subscription(f"{ns}/{topic}", ros_type, take)
         self.cmd_type = CMD_TYPES[sensors.cmd_vel_type]
         self.cmd = self.node.publisher(f"{ns}/{sensors.cmd_vel}", self.cmd_type)
         self._speed = body.start_speed
