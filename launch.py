@@ -4,7 +4,7 @@
 import sys
 
 from antnav.base.console import run_main
-from antnav.launcher.cli import main
+from antnav.launcher.command_line import main
 
 if __name__ == "__main__":
     sys.exit(run_main(main, "launch"))

@@ -20,7 +20,7 @@ from antnav.base.console import run_main
 
 # subcommand -> (module holding main(argv), the name errors carry, one line of help)
 SUBCOMMANDS: dict[str, tuple[str, str, str]] = {
-    "run": ("antnav.launcher.cli", "launch", "start a swarm (python launch.py)"),
+    "run": ("antnav.launcher.command_line", "launch", "start a swarm (python launch.py)"),
     "world": ("antnav.world.__main__", "world", "a world server (python -m antnav.world)"),
     "pheromone": ("antnav.pheromone.__main__", "pheromone",
                   "a pheromone store (python -m antnav.pheromone)"),

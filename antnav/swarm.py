@@ -25,7 +25,7 @@ from typing import Any
 from antnav.base import values
 from antnav.base.protocol import Act, PheromoneReading, Sense
 from antnav.base.settings import DEFAULT, Profile
-from antnav.base.settings.brain import BodyInfo
+from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain

@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, free_start_poses
 from antnav.world.sensing import Geometry, light, obstacle_gaps, proximity, robot_gaps
 

@@ -36,7 +36,7 @@ from antnav.base.protocol import (
     Sense,
     encode,
 )
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.world.scenario import load_scenario
 from antnav.world.sim import World
 

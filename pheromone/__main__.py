@@ -23,7 +23,7 @@ from antnav.base.console import Parser, add_log_level, listening, no_world, run_
 from antnav.base.protocol import Keys
 from antnav.base.security import STORE, load_credentials
 from antnav.base.settings import ProfileError, config_from_dict, default_run_config
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 from antnav.base.transport import (
     START_TIMEOUT_S,
     exit_with_parent,

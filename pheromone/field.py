@@ -27,7 +27,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from antnav.base.protocol import ATTRACTIVE, NONE, REPULSIVE, Kind
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 
 KIND_NONE, KIND_ATTRACTIVE, KIND_REPULSIVE = 0, 1, 2
 # Code (the uint8 stored in ``kinds``) -> the protocol's string, and back.

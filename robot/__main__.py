@@ -24,8 +24,8 @@ from antnav.base.transport import (
     world_name,
 )
 
-from .checkpoint import CheckpointError
 from .node import WORLD_PATIENCE_S, RobotNode, request_id
+from .persistence import CheckpointError
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

@@ -36,7 +36,7 @@ from antnav.base.protocol import (
     Sense,
     SenseReading,
 )
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 
 from . import evolution
 from .rules import RulePopulation

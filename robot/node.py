@@ -34,11 +34,11 @@ from antnav.base.protocol import (
     decode_error,
     encode,
 )
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.base.settings.checks import config_from_dict
 from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetch_world_info
 
-from . import checkpoint, rulebase
+from . import persistence, rulebase
 from .brain import Brain
 
 log = logging.getLogger(__name__)
@@ -95,7 +95,7 @@ class RobotNode:
         self.deposit_patience_s = math.inf if lockstep else DEPOSIT_PATIENCE_S
         self.gave_up = False  # the world went away for longer than world_patience_s
         self.think_s = think_s  # an artificial delay per decision, to test timing
-        self.checkpoint = None if checkpoint_dir is None else checkpoint.path_for(checkpoint_dir,
+        self.checkpoint = None if checkpoint_dir is None else persistence.path_for(checkpoint_dir,
                                                                                   robot)
         # The rule base at each quarter of the run, beside the checkpoint, for the learning
         # test (robot/rulebase.py): taken at the start of those ticks, as the in-process runner
@@ -118,11 +118,11 @@ class RobotNode:
         self.run_id = run if isinstance(run, str) else None
         if self.checkpoint is not None and self.checkpoint.exists():
             try:
-                header = checkpoint.load(self.brain, self.checkpoint, run=self.run_id)
+                header = persistence.load(self.brain, self.checkpoint, run=self.run_id)
                 log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
                             "evolutions so far)", robot, self.checkpoint, header["tick"],
                             self.brain.stats.evolutions)
-            except checkpoint.OtherRunCheckpoint as exc:
+            except persistence.OtherRunCheckpoint as exc:
                 # A folder reused across runs: this run starts from nothing, as the paper's
                 # robots do; the old file is replaced at the first save.
                 log.warning("robot %d starts with a fresh rule base: %s", robot, exc)
@@ -262,7 +262,7 @@ class RobotNode:
 
     def save_checkpoint(self) -> None:
         if self.checkpoint is not None and self._last_tick >= 0:
-            checkpoint.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id)
+            persistence.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id)
 
     def stop(self) -> None:
         self._inbox.put(("stop", b""))

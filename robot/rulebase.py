@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 
 from .rules import RulePopulation
 

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 
 SIGN_BITS = 5  # paper 3.1.1: the five most significant bits of RD vote the sign
 _MAGNITUDE_WEIGHTS = np.array([8, 4, 2, 1], dtype=np.int64)

@@ -13,10 +13,10 @@ from test_swarm import run_to_end, same_results
 
 import antnav
 from antnav.base.settings import apply_overrides, load_profile
-from antnav.base.settings.brain import BrainConfig
+from antnav.base.settings.brain_config import BrainConfig
 from antnav.base.settings.checks import ProfileError
-from antnav.base.settings.field import FieldConfig
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.field_config import FieldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.swarm import Swarm
 from antnav.tables import Table
 from antnav.world.scenario import BUILTIN_SCENARIOS, ScenarioError, scenario_to_toml

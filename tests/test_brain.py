@@ -17,7 +17,7 @@ from antnav.base.protocol import (
     PheromoneReading,
     Sense,
 )
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.robot import evolution, rulebase
 from antnav.robot.brain import Brain, pheromone_factors
 from antnav.robot.rules import (

@@ -92,7 +92,7 @@ def test_the_followed_run_is_the_inprocess_run_and_sees_every_generation():
 
 
 def test_frozen_rule_bases_drive_the_legs_and_the_wall_trials_in_a_world():
-    from antnav.base.settings.brain import BodyInfo
+    from antnav.base.settings.brain_config import BodyInfo
     from antnav.robot.brain import Brain
     from antnav.robot.rulebase import RuleBase
 
@@ -166,7 +166,7 @@ def test_extras_place_collisions_and_count_spinning_and_touching():
 
 
 def test_a_rule_base_that_turns_fully_and_slows_down_stands_still_in_the_solo_trial():
-    from antnav.base.settings.brain import BodyInfo
+    from antnav.base.settings.brain_config import BodyInfo
     from antnav.robot.brain import Brain
     from antnav.robot.rulebase import RuleBase
 

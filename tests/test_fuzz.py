@@ -27,7 +27,7 @@ from antnav.base.protocol import (
     Status,
     decode_control,
 )
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.base.transport import free_port, open_session
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.journal import FieldJournal, JournalError

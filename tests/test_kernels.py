@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world import sensing
 from antnav.world.kernels import CompiledSensing, exact_exponent
 from antnav.world.scenario import BUILTIN_SCENARIOS
@@ -167,7 +167,7 @@ def test_robot_processes_do_not_load_numba() -> None:
     """The compiled competition is for the in-process runner only: a robot process imports
     robot.rules but must stay small (<= 80 MB), so numba stays out of it."""
     code = ("import sys, antnav.robot.node, antnav.robot.brain, antnav.robot.rules, "
-            "antnav.robot.checkpoint; "
+            "antnav.robot.persistence; "
             "print('numba' in sys.modules)")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -242,7 +242,7 @@ def test_light_options_reach_the_readings_as_the_reference_computes_them(half, e
 
 
 def test_a_world_reads_light_with_its_bodys_model() -> None:
-    from antnav.base.settings.world import WorldConfig
+    from antnav.base.settings.world_config import WorldConfig
     from antnav.world.scenario import Pose
     from antnav.world.sim import World
 

@@ -259,3 +259,13 @@ def test_a_bad_flag_is_one_error_line_naming_the_help_as_typed():
     done = subprocess.run([sys.executable, "-m", "antnav.cli", "run", "--help"],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert done.stdout.startswith("usage: antnav run ")
+
+
+def test_no_two_modules_share_a_file_name():
+    """A name means one thing: a reader who meets ``checkpoint.py`` or ``config.py`` knows
+    which one (``__init__`` and ``__main__`` aside, which Python names)."""
+    from collections import Counter
+
+    names = Counter(p.name for folder in PACKAGES.values() for p in _files_of(folder)
+                    if p.name not in ("__init__.py", "__main__.py"))
+    assert not sorted(n for n, k in names.items() if k > 1)

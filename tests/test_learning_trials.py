@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from antnav.base.settings import load_profile
-from antnav.base.settings.brain import BodyInfo
+from antnav.base.settings.brain_config import BodyInfo
 from antnav.experiments import learning, trials
 from antnav.robot import rulebase
 from antnav.robot.brain import Brain

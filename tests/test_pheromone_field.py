@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 from antnav.pheromone.field import (
     DEDUP_WINDOW,
     KIND_ATTRACTIVE,

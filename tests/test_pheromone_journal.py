@@ -17,7 +17,7 @@ from antnav.base.protocol import (
     PheromoneQuery,
     encode,
 )
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.journal import SNAPSHOT_FILE, FieldJournal, JournalConfig, JournalError
 from antnav.pheromone.store import PheromoneStore

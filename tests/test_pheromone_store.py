@@ -32,7 +32,7 @@ from antnav.base.protocol import (
     encode,
     pack,
 )
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 from antnav.base.transport import free_port, open_session
 from antnav.pheromone.field import KIND_ATTRACTIVE, KIND_REPULSIVE, PheromoneField
 from antnav.pheromone.store import PheromoneStore, decode_field

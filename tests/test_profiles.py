@@ -20,9 +20,9 @@ from antnav.base.settings import (
     builtin_names,
     load_profile,
 )
-from antnav.base.settings.brain import BodyInfo, BrainConfig
-from antnav.base.settings.field import FieldConfig
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
+from antnav.base.settings.field_config import FieldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.world.results import FIELD_FILE, comparable
 
 

@@ -19,12 +19,12 @@ import zenoh  # noqa: E402
 from swarm_helpers import Launch, kill_all, start_module  # noqa: E402
 
 from antnav.base.protocol import Sense  # noqa: E402
-from antnav.base.settings.world import BodyConfig  # noqa: E402
+from antnav.base.settings.world_config import BodyConfig  # noqa: E402
 from antnav.base.transport import free_port, zenoh_config  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
-from antnav.ros2.body import RosRobot, SensorMap  # noqa: E402
-from antnav.ros2.config import Ros2Config  # noqa: E402
-from antnav.ros2.node import Context  # noqa: E402
+from antnav.ros2.conventions import Ros2Config  # noqa: E402
+from antnav.ros2.rmw_node import Context  # noqa: E402
+from antnav.ros2.robot_bridge import RosRobot, SensorMap  # noqa: E402
 from antnav.world.sensing import proximity_reading  # noqa: E402
 
 
@@ -35,7 +35,7 @@ def test_our_brain_drives_a_ros2_robot(tmp_path):
                    "--out", str(tmp_path / "standin"))
     body = brain = None
     try:
-        body = start_module("antnav.ros2.body", "--ros2-connect",
+        body = start_module("antnav.ros2.robot_bridge", "--ros2-connect",
                             f"tcp/127.0.0.1:{world_port}", "--namespace", "/robot_0",
                             "--listen", f"tcp/127.0.0.1:{bridge_port}", "--tick-s", "0.05",
                             "--pheromone", "off", "--ticks", "40", stdout=subprocess.PIPE,

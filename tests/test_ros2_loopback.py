@@ -22,9 +22,7 @@ from swarm_helpers import Launch, alive, kill_all, load_summary, start_module  #
 
 from antnav.base.transport import free_port, open_session  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
-from antnav.ros2.node import Context  # noqa: E402
-from antnav.ros2.topics import LATCHED_QOS  # noqa: E402
-from antnav.ros2.wire import (  # noqa: E402
+from antnav.ros2.rmw import (  # noqa: E402
     ATTACHMENT_SIZE,
     NODE,
     PUBLISHER,
@@ -34,6 +32,8 @@ from antnav.ros2.wire import (  # noqa: E402
     WireError,
     parse_token,
 )
+from antnav.ros2.rmw_node import Context  # noqa: E402
+from antnav.ros2.topics import LATCHED_QOS  # noqa: E402
 from antnav.world.results import FIELD_FILE, comparable  # noqa: E402
 
 

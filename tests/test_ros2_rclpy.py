@@ -26,9 +26,9 @@ from std_msgs.msg import String  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from antnav.base.protocol import Event, Sense  # noqa: E402
-from antnav.base.settings.world import BodyConfig  # noqa: E402
+from antnav.base.settings.world_config import BodyConfig  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
-from antnav.ros2.config import Ros2Config  # noqa: E402
+from antnav.ros2.conventions import Ros2Config  # noqa: E402
 
 CONFIG = Ros2Config()
 BODY = messages.Body.from_info({"config": {"body": dict(BodyConfig().__dict__)}})
@@ -101,8 +101,8 @@ def test_a_twist_serialised_by_rclpy_drives_a_robot():
     from antnav.base.protocol import Act, Keys, encode
     from antnav.base.transport import zenoh_config
     from antnav.ros2.drive import TwistDrive
-    from antnav.ros2.node import Context
-    from antnav.ros2.wire import Attachment
+    from antnav.ros2.rmw import Attachment
+    from antnav.ros2.rmw_node import Context
 
     twist = Twist()
     twist.linear.x, twist.angular.z = 0.04, 1.0

@@ -17,13 +17,11 @@ pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip instal
 import zenoh  # noqa: E402
 
 from antnav.base.protocol import Sense  # noqa: E402
-from antnav.base.settings.world import BodyConfig  # noqa: E402
+from antnav.base.settings.world_config import BodyConfig  # noqa: E402
 from antnav.base.transport import free_port, zenoh_config  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
-from antnav.ros2.config import Ros2Config  # noqa: E402
-from antnav.ros2.node import Context  # noqa: E402
-from antnav.ros2.topics import LATCHED_QOS, SwarmTopics  # noqa: E402
-from antnav.ros2.wire import (  # noqa: E402
+from antnav.ros2.conventions import Ros2Config  # noqa: E402
+from antnav.ros2.rmw import (  # noqa: E402
     PUBLISHER,
     TRANSIENT_LOCAL,
     TYPE_HASH_NOT_SUPPORTED,
@@ -34,6 +32,8 @@ from antnav.ros2.wire import (  # noqa: E402
     QoS,
     parse_token,
 )
+from antnav.ros2.rmw_node import Context  # noqa: E402
+from antnav.ros2.topics import LATCHED_QOS, SwarmTopics  # noqa: E402
 
 CONFIG = Ros2Config(publish_hz=0)  # every Sense, so each flush publishes
 BODY = messages.Body.from_info({"config": {"body": dict(BodyConfig().__dict__)}})
@@ -244,7 +244,7 @@ def test_the_peer_watch_reads_the_graphs_tokens():
 
 
 def test_launch_passes_the_distro_to_both_processes():
-    from antnav.launcher.cli import parse_args
+    from antnav.launcher.command_line import parse_args
     from antnav.ros2 import launching
 
     args = parse_args(["--robots", "2", "--ros2-distro", "humble", "--ros2-drive", "1"])

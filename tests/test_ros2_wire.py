@@ -17,10 +17,10 @@ pytest.importorskip("xxhash", reason='the ROS 2 side needs its extra: pip instal
 from zenoh.ext import Int64, z_serialize  # noqa: E402
 
 from antnav.base.protocol import Event, Sense  # noqa: E402
-from antnav.base.settings.world import BodyConfig  # noqa: E402
+from antnav.base.settings.world_config import BodyConfig  # noqa: E402
 from antnav.ros2 import cdr, messages  # noqa: E402
-from antnav.ros2.config import Ros2Config  # noqa: E402
-from antnav.ros2.wire import (  # noqa: E402
+from antnav.ros2.conventions import Ros2Config  # noqa: E402
+from antnav.ros2.rmw import (  # noqa: E402
     ATTACHMENT_SIZE,
     NODE,
     PUBLISHER,
@@ -317,14 +317,14 @@ def test_twist_maps_to_a_clamped_turn_and_speed_step(vx, wz, speed, expected):
     (["--ros2-domain", "300"], "0..232"),
 ])
 def test_launch_refuses_ros2_flags_it_cannot_run(argv, says, capsys):
-    from antnav.launcher.cli import parse_args
+    from antnav.launcher.command_line import parse_args
     with pytest.raises(SystemExit):
         parse_args(argv)
     assert says in capsys.readouterr().err
 
 
 def test_launch_drives_the_robots_it_is_told_and_starts_no_brain_for_them():
-    from antnav.launcher.cli import parse_args
+    from antnav.launcher.command_line import parse_args
     from antnav.ros2 import launching
     assert launching.driven(parse_args(["--robots", "3", "--ros2-drive", "0,2"])) == {0, 2}
     assert launching.wanted(parse_args(["--ros2-domain", "3"]))
@@ -337,7 +337,7 @@ def test_the_drive_stands_still_until_a_twist_then_holds_it_and_refuses_garbage(
     from antnav.base.protocol import Act, Keys, encode
     from antnav.base.transport import zenoh_config
     from antnav.ros2.drive import TwistDrive
-    from antnav.ros2.node import Context
+    from antnav.ros2.rmw_node import Context
 
     # One session on loopback, no peers: its own puts reach its own subscribers.
     with zenoh.open(zenoh_config("peer", listen=["tcp/127.0.0.1:0"])) as session:

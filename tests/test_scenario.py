@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.world.scenario import (
     BUILTIN_SCENARIOS,
     START_CLEARANCE,

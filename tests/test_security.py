@@ -35,9 +35,9 @@ from antnav.base.security import (
     provision,
     robot_user,
 )
-from antnav.base.settings.field import FieldConfig
+from antnav.base.settings.field_config import FieldConfig
 from antnav.base.transport import free_port, open_session
-from antnav.launcher.cli import parse_args
+from antnav.launcher.command_line import parse_args
 from antnav.launcher.exposure import parse_endpoint, plan
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.store import PheromoneStore
@@ -356,8 +356,10 @@ def test_a_robot_cannot_drive_another_or_pass_for_it(tmp_path):
             settings = load_credentials(security / "robot-0.json").zenoh_settings()
         else:
             port = free_port()
+            # The attacker leaves before the end: without a grace the lockstep world would
+            # keep its seat and wait for it.
             launch = Launch("--scenario", "fig6b", "--port", str(port), "--out", str(out),
-                            *common)
+                            "--presence-grace", "1", *common)
             settings = None
             assert wait_until(lambda: _listening(port), 30)
         attacker = Attacker(f"tcp/127.0.0.1:{port}", settings, launch) if attack else None

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world.scenario import BUILTIN_SCENARIOS, Rect, Scenario, Target, free_start_poses
 from antnav.world.sensing import (
     Geometry,

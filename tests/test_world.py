@@ -5,7 +5,7 @@ import math
 import pytest
 
 from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.world.scenario import Pose, Rect, Scenario, Target
 from antnav.world.sim import World, summarise_stats
 

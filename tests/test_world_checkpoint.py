@@ -8,7 +8,7 @@ import msgpack
 import pytest
 
 from antnav.base.protocol import Act
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.world import checkpoint
 from antnav.world.checkpoint import CheckpointError, restore_world, world_state
 from antnav.world.scenario import load_scenario

@@ -39,7 +39,7 @@ from antnav.base.protocol import (
     encode_control,
     pack,
 )
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.base.transport import free_port, zenoh_config
 from antnav.world import checkpoint
 from antnav.world.checkpoint import CHECKPOINT_FILE, restore_world, world_state

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from antnav.base.protocol import Keys
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.world.scenario import load_scenario
 from antnav.world.server import ServerOptions, WorldServer
 from antnav.world.sim import World

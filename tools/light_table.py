@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.world.sensing import (
     facing_light_peak,
     facing_light_reading,

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from antnav.base.jit import njit_cached, no_blas_probe
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 
 from . import sensing
 

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 
 from antnav.base.settings.checks import ProfileError, check_value, config_from_dict
-from antnav.base.settings.field import FieldConfig
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.field_config import FieldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ import numpy as np
 
 from antnav.base import values
 from antnav.base.settings.checks import check_value
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.world import sensing
 
 _BODY_RADIUS = BodyConfig().radius

@@ -1,7 +1,7 @@
 """Analytic sensor model: IR proximity and light readings for all robots at once.
 
 Everything is vectorised over robots and sensors with numpy; there is no per-robot Python
-loop. Geometry follows antnav/base/settings/world.py: robots are discs of
+loop. Geometry follows antnav/base/settings/world_config.py: robots are discs of
 ``BodyConfig.radius``; robot i has centre (x_i, y_i) and heading h_i (degrees,
 counter-clockwise from +x). Sensor k sits on the rim at angle ``sensor_mounts[k]`` from the
 heading and looks along ``sensor_directions[k]`` from the heading (+ = left).
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

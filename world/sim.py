@@ -28,7 +28,7 @@ from antnav.base.protocol import (
     Sense,
     WorldEvent,
 )
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 
 from . import sensing
 from .kernels import CompiledSensing

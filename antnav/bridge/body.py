@@ -33,7 +33,7 @@ from antnav.base.protocol import (
     error_payload,
     pack,
 )
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections
 from antnav.world.scenario import Scenario
 

@@ -25,7 +25,7 @@ from collections import deque
 
 import numpy as np
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world import sensing
 from antnav.world.scenario import Pose, Scenario
 

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.base.settings.checks import config_from_dict
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 from antnav.robot import rulebase
 from antnav.robot.brain import robot_rng
 from antnav.robot.rulebase import RuleBase

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from antnav.base.settings.world import BodyConfig, WorldConfig
+from antnav.base.settings.world_config import BodyConfig, WorldConfig
 
 # chosen: the open trials' farthest target, 450 d.u. from the robot, leaves 600 to every wall.
 ROOM = 1200.0

@@ -33,11 +33,11 @@ from antnav.base.transport import START_TIMEOUT_S, Rejections, ask_world, exit_w
 from . import cdr
 from . import messages as m
 from .cdr import Ros2Unavailable, typestore
-from .config import Ros2Config
+from .conventions import Ros2Config
 from .launching import robot_ids
-from .node import Context
 from .publisher import add_common, config_from, context_for, open_sessions
-from .wire import Attachment, WireError
+from .rmw import Attachment, WireError
+from .rmw_node import Context
 
 log = logging.getLogger("ros2.drive")
 

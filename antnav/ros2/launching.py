@@ -8,8 +8,8 @@ import argparse
 from importlib.util import find_spec
 from typing import TYPE_CHECKING
 
-from .config import Ros2Config
-from .wire import Distro
+from .conventions import Ros2Config
+from .rmw import Distro
 
 if TYPE_CHECKING:
     from antnav.launcher.options import LaunchOptions

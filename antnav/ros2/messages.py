@@ -22,7 +22,7 @@ import numpy as np
 from antnav.base.protocol import Sense
 
 from .cdr import message
-from .config import Ros2Config
+from .conventions import Ros2Config
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"

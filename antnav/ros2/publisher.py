@@ -39,10 +39,10 @@ from antnav.base.transport import (
 
 from . import messages as m
 from .cdr import Ros2Unavailable, typestore
-from .config import Ros2Config
-from .node import Context
+from .conventions import Ros2Config
+from .rmw import AttachmentFormat, Distro
+from .rmw_node import Context
 from .topics import LATCHED_QOS, SwarmTopics
-from .wire import AttachmentFormat, Distro
 
 log = logging.getLogger("ros2")
 

@@ -28,9 +28,9 @@ from typing import Any
 from antnav.base.protocol import Sense
 
 from . import messages as m
-from .config import Ros2Config
-from .node import Node
-from .wire import TRANSIENT_LOCAL, QoS
+from .conventions import Ros2Config
+from .rmw import TRANSIENT_LOCAL, QoS
+from .rmw_node import Node
 
 log = logging.getLogger(__name__)
 

@@ -4,10 +4,11 @@
     profile.world, profile.body, profile.brain, profile.field
 
 A profile file (:mod:`antnav.base.settings.files`) names values by table; a key it leaves
-out takes the field's default, written beside the field in this folder's world.py, brain.py
-and field.py (the ``default`` profile is those defaults). The launcher, the experiments, the
-bridge and the Python API load their profiles here; a component started by hand takes its
-own config from a run config (run_config.json) with :func:`config_from_dict`.
+out takes the field's default, written beside the field in this folder's world_config.py,
+brain_config.py and field_config.py (the ``default`` profile is those defaults). The launcher,
+the experiments, the bridge and the Python API load their profiles here; a component started
+by hand takes its own config from a run config (run_config.json) with
+:func:`config_from_dict`.
 """
 
 from __future__ import annotations
@@ -17,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .brain import BrainConfig
+from .brain_config import BrainConfig
 from .checks import ProfileError, check_names, config_from_dict
-from .field import FieldConfig
+from .field_config import FieldConfig
 from .files import DEFAULT, builtin_names, check_tables, profile_toml, read_profile, values_hash
-from .world import BodyConfig, WorldConfig
+from .world_config import BodyConfig, WorldConfig
 
 # Table name in a profile file -> the dataclass it configures.
 TABLES: dict[str, type] = {"world": WorldConfig, "body": BodyConfig, "brain": BrainConfig,

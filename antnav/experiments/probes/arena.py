@@ -13,13 +13,13 @@ from functools import cached_property
 
 import numpy as np
 
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.world import sensing
 from antnav.world.scenario import Scenario
 
 NEAR = 100.0  # d.u.: "within 100 d.u." of a wall, the obstacle, a target
 STEERING_CONE = 15.0  # degrees, as world.sim.STEERING_CONE
-# The legacy circling test's window and threshold (antnav/base/settings/brain.py): moving in
+# The legacy circling test's window and threshold (antnav/base/settings/brain_config.py): moving in
 # circles.
 SPIN_WINDOW = 50
 SPIN_DEGREES = 360.0

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world import sensing
 
 from .arena import Arena

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from antnav.base.settings.brain import BodyInfo, BrainConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import RulePopulation
 from antnav.world import sensing

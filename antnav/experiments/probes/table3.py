@@ -53,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from antnav.base.settings import Profile, ProfileError, apply_overrides, load_profile
-from antnav.base.settings.brain import BodyInfo
+from antnav.base.settings.brain_config import BodyInfo
 from antnav.experiments import trials
 from antnav.experiments.learning import examine_run, load_or_test, random_bases
 from antnav.robot import rulebase

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from antnav.base.settings.brain import BodyInfo, BrainConfig
-from antnav.base.settings.world import WorldConfig
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
+from antnav.base.settings.world_config import WorldConfig
 from antnav.experiments import trials
 from antnav.experiments.learning import controllers, random_bases, run_configs
 from antnav.experiments.stats import paired

@@ -1,7 +1,7 @@
 """Two checkouts of antnav, in-process speed, alternating runs: a fair A/B on a noisy machine.
 
     git worktree add /tmp/antnav-old <commit>      # or any copy of an older version
-    python bench/compare.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
+    python bench/versions.py /tmp/antnav-old . --robots 5 --ticks 3000 --runs 9
 
 A checkout with a top-level base/settings/ is installed under the name antnav (its folders
 mapped there), so it runs with the interpreter of an environment it is installed in: ``--python-new
@@ -74,7 +74,7 @@ def ticks_per_s(python: str, root: Path, robots: int, ticks: int, profile: str) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python bench/compare.py", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python bench/versions.py", description=__doc__.split("\n")[0])
     p.add_argument("old", type=Path, help="checkout A (e.g. the version before a change)")
     p.add_argument("new", type=Path, help="checkout B")
     p.add_argument("--robots", type=int, default=5)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from .world import BodyConfig
+from .world_config import BodyConfig
 
 # The readings of the text that are named options (docs/CONFIG.md quotes each sentence).
 REPLACEMENTS = ("least_similar", "parents", "worst")

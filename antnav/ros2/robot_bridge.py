@@ -1,4 +1,4 @@
-"""``python -m antnav.ros2.body``: our brain drives a ROS 2 robot.
+"""``python -m antnav.ros2.robot_bridge``: our brain drives a ROS 2 robot.
 
 The body bridge (:mod:`antnav.bridge`) plays the world's side for one brain over a
 :class:`~antnav.bridge.driver.Driver`; :class:`RosRobot` is a driver whose body is a ROS 2
@@ -18,7 +18,7 @@ of our worlds published with ``--ros2`` and driven with ``--ros2-drive`` is the 
 robot:
 
     python launch.py --robots 1 --ros2-drive 0 --realtime 20 --ticks 100000 --port 7447
-    python -m antnav.ros2.body --ros2-connect tcp/127.0.0.1:7447 --namespace /robot_0 \\
+    python -m antnav.ros2.robot_bridge --ros2-connect tcp/127.0.0.1:7447 --namespace /robot_0 \\
         --listen tcp/127.0.0.1:7450 --tick-s 0.05 --pheromone off
     python -m antnav.robot --connect tcp/127.0.0.1:7450 --id 0
 """
@@ -41,7 +41,7 @@ import zenoh
 from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 from antnav.base.transport import open_session
 from antnav.bridge.body import BodyBridge
 from antnav.world.scenario import ScenarioError, load_scenario
@@ -49,9 +49,9 @@ from antnav.world.scenario import ScenarioError, load_scenario
 from . import cdr
 from . import messages as m
 from .cdr import Ros2Unavailable, typestore
-from .config import Ros2Config
-from .node import Context
-from .wire import AttachmentFormat, Distro, check_namespace
+from .conventions import Ros2Config
+from .rmw import AttachmentFormat, Distro, check_namespace
+from .rmw_node import Context
 
 log = logging.getLogger("ros2.body")
 
@@ -268,7 +268,7 @@ def _clamp(value: float, top: int) -> int:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = Parser(prog="python -m antnav.ros2.body", description=__doc__,
+    p = Parser(prog="python -m antnav.ros2.robot_bridge", description=__doc__,
                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ros2-connect", required=True, metavar="ENDPOINT",
                    help="the Zenoh router of the ROS 2 side (client mode)")

@@ -27,7 +27,7 @@ import zenoh.ext
 from zenoh.handlers import RingChannel
 
 from . import cdr
-from .wire import (
+from .rmw import (
     ADMIN_SPACE,
     NODE,
     PUBLISHER,

@@ -1,6 +1,6 @@
 """What a short run costs beyond its ticking: `launch.py --ticks 300` timed end to end.
 
-    python bench/startup.py [--runs 5] [--ticks 300] [-- extra launch.py arguments]
+    python bench/first_run.py [--runs 5] [--ticks 300] [-- extra launch.py arguments]
 
 For each run: the whole command's wall time, the ticking (``wall_time_s`` in summary.json)
 and the overhead between them (starting the processes, joining, writing results, drawing

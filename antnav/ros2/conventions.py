@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .wire import AttachmentFormat, Distro
+from .rmw import AttachmentFormat, Distro
 
 
 @dataclass(frozen=True)
