@@ -25,6 +25,7 @@ from antnav.base.protocol import (
     Deposit,
     DepositAck,
     Keys,
+    Leave,
     PheromoneQuery,
     PheromoneReading,
     ProtocolError,
@@ -128,6 +129,7 @@ class RobotNode:
                 log.warning("robot %d starts with a fresh rule base: %s", robot, exc)
         self._last_tick = -1
         self.finished = False
+        self.stopped = False  # stop() was asked: it leaves the run rather than vanishing
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._tick_error: Exception | None = None
 
@@ -205,6 +207,8 @@ class RobotNode:
             if self.snapshot_dir is not None and self._last_tick + 1 in self._snapshots:
                 rulebase.save_snapshot(self.snapshot_dir, self.robot, self._last_tick + 1,
                                        self.brain.rules)
+            if self.stopped or self.gave_up:  # for good: no seat to keep for it
+                s.put(k.leave(self.robot), encode(Leave(self.robot)))
             token.undeclare()
             for sub in subs:
                 sub.undeclare()
@@ -265,6 +269,9 @@ class RobotNode:
             persistence.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id)
 
     def stop(self) -> None:
+        """Leave the run for good (its operator's Ctrl-C): the world is told, so it frees the
+        seat a robot that only vanished would keep."""
+        self.stopped = True
         self._inbox.put(("stop", b""))
         self.finished = True
 

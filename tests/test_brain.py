@@ -366,46 +366,46 @@ def _learnt(brain: Brain) -> Brain:
 
 
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
-    from antnav.robot import checkpoint
+    from antnav.robot import persistence
 
     a = _learnt(Brain(3, seed=1))
-    path = checkpoint.path_for(tmp_path, 3)
-    checkpoint.save(a, path, tick=5)
+    path = persistence.path_for(tmp_path, 3)
+    persistence.save(a, path, tick=5)
     b = Brain(3, seed=42)
-    assert checkpoint.load(b, path) == {"robot": 3, "tick": 5, "run": None}
+    assert persistence.load(b, path) == {"robot": 3, "tick": 5, "run": None}
     assert b.rules.state() == a.rules.state() and b.stats == a.stats
     assert b.state()["seq"] == a.state()["seq"] == 1
     assert b.rng.random() == a.rng.random()
-    with pytest.raises(checkpoint.CheckpointError, match="belongs to robot 3"):
-        checkpoint.load(Brain(4, seed=1), path)
+    with pytest.raises(persistence.CheckpointError, match="belongs to robot 3"):
+        persistence.load(Brain(4, seed=1), path)
     path.write_text("{not json")
-    with pytest.raises(checkpoint.CheckpointError, match=str(path)):
-        checkpoint.load(Brain(3, seed=1), path)
+    with pytest.raises(persistence.CheckpointError, match=str(path)):
+        persistence.load(Brain(3, seed=1), path)
 
 
 def test_a_checkpoint_is_resumed_only_in_the_run_that_saved_it(tmp_path):
-    from antnav.robot import checkpoint
+    from antnav.robot import persistence
 
     a = _learnt(Brain(3, seed=1))
-    path = checkpoint.path_for(tmp_path, 3)
-    checkpoint.save(a, path, tick=5, run="run-a")
+    path = persistence.path_for(tmp_path, 3)
+    persistence.save(a, path, tick=5, run="run-a")
     fresh = Brain(3, seed=1)
     untouched = fresh.state()
-    with pytest.raises(checkpoint.OtherRunCheckpoint, match="run-a"):
-        checkpoint.load(fresh, path, run="run-b")
+    with pytest.raises(persistence.OtherRunCheckpoint, match="run-a"):
+        persistence.load(fresh, path, run="run-b")
     assert fresh.state() == untouched
-    assert checkpoint.load(fresh, path, run="run-a")["run"] == "run-a"
+    assert persistence.load(fresh, path, run="run-a")["run"] == "run-a"
     assert fresh.rules.state() == a.rules.state()
     # Either side without a run id (a world or a file from before protocol 1.3): taken as is.
-    assert checkpoint.load(Brain(3, seed=1), path)["tick"] == 5
-    checkpoint.save(a, path, tick=6)
-    assert checkpoint.load(Brain(3, seed=1), path, run="run-b")["tick"] == 6
+    assert persistence.load(Brain(3, seed=1), path)["tick"] == 5
+    persistence.save(a, path, tick=6)
+    assert persistence.load(Brain(3, seed=1), path, run="run-b")["tick"] == 6
 
 
 def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, caplog):
     """A folder reused across runs (python -m antnav.robot's default runs/robots) must not carry a
     rule base into another run: that run would not be the one its seed names."""
-    from antnav.robot import checkpoint
+    from antnav.robot import persistence
     from antnav.robot.node import RobotNode
     from antnav.world.scenario import load_scenario
     from antnav.world.sim import World
@@ -426,7 +426,7 @@ def test_a_robot_in_a_new_run_ignores_the_rule_base_of_an_old_one(tmp_path, capl
     assert same.brain.rules.state() == learnt
     new._last_tick = 7
     new.save_checkpoint()  # the new run's file replaces the old one
-    assert json.loads(checkpoint.path_for(tmp_path, 3).read_text())["run"] == "new"
+    assert json.loads(persistence.path_for(tmp_path, 3).read_text())["run"] == "new"
 
 
 def test_joint_winners_are_each_populations_own_winners_bit_for_bit():

@@ -20,6 +20,7 @@ from antnav.base.protocol import (
     Act,
     Deposit,
     Keys,
+    Leave,
     PheromoneBatchQuery,
     PheromoneQuery,
     ProtocolError,
@@ -32,14 +33,14 @@ from antnav.base.transport import free_port, open_session
 from antnav.pheromone.field import PheromoneField
 from antnav.pheromone.journal import FieldJournal, JournalError
 from antnav.pheromone.store import PheromoneStore
-from antnav.robot import checkpoint as robot_checkpoint
+from antnav.robot import persistence as robot_checkpoint
 from antnav.robot.node import RobotNode
 from antnav.world import checkpoint as world_checkpoint
 from antnav.world.results import FIELD_FILE, comparable
 from antnav.world.scenario import ScenarioError, load_scenario
 from antnav.world.server import WorldServer
 from antnav.world.sim import World
-from antnav.world.wire import ActArrived, ControlArrived
+from antnav.world.wire import ActArrived, ControlArrived, LeaveArrived
 
 INTS = st.integers(-2**63, 2**63 - 1)  # what msgpack can carry
 FUZZ = settings(max_examples=400, deadline=None, database=None,
@@ -107,6 +108,19 @@ def test_the_world_ignores_bad_control_messages(payload):
     stop = _decodes(decode_control, payload) == "stop"
     assert server.stop_requested.is_set() == stop
     assert server.rejections.total == (0 if _decodes(decode_control, payload) else 1)
+
+
+@FUZZ
+@given(payloads(), st.sampled_from([0, 1, 77]))
+def test_the_world_takes_a_leave_only_in_its_own_robots_name(payload, key_robot):
+    server = _server()
+    server.link.arrive(LeaveArrived(Keys().leave(key_robot), payload))
+    server.step()
+    leave = _decodes(Leave.from_wire, payload)
+    valid = leave is not None and leave.robot == key_robot
+    assert server.rejections.total == (0 if valid else 1)
+    assert server.presence.leaving == ({key_robot} if valid and key_robot in (0, 1) else set())
+    assert set(server.world.robots) == {0, 1, 2}  # tokens still up: nobody has left yet
 
 
 def _node() -> RobotNode:

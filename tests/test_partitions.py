@@ -149,3 +149,28 @@ def test_a_robot_waits_for_its_world_past_the_old_limit_unless_given_one(tmp_pat
         kill_all([world, *(robots or [])])
         for f in logs.values():
             f.close()
+
+
+def test_a_robot_its_operator_stops_leaves_for_good_and_the_run_goes_on(tmp_path):
+    """Ctrl-C on an attached robot: it says it leaves (Leave), so the lockstep world frees
+    its seat at once instead of waiting for it as for a cut link, and the run ends."""
+    port = free_port()
+    launch = Launch("--robots", "1", "--ticks", "2500", "--scenario", "fig6b", "--port",
+                    str(port), "--checkpoint-every", "500", "--out", str(tmp_path / "run"))
+    robot = None
+    try:
+        assert wait_until(lambda: len(launch.children()) == 3, 30)
+        robot = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "5",
+                             "--no-checkpoint")
+        assert wait_until(lambda: _ticks_done(tmp_path / "run") >= 500, 90)
+        robot.send_signal(signal.SIGINT)
+        assert robot.wait(timeout=30) == 0
+        code, err = _finish(launch, timeout=120)
+    finally:
+        kill_all([robot])
+        launch.close()
+    assert code == 0, err
+    summary = load_summary(tmp_path / "run")
+    assert summary["complete"] and summary["ticks"] == 2500
+    per_robot = {r["robot"]: r for r in summary["per_robot"]}
+    assert 0 < per_robot[5]["ticks"] < per_robot[0]["ticks"] == 2500

@@ -591,3 +591,22 @@ def _self_stores(fn: ast.FunctionDef) -> set[str]:
     return {n.attr for n in ast.walk(fn) if isinstance(n, ast.Attribute)
             and isinstance(n.ctx, ast.Store) and isinstance(n.value, ast.Name)
             and n.value.id == "self"}
+
+
+def test_a_robot_that_says_it_leaves_has_no_seat_kept_whichever_arrives_first():
+    from antnav.world.presence import Presence
+
+    presence = Presence(None, now=lambda: 0.0)  # lockstep: a vanished robot keeps its seat
+    for rid in (1, 2, 3):
+        presence.robot_up(rid, in_world=True, ticking=True)
+    assert presence.robot_down(1, in_world=True, tick=7) is False  # vanished: seat kept
+    assert presence.robot_leaves(2, in_world=True) is False  # said so; its token is still up
+    assert presence.robot_down(2, in_world=True, tick=7) is True  # ... and goes: it leaves
+    assert presence.robot_down(3, in_world=True, tick=7) is False  # token first ...
+    assert presence.robot_leaves(3, in_world=True) is True  # ... then its Leave: it leaves now
+    assert presence.expired() == []  # robot 1 is waited for, as long as it takes
+    presence.robot_leaves(1, in_world=False)  # not in the world: nothing to free
+    presence.robot_up(4, in_world=True, ticking=True)
+    presence.robot_leaves(4, in_world=True)
+    presence.robot_up(4, in_world=True, ticking=True)  # up again: it has not left
+    assert presence.robot_down(4, in_world=True, tick=8) is False

@@ -25,12 +25,14 @@ class Presence:
         self.joining: set[int] = set()  # came up during a tick; enter at the next one
         self.gone: dict[int, float] = {}  # robot -> when its token went (in its grace)
         self.reserved: set[int] = set()  # ids handed out by world/join
+        self.leaving: set[int] = set()  # said they leave for good: no seat kept for them
 
     def robot_up(self, rid: int, in_world: bool, ticking: bool) -> float | None:
         """Robot ``rid``'s token is up. Back within its grace: how long it was away (it
         never left); else None, and a robot new to a ticking world joins at the next tick
         (before tick 0 arrivals are only noted)."""
         self.alive.add(rid)
+        self.leaving.discard(rid)  # up again: it has not left
         since = self.gone.pop(rid, None)
         if since is not None:
             return self._now() - since
@@ -45,7 +47,8 @@ class Presence:
         self.joining.discard(rid)
         if not in_world:
             return False
-        if self.grace_s is not None and self.grace_s <= 0:
+        if rid in self.leaving or (self.grace_s is not None and self.grace_s <= 0):
+            self.leaving.discard(rid)
             return True
         self.gone[rid] = self._now()
         if self.grace_s is None:
@@ -54,6 +57,17 @@ class Presence:
         else:
             log.warning("robot %d's presence went at tick %d; it leaves unless it is back "
                         "within %g s", rid, tick, self.grace_s)
+        return False
+
+    def robot_leaves(self, rid: int, in_world: bool) -> bool:
+        """Robot ``rid`` said it leaves for good. True: it leaves now (its token is gone
+        already); otherwise it leaves when its token goes, with no seat kept."""
+        if not in_world:
+            return False
+        if rid in self.gone:
+            del self.gone[rid]
+            return True
+        self.leaving.add(rid)
         return False
 
     def expired(self) -> list[int]:

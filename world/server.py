@@ -28,7 +28,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
-from antnav.base.protocol import Keys, Missing, ProtocolError, State, decode_control, encode
+from antnav.base.protocol import (
+    Keys,
+    Leave,
+    Missing,
+    ProtocolError,
+    State,
+    decode_control,
+    encode,
+)
 from antnav.base.transport import Rejections
 
 from . import results
@@ -47,6 +55,7 @@ from .wire import (
     ControlArrived,
     InfoAsked,
     JoinAsked,
+    LeaveArrived,
     Link,
     RecorderToken,
     RobotToken,
@@ -156,7 +165,8 @@ class WorldServer:
         # Why the run was ended before its last tick by the give-up limit, if it was.
         self.gave_up: dict | None = None
         self._handlers: dict[type, Callable] = {
-            ActArrived: self.intake.take, ControlArrived: self._on_control,
+            ActArrived: self.intake.take, LeaveArrived: self._on_leave,
+            ControlArrived: self._on_control,
             RobotToken: self._on_robot, StoreToken: self._on_store,
             RecorderToken: self._on_recorder, InfoAsked: self._on_info,
             JoinAsked: self._on_join, SceneAsked: self._on_scene_query}
@@ -374,6 +384,20 @@ class WorldServer:
             self.stop_requested.set()
         else:
             self.paused = command == "pause"
+
+    def _on_leave(self, arrival: LeaveArrived) -> None:
+        """A robot leaving for good (its operator stopped it): no seat is kept for it."""
+        try:
+            rid = Keys.robot_of(arrival.key)
+            leave = Leave.from_wire(arrival.payload)
+            if leave.robot != rid:
+                raise ProtocolError(f"leave for robot {leave.robot} on robot {rid}'s key")
+        except ProtocolError as exc:
+            self.rejections.reject("robot/leave", exc)
+            return
+        log.info("robot %d leaves the run at tick %d", rid, self.world.tick)
+        if self.presence.robot_leaves(rid, rid in self.world.robots):
+            self._depart(rid)
 
     def _on_robot(self, arrival: RobotToken) -> None:
         try:

@@ -22,6 +22,12 @@ class ActArrived(NamedTuple):
     payload: bytes
 
 
+class LeaveArrived(NamedTuple):
+    """A put on ``robot/<id>/leave``: ``key`` is the key it came on."""
+    key: str
+    payload: bytes
+
+
 class ControlArrived(NamedTuple):
     """A put on ``world/control``."""
     payload: bytes
@@ -71,8 +77,8 @@ class SceneAsked(NamedTuple):
     query: Query
 
 
-Arrival = (ActArrived | ControlArrived | RobotToken | StoreToken | RecorderToken | InfoAsked
-           | JoinAsked | SceneAsked)
+Arrival = (ActArrived | LeaveArrived | ControlArrived | RobotToken | StoreToken | RecorderToken
+           | InfoAsked | JoinAsked | SceneAsked)
 
 
 class Link(Protocol):

@@ -21,6 +21,7 @@ from .wire import (
     ControlArrived,
     InfoAsked,
     JoinAsked,
+    LeaveArrived,
     RecorderToken,
     RobotToken,
     SceneAsked,
@@ -80,6 +81,8 @@ class ZenohLink:
         self._declared += [
             s.declare_subscriber(k.act_all, lambda smp: put(new(ActArrived, (
                 str(smp.key_expr), smp.payload.to_bytes())))),
+            s.declare_subscriber(k.leave_all, lambda smp: put(LeaveArrived(
+                str(smp.key_expr), smp.payload.to_bytes()))),
             s.declare_subscriber(k.world_control, lambda smp: put(ControlArrived(
                 smp.payload.to_bytes()))),
             s.liveliness().declare_subscriber(

@@ -33,7 +33,7 @@ PROTOCOL_VERSION = 1
 # The minor revision, which world/info announces as ``minor``: a revision only adds what old
 # peers may ignore (new keys, new optional fields). docs/PROTOCOL.md, "Changelog", lists what
 # each one added; raise this with an entry there (tests/test_schema.py holds the two equal).
-PROTOCOL_MINOR = 6
+PROTOCOL_MINOR = 7
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Every enumeration is written once, as the Literal the messages use; the tuples of its
@@ -106,6 +106,13 @@ class Keys:
     @property
     def act_all(self) -> str:
         return f"{self.root}/robot/*/act"
+
+    def leave(self, robot: int | str) -> str:
+        return f"{self.root}/robot/{robot}/leave"
+
+    @property
+    def leave_all(self) -> str:
+        return f"{self.root}/robot/*/leave"
 
     def robot_alive(self, robot: int | str) -> str:
         return f"{self.root}/alive/robot/{robot}"
@@ -528,6 +535,17 @@ class Sense(Versioned):
         "`robot/<id>/read`"), extra={"since": "1.2"})] = UNSET
 
 
+class Leave(Versioned):
+    """Robot -> world (``robot/<id>/leave``, 1.7): the robot leaves the run for good.
+
+    Sent by a robot told to stop (its operator's Ctrl-C) before it closes its link: a
+    lockstep world keeps the seat of a robot whose presence goes without one (a partition
+    or a crash is a pause), and frees this one's seat at once instead.
+    """
+
+    robot: Annotated[Count, Meta(description="the sender (must equal the id in the key)")]
+
+
 class Act(Versioned):
     """Robot -> world, once per tick: the actuator command answering ``Sense`` of ``tick``.
 
@@ -741,6 +759,6 @@ class Scene(Versioned):
 
 
 # Every declared message, in the order docs/PROTOCOL.md presents them.
-DECLARED = (Sense, Event, SenseReading, Act, ActRefused, WorldTick, PheromoneQuery,
+DECLARED = (Sense, Event, SenseReading, Act, Leave, ActRefused, WorldTick, PheromoneQuery,
             PheromoneReading, PheromoneBatchQuery, PheromoneBatchReading, Deposit, DepositAck,
             Status, Missing, Control, Scene, ScenePose)

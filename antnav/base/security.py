@@ -195,7 +195,7 @@ def access_control(keys: Keys, robot_ids: list[int]) -> dict:
     for rid in robot_ids:
         user = robot_user(rid)
         own = [
-            _rule(f"{user}-in", "ingress", ["put"], [k.act(rid)]),
+            _rule(f"{user}-in", "ingress", ["put"], [k.act(rid), k.leave(rid)]),
             _rule(f"{user}-in-subscribe", "ingress", ["declare_subscriber"],
                   [k.sense(rid), k.error(rid)]),
             _rule(f"{user}-in-ask", "ingress", ["query"], [k.deposit(rid), k.read(rid)]),

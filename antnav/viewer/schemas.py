@@ -71,7 +71,7 @@ def schema_for(keys: Keys, key: str) -> str:
         return "antnav.Liveliness"
     leaf = key[len(keys.root) + 1:] if key.startswith(keys.root + "/") else key
     if leaf.startswith("robot/"):
-        return {"sense": "antnav.Sense", "act": "antnav.Act",
+        return {"sense": "antnav.Sense", "act": "antnav.Act", "leave": "antnav.Leave",
                 "error": "antnav.ActRefused"}.get(leaf.rsplit("/", 1)[-1], "antnav.Map")
     return {"world/status": "antnav.Status", "world/scene": "antnav.Scene",
             "world/tick": "antnav.WorldTick",
