@@ -176,8 +176,9 @@ class Node:
         if qos.durability == TRANSIENT_LOCAL:
             # rmw_subscription_data.cpp: ask late-detected publishers' caches for their last
             # ``depth`` samples, and recover missed ones from a reliable publisher's heartbeats.
-            recovery = zenoh.ext.RecoveryConfig(heartbeat=True) \
-                if qos.reliability == RELIABLE else None
+            # zenoh's stub makes periodic_queries required; at run time it defaults to None.
+            recovery = (zenoh.ext.RecoveryConfig(heartbeat=True)  # type: ignore[call-arg]
+                        if qos.reliability == RELIABLE else None)
             self._declared.append(zenoh.ext.declare_advanced_subscriber(
                 session, entity.key, on_sample, recovery=recovery,
                 history=zenoh.ext.HistoryConfig(detect_late_publishers=True,
@@ -210,8 +211,9 @@ class Publisher:
         qos = entity.qos or QoS()
         self.latched = qos.durability == TRANSIENT_LOCAL
         if self.latched:
-            miss = zenoh.ext.MissDetectionConfig(sporadic_heartbeat=HEARTBEAT_S) \
-                if qos.reliability == RELIABLE else None
+            # zenoh's stub makes heartbeat required; at run time it defaults to None.
+            miss = (zenoh.ext.MissDetectionConfig(  # type: ignore[call-arg]
+                sporadic_heartbeat=HEARTBEAT_S) if qos.reliability == RELIABLE else None)
             self._publisher: Any = zenoh.ext.declare_advanced_publisher(
                 session, entity.key, congestion_control=zenoh.CongestionControl.DROP,
                 cache=zenoh.ext.CacheConfig(max_samples=qos.depth), publisher_detection=True,
@@ -226,8 +228,9 @@ class Publisher:
         """Whether any subscriber anywhere matches this topic's key (zenoh's matching status):
         with none, there is nothing to build, serialize or send. Always for a transient-local
         one: its cache must hold the newest samples for whoever joins later."""
-        # zenoh's stub types matching_status as bool; it is a MatchingStatus (zenoh 1.x).
-        return self.latched or self._publisher.matching_status.matching  # type: ignore[attr-defined]
+        # zenoh's stub types matching_status as bool; it is a MatchingStatus (zenoh 1.x):
+        # hence _publisher is Any.
+        return self.latched or self._publisher.matching_status.matching
 
     def publish(self, msg: Any) -> None:
         self.publish_raw(cdr.serialize(msg, self.ros_type))

@@ -147,7 +147,8 @@ class SwarmTopics:
         now = time.monotonic() if now is None else now
         due = [t for t in self.robots.values() if t.due(now)]
         if due:
-            self.clock_to(max(t.newest.tick for t in due))
+            # a due robot is fresh, so it holds a newest Sense (take sets both, forget clears)
+            self.clock_to(max(t.newest.tick for t in due if t.newest is not None))
         tf = self.tf.matched
         transforms = [t.publish(now, tf) for t in due]
         if tf and transforms:
