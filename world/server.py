@@ -424,11 +424,11 @@ class WorldServer:
 
     def summary(self, wall: float, complete: bool, partial: bool = False) -> dict:
         options = self.options
-        extra = {"rejections": dict(self.rejections.counts),
-                 "act_refusals": dict(self.intake.refusals),
-                 "presence_grace_s": self.presence_grace_s,
-                 "timing": (f"realtime {options.realtime_hz:g} Hz"
-                            if options.realtime_hz else "lockstep")}
+        extra: dict[str, object] = {"rejections": dict(self.rejections.counts),
+                                    "act_refusals": dict(self.intake.refusals),
+                                    "presence_grace_s": self.presence_grace_s,
+                                    "timing": (f"realtime {options.realtime_hz:g} Hz"
+                                               if options.realtime_hz else "lockstep")}
         if options.tick_deadline_s is not None and not options.realtime_hz:
             # A run where the deadline fired depends on timing, not only on its seed.
             misses = self.clock.deadline_misses
