@@ -29,8 +29,8 @@ def execute(options: LaunchOptions, plan: Plan, *, stream: TextIO | None = None,
     False when ``plan.out`` is a scratch folder its caller removes (the lines do not name
     it)."""
     stream = stream or sys.stderr
-    kept = kept and plan.out is not None
-    where = f"; results in {plan.out}" if kept else ""
+    named = plan.out if kept else None  # the folder the lines name
+    where = f"; results in {named}" if named is not None else ""
     print(f"antnav: scenario {plan.scenario.name}, {plan.robots} robots, {plan.ticks} ticks, "
           f"seed {plan.seed}, pheromone {'on' if plan.pheromone else 'off'}, profile "
           f"{plan.profile.name}, {'in-process' if plan.inprocess else 'distributed'}{where}",
@@ -45,7 +45,7 @@ def execute(options: LaunchOptions, plan: Plan, *, stream: TextIO | None = None,
     t = summary["totals"]
     ended = ("done" if summary["complete"] else
              f"stopped early at tick {summary['ticks']} of {plan.ticks}")
-    written = f"; {plan.out / 'summary.json'}" if kept else ""
+    written = f"; {named / 'summary.json'}" if named is not None else ""
     print(f"{ended}: {summary['ticks']} ticks at {summary['ticks_per_s']} ticks/s; "
           f"collisions {t['collisions']}, captures {t['captures']}, "
           f"monotony {t['monotony']}, intact trails {t['intact_trails']}, "
