@@ -29,6 +29,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import zenoh
@@ -155,7 +156,7 @@ def stop_run(launch: subprocess.Popen, timeout: float = 60.0) -> str:
 
 
 def probe(listeners: list[str], window_s: float, rounds: int, robots: int = 3,
-          scenario: str = "fig6b", seed: int = 1, extra: list[str] = (),
+          scenario: str = "fig6b", seed: int = 1, extra: Sequence[str] = (),
           out: Path | None = None) -> list[dict]:
     """Measure every listener ``rounds`` times, interleaved; one row per measurement."""
     parsed = [(text, *parse_listener(text)) for text in listeners]
@@ -170,6 +171,7 @@ def probe(listeners: list[str], window_s: float, rounds: int, robots: int = 3,
         deadline = time.monotonic() + 120
         while watch.tick < 200:
             if launch.poll() is not None or time.monotonic() > deadline:
+                assert launch.stderr is not None  # launch_run gives it a pipe
                 raise RuntimeError(f"the run did not start: {launch.stderr.read()[-2000:]}")
             time.sleep(0.1)
         for round_ in range(rounds):

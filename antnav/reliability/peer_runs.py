@@ -53,20 +53,20 @@ def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int
     dist = out / "dist"
     launch = launch_run([*common, "--port", str(port), "--out", str(dist),
                       "--checkpoint-every", "100", *extra], err)
-    thing = None
+    actor: BadActor | None = None  # bad-act's, joined once the run ended
     try:
         if not _wait(lambda: ticks_done(dist) >= 100, 60, launch):
             raise RuntimeError("the run did not reach tick 100")
         started = time.monotonic()
         if peer == "flood":
-            thing = Flooder(endpoint, Keys(), range(robots + 1), seconds, rate_mb_s=rate_mb_s)
+            flooder = Flooder(endpoint, Keys(), range(robots + 1), seconds, rate_mb_s=rate_mb_s)
             first = ticks_done(dist)
-            thing.start()
-            thing.join(seconds + 30)
-            report["flood"] = {"seconds": round(thing.elapsed, 2), "puts": thing.puts,
-                               "queries": thing.queries,
-                               "megabytes": round(thing.sent_bytes / 1e6, 1),
-                               "mb_per_s": round(thing.rate_mb_s, 1),
+            flooder.start()
+            flooder.join(seconds + 30)
+            report["flood"] = {"seconds": round(flooder.elapsed, 2), "puts": flooder.puts,
+                               "queries": flooder.queries,
+                               "megabytes": round(flooder.sent_bytes / 1e6, 1),
+                               "mb_per_s": round(flooder.rate_mb_s, 1),
                                # checkpointed ticks (every 100) as it began and ended
                                "ticks_during": [first, ticks_done(dist)]}
         elif peer == "freeze":
@@ -74,20 +74,20 @@ def peer_run(peer: str, out: Path, robots: int = 3, ticks: int = 3000, seed: int
             freeze(pid, seconds)
             report["frozen"] = {"pid": pid, "seconds": seconds}
         elif peer == "bad-act":
-            thing = BadActor(endpoint, Keys(), robots)
-            thing.start()
+            actor = BadActor(endpoint, Keys(), robots)
+            actor.start()
         elif peer == "reads":
             with open_session("client", connect=[endpoint]) as session:
-                thing = TickReader(session, Keys())
-                thing.out_of_order(ticks_done(dist))
-            report["answers"] = thing.answers
+                reader = TickReader(session, Keys())
+                reader.out_of_order(ticks_done(dist))
+            report["answers"] = reader.answers
         else:
             raise ValueError(f"no such peer {peer!r}: one of {PEERS}")
         report["peer_seconds"] = round(time.monotonic() - started, 2)
         launch.wait(timeout=timeout)
-        if thing is not None and peer == "bad-act":
-            thing.join(10)
-            report["refusals"] = [(r.reason, r.detail) for r in thing.refusals]
+        if actor is not None:
+            actor.join(10)
+            report["refusals"] = [(r.reason, r.detail) for r in actor.refusals]
     finally:
         if launch.poll() is None:
             launch.kill()

@@ -194,6 +194,7 @@ class TickReader:
             if reply.ok is not None:
                 self.answers[name] = ("ok", decode_map(reply.ok.payload.to_bytes()))
             else:
+                assert reply.err is not None  # a reply not ok is an error
                 self.answers[name] = ("error", *decode_error(reply.err.payload.to_bytes()))
             return
         self.answers[name] = ("no reply",)
