@@ -38,7 +38,7 @@ from antnav.world.sim import World
 @dataclass(frozen=True)
 class WorldTrial:
     situation: str
-    scenario: object  # world.scenario.Scenario: its first target is the trial's
+    scenario: Scenario  # its first target is the trial's
     x: float
     y: float
     heading: float
@@ -150,13 +150,13 @@ def run_trials(run_dir: Path, scenario: str | Path | None = None,
     ``sets``: which trials (solo: each robot alone from its start for SOLO_TICKS)."""
     summary = json.loads((run_dir / "summary.json").read_text())
     world_config, brain_config = run_configs(summary)
-    scenario = load_scenario(scenario or summary["scenario"])
+    arena = load_scenario(scenario or summary["scenario"])
     bases = rulebase.load_run(run_dir)
     last = max(b.tick for b in bases)
     final = sorted((b for b in bases if b.tick == last), key=lambda b: b.robot)
     robots = [b.robot for b in final]
     random = random_bases(robots, int(summary["seed"]), brain_config, world_config)
-    groups = {k: v for k, v in (("leg", leg_trials(scenario)), ("wall", wall_trials()))
+    groups = {k: v for k, v in (("leg", leg_trials(arena)), ("wall", wall_trials()))
               if k in sets}
     per_robot = []
     if "wall" in sets:
@@ -168,7 +168,7 @@ def run_trials(run_dir: Path, scenario: str | Path | None = None,
             if "solo" in sets:
                 (row[f"{which} solo captures"], row[f"{which} solo collisions"],
                  row[f"{which} solo span"], row[f"{which} solo speed"],
-                 row[f"{which} solo abs turn"]) = solo(base, scenario, i % len(scenario.starts),
+                 row[f"{which} solo abs turn"]) = solo(base, arena, i % len(arena.starts),
                                                        world_config, brain_config)
             for name, group in groups.items():
                 res = [drive(base, t, world_config, brain_config) for t in group]
@@ -181,7 +181,7 @@ def run_trials(run_dir: Path, scenario: str | Path | None = None,
             row["random wall captures (loop)"], row["random wall collisions (loop)"] = \
                 loop_random[i]
         per_robot.append(row)
-    return {"run": str(run_dir), "seed": int(summary["seed"]), "scenario": scenario.name,
+    return {"run": str(run_dir), "seed": int(summary["seed"]), "scenario": arena.name,
             "trials": {k: len(v) for k, v in groups.items()}, "solo_ticks": SOLO_TICKS,
             "final_tick": last,
             "per_robot": per_robot}
