@@ -103,9 +103,9 @@ def endings_section(lives: list[dict]) -> list[str]:
 
 def extras_section(lives: list[dict]) -> list[str]:
     """Collision places, spinning, speed, company and monotony."""
-    ex = [lv.get("extras") for lv in lives]
-    if not all(ex):
+    if not all(lv.get("extras") for lv in lives):
         return []
+    ex = [lv["extras"] for lv in lives]
     places = _sum([e["collision_places"] for e in ex])
     lines = ["## What else the runs show (mean over seeds, by quarter)", "",
              "Collisions by the nearest solid (sum): " + ", ".join(

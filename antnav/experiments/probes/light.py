@@ -47,14 +47,15 @@ def point_readings(arena: Arena, x: float, y: float, tx: float, ty: float,
     """One point's row: where the target lies, whether the line to it crosses the obstacle,
     and each light model's readings there (:func:`model_readings`)."""
     bearing = math.degrees(math.atan2(ty - y, tx - x)) % 360
-    row = {"x": x, "y": y, "distance": round(math.hypot(tx - x, ty - y), 1),
+    distance = round(math.hypot(tx - x, ty - y), 1)
+    readings: dict[str, dict] = {}
+    row = {"x": x, "y": y, "distance": distance,
            "bearing": round(bearing, 1),
            "line_crosses_obstacle": bool(sensing.lines_blocked(arena.geometry, [x], [y], [tx],
                                                                [ty])[0]),
-           "models": {}}
+           "models": readings}
     for name, body in models.items():
-        row["models"][name] = model_readings(arena, x, y, tx, ty, row["distance"], bearing,
-                                             body)
+        readings[name] = model_readings(arena, x, y, tx, ty, distance, bearing, body)
     return row
 
 

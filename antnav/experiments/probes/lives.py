@@ -229,7 +229,7 @@ def lives_summary(lives: Sequence[Life]) -> dict:
               "acted behind the obstacle": [x for x in lives if x.behind],
               "took a robot round": [x for x in lives if x.round],
               "acted just before a capture": [x for x in lives if x.before_capture]}
-    out = {}
+    out: dict[str, dict] = {}
     for name, group in groups.items():
         ends = {k: sum(ending(x) == k for x in group) for k in kinds}
         ages = [x.ended - x.born for x in group if x.ended >= 0]

@@ -56,8 +56,8 @@ def _edges(poly: np.ndarray) -> list[tuple[float, float, float, float]]:
     return out
 
 
-def geodesic(p: Sequence[float], q: Sequence[float], polys: Sequence[np.ndarray],
-             ) -> tuple[float, list[np.ndarray]]:
+def geodesic(p: Sequence[float] | np.ndarray, q: Sequence[float] | np.ndarray,
+             polys: Sequence[np.ndarray]) -> tuple[float, list[np.ndarray]]:
     """The shortest path from p to q around convex polygons (a visibility graph)."""
     nodes = [(float(p[0]), float(p[1])), (float(q[0]), float(q[1]))]
     for poly in polys:

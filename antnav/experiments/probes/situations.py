@@ -81,9 +81,9 @@ def rules_in_situations(arena: Arena, trace: Trace, final: Sequence[RulePopulati
         out[name] = res
         if not mask.any():
             continue
-        acc = {"final": [], "random": [], "acted": [], "obstacle_decides": [],
-               "light_decides": [], "straight": [], "ir_max": [], "light_max": [],
-               "spinning": []}
+        acc: dict[str, list[np.ndarray]] = {
+            "final": [], "random": [], "acted": [], "obstacle_decides": [], "light_decides": [],
+            "straight": [], "ir_max": [], "light_max": [], "spinning": []}
         tops: list[dict] = []
         distinct = 0
         for r in range(robots):

@@ -71,7 +71,7 @@ def stage_rows(out: Path, names: Sequence[str], solo: bool = True) -> list[dict]
     """Per variant of a calibrate --tables table3 folder: Table 3's four cells (mean over
     seeds and every seed), their factors against the paper, the distance and its spread,
     and (``solo``) the solo trials of its final and random rule bases, paired."""
-    rows = []
+    rows: list[dict] = []
     for name in names:
         runs = sorted((out / "variants" / name / "runs" / "table3").glob("off-seed*"))
         summaries = [json.loads((r / "summary.json").read_text()) for r in runs

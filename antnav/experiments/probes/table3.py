@@ -45,7 +45,7 @@ import json
 import sys
 import time
 import tomllib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -308,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [Job(args.scenario, s, ticks, robots, args.profile, overrides, args.out)
             for s in seeds]
     started = time.perf_counter()
+    done: Iterator[tuple[int, float, bool]]
     if args.jobs == 1:
         done = map(run_seed, jobs)
     else:
