@@ -13,5 +13,11 @@ from .runs import Run as Run
 from .runs import RunFolderError as RunFolderError
 from .swarm import Swarm as Swarm
 from .tables import Table as Table
+from .world.scenario import Pose as Pose
+from .world.scenario import Rect as Rect
+from .world.scenario import Scenario as Scenario
+from .world.scenario import ScenarioError as ScenarioError
+from .world.scenario import Target as Target
+from .world.scenario import load_scenario as load_scenario
 
 __version__: str
