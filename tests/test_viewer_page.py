@@ -5,6 +5,7 @@ to install, except in CI (``CI`` set), where they fail (``browser.chromium_or_sk
 from __future__ import annotations
 
 import json
+import signal
 import time
 import urllib.request
 
@@ -157,7 +158,7 @@ def test_page_says_when_the_world_is_unreachable_and_shows_robots_come_and_go(br
         robot = start_module("antnav.robot", "--connect", endpoint, "--id", "4")
         browser.wait_drawn(lambda d: d["state"] == "running"
                            and [r["robot"] for r in d["robots"]] == [4], timeout=30)
-        robot.kill()
+        robot.send_signal(signal.SIGINT)  # taken out by its operator: it leaves the run
         robot.wait()
         browser.wait_drawn(lambda d: d["robots"] == [], timeout=10)
         log = browser.evaluate("document.getElementById('log').textContent")

@@ -63,6 +63,7 @@ class Rect:
         _numbers("Rect", self.to_dict())
 
     def to_dict(self) -> dict[str, float]:
+        """Plain data in the scenario file format."""
         return {"x0": self.x0, "y0": self.y0, "x1": self.x1, "y1": self.y1}
 
 
@@ -77,6 +78,7 @@ class Target:
         _numbers("Target", self.to_dict())
 
     def to_dict(self) -> dict[str, float]:
+        """Plain data in the scenario file format."""
         return {"x": self.x, "y": self.y}
 
 
@@ -92,6 +94,7 @@ class Pose:
         _numbers("Pose", self.to_dict())
 
     def to_dict(self) -> dict[str, float]:
+        """Plain data in the scenario file format."""
         return {"x": self.x, "y": self.y, "heading": self.heading}
 
 
