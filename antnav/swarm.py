@@ -22,6 +22,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from antnav.base import values
 from antnav.base.protocol import Act, PheromoneReading, Sense
 from antnav.base.settings import DEFAULT, Profile
@@ -107,8 +109,8 @@ class Swarm:
         #: This tick's senses, competition inputs and commands (after :meth:`step`: the last
         #: tick's), for observers that trace a run.
         self.senses: dict[int, Sense] = {}
-        self.inputs: list = []
         self.acts: dict[int, Act] = {}
+        self._readings = (np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64))
         self.wall_time_s = 0.0
         self._stopped = False  # should_stop ended a run early
 
@@ -158,35 +160,38 @@ class Swarm:
         return self.result()
 
     def _tick(self) -> None:
-        world, field, brains, pheromone = self.world, self.store, self.brains, self.pheromone
-        rows, crs, cas, deciding = [], [], [], []
-        concentrations = {}  # the readings under the robots, for the world's diagnostics
+        world, field, brains = self.world, self.store, self.brains
         senses = world.senses()
-        for rid, sense in senses.items():
-            brain = brains[rid]
+        deciding = [brains[rid] for rid in senses]
+        for brain, sense in zip(deciding, senses.values()):
             for batch in brain.observe(sense):
                 field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
-            reading = None
-            if pheromone:
-                kind, concentration = field.read(sense.x, sense.y, sense.tick)
-                reading = PheromoneReading(sense.tick, kind, concentration)
-                concentrations[rid] = concentration
-            x, cr, ca = brain.competition_inputs(reading)
-            rows.append(x)
-            crs.append(cr)
-            cas.append(ca)
-            deciding.append(brain)
-        if concentrations:
-            world.note_readings(concentrations)
+        if self.pheromone:
+            # Every robot's reading at once, after every deposit of the tick: a read for tick
+            # t sees only the deposits of earlier ticks, as each robot's own read would.
+            tick = world.tick
+            xs, ys = world.sensed_positions()
+            kinds, concentrations = field.read_list(xs, ys, tick)
+            factors = [brain.pheromone_factors(PheromoneReading(tick, kind, concentration))
+                       for brain, kind, concentration in zip(deciding, kinds, concentrations)]
+            # the readings under the robots, for the world's diagnostics
+            world.note_readings(dict(zip(senses, concentrations)))
+        else:
+            factors = [brain.pheromone_factors(None) for brain in deciding]
         acts = {}
+        ir, light = self._readings = world.readings()
         if deciding:
-            if [b.robot for b in deciding] == self._order:
-                winners = self._competition.winners(rows, crs, cas)
+            cr, ca = [f[0] for f in factors], [f[1] for f in factors]
+            if list(senses) == self._order:
+                # The readings straight from the world's arrays: each brain's
+                # competition_inputs, with no list in between.
+                winners = self._competition.winners_of_readings(ir, light, cr, ca)
             else:
-                winners = joint_winners([b.rules for b in deciding], rows, crs, cas)
+                rows = [brain.competition_inputs()[0] for brain in deciding]
+                winners = joint_winners([b.rules for b in deciding], rows, cr, ca)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
-        self.senses, self.inputs, self.acts = senses, rows, acts
+        self.senses, self.acts = senses, acts
         world.step(acts)
         tick = world.tick
         if tick in self._snapshots:
@@ -194,6 +199,15 @@ class Swarm:
         for every, observer in self._observers:
             if tick % every == 0:
                 observer(self)
+
+    @property
+    def inputs(self) -> list[list[int]]:
+        """The last tick's competition inputs, a row (eo, ea) per robot in id order (after
+        :meth:`step`), as each brain's :meth:`~antnav.robot.brain.Brain.competition_inputs`."""
+        ir, light = self._readings
+        config = self.profile.brain
+        return np.concatenate((ir[:, :config.ro_genes], light[:, :config.ra_genes]),
+                              axis=1).tolist()
 
     # -- what it holds now ------------------------------------------------------------
 

@@ -163,9 +163,13 @@ class Brain:
         sense = self._sense
         if sense is None:
             raise RuntimeError("decide() before observe()")
-        cr, ca = pheromone_factors(reading if self.pheromone else None,
-                                   self.config.pheromone_divisor)
+        cr, ca = self.pheromone_factors(reading)
         return [*sense.ir[:self.config.ro_genes], *sense.light[:self.config.ra_genes]], cr, ca
+
+    def pheromone_factors(self, reading: PheromoneReading | None) -> tuple[float, float]:
+        """CR and CA of eq. 4 for this tick's competition (1, 1 without pheromone)."""
+        return pheromone_factors(reading if self.pheromone else None,
+                                 self.config.pheromone_divisor)
 
     def act_on(self, winner: int) -> Act:
         """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""

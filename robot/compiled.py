@@ -50,3 +50,21 @@ def winners(stack, readings, obstacle_genes, obstacle_weights, light_weights):
         out[i] = winner(stack[i], readings[i], obstacle_genes, obstacle_weights[i],
                         light_weights[i])
     return out
+
+
+@njit_cached
+def winners_of_readings(stack, ir, light, obstacle_genes, cr, ca, max_o, max_a):
+    """:func:`winners` with each population's reading taken from the world's sensor arrays:
+    row i of ``ir`` and ``light`` (populations, sensors) is population i's, its reading
+    ``(ir[i, :obstacle_genes], light[i, :genes - obstacle_genes])`` as floats, and its weights
+    ``cr[i] / max_o[i]`` and ``ca[i] / max_a[i]`` (the divisions numpy would do)."""
+    n, genes = stack.shape[0], stack.shape[2]
+    out = np.empty(n, dtype=np.int64)
+    reading = np.empty(genes)
+    for i in range(n):
+        for g in range(obstacle_genes):
+            reading[g] = ir[i, g]
+        for g in range(obstacle_genes, genes):
+            reading[g] = light[i, g - obstacle_genes]
+        out[i] = winner(stack[i], reading, obstacle_genes, cr[i] / max_o[i], ca[i] / max_a[i])
+    return out

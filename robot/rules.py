@@ -166,6 +166,24 @@ class JointCompetition:
         w_a = np.asarray(ca, dtype=np.float64) / self._max_a
         return winners(self._stack, rows, self._genes, w_o, w_a).tolist()
 
+    def winners_of_readings(self, ir: np.ndarray, light: np.ndarray, cr: Sequence[float],
+                            ca: Sequence[float]) -> list[int]:
+        """:meth:`winners` with population i's readings as row i of the world's sensor arrays
+        (int, (populations, sensors)): the first ``ro_genes`` of ``ir`` and the first
+        ``ra_genes`` of ``light`` (:meth:`robot.brain.Brain.competition_inputs`'s reading),
+        with no list in between."""
+        if not self.joint:
+            return [p.joint_winner(np.concatenate((ir[i, :p.config.ro_genes],
+                                                   light[i, :p.config.ra_genes])).astype(float),
+                                   c, a)
+                    for i, (p, c, a) in enumerate(zip(self.populations, cr, ca))]
+        from .compiled import winners_of_readings
+
+        return winners_of_readings(self._stack, ir, light, self._genes,
+                                   np.asarray(cr, dtype=np.float64),
+                                   np.asarray(ca, dtype=np.float64),
+                                   self._max_o, self._max_a).tolist()
+
 
 def joint_winners(populations: list[RulePopulation], readings: Sequence, cr: Sequence[float],
                   ca: Sequence[float]) -> list[int]:

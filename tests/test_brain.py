@@ -459,6 +459,11 @@ def test_one_compiled_competition_of_every_brain_stays_each_brains_own_as_rules_
         ca = rng.choice([1.0, 1.75, 3.0], 5)
         expected = [p.joint_winner(readings[i], cr[i], ca[i]) for i, p in enumerate(pops)]
         assert competition.winners(readings.tolist(), cr.tolist(), ca.tolist()) == expected
+        # and straight from the world's sensor arrays (ints, 8 columns each)
+        ir = np.concatenate([readings[:, :6], rng.integers(0, 1024, (5, 2))], axis=1)
+        light = readings[:, 6:]
+        assert competition.winners_of_readings(ir.astype(np.int64), light.astype(np.int64),
+                                               cr.tolist(), ca.tolist()) == expected
         i = step % 5
         if step % 3 == 0:  # a generation writes its offspring into the shared buffer
             evolution.evolve(pops[i], readings[i, :6], readings[i, 6:],
@@ -472,6 +477,9 @@ def test_one_compiled_competition_of_every_brain_stays_each_brains_own_as_rules_
     reading = np.zeros(14)
     assert JointCompetition(sizes).winners([reading, reading], [1.0, 1.0], [1.0, 1.0]) == \
         [p.joint_winner(reading) for p in sizes]
+    zeros = np.zeros((2, 8), dtype=np.int64)
+    assert JointCompetition(sizes).winners_of_readings(zeros, zeros, [1.0, 1.0], [1.0, 1.0]) \
+        == [p.joint_winner(reading) for p in sizes]
 
 
 # -- readings of the text that are options (docs/CONFIG.md) -----------------------------

@@ -21,7 +21,7 @@ import pymunk
 from antnav.base.protocol import CAPTURE, COLLISION, CONTACT, MONOTONY, Act, Event, Sense
 from antnav.base.settings.world import WorldConfig
 
-from . import sensing
+from . import physics, sensing
 from .kernels import CompiledSensing
 from .scenario import Pose, Scenario, ScenarioError, free_start_poses
 
@@ -204,6 +204,16 @@ class World:
                               target=r.target, events=r.events)
         return out
 
+    def readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """This tick's (ir, light) readings, int (robots, sensors), a row per robot in id
+        order: the arrays :meth:`senses` lists (not copies: read them before :meth:`step`)."""
+        return self._ir, self._light
+
+    def sensed_positions(self) -> tuple[list[float], list[float]]:
+        """This tick's positions (xs, ys), robot id order: the ``x`` and ``y`` of
+        :meth:`senses` (not copies: read them before :meth:`step`)."""
+        return self._xy
+
     def step(self, acts: dict[int, Act],
              on_moved: Callable[[list[int], list[float], list[float]], None] | None = None,
              ) -> None:
@@ -214,7 +224,7 @@ class World:
         fetching what depends on positions alone (the pheromone readings) meanwhile."""
         cfg = self.body_config
         min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
-        set_velocity = _SET_VELOCITY
+        set_velocity = physics.set_velocity
         ticks_mode = self.config.retrace_mode == "ticks"
         xs0, ys0 = self._xy
         # In _order: the pose before this tick's movement (the undo stack's next entry), or
@@ -228,7 +238,7 @@ class World:
             if act is None and not r.retrace_left:
                 # No command: held still (where others push it, that is a movement too).
                 before[i] = (xs0[i], ys0[i], r.heading, r.speed)
-                set_velocity(r.body, (0.0, 0.0))
+                set_velocity(r.body, 0.0, 0.0)
                 continue
             turn, speed_step, retrace = self._clamp(r, act) if act is not None else (0.0, 0, 0)
             if act is not None and act.events and MONOTONY in act.events:
@@ -250,7 +260,7 @@ class World:
                     r.stats.retrace_ticks += 1
                     r.stats.speed_sum += r.speed
                     x0, y0 = xs0[i], ys0[i]
-                    set_velocity(r.body, (px - x0, py - y0))  # reaches it in one tick
+                    set_velocity(r.body, px - x0, py - y0)  # reaches it in one tick
                     retracing.append((i, x0, y0, px, py))
                     continue
                 r.retrace_left = 0  # nothing left to undo: the robot drives as usual
@@ -264,15 +274,13 @@ class World:
             r.speed = min(max_speed, max(min_speed, r.speed + speed_step * speed_step_size))
             r.stats.speed_sum += r.speed
             if moved_back:
-                set_velocity(r.body, (0.0, 0.0))  # the undo stack is already popped
+                set_velocity(r.body, 0.0, 0.0)  # the undo stack is already popped
             else:
                 before[i] = start
                 h = math.radians(r.heading)
-                set_velocity(r.body, (r.speed * math.cos(h), r.speed * math.sin(h)))
+                set_velocity(r.body, r.speed * math.cos(h), r.speed * math.sin(h))
 
-        dt = 1.0 / self.config.substeps
-        for _ in range(self.config.substeps):
-            self._space.step(dt)
+        physics.step_space(self._space, 1.0 / self.config.substeps, self.config.substeps)
 
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
@@ -316,7 +324,7 @@ class World:
         self._series_tick = self.tick
         for r in self._bodies:
             s = r.stats
-            x, y = _GET_POSITION(r.body)
+            x, y = physics.position(r.body)
             self.series_log.append((self.tick, r.id, float(x), float(y), r.heading, r.speed,
                                     r.target, s.collisions, s.captures, s.monotony,
                                     len(s.trail_lengths)))
@@ -443,8 +451,7 @@ class World:
         self.event_log.append((self.tick, r.id, kind))
 
     def _position_lists(self) -> tuple[list[float], list[float]]:
-        positions = [_GET_POSITION(r.body) for r in self._bodies]
-        return [p[0] for p in positions], [p[1] for p in positions]
+        return physics.positions([r.body for r in self._bodies])
 
     def _positions(self) -> tuple[np.ndarray, np.ndarray]:
         xl, yl = self._position_lists()
@@ -525,10 +532,6 @@ STEERING_CONE = 15.0
 # A retracing body this close to the point it drove back to is put on it exactly: the
 # physics' substeps leave rounding error, and a retrace repeats the recorded points.
 _RETRACE_SNAP = 1e-6
-
-# pymunk's property accessors without its __setattr__ wrapper (a Python frame per call).
-_SET_VELOCITY = pymunk.Body.velocity.fset
-_GET_POSITION = pymunk.Body.position.fget
 
 
 def _box(body: pymunk.Body, x0: float, y0: float, x1: float, y1: float) -> pymunk.Poly:
