@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from antnav.base import values
-from antnav.base.protocol import Act, PheromoneReading, Sense
+from antnav.base.protocol import Act, Sense
 from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain import BodyInfo
 from antnav.pheromone.field import PheromoneField
@@ -172,7 +172,7 @@ class Swarm:
             tick = world.tick
             xs, ys = world.sensed_positions()
             kinds, concentrations = field.read_list(xs, ys, tick)
-            factors = [brain.pheromone_factors(PheromoneReading(tick, kind, concentration))
+            factors = [brain.concentration_factors(kind, concentration)
                        for brain, kind, concentration in zip(deciding, kinds, concentrations)]
             # the readings under the robots, for the world's diagnostics
             world.note_readings(dict(zip(senses, concentrations)))

@@ -59,12 +59,19 @@ class BrainStats:
 
 def pheromone_factors(reading: PheromoneReading | None, divisor: float) -> tuple[float, float]:
     """CR and CA of eq. 4 from the pheromone under the robot."""
-    if reading is None or reading.concentration == 0:
+    if reading is None:
         return 1.0, 1.0
-    boost = 1.0 + reading.concentration / divisor
-    if reading.kind == REPULSIVE:
+    return concentration_factors(reading.kind, reading.concentration, divisor)
+
+
+def concentration_factors(kind: str, concentration: int, divisor: float) -> tuple[float, float]:
+    """:func:`pheromone_factors` of a reading given as its kind and concentration."""
+    if concentration == 0:
+        return 1.0, 1.0
+    boost = 1.0 + concentration / divisor
+    if kind == REPULSIVE:
         return boost, 1.0
-    if reading.kind == ATTRACTIVE:
+    if kind == ATTRACTIVE:
         return 1.0, boost
     return 1.0, 1.0
 
@@ -170,6 +177,12 @@ class Brain:
         """CR and CA of eq. 4 for this tick's competition (1, 1 without pheromone)."""
         return pheromone_factors(reading if self.pheromone else None,
                                  self.config.pheromone_divisor)
+
+    def concentration_factors(self, kind: str, concentration: int) -> tuple[float, float]:
+        """:meth:`pheromone_factors` of a reading given as its kind and concentration."""
+        if not self.pheromone:
+            return 1.0, 1.0
+        return concentration_factors(kind, concentration, self.config.pheromone_divisor)
 
     def act_on(self, winner: int) -> Act:
         """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""

@@ -225,6 +225,7 @@ class World:
         cfg = self.body_config
         min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
         set_velocity = physics.set_velocity
+        targets, degrees, atan2 = self._target_points, math.degrees, math.atan2
         ticks_mode = self.config.retrace_mode == "ticks"
         xs0, ys0 = self._xy
         # In _order: the pose before this tick's movement (the undo stack's next entry), or
@@ -269,7 +270,17 @@ class World:
                 moved_back = self._retrace(r, retrace) if retrace else False
             start = (xs0[i], ys0[i], r.heading, r.speed)
             if act is not None:
-                self._note_steering(r, xs0[i], ys0[i], turn)
+                # The steering diagnostic: does this tick's turn go towards the target?
+                tx, ty = targets[r.target]
+                off = (degrees(atan2(ty - ys0[i], tx - xs0[i])) - r.heading + 180.0) % 360.0 \
+                    - 180.0
+                if off > STEERING_CONE or off < -STEERING_CONE:
+                    stats = r.stats
+                    stats.steering_ticks += 1
+                    # off > 0: the target is to the left (counter-clockwise); a left turn is
+                    # negative.
+                    if (off > 0.0 and turn < 0.0) or (off < 0.0 and turn > 0.0):
+                        stats.steering_toward += 1
             r.heading = (r.heading - turn) % 360.0  # + turn is clockwise
             r.speed = min(max_speed, max(min_speed, r.speed + speed_step * speed_step_size))
             r.stats.speed_sum += r.speed
@@ -340,16 +351,6 @@ class World:
                 stats = robots[rid].stats
                 stats.pheromone_ticks += 1
                 stats.pheromone_sum += concentration
-
-    def _note_steering(self, r: RobotBody, x: float, y: float, turn: float) -> None:
-        """Count whether this tick's turn goes towards the target (the steering diagnostic)."""
-        tx, ty = self._target_points[r.target]
-        off = (math.degrees(math.atan2(ty - y, tx - x)) - r.heading + 180.0) % 360.0 - 180.0
-        if abs(off) > STEERING_CONE:
-            r.stats.steering_ticks += 1
-            # off > 0: the target is to the left (counter-clockwise); a left turn is negative.
-            if (off > 0.0 and turn < 0.0) or (off < 0.0 and turn > 0.0):
-                r.stats.steering_toward += 1
 
     def retracing(self, robot_id: int) -> bool:
         """Whether the robot is in the middle of a retrace (retrace_mode "ticks"): its next
