@@ -89,8 +89,8 @@ class Swarm:
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
         p = self.profile
         self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every)
-        #: The pheromone store's field (the core the store process serves), stepped here.
-        self.store = PheromoneField(self.scenario.width, self.scenario.height, p.field)
+        #: The pheromone field (the core the store process serves), stepped here.
+        self.pheromone_field = PheromoneField(self.scenario.width, self.scenario.height, p.field)
         body = BodyInfo.from_wire(self.world.info()["body"])
         self.brains: dict[int, Brain] = {}
         for rid in range(self.robot_count):
@@ -160,7 +160,7 @@ class Swarm:
         return self.result()
 
     def _tick(self) -> None:
-        world, field, brains = self.world, self.store, self.brains
+        world, field, brains = self.world, self.pheromone_field, self.brains
         senses = world.senses()
         deciding = [brains[rid] for rid in senses]
         for brain, sense in zip(deciding, senses.values()):
@@ -276,8 +276,8 @@ class Swarm:
 
     def _field_doc(self) -> dict[str, Any]:
         """pheromone_field.json of the field now."""
-        config = self.store.config
-        kinds, conc = self.store.snapshot(commit=False)  # a look: the run may go on
+        config = self.pheromone_field.config
+        kinds, conc = self.pheromone_field.snapshot(commit=False)  # a look: the run may go on
         return {"cell": config.cell_size, "width": self.scenario.width,
                 "height": self.scenario.height, "rows": kinds.shape[0], "cols": kinds.shape[1],
                 "sigma_max": config.sigma_max, "kinds": kinds.tobytes(),
@@ -307,8 +307,8 @@ NOW_TYPES = (int, float, float, float, float, int, int, int, int, int)
 
 
 def _field_map(swarm: Swarm) -> FieldMap:
-    kinds, conc = swarm.store.snapshot(commit=False)  # a look: the run may go on
-    config = swarm.store.config
+    kinds, conc = swarm.pheromone_field.snapshot(commit=False)  # a look: the run may go on
+    config = swarm.pheromone_field.config
     return FieldMap(kinds.copy(), conc.copy(), float(config.cell_size),
                     float(swarm.scenario.width), float(swarm.scenario.height),
                     int(config.sigma_max))
