@@ -103,7 +103,8 @@ def test_give_up_after_ends_a_run_with_a_stopped_robot_as_partial(tmp_path):
     launch = Launch("--robots", "2", "--scenario", "fig6b", "--ticks", "1000000", "--seed", "17",
                     "--give-up-after", "3", "--out", str(out))
     try:
-        assert wait_until(lambda: (out / "summary.json").exists(), 90)  # tick 0 is under way
+        # Ticking, past tick 0 (its checkpoint alone says only that the run has started).
+        assert wait_until(lambda: launch.ticks_shown() > 0, 90)
         pid = _robot_pid(launch, 1)
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)  # never continued: the launcher must end it

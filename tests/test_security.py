@@ -67,7 +67,7 @@ def test_a_robot_may_send_only_on_its_own_keys_and_everything_else_is_denied():
     acl = access_control(KEYS, [0, 1, 2])
     assert acl["enabled"] and acl["default_permission"] == "deny"
     g = _granted(acl, robot_user(1))
-    assert g[("ingress", "put")] == {KEYS.act(1)}
+    assert g[("ingress", "put")] == {KEYS.act(1), KEYS.leave(1)}
     assert g[("ingress", "liveliness_token")] == {KEYS.robot_alive(1)}
     assert g[("ingress", "query")] == {KEYS.deposit(1), KEYS.read(1), KEYS.world_info}
     assert g[("ingress", "declare_subscriber")] == {KEYS.sense(1), KEYS.error(1),

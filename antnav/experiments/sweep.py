@@ -115,9 +115,10 @@ def sweep(tables: Sequence[str] | None = None, *,
                        out=folder, learning=learning,
                        learning_cache=None if learning_cache is None else Path(learning_cache),
                        arenas=arenas)
+    jobs, stream = _run_options(jobs, progress)  # refused before the folder is claimed
     claim_folder(folder, specs, overwrite=overwrite, given=out)
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
-                     progress=progress)
+                     progress=stream)
 
 
 SWEEP_FILE = "sweep.json"
@@ -342,10 +343,9 @@ def _scenario_runs(name_or_path: str | Path | Scenario, seeds: list[int],
                      None if builtin else scenario, **test)
 
 
-def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = None,
-              keep_going: bool = False, progress: TextIO | bool | None = True
-              ) -> SweepResult:
-    """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
+def _run_options(jobs: Any, progress: Any) -> tuple[int | None, TextIO]:
+    """``jobs`` checked, and the stream ``progress`` asks for (True: stderr, one line
+    rewritten in place in a notebook; None or False: nowhere)."""
     jobs = values.optional_integer("jobs", jobs, minimum=1)
     if progress is True:
         progress = sys.stderr
@@ -358,7 +358,14 @@ def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = N
     if progress is not None and progress is not False and not hasattr(progress, "write"):
         raise TypeError(f"progress must be a stream (with write), True, False or None, got "
                         f"{progress!r}")
-    stream = progress if progress else io.StringIO()
+    return jobs, progress if progress else io.StringIO()
+
+
+def run_sweep(specs: list[RunSpec], *, jobs: int | None = None, cluster: Any = None,
+              keep_going: bool = False, progress: TextIO | bool | None = True
+              ) -> SweepResult:
+    """Run the planned ``specs`` (those not done yet) and gather every run's summary."""
+    jobs, stream = _run_options(jobs, progress)
     on_disk = {s for s in specs if is_done(s)}
     remote = None
     if cluster is not None:
