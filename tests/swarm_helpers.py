@@ -57,6 +57,24 @@ class Launch:
         fd = self._err.fileno()
         return os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
 
+    def pid_of(self, program: str, robot: int | None = None) -> int | None:
+        """The pid of the child running ``program`` (``"world"``, ``"robot"`` with ``robot``
+        its id, ...) as the tools see it (program_of, robot_id_of), or None."""
+        for pid in self.children():
+            line = cmdline(pid)
+            if program_of(line) == program and (robot is None or robot_id_of(line) == robot):
+                return pid
+        return None
+
+    def finish(self, timeout: float = 120.0) -> tuple[int, str]:
+        """Wait for the run's end, then close it: (exit code, stderr); no child outlives it."""
+        try:
+            code, _, err = self.wait(timeout=timeout)
+        finally:
+            self.close()
+        assert not [pid for pid in self.seen_children if alive(pid)], "a child outlived the run"
+        return code, err
+
     def ticks_shown(self) -> int:
         """The last tick the launcher's progress line has shown (0 before the first)."""
         shown = re.findall(r"tick (\d+)/", self.stderr_so_far())
@@ -96,6 +114,14 @@ def kill_all(procs) -> None:
             p.kill()
         if p is not None:
             p.wait()
+
+
+def ticks_done(out: Path) -> int:
+    """The ticks a run's summary.json says it has done (-1 before there is one)."""
+    try:
+        return json.loads((out / "summary.json").read_text())["ticks"]
+    except (OSError, ValueError, KeyError):
+        return -1
 
 
 def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:

@@ -13,11 +13,10 @@ import pytest
 from swarm_helpers import (
     Launch,
     alive,
-    cmdline,
     kill_all,
     load_summary,
-    program_of,
     start_module,
+    ticks_done,
     wait_until,
 )
 
@@ -25,29 +24,6 @@ from antnav.base.transport import free_port
 from antnav.world.checkpoint import CHECKPOINT_FILE
 from antnav.world.checkpoint import load as load_world_checkpoint
 from antnav.world.results import FIELD_FILE, comparable
-
-
-def _pid_of(launch: Launch, module: str) -> int | None:
-    for pid in launch.children():
-        if program_of(cmdline(pid)) == module:
-            return pid
-    return None
-
-
-def _ticks_done(out) -> int:
-    try:
-        return json.loads((out / "summary.json").read_text())["ticks"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _finish(launch: Launch, timeout: float = 120.0) -> tuple[int, str]:
-    try:
-        code, _, err = launch.wait(timeout=timeout)
-    finally:
-        launch.close()
-    assert not [pid for pid in launch.seen_children if alive(pid)], "a child outlived the run"
-    return code, err
 
 
 def _kill(pid: int) -> None:
@@ -60,17 +36,17 @@ def test_killing_the_store_twice_loses_and_doubles_nothing(tmp_path):
     common = ("--robots", "3", "--ticks", "2500", "--seed", "4", "--checkpoint-every", "500")
     launch = Launch(*common, "--out", str(tmp_path / "dist"))
     for at in (500, 1500):
-        assert wait_until(lambda at=at: _ticks_done(tmp_path / "dist") >= at, 60)
-        pid = _pid_of(launch, "pheromone")
+        assert wait_until(lambda at=at: ticks_done(tmp_path / "dist") >= at, 60)
+        pid = launch.pid_of("pheromone")
         assert pid is not None
         _kill(pid)
-        assert wait_until(lambda pid=pid: (_pid_of(launch, "pheromone") or pid) != pid, 20)
-    code, err = _finish(launch)
+        assert wait_until(lambda pid=pid: (launch.pid_of("pheromone") or pid) != pid, 20)
+    code, err = launch.finish()
     assert code == 0, err
     assert err.count("the pheromone store died") == 2
 
     inproc = Launch(*common, "--inprocess", "--out", str(tmp_path / "inproc"))
-    code, err = _finish(inproc)
+    code, err = inproc.finish()
     assert code == 0, err
     a, b = load_summary(tmp_path / "dist"), load_summary(tmp_path / "inproc")
     for s in (a, b):
@@ -95,12 +71,12 @@ def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tm
     out = tmp_path / "run"
     launch = Launch("--robots", "3", "--ticks", "3000", "--seed", "2", "--checkpoint-every",
                     "500", "--every", "250", "--out", str(out))
-    assert wait_until(lambda: _ticks_done(out) >= 1000, 60)
+    assert wait_until(lambda: ticks_done(out) >= 1000, 60)
     partial = load_summary(out)
     assert partial["partial"] and not partial["complete"]
-    pid = _pid_of(launch, "world")
+    pid = launch.pid_of("world")
     _kill(pid)
-    code, err = _finish(launch)
+    code, err = launch.finish()
     assert code == 0, err
     assert "the world died" in err
     summary = load_summary(out)
@@ -135,7 +111,7 @@ def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):
     launch = Launch("--robots", "2", "--ticks", "100000", "--checkpoint-every", "500",
                     "--out", str(out))
     try:
-        assert wait_until(lambda: _ticks_done(out) >= 500, 60)
+        assert wait_until(lambda: ticks_done(out) >= 500, 60)
         launch.children()
         launch.proc.kill()  # SIGKILL: no chance to clean up
         launch.proc.wait()
@@ -168,14 +144,14 @@ def test_a_rerun_in_the_same_folder_starts_afresh(tmp_path):
     the folder's run is kept and the new one refused."""
     out = tmp_path / "run"
     args = ("--robots", "2", "--ticks", "400", "--checkpoint-every", "200", "--out", str(out))
-    code, err = _finish(Launch(*args))
+    code, err = Launch(*args).finish()
     assert code == 0, err
     first = (out / "events.csv").read_text(), (out / FIELD_FILE).read_text()
     assert first[0].count("\n") > 1
-    code, err = _finish(Launch(*args))
+    code, err = Launch(*args).finish()
     assert code == 2 and "holds a run already (summary.json); give --overwrite" in err
     assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
-    code, err = _finish(Launch(*args, "--overwrite"))
+    code, err = Launch(*args, "--overwrite").finish()
     assert code == 0, err
     assert ((out / "events.csv").read_text(), (out / FIELD_FILE).read_text()) == first
     assert "resumed_from_tick" not in load_summary(out)
@@ -188,10 +164,10 @@ def test_a_second_process_with_a_taken_id_is_counted_and_stalls_nothing(tmp_path
     launch = Launch("--robots", "2", "--ticks", "2000", "--port", str(port), "--out", str(out))
     impostor = None
     try:
-        assert wait_until(lambda: _ticks_done(out) >= 0, 60)
+        assert wait_until(lambda: ticks_done(out) >= 0, 60)
         impostor = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "1",
                                 "--no-checkpoint")
-        code, err = _finish(launch)
+        code, err = launch.finish()
     finally:
         kill_all([impostor])
         launch.close()
@@ -214,7 +190,7 @@ def test_a_run_whose_every_process_was_killed_loads_as_its_last_checkpoint(tmp_p
     launch = Launch("--robots", "2", "--ticks", "1000000", "--scenario", "fig6b",
                     "--checkpoint-every", "300", "--out", str(tmp_path))
     try:
-        assert wait_until(lambda: _ticks_done(tmp_path) >= 600, 180)
+        assert wait_until(lambda: ticks_done(tmp_path) >= 600, 180)
         for pid in launch.children():
             os.kill(pid, signal.SIGKILL)
     finally:

@@ -5,7 +5,6 @@ presence goes, as a robot behind a partition's does; SIGCONT heals it."""
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -13,12 +12,10 @@ import time
 
 from swarm_helpers import (
     Launch,
-    alive,
-    cmdline,
     kill_all,
     load_summary,
-    robot_id_of,
     start_module,
+    ticks_done,
     wait_until,
 )
 
@@ -30,27 +27,7 @@ from antnav.world.results import FIELD_FILE, comparable
 OLD_DEPARTURE_S = 15.0
 
 
-def _robot_pid(launch: Launch, robot: int) -> int | None:
-    for pid in launch.children():
-        if robot_id_of(cmdline(pid)) == robot:
-            return pid
-    return None
 
-
-def _ticks_done(out) -> int:
-    try:
-        return json.loads((out / "summary.json").read_text())["ticks"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _finish(launch: Launch, timeout: float = 120.0) -> tuple[int, str]:
-    try:
-        code, _, err = launch.wait(timeout=timeout)
-    finally:
-        launch.close()
-    assert not [pid for pid in launch.seen_children if alive(pid)], "a child outlived the run"
-    return code, err
 
 
 def test_a_robot_cut_off_for_longer_than_any_old_limit_resumes_the_undisturbed_run(tmp_path):
@@ -62,8 +39,8 @@ def test_a_robot_cut_off_for_longer_than_any_old_limit_resumes_the_undisturbed_r
     dist = tmp_path / "dist"
     launch = Launch(*common, "--out", str(dist))
     try:
-        assert wait_until(lambda: _ticks_done(dist) >= 500, 90)
-        pid = _robot_pid(launch, 1)
+        assert wait_until(lambda: ticks_done(dist) >= 500, 90)
+        pid = launch.pid_of("robot", 1)
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)
         stopped = time.monotonic()
@@ -77,7 +54,7 @@ def test_a_robot_cut_off_for_longer_than_any_old_limit_resumes_the_undisturbed_r
             assert waited and 60 * int(waited[-1][0]) + int(waited[-1][1]) >= 12
         finally:
             os.kill(pid, signal.SIGCONT)
-        code, err = _finish(launch)
+        code, err = launch.finish()
     finally:
         launch.close()
     assert code == 0, err
@@ -87,7 +64,7 @@ def test_a_robot_cut_off_for_longer_than_any_old_limit_resumes_the_undisturbed_r
     assert " left at tick" not in world_log
 
     inproc = tmp_path / "inproc"
-    code, err = _finish(Launch(*common, "--inprocess", "--out", str(inproc)))
+    code, err = Launch(*common, "--inprocess", "--out", str(inproc)).finish()
     assert code == 0, err
     a, b = load_summary(dist), load_summary(inproc)
     assert a["complete"] and a["ticks"] == 3000
@@ -105,10 +82,10 @@ def test_give_up_after_ends_a_run_with_a_stopped_robot_as_partial(tmp_path):
     try:
         # Ticking, past tick 0 (its checkpoint alone says only that the run has started).
         assert wait_until(lambda: launch.ticks_shown() > 0, 90)
-        pid = _robot_pid(launch, 1)
+        pid = launch.pid_of("robot", 1)
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)  # never continued: the launcher must end it
-        code, err = _finish(launch, timeout=60)
+        code, err = launch.finish(timeout=60)
     finally:
         launch.close()
     assert code == GAVE_UP, err
@@ -136,7 +113,7 @@ def test_a_robot_waits_for_its_world_past_the_old_limit_unless_given_one(tmp_pat
         robots = [start_module(*common, "--id", "0", stderr=logs["r0"]),
                   start_module(*common, "--id", "1", "--give-up-after", "2",
                                stderr=logs["r1"])]
-        assert wait_until(lambda: _ticks_done(tmp_path / "run") >= 0, 90)
+        assert wait_until(lambda: ticks_done(tmp_path / "run") >= 0, 90)
         world.kill()
         world.wait()
         assert robots[1].wait(timeout=20) == GAVE_UP
@@ -163,10 +140,10 @@ def test_a_robot_its_operator_stops_leaves_for_good_and_the_run_goes_on(tmp_path
         assert wait_until(lambda: len(launch.children()) == 3, 30)
         robot = start_module("antnav.robot", "--connect", f"tcp/127.0.0.1:{port}", "--id", "5",
                              "--no-checkpoint")
-        assert wait_until(lambda: _ticks_done(tmp_path / "run") >= 500, 90)
+        assert wait_until(lambda: ticks_done(tmp_path / "run") >= 500, 90)
         robot.send_signal(signal.SIGINT)
         assert robot.wait(timeout=30) == 0
-        code, err = _finish(launch, timeout=120)
+        code, err = launch.finish(timeout=120)
     finally:
         kill_all([robot])
         launch.close()
