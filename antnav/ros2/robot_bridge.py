@@ -307,7 +307,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
-                        format="%(asctime)s ros2.body %(levelname)s %(message)s")
+                        format="%(asctime)s ros2.robot_bridge %(levelname)s %(message)s")
     try:
         typestore()
         scenario = load_scenario(args.scenario)
