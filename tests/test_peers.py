@@ -32,11 +32,20 @@ def test_a_flood_on_every_key_changes_nothing_and_the_run_keeps_going(tmp_path):
     assert report["summary"]["act_refusals"]["malformed"] > 0  # it did reach the world
 
 
+def _difference(report: dict) -> str:
+    """What differs between the disturbed run and its in-process twin, for a failure."""
+    from antnav.world.results import comparable
+
+    a, b = comparable(report["summary"]), comparable(report["clean"])
+    keys = sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+    return f"summary keys differing: {keys}; totals {a.get('totals')} vs {b.get('totals')}"
+
+
 def test_a_robot_frozen_for_3_s_is_not_declared_gone(tmp_path):
     report = peer_run("freeze", tmp_path, robots=3, ticks=1500, seconds=3.0)
     _ok(report)
     assert report["departures"] == []
-    assert report["same_results"]
+    assert report["same_results"], _difference(report)
 
 
 def test_a_refused_act_is_answered_and_a_tick_deadline_ends_a_silent_robot(tmp_path):

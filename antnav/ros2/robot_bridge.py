@@ -53,7 +53,7 @@ from .conventions import Ros2Config
 from .rmw import AttachmentFormat, Distro, check_namespace
 from .rmw_node import Context
 
-log = logging.getLogger("ros2.body")
+log = logging.getLogger("ros2.robot_bridge")
 
 
 @dataclass(frozen=True)
@@ -356,4 +356,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run_main(main, "ros2.body"))
+    sys.exit(run_main(main, "ros2.robot_bridge"))
