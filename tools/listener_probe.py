@@ -4,21 +4,9 @@
     python tools/listener_probe.py --listener none --listener 'live:antnav/**' --rounds 5
     python tools/listener_probe.py --listener 'frozen:antnav/**' --window 25
 
-Starts one distributed run (3 robots, fig6b, lockstep, far more ticks than it will play),
-then, in turn and ``--rounds`` times over, attaches each listener for ``--window`` seconds and
-measures the run's pace from the world's status messages (one every 100 ticks), so every
-kind of listener is measured interleaved with the others on the same machine state. A
-listener is a separate plain zenoh client (zenoh's defaults, as a stranger's would be) that
-only declares a subscriber:
-
-- ``none``: no listener (the reference);
-- ``live:KEY``: a callback that counts;
-- ``slow:KEY``: a callback that sleeps 1 ms a message (slower than the run sends);
-- ``frozen:KEY``: SIGSTOPped once subscribed; the hub closes its link when its 10 s lease
-  ends, with the link full (use ``--window 25``; ``--frozen-lease-ms 1000`` ends it sooner).
-
-Prints, per listener, the ticks per second (median over rounds and its range), the ratio to
-``none`` and the longest gap between two status messages (a stall); exits 0.
+How it measures and what each listener is: antnav.reliability.listeners. Prints, per
+listener, the ticks per second (median over rounds and its range), the ratio to ``none`` and
+the longest gap between two status messages (a stall); exits 0.
 """
 
 from __future__ import annotations

@@ -118,7 +118,7 @@ def plan_run(*, scenario: Any, profile: Any, robots: Any = None, ticks: Any = No
     inputs = resolve_inputs(scenario=scenario, profile=profile, robots=robots, ticks=ticks,
                             seed=seed, pheromone=pheromone, every=every,
                             min_robots=0 if attach else 1, spell=spell)
-    if not inprocess:
+    if not inprocess and not isinstance(robots, int):  # the scenario's, or a NumPy count
         _check_machine(inputs.robots, spell)
     scenario_arg: str | None
     if isinstance(scenario, Scenario):
