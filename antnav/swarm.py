@@ -30,7 +30,7 @@ from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
-from antnav.robot.brain import Brain
+from antnav.robot.brain import Brain, Learning, learning_mode
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
 from antnav.world import results
@@ -61,29 +61,33 @@ class Swarm:
     profile file or a :class:`~antnav.base.settings.Profile`; ``ticks``: the run's length
     (default the scenario's iterations), which places the rule-base snapshots at its quarters
     and is what :meth:`run` runs to; ``every``: keep the series (each robot's state every
-    ``every`` ticks, :attr:`series`; 0: none); ``learning``: False freezes every robot's
-    rule base as the random one it starts with (a control for the same robots without
-    learning; summary.json then records ``"learning": false``).
+    ``every`` ticks, :attr:`series`; 0: none); ``learning``: how the rules change on events
+    (:attr:`learning` holds it by name): True ("learn", the paper's system); the controls
+    for the same robots, events and first rules: False ("frozen": every rule base stays the
+    random one it starts with), "random" (each event rewrites the rules the learner would
+    replace, with random content: rewriting without selection) and "random-slots" (as many
+    rules, drawn at random). summary.json records a control as ``"learning"``: false, "random"
+    or "random-slots"; a learning run's summary has no such key.
 
     Stepping 1,000 ticks and then 1,000 more gives exactly the run of 2,000."""
 
     def __init__(self, scenario: str | Path | Scenario = "fig4", robots: int | None = None,
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
-                 every: int = 0, learning: bool = True) -> None:
+                 every: int = 0, learning: bool | Learning = True) -> None:
         self._build(resolve_inputs(scenario=scenario, profile=profile, robots=robots,
                                    ticks=ticks, seed=seed, pheromone=pheromone, every=every),
-                    values.flag("learning", learning))
+                    learning_mode(learning))
 
     @classmethod
-    def of(cls, inputs: RunInputs, *, learning: bool = True) -> Swarm:
+    def of(cls, inputs: RunInputs, *, learning: bool | Learning = True) -> Swarm:
         """The swarm of inputs resolved already (``antnav.run_inputs.resolve_inputs``, as the
         launcher's plan holds them)."""
         swarm = cls.__new__(cls)
-        swarm._build(inputs, values.flag("learning", learning))
+        swarm._build(inputs, learning_mode(learning))
         return swarm
 
-    def _build(self, inputs: RunInputs, learning: bool) -> None:
+    def _build(self, inputs: RunInputs, learning: Learning) -> None:
         self.scenario, self.profile = inputs.scenario, inputs.profile
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
@@ -257,9 +261,9 @@ class Swarm:
                                complete=self.complete,
                                extra={"rejections": {}, "timing": "lockstep",
                                       **({"series_every": every} if every else {}),
-                                      # only a frozen control says so: learning runs keep
-                                      # the summary they always had
-                                      **({} if self.learning else {"learning": False})})
+                                      # only a control says so: learning runs keep the
+                                      # summary they always had
+                                      **_control_record(self.learning)})
 
     def write(self, out: str | Path, *, render: bool = True) -> Path:
         """The run so far in folder ``out``, as ``launch.py --inprocess`` writes it:
@@ -315,3 +319,11 @@ def _field_map(swarm: Swarm) -> FieldMap:
 
 
 __all__ = ["Swarm"]
+
+
+def _control_record(learning: Learning) -> dict[str, bool | str]:
+    """summary.json's ``learning`` key: absent for a learning run, false when frozen (as it
+    always was), the control's name otherwise."""
+    if learning == "learn":
+        return {}
+    return {"learning": False if learning == "frozen" else learning}

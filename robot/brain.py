@@ -43,6 +43,30 @@ from .rules import RulePopulation
 
 FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
 
+#: How a brain's rules change on its events. "learn": the paper's evaluation and reproduction
+#: (section 3.1.3). "frozen": never (the random rules a robot starts with). The two controls
+#: that tell learning from rewriting, on the same events and as many rules as the learner
+#: rewrites, with random content and no breeding: "random", the very rules the learner would
+#: replace; "random-slots", rules drawn uniformly from the population.
+Learning = Literal["learn", "frozen", "random", "random-slots"]
+LEARNING_MODES: tuple[Learning, ...] = ("learn", "frozen", "random", "random-slots")
+
+
+def learning_mode(value: object, name: str = "learning") -> Learning:
+    """A learning mode from what a caller gives: True ("learn"), False ("frozen"), or one of
+    :data:`LEARNING_MODES` by name (a NumPy bool counts as a bool)."""
+    if isinstance(value, bool | np.bool_):
+        return "learn" if value else "frozen"
+    if isinstance(value, str):
+        for mode in LEARNING_MODES:
+            if value == mode:
+                return mode
+        raise ValueError(f"{name} must be True, False or one of "
+                         f"{', '.join(repr(m) for m in LEARNING_MODES)}, got {value!r}")
+    raise TypeError(f"{name} must be True, False or one of "
+                    f"{', '.join(repr(m) for m in LEARNING_MODES)}, "
+                    f"got {value!r} ({type(value).__name__})")
+
 
 @dataclass
 class BrainStats:
@@ -90,14 +114,16 @@ def robot_rng(seed: int, robot: int) -> np.random.Generator:
 class Brain:
     def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
                  body: BodyInfo = BodyInfo(), pheromone: bool = True,
-                 learning: bool = True) -> None:
-        """``learning`` False freezes the rule base: events are still counted and acted on
-        (the retrace after a collision, trails, monotony's timer), but no evolution rewrites
-        a rule: a frozen controller driven in a world (the learning test's rule bases in an
-        arena of their own, antnav.experiments.probes.world_trials), or a run's robots without
-        learning (``antnav.Swarm(learning=False)``, the control of tools/frozen_control.py)."""
+                 learning: bool | Learning = True) -> None:
+        """``learning`` (:data:`Learning`; True is "learn", False "frozen"): how the rules
+        change on events. Events are counted and acted on in every mode (the retrace after
+        a collision, trails, monotony's timer). Frozen, no evolution rewrites a rule: a
+        controller driven in a world (the learning test's rule bases in an arena of their own,
+        antnav.experiments.probes.world_trials), or a run's robots without learning
+        (``antnav.Swarm(learning=False)``). "random" and "random-slots" rewrite on the same
+        events with random content: the controls of tools/frozen_control.py."""
         self.robot = robot
-        self.learning = learning
+        self.learning: Learning = learning_mode(learning)
         self.config = config
         self.body = body
         self.pheromone = pheromone
@@ -280,12 +306,15 @@ class Brain:
         self.consecutive_captures = 0
         count = config.monotony_replace_count \
             or evolution.offspring_count(config.procreation_reset, config.population)
-        if self.learning:
+        if self.learning != "frozen":
             self.stats.evolutions += 1
-            evolution.replace_monotonous(self.rules, np.array(self._usage, dtype=np.int64),
-                                         np.array(self._strength, dtype=np.float64), count,
-                                         self.rng,
-                                         negative_only=config.monotony_replace_scope == "negative")
+            # Monotony's own operator already writes random rules, into the worst of those
+            # that acted: "random" keeps it; "random-slots" draws the slots uniformly.
+            replace = evolution.replace_at_random if self.learning == "random-slots" \
+                else evolution.replace_monotonous
+            replace(self.rules, np.array(self._usage, dtype=np.int64),
+                    np.array(self._strength, dtype=np.float64), count, self.rng,
+                    negative_only=config.monotony_replace_scope == "negative")
         self._pending_events.append(MONOTONY)
         self._cause = cause
         self._steps_since_capture = 0
@@ -296,9 +325,16 @@ class Brain:
         eo = np.asarray(event.ir[:self.config.ro_genes], dtype=np.float64)
         ea = np.asarray(event.light[:self.config.ra_genes], dtype=np.float64)
         count = evolution.offspring_count(rate, self.config.population)
-        if self.learning:
+        replacement = self.config.replacement_for(kind)
+        if self.learning == "learn":
             evolution.evolve(self.rules, eo, ea, direction_error, count, self.rng,
-                             replacement=self.config.replacement_for(kind), speed=speed)
+                             replacement=replacement, speed=speed)
+        elif self.learning != "frozen":
+            evolution.rewrite_randomly(self.rules, eo, ea, direction_error, count, self.rng,
+                                       replacement=replacement, speed=speed,
+                                       slots="random" if self.learning == "random-slots"
+                                       else "learner")
+        if self.learning != "frozen":
             self.stats.evolutions += 1
         self._reset_stretch()
 

@@ -142,13 +142,8 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
                           config.mutation_rate, rng)
     order = rng.permutation(count)  # new consequents are paired with new antecedents at random
 
-    if replacement == "parents":
-        slots = _parent_slots(antecedent_parents.reshape(-1)[:count], similarity)
-    elif replacement == "worst":
-        slots = _worst_slots(count, similarity, direction_error,
-                             np.zeros(pop.size) if rv_error is None else rv_error)
-    else:
-        slots = _replacement_slots(count, similarity)
+    slots = _offspring_slots(replacement, count, antecedent_parents, similarity,
+                             direction_error, rv_error)
     n_ro = config.ro_genes
     pop.ro[slots] = new_antecedents[:, :n_ro]
     pop.ra[slots] = new_antecedents[:, n_ro:]
@@ -156,6 +151,43 @@ def evolve(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray, direction_error:
     pop.rv[slots] = new_rv[order]
     pop.refresh(slots)
     return slots
+
+
+def _offspring_slots(replacement: str, count: int, antecedent_parents: np.ndarray | None,
+                     similarity: np.ndarray, direction_error: np.ndarray,
+                     rv_error: np.ndarray | None) -> np.ndarray:
+    """The slots a generation's ``count`` offspring take, by the ``replacement`` reading."""
+    if replacement == "parents":
+        assert antecedent_parents is not None
+        return _parent_slots(antecedent_parents.reshape(-1)[:count], similarity)
+    if replacement == "worst":
+        return _worst_slots(count, similarity, direction_error,
+                            np.zeros(len(similarity)) if rv_error is None else rv_error)
+    return _replacement_slots(count, similarity)
+
+
+def rewrite_randomly(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray,
+                     direction_error: np.ndarray, count: int, rng: np.random.Generator,
+                     replacement: str | None = None, speed: str = "slow",
+                     slots: str = "learner") -> np.ndarray:
+    """The random-rewriting control of a collision or capture generation: the same event
+    rewrites as many rules as :func:`evolve` would, with random content and no breeding, so
+    no evaluation shapes what the rules say. ``slots`` "learner": the rules :func:`evolve`
+    would replace (its ``replacement`` reading, the parents drawn by its roulette when that
+    reading needs them); "random": ``count`` rules drawn uniformly. Returns the slots."""
+    if slots == "random":
+        chosen = np.sort(rng.choice(pop.size, size=min(count, pop.size), replace=False))
+    else:
+        replacement = replacement or pop.config.replacement
+        similarity = pop.similarity(eo, ea)
+        parents = None
+        if replacement == "parents":
+            weights = rank_weights(similarity, pop.config.selection_temperature)
+            parents = roulette_pairs(weights, (count + 1) // 2, rng)
+        chosen = _offspring_slots(replacement, count, parents, similarity, direction_error,
+                                  speed_error(pop.rv, speed))
+    pop.randomise(chosen, rng)
+    return chosen
 
 
 def replace_monotonous(pop: RulePopulation, usage: np.ndarray, strength: np.ndarray,
@@ -176,6 +208,19 @@ def replace_monotonous(pop: RulePopulation, usage: np.ndarray, strength: np.ndar
         else np.flatnonzero(usage)
     order = acted[np.lexsort((-usage[acted], strength[acted]))]
     slots = np.sort(order[:count])
+    pop.randomise(slots, rng)
+    return slots
+
+
+def replace_at_random(pop: RulePopulation, usage: np.ndarray, strength: np.ndarray,
+                      count: int, rng: np.random.Generator, negative_only: bool = False,
+                      ) -> np.ndarray:
+    """Monotony's random-slots control: as many rules as :func:`replace_monotonous` would
+    replace, drawn uniformly from the whole population, randomised."""
+    acted = np.flatnonzero((usage > 0) & (strength < 0)) if negative_only \
+        else np.flatnonzero(usage)
+    n = min(count, len(acted))
+    slots = np.sort(rng.choice(pop.size, size=n, replace=False)) if n else acted[:0]
     pop.randomise(slots, rng)
     return slots
 

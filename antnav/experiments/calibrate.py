@@ -29,6 +29,7 @@ from pathlib import Path
 
 from antnav.base.settings import TABLES as PROFILE_TABLES
 from antnav.base.settings import Profile, ProfileError, apply_overrides, load_profile
+from antnav.robot.brain import LEARNING_MODES
 
 from .cluster import ClusterError, dask_logs_to
 from .curves import PAPER_CLAIMS, curve_table, mean_curve
@@ -94,6 +95,10 @@ def add_parser(sub) -> None:
     c.add_argument("--only", default=None, metavar="NAME,...",
                    help="run only these variants (and the base); the report still lists "
                         "every variant of the file")
+    c.add_argument("--control", choices=LEARNING_MODES, default="learn",
+                   help="the robots' learning: learn (default), or a control run on the same "
+                        "seeds and compared with it: random (each event rewrites the rules "
+                        "the learner would, with random content), random-slots, frozen")
     c.add_argument("--tables", default=",".join(TABLES), metavar="TABLE,...",
                    help="the tables run and compared (default all: %(default)s); the "
                         "distance is over their cells only")
@@ -317,7 +322,8 @@ def main(args: argparse.Namespace) -> int:
         specs[v.name] = plan_sweep(
             tables, seeds=args.seeds, first_seed=args.first_seed, arms=(args.arm,),
             profile={v.name: v.profile}, scale=args.scale, out=args.out / "variants",
-            learning="final", learning_cache=args.out / "learning-cache", arenas=v.scenarios)
+            learning="final", learning_cache=args.out / "learning-cache", arenas=v.scenarios,
+            control=getattr(args, "control", "learn"))
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
     where = f"cluster {args.cluster}" if args.cluster else f"{args.jobs} jobs"
@@ -342,6 +348,7 @@ def main(args: argparse.Namespace) -> int:
     ticks = {s.table: s.ticks for s in specs[BASE]}
     doc = {"base": base.record(), "scale": args.scale, "seeds": args.seeds,
            "first_seed": args.first_seed, "floor": FLOOR, "arm": args.arm,
+           "control": getattr(args, "control", "learn"),
            "tables": {t: {"ticks": ticks[t], "paper_ticks": TABLES[t].ticks,
                           f"paper_{args.arm}_scaled": paper_scaled(t, ticks[t], on)}
                       for t in tables},
@@ -469,6 +476,9 @@ def render(doc: dict, variants: list[Variant], specs: dict[str, list[RunSpec]]) 
              + "(" + ", ".join(f"{_short(t)} {v['ticks']:,} of {v['paper_ticks']:,}"
                                for t, v in tables.items()) + ").", "",
              arm_text, "",
+             *([f"**A control, not the learner**: the robots' rules are `{doc['control']}` "
+                "(antnav.Swarm's `learning`), on the same seeds as the learner's runs.", ""]
+               if doc.get("control", "learn") != "learn" else []),
              f"Events are compared per iteration: the paper's {arm}-arm means (3 runs each) are "
              f"scaled by our iterations over the paper's (× {doc['scale']:.4g}). Each cell is "
              "our mean over seeds ± the standard deviation between seeds. The **distance** is "

@@ -81,6 +81,9 @@ class RunSpec:
     # The arena itself when it comes from a file (None: the built-in of that name), so that a
     # worker on another host needs no copy of the file.
     arena: Scenario | None = None
+    # How the robots' rules change (robot.brain.Learning): "learn", or a control ("frozen",
+    # "random", "random-slots") run on the same seeds to tell learning from rewriting.
+    control: str = "learn"
 
     @property
     def work(self) -> int:
@@ -113,11 +116,11 @@ def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profil
 def plan_runs(group: str, scenario: str, robots: int, ticks: int, seeds, out: Path,
               profile: Profile, arms: tuple[bool, ...] = (True, False), variant: str = "",
               arena: Scenario | None = None, learning: str = "",
-              learning_cache: Path | None = None) -> list[RunSpec]:
+              learning_cache: Path | None = None, control: str = "learn") -> list[RunSpec]:
     """The runs of one group (a table, or a scenario), in OUT/runs/GROUP/{on,off}-seedNN."""
     return [RunSpec(group, scenario, robots, ticks, seed, pheromone,
                     out / "runs" / group / f"{'on' if pheromone else 'off'}-seed{seed:02d}",
-                    profile, variant, learning, learning_cache, arena)
+                    profile, variant, learning, learning_cache, arena, control)
             for seed in seeds for pheromone in arms]
 
 
@@ -153,7 +156,17 @@ def simulated(spec: RunSpec) -> bool:
     return (s.get("complete") is True and s.get("ticks") == spec.ticks
             and s.get("seed") == spec.seed and s.get("pheromone") == spec.pheromone
             and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots
-            and (s.get("profile") or {}).get("hash") == spec.profile.values_hash())
+            and (s.get("profile") or {}).get("hash") == spec.profile.values_hash()
+            and control_of(s) == spec.control)
+
+
+def control_of(summary: dict[str, Any]) -> str:
+    """The learning mode a summary.json records (antnav.Swarm's ``learning``): no key for a
+    learning run, false when frozen, the control's name otherwise."""
+    recorded = summary.get("learning", True)
+    if recorded is True:
+        return "learn"
+    return "frozen" if recorded is False else str(recorded)
 
 
 def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
@@ -165,7 +178,7 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     started, cpu = time.perf_counter(), time.process_time()
     if not simulated(spec):
         swarm = Swarm(spec.arena or spec.scenario, spec.robots, spec.seed, spec.pheromone,
-                      spec.profile, ticks=spec.ticks)
+                      spec.profile, ticks=spec.ticks, learning=spec.control)
         swarm.run()
         swarm.write(spec.out, render=False)
     if spec.learning:

@@ -61,7 +61,8 @@ def sweep(tables: Sequence[str] | None = None, *,
           cluster: Any = None, keep_going: bool = False,
           progress: TextIO | bool | None = True, learning: str = "",
           learning_cache: str | Path | None = None,
-          arenas: Mapping[str, str | Path] | None = None) -> SweepResult:
+          arenas: Mapping[str, str | Path] | None = None,
+          control: bool | str = True) -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
     row per run with its totals; ``.to_pandas()``; ``.load(i)`` opens a run as an
@@ -100,6 +101,9 @@ def sweep(tables: Sequence[str] | None = None, *,
       scenario file: another reading of a lost figure, e.g. ``{"table3":
       "fig6a-small-obstacle"}``, docs/SCENARIOS.md); the table's robots, iterations and paper
       figures stay, its run folders keep the table's name, summary.json records the arena.
+    - ``control``: the robots' learning, as :class:`antnav.Swarm`'s ``learning``: True (they
+      learn), or a control on the same seeds: False (frozen rules), ``"random"`` (each event
+      rewrites the rules the learner would, with random content) or ``"random-slots"``.
 
     A wrong type is a TypeError and a bad value a ValueError (or ProfileError,
     ScenarioError), each one line naming the parameter; and
@@ -114,7 +118,7 @@ def sweep(tables: Sequence[str] | None = None, *,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
                        out=folder, learning=learning,
                        learning_cache=None if learning_cache is None else Path(learning_cache),
-                       arenas=arenas)
+                       arenas=arenas, control=control)
     jobs, stream = _run_options(jobs, progress)  # refused before the folder is claimed
     claim_folder(folder, specs, overwrite=overwrite, given=out)
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
@@ -166,6 +170,7 @@ def _run_record(spec: RunSpec, out: Path) -> dict[str, Any]:
             "scenario": spec.scenario, "robots": spec.robots, "ticks": spec.ticks,
             "seed": spec.seed, "pheromone": spec.pheromone,
             "profile": spec.profile.values_hash(), "learning": spec.learning,
+            **({} if spec.control == "learn" else {"control": spec.control}),
             "arena": None if spec.arena is None else scenario_to_toml(spec.arena)}
 
 
@@ -193,7 +198,8 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
                scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
                out: Path = Path("runs/sweep"), learning: str = "",
                learning_cache: Path | None = None,
-               arenas: Mapping[str, str | Path] | None = None) -> list[RunSpec]:
+               arenas: Mapping[str, str | Path] | None = None,
+               control: bool | str = True) -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
     from antnav.world.scenario import Scenario  # numpy: not on import
 
@@ -221,7 +227,10 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     for i, s in enumerate(scenarios):
         if not isinstance(s, str | os.PathLike | Scenario):
             raise TypeError(f"scenarios[{i}] must be a name, a file or a Scenario, got {s!r}")
-    test = {"learning": learning, "learning_cache": learning_cache}
+    from antnav.robot.brain import learning_mode
+
+    test = {"learning": learning, "learning_cache": learning_cache,
+            "control": learning_mode(control, "control")}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
     unknown = [t for t in tables if t not in TABLES]
