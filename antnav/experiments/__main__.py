@@ -1,7 +1,8 @@
 """``python -m antnav.experiments reproduce table2|table3|table4|all``: the paper's experiments;
 ``python -m antnav.experiments calibrate``: reconstruction variants on the pheromone-off arm;
 ``python -m antnav.experiments learning RUN_DIR``: the direct test of learning;
-``python -m antnav.experiments compare OUT [OUT ...]``: finished experiments side by side."""
+``python -m antnav.experiments compare OUT [OUT ...]``: finished experiments side by side;
+``python -m antnav.experiments controls LEARNER CONTROL``: the learner against a control."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from antnav.base.console import Parser
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.world.scenario import ScenarioError
 
-from . import calibrate, compare, learning
+from . import calibrate, compare, controls, learning
 from .cluster import ClusterError, dask_logs_to
 from .paper import TABLES
 from .report import write_report
@@ -46,8 +47,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     calibrate.add_parser(sub)
     learning.add_parser(sub)
     compare.add_parser(sub)
+    controls.add_parser(sub)
     args = p.parse_args(argv)
-    if args.command in ("learning", "compare"):
+    if args.command in ("learning", "compare", "controls"):
         return args
     if args.command == "calibrate":
         calibrate.check_args(p, args)
@@ -70,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         return learning.main(args)
     if args.command == "compare":
         return compare.main(args)
+    if args.command == "controls":
+        return controls.main(args)
     if args.command == "calibrate":
         return calibrate.main(args)
     try:

@@ -23,7 +23,7 @@ from pathlib import Path
 from .calibrate import distance, paper_scaled
 from .learning import LEARNING_FILE, RunTest, ratio, robot_pairs
 from .paper import COLUMNS, LABELS, TABLES
-from .stats import ALPHA, Comparison, compare, paired
+from .stats import ALPHA, Comparison, compare, holm, paired
 
 # The paper's headline effects (section 4): (table, column, the sign the paper reports).
 HEADLINE = (("table2", "captures", +1), ("table3", "captures", +1), ("table4", "captures", +1),
@@ -42,6 +42,7 @@ class Experiment:
     robots: dict[tuple[str, bool], list[tuple[int, int]]]  # (learnt, random) per robot
     ticks: dict[str, int]  # table -> the runs' iterations
     arenas: dict[str, str]  # table -> the scenario its runs used (the table's, or --arena's)
+    by_seed: dict[tuple[str, bool], dict[int, dict]]  # the totals again, by seed
 
     @property
     def label(self) -> str:
@@ -69,6 +70,26 @@ class Experiment:
             return None
         return compare([t[column] for t in on], [t[column] for t in off])
 
+    def seed_pairs(self, table: str, column: str) -> list[tuple[float, float]]:
+        """(on, off) of every seed run on both arms. The two runs of a seed share their start:
+        the same start poses and the same first rule bases (each robot's generator is seeded
+        by the seed and its id), so they differ only by what pheromone changes."""
+        on, off = self.by_seed.get((table, True), {}), self.by_seed.get((table, False), {})
+        return [(on[s][column], off[s][column]) for s in sorted(set(on) & set(off))
+                if on[s].get(column) is not None and off[s].get(column) is not None]
+
+    def headline_p(self, paired_by_seed: bool = False) -> list[tuple[float | None, bool]]:
+        """The five headline effects: each one's two-sided p (Mann-Whitney over the runs, or
+        Wilcoxon signed-rank over the seeds' on-off pairs) and whether it goes the paper's way."""
+        out = []
+        for table, column, sign in HEADLINE:
+            c = self.comparison(table, column)
+            way = bool(c and c.increment is not None and c.increment * sign > 0)
+            p = paired(self.seed_pairs(table, column)).p if paired_by_seed else \
+                (c.p if c else None)
+            out.append((p, way))
+        return out
+
 
 def load_experiment(out: Path) -> Experiment:
     """Every complete run under ``out/runs``; ValueError when there is none."""
@@ -76,6 +97,7 @@ def load_experiment(out: Path) -> Experiment:
     learning: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     robots: dict[tuple[str, bool], list[tuple[int, int]]] = {}
     ticks: dict[str, int] = {}
+    by_seed: dict[tuple[str, bool], dict[int, dict]] = {}
     arenas: dict[str, set[str]] = {}
     profiles, seeds = set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
@@ -85,6 +107,7 @@ def load_experiment(out: Path) -> Experiment:
             continue
         key = (table, bool(summary["pheromone"]))
         totals.setdefault(key, []).append(summary["totals"])
+        by_seed.setdefault(key, {})[int(summary["seed"])] = summary["totals"]
         ticks[table] = int(summary["ticks"])
         arenas.setdefault(table, set()).add(str(summary.get("scenario", TABLES[table].scenario)))
         profiles.add((summary.get("profile") or {}).get("name", "?"))
@@ -101,7 +124,8 @@ def load_experiment(out: Path) -> Experiment:
         raise ValueError(f"{out}: no finished run under {out / 'runs'} (is it a reproduce "
                          "folder?)")
     return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
-                      robots, ticks, {t: "/".join(sorted(a)) for t, a in arenas.items()})
+                      robots, ticks, {t: "/".join(sorted(a)) for t, a in arenas.items()},
+                      by_seed)
 
 
 def _mean(value: float | None, column: str) -> str:
@@ -139,6 +163,8 @@ def render(experiments: list[Experiment]) -> str:
     lines += ["", "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(experiments)]
     rows: dict[str, list[str]] = {
         "headline effects the paper's way at p < 0.05 (of 5)": [],
+        "the same after Holm's correction over the five (of 5)": [],
+        "headline effects, paired by seed (Wilcoxon signed-rank): raw; after Holm (of 5)": [],
         "collisions up with pheromone (p < 0.05)": [],
         "distance to the paper's nine cells (calibrate's), off arm; on arm": []}
     for e in experiments:
@@ -150,6 +176,12 @@ def render(experiments: list[Experiment]) -> str:
         up = [t[-1] for t in TABLES if (c := e.comparison(t, "collisions")) and c.p is not None
               and c.p < ALPHA and (c.increment or 0) > 0]
         rows["headline effects the paper's way at p < 0.05 (of 5)"].append(str(held))
+        rows["the same after Holm's correction over the five (of 5)"].append(
+            str(_held_after_holm(e.headline_p())))
+        pairs = e.headline_p(paired_by_seed=True)
+        raw = sum(p is not None and p < ALPHA and way for p, way in pairs)
+        rows["headline effects, paired by seed (Wilcoxon signed-rank): raw; after Holm (of 5)"
+             ].append(f"{raw}; {_held_after_holm(pairs)}")
         rows["collisions up with pheromone (p < 0.05)"].append(
             "Table " + ", ".join(up) if up else "none")
         off, on = e.distance(False), e.distance(True)
@@ -185,6 +217,12 @@ def render(experiments: list[Experiment]) -> str:
     for label, cells in rows.items():
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _held_after_holm(tests: list[tuple[float | None, bool]]) -> int:
+    """How many effects go the paper's way and stay significant after Holm's correction over
+    all five (an effect the other way still counts among the tests corrected for)."""
+    return sum(held and way for held, (_, way) in zip(holm([p for p, _ in tests]), tests))
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -104,3 +104,17 @@ def verdict(ours: float | None, paper: float | None, p: float | None) -> str:
         direction = "same direction as the paper" if (ours > 0) == (paper > 0) \
             else "OPPOSITE direction to the paper"
     return f"{direction} ({ours:+.1f} % against {paper:+.1f} %); {significant}, p = {p:.3g}"
+
+
+def holm(pvalues: Sequence[float | None], alpha: float = ALPHA) -> list[bool]:
+    """Holm's step-down correction for several tests at once: which of ``pvalues`` stay
+    significant at family-wise level ``alpha`` (a missing p is never significant). The k-th
+    smallest p is compared with alpha / (m - k + 1), and the first that fails stops the rest."""
+    order = sorted((p, i) for i, p in enumerate(pvalues) if p is not None)
+    m = len(pvalues)
+    held = [False] * m
+    for k, (p, i) in enumerate(order):
+        if p > alpha / (m - k):
+            break
+        held[i] = True
+    return held

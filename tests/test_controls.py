@@ -1,0 +1,105 @@
+"""The learner against a control: the random-rewriting brains, the controls command's
+figures and the declared rule that ranks a stage's candidates, and Holm's correction."""
+
+import json
+
+import numpy as np
+import pytest
+
+from antnav import Swarm
+from antnav.experiments import controls
+from antnav.experiments.stats import holm
+from antnav.robot import evolution
+from antnav.robot.brain import Brain, learning_mode
+from antnav.robot.rules import RulePopulation
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
+
+
+def test_learning_modes_are_named_and_a_wrong_one_is_refused():
+    assert learning_mode(True) == "learn" and learning_mode(np.bool_(False)) == "frozen"
+    assert learning_mode("random-slots") == "random-slots"
+    with pytest.raises(ValueError, match="learning must be True, False or one of"):
+        Swarm("fig6b", learning="randomly")
+    with pytest.raises(TypeError, match="learning must be"):
+        Swarm("fig6b", learning=1)
+
+
+def _population(seed: int = 3) -> RulePopulation:
+    return RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(seed))
+
+
+def test_random_rewriting_takes_the_learners_slots_with_random_content():
+    config = BrainConfig()
+    eo, ea = np.full(config.ro_genes, 100.0), np.full(config.ra_genes, 50.0)
+    learner, control = _population(), _population()
+    error = evolution.capture_direction_error(learner.turn, 7.0)
+    slots = evolution.evolve(learner, eo, ea, error, 10, np.random.default_rng(1),
+                             replacement="least_similar")
+    rewritten = evolution.rewrite_randomly(control, eo, ea, error, 10, np.random.default_rng(1),
+                                           replacement="least_similar")
+    # The least-similar reading's slots depend on the evaluation only, not on the draws.
+    assert sorted(slots.tolist()) == sorted(rewritten.tolist())
+    before = _population()
+    untouched = np.setdiff1d(np.arange(control.size), rewritten)
+    assert np.array_equal(control.ro[untouched], before.ro[untouched])
+    # The new content is not bred from the population: the offspring differ from it.
+    assert not np.array_equal(control.ro[rewritten], learner.ro[slots])
+
+
+def test_random_slots_rewrite_as_many_rules_drawn_anywhere():
+    config = BrainConfig()
+    pop = _population()
+    eo, ea = np.zeros(config.ro_genes), np.zeros(config.ra_genes)
+    chosen = evolution.rewrite_randomly(pop, eo, ea, np.zeros(pop.size), 12,
+                                        np.random.default_rng(5), slots="random")
+    assert len(set(chosen.tolist())) == 12
+
+
+def test_a_control_rewrites_on_the_same_events_and_the_summary_says_which():
+    counts = {}
+    for mode in ("learn", "random", "random-slots", "frozen"):
+        swarm = Swarm("fig6b", seed=300, pheromone=False, ticks=1500, learning=mode)
+        swarm.run()
+        counts[mode] = swarm.summary().get("learning", "absent")
+        brains = swarm.brains.values()
+        evolutions = sum(b.stats.evolutions for b in brains)
+        events = sum(b.stats.collisions + b.stats.captures + b.stats.monotony for b in brains)
+        assert evolutions == (0 if mode == "frozen" else events), mode
+    assert counts == {"learn": "absent", "random": "random", "random-slots": "random-slots",
+                      "frozen": False}
+
+
+def test_holm_keeps_the_smallest_ps_until_one_fails_its_share_of_alpha():
+    # Five tests at 0.05: 0.001 <= 0.01, 0.011 <= 0.0125, then 0.02 > 0.0167 stops the rest.
+    assert holm([0.02, 0.001, 0.5, 0.011, None]) == [False, True, False, True, False]
+    # One of five at 0.031 is significant alone and not after the correction.
+    assert holm([0.031, 0.2, 0.3, 0.4, 0.5]) == [False] * 5
+
+
+def _run(folder, name, per_robot, events=()):
+    run = folder / name
+    run.mkdir(parents=True)
+    (run / "summary.json").write_text(json.dumps({"per_robot": per_robot}))
+    (run / "events.csv").write_text("tick,robot,event\n" +
+                                    "".join(f"{t},0,{e}\n" for t, e in events))
+
+
+def test_the_controls_figures_pair_robot_by_robot_and_count_quarters(tmp_path):
+    learner, control = tmp_path / "l", tmp_path / "c"
+    rows = lambda caps, cols: [{"robot": r, "captures": a, "collisions": b, "mean_speed": 1.0}
+                               for r, (a, b) in enumerate(zip(caps, cols))]
+    _run(learner, "off-seed360", rows([5, 6], [1, 2]),
+         events=[(0, "capture"), (250, "capture"), (999, "capture"), (500, "collision")])
+    _run(control, "off-seed360", rows([3, 1], [9, 9]))
+    f = controls.table_figures(learner, control, ticks=1000)
+    assert (f.captures, f.control_captures, f.collisions, f.control_collisions) == (11, 4, 3, 18)
+    assert f.robots == 2 and f.collisions_per_robot_iteration == 3 / 2000
+    assert controls.quarter_captures(learner, 1000) == [1.0, 1.0, 0.0, 1.0]
+
+
+def test_the_declared_rule_ranks_eligible_first_then_cells_then_distance():
+    c = lambda name, within, distance, eligible: controls.Candidate(
+        name, within, distance, eligible, {}, [], None)
+    ranked = controls.rank([c("near-but-loses", 9, 0.1, False), c("b", 5, 0.3, True),
+                            c("a", 5, 0.2, True), c("more-cells", 6, 0.5, True)])
+    assert [x.name for x in ranked] == ["more-cells", "a", "b", "near-but-loses"]
