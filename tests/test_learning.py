@@ -45,7 +45,7 @@ def test_the_default_profiles_robots_learn_against_themselves_frozen():
     #   learning (223 against 22): hence a sign test for captures, not a sum.
     # Measured: `python tools/frozen_control.py --ticks 20000 --seeds 310-313`; on seeds
     # 314-317 the same holds (10 of 12 and 10 of 12; docs/EXPERIMENTS.md).
-    from scipy import stats
+    from antnav.experiments.stats import sign_test, signed_rank
 
     ticks, seeds = 20_000, range(310, 314)
     counts: Counter = Counter()
@@ -62,7 +62,6 @@ def test_the_default_profiles_robots_learn_against_themselves_frozen():
     assert counts[("capture", 3)] > counts[("capture", 0)]
     more = sum(a[0] > b[0] for a, b in zip(learnt, frozen))
     fewer = sum(a[0] < b[0] for a, b in zip(learnt, frozen))
-    assert stats.binomtest(more, more + fewer).pvalue < 0.05 and more > fewer
-    collisions = stats.wilcoxon([a[1] for a in learnt], [b[1] for b in frozen])
-    assert collisions.pvalue < 0.01
+    assert sign_test(more, fewer) < 0.05 and more > fewer
+    assert signed_rank([a[1] - b[1] for a, b in zip(learnt, frozen)]) < 0.01
     assert sum(a[1] for a in learnt) < sum(b[1] for b in frozen)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import antnav
+from antnav.experiments.stats import sign_test, signed_rank
 
 
 @dataclass(frozen=True)
@@ -57,22 +58,16 @@ def pairs(scenario: str, seeds: list[int], ticks: int, profile: str = "default")
 
 
 def paired_tests(rows: list[Pair]) -> dict[str, float | int]:
-    """The paired tests over the robots (two-sided p values) and the sign counts."""
-    from scipy import stats
-
+    """The paired tests over the robots (two-sided p values, by the methods
+    antnav.experiments.stats names) and the sign counts."""
     caps = np.array([(p.captures, p.frozen_captures) for p in rows], dtype=float)
     cols = np.array([(p.collisions, p.frozen_collisions) for p in rows], dtype=float)
     more = int((caps[:, 0] > caps[:, 1]).sum())
     fewer = int((caps[:, 0] < caps[:, 1]).sum())
-
-    def wilcoxon(a: np.ndarray) -> float:
-        return float(stats.wilcoxon(a[:, 0], a[:, 1]).pvalue) if np.any(a[:, 0] != a[:, 1]) \
-            else 1.0
-
     return {"robots": len(rows), "capture_more": more, "capture_fewer": fewer,
-            "capture_sign_p": float(stats.binomtest(more, more + fewer).pvalue)
-            if more + fewer else 1.0,
-            "capture_wilcoxon_p": wilcoxon(caps), "collision_wilcoxon_p": wilcoxon(cols),
+            "capture_sign_p": sign_test(more, fewer),
+            "capture_wilcoxon_p": signed_rank(caps[:, 0] - caps[:, 1]),
+            "collision_wilcoxon_p": signed_rank(cols[:, 0] - cols[:, 1]),
             "collide_fewer": int((cols[:, 0] < cols[:, 1]).sum())}
 
 
