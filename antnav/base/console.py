@@ -17,11 +17,12 @@ import tempfile
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn, TypeVar
 
 from .transport import PARENT_ENV, check_zid
 
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
+T = TypeVar("T")
 
 # zenoh's errors end with the place in its Rust sources that raised them
 # (" at /root/.cargo/.../orchestrator.rs:388."): of no use to a user.
@@ -34,6 +35,15 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"error: {message} ({self.prog} --help lists the options)\n")
+
+
+def checked(p: argparse.ArgumentParser, check: Callable[..., T], *args: Any) -> T:
+    """``check(*args)`` (antnav.base.values: ``values.seed, args.seed, "--seed"``), its
+    ValueError a refusal of the command line: with :class:`Parser`, one line and exit 2."""
+    try:
+        return check(*args)
+    except ValueError as exc:
+        p.error(str(exc))
 
 
 def log_level(text: str) -> str:

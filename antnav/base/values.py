@@ -8,6 +8,7 @@ np.arange(5)``)."""
 from __future__ import annotations
 
 import numbers
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,9 +51,81 @@ def optional_integer(name: str, value: Any, *, minimum: int | None = None) -> in
     return None if value is None else integer(name, value, minimum=minimum)
 
 
+# Seeds kept for the independent checks of what is reported: never run, tuned on or reported
+# by anything else (docs/EXPERIMENTS.md, at the top). New experiments take seeds from 300 up.
+RESERVED_SEEDS = range(100, 300)
+ALLOW_RESERVED_SEEDS = "ANTNAV_ALLOW_RESERVED_SEEDS"  # =1: the independent check itself
+
+
 def seed(value: Any, name: str = "seed") -> int:
-    """A run's seed: an integer of at least 0 (numpy's generators refuse negative seeds)."""
-    return integer(name, value, minimum=0)
+    """A run's seed: an integer of at least 0 (numpy's generators refuse negative seeds), and
+    none of :data:`RESERVED_SEEDS` unless ``ANTNAV_ALLOW_RESERVED_SEEDS=1``."""
+    number = integer(name, value, minimum=0)
+    if _reserved(range(number, number + 1)):
+        raise ValueError(f"{name} {number} is reserved: {_RESERVED_WHY}")
+    return number
+
+
+def seed_range(first: Any, count: Any, spell: Spelling = KEYWORD) -> range:
+    """``count`` seeds from ``first`` (``first_seed`` and ``seeds``, as ``spell`` spells them:
+    ``--first-seed N --seeds K`` on a command line), refused when any of them is reserved, as
+    :func:`seed` refuses one."""
+    start = integer(spell.name("first_seed"), first, minimum=0)
+    seeds = range(start, start + integer(spell.name("seeds"), count, minimum=1))
+    hit = _reserved(seeds)
+    if hit:
+        given = ("{} {}" if spell.flags else "{}, {}").format(
+            spell("first_seed", start), spell("seeds", len(seeds)))
+        which = ":" if hit == seeds else f" runs {_named(seeds)}, of which"
+        raise ValueError(f"{given}{which} {_are(hit)} reserved: {_RESERVED_WHY}")
+    return seeds
+
+
+def seed_list(text: str, name: str = "--seeds") -> list[int]:
+    """The seeds of a command line's ``310-313``, ``300,302`` or ``5`` (ranges and seeds,
+    comma-separated, in any mix), in order and each once; refused when any is reserved, as
+    :func:`seed` refuses one."""
+    seeds: set[int] = set()
+    for part in (p.strip() for p in text.split(",")):
+        first, dash, last = part.partition("-")
+        try:
+            low, high = int(first), int(last if dash else first)
+        except ValueError:
+            raise ValueError(f"{name} {text!r}: expected seeds like 310-313 or 300,302") \
+                from None
+        if low < 0 or low > high:
+            raise ValueError(f"{name} {text!r}: {part} is not a range of seeds (from 0 up)")
+        hit = _reserved(range(low, high + 1))
+        if hit:
+            raise ValueError(f"{name} {text!r}: {_are(hit)} reserved: {_RESERVED_WHY}")
+        seeds.update(range(low, high + 1))
+    return sorted(seeds)
+
+
+def reserved_seeds_allowed() -> bool:
+    """Whether this process runs the independent check (``ANTNAV_ALLOW_RESERVED_SEEDS=1``),
+    read at each call, so that setting or unsetting it later counts."""
+    return os.environ.get(ALLOW_RESERVED_SEEDS) == "1"
+
+
+def _reserved(seeds: range) -> range:
+    """The reserved seeds among ``seeds`` (none when the independent check runs)."""
+    if reserved_seeds_allowed():
+        return range(0)
+    return range(max(seeds.start, RESERVED_SEEDS.start), min(seeds.stop, RESERVED_SEEDS.stop))
+
+
+def _named(seeds: range) -> str:
+    return f"seeds {seeds.start}-{seeds.stop - 1}" if len(seeds) > 1 else f"seed {seeds.start}"
+
+
+def _are(seeds: range) -> str:
+    return _named(seeds) + (" are" if len(seeds) > 1 else " is")
+
+
+_RESERVED_WHY = (f"seeds {RESERVED_SEEDS.start}-{RESERVED_SEEDS.stop - 1} are kept for "
+                 f"independent checks (new experiments take seeds from {RESERVED_SEEDS.stop} "
+                 f"up; the check itself runs them with {ALLOW_RESERVED_SEEDS}=1)")
 
 
 ARMS = {"on": True, "off": False}
@@ -88,5 +161,6 @@ def _show(value: Any) -> str:
     return f"{value!r} ({type(value).__name__})"
 
 
-__all__ = ["FLAG", "KEYWORD", "Spelling", "flag", "integer", "optional_integer", "pheromone",
-           "seed"]
+__all__ = ["ALLOW_RESERVED_SEEDS", "FLAG", "KEYWORD", "RESERVED_SEEDS", "Spelling", "flag",
+           "integer", "optional_integer", "pheromone", "reserved_seeds_allowed", "seed",
+           "seed_list", "seed_range"]

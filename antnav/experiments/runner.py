@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
+from antnav.base import values
+from antnav.base.console import checked
 from antnav.base.settings import Profile
 
 from .paper import TABLES
@@ -35,7 +37,8 @@ def add_run_arguments(p: argparse.ArgumentParser, *, seeds: int, scale: float, s
     many at once, where they run and where to."""
     p.add_argument("--seeds", type=int, default=seeds, help=f"seeds per arm (default {seeds})")
     p.add_argument("--first-seed", type=int, default=1,
-                   help="seeds run from this one (default 1; a fresh set: e.g. 11)")
+                   help="seeds run from this one (default 1; a fresh set: from 300 up; "
+                        "100-299 are reserved)")
     p.add_argument("--scale", type=float, default=scale,
                    help=f"multiplies the paper's iteration counts (default {scale_text})")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
@@ -57,8 +60,7 @@ def check_run_arguments(p: argparse.ArgumentParser, args: argparse.Namespace, *,
         p.error("--scale must lie in (0, 100]")
     if args.jobs < 1:
         p.error("--jobs must be at least 1")
-    if args.first_seed < 0:
-        p.error("--first-seed must be >= 0")
+    checked(p, values.seed_range, args.first_seed, args.seeds, values.FLAG)
     if args.cluster is not None and not args.cluster.strip():
         p.error("--cluster needs a scheduler address, e.g. tcp://HOST:8786")
 

@@ -203,7 +203,7 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
     from antnav.world.scenario import Scenario  # numpy: not on import
 
-    seed_list = _seeds(seeds, values.seed(first_seed, "first_seed"))
+    seed_list = _seeds(seeds, first_seed)
     if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
         arms = [arms]  # one arm: "off", or False
     arm_flags = tuple(dict.fromkeys(values.pheromone(a, "arms") for a in arms))
@@ -303,18 +303,22 @@ def with_arenas(specs: list[RunSpec], arenas: Mapping[str, Any]) -> list[RunSpec
     return out
 
 
-def _seeds(seeds: Any, first: int) -> list[int]:
-    """A count of seeds from ``first``, or the seeds themselves (distinct, at least 0)."""
+def _seeds(seeds: Any, first: Any) -> list[int]:
+    """A count of seeds from ``first``, or the seeds themselves (distinct, at least 0); none
+    reserved (antnav.base.values.seed)."""
     if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
-        return list(range(first, first + values.integer("seeds", seeds, minimum=1)))
+        return list(values.seed_range(first, seeds))
+    values.integer("first_seed", first, minimum=0)  # unused beside the seeds, still checked
     if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
         raise TypeError(f"seeds must be a count or the seeds themselves (integers), got "
                         f"{seeds!r} ({type(seeds).__name__})")
-    seed_list = [values.seed(s, "seeds") for s in seeds]
+    seed_list = [values.integer("seeds", s, minimum=0) for s in seeds]
     if not seed_list:
         raise ValueError("seeds must hold at least one seed, got none")
     if len(set(seed_list)) < len(seed_list):
         raise ValueError(f"seeds must be distinct, got {seed_list}")
+    for s in seed_list:  # refused as one seed is, naming the list it is in
+        values.seed(s, f"seeds={seed_list}: seed")
     return seed_list
 
 
