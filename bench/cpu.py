@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.launcher.processes import program_of
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,8 +127,8 @@ def measure(robots: int, ticks: int, launch_args: list[str], threads: bool = Fal
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python bench/cpu.py", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python bench/cpu.py", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots", type=int, default=5, help="robot processes (default 5)")
     p.add_argument("--ticks", type=int, default=15000, help="ticks of the run (default 15000)")
     p.add_argument("--seed", type=int, default=3, help="run seed (default 3)")
@@ -141,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--robots and --ticks must be >= 1")
     if not (args.repo / "launch.py").is_file():
         p.error(f"--repo {args.repo}: no launch.py there")
+    checked(p, values.seed, args.seed, "--seed")
     try:
         r = measure(args.robots, args.ticks, ["--seed", str(args.seed), *args.launch_args],
                     args.threads, args.repo.resolve())

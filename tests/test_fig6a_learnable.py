@@ -17,11 +17,12 @@ def _rules_of(brain, rd, rv) -> None:
                     np.broadcast_to(rv, rules.rv.shape))
 
 
-def test_seeds_refuse_the_reserved_range():
-    assert learnable.parse_seeds("330-332,340") == [330, 331, 332, 340]
+def test_seeds_refuse_the_reserved_range(capsys):
     for bad in ("299-300", "150", "5-3", "x", ""):
-        with pytest.raises(ValueError):
-            learnable.parse_seeds(bad)
+        with pytest.raises(SystemExit) as refused:
+            learnable.main(["probe", "--seeds", bad, "--out", "unused"])
+        assert refused.value.code == 2
+        assert capsys.readouterr().err.startswith(f"error: --seeds {bad!r}: ")
 
 
 def test_behind_the_obstacle_is_near_it_with_the_line_to_the_target_crossing_it():

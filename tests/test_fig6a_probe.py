@@ -37,11 +37,12 @@ def test_the_recorded_run_is_the_inprocess_run_and_its_trace_gives_the_steering_
     assert len(recorded.events) == len(run.world.event_log)
 
 
-def test_seeds_refuse_the_reserved_range_and_overrides_read_toml():
-    assert table3.parse_seeds("1-3,5") == [1, 2, 3, 5]
-    for bad in ("99-100", "0", "3-1", "x", ""):
-        with pytest.raises(ValueError):
-            table3.parse_seeds(bad)
+def test_seeds_refuse_the_reserved_range_and_overrides_read_toml(capsys):
+    for bad in ("99-100", "3-1", "x", ""):
+        with pytest.raises(SystemExit) as refused:
+            table3.main(["--seeds", bad, "--out", "unused"])
+        assert refused.value.code == 2
+        assert capsys.readouterr().err.startswith(f"error: --seeds {bad!r}: ")
     assert table3.overrides_dict(["body.light_blocked=true", "body.light_half_distance=200",
                                  "brain.replacement=parents"]) == \
         {"body": {"light_blocked": True, "light_half_distance": 200},

@@ -125,3 +125,12 @@ def test_reproduce_refuses_a_range_that_overlaps_the_reserved_seeds(tmp_path):
         assert line.startswith("error: --first-seed 90 --seeds 20 runs seeds 90-109, of which "
                                f"seeds 100-109 are reserved: {WHY}")
         assert not out.exists()
+
+
+def test_a_tool_refuses_reserved_seeds_in_one_line():
+    line = _refusal(["tools/frozen_control.py", "--ticks", "10", "--seeds", "298-301"])
+    assert line == ("error: --seeds '298-301': seeds 298-299 are reserved: "
+                    f"{WHY} (python tools/frozen_control.py --help lists the options)")
+    line = _refusal(["-m", "antnav.experiments.probes.learnable", "probe", "--seeds", "150",
+                     "--out", "unused"])
+    assert line.startswith("error: --seeds '150': seed 150 is reserved")

@@ -31,6 +31,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.base.transport import free_port
 from antnav.launcher.processes import children_of, cmdline, program_of, robot_id_of
 from antnav.reliability.launched import launch, ticks_done
@@ -38,7 +40,7 @@ from antnav.reliability.peer_runs import PEERS, peer_run
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = Parser(prog="python tools/chaos.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", type=int, default=5)
     p.add_argument("--ticks", type=int, default=20_000)
     p.add_argument("--every", type=float, default=3.0, help="seconds between robot kills")
@@ -63,6 +65,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     p = parser()
     args = p.parse_args(argv)
+    checked(p, values.seed, args.seed, "--seed")
     if args.peer is None:
         return ChaosRun(args).run()
     if args.seconds is None:

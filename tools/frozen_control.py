@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import antnav
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.experiments.stats import sign_test, signed_rank
 
 
@@ -71,23 +73,17 @@ def paired_tests(rows: list[Pair]) -> dict[str, float | int]:
             "collide_fewer": int((cols[:, 0] < cols[:, 1]).sum())}
 
 
-def parse_seeds(text: str) -> list[int]:
-    """``310-313`` or ``300,302``."""
-    if "-" in text:
-        first, last = (int(s) for s in text.split("-", 1))
-        return list(range(first, last + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python tools/frozen_control.py", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="fig6b")
     p.add_argument("--ticks", type=int, required=True)
-    p.add_argument("--seeds", required=True, help="e.g. 310-313 or 300,302")
+    p.add_argument("--seeds", required=True, help="e.g. 310-313 or 300,302 (100-299 are "
+                   "reserved)")
     p.add_argument("--profile", default="default")
     args = p.parse_args(argv)
-    rows = pairs(args.scenario, parse_seeds(args.seeds), args.ticks, args.profile)
+    seeds = checked(p, values.seed_list, args.seeds, "--seeds")
+    rows = pairs(args.scenario, seeds, args.ticks, args.profile)
     print("seed robot | captures learnt frozen | collisions learnt frozen")
     for r in rows:
         print(f"{r.seed} {r.robot} | {r.captures} {r.frozen_captures} | "

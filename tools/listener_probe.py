@@ -16,6 +16,8 @@ import json
 import os
 import sys
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.reliability.listeners import (
     DEFAULT_LISTENERS,
     FROZEN_LEASE_ENV,
@@ -26,8 +28,8 @@ from antnav.reliability.listeners import (
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python tools/listener_probe.py", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python tools/listener_probe.py", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--listener", action="append", default=None, metavar="KIND:KEY",
                    help="none, live:KEY, slow:KEY or frozen:KEY (repeatable; default: "
                         + ", ".join(DEFAULT_LISTENERS) + ")")
@@ -41,6 +43,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="a frozen listener's link lease (default zenoh's 10 s)")
     p.add_argument("--json", action="store_true", help="print the rows and summary as JSON")
     args = p.parse_args(argv)
+    checked(p, values.seed, args.seed, "--seed")
     if args.frozen_lease_ms:
         os.environ[FROZEN_LEASE_ENV] = str(args.frozen_lease_ms)  # listeners inherit it
     listeners = args.listener or list(DEFAULT_LISTENERS)

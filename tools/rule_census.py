@@ -16,6 +16,8 @@ import argparse
 
 import numpy as np
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.base.settings import ProfileError, load_profile
 from antnav.swarm import Swarm
 from antnav.world.scenario import ScenarioError, load_scenario
@@ -33,8 +35,8 @@ def census(rules, open_below: float, bright_above: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python tools/rule_census.py", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python tools/rule_census.py", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="fig6b")
     p.add_argument("--robots", type=int, default=None, help="default: the scenario's")
     p.add_argument("--ticks", type=int, default=20000)
@@ -43,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--open", type=float, default=200.0, help="obstacle genes below this: open")
     p.add_argument("--bright", type=float, default=200.0, help="a light gene above this: seeing")
     args = p.parse_args(argv)
+    checked(p, values.seed, args.seed, "--seed")
     try:
         scenario = load_scenario(args.scenario)
         profile = load_profile(args.profile)

@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.base.settings import load_profile
 from antnav.experiments import learning
 from antnav.experiments.stats import paired
@@ -23,19 +25,21 @@ from antnav.world.scenario import load_scenario
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python tools/short_learning.py", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="fig6b")
     p.add_argument("--robots", type=int, default=None, help="default: the scenario's")
     p.add_argument("--ticks", type=int, required=True)
-    p.add_argument("--seeds", required=True, help="comma-separated, e.g. 300,301")
+    p.add_argument("--seeds", required=True, help="e.g. 300,302 or 300-302 (100-299 are "
+                   "reserved)")
     p.add_argument("--profile", default="default")
     p.add_argument("--situation", default="open", choices=("open", "wall", "corridor"))
     args = p.parse_args(argv)
+    seeds = checked(p, values.seed_list, args.seeds, "--seeds")
     profile = load_profile(args.profile)
     scenario = load_scenario(args.scenario)
     robots = args.robots or scenario.robots
-    for seed in (int(s) for s in args.seeds.split(",")):
+    for seed in seeds:
         run = Swarm(scenario, robots, seed, False, profile, ticks=args.ticks)
         run.run()
         ids = sorted({b.robot for b in run.rule_bases})

@@ -11,7 +11,8 @@ from dataclasses import asdict
 
 import zenoh
 
-from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
+from antnav.base import values
+from antnav.base.console import Parser, add_log_level, checked, run_main, zenoh_reason
 from antnav.base.protocol import Keys
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
 from antnav.base.transport import open_session
@@ -45,6 +46,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.robot_id < 0 or args.ticks < 1:
         p.error("--robot-id must be >= 0 and --ticks >= 1")
+    checked(p, values.seed, args.seed, "--seed")
     return args
 
 

@@ -38,6 +38,7 @@ from typing import Any
 
 import zenoh
 
+from antnav.base import values
 from antnav.base.console import Parser, add_log_level, run_main, zenoh_reason
 from antnav.base.protocol import Keys
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
@@ -299,6 +300,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     try:
         check_namespace(args.namespace)
         Ros2Config(domain=args.domain, tick_s=args.tick_s)
+        values.seed(args.seed, "--seed")
     except ValueError as exc:
         p.error(str(exc))
     return args

@@ -33,7 +33,8 @@ rewrites a rule), one robot alone, each trial until the first capture or 1,500 t
   docs/ARCHITECTURE.md) is measured on the rule bases that matter here.
 
 Each robot's final rule base is paired with its own random one (Wilcoxon signed-rank over
-robots, antnav.experiments.stats.paired). Seeds 100-299 are refused (reserved).
+robots, antnav.experiments.stats.paired). Seeds 100-299 are refused (reserved:
+antnav.base.values.seed_list).
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from antnav.base import values
+from antnav.base.console import Parser, checked
 from antnav.base.settings import load_profile
 from antnav.world.scenario import load_scenario
 
@@ -55,29 +58,6 @@ from .stage import stage_report, stage_rows
 from .world_trials import paired_trials, run_trials
 
 PROG = "python -m antnav.experiments.probes.learnable"
-RESERVED = range(100, 300)
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``330-334``, ``330,332`` or ``5``: the seeds, none in the reserved 100..299."""
-    seeds: list[int] = []
-    for part in filter(None, (p.strip() for p in text.split(","))):
-        lo, _, hi = part.partition("-")
-        try:
-            a, b = int(lo), int(hi or lo)
-        except ValueError:
-            raise ValueError(f"--seeds {text!r}: expected e.g. 330-334 or 330,331") from None
-        if a > b or a < 0:
-            raise ValueError(f"--seeds {text!r}: {a}-{b} is not a range of seeds")
-        seeds += range(a, b + 1)
-    if not seeds:
-        raise ValueError(f"--seeds {text!r}: no seed")
-    bad = [s for s in seeds if s in RESERVED]
-    if bad:
-        raise ValueError(f"--seeds {text!r}: seed {bad[0]} is reserved (100-299 are never run)")
-    return sorted(set(seeds))
-
-
 def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | None,
                out: Path, sets: Sequence[str] = ("solo", "leg", "wall")) -> dict:
     """One seed's run with its rule lives followed, and its world trials, written into
@@ -111,13 +91,14 @@ def probe_seed(scenario_name: str, seed: int, profile_name: str, ticks: int | No
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog=PROG, description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
     pr = sub.add_parser("probe", help="runs with every rule life followed, and their trials")
     pr.add_argument("--profile", default="default")
     pr.add_argument("--scenario", default="fig6a")
-    pr.add_argument("--seeds", default="330-334")
+    pr.add_argument("--seeds", default="330-334", help="e.g. 330-334 or 330,332 (100-299 "
+                    "are reserved; default %(default)s)")
     pr.add_argument("--ticks", type=int, default=None, help="default: the scenario's")
     pr.add_argument("--sets", default="solo,leg,wall", help="which world trials (default "
                     "%(default)s)")
@@ -146,10 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         return stage_command(args, command)
     if args.command == "trials":
         return trials_command(args)
-    try:
-        seeds = parse_seeds(args.seeds)
-    except ValueError as exc:
-        p.error(str(exc))
+    seeds = checked(p, values.seed_list, args.seeds, "--seeds")
     return probe_command(args, seeds, command)
 
 

@@ -6,7 +6,7 @@ light sensors read behind the obstacle, and the learning test of the runs.
     python -m antnav.experiments.probes.table3 --profile default --seeds 1-3 --ticks 13333 \\
         --out DIR --override body.light_blocked=true --scenario my_arena.toml
 
-Pheromone-off arm only (there is no option for the other arm), seeds below 100 only. Each
+Pheromone-off arm only (there is no option for the other arm); seeds 100-299 are refused. Each
 seed runs in-process, stepped as every in-process run is (antnav.Swarm; a test checks
 the totals are identical) while the probe records, every tick and robot, the pose, the
 current target, the competition's inputs (6 front IR, 8 light readings) and the turn and
@@ -52,6 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
+from antnav.base import values
+from antnav.base.console import Parser
 from antnav.base.settings import Profile, ProfileError, apply_overrides, load_profile
 from antnav.base.settings.brain_config import BodyInfo
 from antnav.experiments import trials
@@ -71,34 +73,9 @@ from .trace import Trace, probe_run
 PROG = "python -m antnav.experiments.probes.table3"
 TRACE_FILE = "trace.npz"
 META_FILE = "meta.json"
-MAX_SEED = 99  # seeds 100 and above are reserved for independent checks
 
 
 # -- the command line -------------------------------------------------------------------
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``1-5``, ``1,3,4`` or ``2``: the seeds, each 1..99 (100 and above are reserved)."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        lo, _, hi = part.partition("-")
-        try:
-            a, b = int(lo), int(hi or lo)
-        except ValueError:
-            raise ValueError(f"--seeds {text!r}: expected e.g. 1-5 or 1,2,3") from None
-        if a > b:
-            raise ValueError(f"--seeds {text!r}: {a}-{b} is an empty range")
-        seeds += range(a, b + 1)
-    if not seeds:
-        raise ValueError(f"--seeds {text!r}: no seed")
-    bad = [s for s in seeds if not 1 <= s <= MAX_SEED]
-    if bad:
-        raise ValueError(f"--seeds {text!r}: seed {bad[0]} not in 1..{MAX_SEED} (seeds 100 and "
-                         "above are reserved for independent checks)")
-    return sorted(set(seeds))
 
 
 def parse_override(text: str) -> tuple[str, str, object]:
@@ -278,12 +255,12 @@ def draw_occupancy(path: Path, arena: Arena, maps: dict[str, np.ndarray], scenar
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog=PROG, description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--profile", default="default", help="NAME or FILE (default %(default)s)")
     p.add_argument("--scenario", default="fig6a", help="NAME or FILE (default %(default)s)")
-    p.add_argument("--seeds", default="1-5", help="e.g. 1-5 or 1,2,3 (1..99; default "
-                   "%(default)s)")
+    p.add_argument("--seeds", default="1-5", help="e.g. 1-5 or 1,2,3 (100-299 are reserved; "
+                   "default %(default)s)")
     p.add_argument("--ticks", type=int, default=None, help="default: the scenario's")
     p.add_argument("--robots", type=int, default=None, help="default: the scenario's")
     p.add_argument("--override", action="append", default=[], metavar="TABLE.KEY=VALUE",
@@ -292,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     try:
-        seeds = parse_seeds(args.seeds)
+        seeds = values.seed_list(args.seeds, "--seeds")
         overrides = overrides_dict(args.override)
         if "pheromone" in overrides:
             raise ValueError("--override pheromone.*: the probe runs the pheromone-off arm only")
