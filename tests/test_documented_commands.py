@@ -12,6 +12,8 @@ from antnav.experiments.__main__ import parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = "python -m antnav.experiments "
+# A command may set environment variables before it (ANTNAV_ALLOW_RESERVED_SEEDS=1 python ...).
+START = re.compile(r"(?:[A-Z][A-Z0-9_]*=\S*\s+)*" + re.escape(PREFIX))
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
 VARIANTS = sorted((ROOT / "antnav" / "experiments" / "variants").glob("*.toml"))
 
@@ -44,7 +46,7 @@ def _commands(text: str, comment: str = "") -> list[str]:
             inline = " ".join(inline.split())
             if " --" in inline and "..." not in inline:  # a full command, not a sketch
                 found.append(inline)
-    return [c[c.index(PREFIX):] for c in found]
+    return [c[START.search(c).start():] for c in found]
 
 
 def _all() -> list[tuple[str, str]]:
@@ -68,8 +70,12 @@ def test_the_docs_print_the_commands_of_every_search():
 
 @pytest.mark.parametrize("page,command", COMMANDS, ids=[f"{p}:{i}" for i, (p, _) in
                                                         enumerate(COMMANDS)])
-def test_a_documented_command_parses_and_names_what_exists(page, command):
-    argv = shlex.split(command, comments=True)[3:]
+def test_a_documented_command_parses_and_names_what_exists(page, command, monkeypatch):
+    words = shlex.split(command, comments=True)
+    while "=" in words[0]:  # the environment the command sets, as the shell would
+        name, _, value = words.pop(0).partition("=")
+        monkeypatch.setenv(name, value)
+    argv = words[3:]
     try:
         args = parse_args(argv)
     except SystemExit as exc:
