@@ -178,10 +178,10 @@ def render(experiments: list[Experiment]) -> str:
         rows["headline effects the paper's way at p < 0.05 (of 5)"].append(str(held))
         rows["the same after Holm's correction over the five (of 5)"].append(
             str(_held_after_holm(e.headline_p())))
-        pairs = e.headline_p(paired_by_seed=True)
-        raw = sum(p is not None and p < ALPHA and way for p, way in pairs)
+        by_seed = e.headline_p(paired_by_seed=True)
+        raw = sum(p is not None and p < ALPHA and way for p, way in by_seed)
         rows["headline effects, paired by seed (Wilcoxon signed-rank): raw; after Holm (of 5)"
-             ].append(f"{raw}; {_held_after_holm(pairs)}")
+             ].append(f"{raw}; {_held_after_holm(by_seed)}")
         rows["collisions up with pheromone (p < 0.05)"].append(
             "Table " + ", ".join(up) if up else "none")
         off, on = e.distance(False), e.distance(True)

@@ -175,12 +175,14 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), and
     its learning test when the spec asks for one. Returns the spec, its wall time and its CPU
     time (which a busy machine does not inflate)."""
+    from antnav.robot.brain import learning_mode
     from antnav.swarm import Swarm  # the simulation and numba: only where a run is computed
 
     started, cpu = time.perf_counter(), time.process_time()
     if not simulated(spec):
         swarm = Swarm(spec.arena or spec.scenario, spec.robots, spec.seed, spec.pheromone,
-                      spec.profile, ticks=spec.ticks, learning=spec.control)
+                      spec.profile, ticks=spec.ticks,
+                      learning=learning_mode(spec.control, "control"))
         swarm.run()
         swarm.write(spec.out, render=False)
     if spec.learning:
