@@ -20,7 +20,7 @@ import antnav
 from antnav.robot import rulebase
 from antnav.world import results
 
-PROFILES = ("default", "legacy", "literal", "pheromone")
+PROFILES = ("default", "second-search", "legacy", "literal", "pheromone")
 SCENARIOS = ("fig4", "fig6a", "fig6b")
 # Long enough for every event kind to happen in every arena (captures, collisions, monotony,
 # trails, every generation), short enough for the twelve runs to take seconds.
@@ -29,9 +29,15 @@ TICKS, ROBOTS, SEED, EVERY = 400, 3, 300, 50
 # Recorded with `python tests/test_fingerprints.py`; the same before the package's layout
 # changed (one import name per module) as after it.
 RECORDED = {
-    ('default', 'fig4'): '8a97ccb68c810623',
-    ('default', 'fig6a'): '30701cc5005476d4',
-    ('default', 'fig6b'): '555cc0611805f12e',
+    # `default` since the speed-and-arena stage turned the speed evaluations off; its values
+    # before are `second-search`'s (the same values hash, 520e4339c848d661; the summary
+    # records the profile's name, so the fingerprint moved with it).
+    ('default', 'fig4'): '9a1430a0e014417d',
+    ('default', 'fig6a'): 'a37040f51db39414',
+    ('default', 'fig6b'): '106baf1c7d7cc856',
+    ('second-search', 'fig4'): 'e1ed238fe08d3a2e',
+    ('second-search', 'fig6a'): '62cdba0560e70418',
+    ('second-search', 'fig6b'): '5f7de058df52a226',
     ('legacy', 'fig4'): '0c607cb13bf31183',
     ('legacy', 'fig6a'): '3c5db9fb6fe41f03',
     ('legacy', 'fig6b'): 'c72b2d252f29aae6',

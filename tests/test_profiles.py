@@ -54,17 +54,23 @@ def test_a_bare_config_is_the_default_profile_and_its_values_have_one_home():
     default = load_profile("default")
     assert (WorldConfig(), BodyConfig(), BrainConfig(), FieldConfig()) == (
         default.world, default.body, default.brain, default.field)
-    # The six values where the default profile differs from legacy (docs/CONFIG.md).
+    # The values where the default profile differs from legacy (docs/CONFIG.md).
     assert default.body.light_half_distance == 3000.0
     assert (default.brain.monotony_turn_window, default.brain.monotony_replace_scope,
             default.brain.replacement, default.brain.capture_replacement) == (
         0, "negative", "parents", "least_similar")
+    assert (default.brain.collision_speed, default.brain.capture_speed) == ("none", "none")
     assert default.field.deposit_increment == "point"
-    # The first search's default, kept as a profile: the second search's two changes apart.
-    first = load_profile("first-search")
+    # Each earlier default, kept as a profile, is the next one's changes apart: the first
+    # search's two changes from first-search to second-search, and the speed-and-arena
+    # stage's one (no speed evaluation) from second-search to default.
+    first, second = load_profile("first-search"), load_profile("second-search")
     assert first.body.light_half_distance == 1500.0 and first.brain.capture_replacement == ""
     assert apply_overrides(first, {"body": {"light_half_distance": 3000.0},
                                    "brain": {"capture_replacement": "least_similar"}}
+                           ).values_hash() == second.values_hash()
+    assert apply_overrides(second, {"brain": {"collision_speed": "none",
+                                              "capture_speed": "none"}}
                            ).values_hash() == default.values_hash()
     # What a brain assumes of its body when no world told it: the default profile's body.
     assert BodyInfo() == BodyInfo.from_wire(BodyConfig().announce())

@@ -236,6 +236,25 @@ _FIG6A_SMALL = Scenario(
     ),
 )
 
+# Table 3's arena: fig6a-small-obstacle's obstacle, targets and starts centred in a larger
+# closed arena (200 d.u. more to the side walls, 100 to the others), chosen by the
+# speed-and-arena stage on the pheromone-off arm (docs/research/speed-arena-stage.md).
+_FIG6A_WIDE = Scenario(
+    name="fig6a-wide",
+    width=1400.0,
+    height=800.0,
+    obstacles=(Rect(690.0, 380.0, 710.0, 420.0),),
+    targets=_targets((540, 400), (860, 400)),
+    starts=tuple(Pose(p.x + 200.0, p.y + 100.0, p.heading) for p in _FIG6A.starts),
+    robots=5,
+    ticks=40_000,
+    description=(
+        "Paper Figure 6(a), the reconstruction Table 3 runs in, chosen by a declared stage: "
+        "fig6a-small-obstacle's layout centred in a 1400 x 800 arena; 5 robots, 40000 "
+        "iterations (Table 3)."
+    ),
+)
+
 _FIG6B = Scenario(
     name="fig6b",
     width=600.0,
@@ -257,7 +276,7 @@ _FIG6B = Scenario(
 
 # Read-only view: the built-ins are shared constants.
 BUILTIN_SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
-    {s.name: s for s in (_FIG4, _FIG6A, _FIG6A_SMALL, _FIG6B)}
+    {s.name: s for s in (_FIG4, _FIG6A, _FIG6A_SMALL, _FIG6A_WIDE, _FIG6B)}
 )
 
 

@@ -40,7 +40,8 @@ TABLES = {
         on=((487, 580, 250, None, None), (578, 770, 210, None, None),
             (445, 666, 229, None, None))),
     "table3": PaperTable(
-        "table3", "Table 3: one obstacle between two targets (Figure 6a)", "fig6a", 5, 40_000,
+        "table3", "Table 3: one obstacle between two targets (Figure 6a)", "fig6a-wide", 5,
+        40_000,
         off=((139, 156, 105, 30, 617.31), (99, 109, 81, 51, 640.86), (118, 140, 85, 72, 548.72)),
         on=((70, 234, 58, 163, 494.53), (128, 183, 87, 103, 404.29),
             (148, 293, 49, 205, 344.58))),

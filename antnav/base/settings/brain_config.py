@@ -94,9 +94,13 @@ class BrainConfig:
     # collision and after a capture. "slow": the Hamming distance to the pattern that decodes
     # as slowing down (00000: our reading of "a pattern vector that represents speed
     # reduction"); "fast": to the pattern as printed, "all elements with value one", which
-    # decodes as speeding up; "none": no speed evaluation, RV parents drawn uniformly.
-    collision_speed: str = "slow"
-    capture_speed: str = "slow"
+    # decodes as speeding up; "none": no speed evaluation, RV parents drawn uniformly. The
+    # default "none" was chosen on the pheromone-off arm by the speed-and-arena stage
+    # (docs/research/speed-arena-stage.md): with "slow" the robots crawl at the minimum speed
+    # and rewriting rules at random captures more than learning does; the second-search
+    # profile keeps "slow".
+    collision_speed: str = "none"
+    capture_speed: str = "none"
     # reading (paper 3.1.2, eq. 1): "MaxO and MaxA mean suitable values for normalization".
     # chosen: MaxO = ir_max * sqrt(6) * max_o_scale and MaxA = light_max * sqrt(8) *
     # max_a_scale; at 1 and 1 each term of S(r) lies in [0, 1]. A larger max_o_scale weighs
