@@ -495,6 +495,18 @@ class PheromoneField:
         preview.commit_all()
         return preview.kinds, preview.conc
 
+    def __getstate__(self) -> dict:
+        # Copied and pickled without the flat views: a copy of a view is an array of its own,
+        # so the copy's deposits would go to arrays that its kinds and conc never show.
+        state = self.__dict__.copy()
+        del state["_kflat"], state["_cflat"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._kflat = self.kinds.reshape(-1)
+        self._cflat = self.conc.reshape(-1)
+
     def _copy(self) -> PheromoneField:
         clone = object.__new__(PheromoneField)
         clone.__dict__.update(self.__dict__)

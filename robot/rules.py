@@ -157,6 +157,20 @@ class RulePopulation:
         return {"ro": self.ro.astype(np.int64).tolist(), "ra": self.ra.astype(np.int64).tolist(),
                 "rd": self.rd.tolist(), "rv": self.rv.tolist()}
 
+    def __getstate__(self) -> dict:
+        # Copied and pickled without what refresh() derives: the joint antecedents may be a
+        # view of a JointCompetition's buffer, and a copy of a view is an array of its own,
+        # which the copied competition would never see again (it rebinds its copies itself).
+        state = self.__dict__.copy()
+        for derived in ("_antecedents", "_bound", "turn", "speed"):
+            state.pop(derived, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bound = False
+        self.refresh()
+
     def load_state(self, state: dict) -> None:
         ro = np.asarray(state["ro"], dtype=np.float64)
         ra = np.asarray(state["ra"], dtype=np.float64)
@@ -176,6 +190,12 @@ class JointCompetition:
 
     def __init__(self, populations: list[RulePopulation]) -> None:
         self.populations = populations
+        self._bind()
+
+    def _bind(self) -> None:
+        """Stack the populations' joint antecedents into one buffer and make each population's
+        ``_antecedents`` a view of its row."""
+        populations = self.populations
         shapes = {p._antecedents.shape for p in populations}
         self.joint = len(shapes) == 1 and len({p.config.ro_genes for p in populations}) == 1
         if self.joint and populations:
@@ -186,6 +206,17 @@ class JointCompetition:
             self._genes = populations[0].config.ro_genes
             self._max_o = np.array([p.max_o for p in populations])
             self._max_a = np.array([p.max_a for p in populations])
+
+    def __getstate__(self) -> dict:
+        # The populations alone: copy.deepcopy and pickle copy the buffer and the views into
+        # it as separate arrays, so a copied competition would read rules its populations no
+        # longer write (each copy then evolves its rules unseen: another run). The copy binds
+        # its own populations again (__setstate__), from their rules.
+        return {"populations": self.populations}
+
+    def __setstate__(self, state: dict) -> None:
+        self.populations = state["populations"]
+        self._bind()
 
     def winners(self, readings: Sequence, cr: Sequence[float], ca: Sequence[float],
                 ) -> list[int]:
