@@ -92,7 +92,10 @@ class Swarm:
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
         p = self.profile
-        self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every)
+        # copyable: copy.deepcopy and pickle of a swarm make the same world again, which goes
+        # on as this one (its physics log: 16 bytes per robot and tick).
+        self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every,
+                           copyable=True)
         #: The pheromone field (the core the store process serves), stepped here.
         self.pheromone_field = PheromoneField(self.scenario.width, self.scenario.height, p.field)
         body = BodyInfo.from_wire(self.world.info()["body"])

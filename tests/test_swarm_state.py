@@ -12,6 +12,9 @@ import numpy as np
 import pytest
 
 import antnav
+from antnav.base.protocol import Act
+from antnav.world.scenario import Pose, Scenario, Target
+from antnav.world.sim import World
 
 COPIES = {"deepcopy": copy.deepcopy, "pickle": lambda s: pickle.loads(pickle.dumps(s))}
 
@@ -30,8 +33,13 @@ def _same_run(a: antnav.Swarm, b: antnav.Swarm) -> None:
             assert np.array_equal(getattr(x, genes), getattr(y, genes)), (x.robot, x.tick)
 
 
-# fig6b seed 300 is the reported case (learning rewrites rules from tick ~490 on).
-CASES = {"fig6b-3": dict(scenario="fig6b", robots=3, seed=300, ticks=600, every=70)}
+# fig6b seed 300 is the reported case (learning rewrites rules from tick ~490 on); 8 robots
+# in fig6b press against each other and the walls (ticks with a robot touching two bodies),
+# where the order in which the physics resolves contacts changes the last bits.
+# The literal profile retraces a collision tick by tick through the physics.
+CASES = {"fig6b-3": dict(scenario="fig6b", robots=3, seed=300, ticks=600, every=70),
+         "fig6b-8": dict(scenario="fig6b", robots=8, seed=9, ticks=600, every=70),
+         "literal-8": dict(scenario="fig6b", robots=8, seed=9, ticks=600, profile="literal")}
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -48,3 +56,61 @@ def test_a_copied_swarm_goes_on_as_the_original(how, case):
     original.run()
     _same_run(twin, straight)
     _same_run(original, straight)
+
+
+def _crowd(copyable=True):
+    """Six robots on a circle, all driving to its centre: they pile up there, each pushed by
+    several others at once."""
+    arena = Scenario(name="crowd", width=600.0, height=600.0, obstacles=(),
+                     targets=(Target(300.0, 300.0), Target(50.0, 50.0)),
+                     starts=(Pose(300.0, 300.0, 0.0),), robots=1, ticks=100)
+    world = World(arena, seed=1, copyable=copyable)
+    for rid in range(6):
+        a = 2 * np.pi * rid / 6
+        world.add_robot(rid, Pose(300 + 150 * np.cos(a), 300 + 150 * np.sin(a),
+                                  float(np.degrees(a) + 180.0)))
+    return world
+
+
+def _drive(world, ticks):
+    for _ in range(ticks):
+        world.senses()
+        world.step({rid: Act(tick=world.tick, robot=rid, turn=(-1.0) ** rid,
+                             speed_step=1, retrace=3 if world.tick % 40 == 39 else 0,
+                             events=[])
+                    for rid in world.robots})
+
+
+def _where(world):
+    return [(rid, tuple(r.body.position), tuple(r.body.velocity), r.heading, r.speed,
+             r.stats.to_dict()) for rid, r in sorted(world.robots.items())]
+
+
+@pytest.mark.parametrize("how", COPIES)
+def test_a_copied_world_pushes_its_robots_as_the_original(how):
+    # Robots that come and go change the space too: the copy makes the same space again.
+    def history(world):
+        _drive(world, 60)
+        world.remove_robot(2)
+        _drive(world, 10)
+        world.add_robot(7, Pose(300.0, 150.0, 90.0))
+        _drive(world, 20)
+
+    straight, original = _crowd(), _crowd()
+    history(straight)
+    history(original)
+    twin = COPIES[how](original)
+    assert _where(twin) == _where(original)
+    for w in (straight, original, twin):
+        _drive(w, 120)
+    assert straight.totals()["robot_contacts"] > 10
+    assert _where(twin) == _where(straight) and _where(original) == _where(straight)
+    assert twin.event_log == straight.event_log
+
+
+def test_a_world_that_keeps_no_physics_log_refuses_to_be_copied():
+    world = _crowd(copyable=False)
+    _drive(world, 5)
+    for how in COPIES.values():
+        with pytest.raises(TypeError, match=r"cannot be copied: .*pymunk.*copyable=True"):
+            how(world)

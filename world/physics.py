@@ -11,6 +11,8 @@ whenever some of it is pending.
 
 from __future__ import annotations
 
+from array import array
+
 import pymunk
 from pymunk._chipmunk import lib  # type: ignore[import-not-found]  # cffi: no stub
 
@@ -36,6 +38,16 @@ def step_space(space: pymunk.Space, dt: float, substeps: int) -> None:
         space._locked = False
 
 
+def new_body(x: float, y: float, radius: float) -> tuple[pymunk.Body, pymunk.Circle]:
+    """A robot's body at (x, y): a frictionless, inelastic disc that does not rotate."""
+    body = pymunk.Body(mass=1.0, moment=float("inf"))
+    body.position = (x, y)
+    shape = pymunk.Circle(body, radius)
+    shape.friction = 0.0
+    shape.elasticity = 0.0
+    return body, shape
+
+
 def set_velocity(body: pymunk.Body, vx: float, vy: float) -> None:
     """``body.velocity = (vx, vy)``."""
     _SET_VELOCITY(body._body, (vx, vy))
@@ -51,3 +63,75 @@ def position(body: pymunk.Body) -> tuple[float, float]:
     """``body.position`` as a plain tuple."""
     p = _GET_POSITION(body._body)
     return p.x, p.y
+
+
+ADD, REMOVE, PLACE = "add", "remove", "place"
+
+
+class SpaceLog:
+    """What a world does to its pymunk space after building it, in order: the bodies added,
+    removed and put somewhere, and every body's velocity before each step. Replayed on a
+    space built the same way (:func:`replay`), it makes the same space, to the last bit.
+
+    A copy of a world needs it. pymunk copies and pickles a space by adding its bodies and
+    shapes to a new one, at the same positions and velocities, but which contacts chipmunk
+    finds in which order comes from the whole history of a space (its spatial index, its
+    cached contact pairs): a body touching two others is pushed out of them in another order
+    in the copy, which drifts from the original in the last bits, then as another run would.
+
+    Its size: two floats per robot per tick (16 bytes; a 5-robot run of 40,000 ticks keeps
+    3.2 MB), and a replay steps the physics alone, a few microseconds a tick."""
+
+    def __init__(self) -> None:
+        #: Steps so far (a world tick's substeps are one step here).
+        self.steps = 0
+        #: Before each step, (vx, vy) of each body present, in robot-id order.
+        self.velocities = array("d")
+        #: (steps before it, ADD | REMOVE | PLACE, robot, x, y), in the order they were made.
+        self.changes: list[tuple[int, str, int, float, float]] = []
+
+    def set_velocity(self, body: pymunk.Body, vx: float, vy: float) -> None:
+        """:func:`set_velocity`, logged: each body present once before each step, in id
+        order."""
+        _SET_VELOCITY(body._body, (vx, vy))
+        self.velocities.extend((vx, vy))
+
+    def change(self, what: str, robot: int, x: float = 0.0, y: float = 0.0) -> None:
+        """Log a body added (ADD, at x, y), removed (REMOVE) or put at (x, y) (PLACE)."""
+        self.changes.append((self.steps, what, robot, x, y))
+
+
+def replay(log: SpaceLog, space: pymunk.Space, radius: float, substeps: int,
+           ) -> dict[int, tuple[pymunk.Body, pymunk.Circle]]:
+    """Do to ``space``, a space built as the logging world built its own, what ``log``
+    records, step by step; the robots' bodies and shapes present at the end, by robot."""
+    bodies: dict[int, tuple[pymunk.Body, pymunk.Circle]] = {}
+    order: list[pymunk.Body] = []
+    changes = iter(log.changes)
+    change = next(changes, None)
+    velocities, at, dt = log.velocities, 0, 1.0 / substeps
+    for step in range(log.steps + 1):
+        changed = False
+        while change is not None and change[0] == step:
+            _, what, robot, x, y = change
+            if what == ADD:
+                body, shape = bodies[robot] = new_body(x, y, radius)
+                space.add(body, shape)
+            elif what == REMOVE:
+                space.remove(*bodies.pop(robot))
+            else:
+                bodies[robot][0].position = (x, y)
+            changed = True
+            change = next(changes, None)
+        if step == log.steps:
+            break
+        if changed:
+            order = [bodies[robot][0] for robot in sorted(bodies)]
+        for body in order:
+            _SET_VELOCITY(body._body, (velocities[at], velocities[at + 1]))
+            at += 2
+        step_space(space, dt, substeps)
+    if change is not None or at != len(velocities):
+        raise ValueError(f"a space log of {log.steps} steps with {len(velocities) - at} "
+                         f"velocities and {len(log.changes)} changes left over")
+    return bodies

@@ -117,9 +117,12 @@ class RobotBody:
 
 class World:
     def __init__(self, scenario: Scenario, config: WorldConfig = WorldConfig(),
-                 seed: int = 0, series_every: int = 0) -> None:
+                 seed: int = 0, series_every: int = 0, copyable: bool = False) -> None:
         """``series_every``: keep every robot's state every that many ticks in
-        :attr:`series_log` (0: none). It records; it changes nothing of the run."""
+        :attr:`series_log` (0: none). It records; it changes nothing of the run.
+        ``copyable``: log what is done to the physics (:class:`physics.SpaceLog`, 16 bytes
+        per robot and tick) so that ``copy.deepcopy`` and ``pickle`` can make the same world
+        again and it goes on as this one; a world without it refuses to be copied."""
         self.scenario = scenario
         self.config = config
         self.body_config = config.body
@@ -140,6 +143,7 @@ class World:
         self._targets = np.array([[t.x, t.y] for t in scenario.targets], dtype=np.float64)
         self._target_points = self._targets.tolist()  # the same floats, for per-robot use
         self._space = self._build_space()
+        self._space_log = physics.SpaceLog() if copyable else None
         self._contacts: set[tuple[int, int]] = set()
         self._ir = np.zeros((0, 8), dtype=np.int64)
         self._light = np.zeros((0, 8), dtype=np.int64)
@@ -154,12 +158,10 @@ class World:
             raise ValueError(f"robot {robot_id} already exists")
         if pose is None:
             pose = self.free_pose(robot_id)
-        body = pymunk.Body(mass=1.0, moment=float("inf"))
-        body.position = (pose.x, pose.y)
-        shape = pymunk.Circle(body, self.body_config.radius)
-        shape.friction = 0.0
-        shape.elasticity = 0.0
+        body, shape = physics.new_body(pose.x, pose.y, self.body_config.radius)
         self._space.add(body, shape)
+        if self._space_log is not None:
+            self._space_log.change(physics.ADD, robot_id, pose.x, pose.y)
         robot = RobotBody(id=robot_id, body=body, shape=shape, heading=pose.heading,
                           speed=self.body_config.start_speed,
                           history=deque(maxlen=self.body_config.max_retrace))
@@ -189,6 +191,8 @@ class World:
     def remove_robot(self, robot_id: int) -> None:
         robot = self.robots.pop(robot_id)
         self._space.remove(robot.body, robot.shape)
+        if self._space_log is not None:
+            self._space_log.change(physics.REMOVE, robot_id)
         self.departed[robot_id] = robot.stats
         self._contacts = {pair for pair in self._contacts if robot_id not in pair}
         self._reorder()
@@ -233,7 +237,8 @@ class World:
         fetching what depends on positions alone (the pheromone readings) meanwhile."""
         cfg = self.body_config
         min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
-        set_velocity = physics.set_velocity
+        log = self._space_log
+        set_velocity = physics.set_velocity if log is None else log.set_velocity
         targets, degrees, atan2 = self._target_points, math.degrees, math.atan2
         ticks_mode = self.config.retrace_mode == "ticks"
         xs0, ys0 = self._xy
@@ -301,6 +306,8 @@ class World:
                 set_velocity(r.body, r.speed * math.cos(h), r.speed * math.sin(h))
 
         physics.step_space(self._space, 1.0 / self.config.substeps, self.config.substeps)
+        if log is not None:
+            log.steps += 1
 
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
@@ -378,7 +385,7 @@ class World:
             r = self._bodies[i]
             x, y = xl[i], yl[i]
             if abs(x - px) < _RETRACE_SNAP and abs(y - py) < _RETRACE_SNAP:
-                r.body.position = (px, py)
+                self._place(r, px, py)
                 x, y = xl[i], yl[i] = px, py
             r.stats.distance += math.hypot(x - x0, y - y0)
             if not r.history:
@@ -408,9 +415,15 @@ class World:
             px, py = r.history.pop()[:2]
             path += math.hypot(x - px, y - py)
             x, y = px, py
-        r.body.position = (x, y)
+        self._place(r, x, y)
         r.stats.distance += path
         return True
+
+    def _place(self, r: RobotBody, x: float, y: float) -> None:
+        """Put the robot's body at (x, y) (a retrace)."""
+        r.body.position = (x, y)
+        if self._space_log is not None:
+            self._space_log.change(physics.PLACE, r.id, x, y)
 
     def _detect_events(self, xs: np.ndarray, ys: np.ndarray, colliding_now: np.ndarray,
                        near: np.ndarray, close: np.ndarray) -> None:
@@ -516,6 +529,41 @@ class World:
             space.add(_box(static, o.x0, o.y0, o.x1, o.y1))
         return space
 
+    # -- copies -------------------------------------------------------------
+
+    def __getstate__(self) -> dict:
+        """The world for copy.deepcopy and pickle: everything but the pymunk space and the
+        robots' bodies in it, which :meth:`__setstate__` makes again from the space log."""
+        if self._space_log is None:
+            raise TypeError(
+                "this World cannot be copied: a copy of its pymunk space would resolve "
+                "contacts in another order (chipmunk's contact order comes from the space's "
+                "whole history), so it would be another run; make it World(..., "
+                "copyable=True), which logs the physics to make the same space again")
+        state = self.__dict__.copy()
+        del state["_space"], state["_bodies"]
+        # Each robot without its body and shape, with what the copy must find them doing.
+        state["robots"] = {rid: {**r.__dict__, "body": None, "shape": None}
+                           for rid, r in self.robots.items()}
+        state["_moving"] = {rid: _motion(r.body) for rid, r in self.robots.items()}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        robots, moving = state.pop("robots"), state.pop("_moving")
+        self.__dict__.update(state)
+        self._space = self._build_space()
+        bodies = physics.replay(self._space_log, self._space, self.body_config.radius,
+                                self.config.substeps)
+        self.robots = {}
+        for rid, fields in robots.items():
+            r = self.robots[rid] = RobotBody.__new__(RobotBody)
+            r.__dict__.update(fields)
+            r.body, r.shape = bodies[rid]
+            if _motion(r.body) != moving[rid]:  # a change to the space the log missed
+                raise RuntimeError(f"robot {rid}'s body is not where the copied world had "
+                                   f"it: {_motion(r.body)} against {moving[rid]}")
+        self._reorder()
+
     def info(self) -> dict:
         """What a robot (or a viewer) needs to know of this world."""
         return {"scenario": self.scenario.to_dict(), "config": self.config.to_dict(),
@@ -543,6 +591,12 @@ STEERING_CONE = 15.0
 # A retracing body this close to the point it drove back to is put on it exactly: the
 # physics' substeps leave rounding error, and a retrace repeats the recorded points.
 _RETRACE_SNAP = 1e-6
+
+
+def _motion(body: pymunk.Body) -> tuple[float, float, float, float]:
+    """A body's position and velocity, for the check that a copy made the same space."""
+    (x, y), (vx, vy) = body.position, body.velocity
+    return x, y, vx, vy
 
 
 def _box(body: pymunk.Body, x0: float, y0: float, x1: float, y1: float) -> pymunk.Poly:
