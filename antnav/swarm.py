@@ -240,9 +240,10 @@ class Swarm:
 
     @property
     def series(self) -> Table | None:
-        """Each robot's state every ``every`` ticks so far (see :attr:`Run.series`); None
-        without ``every``."""
-        return series_table(self.world.series_log) if self.every else None
+        """Each robot's state every ``every`` ticks so far and now, at the last tick stepped
+        (see :attr:`Run.series`: :meth:`result`'s series); None without ``every``. The row of
+        now is not kept: stepping on, the series has the straight run's rows."""
+        return series_table(self.world.series_rows()) if self.every else None
 
     def result(self) -> Run:
         """The run so far as a :class:`~antnav.runs.Run`, in memory (``out`` is None): what
@@ -251,12 +252,11 @@ class Swarm:
         summary = json.loads(json.dumps(self.summary()))
         return Run(summary, robots_table(summary), events_table(self.world.event_log),
                    trails_table(self.world.trail_log), _field_map(self), None, self.scenario,
-                   series_table(self.world.series_log) if self.every else None)
+                   self.series)
 
     def summary(self) -> dict[str, Any]:
         """summary.json of the run so far: its counters, the profile's every value, and how
         it ran."""
-        self.world.sample_series()  # the last tick: each robot's last row holds its totals
         every = self.world.series_every
         return results.summary(self.world, ticks_requested=self.ticks,
                                pheromone=self.pheromone, run_config=self.profile.run_config(),

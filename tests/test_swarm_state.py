@@ -13,6 +13,7 @@ import pytest
 
 import antnav
 from antnav.base.protocol import Act
+from antnav.runs import PartialRunWarning
 from antnav.world.scenario import Pose, Scenario, Target
 from antnav.world.sim import World
 
@@ -56,6 +57,50 @@ def test_a_copied_swarm_goes_on_as_the_original(how, case):
     original.run()
     _same_run(twin, straight)
     _same_run(original, straight)
+
+
+# -- resuming: the series of a run stepped in parts is the straight run's -------------------
+
+SERIES = dict(scenario="fig6b", robots=3, seed=4, ticks=600, every=70)  # 600 = 8 * 70 + 40
+
+
+def test_a_run_resumed_after_run_n_keeps_the_straight_series():
+    straight = antnav.Swarm(**SERIES).run()
+    resumed = antnav.Swarm(**SERIES)
+    early = resumed.run(250)  # 250 is no multiple of 70: the run so far ends with its row
+    assert sorted(set(early.series["tick"])) == [70, 140, 210, 250]
+    again = resumed.run()
+    assert again.series == straight.series and again.same_results(straight)
+    assert sorted(set(again.series["tick"])) == [70, 140, 210, 280, 350, 420, 490, 560, 600]
+    assert resumed.series == straight.series
+
+
+def test_looking_at_the_run_mid_way_leaves_the_series_as_it_was(tmp_path):
+    straight = antnav.Swarm(**SERIES).run()
+    looked = antnav.Swarm(**SERIES)
+    looked.step(100)
+    mid = looked.result()
+    assert list(mid.series["tick"]) == [70] * 3 + [100] * 3  # now: each robot's totals so far
+    assert mid.series[mid.series["tick"] == 100]["captures"].sum() == mid.totals["captures"]
+    looked.summary()
+    assert looked.series == mid.series  # the swarm's series now is its result's
+    looked.step(150)
+    looked.result()
+    looked.write(tmp_path / "mid", render=False)
+    with pytest.warns(PartialRunWarning, match="stopped at tick 250 of 600"):
+        assert antnav.Run.load(tmp_path / "mid").series == looked.result().series
+    run = looked.run()
+    assert run.series == straight.series and run.same_results(straight)
+    assert 100 not in set(run.series["tick"]) and 250 not in set(run.series["tick"])
+
+
+def test_a_copy_taken_after_result_keeps_the_straight_series():
+    straight = antnav.Swarm(**SERIES).run()
+    original = antnav.Swarm(**SERIES)
+    original.run(300)
+    twin = pickle.loads(pickle.dumps(original))
+    assert twin.run().series == straight.series
+    assert original.run().series == straight.series
 
 
 def _crowd(copyable=True):

@@ -184,8 +184,8 @@ def write_results(out_dir: Path, summary_dict: dict, world: World) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     _write_csv(out_dir / "events.csv", EVENTS_HEADER, world.event_log)
     _write_csv(out_dir / "trails.csv", TRAILS_HEADER, _trail_rows(world.trail_log))
-    if world.series_every:
-        _write_csv(out_dir / SERIES_FILE, SERIES_HEADER, world.series_log)
+    if world.series_every:  # with the last tick's rows, which a run that goes on does not keep
+        _write_csv(out_dir / SERIES_FILE, SERIES_HEADER, world.series_rows())
     write_summary(out_dir, summary_dict)
 
 

@@ -345,16 +345,30 @@ class World:
         """Append every robot's state now to :attr:`series_log`: tick, robot, pose, speed,
         current target and its counters so far. Each tick once; nothing without
         ``series_every``. The world samples itself every ``series_every`` ticks; a run's end
-        samples its last tick, so each robot's last row holds its totals."""
+        samples its last tick, so each robot's last row holds its totals (a run that may go
+        on takes :meth:`series_rows` instead)."""
         if not self.series_every or self._series_tick == self.tick:
             return
         self._series_tick = self.tick
+        self.series_log += self._series_now()
+
+    def series_rows(self) -> list[tuple]:
+        """The series of the run so far as if it ended now: :attr:`series_log` and, unless
+        this tick is sampled already, every robot's row now (each robot's last row then holds
+        its totals). Nothing is kept, so a run that goes on has the rows of its own ticks
+        only, as the straight run."""
+        if not self.series_every or self._series_tick == self.tick:
+            return self.series_log
+        return self.series_log + self._series_now()
+
+    def _series_now(self) -> list[tuple]:
+        rows = []
         for r in self._bodies:
             s = r.stats
             x, y = physics.position(r.body)
-            self.series_log.append((self.tick, r.id, float(x), float(y), r.heading, r.speed,
-                                    r.target, s.collisions, s.captures, s.monotony,
-                                    len(s.trail_lengths)))
+            rows.append((self.tick, r.id, float(x), float(y), r.heading, r.speed, r.target,
+                         s.collisions, s.captures, s.monotony, len(s.trail_lengths)))
+        return rows
 
     def note_readings(self, concentrations: dict[int, int]) -> None:
         """The pheromone concentration under each robot this tick (robot id -> reading's
