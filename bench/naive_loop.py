@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pymunk
-from antnav.base.settings.world import BodyConfig
+from antnav.base.settings.world_config import BodyConfig
 
 from antnav.world.scenario import free_start_poses, load_scenario
 
