@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from antnav.base import values
-from antnav.base.protocol import Act, Sense
+from antnav.base.protocol import Act, Kind, Sense, SenseReading
 from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
@@ -113,9 +113,12 @@ class Swarm:
         #: Every robot's rules at the quarters of the run (those reached), for the direct test
         #: of learning (antnav.experiments.learning).
         self.rule_bases: list[RuleBase] = []
-        #: This tick's senses, competition inputs and commands (after :meth:`step`: the last
-        #: tick's), for observers that trace a run.
-        self.senses: dict[int, Sense] = {}
+        # This tick's senses (after step(): the last tick's), and the pheromone readings they
+        # are to carry, put in them when they are looked at (senses).
+        self._senses: dict[int, Sense] = {}
+        self._sense_readings: tuple[list[Kind], list[int]] | None = None
+        #: This tick's commands (after :meth:`step`: the last tick's), for observers that
+        #: trace a run.
         self.acts: dict[int, Act] = {}
         self._readings = (np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64))
         self.wall_time_s = 0.0
@@ -183,6 +186,7 @@ class Swarm:
                        for brain, kind, concentration in zip(deciding, kinds, concentrations)]
             # the readings under the robots, for the world's diagnostics
             world.note_readings(dict(zip(senses, concentrations)))
+            self._sense_readings = (kinds, concentrations)
         else:
             factors = [brain.pheromone_factors(None) for brain in deciding]
         acts = {}
@@ -198,7 +202,7 @@ class Swarm:
                 winners = joint_winners([b.rules for b in deciding], rows, cr, ca)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
-        self.senses, self.acts = senses, acts
+        self._senses, self.acts = senses, acts
         world.step(acts)
         tick = world.tick
         if tick in self._snapshots:
@@ -206,6 +210,19 @@ class Swarm:
         for every, observer in self._observers:
             if tick % every == 0:
                 observer(self)
+
+    @property
+    def senses(self) -> dict[int, Sense]:
+        """This tick's senses (after :meth:`step`: the last tick's), by robot, for observers
+        that trace a run. With pheromone, each one's ``reading`` is the pheromone under its
+        robot that tick, as a distributed world sends it (the store's batched read); without,
+        it has none (UNSET), as there."""
+        if self._sense_readings is not None:
+            # Put in when looked at: a run that nobody watches does not pay for them.
+            for sense, kind, concentration in zip(self._senses.values(), *self._sense_readings):
+                sense.reading = SenseReading(kind=kind, concentration=concentration)
+            self._sense_readings = None
+        return self._senses
 
     @property
     def inputs(self) -> list[list[int]]:

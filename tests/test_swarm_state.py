@@ -10,9 +10,11 @@ import pickle
 
 import numpy as np
 import pytest
+from msgspec import UNSET
 
 import antnav
-from antnav.base.protocol import Act
+from antnav.base.protocol import Act, SenseReading
+from antnav.pheromone.field import KIND_NAMES
 from antnav.runs import PartialRunWarning
 from antnav.world.scenario import Pose, Scenario, Target
 from antnav.world.sim import World
@@ -101,6 +103,39 @@ def test_a_copy_taken_after_result_keeps_the_straight_series():
     twin = pickle.loads(pickle.dumps(original))
     assert twin.run().series == straight.series
     assert original.run().series == straight.series
+
+
+# -- the pheromone under each robot, in its sense ------------------------------------------
+
+def test_each_sense_carries_the_pheromone_under_its_robot():
+    # After tick t the field's committed cells are those every read of tick t saw (its own
+    # deposits wait for tick t + 1): the reading a distributed world brings in the Sense.
+    swarm = antnav.Swarm(scenario="fig6b", robots=3, seed=4, ticks=600)
+    field = swarm.pheromone_field
+    seen = []
+
+    def look(s):
+        for rid, sense in s.senses.items():
+            assert sense.tick == s.tick - 1 and field.horizon == sense.tick
+            row, col = field.cell_of(sense.x, sense.y)
+            kind = KIND_NAMES[field.kinds[row, col]]
+            assert sense.reading == SenseReading(kind=kind,
+                                                 concentration=int(field.conc[row, col]))
+            seen.append((rid, sense.reading.concentration))
+
+    swarm.observe(look)
+    swarm.run()
+    assert len(seen) == 3 * 600
+    on = [c for _, c in seen if c]
+    assert len(on) > 50  # robots do walk on pheromone, attractive and repulsive
+    assert {swarm.senses[r].reading.kind for r in range(3)} <= {"none", "attractive", "repulsive"}
+    stats = swarm.world.all_stats()  # the world's time on pheromone counts the same readings
+    assert [stats[r].pheromone_ticks for r in range(3)] == \
+        [sum(1 for rid, c in seen if rid == r and c) for r in range(3)]
+    # Without pheromone a distributed world sends none, and no robot asks.
+    off = antnav.Swarm(scenario="fig6b", robots=3, seed=4, ticks=600, pheromone=False)
+    off.step(10)
+    assert all(sense.reading is UNSET for sense in off.senses.values())
 
 
 def _crowd(copyable=True):
