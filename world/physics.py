@@ -12,6 +12,7 @@ whenever some of it is pending.
 from __future__ import annotations
 
 from array import array
+from collections.abc import Callable
 
 import pymunk
 from pymunk._chipmunk import lib  # type: ignore[import-not-found]  # cffi: no stub
@@ -89,12 +90,25 @@ class SpaceLog:
         self.velocities = array("d")
         #: (steps before it, ADD | REMOVE | PLACE, robot, x, y), in the order they were made.
         self.changes: list[tuple[int, str, int, float, float]] = []
+        self._pending: list[float] = []  # the coming step's velocities (empty between steps)
 
-    def set_velocity(self, body: pymunk.Body, vx: float, vy: float) -> None:
-        """:func:`set_velocity`, logged: each body present once before each step, in id
-        order."""
-        _SET_VELOCITY(body._body, (vx, vy))
-        self.velocities.extend((vx, vy))
+    def setter(self) -> Callable[[pymunk.Body, float, float], None]:
+        """:func:`set_velocity` for the coming step, which logs what it sets (each body
+        present once, in id order); :meth:`stepped` after the step. (Appending to a list
+        here costs about 0.1 us a robot and tick, a call into the log twice that.)"""
+        push, raw = self._pending.append, _SET_VELOCITY
+
+        def logged(body: pymunk.Body, vx: float, vy: float) -> None:
+            raw(body._body, (vx, vy))
+            push(vx)
+            push(vy)
+        return logged
+
+    def stepped(self) -> None:
+        """The space made a step, with the velocities set since the last one."""
+        self.velocities.extend(self._pending)
+        self._pending.clear()
+        self.steps += 1
 
     def change(self, what: str, robot: int, x: float = 0.0, y: float = 0.0) -> None:
         """Log a body added (ADD, at x, y), removed (REMOVE) or put at (x, y) (PLACE)."""

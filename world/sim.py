@@ -238,7 +238,7 @@ class World:
         cfg = self.body_config
         min_speed, max_speed, speed_step_size = cfg.min_speed, cfg.max_speed, cfg.speed_step
         log = self._space_log
-        set_velocity = physics.set_velocity if log is None else log.set_velocity
+        set_velocity = physics.set_velocity if log is None else log.setter()
         targets, degrees, atan2 = self._target_points, math.degrees, math.atan2
         ticks_mode = self.config.retrace_mode == "ticks"
         xs0, ys0 = self._xy
@@ -307,7 +307,7 @@ class World:
 
         physics.step_space(self._space, 1.0 / self.config.substeps, self.config.substeps)
         if log is not None:
-            log.steps += 1
+            log.stepped()
 
         # Velocities are left as they are: the next step sets every robot's before moving,
         # and a body added meanwhile starts at rest.
