@@ -566,6 +566,7 @@ class World:
         robots, moving = state.pop("robots"), state.pop("_moving")
         self.__dict__.update(state)
         self._space = self._build_space()
+        assert self._space_log is not None  # __getstate__ copies no world without one
         bodies = physics.replay(self._space_log, self._space, self.body_config.radius,
                                 self.config.substeps)
         self.robots = {}
