@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,18 +23,19 @@ from antnav.world.sim import World
 COPIES = {"deepcopy": copy.deepcopy, "pickle": lambda s: pickle.loads(pickle.dumps(s))}
 
 
-def _same_run(a: antnav.Swarm, b: antnav.Swarm) -> None:
-    """Two swarms at the same tick hold the same run: summary, tables, field, series and the
-    rule bases at the quarters (a Run compares all but the last)."""
-    ra, rb = a.result(), b.result()
-    assert ra.comparable() == rb.comparable()
-    assert ra.events == rb.events and ra.trails == rb.trails and ra.robots == rb.robots
-    assert ra.field == rb.field
-    assert ra.series == rb.series
-    assert [(r.robot, r.tick) for r in a.rule_bases] == [(r.robot, r.tick) for r in b.rule_bases]
-    for x, y in zip(a.rule_bases, b.rule_bases):
-        for genes in ("ro", "ra", "rd", "rv"):
-            assert np.array_equal(getattr(x, genes), getattr(y, genes)), (x.robot, x.tick)
+def _same_run(a: antnav.Swarm, b: antnav.Swarm, folder: Path) -> None:
+    """Two swarms at the same tick hold the same run: the same summary but for its timing,
+    and byte for byte the same events, trails, series, final field and rule bases at the
+    quarters, as their folders hold them."""
+    assert a.result().comparable() == b.result().comparable()
+    a.write(folder / "a", render=False)
+    b.write(folder / "b", render=False)
+    written = {p.name for p in (folder / "a").iterdir()}
+    assert written == {"summary.json", "events.csv", "trails.csv", "pheromone_field.json",
+                       "rules.npz"} | ({"series.csv"} if a.every else set())
+    for name in written:
+        if name != "summary.json":
+            assert (folder / "a" / name).read_bytes() == (folder / "b" / name).read_bytes(), name
 
 
 # fig6b seed 300 is the reported case (learning rewrites rules from tick ~490 on); 8 robots
@@ -47,7 +49,7 @@ CASES = {"fig6b-3": dict(scenario="fig6b", robots=3, seed=300, ticks=600, every=
 
 @pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("how", COPIES)
-def test_a_copied_swarm_goes_on_as_the_original(how, case):
+def test_a_copied_swarm_goes_on_as_the_original(how, case, tmp_path):
     args = CASES[case]
     straight = antnav.Swarm(**args)
     straight.run()
@@ -57,8 +59,8 @@ def test_a_copied_swarm_goes_on_as_the_original(how, case):
     assert twin.tick == 300 and twin.totals == original.totals
     twin.run()
     original.run()
-    _same_run(twin, straight)
-    _same_run(original, straight)
+    _same_run(twin, straight, tmp_path / "twin")
+    _same_run(original, straight, tmp_path / "original")
 
 
 # -- resuming: the series of a run stepped in parts is the straight run's -------------------
@@ -112,7 +114,7 @@ def test_each_sense_carries_the_pheromone_under_its_robot():
     # deposits wait for tick t + 1): the reading a distributed world brings in the Sense.
     swarm = antnav.Swarm(scenario="fig6b", robots=3, seed=4, ticks=600)
     field = swarm.pheromone_field
-    seen = []
+    seen, kinds = [], set()
 
     def look(s):
         for rid, sense in s.senses.items():
@@ -122,13 +124,13 @@ def test_each_sense_carries_the_pheromone_under_its_robot():
             assert sense.reading == SenseReading(kind=kind,
                                                  concentration=int(field.conc[row, col]))
             seen.append((rid, sense.reading.concentration))
+            kinds.add(kind)
 
     swarm.observe(look)
     swarm.run()
     assert len(seen) == 3 * 600
-    on = [c for _, c in seen if c]
-    assert len(on) > 50  # robots do walk on pheromone, attractive and repulsive
-    assert {swarm.senses[r].reading.kind for r in range(3)} <= {"none", "attractive", "repulsive"}
+    assert sum(1 for _, c in seen if c) > 50  # robots do walk on pheromone, of both kinds
+    assert kinds == {"none", "attractive", "repulsive"}
     stats = swarm.world.all_stats()  # the world's time on pheromone counts the same readings
     assert [stats[r].pheromone_ticks for r in range(3)] == \
         [sum(1 for rid, c in seen if rid == r and c) for r in range(3)]
