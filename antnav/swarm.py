@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from antnav.base import values
-from antnav.base.protocol import Act, Sense
+from antnav.base.protocol import Act, Kind, Sense, SenseReading
 from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
@@ -92,7 +92,10 @@ class Swarm:
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
         p = self.profile
-        self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every)
+        # copyable: copy.deepcopy and pickle of a swarm make the same world again, which goes
+        # on as this one (its physics log: 16 bytes per robot and tick).
+        self.world = World(self.scenario, p.world, seed=self.seed, series_every=self.every,
+                           copyable=True)
         #: The pheromone field (the core the store process serves), stepped here.
         self.pheromone_field = PheromoneField(self.scenario.width, self.scenario.height, p.field)
         body = BodyInfo.from_wire(self.world.info()["body"])
@@ -110,9 +113,12 @@ class Swarm:
         #: Every robot's rules at the quarters of the run (those reached), for the direct test
         #: of learning (antnav.experiments.learning).
         self.rule_bases: list[RuleBase] = []
-        #: This tick's senses, competition inputs and commands (after :meth:`step`: the last
-        #: tick's), for observers that trace a run.
-        self.senses: dict[int, Sense] = {}
+        # This tick's senses (after step(): the last tick's), and the pheromone readings they
+        # are to carry, put in them when they are looked at (senses).
+        self._senses: dict[int, Sense] = {}
+        self._sense_readings: tuple[list[Kind], list[int]] | None = None
+        #: This tick's commands (after :meth:`step`: the last tick's), for observers that
+        #: trace a run.
         self.acts: dict[int, Act] = {}
         self._readings = (np.zeros((0, 0), np.int64), np.zeros((0, 0), np.int64))
         self.wall_time_s = 0.0
@@ -180,6 +186,7 @@ class Swarm:
                        for brain, kind, concentration in zip(deciding, kinds, concentrations)]
             # the readings under the robots, for the world's diagnostics
             world.note_readings(dict(zip(senses, concentrations)))
+            self._sense_readings = (kinds, concentrations)
         else:
             factors = [brain.pheromone_factors(None) for brain in deciding]
         acts = {}
@@ -195,7 +202,7 @@ class Swarm:
                 winners = joint_winners([b.rules for b in deciding], rows, cr, ca)
             for brain, winner in zip(deciding, winners):
                 acts[brain.robot] = brain.act_on(winner)
-        self.senses, self.acts = senses, acts
+        self._senses, self.acts = senses, acts
         world.step(acts)
         tick = world.tick
         if tick in self._snapshots:
@@ -203,6 +210,19 @@ class Swarm:
         for every, observer in self._observers:
             if tick % every == 0:
                 observer(self)
+
+    @property
+    def senses(self) -> dict[int, Sense]:
+        """This tick's senses (after :meth:`step`: the last tick's), by robot, for observers
+        that trace a run. With pheromone, each one's ``reading`` is the pheromone under its
+        robot that tick, as a distributed world sends it (the store's batched read); without,
+        it has none (UNSET), as there."""
+        if self._sense_readings is not None:
+            # Put in when looked at: a run that nobody watches does not pay for them.
+            for sense, kind, concentration in zip(self._senses.values(), *self._sense_readings):
+                sense.reading = SenseReading(kind=kind, concentration=concentration)
+            self._sense_readings = None
+        return self._senses
 
     @property
     def inputs(self) -> list[list[int]]:
@@ -237,9 +257,10 @@ class Swarm:
 
     @property
     def series(self) -> Table | None:
-        """Each robot's state every ``every`` ticks so far (see :attr:`Run.series`); None
-        without ``every``."""
-        return series_table(self.world.series_log) if self.every else None
+        """Each robot's state every ``every`` ticks so far and now, at the last tick stepped
+        (see :attr:`Run.series`: :meth:`result`'s series); None without ``every``. The row of
+        now is not kept: stepping on, the series has the straight run's rows."""
+        return series_table(self.world.series_rows()) if self.every else None
 
     def result(self) -> Run:
         """The run so far as a :class:`~antnav.runs.Run`, in memory (``out`` is None): what
@@ -248,12 +269,11 @@ class Swarm:
         summary = json.loads(json.dumps(self.summary()))
         return Run(summary, robots_table(summary), events_table(self.world.event_log),
                    trails_table(self.world.trail_log), _field_map(self), None, self.scenario,
-                   series_table(self.world.series_log) if self.every else None)
+                   self.series)
 
     def summary(self) -> dict[str, Any]:
         """summary.json of the run so far: its counters, the profile's every value, and how
         it ran."""
-        self.world.sample_series()  # the last tick: each robot's last row holds its totals
         every = self.world.series_every
         return results.summary(self.world, ticks_requested=self.ticks,
                                pheromone=self.pheromone, run_config=self.profile.run_config(),
