@@ -182,8 +182,10 @@ def test_a_frozen_control_keeps_its_first_rules_and_says_so():
     assert frozen.result().summary["learning"] is False
     learning = antnav.Swarm("fig6b", seed=3, pheromone=False, ticks=600).run()
     assert "learning" not in learning.summary  # a learning run's summary is as it always was
-    with pytest.raises(TypeError, match="learning must be True or False"):
+    with pytest.raises(ValueError, match="learning must be True, False or one of 'learn'"):
         antnav.Swarm("fig6b", learning="no")
+    with pytest.raises(TypeError, match="learning must be True, False or one of"):
+        antnav.Swarm("fig6b", learning=0)
 
 
 @pytest.mark.parametrize("name, cut, needle", [

@@ -1,15 +1,19 @@
-"""Do the robots learn? Each robot beside itself with learning off, in the same run.
+"""Do the robots learn? Each robot beside itself under the controls, in the same run.
 
     python tools/frozen_control.py --scenario fig6b --ticks 20000 --seeds 310-313
 
-Runs a scenario in-process with the pheromone off twice per seed: as it is, and with every
-robot's rule base frozen as the random one it starts with (``antnav.Swarm(learning=False)``:
-no event rewrites a rule; events and counts as usual). Same seed, same start, same first rules:
-the only difference is learning. Prints each robot's captures and collisions in both runs, and
-the paired tests over the robots: a two-sided Wilcoxon signed-rank test of the collisions and
-of the captures, and a two-sided sign test of the captures (how many robots capture more with
-learning than frozen; robust to the few random rule bases that are good light seekers from the
-start). Deterministic (docs/EXPERIMENTS.md, "What the learning test shows").
+Runs a scenario in-process with the pheromone off once per seed as it is and once per control
+(``--controls``, default all three), each an ``antnav.Swarm(learning=...)``: ``frozen`` (every
+rule base stays the random one it starts with; events and counts as usual), ``random`` (each
+collision, capture and monotony rewrites the rules the learner would, as many, with random
+content and no breeding) and ``random-slots`` (as many rules, drawn at random). Same seed, same
+start, same first rules: the only difference is how the rules change. Prints each robot's
+captures and collisions under each, and per control the paired tests over the robots: a
+two-sided Wilcoxon signed-rank test of the collisions and of the captures, and a two-sided sign
+test of the captures (how many robots capture more with learning; robust to the few random
+rule bases that are good light seekers from the start). The learner beats a control on the
+paper's criterion when it captures more *and* collides less. Deterministic
+(docs/EXPERIMENTS.md, "What the learning test shows").
 """
 
 from __future__ import annotations
@@ -24,21 +28,25 @@ import antnav
 from antnav.base import values
 from antnav.base.console import Parser, checked
 from antnav.experiments.stats import sign_test, signed_rank
+from antnav.robot.brain import LEARNING_MODES
+
+CONTROLS = tuple(m for m in LEARNING_MODES if m != "learn")
 
 
 @dataclass(frozen=True)
 class Pair:
-    """One robot's counts with learning and frozen."""
+    """One robot's counts as the learner and under one control."""
 
     seed: int
     robot: int
+    control: str
     captures: int
-    frozen_captures: int
+    control_captures: int
     collisions: int
-    frozen_collisions: int
+    control_collisions: int
 
 
-def robot_counts(scenario: str, seed: int, ticks: int, profile: str, learning: bool
+def robot_counts(scenario: str, seed: int, ticks: int, profile: str, learning: bool | str
                  ) -> list[tuple[int, int]]:
     """(captures, collisions) per robot after ``ticks``, pheromone off."""
     swarm = antnav.Swarm(scenario, seed=seed, pheromone=False, profile=profile, ticks=ticks,
@@ -48,22 +56,24 @@ def robot_counts(scenario: str, seed: int, ticks: int, profile: str, learning: b
     return [(stats[r].captures, stats[r].collisions) for r in sorted(stats)]
 
 
-def pairs(scenario: str, seeds: list[int], ticks: int, profile: str = "default") -> list[Pair]:
-    """Every robot of every seed, learning beside frozen."""
+def pairs(scenario: str, seeds: list[int], ticks: int, profile: str = "default",
+          controls: tuple[str, ...] = CONTROLS) -> list[Pair]:
+    """Every robot of every seed, the learner beside each control."""
     out = []
     for seed in seeds:
         learnt = robot_counts(scenario, seed, ticks, profile, True)
-        frozen = robot_counts(scenario, seed, ticks, profile, False)
-        out += [Pair(seed, r, lc, fc, ll, fl)
-                for r, ((lc, ll), (fc, fl)) in enumerate(zip(learnt, frozen))]
+        for control in controls:
+            theirs = robot_counts(scenario, seed, ticks, profile, control)
+            out += [Pair(seed, r, control, lc, cc, ll, cl)
+                    for r, ((lc, ll), (cc, cl)) in enumerate(zip(learnt, theirs))]
     return out
 
 
 def paired_tests(rows: list[Pair]) -> dict[str, float | int]:
-    """The paired tests over the robots (two-sided p values, by the methods
+    """The paired tests over the robots of one control (two-sided p values, by the methods
     antnav.experiments.stats names) and the sign counts."""
-    caps = np.array([(p.captures, p.frozen_captures) for p in rows], dtype=float)
-    cols = np.array([(p.collisions, p.frozen_collisions) for p in rows], dtype=float)
+    caps = np.array([(p.captures, p.control_captures) for p in rows], dtype=float)
+    cols = np.array([(p.collisions, p.control_collisions) for p in rows], dtype=float)
     more = int((caps[:, 0] > caps[:, 1]).sum())
     fewer = int((caps[:, 0] < caps[:, 1]).sum())
     return {"robots": len(rows), "capture_more": more, "capture_fewer": fewer,
@@ -81,22 +91,34 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", required=True, help="e.g. 310-313 or 300,302 (100-299 are "
                    "reserved)")
     p.add_argument("--profile", default="default")
+    p.add_argument("--controls", default=",".join(CONTROLS),
+                   help=f"the controls, comma-separated (default all: {', '.join(CONTROLS)})")
     args = p.parse_args(argv)
     seeds = checked(p, values.seed_list, args.seeds, "--seeds")
-    rows = pairs(args.scenario, seeds, args.ticks, args.profile)
-    print("seed robot | captures learnt frozen | collisions learnt frozen")
+    controls = tuple(c.strip() for c in args.controls.split(",") if c.strip())
+    unknown = [c for c in controls if c not in CONTROLS]
+    if unknown or not controls:
+        p.error(f"--controls {args.controls}: expected some of {', '.join(CONTROLS)}")
+    rows = pairs(args.scenario, seeds, args.ticks, args.profile, controls)
+    print("control seed robot | captures learnt control | collisions learnt control")
     for r in rows:
-        print(f"{r.seed} {r.robot} | {r.captures} {r.frozen_captures} | "
-              f"{r.collisions} {r.frozen_collisions}")
-    t = paired_tests(rows)
-    print(f"captures: learnt {sum(r.captures for r in rows)}, frozen "
-          f"{sum(r.frozen_captures for r in rows)}; more with learning for {t['capture_more']} "
-          f"of {t['robots']} robots, fewer for {t['capture_fewer']} (sign test p "
-          f"{t['capture_sign_p']:.3g}; Wilcoxon p {t['capture_wilcoxon_p']:.3g})")
-    print(f"collisions: learnt {sum(r.collisions for r in rows)}, frozen "
-          f"{sum(r.frozen_collisions for r in rows)}; fewer with learning for "
-          f"{t['collide_fewer']} of {t['robots']} robots (Wilcoxon p "
-          f"{t['collision_wilcoxon_p']:.3g})")
+        print(f"{r.control} {r.seed} {r.robot} | {r.captures} {r.control_captures} | "
+              f"{r.collisions} {r.control_collisions}")
+    for control in controls:
+        mine = [r for r in rows if r.control == control]
+        t = paired_tests(mine)
+        caught, collided = sum(r.captures for r in mine), sum(r.collisions for r in mine)
+        theirs_caught = sum(r.control_captures for r in mine)
+        theirs_collided = sum(r.control_collisions for r in mine)
+        print(f"against {control}: captures learnt {caught}, {control} {theirs_caught}; more "
+              f"with learning for {t['capture_more']} of {t['robots']} robots, fewer for "
+              f"{t['capture_fewer']} (sign test p {t['capture_sign_p']:.3g}; Wilcoxon p "
+              f"{t['capture_wilcoxon_p']:.3g})")
+        print(f"against {control}: collisions learnt {collided}, {control} {theirs_collided}; "
+              f"fewer with learning for {t['collide_fewer']} of {t['robots']} robots "
+              f"(Wilcoxon p {t['collision_wilcoxon_p']:.3g}); the paper's criterion (more "
+              f"captures and fewer collisions): "
+              f"{'met' if caught > theirs_caught and collided < theirs_collided else 'not met'}")
     return 0
 
 

@@ -55,14 +55,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         calibrate.check_args(p, args)
         return args
     check_run_arguments(p, args, min_seeds=2, why=" (a test needs two runs per arm)")
-    arenas = {}
-    for given in args.arena:
-        table, sep, scenario = given.partition("=")
-        if not sep or table not in TABLES or not scenario:
-            p.error(f"--arena {given}: expected TABLE=SCENARIO with TABLE one of "
-                    f"{', '.join(TABLES)}")
-        arenas[table] = scenario
-    args.arena = arenas
+    args.arena = calibrate.parse_arenas(p, args.arena)
     return args
 
 

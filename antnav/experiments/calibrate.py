@@ -95,6 +95,10 @@ def add_parser(sub) -> None:
     c.add_argument("--only", default=None, metavar="NAME,...",
                    help="run only these variants (and the base); the report still lists "
                         "every variant of the file")
+    c.add_argument("--arena", action="append", default=[], metavar="TABLE=SCENARIO",
+                   help="run a table in another arena (a built-in scenario or a file) for every "
+                        "variant that names none of its own, e.g. table3=fig6a (the arena "
+                        "Table 3 ran in before fig6a-wide); repeatable")
     c.add_argument("--control", choices=LEARNING_MODES, default="learn",
                    help="the robots' learning: learn (default), or a control run on the same "
                         "seeds and compared with it: random (each event rewrites the rules "
@@ -106,10 +110,23 @@ def add_parser(sub) -> None:
 
 def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     check_run_arguments(p, args, min_seeds=1)
+    args.arena = parse_arenas(p, args.arena)
     try:
         args.tables = parse_tables(args.tables)
     except ValueError as exc:
         p.error(str(exc))
+
+
+def parse_arenas(p: argparse.ArgumentParser, given: list[str]) -> dict[str, str]:
+    """``--arena TABLE=SCENARIO`` options as {table: scenario}; a malformed one is refused."""
+    arenas = {}
+    for item in given:
+        table, sep, scenario = item.partition("=")
+        if not sep or table not in TABLES or not scenario:
+            p.error(f"--arena {item}: expected TABLE=SCENARIO with TABLE one of "
+                    f"{', '.join(TABLES)}")
+        arenas[table] = scenario
+    return arenas
 
 
 def parse_tables(text: str) -> list[str]:
@@ -311,6 +328,11 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     tables = getattr(args, "tables", None) or list(TABLES)
+    try:
+        arenas = table_arenas(dict(getattr(args, "arena", {}) or {}), name="--arena")
+    except (ValueError, TypeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     specs: dict[str, list[RunSpec]] = {}
     for v in variants:
@@ -322,7 +344,8 @@ def main(args: argparse.Namespace) -> int:
         specs[v.name] = plan_sweep(
             tables, seeds=args.seeds, first_seed=args.first_seed, arms=(args.arm,),
             profile={v.name: v.profile}, scale=args.scale, out=args.out / "variants",
-            learning="final", learning_cache=args.out / "learning-cache", arenas=v.scenarios,
+            learning="final", learning_cache=args.out / "learning-cache",
+            arenas={**arenas, **v.scenarios},
             control=getattr(args, "control", "learn"))
     # --only runs a subset; the report still shows every variant whose runs are on disk.
     every = [s for name, group in specs.items() if name in chosen for s in group]
