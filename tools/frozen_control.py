@@ -13,7 +13,9 @@ two-sided Wilcoxon signed-rank test of the collisions and of the captures, and a
 test of the captures (how many robots capture more with learning; robust to the few random
 rule bases that are good light seekers from the start). The learner beats a control on the
 paper's criterion when it captures more *and* collides less. Deterministic
-(docs/EXPERIMENTS.md, "What the learning test shows").
+(docs/EXPERIMENTS.md, "What the learning test shows"). The frozen control's figures recorded
+there for seeds 310-317 were made with the profile then called default, now ``second-search``:
+``--profile second-search --controls frozen`` gives them.
 """
 
 from __future__ import annotations

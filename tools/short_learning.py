@@ -1,13 +1,15 @@
 """Does a short run show learning? The paired learning test on each snapshot of one run.
 
-    python tools/short_learning.py --scenario fig6b --robots 9 --ticks 15000 --seeds 300,302
+    python tools/short_learning.py --robots 9 --ticks 15000 --seeds 300,302 --profile second-search
 
-Runs a scenario in-process with the pheromone off (the profile's values, default ``default``),
-keeps every robot's rule base at each quarter of the run, and puts each snapshot and the random
-rule bases the robots started from through the learning test's trials
-(antnav.experiments.learning). Prints, per seed and snapshot, each robot's open-trial captures
-(of 24) beside its random rule base's, and the two-sided Wilcoxon signed-rank p of the
-differences (docs/EXPERIMENTS.md, "What the learning test shows"). Deterministic.
+Runs a scenario (default fig6b) in-process with the pheromone off (the profile's values, default
+``default``; the figures docs/EXPERIMENTS.md records were made with the profile then called
+default, now ``second-search``), keeps every robot's rule base at each quarter of the run, and
+puts each snapshot and the random rule bases the robots started from through the learning
+test's trials (antnav.experiments.learning). Prints, per seed and snapshot, each robot's
+open-trial captures (of 24) beside its random rule base's, and the two-sided Wilcoxon
+signed-rank p of the differences (docs/EXPERIMENTS.md, "What the learning test shows").
+Deterministic.
 """
 
 from __future__ import annotations
