@@ -30,7 +30,7 @@ from antnav.base.settings import DEFAULT, Profile
 from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
-from antnav.robot.brain import Brain, Learning, learning_mode
+from antnav.robot.brain import Ablation, Brain, Learning, ablation, learning_mode
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
 from antnav.world import results
@@ -67,30 +67,36 @@ class Swarm:
     random one it starts with), "random" (each event rewrites the rules the learner would
     replace, with random content: rewriting without selection) and "random-slots" (as many
     rules, drawn at random). summary.json records a control as ``"learning"``: false, "random"
-    or "random-slots"; a learning run's summary has no such key.
+    or "random-slots"; a learning run's summary has no such key. ``ablate``: one part of the
+    pheromone mechanism switched off, to measure what carries its effect
+    (:data:`antnav.robot.brain.ABLATIONS`: "repulsive-deposits", "attractive-deposits", "cr",
+    "ca"; recorded in summary.json as ``"ablate"``).
 
     Stepping 1,000 ticks and then 1,000 more gives exactly the run of 2,000."""
 
     def __init__(self, scenario: str | Path | Scenario = "fig4", robots: int | None = None,
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
-                 every: int = 0, learning: bool | Learning = True) -> None:
+                 every: int = 0, learning: bool | Learning = True,
+                 ablate: Ablation = "") -> None:
         self._build(resolve_inputs(scenario=scenario, profile=profile, robots=robots,
                                    ticks=ticks, seed=seed, pheromone=pheromone, every=every),
-                    learning_mode(learning))
+                    learning_mode(learning), ablation(ablate))
 
     @classmethod
-    def of(cls, inputs: RunInputs, *, learning: bool | Learning = True) -> Swarm:
+    def of(cls, inputs: RunInputs, *, learning: bool | Learning = True,
+           ablate: Ablation = "") -> Swarm:
         """The swarm of inputs resolved already (``antnav.run_inputs.resolve_inputs``, as the
         launcher's plan holds them)."""
         swarm = cls.__new__(cls)
-        swarm._build(inputs, learning_mode(learning))
+        swarm._build(inputs, learning_mode(learning), ablation(ablate))
         return swarm
 
-    def _build(self, inputs: RunInputs, learning: Learning) -> None:
+    def _build(self, inputs: RunInputs, learning: Learning, ablate: Ablation = "") -> None:
         self.scenario, self.profile = inputs.scenario, inputs.profile
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
+        self.ablate = ablate
         p = self.profile
         # copyable: copy.deepcopy and pickle of a swarm make the same world again, which goes
         # on as this one (its physics log: 16 bytes per robot and tick).
@@ -103,7 +109,7 @@ class Swarm:
         for rid in range(self.robot_count):
             self.world.add_robot(rid)
             self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone,
-                                    learning=self.learning)
+                                    learning=self.learning, ablate=ablate)
         # Every brain's competition in one compiled call; the same winners as each brain's own
         # decide() (robot.rules.JointCompetition), which the distributed robots run.
         self._order = list(self.brains)
@@ -283,7 +289,8 @@ class Swarm:
                                       **({"series_every": every} if every else {}),
                                       # only a control says so: learning runs keep the
                                       # summary they always had
-                                      **_control_record(self.learning)})
+                                      **_control_record(self.learning),
+                                      **({"ablate": self.ablate} if self.ablate else {})})
 
     def write(self, out: str | Path, *, render: bool = True) -> Path:
         """The run so far in folder ``out``, as ``launch.py --inprocess`` writes it:

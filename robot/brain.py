@@ -51,6 +51,14 @@ FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
 Learning = Literal["learn", "frozen", "random", "random-slots"]
 LEARNING_MODES: tuple[Learning, ...] = ("learn", "frozen", "random", "random-slots")
 
+#: One part of the pheromone mechanism switched off, to measure what carries its effect (not a
+#: reading of the paper): "repulsive-deposits" (no retrace marking after a collision),
+#: "attractive-deposits" (no marking before a capture nor along an intact trail), "cr" (a
+#: repulsive cell leaves CR at 1), "ca" (an attractive cell leaves CA at 1). "" is the whole
+#: mechanism.
+Ablation = Literal["", "repulsive-deposits", "attractive-deposits", "cr", "ca"]
+ABLATIONS: tuple[Ablation, ...] = ("", "repulsive-deposits", "attractive-deposits", "cr", "ca")
+
 
 def learning_mode(value: object, name: str = "learning") -> Learning:
     """A learning mode from what a caller gives: True ("learn"), False ("frozen"), or one of
@@ -86,6 +94,20 @@ class BrainStats:
         return asdict(self)
 
 
+def ablation(value: object, name: str = "ablate") -> Ablation:
+    """One of :data:`ABLATIONS` by name (None and "" are the whole mechanism)."""
+    if value is None:
+        return ""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be one of {', '.join(repr(a) for a in ABLATIONS)}, "
+                        f"got {value!r} ({type(value).__name__})")
+    for part in ABLATIONS:
+        if value == part:
+            return part
+    raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in ABLATIONS)}, "
+                     f"got {value!r}")
+
+
 def pheromone_factors(reading: PheromoneReading | SenseReading | None,
                       divisor: float) -> tuple[float, float]:
     """CR and CA of eq. 4 from the pheromone under the robot."""
@@ -114,7 +136,7 @@ def robot_rng(seed: int, robot: int) -> np.random.Generator:
 class Brain:
     def __init__(self, robot: int, seed: int, config: BrainConfig = BrainConfig(),
                  body: BodyInfo = BodyInfo(), pheromone: bool = True,
-                 learning: bool | Learning = True) -> None:
+                 learning: bool | Learning = True, ablate: Ablation = "") -> None:
         """``learning`` (:data:`Learning`; True is "learn", False "frozen"): how the rules
         change on events. Events are counted and acted on in every mode (the retrace after
         a collision, trails, monotony's timer). Frozen, no evolution rewrites a rule: a
@@ -124,6 +146,8 @@ class Brain:
         events with random content: the controls of tools/frozen_control.py."""
         self.robot = robot
         self.learning: Learning = learning_mode(learning)
+        #: The part of the pheromone mechanism switched off (:data:`ABLATIONS`; "" none).
+        self.ablate: Ablation = ablation(ablate)
         self.config = config
         self.body = body
         self.pheromone = pheromone
@@ -208,14 +232,24 @@ class Brain:
     def pheromone_factors(self, reading: PheromoneReading | SenseReading | None
                           ) -> tuple[float, float]:
         """CR and CA of eq. 4 for this tick's competition (1, 1 without pheromone)."""
-        return pheromone_factors(reading if self.pheromone else None,
-                                 self.config.pheromone_divisor)
+        factors = pheromone_factors(reading if self.pheromone else None,
+                                    self.config.pheromone_divisor)
+        return self._ablated(factors) if self.ablate else factors
 
     def concentration_factors(self, kind: str, concentration: int) -> tuple[float, float]:
         """:meth:`pheromone_factors` of a reading given as its kind and concentration."""
         if not self.pheromone:
             return 1.0, 1.0
-        return concentration_factors(kind, concentration, self.config.pheromone_divisor)
+        factors = concentration_factors(kind, concentration, self.config.pheromone_divisor)
+        return self._ablated(factors) if self.ablate else factors
+
+    def _ablated(self, factors: tuple[float, float]) -> tuple[float, float]:
+        """CR and CA with the ablated term (if any) left at 1."""
+        if self.ablate == "cr":
+            return 1.0, factors[1]
+        if self.ablate == "ca":
+            return factors[0], 1.0
+        return factors
 
     def act_on(self, winner: int) -> Act:
         """The command of rule ``winner``, the winner of :meth:`competition_inputs`."""
@@ -354,7 +388,7 @@ class Brain:
 
     def _deposit(self, kind: DepositKind, points: list[tuple[float, float]]) -> list[Deposit]:
         """One marking action as a batch; none when pheromone is off or there is nothing to mark."""
-        if not self.pheromone or not points:
+        if not self.pheromone or not points or self.ablate == f"{kind}-deposits":
             return []
         batch = Deposit(tick=self._tick, robot=self.robot, seq=self._seq, kind=kind,
                         points=list(points))

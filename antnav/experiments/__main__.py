@@ -12,6 +12,7 @@ import sys
 
 from antnav.base.console import Parser
 from antnav.base.settings import DEFAULT, ProfileError, load_profile
+from antnav.robot.brain import ABLATIONS
 from antnav.world.scenario import ScenarioError
 
 from . import calibrate, compare, controls, learning
@@ -44,6 +45,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="run a table in another arena, a built-in scenario or a file (e.g. "
                         "table3=fig6a-small-obstacle, the reading of the lost Figure 6(a) "
                         "chosen in docs/research/fig6a-learnable.md); repeatable")
+    r.add_argument("--ablate", choices=[a for a in ABLATIONS if a], default="",
+                   help="switch one part of the pheromone mechanism off in every run, to "
+                        "measure what carries its effect (docs/EXPERIMENTS.md)")
     calibrate.add_parser(sub)
     learning.add_parser(sub)
     compare.add_parser(sub)
@@ -82,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
                            learning="" if args.learning == "none" else args.learning,
                            # The random baselines depend on the seed, not on the arm: the on
                            # and off run of a seed share them (antnav.experiments.learning).
-                           learning_cache=args.out / "learning-cache", arenas=args.arena)
+                           learning_cache=args.out / "learning-cache", arenas=args.arena,
+                           ablate=args.ablate)
     except (ScenarioError, ValueError) as exc:  # an --arena that names no scenario
         print(f"error: --arena {exc}", file=sys.stderr)
         return 2

@@ -43,13 +43,15 @@ class Experiment:
     ticks: dict[str, int]  # table -> the runs' iterations
     arenas: dict[str, str]  # table -> the scenario its runs used (the table's, or --arena's)
     by_seed: dict[tuple[str, bool], dict[int, dict]]  # the totals again, by seed
+    ablate: str = ""  # the part of the pheromone mechanism its runs switched off, if any
 
     @property
     def label(self) -> str:
         """The profile and seeds, and any table run in an arena other than the paper's."""
         moved = "".join(f", {t.replace('table', 'Table ')} in `{a}`"
                         for t, a in sorted(self.arenas.items()) if a != TABLES[t].scenario)
-        return f"`{self.profile}` (seeds {self.seeds[0]}–{self.seeds[-1]}{moved})"
+        off = f", without {self.ablate}" if self.ablate else ""
+        return f"`{self.profile}` (seeds {self.seeds[0]}–{self.seeds[-1]}{moved}{off})"
 
     def distance(self, pheromone: bool = False) -> float | None:
         """calibrate's distance of one arm to the paper's nine cells of that arm (None when
@@ -99,7 +101,7 @@ def load_experiment(out: Path) -> Experiment:
     ticks: dict[str, int] = {}
     by_seed: dict[tuple[str, bool], dict[int, dict]] = {}
     arenas: dict[str, set[str]] = {}
-    profiles, seeds = set(), set()
+    profiles, seeds, ablations = set(), set(), set()
     for path in sorted(out.glob("runs/*/*-seed*/summary.json")):
         summary = json.loads(path.read_text())
         table = path.parent.parent.name
@@ -112,6 +114,7 @@ def load_experiment(out: Path) -> Experiment:
         arenas.setdefault(table, set()).add(str(summary.get("scenario", TABLES[table].scenario)))
         profiles.add((summary.get("profile") or {}).get("name", "?"))
         seeds.add(int(summary["seed"]))
+        ablations.add(str(summary.get("ablate", "")))
         test = path.parent / LEARNING_FILE
         if test.is_file():
             doc = json.loads(test.read_text())
@@ -125,7 +128,7 @@ def load_experiment(out: Path) -> Experiment:
                          "folder?)")
     return Experiment(out, "/".join(sorted(profiles)), tuple(sorted(seeds)), totals, learning,
                       robots, ticks, {t: "/".join(sorted(a)) for t, a in arenas.items()},
-                      by_seed)
+                      by_seed, "/".join(sorted(a for a in ablations if a)))
 
 
 def _mean(value: float | None, column: str) -> str:

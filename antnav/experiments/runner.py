@@ -86,6 +86,8 @@ class RunSpec:
     # How the robots' rules change (robot.brain.Learning): "learn", or a control ("frozen",
     # "random", "random-slots") run on the same seeds to tell learning from rewriting.
     control: str = "learn"
+    # One part of the pheromone mechanism switched off (robot.brain.ABLATIONS; "" none).
+    ablate: str = ""
 
     @property
     def work(self) -> int:
@@ -118,11 +120,15 @@ def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profil
 def plan_runs(group: str, scenario: str, robots: int, ticks: int, seeds, out: Path,
               profile: Profile, arms: tuple[bool, ...] = (True, False), variant: str = "",
               arena: Scenario | None = None, learning: str = "",
-              learning_cache: Path | None = None, control: str = "learn") -> list[RunSpec]:
+              learning_cache: Path | None = None, control: str = "learn",
+              ablate: str = "") -> list[RunSpec]:
     """The runs of one group (a table, or a scenario), in OUT/runs/GROUP/{on,off}-seedNN."""
     return [RunSpec(group, scenario, robots, ticks, seed, pheromone,
                     out / "runs" / group / f"{'on' if pheromone else 'off'}-seed{seed:02d}",
-                    profile, variant, learning, learning_cache, arena, control)
+                    profile, variant, learning, learning_cache, arena, control,
+                    # without pheromone there is no mechanism to ablate: the off run is the
+                    # whole mechanism's off run, the same run
+                    ablate if pheromone else "")
             for seed in seeds for pheromone in arms]
 
 
@@ -159,7 +165,7 @@ def simulated(spec: RunSpec) -> bool:
             and s.get("seed") == spec.seed and s.get("pheromone") == spec.pheromone
             and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots
             and (s.get("profile") or {}).get("hash") == spec.profile.values_hash()
-            and control_of(s) == spec.control)
+            and control_of(s) == spec.control and s.get("ablate", "") == spec.ablate)
 
 
 def control_of(summary: dict[str, Any]) -> str:
@@ -175,14 +181,15 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
     """One in-process run, written like ``launch.py --inprocess`` writes it (no picture), and
     its learning test when the spec asks for one. Returns the spec, its wall time and its CPU
     time (which a busy machine does not inflate)."""
-    from antnav.robot.brain import learning_mode
+    from antnav.robot.brain import ablation, learning_mode
     from antnav.swarm import Swarm  # the simulation and numba: only where a run is computed
 
     started, cpu = time.perf_counter(), time.process_time()
     if not simulated(spec):
         swarm = Swarm(spec.arena or spec.scenario, spec.robots, spec.seed, spec.pheromone,
                       spec.profile, ticks=spec.ticks,
-                      learning=learning_mode(spec.control, "control"))
+                      learning=learning_mode(spec.control, "control"),
+                      ablate=ablation(spec.ablate))
         swarm.run()
         swarm.write(spec.out, render=False)
     if spec.learning:

@@ -62,7 +62,7 @@ def sweep(tables: Sequence[str] | None = None, *,
           progress: TextIO | bool | None = True, learning: str = "",
           learning_cache: str | Path | None = None,
           arenas: Mapping[str, str | Path] | None = None,
-          control: bool | str = True) -> SweepResult:
+          control: bool | str = True, ablate: str = "") -> SweepResult:
     """Plan and run every (table or scenario, seed, arm) run, resume what is on disk, and
     return the runs as one table (:class:`~antnav.experiments.sweep_table.SweepResult`: a
     row per run with its totals; ``.to_pandas()``; ``.load(i)`` opens a run as an
@@ -104,6 +104,8 @@ def sweep(tables: Sequence[str] | None = None, *,
     - ``control``: the robots' learning, as :class:`antnav.Swarm`'s ``learning``: True (they
       learn), or a control on the same seeds: False (frozen rules), ``"random"`` (each event
       rewrites the rules the learner would, with random content) or ``"random-slots"``.
+    - ``ablate``: one part of the pheromone mechanism switched off in every run (as
+      :class:`antnav.Swarm`'s ``ablate``).
 
     A wrong type is a TypeError and a bad value a ValueError (or ProfileError,
     ScenarioError), each one line naming the parameter; and
@@ -118,7 +120,7 @@ def sweep(tables: Sequence[str] | None = None, *,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
                        out=folder, learning=learning,
                        learning_cache=None if learning_cache is None else Path(learning_cache),
-                       arenas=arenas, control=control)
+                       arenas=arenas, control=control, ablate=ablate)
     jobs, stream = _run_options(jobs, progress)  # refused before the folder is claimed
     claim_folder(folder, specs, overwrite=overwrite, given=out)
     return run_sweep(specs, jobs=jobs, cluster=cluster, keep_going=keep_going,
@@ -171,6 +173,7 @@ def _run_record(spec: RunSpec, out: Path) -> dict[str, Any]:
             "seed": spec.seed, "pheromone": spec.pheromone,
             "profile": spec.profile.values_hash(), "learning": spec.learning,
             **({} if spec.control == "learn" else {"control": spec.control}),
+            **({"ablate": spec.ablate} if spec.ablate else {}),
             "arena": None if spec.arena is None else scenario_to_toml(spec.arena)}
 
 
@@ -199,7 +202,7 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
                out: Path = Path("runs/sweep"), learning: str = "",
                learning_cache: Path | None = None,
                arenas: Mapping[str, str | Path] | None = None,
-               control: bool | str = True) -> list[RunSpec]:
+               control: bool | str = True, ablate: str = "") -> list[RunSpec]:
     """The runs :func:`sweep` would make, in its order (nothing runs; see its arguments)."""
     from antnav.world.scenario import Scenario  # numpy: not on import
 
@@ -227,10 +230,10 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     for i, s in enumerate(scenarios):
         if not isinstance(s, str | os.PathLike | Scenario):
             raise TypeError(f"scenarios[{i}] must be a name, a file or a Scenario, got {s!r}")
-    from antnav.robot.brain import learning_mode
+    from antnav.robot.brain import ablation, learning_mode
 
     test = {"learning": learning, "learning_cache": learning_cache,
-            "control": learning_mode(control, "control")}
+            "control": learning_mode(control, "control"), "ablate": ablation(ablate)}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
     unknown = [t for t in tables if t not in TABLES]
