@@ -369,9 +369,24 @@ class Brain:
     # -- persistence (rule base and counters, for robots that come back) ---
 
     def state(self) -> dict:
+        """Everything a brain carries from one tick to the next, between two ticks: a brain
+        restored from it decides every later tick as this one would (robot/persistence.py's
+        replay relies on it; tests/test_brain.py checks it). ``between_ticks`` is the part
+        of it the first checkpoints did not have (a brain restored without it keeps its rule
+        base and counters, and starts a new stretch)."""
         return {"rules": self.rules.state(), "stats": self.stats.to_dict(),
                 "consecutive_captures": self.consecutive_captures, "seq": self._seq,
-                "rng": self.rng.bit_generator.state}
+                "rng": self.rng.bit_generator.state,
+                "between_ticks": {
+                    "usage": [int(u) for u in self._usage],
+                    "strength": [float(v) for v in self._strength],
+                    "last_winner": int(self._last_winner), "last_turn": float(self._last_turn),
+                    "last_light": float(self._last_light),
+                    "turns": [float(t) for t in self._turns], "turn_sum": float(self._turn_sum),
+                    "steps_since_capture": int(self._steps_since_capture),
+                    "recent": [[float(x), float(y)] for x, y in self._recent],
+                    "trajectory": [[float(x), float(y)] for x, y in self._trajectory],
+                    "trail_open": bool(self._trail_open)}}
 
     def load_state(self, state: dict) -> None:
         self.rules.load_state(state["rules"])
@@ -379,6 +394,30 @@ class Brain:
         self.consecutive_captures = int(state["consecutive_captures"])
         self._seq = int(state["seq"])
         self.rng.bit_generator.state = state["rng"]
+        between = state.get("between_ticks")
+        if between is not None:
+            self._load_between_ticks(between)
+
+    def _load_between_ticks(self, b: dict) -> None:
+        n = self.config.population
+        usage = [int(u) for u in b["usage"]]
+        strength = [float(v) for v in b["strength"]]
+        if len(usage) != n or len(strength) != n:
+            raise ValueError(f"usage and strength must hold {n} rules")
+        last_winner = int(b["last_winner"])
+        if not -1 <= last_winner < n:
+            raise ValueError(f"last_winner {last_winner} is not a rule")
+        turns = [float(t) for t in b["turns"]]
+        recent = [(float(x), float(y)) for x, y in b["recent"]]
+        trajectory = [(float(x), float(y)) for x, y in b["trajectory"]]
+        self._usage, self._strength, self._last_winner = usage, strength, last_winner
+        self._last_turn, self._last_light = float(b["last_turn"]), float(b["last_light"])
+        self._turns = deque(turns, maxlen=self.config.monotony_turn_window)
+        self._turn_sum = float(b["turn_sum"])
+        self._steps_since_capture = int(b["steps_since_capture"])
+        self._recent = deque(recent, maxlen=self.config.retrace_steps)
+        self._trajectory = trajectory
+        self._trail_open = bool(b["trail_open"])
 
 
 def _path_length(points: list[tuple[float, float]]) -> float:

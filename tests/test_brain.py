@@ -760,3 +760,35 @@ def test_a_frozen_brain_acts_on_events_but_never_rewrites_a_rule():
     assert frozen.rules.state() == start and frozen.stats.evolutions == 0
     assert learner.rules.state() != start and learner.stats.evolutions == 3
     assert frozen.stats.collisions == frozen.stats.captures == frozen.stats.monotony == 1
+
+
+def test_a_brain_restored_between_two_ticks_decides_every_later_tick_as_the_original():
+    """state() holds everything a brain carries between ticks: a brain restored from it (as
+    a restarted robot is, before replaying its journal) answers every later Sense with the
+    same Act and the same deposits as the brain that went on (robot/persistence.py)."""
+    import antnav
+
+    swarm = antnav.Swarm(scenario="fig6b", robots=3, seed=300)
+    trace: list = []
+    swarm.observe(lambda s: trace.append(
+        {rid: Sense.from_wire(sense.to_wire()) for rid, sense in s.senses.items()}))
+    swarm.run(1200)
+    first = swarm.brains[1]
+    body, config = first.body, first.config
+
+    def fresh():
+        return Brain(1, 300, config, body, pheromone=True)
+
+    def tick(brain, sense):
+        return brain.observe(sense), brain.decide(sense.reading or None)
+
+    going = fresh()
+    restored = None
+    for t, senses in enumerate(trace):
+        if t in (0, 137, 600, 1001):  # restored again and again, through JSON, mid-stretch
+            restored = fresh()
+            restored.load_state(json.loads(json.dumps(going.state())))
+        expected = tick(going, senses[1])
+        assert tick(restored, senses[1]) == expected, f"tick {t}"
+    assert restored.state() == going.state()
+    assert going.stats.evolutions > 0 and going.stats.captures + going.stats.collisions > 0
