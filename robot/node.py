@@ -117,17 +117,25 @@ class RobotNode:
         self._answered: tuple[Sense, bytes] | None = None
         run = info.get("run")
         self.run_id = run if isinstance(run, str) else None
+        self._last_tick = -1
+        # The journal of the ticks played since the last checkpoint (robot/persistence.py),
+        # its generation, and the tick a restarted robot goes on from (None: not restarted
+        # from a journal, or already gone on).
+        self._journal: persistence.Journal | None = None
+        self._journal_gen = 0
+        self._resume_tick: int | None = None
         if self.checkpoint is not None and self.checkpoint.exists():
             try:
                 header = persistence.load(self.brain, self.checkpoint, run=self.run_id)
                 log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
                             "evolutions so far)", robot, self.checkpoint, header["tick"],
                             self.brain.stats.evolutions)
+                if header["journal"] is not None:
+                    self._replay(header["journal"], header["next_tick"])
             except persistence.OtherRunCheckpoint as exc:
                 # A folder reused across runs: this run starts from nothing, as the paper's
                 # robots do; the old file is replaced at the first save.
                 log.warning("robot %d starts with a fresh rule base: %s", robot, exc)
-        self._last_tick = -1
         self.finished = False
         self.stopped = False  # stop() was asked: it leaves the run rather than vanishing
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -264,9 +272,39 @@ class RobotNode:
             return None
         return sense
 
-    def save_checkpoint(self) -> None:
-        if self.checkpoint is not None and self._last_tick >= 0:
-            persistence.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id)
+    def _replay(self, gen: int, next_tick: int) -> None:
+        """Play the checkpoint's journal through the brain again, as it was played: the brain
+        ends as it was after the journal's last tick, which a robot killed mid-run then goes
+        on from. Nothing is sent: those ticks' deposits were acknowledged and their Acts sent
+        before they were journaled; the last one's Act is kept for the world's resend."""
+        assert self.checkpoint is not None
+        path = persistence.journal_path(self.checkpoint, gen)
+        records = persistence.read_journal(path)
+        for sense, reading in records:
+            self.brain.observe(sense)
+            act = encode(self.brain.decide(reading if self.brain.pheromone else None))
+            self._answered = (sense, act)
+            self._last_tick = sense.tick
+        self._journal_gen = gen
+        self._journal = persistence.Journal(path, fresh=False)
+        self._resume_tick = records[-1][0].tick + 1 if records else next_tick
+        log.warning("robot %d replayed %d ticks from its journal; going on from tick %d",
+                    self.robot, len(records), self._resume_tick)
+
+    def save_checkpoint(self, next_tick: int | None = None) -> None:
+        """The brain as it is now, which is the state before tick ``next_tick`` (the tick
+        after the last one played, unless told), and a new, empty journal going on from it."""
+        if self.checkpoint is None or self._last_tick < 0:
+            return
+        gen = self._journal_gen + 1
+        journal = persistence.Journal(persistence.journal_path(self.checkpoint, gen), fresh=True)
+        persistence.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id,
+                         journal=gen,
+                         next_tick=self._last_tick + 1 if next_tick is None else next_tick)
+        old, self._journal, self._journal_gen = self._journal, journal, gen
+        if old is not None:
+            old.close()
+            old.path.unlink(missing_ok=True)
 
     def stop(self) -> None:
         """Leave the run for good (its operator's Ctrl-C): the world is told, so it frees the
@@ -282,14 +320,23 @@ class RobotNode:
         if answered is not None and sense.tick == answered[0].tick and sense == answered[0]:
             self._act.put(answered[1])  # sent again: our Act may have been lost on the way
             return
-        if self._last_tick < 0:
+        if self._resume_tick is not None:
+            # Restarted from its journal: on the tick it died in (its deposits, if any went
+            # out, have the same numbers and contents, so the store takes them as duplicates)
+            # it is the robot that died. On any other (a world that went on without it, or
+            # went back to its own checkpoint) it numbers its deposits as below.
+            if sense.tick != self._resume_tick:
+                self.brain.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
+            self._resume_tick = None
+        elif self._last_tick < 0:
             # A robot that (re)starts mid-run numbers its deposits above any its earlier
             # incarnation can have used (at most 3 batches a tick, and that incarnation may
             # have deposited for this very tick), so none is a "duplicate".
             self.brain.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
         self._last_tick = sense.tick
-        if self.checkpoint is not None and sense.tick % CHECKPOINT_EVERY == 0:
-            self.save_checkpoint()
+        if self.checkpoint is not None and (sense.tick % CHECKPOINT_EVERY == 0
+                                            or self._journal is None):
+            self.save_checkpoint(next_tick=sense.tick)
         if self.snapshot_dir is not None and sense.tick in self._snapshots:
             rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick, self.brain.rules)
         deposits = self.brain.observe(sense)
@@ -308,6 +355,9 @@ class RobotNode:
             time.sleep(self.think_s)
         act = encode(self.brain.decide(reading))
         self._answered = (sense, act)
+        if self._journal is not None:  # before the Act goes: the world may move on with it
+            self._journal.append(encode(sense), None if reading is None
+                                 else (reading.kind, reading.concentration))
         self._act.put(act)
 
     def _collect_reading(self, replies, query: PheromoneQuery) -> PheromoneReading | None:

@@ -206,3 +206,38 @@ def test_a_run_whose_every_process_was_killed_loads_as_its_last_checkpoint(tmp_p
     assert len(run.events) == 0 or run.events["tick"].max() < ticks
     with pytest.raises(ValueError, match="no final field"):
         run.plot()
+
+
+def test_a_killed_robot_is_restarted_and_the_run_is_the_undisturbed_one(tmp_path):
+    """SIGKILL of a robot mid-run: the launcher restarts it, it replays the ticks it played
+    since its checkpoint and answers the tick the world waits for as the dead one would
+    have; summary, events, trails and field equal an in-process run of the seed."""
+    common = ("--robots", "3", "--scenario", "fig6b", "--ticks", "2000", "--seed", "300")
+    out = tmp_path / "dist"
+    launch = Launch(*common, "--checkpoint-every", "100", "--out", str(out))
+    try:
+        assert wait_until(lambda: ticks_done(out) >= 700, 60)
+        pid = launch.pid_of("robot", 1)
+        assert pid is not None
+        _kill(pid)
+        assert wait_until(lambda: (launch.pid_of("robot", 1) or pid) != pid, 20)
+        code, err = launch.finish()
+    finally:
+        launch.close()
+    assert code == 0, err
+    assert "robot 1 died (signal 9); restarting it (restart 1 of 5)" in err
+    robot_log = (out / "logs" / "robot-1.log").read_text()
+    replayed = re.search(r"replayed (\d+) ticks from its journal; going on from tick (\d+)",
+                         robot_log)
+    assert replayed, robot_log
+    assert int(replayed[2]) >= 700
+
+    inproc = Launch(*common, "--inprocess", "--out", str(tmp_path / "inproc"))
+    code, err = inproc.finish()
+    assert code == 0, err
+    a, b = load_summary(out), load_summary(tmp_path / "inproc")
+    for s in (a, b):
+        s.pop("rejections", None)  # counted by the world server only
+    assert comparable(a) == comparable(b)
+    for name in (FIELD_FILE, "events.csv", "trails.csv"):
+        assert (out / name).read_text() == (tmp_path / "inproc" / name).read_text(), name

@@ -1,7 +1,7 @@
 """A planned run as separate processes over Zenoh: the world, the pheromone store, a process
 per robot (and the viewer, the ROS 2 side when asked), watched until the world has written
-its results; a store or world that dies mid-run is restarted from its state on disk
-(docs/RELIABILITY.md)."""
+its results; a store, world or (in lockstep) robot that dies mid-run is restarted from its
+state on disk (docs/RELIABILITY.md)."""
 
 from __future__ import annotations
 
@@ -41,13 +41,17 @@ MAX_RESTARTS = 5
 
 
 class Supervisor:
-    """The world and the store of a distributed run, restarted when they die mid-run, and the
-    viewer, whose failure ends the run (a recording world waits for it)."""
+    """The world and the store of a distributed run, restarted when they die mid-run, the
+    launcher's robots too when their seats are kept (``robots``: the children to restart, by
+    id; empty when not), and the viewer, whose failure ends the run (a recording world waits
+    for it)."""
 
     def __init__(self, procs: Processes, world: Child, store: Child | None, out: Path,
-                 progress: Reporter, viewer: Child | None = None) -> None:
+                 progress: Reporter, viewer: Child | None = None,
+                 robots: dict[int, Child] | None = None) -> None:
         self.procs, self.world, self.store = procs, world, store
         self.out, self.progress, self.viewer = out, progress, viewer
+        self.robots: dict[int, Child] = dict(robots or {})
         self.failure: str | None = None  # why the launcher ended the run, if it did
 
     def supervise(self) -> None:
@@ -68,6 +72,28 @@ class Supervisor:
             self.progress.message(f"the world died (exit {code}); restarting it from its "
                                   f"last checkpoint")
             self.world = self.procs.restart(self.world, "--resume")
+        if self.world.alive:
+            for rid, robot in list(self.robots.items()):
+                if not robot.alive:
+                    self._robot_died(rid, robot)
+
+    def _robot_died(self, rid: int, robot: Child) -> None:
+        """Restart a robot that was killed or crashed: it replays its journal and goes on
+        from the tick the world waits for. One that ended by itself is left alone: it
+        finished or left (exit 0), was given a bad command line (2) or gave up (3)."""
+        code = robot.process.returncode
+        if code in (0, 2, GAVE_UP):
+            del self.robots[rid]
+            return
+        how = f"signal {-code}" if code < 0 else f"exit {code}"
+        if robot.restarts < MAX_RESTARTS:
+            self.progress.message(f"robot {rid} died ({how}); restarting it "
+                                  f"(restart {robot.restarts + 1} of {MAX_RESTARTS})")
+            self.robots[rid] = self.procs.restart(robot)
+        else:
+            self.progress.message(f"robot {rid} died {MAX_RESTARTS + 1} times; not restarting "
+                                  f"it again (the world keeps its seat)")
+            del self.robots[rid]
 
     def viewer_failed(self) -> bool:
         """Whether the viewer died with an error (its reason kept in ``failure``)."""
@@ -240,14 +266,20 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
                             "--width", str(scenario.width), "--height", str(scenario.height),
                             "--run-config", str(config_path),
                             *level)
+        own: dict[int, Child] = {}
         for rid in range(robots):
             if rid in ros2.driven(args):  # played by the ROS 2 drive, started below
                 continue
-            procs.start(f"robot-{rid}", "antnav.robot", *exposed.robot_args(rid), "--run", run_id,
-                        "--checkpoint-dir", str(out / "robots"), *give_up, *level)
+            own[rid] = procs.start(f"robot-{rid}", "antnav.robot", *exposed.robot_args(rid),
+                                   "--run", run_id, "--checkpoint-dir", str(out / "robots"),
+                                   *give_up, *level)
         viewer = _start_viewer(args, procs, exposed, level, shown, recorder_zid)
         ros2.start(args, procs, exposed.connect, level, run_id, shown.message)
-        swarm = Supervisor(procs, world, store, out, shown, viewer)
+        # A robot that dies is restarted where its seat is kept for it: in lockstep, unless
+        # --presence-grace lets the world go on without it (docs/RELIABILITY.md).
+        keeps_seats = not args.realtime and args.presence_grace is None
+        swarm = Supervisor(procs, world, store, out, shown, viewer,
+                           robots=own if keeps_seats else None)
         session = _connect(exposed, swarm, interrupted)
         finished = False
         if session is not None:
