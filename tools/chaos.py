@@ -11,9 +11,9 @@ With ``--peer`` it instead runs one lockstep run with one bad, slow or noisy pee
     python tools/chaos.py --peer reads                 # reads for ticks out of order
 
 Starts a distributed run (``antnav run``, as ``python launch.py``), then every few seconds
-SIGKILLs a random robot process and starts it again (it rejoins with its checkpointed rule
-base); the pheromone store is SIGKILLed ``--store-kills`` times and the world
-``--world-kills`` times (the launcher restarts both).
+SIGKILLs a random robot process, which the launcher restarts (it replays its journal and
+goes on from the tick it died in); the pheromone store is SIGKILLed ``--store-kills`` times
+and the world ``--world-kills`` times (the launcher restarts them too).
 At the end it prints what it did and what the run's summary says, and exits 0 when the run
 completed.
 """
@@ -34,6 +34,7 @@ from pathlib import Path
 from antnav.base import values
 from antnav.base.console import Parser, checked
 from antnav.base.transport import free_port
+from antnav.launcher.distributed import MAX_RESTARTS
 from antnav.launcher.processes import children_of, cmdline, program_of, robot_id_of
 from antnav.reliability.launched import launch, ticks_done
 from antnav.reliability.peer_runs import PEERS, peer_run
@@ -44,7 +45,6 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--robots", type=int, default=5)
     p.add_argument("--ticks", type=int, default=20_000)
     p.add_argument("--every", type=float, default=3.0, help="seconds between robot kills")
-    p.add_argument("--down", type=float, default=1.0, help="seconds a killed robot stays down")
     p.add_argument("--store-kills", type=int, default=2)
     p.add_argument("--world-kills", type=int, default=0,
                    help="times the world is SIGKILLed (the launcher restarts it from its "
@@ -113,7 +113,7 @@ class ChaosRun:
                         for module, n in (("pheromone", args.store_kills),
                                           ("world", args.world_kills))}
         self.kills = {"robot": 0, "pheromone": 0, "world": 0}
-        self.mine: dict[int, subprocess.Popen] = {}  # robots this script restarted
+        self.robot_kills: dict[int, int] = {}
         self.log: list[str] = []
         self.launcher_err = tempfile.TemporaryFile("w+")  # a pipe nobody reads would block it
         self.launch: subprocess.Popen | None = None
@@ -126,9 +126,7 @@ class ChaosRun:
 
     def robot_pids(self) -> dict[int, int]:
         pids = {}
-        candidates = children_of(self.launch.pid) + [p.pid for p in self.mine.values()
-                                                     if p.poll() is None]
-        for pid in candidates:
+        for pid in children_of(self.launch.pid):
             rid = robot_id_of(cmdline(pid))
             if rid is not None:
                 pids[rid] = pid
@@ -147,23 +145,17 @@ class ChaosRun:
                         break
 
     def kill_robot(self) -> None:
-        """SIGKILL a random robot and start it again after ``--down`` seconds."""
-        pids = self.robot_pids()
+        """SIGKILL a random robot, which the launcher restarts (at most MAX_RESTARTS times a
+        robot, so a robot killed that often is spared)."""
+        pids = {rid: pid for rid, pid in self.robot_pids().items()
+                if self.robot_kills.get(rid, 0) < MAX_RESTARTS}
         if not pids:
             return
         rid = self.rng.choice(sorted(pids))
         os.kill(pids[rid], signal.SIGKILL)
         self.kills["robot"] += 1
+        self.robot_kills[rid] = self.robot_kills.get(rid, 0) + 1
         self.say(f"killed robot {rid} (pid {pids[rid]})")
-        time.sleep(self.args.down)
-        if self.launch.poll() is None:
-            self.mine[rid] = subprocess.Popen(
-                [sys.executable, "-m", "antnav.robot", "--connect", self.endpoint, "--id",
-                 str(rid), "--checkpoint-dir", str(self.out / "robots"),
-                 "--log-level", "WARNING"],
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=open(self.out / "logs" / f"robot-{rid}.log", "ab"))
-            self.say(f"restarted robot {rid}")
 
     def run(self) -> int:
         """The run with its kills, then the report; 0 when the run completed."""
@@ -190,20 +182,12 @@ class ChaosRun:
     def stop(self) -> None:
         if self.launch.poll() is None:
             self.launch.kill()
-        for proc in self.mine.values():
-            if proc.poll() is None:
-                proc.terminate()
-        for proc in self.mine.values():
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
 
     def report(self, err: str, wall: float) -> int:
         summary = json.loads((self.out / "summary.json").read_text())
         print("\n--- chaos report ---")
         print(f"launcher exit {self.launch.returncode}, {wall:.0f} s wall; "
-              f"{self.kills['robot']} robot kills (each restarted after {self.args.down:g} s), "
+              f"{self.kills['robot']} robot kills (each restarted by the launcher), "
               f"{self.kills['pheromone']} store kills, {self.kills['world']} world kills")
         print("launcher said:", *[line for line in err.replace("\r", "\n").splitlines()
                                   if line and not line.startswith("tick")], sep="\n  ")
