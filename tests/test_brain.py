@@ -16,6 +16,8 @@ from antnav.base.protocol import (
     Event,
     PheromoneReading,
     Sense,
+    SenseReading,
+    encode,
 )
 from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.robot import evolution, rulebase
@@ -372,7 +374,8 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
     path = persistence.path_for(tmp_path, 3)
     persistence.save(a, path, tick=5)
     b = Brain(3, seed=42)
-    assert persistence.load(b, path) == {"robot": 3, "tick": 5, "run": None}
+    assert persistence.load(b, path) == {"robot": 3, "tick": 5, "run": None, "journal": None,
+                                         "next_tick": None}
     assert b.rules.state() == a.rules.state() and b.stats == a.stats
     assert b.state()["seq"] == a.state()["seq"] == 1
     assert b.rng.random() == a.rng.random()
@@ -792,3 +795,26 @@ def test_a_brain_restored_between_two_ticks_decides_every_later_tick_as_the_orig
         assert tick(restored, senses[1]) == expected, f"tick {t}"
     assert restored.state() == going.state()
     assert going.stats.evolutions > 0 and going.stats.captures + going.stats.collisions > 0
+
+
+def test_a_journal_gives_back_its_ticks_and_cuts_a_torn_last_one(tmp_path):
+    from antnav.robot import persistence
+
+    a = _learnt(Brain(3, seed=1))
+    path = persistence.path_for(tmp_path, 3)
+    persistence.save(a, path, tick=5, journal=2, next_tick=6)
+    assert persistence.load(Brain(3, seed=1), path)["journal"] == 2
+    journal = persistence.Journal(persistence.journal_path(path, 2), fresh=True)
+    senses = [sense(6), sense(7, events=[collision()])]
+    journal.append(encode(senses[0]), ("attractive", 12))
+    journal.append(encode(senses[1]), None)
+    journal.close()
+    file = persistence.journal_path(path, 2)
+    whole = file.read_bytes()
+    file.write_bytes(whole + whole[:7])  # a kill in the middle of the next record
+    records = persistence.read_journal(file)
+    assert [s for s, _ in records] == senses
+    assert records[0][1] == SenseReading(kind="attractive", concentration=12)
+    assert records[1][1] is None
+    assert file.read_bytes() == whole  # the torn record is cut, so appends go on after it
+    assert persistence.read_journal(tmp_path / "none") == []
