@@ -58,6 +58,11 @@ class TableFigures:
     mean_speed: float | None  # d.u. per robot-iteration, the learner's
     control_mean_speed: float | None
     collisions_per_robot_iteration: float
+    # The learning test (frozen trials) of the final rule bases, summed over the runs: the
+    # learner's, the control's, and the random ones both started from (None: not run).
+    test_learner: int | None = None
+    test_control: int | None = None
+    test_random: int | None = None
 
 
 @dataclass(frozen=True)
@@ -135,8 +140,21 @@ def _robots(folder: Path) -> dict[tuple[str, int], dict]:
     return out
 
 
+def _tests(folder: Path) -> tuple[int, int] | None:
+    """The learning test's final (learnt, random) captures summed over a table's runs."""
+    finals = []
+    for path in sorted(folder.glob("*/learning.json")):
+        final = json.loads(path.read_text()).get("final") or {}
+        if "learnt" in final:
+            finals.append((int(final["learnt"]), int(final["random"])))
+    if not finals or len(finals) != len(list(folder.glob("*/summary.json"))):
+        return None
+    return sum(a for a, _ in finals), sum(b for _, b in finals)
+
+
 def table_figures(learner: Path, control: Path, ticks: int) -> TableFigures:
     mine, theirs = _robots(learner), _robots(control)
+    tested, tested_control = _tests(learner), _tests(control)
     keys = sorted(set(mine) & set(theirs))
     caps = [(mine[k]["captures"], theirs[k]["captures"]) for k in keys]
     cols = [(mine[k]["collisions"], theirs[k]["collisions"]) for k in keys]
@@ -150,7 +168,10 @@ def table_figures(learner: Path, control: Path, ticks: int) -> TableFigures:
         collisions=sum(a for a, _ in cols), control_collisions=sum(b for _, b in cols),
         captures_p=paired(caps).p, collisions_p=paired(cols).p, robots=len(keys),
         mean_speed=speed(mine, keys), control_mean_speed=speed(theirs, keys),
-        collisions_per_robot_iteration=sum(a for a, _ in cols) / max(1, len(keys) * ticks))
+        collisions_per_robot_iteration=sum(a for a, _ in cols) / max(1, len(keys) * ticks),
+        test_learner=None if tested is None else tested[0],
+        test_control=None if tested_control is None else tested_control[0],
+        test_random=None if tested is None else tested[1])
 
 
 def quarter_captures(folder: Path, ticks: int) -> list[float]:
@@ -167,6 +188,13 @@ def quarter_captures(folder: Path, ticks: int) -> list[float]:
 
 def _p(p: float | None) -> str:
     return "—" if p is None else f"{p:.2g}"
+
+
+def _test(f: TableFigures) -> str:
+    if f.test_learner is None:
+        return "—"
+    return f"{f.test_learner} / {'—' if f.test_control is None else f.test_control} / " \
+           f"{f.test_random}"
 
 
 def _speed(v: float | None) -> str:
@@ -196,12 +224,15 @@ def render(doc: dict, ranked: list[Candidate]) -> str:
               "Wilcoxon signed-rank, paired per robot, two-sided)", "",
               f"Mean speed in d.u. a robot-iteration; the paper's Table 4 on arm implies at "
               f"least {doc['paper_mileage']:.2f} on intact trails alone.", "",
+              "The learning test: captures in the frozen trials of the final rule bases, the "
+              "learner's / the control's / the random ones both started from.", "",
               "| candidate | table | captures: learner / control (p) | collisions: learner / "
-              "control (p) | mean speed: learner / control |", "|---|---|---|---|---|"]
+              "control (p) | mean speed: learner / control | learning test |",
+              "|---|---|---|---|---|---|"]
     for c in ranked:
         for table, f in c.tables.items():
             lines.append(f"| `{c.name}` | {table} | {f.captures} / {f.control_captures} "
                          f"({_p(f.captures_p)}) | {f.collisions} / {f.control_collisions} "
                          f"({_p(f.collisions_p)}) | {_speed(f.mean_speed)} / "
-                         f"{_speed(f.control_mean_speed)} |")
+                         f"{_speed(f.control_mean_speed)} | {_test(f)} |")
     return "\n".join(lines) + "\n"
