@@ -359,7 +359,9 @@ def test_tables_restricts_the_runs_and_a_variant_can_replace_a_tables_arena(tmp_
     (tmp_path / "narrow.toml").write_text(ARENA)
     variants = tmp_path / "arenas.toml"
     variants.write_text(ARENA_VARIANTS)
-    done = calibrate(tmp_path / "out", variants, "--tables", "table3")
+    # --arena sets the arena of every variant that names none (the base here, which would
+    # otherwise run Table 3 in fig6a-wide); the variant keeps its own.
+    done = calibrate(tmp_path / "out", variants, "--tables", "table3", "--arena", "table3=fig6a")
     assert done.returncode == 0, done.stderr
     out = tmp_path / "out"
     summaries = {p.relative_to(out).parts[1]: json.loads(p.read_text())

@@ -163,6 +163,6 @@ def test_a_table_run_in_another_arena_is_named_in_the_labels(tmp_path):
     assert _row(text, "| table |")[3:] == ["`handmade` (seeds 1–5): off → on", "p",
                                             "`handmade` (seeds 1–5, Table 3 in "
                                             "`fig6a-small-obstacle`): off → on", "p"]
-    assert _row(text, "| 3 (`fig6a`, `fig6a-small-obstacle`) | Capture |")[3:] == \
+    assert _row(text, "| 3 (`fig6a-small-obstacle`, `fig6a-wide`) | Capture |")[3:] == \
         ["14.0 → 14.0 (+0.0 %)", "1.000", "14.0 → 14.0 (+0.0 %)", "1.000"]
     assert _row(text, "| 2 (`fig4`) | Capture |")[5:] == ["—", "—"]  # no Table 2 runs there

@@ -61,7 +61,7 @@ def legs(s: Scenario) -> list[tuple[Target, Target]]:
 
 
 def test_builtin_names() -> None:
-    assert NAMES == ["fig4", "fig6a", "fig6a-small-obstacle", "fig6b"]
+    assert NAMES == ["fig4", "fig6a", "fig6a-small-obstacle", "fig6a-wide", "fig6b"]
     for name, s in BUILTIN_SCENARIOS.items():
         assert s.name == name
         assert load_scenario(name) is s

@@ -107,7 +107,7 @@ def test_a_tables_arena_can_be_replaced_and_a_bad_one_is_one_line(tmp_path):
     plain = plan_sweep(["table3", "table4"], seeds=1, scale=0.01, out=tmp_path)
     moved = plan_sweep(["table3", "table4"], seeds=1, scale=0.01, out=tmp_path,
                        arenas={"table3": "fig6a-small-obstacle"})
-    assert [s.scenario for s in plain] == ["fig6a", "fig6a", "fig6b", "fig6b"]
+    assert [s.scenario for s in plain] == ["fig6a-wide", "fig6a-wide", "fig6b", "fig6b"]
     assert [s.scenario for s in moved] == ["fig6a-small-obstacle"] * 2 + ["fig6b"] * 2
     assert [(s.out, s.robots, s.ticks) for s in moved] == \
         [(s.out, s.robots, s.ticks) for s in plain]
