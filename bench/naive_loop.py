@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 import pymunk
-from antnav.base.settings.world_config import BodyConfig
 
+from antnav.base.settings.world_config import BodyConfig
 from antnav.world.scenario import free_start_poses, load_scenario
 
 POPULATION = 100  # rules per robot, as the default profile

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from antnav import Swarm
+from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 from antnav.experiments import controls
 from antnav.experiments.stats import holm
 from antnav.robot import evolution
-from antnav.robot.brain import Brain, learning_mode
+from antnav.robot.brain import learning_mode
 from antnav.robot.rules import RulePopulation
-from antnav.base.settings.brain_config import BodyInfo, BrainConfig
 
 
 def test_learning_modes_are_named_and_a_wrong_one_is_refused():
@@ -86,8 +86,10 @@ def _run(folder, name, per_robot, events=()):
 
 def test_the_controls_figures_pair_robot_by_robot_and_count_quarters(tmp_path):
     learner, control = tmp_path / "l", tmp_path / "c"
-    rows = lambda caps, cols: [{"robot": r, "captures": a, "collisions": b, "mean_speed": 1.0}
-                               for r, (a, b) in enumerate(zip(caps, cols))]
+    def rows(caps, cols):
+        return [{"robot": r, "captures": a, "collisions": b, "mean_speed": 1.0}
+                for r, (a, b) in enumerate(zip(caps, cols))]
+
     _run(learner, "off-seed360", rows([5, 6], [1, 2]),
          events=[(0, "capture"), (250, "capture"), (999, "capture"), (500, "collision")])
     _run(control, "off-seed360", rows([3, 1], [9, 9]))
@@ -98,8 +100,9 @@ def test_the_controls_figures_pair_robot_by_robot_and_count_quarters(tmp_path):
 
 
 def test_the_declared_rule_ranks_eligible_first_then_cells_then_distance():
-    c = lambda name, within, distance, eligible: controls.Candidate(
-        name, within, distance, eligible, {}, [], None)
+    def c(name, within, distance, eligible):
+        return controls.Candidate(name, within, distance, eligible, {}, [], None)
+
     ranked = controls.rank([c("near-but-loses", 9, 0.1, False), c("b", 5, 0.3, True),
                             c("a", 5, 0.2, True), c("more-cells", 6, 0.5, True)])
     assert [x.name for x in ranked] == ["more-cells", "a", "b", "near-but-loses"]

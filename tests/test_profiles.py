@@ -144,8 +144,9 @@ def test_every_bad_profile_is_one_line_naming_file_table_and_key(tmp_path, text,
 
 
 def test_unknown_profiles_name_the_built_ins_or_the_missing_file(tmp_path):
-    with pytest.raises(ProfileError,
-                       match="built-in ones are calibrated, default, first-search, legacy, literal, pheromone, second-search"):
+    with pytest.raises(ProfileError, match="built-in ones are calibrated, default, "
+                                           "first-search, legacy, literal, pheromone, "
+                                           "second-search"):
         load_profile("nosuch")
     with pytest.raises(ProfileError, match="no such profile file"):
         load_profile(tmp_path / "nosuch.toml")
