@@ -62,11 +62,12 @@ class Swarm:
     (default the scenario's iterations), which places the rule-base snapshots at its quarters
     and is what :meth:`run` runs to; ``every``: keep the series (each robot's state every
     ``every`` ticks, :attr:`series`; 0: none); ``learning``: how the rules change on events
-    (:attr:`learning` holds it by name): True ("learn", the paper's system); the controls
-    for the same robots, events and first rules: False ("frozen": every rule base stays the
-    random one it starts with), "random" (each event rewrites the rules the learner would
-    replace, with random content: rewriting without selection) and "random-slots" (as many
-    rules, drawn at random). summary.json records a control as ``"learning"``: false, "random"
+    (:attr:`learning` holds it by name, a string: "frozen" is a control, not falsy): True
+    ("learn", the paper's system); the controls for the same robots, seed and first rules:
+    False ("frozen": every rule base stays the random one it starts with), "random" (each of
+    the robot's own events rewrites the rules the learner would replace there, with random
+    content and no breeding; monotony keeps its choice of the worst rules that acted) and
+    "random-slots" (as many rules, drawn at random: no selection at all). summary.json records a control as ``"learning"``: false, "random"
     or "random-slots"; a learning run's summary has no such key. ``ablate``: one part of the
     pheromone mechanism switched off, to measure what carries its effect
     (:data:`antnav.robot.brain.ABLATIONS`: "repulsive-deposits", "attractive-deposits", "cr",
@@ -96,7 +97,8 @@ class Swarm:
         self.scenario, self.profile = inputs.scenario, inputs.profile
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
-        self.ablate = ablate
+        # Without pheromone there is no mechanism to ablate: the run is the plain off run.
+        self.ablate: Ablation = ablate if self.pheromone else ""
         p = self.profile
         # copyable: copy.deepcopy and pickle of a swarm make the same world again, which goes
         # on as this one (its physics log: 16 bytes per robot and tick).
@@ -109,7 +111,7 @@ class Swarm:
         for rid in range(self.robot_count):
             self.world.add_robot(rid)
             self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone,
-                                    learning=self.learning, ablate=ablate)
+                                    learning=self.learning, ablate=self.ablate)
         # Every brain's competition in one compiled call; the same winners as each brain's own
         # decide() (robot.rules.JointCompetition), which the distributed robots run.
         self._order = list(self.brains)

@@ -45,9 +45,11 @@ FRONT_LEFT, FRONT_RIGHT = slice(0, 3), slice(3, 6)
 
 #: How a brain's rules change on its events. "learn": the paper's evaluation and reproduction
 #: (section 3.1.3). "frozen": never (the random rules a robot starts with). The two controls
-#: that tell learning from rewriting, on the same events and as many rules as the learner
-#: rewrites, with random content and no breeding: "random", the very rules the learner would
-#: replace; "random-slots", rules drawn uniformly from the population.
+#: that tell learning from rewriting: on each of its own collisions, captures and monotony
+#: events a control rewrites as many rules as the learner would on such an event, with random
+#: content and no breeding: "random", the very rules the learner would replace (so monotony,
+#: whose own operator already writes random rules, keeps its choice of the worst rules that
+#: acted: one selection step remains); "random-slots", rules drawn uniformly, none remains.
 Learning = Literal["learn", "frozen", "random", "random-slots"]
 LEARNING_MODES: tuple[Learning, ...] = ("learn", "frozen", "random", "random-slots")
 

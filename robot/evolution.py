@@ -172,7 +172,8 @@ def rewrite_randomly(pop: RulePopulation, eo: np.ndarray, ea: np.ndarray,
                      slots: str = "learner") -> np.ndarray:
     """The random-rewriting control of a collision or capture generation: the same event
     rewrites as many rules as :func:`evolve` would, with random content and no breeding, so
-    no evaluation shapes what the rules say. ``slots`` "learner": the rules :func:`evolve`
+    no evaluation shapes what the new rules say (with "learner" slots, the evaluation still
+    chooses which rules go). ``slots`` "learner": the rules :func:`evolve`
     would replace (its ``replacement`` reading, the parents drawn by its roulette when that
     reading needs them); "random": ``count`` rules drawn uniformly. Returns the slots."""
     if slots == "random":

@@ -12,7 +12,8 @@ captures and collisions under each, and per control the paired tests over the ro
 two-sided Wilcoxon signed-rank test of the collisions and of the captures, and a two-sided sign
 test of the captures (how many robots capture more with learning; robust to the few random
 rule bases that are good light seekers from the start). The learner beats a control on the
-paper's criterion when it captures more *and* collides less. Deterministic
+paper's criterion when it captures more *and* collides less: the tool says whether it does in
+the sums (the speed-and-arena stage's rule) and each also at p < 0.05 (the test's). Deterministic
 (docs/EXPERIMENTS.md, "What the learning test shows"). The frozen control's figures recorded
 there for seeds 310-317 were made with the profile then called default, now ``second-search``:
 ``--profile second-search --controls frozen`` gives them.
@@ -118,9 +119,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{t['capture_wilcoxon_p']:.3g})")
         print(f"against {control}: collisions learnt {collided}, {control} {theirs_collided}; "
               f"fewer with learning for {t['collide_fewer']} of {t['robots']} robots "
-              f"(Wilcoxon p {t['collision_wilcoxon_p']:.3g}); the paper's criterion (more "
-              f"captures and fewer collisions): "
-              f"{'met' if caught > theirs_caught and collided < theirs_collided else 'not met'}")
+              f"(Wilcoxon p {t['collision_wilcoxon_p']:.3g})")
+        summed = caught > theirs_caught and collided < theirs_collided
+        significant = summed and t["capture_wilcoxon_p"] < 0.05 \
+            and t["collision_wilcoxon_p"] < 0.05
+        print(f"against {control}: the paper's criterion (more captures and fewer collisions) "
+              f"in the sums {'met' if summed else 'not met'}; each also at Wilcoxon p < 0.05 "
+              f"(tests/test_learning.py's test) {'met' if significant else 'not met'}")
     return 0
 
 

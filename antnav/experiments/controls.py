@@ -24,16 +24,26 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .curves import run_counts
+from .paper import TABLES
 from .stats import paired
 
 WITHIN = math.log(1.5)  # a cell "within ×1.5" of the paper's: |ln(ours / paper)| <= ln 1.5
-# Paper, Tables 2 and 3: collisions per robot-iteration, 538 / (4 x 150,000) and
-# 118.67 / (5 x 40,000); Table 3's over Table 2's.
-PAPER_T3_OVER_T2 = (118.67 / 200_000) / (538 / 600_000)
-# Paper, Table 4's on arm: 381.67 intact trails of 219.09 d.u. in 3 x 50,000 robot-iterations,
-# the least mileage a robot must cover (it also drives legs that were not intact).
-PAPER_MILEAGE = 381.67 * 219.09 / 150_000
 SEEKING_TABLES = ("table2", "table4")  # the rule's tables: with and without obstacles
+
+
+def _per_robot_iteration(table: str, column: str, pheromone: bool = False) -> float:
+    paper = TABLES[table]
+    return (paper.mean(pheromone, column) or 0.0) / (paper.robots * paper.ticks)
+
+
+# Paper, Tables 3 and 2's off arms: collisions per robot-iteration, Table 3's over Table 2's.
+PAPER_T3_OVER_T2 = (_per_robot_iteration("table3", "collisions")
+                    / _per_robot_iteration("table2", "collisions"))
+# Paper, Table 4's on arm: the intact trails' length per robot-iteration, the least mileage a
+# robot must cover (it also drives legs that were not intact).
+PAPER_MILEAGE = (_per_robot_iteration("table4", "intact_trails", True)
+                 * (TABLES["table4"].mean(True, "mean_distance") or 0.0))
 
 
 def add_parser(sub) -> None:
@@ -83,14 +93,15 @@ def main(args: argparse.Namespace) -> int:
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if (learner.get("seeds"), learner.get("first_seed")) != \
-            (control.get("seeds"), control.get("first_seed")):
-        print("error: the two folders ran other seeds", file=sys.stderr)
+    problem = mismatch(learner, control)
+    if problem:
+        print(f"error: {args.learner} and {args.control}: {problem}", file=sys.stderr)
         return 2
     candidates = [candidate(args.learner, args.control, v, learner["tables"])
                   for v in learner["variants"] if v["distance"] is not None]
     ranked = rank(candidates)
     doc = {"learner": str(args.learner), "control": str(args.control),
+           "arm": learner.get("arm", "off"),
            "control_mode": control.get("control", "learn"),
            "seeds": [learner["first_seed"], learner["first_seed"] + learner["seeds"] - 1],
            "paper_mileage": PAPER_MILEAGE, "paper_table3_over_table2": PAPER_T3_OVER_T2,
@@ -100,6 +111,28 @@ def main(args: argparse.Namespace) -> int:
     (args.learner / "controls.md").write_text(render(doc, ranked))
     print(render(doc, ranked))
     return 0
+
+
+def mismatch(learner: dict, control: dict) -> str:
+    """Why two calibration.json documents are not a learner and its control ("" when they
+    are): the same seeds, scale, arm, tables, base and variants, the second run as a control."""
+    if learner.get("control", "learn") != "learn":
+        return f"the first is a control ({learner['control']}), not the learner"
+    if control.get("control", "learn") == "learn":
+        return "the second is not a control (run it with calibrate --control random)"
+    for key in ("seeds", "first_seed", "scale", "arm"):
+        if learner.get(key) != control.get(key):
+            return f"they ran another {key} ({learner.get(key)} and {control.get(key)})"
+    if list(learner.get("tables", {})) != list(control.get("tables", {})):
+        return "they ran other tables"
+    if (learner.get("base") or {}).get("hash") != (control.get("base") or {}).get("hash"):
+        return "they ran other base profiles"
+    missing = {v["name"] for v in learner["variants"]} - {v["name"] for v in control["variants"]}
+    if missing:
+        return f"the control has no run of {', '.join(sorted(missing))}"
+    if not set(SEEKING_TABLES) <= set(learner.get("tables", {})):
+        return "the rule needs Tables 2 and 4"
+    return ""
 
 
 def rank(candidates: list[Candidate]) -> list[Candidate]:
@@ -175,15 +208,13 @@ def table_figures(learner: Path, control: Path, ticks: int) -> TableFigures:
 
 
 def quarter_captures(folder: Path, ticks: int) -> list[float]:
-    """Captures per run in each quarter of the runs in a table's folder (events.csv)."""
-    runs = sorted(folder.glob("*/events.csv"))
-    counts = [0, 0, 0, 0]
-    for events in runs:
-        with events.open(newline="") as f:
-            for row in csv.DictReader(f):
-                if row["event"] == "capture":
-                    counts[min(3, int(row["tick"]) * 4 // ticks)] += 1
-    return [c / len(runs) for c in counts] if runs else []
+    """Captures per run in each quarter of the runs in a table's folder (the learning curves'
+    own counting, antnav.experiments.curves.run_counts, with bins of a quarter)."""
+    runs = sorted(e.parent for e in folder.glob("*/events.csv"))
+    if not runs:
+        return []
+    per_run = [run_counts(run, ticks, size=math.ceil(ticks / 4))[0]["captures"] for run in runs]
+    return [sum(r[q] for r in per_run) / len(runs) for q in range(len(per_run[0]))]
 
 
 def _p(p: float | None) -> str:
@@ -205,7 +236,7 @@ def render(doc: dict, ranked: list[Candidate]) -> str:
     first, last = doc["seeds"]
     lines = ["# The learner against its control, and the speed-and-arena stage's rule", "",
              f"Learner: `{doc['learner']}`; control (`{doc['control_mode']}`): "
-             f"`{doc['control']}`; seeds {first}–{last}, pheromone off. Figures on the seeds "
+             f"`{doc['control']}`; seeds {first}–{last}, pheromone {doc['arm']}. Figures on the seeds "
              "a choice is made on are **calibration**.", "",
              "Rule (docs/research/speed-arena-stage.md): eligible when the learner captures "
              "more and collides less than its control in Tables 2 and 4 together; then the "

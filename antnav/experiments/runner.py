@@ -97,6 +97,10 @@ class RunSpec:
     @property
     def label(self) -> str:
         run = f"{self.table} {'on ' if self.pheromone else 'off'} seed {self.seed}"
+        if self.control != "learn":
+            run += f" ({self.control})"
+        if self.ablate:
+            run += f" (without {self.ablate})"
         return f"{self.variant}: {run}" if self.variant else run
 
 

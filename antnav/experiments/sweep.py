@@ -184,9 +184,9 @@ def _difference(held: dict, asked: dict) -> str:
         old = runs.get(run["out"])
         if old is None:
             continue
-        for key, value in run.items():
-            if old.get(key) != value and key not in ("label", "arena", "profile"):
-                return f"its {run['label']} has {key} {old.get(key)!r}, not {value!r}"
+        for key in dict.fromkeys([*run, *old]):  # a key either record lacks differs too
+            if old.get(key) != run.get(key) and key not in ("label", "arena", "profile"):
+                return f"its {run['label']} has {key} {old.get(key)!r}, not {run.get(key)!r}"
         if old != run:
             what = "profile values" if old.get("profile") != run["profile"] else "arena"
             return f"its {run['label']} has other {what}"
