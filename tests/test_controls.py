@@ -28,16 +28,17 @@ def _population(seed: int = 3) -> RulePopulation:
     return RulePopulation(BrainConfig(), BodyInfo(), np.random.default_rng(seed))
 
 
-def test_random_rewriting_takes_the_learners_slots_with_random_content():
+@pytest.mark.parametrize("replacement", ["least_similar", "parents", "worst"])
+def test_random_rewriting_takes_the_learners_slots_with_random_content(replacement):
     config = BrainConfig()
     eo, ea = np.full(config.ro_genes, 100.0), np.full(config.ra_genes, 50.0)
     learner, control = _population(), _population()
     error = evolution.capture_direction_error(learner.turn, 7.0)
-    slots = evolution.evolve(learner, eo, ea, error, 10, np.random.default_rng(1),
-                             replacement="least_similar")
-    rewritten = evolution.rewrite_randomly(control, eo, ea, error, 10, np.random.default_rng(1),
-                                           replacement="least_similar")
-    # The least-similar reading's slots depend on the evaluation only, not on the draws.
+    slots = evolution.evolve(learner, eo, ea, error, 11, np.random.default_rng(1),
+                             replacement=replacement)
+    rewritten = evolution.rewrite_randomly(control, eo, ea, error, 11, np.random.default_rng(1),
+                                           replacement=replacement)
+    # The same rules go ("parents" draws the learner's roulette first, with the same draws).
     assert sorted(slots.tolist()) == sorted(rewritten.tolist())
     before = _population()
     untouched = np.setdiff1d(np.arange(control.size), rewritten)
@@ -48,11 +49,18 @@ def test_random_rewriting_takes_the_learners_slots_with_random_content():
 
 def test_random_slots_rewrite_as_many_rules_drawn_anywhere():
     config = BrainConfig()
-    pop = _population()
+    pop, learner_pop = _population(), _population()
     eo, ea = np.zeros(config.ro_genes), np.zeros(config.ra_genes)
     chosen = evolution.rewrite_randomly(pop, eo, ea, np.zeros(pop.size), 12,
                                         np.random.default_rng(5), slots="random")
+    learners = evolution.rewrite_randomly(learner_pop, eo, ea, np.zeros(pop.size), 12,
+                                          np.random.default_rng(5))
     assert len(set(chosen.tolist())) == 12
+    assert set(chosen.tolist()) != set(learners.tolist())  # not the least similar rules
+    # The least similar twelve are a block at one end of the similarity order; random ones
+    # spread over it.
+    order = np.argsort(np.argsort(pop.similarity(eo, ea), kind="stable"), kind="stable")
+    assert order[chosen].min() < pop.size - 12
 
 
 def test_a_control_rewrites_on_the_same_events_and_the_summary_says_which():
@@ -65,6 +73,10 @@ def test_a_control_rewrites_on_the_same_events_and_the_summary_says_which():
         evolutions = sum(b.stats.evolutions for b in brains)
         events = sum(b.stats.collisions + b.stats.captures + b.stats.monotony for b in brains)
         assert evolutions == (0 if mode == "frozen" else events), mode
+        first = Swarm("fig6b", seed=300, pheromone=False, ticks=1, learning=mode)
+        changed = [not np.array_equal(b.rules.ro, first.brains[r].rules.ro)
+                   for r, b in swarm.brains.items()]
+        assert any(changed) == (mode != "frozen"), mode  # a control really rewrites rules
     assert counts == {"learn": "absent", "random": "random", "random-slots": "random-slots",
                       "frozen": False}
 
@@ -82,6 +94,7 @@ def _run(folder, name, per_robot, events=()):
     (run / "summary.json").write_text(json.dumps({"per_robot": per_robot}))
     (run / "events.csv").write_text("tick,robot,event\n" +
                                     "".join(f"{t},0,{e}\n" for t, e in events))
+    (run / "trails.csv").write_text("tick,robot,length\n")
 
 
 def test_the_controls_figures_pair_robot_by_robot_and_count_quarters(tmp_path):
@@ -106,3 +119,44 @@ def test_the_declared_rule_ranks_eligible_first_then_cells_then_distance():
     ranked = controls.rank([c("near-but-loses", 9, 0.1, False), c("b", 5, 0.3, True),
                             c("a", 5, 0.2, True), c("more-cells", 6, 0.5, True)])
     assert [x.name for x in ranked] == ["more-cells", "a", "b", "near-but-loses"]
+
+
+def test_an_ablation_switches_one_part_of_the_mechanism_off_and_says_so():
+    fields = {}
+    for part in ("", "repulsive-deposits", "attractive-deposits", "cr"):
+        swarm = Swarm("fig6b", seed=300, ticks=1500, ablate=part)
+        swarm.run()
+        field = swarm.field
+        fields[part] = (int((field.repulsive > 0).sum()), int((field.attractive > 0).sum()))
+        assert swarm.summary().get("ablate", "") == part
+    assert min(fields[""]) > 0  # (repulsive cells, attractive cells)
+    assert fields["repulsive-deposits"][0] == 0 < fields["repulsive-deposits"][1]
+    assert fields["attractive-deposits"][1] == 0 < fields["attractive-deposits"][0]
+    brain = Swarm("fig6b", seed=300, ticks=1, ablate="cr").brains[0]
+    assert brain.concentration_factors("repulsive", 20) == (1.0, 1.0)
+    assert brain.concentration_factors("attractive", 20) == (1.0, 3.0)
+    # Without pheromone there is nothing to ablate: the run is the plain off run.
+    off = Swarm("fig6b", seed=300, pheromone=False, ticks=10, ablate="cr")
+    assert off.ablate == "" and "ablate" not in off.summary()
+    with pytest.raises(ValueError, match="ablate must be one of"):
+        Swarm("fig6b", ablate="deposits")
+
+
+def test_a_resumed_sweep_never_takes_a_run_of_another_control_or_ablation(tmp_path):
+    from antnav.experiments.runner import simulated
+    from antnav.experiments.sweep import plan_sweep
+
+    plain = plan_sweep(["table4"], seeds=[300], arms=("on",), scale=0.002, out=tmp_path)[0]
+    plain.out.mkdir(parents=True)
+    swarm = Swarm("fig6b", 3, 300, True, ticks=plain.ticks)
+    swarm.run()
+    swarm.write(plain.out, render=False)
+    assert simulated(plain)
+    for other in (dict(control="random"), dict(ablate="cr")):
+        spec = plan_sweep(["table4"], seeds=[300], arms=("on",), scale=0.002, out=tmp_path,
+                          **other)[0]
+        assert spec.out == plain.out and not simulated(spec), other
+    # The off arm of an ablation is the whole mechanism's off run.
+    off = plan_sweep(["table4"], seeds=[300], arms=("off",), scale=0.002, out=tmp_path,
+                     ablate="cr")[0]
+    assert off.ablate == ""
