@@ -16,7 +16,6 @@ Writes ``LEARNER/controls.md`` and ``controls.json`` and prints the ranking."""
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import statistics
@@ -236,8 +235,8 @@ def render(doc: dict, ranked: list[Candidate]) -> str:
     first, last = doc["seeds"]
     lines = ["# The learner against its control, and the speed-and-arena stage's rule", "",
              f"Learner: `{doc['learner']}`; control (`{doc['control_mode']}`): "
-             f"`{doc['control']}`; seeds {first}–{last}, pheromone {doc['arm']}. Figures on the seeds "
-             "a choice is made on are **calibration**.", "",
+             f"`{doc['control']}`; seeds {first}–{last}, pheromone {doc['arm']}. Figures on "
+             "the seeds a choice is made on are **calibration**.", "",
              "Rule (docs/research/speed-arena-stage.md): eligible when the learner captures "
              "more and collides less than its control in Tables 2 and 4 together; then the "
              "most of the nine cells within ×1.5 of the paper; then the lowest distance.", "",
