@@ -67,8 +67,9 @@ class Swarm:
     False ("frozen": every rule base stays the random one it starts with), "random" (each of
     the robot's own events rewrites the rules the learner would replace there, with random
     content and no breeding; monotony keeps its choice of the worst rules that acted) and
-    "random-slots" (as many rules, drawn at random: no selection at all). summary.json records a control as ``"learning"``: false, "random"
-    or "random-slots"; a learning run's summary has no such key. ``ablate``: one part of the
+    "random-slots" (as many rules, drawn at random: no selection at all). summary.json
+    records a control as ``"learning"``: false, "random" or "random-slots"; a learning run's
+    summary has no such key. ``ablate``: one part of the
     pheromone mechanism switched off, to measure what carries its effect
     (:data:`antnav.robot.brain.ABLATIONS`: "repulsive-deposits", "attractive-deposits", "cr",
     "ca"; recorded in summary.json as ``"ablate"``).
