@@ -78,8 +78,9 @@ def test_the_second_search_profiles_robots_learn_against_themselves_frozen():
 # events they rewrite as many rules as the learner would, with random content ("random": the
 # very rules the learner would replace; "random-slots": rules drawn at random). The paper's
 # criterion is as many captures and as few collisions as possible, so the learner must beat
-# them on both, robot by robot. Seeds 390-393 were chosen for this test before any run on them; the profile is the
-# one the speed-and-arena stage (docs/research/speed-arena-stage.md) chose on seeds 360-364.
+# them on both, robot by robot. Seeds 390-393 were chosen for this test before any run on
+# them; the profile is the one the speed-and-arena stage (docs/research/speed-arena-stage.md)
+# chose on seeds 360-364.
 CRITERION_SEEDS = range(390, 394)
 CRITERION_TICKS = 20_000
 
