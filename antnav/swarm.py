@@ -31,6 +31,7 @@ from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Ablation, Brain, Learning, ablation, learning_mode
+from antnav.robot.controller import Controlled, factories
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
 from antnav.world import results
@@ -70,7 +71,12 @@ class Swarm:
     or "random-slots"; a learning run's summary has no such key. ``ablate``: one part of the
     pheromone mechanism switched off, to measure what carries its effect
     (:data:`antnav.robot.brain.ABLATIONS`: "repulsive-deposits", "attractive-deposits", "cr",
-    "ca"; recorded in summary.json as ``"ablate"``).
+    "ca"; recorded in summary.json as ``"ablate"``). ``brains``: controllers of your own in
+    place of the learning classifier system (:mod:`antnav.robot.controller`): a controller
+    class or factory, called as ``factory(robot, seed, body)``, for every robot, or a mapping
+    {robot id: factory} for some (the others run the LCS); summary.json records them under
+    ``"controllers"`` (robot id: the controller's class), and a run of LCS robots only has no
+    such key.
 
     Stepping 1,000 ticks and then 1,000 more gives exactly the run of 2,000."""
 
@@ -78,21 +84,22 @@ class Swarm:
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
                  every: int = 0, learning: bool | Learning = True,
-                 ablate: Ablation = "") -> None:
+                 ablate: Ablation = "", brains: object = None) -> None:
         self._build(resolve_inputs(scenario=scenario, profile=profile, robots=robots,
                                    ticks=ticks, seed=seed, pheromone=pheromone, every=every),
-                    learning_mode(learning), ablation(ablate))
+                    learning_mode(learning), ablation(ablate), brains)
 
     @classmethod
     def of(cls, inputs: RunInputs, *, learning: bool | Learning = True,
-           ablate: Ablation = "") -> Swarm:
+           ablate: Ablation = "", brains: object = None) -> Swarm:
         """The swarm of inputs resolved already (``antnav.run_inputs.resolve_inputs``, as the
         launcher's plan holds them)."""
         swarm = cls.__new__(cls)
-        swarm._build(inputs, learning_mode(learning), ablation(ablate))
+        swarm._build(inputs, learning_mode(learning), ablation(ablate), brains)
         return swarm
 
-    def _build(self, inputs: RunInputs, learning: Learning, ablate: Ablation = "") -> None:
+    def _build(self, inputs: RunInputs, learning: Learning, ablate: Ablation = "",
+               brains: object = None) -> None:
         self.scenario, self.profile = inputs.scenario, inputs.profile
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning
@@ -105,14 +112,28 @@ class Swarm:
         #: The pheromone field (the core the store process serves), stepped here.
         self.pheromone_field = PheromoneField(self.scenario.width, self.scenario.height, p.field)
         body = BodyInfo.from_wire(self.world.info()["body"])
+        own = factories(brains, self.robot_count)
+        #: The robots running the learning classifier system, by id.
         self.brains: dict[int, Brain] = {}
+        #: The robots running a controller of their own (``brains=``), by id, each behind
+        #: the checks of :class:`~antnav.robot.controller.Controlled`.
+        self.controllers: dict[int, Controlled] = {}
         for rid in range(self.robot_count):
             self.world.add_robot(rid)
-            self.brains[rid] = Brain(rid, self.seed, p.brain, body, pheromone=self.pheromone,
-                                    learning=self.learning, ablate=ablate)
+            if rid in own:
+                self.controllers[rid] = Controlled(own[rid](rid, self.seed, body), rid, body,
+                                                   pheromone=self.pheromone)
+            else:
+                self.brains[rid] = Brain(rid, self.seed, p.brain, body,
+                                         pheromone=self.pheromone, learning=self.learning,
+                                         ablate=ablate)
         # Every brain's competition in one compiled call; the same winners as each brain's own
-        # decide() (robot.rules.JointCompetition), which the distributed robots run.
+        # decide() (robot.rules.JointCompetition), which the distributed robots run. Robots
+        # with a controller of their own are called one by one.
         self._order = list(self.brains)
+        self._all = list(range(self.robot_count))
+        self._lcs_rows = np.array([i for i, rid in enumerate(self._all) if rid in self.brains],
+                                  dtype=np.intp)
         self._competition = JointCompetition([self.brains[rid].rules for rid in self._order])
         self._snapshots = set(rulebase.snapshot_ticks(self.ticks))
         self._observers: list[tuple[int, Observer]] = []
@@ -176,6 +197,9 @@ class Swarm:
         return self.result()
 
     def _tick(self) -> None:
+        if self.controllers:
+            self._mixed_tick()
+            return
         world, field, brains = self.world, self.pheromone_field, self.brains
         senses = world.senses()
         deciding = [brains[rid] for rid in senses]
@@ -210,6 +234,50 @@ class Swarm:
                 acts[brain.robot] = brain.act_on(winner)
         self._senses, self.acts = senses, acts
         world.step(acts)
+        self._after_step()
+
+    def _mixed_tick(self) -> None:
+        """A tick with controllers of your own: as :meth:`_tick`, the LCS brains' competition
+        still in one call, each other controller called in turn."""
+        world, field, brains, users = (self.world, self.pheromone_field, self.brains,
+                                       self.controllers)
+        senses = world.senses()
+        for rid, sense in senses.items():
+            agent: Brain | Controlled = brains[rid] if rid in brains else users[rid]
+            for batch in agent.observe(sense):
+                field.deposit(batch.tick, batch.robot, batch.seq, batch.kind, batch.points)
+        lcs = [brains[rid] for rid in senses if rid in brains]
+        readings: dict[int, SenseReading | None] = dict.fromkeys(senses)
+        if self.pheromone:
+            xs, ys = world.sensed_positions()
+            kinds, concentrations = field.read_list(xs, ys, world.tick)
+            world.note_readings(dict(zip(senses, concentrations)))
+            self._sense_readings = (kinds, concentrations)
+            readings = {rid: SenseReading(kind=kind, concentration=concentration)
+                        for rid, kind, concentration in zip(senses, kinds, concentrations)}
+            factors = [brains[rid].concentration_factors(r.kind, r.concentration)
+                       for rid, r in readings.items() if rid in brains and r is not None]
+        else:
+            factors = [brain.pheromone_factors(None) for brain in lcs]
+        ir, light = self._readings = world.readings()
+        winners: dict[int, int] = {}
+        if lcs:
+            cr, ca = [f[0] for f in factors], [f[1] for f in factors]
+            if list(senses) == self._all:
+                rows = self._lcs_rows
+                found = self._competition.winners_of_readings(ir[rows], light[rows], cr, ca)
+            else:
+                found = joint_winners([b.rules for b in lcs],
+                                      [b.competition_inputs()[0] for b in lcs], cr, ca)
+            winners = {b.robot: w for b, w in zip(lcs, found)}
+        acts = {rid: brains[rid].act_on(winners[rid]) if rid in brains
+                else users[rid].decide(readings[rid]) for rid in senses}
+        self._senses, self.acts = senses, acts
+        world.step(acts)
+        self._after_step()
+
+    def _after_step(self) -> None:
+        world, brains = self.world, self.brains
         tick = world.tick
         if tick in self._snapshots:
             self.rule_bases += [RuleBase.of(rid, tick, b.rules) for rid, b in brains.items()]
@@ -290,7 +358,12 @@ class Swarm:
                                       # only a control says so: learning runs keep the
                                       # summary they always had
                                       **_control_record(self.learning),
-                                      **({"ablate": self.ablate} if self.ablate else {})})
+                                      **({"ablate": self.ablate} if self.ablate else {}),
+                                      # only robots with a controller of their own: LCS runs
+                                      # keep the summary they always had
+                                      **({"controllers": {str(rid): c.name for rid, c
+                                                          in self.controllers.items()}}
+                                         if self.controllers else {})})
 
     def write(self, out: str | Path, *, render: bool = True) -> Path:
         """The run so far in folder ``out``, as ``launch.py --inprocess`` writes it:
