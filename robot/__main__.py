@@ -24,6 +24,7 @@ from antnav.base.transport import (
     world_name,
 )
 
+from .controller import ControllerFactory
 from .node import WORLD_PATIENCE_S, RobotNode, request_id
 from .persistence import CheckpointError
 
@@ -68,7 +69,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, controller: ControllerFactory | None = None) -> int:
+    """The robot process; ``controller``: a controller factory of your own in place of the
+    LCS brain (:func:`antnav.robot.serve`)."""
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
                         format="%(asctime)s robot %(levelname)s %(message)s")
@@ -125,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                              start_timeout_s=args.start_timeout,
                              checkpoint_dir=None if args.no_checkpoint else args.checkpoint_dir,
                              think_s=args.think_ms / 1000.0,
-                             give_up_s=args.give_up_after)
+                             give_up_s=args.give_up_after, controller=controller)
             running["node"] = node
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: node.stop())

@@ -1,4 +1,5 @@
-"""The robot process: a thin Zenoh shell around :class:`robot.brain.Brain`.
+"""The robot process: a thin Zenoh shell around :class:`robot.brain.Brain`, or around a
+controller of your own (:mod:`antnav.robot.controller`, ``RobotNode(controller=...)``).
 
 Per tick: receive ``Sense``, let the brain observe it, send its deposit batches
 and (unless the Sense brought the reading) the pheromone reading query together, wait
@@ -41,6 +42,7 @@ from antnav.base.transport import LOCKSTEP_PRIORITY, Rejections, ask_world, fetc
 
 from . import persistence, rulebase
 from .brain import Brain
+from .controller import Controlled, ControllerFactory
 
 log = logging.getLogger(__name__)
 
@@ -73,10 +75,14 @@ class RobotNode:
     def __init__(self, session: zenoh.Session, robot: int, keys: Keys = Keys(),
                  info: dict | None = None, start_timeout_s: float = 60.0,
                  checkpoint_dir: Path | None = None, think_s: float = 0.0,
-                 give_up_s: float | None = None) -> None:
+                 give_up_s: float | None = None,
+                 controller: ControllerFactory | None = None) -> None:
         """``give_up_s``: how long to wait for a world that went away before giving up (exit
         with :attr:`gave_up` set); None: for as long as it takes in lockstep, and
-        WORLD_PATIENCE_S in real time."""
+        WORLD_PATIENCE_S in real time. ``controller``: a controller factory of your own
+        (``factory(robot, seed, body)``, :mod:`antnav.robot.controller`) in place of the
+        learning classifier system; such a robot keeps no checkpoint nor rule-base snapshots
+        (``checkpoint_dir`` is ignored) and starts afresh when it comes back."""
         self.session = session
         self.robot = robot
         self.keys = keys
@@ -86,8 +92,18 @@ class RobotNode:
         # sends a key this robot does not know is a clear error, not a silent default.
         brain_config = config_from_dict(BrainConfig, info.get("run_config", {}).get("brain", {}),
                                         "world/info run_config", "brain")
-        self.brain = Brain(robot, int(info["seed"]), brain_config,
-                           BodyInfo.from_wire(info["body"]), pheromone=bool(info["pheromone"]))
+        body = BodyInfo.from_wire(info["body"])
+        #: The LCS brain (None when a controller of your own drives this robot).
+        self.brain: Brain | None = None
+        #: What the ticks drive: the brain, or the controller behind its checks.
+        self.controller: Brain | Controlled
+        if controller is None:
+            self.brain = self.controller = Brain(robot, int(info["seed"]), brain_config, body,
+                                                 pheromone=bool(info["pheromone"]))
+        else:
+            self.controller = Controlled(controller(robot, int(info["seed"]), body), robot,
+                                         body, pheromone=bool(info["pheromone"]))
+            checkpoint_dir = None
         self.missed_readings = 0
         lockstep = not info.get("realtime_hz")
         self.world_patience_s = give_up_s if give_up_s is not None else \
@@ -126,10 +142,10 @@ class RobotNode:
         self._resume_tick: int | None = None
         if self.checkpoint is not None and self.checkpoint.exists():
             try:
-                header = persistence.load(self.brain, self.checkpoint, run=self.run_id)
+                header = persistence.load(self._brain, self.checkpoint, run=self.run_id)
                 log.warning("robot %d resumed its rule base from %s (saved at tick %s, %d "
                             "evolutions so far)", robot, self.checkpoint, header["tick"],
-                            self.brain.stats.evolutions)
+                            self._brain.stats.evolutions)
                 if header["journal"] is not None:
                     self._replay(header["journal"], header["next_tick"])
             except persistence.OtherRunCheckpoint as exc:
@@ -214,7 +230,7 @@ class RobotNode:
             # The run's last tick was answered (snapshots are taken only with a folder).
             if self.snapshot_dir is not None and self._last_tick + 1 in self._snapshots:
                 rulebase.save_snapshot(self.snapshot_dir, self.robot, self._last_tick + 1,
-                                       self.brain.rules)
+                                       self._brain.rules)
             if self.stopped or self.gave_up:  # for good: no seat to keep for it
                 s.put(k.leave(self.robot), encode(Leave(self.robot)))
             token.undeclare()
@@ -281,8 +297,8 @@ class RobotNode:
         path = persistence.journal_path(self.checkpoint, gen)
         records = persistence.read_journal(path)
         for sense, reading in records:
-            self.brain.observe(sense)
-            act = encode(self.brain.decide(reading if self.brain.pheromone else None))
+            self._brain.observe(sense)
+            act = encode(self._brain.decide(reading if self._brain.pheromone else None))
             self._answered = (sense, act)
             self._last_tick = sense.tick
         self._journal_gen = gen
@@ -298,13 +314,20 @@ class RobotNode:
             return
         gen = self._journal_gen + 1
         journal = persistence.Journal(persistence.journal_path(self.checkpoint, gen), fresh=True)
-        persistence.save(self.brain, self.checkpoint, self._last_tick, run=self.run_id,
+        persistence.save(self._brain, self.checkpoint, self._last_tick, run=self.run_id,
                          journal=gen,
                          next_tick=self._last_tick + 1 if next_tick is None else next_tick)
         old, self._journal, self._journal_gen = self._journal, journal, gen
         if old is not None:
             old.close()
             old.path.unlink(missing_ok=True)
+
+    @property
+    def _brain(self) -> Brain:
+        """The LCS brain, for what only it has (checkpoints, rule-base snapshots): a robot
+        with a controller of its own has neither (its checkpoint_dir is None)."""
+        assert self.brain is not None, "only the LCS brain keeps checkpoints"
+        return self.brain
 
     def stop(self) -> None:
         """Leave the run for good (its operator's Ctrl-C): the world is told, so it frees the
@@ -326,24 +349,26 @@ class RobotNode:
             # it is the robot that died. On any other (a world that went on without it, or
             # went back to its own checkpoint) it numbers its deposits as below.
             if sense.tick != self._resume_tick:
-                self.brain.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
+                self.controller.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
             self._resume_tick = None
         elif self._last_tick < 0:
             # A robot that (re)starts mid-run numbers its deposits above any its earlier
             # incarnation can have used (at most 3 batches a tick, and that incarnation may
             # have deposited for this very tick), so none is a "duplicate".
-            self.brain.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
+            self.controller.skip_deposit_numbers(SEQ_PER_TICK * (sense.tick + 1))
         self._last_tick = sense.tick
         if self.checkpoint is not None and (sense.tick % CHECKPOINT_EVERY == 0
                                             or self._journal is None):
             self.save_checkpoint(next_tick=sense.tick)
         if self.snapshot_dir is not None and sense.tick in self._snapshots:
-            rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick, self.brain.rules)
-        deposits = self.brain.observe(sense)
+            rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick,
+                                   self._brain.rules)
+        brain = self.controller
+        deposits = brain.observe(sense)
         query = reading_replies = None
         reading: PheromoneReading | SenseReading | None = \
-            (sense.reading or None) if self.brain.pheromone else None  # UNSET: none sent
-        if self.brain.pheromone and reading is None:  # else the world brought it
+            (sense.reading or None) if brain.pheromone else None  # UNSET: none sent
+        if brain.pheromone and reading is None:  # else the world brought it
             query = PheromoneQuery(tick=sense.tick, robot=self.robot, x=sense.x, y=sense.y)
             reading_replies = self._read.get(payload=encode(query))
         pending = [(d, self._deposit.get(payload=encode(d))) for d in deposits]
@@ -353,7 +378,7 @@ class RobotNode:
             self._confirm_deposit(batch, replies)
         if self.think_s:
             time.sleep(self.think_s)
-        act = encode(self.brain.decide(reading))
+        act = encode(brain.decide(reading))
         self._answered = (sense, act)
         if self._journal is not None:  # before the Act goes: the world may move on with it
             self._journal.append(encode(sense), None if reading is None
