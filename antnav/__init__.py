@@ -11,6 +11,9 @@
     arena = antnav.Scenario("mine", 800, 600, targets=[antnav.Target(200, 300),
                                                        antnav.Target(600, 300)])
     antnav.run(scenario=arena, robots=2)   # an arena of your own, wherever a name goes
+    antnav.Swarm(robots=2, brains=MyController)   # a controller of your own (antnav.Controller,
+    antnav.serve(MyController, robot=0)           # returning antnav.Command), in-process or
+    #                                               as a robot process over Zenoh
     antnav.__version__
 
 The API's names load on first use, so ``import antnav`` stays light: no numpy, numba or
@@ -26,6 +29,9 @@ from typing import Any
 _LAZY = {
     "run": "antnav.api",
     "Swarm": "antnav.swarm",
+    "serve": "antnav.robot.serving",
+    "Command": "antnav.robot.controller",
+    "Controller": "antnav.robot.controller",
     "Run": "antnav.runs",
     "RunFolderError": "antnav.runs",
     "PartialRunWarning": "antnav.runs",

@@ -7,6 +7,9 @@ from .base.settings import apply_overrides as apply_overrides
 from .base.settings import load_profile as load_profile
 from .experiments.sweep import sweep as sweep
 from .experiments.sweep_table import SweepResult as SweepResult
+from .robot.controller import Command as Command
+from .robot.controller import Controller as Controller
+from .robot.serving import serve as serve
 from .runs import FieldMap as FieldMap
 from .runs import PartialRunWarning as PartialRunWarning
 from .runs import Run as Run

@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="in-process: write the run's folder here")
     args = p.parse_args(argv)
     if args.connect:
-        from antnav.robot import serve
+        from antnav import serve
 
         return serve(Braitenberg, robot=args.id, connect=args.connect)
     import antnav

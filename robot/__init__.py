@@ -8,7 +8,3 @@ is ever loaded twice under two names (docs/ARCHITECTURE.md).
 from antnav.base.names import refuse_other_names
 
 refuse_other_names(__name__, "antnav.robot")
-
-from .serving import serve  # noqa: E402 (after the name check)
-
-__all__ = ["serve"]

@@ -71,7 +71,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None, controller: ControllerFactory | None = None) -> int:
     """The robot process; ``controller``: a controller factory of your own in place of the
-    LCS brain (:func:`antnav.robot.serve`)."""
+    LCS brain (:func:`antnav.serve`)."""
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(),
                         format="%(asctime)s robot %(levelname)s %(message)s")

@@ -1,7 +1,7 @@
 """What a robot's controller is: the protocol the learning classifier system (:class:`Brain`)
 keeps, and that a controller of your own (a Braitenberg vehicle, a hand-written policy) keeps
 to run in its place, in-process (``antnav.Swarm(brains=...)``) or as its own robot process
-over Zenoh (:func:`antnav.robot.serve`), unchanged.
+over Zenoh (:func:`antnav.serve`), unchanged.
 
 A controller is made once per robot, by a factory (a class is one) called as
 ``factory(robot, seed, body)``: the robot's id, the run's seed and what it must know of its

@@ -1,4 +1,4 @@
-"""``antnav.robot.serve``: a controller of your own as its own robot process over Zenoh."""
+"""``antnav.serve``: a controller of your own as its own robot process over Zenoh."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Controllers of your own (antnav.robot.controller): in-process beside or instead of the LCS
-(antnav.Swarm(brains=...)) and as their own robot processes over Zenoh (antnav.robot.serve),
+(antnav.Swarm(brains=...)) and as their own robot processes over Zenoh (antnav.serve),
 the same run both ways; and what a controller returns is checked."""
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def test_bad_brains_arguments_are_refused():
 
 
 def test_served_braitenberg_robots_make_the_in_process_run(tmp_path):
-    """examples/braitenberg.py --connect: two robot processes (antnav.robot.serve) joined to
+    """examples/braitenberg.py --connect: two robot processes (antnav.serve) joined to
     a world and store started apart give the run Swarm(brains=Braitenberg) makes."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
