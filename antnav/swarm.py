@@ -31,7 +31,7 @@ from antnav.base.settings.brain_config import BodyInfo
 from antnav.pheromone.field import PheromoneField
 from antnav.robot import rulebase
 from antnav.robot.brain import Ablation, Brain, Learning, ablation, learning_mode
-from antnav.robot.controller import Controlled, factories
+from antnav.robot.controller import Brains, Controlled, factories
 from antnav.robot.rulebase import RuleBase
 from antnav.robot.rules import JointCompetition, joint_winners
 from antnav.world import results
@@ -84,14 +84,14 @@ class Swarm:
                  seed: int = 1, pheromone: bool | str = True,
                  profile: str | Path | Profile = DEFAULT, *, ticks: int | None = None,
                  every: int = 0, learning: bool | Learning = True,
-                 ablate: Ablation = "", brains: object = None) -> None:
+                 ablate: Ablation = "", brains: Brains = None) -> None:
         self._build(resolve_inputs(scenario=scenario, profile=profile, robots=robots,
                                    ticks=ticks, seed=seed, pheromone=pheromone, every=every),
                     learning_mode(learning), ablation(ablate), brains)
 
     @classmethod
     def of(cls, inputs: RunInputs, *, learning: bool | Learning = True,
-           ablate: Ablation = "", brains: object = None) -> Swarm:
+           ablate: Ablation = "", brains: Brains = None) -> Swarm:
         """The swarm of inputs resolved already (``antnav.run_inputs.resolve_inputs``, as the
         launcher's plan holds them)."""
         swarm = cls.__new__(cls)
@@ -99,7 +99,7 @@ class Swarm:
         return swarm
 
     def _build(self, inputs: RunInputs, learning: Learning, ablate: Ablation = "",
-               brains: object = None) -> None:
+               brains: Brains = None) -> None:
         self.scenario, self.profile = inputs.scenario, inputs.profile
         self.seed, self.pheromone, self.robot_count = inputs.seed, inputs.pheromone, inputs.robots
         self.ticks, self.every, self.learning = inputs.ticks, inputs.every, learning

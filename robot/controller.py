@@ -49,7 +49,7 @@ from antnav.base.settings.brain_config import BodyInfo
 
 from .brain import robot_rng
 
-__all__ = ["Command", "Controller", "ControllerFactory", "Controlled", "MAX_DEPOSITS_PER_TICK",
+__all__ = ["Brains", "Command", "Controller", "ControllerFactory", "Controlled", "MAX_DEPOSITS_PER_TICK",
            "controller_name", "robot_rng"]
 
 #: Deposit batches a controller may make in one tick (the LCS makes at most 3); a robot
@@ -82,6 +82,9 @@ class Controller(Protocol):
 
 #: Makes a robot's controller: ``factory(robot, seed, body)``; a controller class is one.
 ControllerFactory: TypeAlias = Callable[[int, int, BodyInfo], Controller]
+#: ``Swarm(brains=...)``: one factory for every robot, {robot id: factory (None: the LCS)}
+#: for some, or None (every robot the LCS).
+Brains: TypeAlias = "ControllerFactory | Mapping[int, ControllerFactory | None] | None"
 
 
 def controller_name(controller: object) -> str:
@@ -198,7 +201,7 @@ class Controlled:
         self._seq = max(self._seq, int(first))
 
 
-def factories(brains: object, robots: int) -> dict[int, ControllerFactory]:
+def factories(brains: Brains | object, robots: int) -> dict[int, ControllerFactory]:
     """``Swarm(brains=...)`` as {robot id: factory} for the robots that run a controller of
     their own (the others run the LCS): None (every robot the LCS), one factory (every
     robot), or a mapping {robot id: factory or None}."""
@@ -221,6 +224,6 @@ def factories(brains: object, robots: int) -> dict[int, ControllerFactory]:
             chosen[rid] = factory
         return chosen
     if callable(brains):
-        return dict.fromkeys(range(robots), brains)  # type: ignore[arg-type]
+        return dict.fromkeys(range(robots), brains)
     raise TypeError(f"brains must be a controller class or factory, or a mapping {{robot id: "
                     f"factory}}, got {brains!r} ({type(brains).__name__})")
