@@ -4,6 +4,7 @@ the same run both ways; and what a controller returns is checked."""
 
 from __future__ import annotations
 
+import copy
 import json
 import subprocess
 import sys
@@ -51,6 +52,9 @@ def test_one_lcs_robot_and_one_braitenberg_mix_and_reproduce():
     first = antnav.Swarm(**RUN, brains={1: Braitenberg}).step(1)
     assert first.acts[0] == lcs.acts[0]
     assert {r["robot"] for r in run.summary["per_robot"]} == {0, 1}
+    # A mixed swarm copies as any: the copy goes on as the straight run.
+    half = antnav.Swarm(**RUN, brains={1: Braitenberg}).step(150)
+    assert copy.deepcopy(half).run().same_results(run)
 
 
 class Spinner:
