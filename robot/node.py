@@ -231,7 +231,11 @@ class RobotNode:
             if self.snapshot_dir is not None and self._last_tick + 1 in self._snapshots:
                 rulebase.save_snapshot(self.snapshot_dir, self.robot, self._last_tick + 1,
                                        self._brain.rules)
-            if self.stopped or self.gave_up:  # for good: no seat to keep for it
+            # For good: no seat to keep for it. A user's controller that failed is gone for good
+            # too (nothing restarts it); an LCS robot that crashed is restarted by launch.py and
+            # keeps its seat.
+            failed = self._tick_error is not None and self.brain is None
+            if self.stopped or self.gave_up or failed:
                 s.put(k.leave(self.robot), encode(Leave(self.robot)))
             token.undeclare()
             for sub in subs:

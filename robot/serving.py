@@ -23,9 +23,9 @@ def serve(controller: ControllerFactory, robot: int | None = None,
     when the run finishes (or the robot is stopped: Ctrl-C, SIGTERM) with the process's exit
     code: 0, or non-zero after one ``error:`` line on stderr (as ``python -m antnav.robot``).
     A controller's error (a refused command: :class:`~antnav.robot.controller.Controlled`)
-    is raised here, after the robot has left its link (a lockstep world keeps its seat and
-    waits for it, as for a crashed robot). The robot keeps no checkpoint: one that comes back
-    starts its controller afresh."""
+    is raised here, after the robot has left the run (it sends Leave, so the world frees its
+    seat and goes on without it rather than waiting, as it would for a crashed robot). The
+    robot keeps no checkpoint: one that comes back starts its controller afresh."""
     from .__main__ import main
 
     if not callable(controller):

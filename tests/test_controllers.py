@@ -159,3 +159,59 @@ def test_served_braitenberg_robots_make_the_in_process_run(tmp_path):
     for name in ("events.csv", "trails.csv", FIELD_FILE):
         assert (out / name).read_text() == (here / name).read_text(), name
     assert json.loads((out / FIELD_FILE).read_text())  # (a field, even an empty one)
+
+
+FAILING = """
+import sys
+import antnav
+from antnav.robot.controller import Command
+
+
+class FailsAtTick50:
+    def __init__(self, robot, seed, body):
+        self.tick = 0
+
+    def observe(self, sense):
+        self.tick = sense.tick
+        return []
+
+    def decide(self, reading):
+        return Command(turn=99.0 if self.tick >= 50 else 0.0, speed_step=0)
+
+
+try:
+    antnav.serve(FailsAtTick50, robot=1, connect=sys.argv[1])
+except ValueError as exc:
+    print(exc, file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+def test_a_served_controller_that_fails_leaves_and_the_run_goes_on(tmp_path):
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    out = tmp_path / "run"
+    procs = [start_module("antnav.world", "--listen", endpoint, "--scenario", "fig6b",
+                          "--robots", "2", "--ticks", "300", "--seed", "300",
+                          "--out", str(out))]
+    try:
+        procs.append(start_module("antnav.pheromone", "--connect", endpoint, "--width", "600",
+                                  "--height", "600"))
+        env = {**__import__("os").environ, "PYTHONPATH": str(ROOT)}
+        procs.append(subprocess.Popen([sys.executable, str(ROOT / "examples" / "braitenberg.py"),
+                                       "--connect", endpoint, "--id", "0"], cwd=ROOT, env=env,
+                                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+        failing = subprocess.Popen([sys.executable, "-c", FAILING, endpoint], cwd=ROOT, env=env,
+                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True)
+        procs.append(failing)
+        assert failing.wait(timeout=60) == 1
+        assert "turn 99.0 is outside" in failing.stderr.read()
+        # The world was told the robot left, so it finishes the run with the other one rather
+        # than waiting for a seat nobody will take again.
+        assert procs[0].wait(timeout=60) == 0
+    finally:
+        kill_all(procs)
+    summary = load_summary(out)
+    assert summary["ticks"] == 300
