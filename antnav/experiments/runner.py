@@ -88,6 +88,11 @@ class RunSpec:
     control: str = "learn"
     # One part of the pheromone mechanism switched off (robot.brain.ABLATIONS; "" none).
     ablate: str = ""
+    # Keep each robot's state every ``every`` ticks (antnav.Swarm's ``every``; 0: no series).
+    every: int = 0
+    # The swept parameters of a grid (antnav.sweep given lists) and this run's values, in
+    # order: ("robots", 3), ("brain.population", 50), ... (labels, folders and columns).
+    grid: tuple[tuple[str, Any], ...] = ()
 
     @property
     def work(self) -> int:
@@ -101,7 +106,14 @@ class RunSpec:
             run += f" ({self.control})"
         if self.ablate:
             run += f" (without {self.ablate})"
+        if self.grid:
+            run += f" [{grid_name(self.grid, ', ')}]"
         return f"{self.variant}: {run}" if self.variant else run
+
+
+def grid_name(grid: tuple[tuple[str, Any], ...], sep: str = ",") -> str:
+    """A grid point in words: ``robots=3,brain.population=50``."""
+    return sep.join(f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}" for k, v in grid)
 
 
 def plan(tables: list[str], seeds: int, scale: float, out: Path, profile: Profile,
@@ -125,14 +137,15 @@ def plan_runs(group: str, scenario: str, robots: int, ticks: int, seeds, out: Pa
               profile: Profile, arms: tuple[bool, ...] = (True, False), variant: str = "",
               arena: Scenario | None = None, learning: str = "",
               learning_cache: Path | None = None, control: str = "learn",
-              ablate: str = "") -> list[RunSpec]:
+              ablate: str = "", every: int = 0,
+              grid: tuple[tuple[str, Any], ...] = ()) -> list[RunSpec]:
     """The runs of one group (a table, or a scenario), in OUT/runs/GROUP/{on,off}-seedNN."""
     return [RunSpec(group, scenario, robots, ticks, seed, pheromone,
                     out / "runs" / group / f"{'on' if pheromone else 'off'}-seed{seed:02d}",
                     profile, variant, learning, learning_cache, arena, control,
                     # without pheromone there is no mechanism to ablate: the off run is the
                     # whole mechanism's off run, the same run
-                    ablate if pheromone else "")
+                    ablate if pheromone else "", every, grid)
             for seed in seeds for pheromone in arms]
 
 
@@ -169,7 +182,9 @@ def simulated(spec: RunSpec) -> bool:
             and s.get("seed") == spec.seed and s.get("pheromone") == spec.pheromone
             and s.get("scenario") == spec.scenario and s.get("robots") == spec.robots
             and (s.get("profile") or {}).get("hash") == spec.profile.values_hash()
-            and control_of(s) == spec.control and s.get("ablate", "") == spec.ablate)
+            and control_of(s) == spec.control and s.get("ablate", "") == spec.ablate
+            # a run without its series (or with another period) is not the run asked for
+            and s.get("series_every", 0) == spec.every)
 
 
 def control_of(summary: dict[str, Any]) -> str:
@@ -193,7 +208,7 @@ def run_one(spec: RunSpec) -> tuple[RunSpec, float, float]:
         swarm = Swarm(spec.arena or spec.scenario, spec.robots, spec.seed, spec.pheromone,
                       spec.profile, ticks=spec.ticks,
                       learning=learning_mode(spec.control, "control"),
-                      ablate=ablation(spec.ablate))
+                      ablate=ablation(spec.ablate), every=spec.every)
         swarm.run()
         swarm.write(spec.out, render=False)
     if spec.learning:
