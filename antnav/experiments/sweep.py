@@ -20,22 +20,25 @@ folder of its own (``runs/sweep-<time>``).
 from __future__ import annotations
 
 import functools
+import hashlib
 import io
+import itertools
 import json
 import numbers
 import os
+import re
 import shutil
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO, cast
 
-from antnav.base import values
-from antnav.base.settings import DEFAULT, Profile, load_profile
+from antnav.base import values as check
+from antnav.base.settings import DEFAULT, Profile, apply_overrides, load_profile
 
 from .paper import TABLES
-from .runner import RunSpec, execute, is_done, plan_runs
+from .runner import RunSpec, execute, grid_name, is_done, plan_runs
 
 if TYPE_CHECKING:
     from antnav.world.scenario import Scenario
@@ -56,7 +59,9 @@ def sweep(tables: Sequence[str] | None = None, *,
           seeds: int | Iterable[int] = 10, first_seed: int = 1,
           arms: Sequence[str | bool] = ("on", "off"),
           profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
-          scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
+          scale: float = 1.0, robots: int | Sequence[int] | None = None,
+          ticks: int | Sequence[int] | None = None,
+          values: Mapping[str, Sequence[Any]] | None = None, every: int = 0,
           out: str | Path | None = None, overwrite: bool = False, jobs: int | None = None,
           cluster: Any = None, keep_going: bool = False,
           progress: TextIO | bool | None = True, learning: str = "",
@@ -106,6 +111,15 @@ def sweep(tables: Sequence[str] | None = None, *,
       rewrites the rules the learner would, with random content) or ``"random-slots"``.
     - ``ablate``: one part of the pheromone mechanism switched off in every run (as
       :class:`antnav.Swarm`'s ``ablate``).
+    - A grid, as Mesa's ``batch_run``: ``robots`` and ``ticks`` given as lists (scenarios
+      only: a table has its own), and ``values``, profile values by ``TABLE.FIELD`` (``{"brain.
+      population": [50, 100], "body.max_speed": [4.0, 8.0]}``, applied as
+      :func:`antnav.apply_overrides` does), sweep every combination, each in a folder of its
+      own (``out/robots=3,brain.population=50/``, or ``out/grid-<hash>/`` when that is too
+      long), its values in its label, in sweep.json and in the result's columns (``robots``,
+      ``ticks``, a column per ``values`` key).
+    - ``every``: each run keeps its series (each robot's state every ``every`` ticks, as
+      :class:`antnav.Swarm`'s ``every``): ``result.series()`` is one table over the sweep.
 
     A wrong type is a TypeError and a bad value a ValueError (or ProfileError,
     ScenarioError), each one line naming the parameter; and
@@ -114,11 +128,11 @@ def sweep(tables: Sequence[str] | None = None, *,
     for name, value in (("out", out), ("learning_cache", learning_cache)):
         if not isinstance(value, str | os.PathLike) and value is not None:
             raise TypeError(f"{name} must be a folder (a str or a Path), got {value!r}")
-    overwrite = values.flag("overwrite", overwrite)
+    overwrite = check.flag("overwrite", overwrite)
     folder = default_sweep_out() if out is None else Path(out)
     specs = plan_sweep(tables, scenarios=scenarios, seeds=seeds, first_seed=first_seed,
                        arms=arms, profile=profile, scale=scale, robots=robots, ticks=ticks,
-                       out=folder, learning=learning,
+                       values=values, every=every, out=folder, learning=learning,
                        learning_cache=None if learning_cache is None else Path(learning_cache),
                        arenas=arenas, control=control, ablate=ablate)
     jobs, stream = _run_options(jobs, progress)  # refused before the folder is claimed
@@ -174,6 +188,8 @@ def _run_record(spec: RunSpec, out: Path) -> dict[str, Any]:
             "profile": spec.profile.values_hash(), "learning": spec.learning,
             **({} if spec.control == "learn" else {"control": spec.control}),
             **({"ablate": spec.ablate} if spec.ablate else {}),
+            **({"every": spec.every} if spec.every else {}),
+            **({"grid": dict(spec.grid)} if spec.grid else {}),
             "arena": None if spec.arena is None else scenario_to_toml(spec.arena)}
 
 
@@ -198,7 +214,9 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
                seeds: int | Iterable[int] = 10, first_seed: int = 1,
                arms: Sequence[str | bool] = ("on", "off"),
                profile: str | Path | Profile | Mapping[str, Profile] = DEFAULT,
-               scale: float = 1.0, robots: int | None = None, ticks: int | None = None,
+               scale: float = 1.0, robots: int | Sequence[int] | None = None,
+               ticks: int | Sequence[int] | None = None,
+               values: Mapping[str, Sequence[Any]] | None = None, every: int = 0,
                out: Path = Path("runs/sweep"), learning: str = "",
                learning_cache: Path | None = None,
                arenas: Mapping[str, str | Path] | None = None,
@@ -209,15 +227,18 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     seed_list = _seeds(seeds, first_seed)
     if isinstance(arms, str | bool) or not isinstance(arms, Iterable):
         arms = [arms]  # one arm: "off", or False
-    arm_flags = tuple(dict.fromkeys(values.pheromone(a, "arms") for a in arms))
+    arm_flags = tuple(dict.fromkeys(check.pheromone(a, "arms") for a in arms))
     if not arm_flags:
         raise ValueError("arms must hold 'on' and/or 'off' (or True/False), got none")
     if isinstance(scale, bool) or not isinstance(scale, numbers.Real):
         raise TypeError(f"scale must be a number, got {scale!r} ({type(scale).__name__})")
     if not 0 < scale <= 100:
         raise ValueError(f"scale must lie in (0, 100], got {scale}")
-    robots = values.optional_integer("robots", robots, minimum=1)
-    ticks = values.optional_integer("ticks", ticks, minimum=1)
+    robots_axis = _axis("robots", robots, lambda n, v: check.integer(n, v, minimum=1))
+    ticks_axis = _axis("ticks", ticks, lambda n, v: check.integer(n, v, minimum=1))
+    robots = None if robots_axis else check.optional_integer("robots", robots, minimum=1)
+    ticks = None if ticks_axis else check.optional_integer("ticks", ticks, minimum=1)
+    every = check.integer("every", every, minimum=0)
     if learning not in ("", "final", "all"):
         raise ValueError(f"learning must be '', 'final' or 'all', got {learning!r}")
     if isinstance(tables, str):
@@ -233,12 +254,17 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     from antnav.robot.brain import ablation, learning_mode
 
     test = {"learning": learning, "learning_cache": learning_cache,
-            "control": learning_mode(control, "control"), "ablate": ablation(ablate)}
+            "control": learning_mode(control, "control"), "ablate": ablation(ablate),
+            "every": every}
     if tables is None:
         tables = [] if scenarios else list(TABLES)
     unknown = [t for t in tables if t not in TABLES]
     if unknown:
         raise ValueError(f"tables: no table {unknown[0]!r}; the tables are {', '.join(TABLES)}")
+    for name, axis in (("robots", robots_axis), ("ticks", ticks_axis)):
+        if axis and tables:
+            raise ValueError(f"{name}: a list sweeps scenarios' runs; a table's runs have the "
+                             f"table's {name} (give the table's scenario instead)")
     replaced = table_arenas(arenas or {})
     if isinstance(profile, Mapping):
         profiles = dict(profile)
@@ -246,18 +272,101 @@ def plan_sweep(tables: Sequence[str] | None = None, *,
     else:
         profiles = {"": profile if isinstance(profile, Profile) else load_profile(profile)}
         folders = {"": out}
+    for name, p in profiles.items():  # a bad value is refused before anything runs
+        if not isinstance(p, Profile):
+            raise TypeError(f"profile[{name!r}] must be a Profile, got {p!r}")
+    value_axes = _value_axes(values, next(iter(profiles.values())) if profiles else None)
+    axes = [("robots", robots_axis), ("ticks", ticks_axis), *value_axes]
+    axes = [(k, v) for k, v in axes if v]
+    points = [tuple(zip([k for k, _ in axes], combo))
+              for combo in itertools.product(*(v for _, v in axes))]
     specs: list[RunSpec] = []
     for name, p in profiles.items():
-        for t in tables:
-            table = TABLES[t]
-            specs += with_arenas(plan_runs(t, table.scenario, table.robots,
-                                           max(1, round(table.ticks * scale)), seed_list,
-                                           folders[name], p, arm_flags, name, **test),
-                                 replaced)
-        for s in scenarios:
-            specs += _scenario_runs(s, seed_list, arm_flags, p, name, folders[name], scale,
-                                    robots, ticks, test)
+        for grid in points:
+            point = dict(grid)
+            here = folders[name] / grid_folder(grid) if grid else folders[name]
+            overrides: dict[str, dict[str, Any]] = {}
+            for key, value in grid:
+                if "." in key:
+                    table_name, field = key.split(".", 1)
+                    overrides.setdefault(table_name, {})[field] = value
+            q = p if not overrides else apply_overrides(
+                p, overrides, name=f"{p.name}+{grid_name(tuple(g for g in grid if '.' in g[0]))}",
+                where="values")
+            for t in tables:
+                table = TABLES[t]
+                specs += with_arenas(plan_runs(t, table.scenario, table.robots,
+                                               max(1, round(table.ticks * scale)), seed_list,
+                                               here, q, arm_flags, name, **test, grid=grid),
+                                     replaced)
+            for s in scenarios:
+                specs += _scenario_runs(s, seed_list, arm_flags, q, name, here, scale,
+                                        point.get("robots", robots),
+                                        point.get("ticks", ticks), {**test, "grid": grid})
+    outs = [spec.out for spec in specs]
+    if len(set(outs)) < len(outs):  # two grid points whose values read the same
+        twice = next(o for o in outs if outs.count(o) > 1)
+        raise ValueError(f"values: two runs would share the folder {twice}; give values that "
+                         f"differ as text")
     return specs
+
+
+def _axis(name: str, given: Any, check: Callable[[str, Any], Any]) -> list[Any]:
+    """A run parameter given as a list: its values, checked and distinct (a grid's axis);
+    one value (or None): [] (no axis)."""
+    if given is None or isinstance(given, str | bytes) or not isinstance(given, Iterable):
+        return []
+    items = [check(f"{name}[{i}]", v) for i, v in enumerate(given)]
+    if not items:
+        raise ValueError(f"{name} must hold at least one value, got none")
+    if len(set(map(repr, items))) < len(items):
+        raise ValueError(f"{name} must be distinct, got {items}")
+    return items
+
+
+def _plain(value: Any) -> Any:
+    """A profile value as plain Python (NumPy's numbers too), for the hash and sweep.json."""
+    if isinstance(value, bool | str):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return value
+
+
+def _value_axes(given: Any, profile: Profile | None) -> list[tuple[str, list[Any]]]:
+    """``values``' axes ({"TABLE.FIELD": [value, ...]}), each value checked on ``profile`` as
+    an override naming its key."""
+    if given is None:
+        return []
+    if not isinstance(given, Mapping):
+        raise TypeError(f"values must map 'TABLE.FIELD' to a list of values, got {given!r}")
+    axes = []
+    for key, listed in given.items():
+        if not isinstance(key, str) or key.count(".") != 1 or "" in key.split("."):
+            raise ValueError(f"values: {key!r} must be TABLE.FIELD, e.g. 'brain.population'")
+        if isinstance(listed, str | bytes | Mapping) or not isinstance(listed, Iterable):
+            raise TypeError(f"values[{key!r}] must be a list of values, got {listed!r}")
+        items = _axis(f"values[{key!r}]", listed, lambda n, v: _plain(v))
+        if not items:
+            raise ValueError(f"values[{key!r}] must hold at least one value, got none")
+        table, field = key.split(".")
+        if profile is not None:
+            for i, v in enumerate(items):
+                apply_overrides(profile, {table: {field: v}}, where=f"values[{key!r}][{i}]")
+        axes.append((key, items))
+    return axes
+
+
+def grid_folder(grid: tuple[tuple[str, Any], ...]) -> str:
+    """A grid point's folder: its values as text (``robots=3,brain.population=50``), or
+    ``grid-<hash>`` when that would be long; sweep.json records the values either way."""
+    name = re.sub(r"[^A-Za-z0-9._=,+-]", "_", grid_name(grid))
+    if len(name) <= 80:
+        return name
+    digest = hashlib.sha256(json.dumps(grid, sort_keys=True).encode()).hexdigest()
+    return f"grid-{digest[:12]}"
 
 
 def table_arenas(arenas: Mapping[str, Any], base: Path | None = None,
@@ -310,18 +419,18 @@ def _seeds(seeds: Any, first: Any) -> list[int]:
     """A count of seeds from ``first``, or the seeds themselves (distinct, at least 0); none
     reserved (antnav.base.values.seed)."""
     if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
-        return list(values.seed_range(first, seeds))
-    values.integer("first_seed", first, minimum=0)  # unused beside the seeds, still checked
+        return list(check.seed_range(first, seeds))
+    check.integer("first_seed", first, minimum=0)  # unused beside the seeds, still checked
     if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
         raise TypeError(f"seeds must be a count or the seeds themselves (integers), got "
                         f"{seeds!r} ({type(seeds).__name__})")
-    seed_list = [values.integer("seeds", s, minimum=0) for s in seeds]
+    seed_list = [check.integer("seeds", s, minimum=0) for s in seeds]
     if not seed_list:
         raise ValueError("seeds must hold at least one seed, got none")
     if len(set(seed_list)) < len(seed_list):
         raise ValueError(f"seeds must be distinct, got {seed_list}")
     for s in seed_list:  # refused as one seed is, naming the list it is in
-        values.seed(s, f"seeds={seed_list}: seed")
+        check.seed(s, f"seeds={seed_list}: seed")
     return seed_list
 
 
@@ -362,7 +471,7 @@ def _scenario_runs(name_or_path: str | Path | Scenario, seeds: list[int],
 def _run_options(jobs: Any, progress: Any) -> tuple[int | None, TextIO]:
     """``jobs`` checked, and the stream ``progress`` asks for (True: stderr, one line
     rewritten in place in a notebook; None or False: nowhere)."""
-    jobs = values.optional_integer("jobs", jobs, minimum=1)
+    jobs = check.optional_integer("jobs", jobs, minimum=1)
     if progress is True:
         progress = sys.stderr
     if progress is sys.stderr:
