@@ -206,6 +206,10 @@ def _difference(held: dict, asked: dict) -> str:
         if old != run:
             what = "profile values" if old.get("profile") != run["profile"] else "arena"
             return f"its {run['label']} has other {what}"
+    mine = {run["out"] for run in asked["runs"]}
+    other = [out for out in runs if out not in mine]
+    if other:  # another grid: its points' folders
+        return f"{len(runs)} runs, one in {other[0]}, which this sweep has not"
     return f"{len(runs)} runs, where this sweep has {len(asked['runs'])}"
 
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from antnav.base import values
 from antnav.tables import Table
+from antnav.world.results import SERIES_HEADER
 
 from .runner import RunSpec
 
@@ -118,6 +119,42 @@ class SweepResult(Table):
             return found[0].load()
         return self.runs[values.integer("run", run)].load()
 
+    def series(self) -> Table:
+        """Every run's series (``every=``) as one tidy table: the run's ``label``, ``table``,
+        ``scenario``, ``seed``, ``arm``, ``profile``, ``variant``, ``robots``, ``ticks`` and
+        grid columns (as in this table), then the series' own columns (tick, robot, x, y,
+        heading, speed, target, collisions, captures, monotony, intact_trails), each run's
+        rows in its own order; ``.to_pandas()`` groups it. A failed run has no rows; a sweep
+        without ``every`` raises ValueError."""
+        import numpy as np
+
+        if not any(r.spec.every for r in self.runs):
+            raise ValueError("the sweep kept no series: give it every=N (each robot's state "
+                             "every N ticks)")
+        keys = ["label", "table", "scenario", "seed", "arm", "profile", "variant", "robots",
+                "ticks", *grid_columns(self.runs)]
+        parts: list[np.ndarray] = []
+        dtype = None
+        for i, r in enumerate(self.runs):
+            if r.summary is None:
+                continue
+            series = r.load().series
+            if series is None:
+                raise ValueError(f"{r.label}: the run kept no series")
+            own = series.records
+            if dtype is None:
+                dtype = np.dtype([(k, self.records.dtype[k]) for k in keys]
+                                 + [(k, own.dtype[k]) for k in series.columns])
+            part = np.empty(len(own), dtype=dtype)
+            for k in keys:
+                part[k] = self.records[k][i]
+            for k in series.columns:
+                part[k] = own[k]
+            parts.append(part)
+        if dtype is None:  # no run finished
+            return Table.from_rows([*keys, *SERIES_HEADER], [])
+        return Table(np.concatenate(parts))
+
     def __repr__(self) -> str:
         return f"{self.headline()}\n{self.text(limit=5, columns=self._short_columns())}"
 
@@ -145,22 +182,45 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
+def grid_columns(runs: list[RunResult]) -> list[str]:
+    """The profile values a grid sweeps (``brain.population``, ...): a column each (robots and
+    ticks have theirs already)."""
+    return list(dict.fromkeys(k for r in runs for k, _ in r.spec.grid
+                              if k not in ("robots", "ticks")))
+
+
+def _column_type(values: list) -> type:
+    kinds = {type(v) for v in values}
+    if kinds <= {bool}:
+        return bool
+    if kinds <= {int}:
+        return int
+    return float if kinds <= {int, float} else str
+
+
 def _table_of(runs: list[RunResult]) -> Table:
     learning = any(r.spec.learning for r in runs)
+    grid = grid_columns(runs)
+    points = [dict(r.spec.grid) for r in runs]
     columns = ["label", "table", "scenario", "seed", "arm", "profile", "variant", "robots",
-               "ticks", *TOTALS, *([f"learning_{k}" for k in LEARNING] if learning else []),
+               "ticks", *grid, *TOTALS,
+               *([f"learning_{k}" for k in LEARNING] if learning else []),
                "status", "error", "out"]
-    types: list[type] = [str, str, str, int, str, str, str, int, int, *[float] * len(TOTALS),
+    types: list[type] = [str, str, str, int, str, str, str, int, int,
+                         *[_column_type([p.get(k) for p in points]) for k in grid],
+                         *[float] * len(TOTALS),
                          *([float] * len(LEARNING) if learning else []), str, str, str]
     if all(r.summary is not None for r in runs):  # no gaps: the counts stay integers
-        types[9:9 + len(TOTALS)] = [int] * len(TOTALS)
+        first = 9 + len(grid)
+        types[first:first + len(TOTALS)] = [int] * len(TOTALS)
     rows = []
-    for r in runs:
+    for r, point in zip(runs, points):
         s = r.spec
         totals = r.totals or {}
         test = r.learning() or {}
         rows.append([r.label, s.table, s.scenario, s.seed, "on" if s.pheromone else "off",
                      s.profile.name, s.variant, s.robots, s.ticks,
+                     *[point.get(k) for k in grid],
                      *[totals.get(k) for k in TOTALS],
                      *([test.get(k) for k in LEARNING] if learning else []),
                      r.status, r.error or "", str(s.out)])
