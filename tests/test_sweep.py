@@ -168,3 +168,74 @@ def test_a_sweep_takes_an_arena_built_in_python_and_refuses_an_empty_list(tmp_pa
         antnav.sweep(scenarios=[], seeds=1, out=tmp_path / "none", progress=None)
     with pytest.raises(TypeError, match=r"scenarios\[0\] must be a name, a file or a Scenario"):
         antnav.sweep(scenarios=[3], seeds=1, out=tmp_path / "bad", progress=None)
+
+
+GRID = dict(scenarios=["fig6b"], seeds=[300], arms=("on",), robots=[2, 3], ticks=100,
+            values={"brain.population": [50, 100]}, jobs=2, progress=None)
+
+
+def test_a_grid_sweeps_the_product_in_folders_of_its_own_and_resumes(tmp_path):
+    result = antnav.sweep(out=tmp_path, **GRID)
+    assert len(result) == 4 and result.timing["ran"] == 4
+    assert [(r.robots, r["brain.population"]) for r in result] == [
+        (2, 50), (2, 100), (3, 50), (3, 100)]
+    records = json.loads((tmp_path / "sweep.json").read_text())["runs"]
+    for run, record in zip(result.runs, records):
+        robots, population = run.spec.robots, run.spec.profile.brain.population
+        assert run.out == (tmp_path / f"robots={robots},brain.population={population}"
+                           / "runs" / "fig6b" / "on-seed300")
+        assert run.summary["robots"] == robots
+        assert run.summary["config"]["brain"]["population"] == population
+        assert run.summary["profile"]["hash"] == run.spec.profile.values_hash()
+        assert record["grid"] == {"robots": robots, "brain.population": population}
+        assert f"[robots={robots}, brain.population={population}]" in run.label
+    frame = result.to_pandas()
+    assert frame.groupby(["robots", "brain.population"]).size().tolist() == [1] * 4
+    again = antnav.sweep(out=tmp_path, **GRID)
+    assert again.timing["ran"] == 0 and all(r.resumed for r in again.runs)
+    other = {**GRID, "values": {"brain.population": [50, 80]}}
+    with pytest.raises(FileExistsError, match="holds another sweep"):
+        antnav.sweep(out=tmp_path, **other)
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"robots": [2, "3"]}, TypeError, r"robots\[1\] must be an integer"),
+    ({"ticks": []}, ValueError, "ticks must hold at least one value"),
+    ({"robots": [2, 2]}, ValueError, "robots must be distinct"),
+    ({"values": {"population": [1]}}, ValueError, "'population' must be TABLE.FIELD"),
+    ({"values": {"brain.population": 50}}, TypeError, "must be a list of values"),
+    ({"values": {"brain.nosuch": [1]}}, ValueError, r"values\['brain.nosuch'\]\[0\]"),
+    ({"tables": ["table4"], "robots": [2, 3]}, ValueError, "a list sweeps scenarios' runs"),
+    ({"every": -1}, ValueError, "every must be at least 0"),
+])
+def test_a_bad_grid_is_a_one_line_error_naming_the_parameter(kwargs, error, message,
+                                                             tmp_path):
+    asked = {"scenarios": ["fig6b"], "seeds": 1, "out": tmp_path, **kwargs}
+    with pytest.raises(error, match=message):
+        plan_sweep(**asked)
+
+
+def test_every_gives_one_tidy_series_over_the_sweep(tmp_path):
+    asked = dict(scenarios=["fig6b"], seeds=[300, 301], arms=("on",), robots=[1, 2],
+                 ticks=60, every=20, jobs=2, progress=None, out=tmp_path)
+    result = antnav.sweep(**asked)
+    series = result.series()
+    assert series.columns[:9] == ("label", "table", "scenario", "seed", "arm", "profile",
+                                  "variant", "robots", "ticks")
+    assert series.columns[9:] == antnav.Run.load(result.runs[0].out).series.columns
+    for run in result.runs:
+        own = antnav.Run.load(run.out).series
+        assert run.summary["series_every"] == 20 and own is not None
+        rows = series[series["label"] == run.label]
+        assert rows[list(own.columns)] == own
+        assert set(rows["robots"]) == {run.spec.robots} and set(rows["seed"]) == {run.spec.seed}
+    assert len(series) == sum(len(r.load().series) for r in result.runs)
+    # A run kept without its series is not the run asked for: not reused.
+    plain = plan_sweep(scenarios=["fig6b"], seeds=[300], arms=("on",), robots=1, ticks=60,
+                       out=tmp_path / "robots=1")
+    from antnav.experiments.runner import is_done
+
+    assert not is_done(plain[0]) and is_done(result.runs[0].spec)
+    with pytest.raises(ValueError, match="kept no series"):
+        antnav.sweep(scenarios=["fig6b"], seeds=[300], arms=("on",), robots=1, ticks=20,
+                     out=tmp_path / "none", progress=None).series()
