@@ -83,13 +83,15 @@ LEARNING = ("tick", "learnt", "random", "seeker_per_robot")
 class SweepResult(Table):
     """A sweep's runs as one table, a row per run in plan order: ``label``, ``table`` (the
     paper's table or the scenario a run belongs to), ``scenario``, ``seed``, ``arm`` ("on"
-    or "off"), ``profile`` (its name), ``variant``, ``robots``, ``ticks``, the totals
+    or "off"), ``profile`` (its name), ``variant``, ``robots``, ``ticks``, a column per
+    profile value a grid sweeps (``brain.population``, ...), the totals
     (``collisions``, ``captures``, ``monotony``, ``intact_trails``), the learning test's
     figures when it ran (``learning_tick``, ``learning_learnt``, ``learning_random``,
     ``learning_seeker_per_robot``), ``status`` ("ran", "resumed", "failed"), ``error`` and
     ``out`` (the run's folder).
 
-    Beside the table: :meth:`load` opens a run as an :class:`antnav.Run`; ``runs`` holds each
+    Beside the table: :meth:`load` opens a run as an :class:`antnav.Run`; :meth:`series`
+    (with ``every=``) is every run's series as one table; ``runs`` holds each
     run's :class:`RunResult` (spec, summary); ``timing`` says how long they took (runs, ran,
     skipped, wall_time_s, cpu_s, robot_steps, jobs, failed, and cluster when there was one).
     """
