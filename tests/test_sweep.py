@@ -236,6 +236,8 @@ def test_every_gives_one_tidy_series_over_the_sweep(tmp_path):
     from antnav.experiments.runner import is_done
 
     assert not is_done(plain[0]) and is_done(result.runs[0].spec)
+    with pytest.raises(FileExistsError, match="has every 20, not 0"):
+        antnav.sweep(**{**asked, "every": 0})
     with pytest.raises(ValueError, match="kept no series"):
         antnav.sweep(scenarios=["fig6b"], seeds=[300], arms=("on",), robots=1, ticks=20,
                      out=tmp_path / "none", progress=None).series()

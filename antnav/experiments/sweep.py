@@ -202,7 +202,9 @@ def _difference(held: dict, asked: dict) -> str:
             continue
         for key in dict.fromkeys([*run, *old]):  # a key either record lacks differs too
             if old.get(key) != run.get(key) and key not in ("label", "arena", "profile"):
-                return f"its {run['label']} has {key} {old.get(key)!r}, not {run.get(key)!r}"
+                unset = 0 if key == "every" else None  # recorded only when given
+                return (f"its {run['label']} has {key} {old.get(key, unset)!r}, not "
+                        f"{run.get(key, unset)!r}")
         if old != run:
             what = "profile values" if old.get("profile") != run["profile"] else "arena"
             return f"its {run['label']} has other {what}"
