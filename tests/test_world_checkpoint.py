@@ -86,3 +86,53 @@ def test_a_checkpoint_with_wrong_fields_is_a_value_error(tmp_path):
     state["robots"][0]["x"] = "left"
     with pytest.raises(ValueError, match="not a world state"):
         restore_world(World(load_scenario("fig4"), WorldConfig(), seed=3), state)
+
+
+def test_a_copyable_world_restored_from_its_checkpoint_steps_on_as_the_straight_one(tmp_path):
+    # A crowd in fig6b: bodies press on each other and on walls at the checkpoint, where a
+    # space rebuilt from positions alone resolves the next contact in another order (the
+    # first step after such a restore moved two touching bodies by ~1e-5). The physics log
+    # in the checkpoint makes the same space again, so every later tick is the same bits.
+    w = World(load_scenario("fig6b"), WorldConfig(), seed=300, copyable=True)
+    for rid in range(6):
+        w.add_robot(rid)
+    rng = random.Random(1)
+    for _ in range(600):
+        w.step(_acts(w, rng))
+    w.remove_robot(4)  # bodies removed and added again are in the log too
+    for _ in range(200):
+        w.step(_acts(w, rng))
+    w.add_robot(4)
+    for _ in range(200):
+        w.step(_acts(w, rng))
+    path = tmp_path / checkpoint.CHECKPOINT_FILE
+    checkpoint.save(path, world_state(w))
+    back = World(load_scenario("fig6b"), WorldConfig(), seed=300)
+    restore_world(back, checkpoint.load(path))
+    assert back.senses() == w.senses()
+    events_before = len(w.event_log)
+    for _ in range(800):
+        acts = _acts(w, random.Random(w.tick))
+        w.step(acts)
+        back.step(acts)
+        assert back.snapshot() == w.snapshot(), f"parted at tick {w.tick}"
+    assert back.event_log == w.event_log[events_before:]
+    assert back.all_stats() == w.all_stats()
+    # and the restored world's own checkpoint holds the whole run's log
+    assert world_state(back)["space_log"] == world_state(w)["space_log"]
+
+
+def test_a_space_log_that_does_not_match_the_robots_is_refused(tmp_path):
+    w = World(load_scenario("fig4"), WorldConfig(), seed=3, copyable=True)
+    for rid in range(3):
+        w.add_robot(rid)
+    for _ in range(10):
+        w.step(_acts(w, random.Random(w.tick)))
+    state = world_state(w)
+    state["robots"][0]["x"] += 1.0
+    with pytest.raises(ValueError, match="not where the checkpoint has it"):
+        restore_world(World(load_scenario("fig4"), WorldConfig(), seed=3), state)
+    state = world_state(w)
+    state["space_log"]["velocities"] = state["space_log"]["velocities"][:-8]
+    with pytest.raises(ValueError, match="not a world state"):
+        restore_world(World(load_scenario("fig4"), WorldConfig(), seed=3), state)

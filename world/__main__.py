@@ -224,7 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     with session:
         # Listening first, compiling second: the kernels' first compilation (an empty numba
         # cache) takes seconds, during which robots can already connect.
-        world = World(scenario, world_config, seed=seed, series_every=every)
+        # copyable: its checkpoints carry the physics log, so a resumed world replays the
+        # space it had (16 bytes per robot and tick; world/checkpoint.py).
+        world = World(scenario, world_config, seed=seed, series_every=every, copyable=True)
         link = ZenohLink(session, Keys(args.namespace), wait_recorder=args.wait_recorder)
         try:
             server = WorldServer(link, world, options, stop_requested)
