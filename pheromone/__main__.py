@@ -82,6 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state-dir", type=Path, default=None,
                    help="folder where the field is persisted (snapshot + log); a store "
                         "started on a folder that holds a field resumes it (default: none)")
+    p.add_argument("--rewind-every", type=int, default=0, metavar="TICKS",
+                   help="the world's --checkpoint-every: keep the field of those ticks, so a "
+                        "world resumed from its checkpoint finds the field of its tick "
+                        "(launch.py gives it; 0: none)")
     p.add_argument("--run", default=None, metavar="RUN_ID",
                    help="serve only the world of this run (its id in world/info; launch.py "
                         "gives its own), so a store never joins another run's world")
@@ -169,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: pheromone store: the world at {', '.join(args.connect)} is "
                       f"{world_name(info)}, not run {args.run}", file=sys.stderr)
                 return 1
-        store = PheromoneStore(field, keys, journal=journal)
+        store = PheromoneStore(field, keys, journal=journal,
+                               rewind_every=max(0, args.rewind_every))
         store.serve(session, stop)
     return 0
 

@@ -76,8 +76,16 @@ class PheromoneStore:
 
     def __init__(self, field: PheromoneField, keys: Keys,
                  rejections: Rejections | None = None,
-                 journal: FieldJournal | None = None) -> None:
+                 journal: FieldJournal | None = None, rewind_every: int = 0) -> None:
+        """``rewind_every``: the world's checkpoint interval (launch.py gives its
+        ``--checkpoint-every``); the field as it was before each such tick's batched read
+        is kept (the newest two), so a world resumed from its checkpoint of that tick finds
+        the field it had then (:meth:`handle_read_all`). 0: none kept."""
         self.field = field
+        self.rewind_every = rewind_every
+        # tick -> the field's state just before the world's batched read of that tick.
+        self._rewind_points: dict[int, dict] = {}
+        self.rewinds = 0
         self.keys = keys
         self.journal = journal  # when set, every change is on disk before its reply
         self.rejections = rejections or Rejections(log)
@@ -143,6 +151,8 @@ class PheromoneStore:
         else may), so its tick is the world's: it may be behind the horizon (a world resumed
         from a checkpoint; counted in ``late_reads``), and it moves the world's tick on."""
         q = PheromoneBatchQuery.from_wire(_require(payload))
+        if self.rewind_every and q.tick % self.rewind_every == 0:
+            self._rewind_point(q.tick)
         self.world_at(q.tick)
         horizon = self.field.horizon
         if len(q.x) <= SMALL_BATCH:
@@ -156,6 +166,35 @@ class PheromoneStore:
         self.reads += len(q.robots)
         return encode(PheromoneBatchReading(tick=q.tick, kinds=kind_names,
                                             concentrations=concentrations))
+
+    def _rewind_point(self, tick: int) -> None:
+        """The world reads ``tick``, one of its checkpoint ticks. Read for the first time:
+        keep the field as it is (what the world's checkpoint of ``tick`` goes with). Read
+        again after a later tick was read: the world went back to its checkpoint of
+        ``tick`` (a restarted world, ``--resume``): the field goes back to what it was then,
+        deposits, pending batches, the ``(robot, seq)`` seen and counters alike, so the
+        robots' deposits of the ticks played again are taken anew."""
+        f = self.field
+        if tick >= f.horizon:
+            if tick not in self._rewind_points:
+                self._rewind_points[tick] = f.state()
+                for old in sorted(self._rewind_points)[:-2]:
+                    del self._rewind_points[old]
+            return
+        state = self._rewind_points.get(tick)
+        if state is None:  # e.g. this store was restarted since: the field stays
+            log.warning("the world reads tick %d again, behind the field's horizon %d; no "
+                        "field of that tick is kept, so it stays as it is", tick, f.horizon)
+            return
+        horizon = f.horizon
+        f.restore(state)
+        self.world_tick = tick
+        self._rewind_points = {t: s for t, s in self._rewind_points.items() if t <= tick}
+        self.rewinds += 1
+        if self.journal is not None:  # a restart from here on finds the rewound field
+            self.journal.snapshot()
+        log.warning("the world went back to its checkpoint of tick %d: the field is back "
+                    "to that tick (it was at tick %d)", tick, horizon)
 
     def handle_deposit(self, payload: bytes | None) -> bytes:
         raw = _require(payload)

@@ -118,6 +118,12 @@ class RobotNode:
         # test (robot/rulebase.py): taken at the start of those ticks, as the in-process runner
         # takes them, and at the end.
         self.snapshot_dir = checkpoint_dir
+        # A lockstep world's checkpoint interval (WorldInfo ``checkpoint_every``): the brain
+        # before each of those ticks is kept (robot-<id>.at-<tick>.json, the newest two), so
+        # a world that goes back to its checkpoint finds the robot as it was then (_rewind).
+        every = info.get("checkpoint_every")
+        self.rewind_every = every if lockstep and isinstance(every, int) and every > 0 \
+            and self.checkpoint is not None else 0
         ticks = info.get("ticks")
         self.run_ticks = ticks if isinstance(ticks, int) and ticks > 0 else None
         self._snapshots = set(rulebase.snapshot_ticks(self.run_ticks)) \
@@ -326,6 +332,42 @@ class RobotNode:
             old.close()
             old.path.unlink(missing_ok=True)
 
+    def _rewind_path(self, tick: int) -> Path:
+        assert self.checkpoint is not None
+        return self.checkpoint.with_name(f"{self.checkpoint.stem}.at-{tick}.json")
+
+    def _keep_rewind_point(self, tick: int) -> None:
+        """The brain before ``tick``, a tick the world checkpoints at (its checkpoint of that
+        tick was written before this Sense was sent); the older ones but the last are removed."""
+        persistence.save(self._brain, self._rewind_path(tick), tick, run=self.run_id)
+        assert self.checkpoint is not None
+        prefix = f"{self.checkpoint.stem}.at-"
+        kept = sorted((int(p.name[len(prefix):-len(".json")]), p)
+                      for p in self.checkpoint.parent.glob(f"{prefix}*.json")
+                      if p.name[len(prefix):-len(".json")].isdigit())
+        for t, p in kept[:-2]:
+            if t < tick:
+                p.unlink(missing_ok=True)
+
+    def _rewind(self, tick: int) -> None:
+        """A Sense of a tick already played, not the one answered last: the world went back
+        to its checkpoint of ``tick`` (a restarted world, ``--resume``). The brain goes back
+        to what it was before that tick, so it decides the ticks played again as it did
+        (its deposit numbers too: the store, gone back to the same tick, takes them anew),
+        and a new journal starts there. Without that tick's brain it goes on as it is."""
+        path = self._rewind_path(tick)
+        if not path.exists():
+            log.warning("robot %d: the world went back to tick %d, and no brain of that tick "
+                        "is kept; going on as it is", self.robot, tick)
+            return
+        played = self._last_tick
+        persistence.load(self._brain, path, run=self.run_id)
+        self._answered, self._resume_tick = None, None
+        self._last_tick = tick
+        self.save_checkpoint(next_tick=tick)
+        log.warning("robot %d: the world went back to its checkpoint of tick %d; so does its "
+                    "brain (it had played up to tick %d)", self.robot, tick, played)
+
     @property
     def _brain(self) -> Brain:
         """The LCS brain, for what only it has (checkpoints, rule-base snapshots): a robot
@@ -347,6 +389,8 @@ class RobotNode:
         if answered is not None and sense.tick == answered[0].tick and sense == answered[0]:
             self._act.put(answered[1])  # sent again: our Act may have been lost on the way
             return
+        if sense.tick <= self._last_tick and self.rewind_every:
+            self._rewind(sense.tick)
         if self._resume_tick is not None:
             # Restarted from its journal: on the tick it died in (its deposits, if any went
             # out, have the same numbers and contents, so the store takes them as duplicates)
@@ -364,6 +408,8 @@ class RobotNode:
         if self.checkpoint is not None and (sense.tick % CHECKPOINT_EVERY == 0
                                             or self._journal is None):
             self.save_checkpoint(next_tick=sense.tick)
+        if self.rewind_every and sense.tick % self.rewind_every == 0:
+            self._keep_rewind_point(sense.tick)
         if self.snapshot_dir is not None and sense.tick in self._snapshots:
             rulebase.save_snapshot(self.snapshot_dir, self.robot, sense.tick,
                                    self._brain.rules)

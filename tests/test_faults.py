@@ -106,6 +106,43 @@ def test_a_killed_world_is_restarted_from_its_checkpoint_and_the_run_finishes(tm
         == {run}
 
 
+def test_a_killed_world_is_resumed_and_the_run_is_the_undisturbed_one(tmp_path):
+    """SIGKILL of the world mid-run (lockstep fig6b, 3 robots): the launcher restarts it
+    with --resume; it replays its physics log, the store goes back to the field of the
+    checkpoint's tick and the robots to their brains of that tick, so summary, events,
+    trails and field equal an in-process run of the seed."""
+    common = ("--robots", "3", "--scenario", "fig6b", "--ticks", "2000", "--seed", "300")
+    out = tmp_path / "dist"
+    launch = Launch(*common, "--checkpoint-every", "200", "--out", str(out))
+    try:
+        assert wait_until(lambda: ticks_done(out) >= 800, 60)
+        pid = launch.pid_of("world")
+        assert pid is not None
+        _kill(pid)
+        code, err = launch.finish()
+    finally:
+        launch.close()
+    assert code == 0, err
+    assert "the world died" in err
+    a = load_summary(out)
+    resumed = a.pop("resumed_from_tick")
+    assert resumed >= 800 and resumed % 200 == 0
+    logs = {p.name: p.read_text() for p in (out / "logs").glob("*.log")}
+    assert "the field is back to that tick" in logs["pheromone.log"], logs["pheromone.log"]
+    for rid in range(3):
+        assert f"went back to its checkpoint of tick {resumed}" in logs[f"robot-{rid}.log"]
+
+    inproc = Launch(*common, "--inprocess", "--out", str(tmp_path / "inproc"))
+    code, err = inproc.finish()
+    assert code == 0, err
+    b = load_summary(tmp_path / "inproc")
+    for s in (a, b):
+        s.pop("rejections", None)  # counted by the world server only
+    assert comparable(a) == comparable(b)
+    for name in (FIELD_FILE, "events.csv", "trails.csv"):
+        assert (out / name).read_text() == (tmp_path / "inproc" / name).read_text(), name
+
+
 def test_a_killed_launcher_leaves_results_that_say_how_far_they_go(tmp_path):
     out = tmp_path / "run"
     launch = Launch("--robots", "2", "--ticks", "100000", "--checkpoint-every", "500",

@@ -29,8 +29,9 @@ from .wire import Link, Query
 class Broadcast:
     def __init__(self, world: World, link: Link, *, ticks: int, pheromone: bool,
                  run_config: dict, run_id: str, realtime_hz: float | None,
-                 scene_every: int) -> None:
+                 scene_every: int, checkpoint_every: int = 0) -> None:
         self.world = world
+        self.checkpoint_every = checkpoint_every
         self.link = link
         self.ticks = ticks
         self.pheromone = pheromone
@@ -66,7 +67,11 @@ class Broadcast:
                 "seed": self.world.seed, "pheromone": self.pheromone,
                 "run_config": self.run_config, "ticks": self.ticks,
                 # A robot waits for a lockstep world for as long as it takes (1.6).
-                **({"realtime_hz": self.realtime_hz} if self.realtime_hz else {})}
+                **({"realtime_hz": self.realtime_hz} if self.realtime_hz else {}),
+                # Lockstep with checkpoints: robots keep their brain of those ticks, so a
+                # world resumed from one goes on with robots as they were then.
+                **({"checkpoint_every": self.checkpoint_every}
+                   if self.checkpoint_every and not self.realtime_hz else {})}
 
 
 def answer(query: Query, where: str, make: Callable[[], dict], rejections: Rejections) -> None:

@@ -153,7 +153,9 @@ class WorldServer:
         self.broadcast = Broadcast(world, link, ticks=options.ticks,
                                    pheromone=options.pheromone, run_config=options.run_config,
                                    run_id=self.startup.run_id, realtime_hz=hz,
-                                   scene_every=options.scene_every)
+                                   scene_every=options.scene_every,
+                                   checkpoint_every=(options.checkpoint_every
+                                                     if options.out is not None else 0))
         assert options.field is not None  # ServerOptions.__post_init__ fills it in
         self.outputs = Outputs(world, link, self.rejections, out=options.out,
                                checkpoint_every=options.checkpoint_every,

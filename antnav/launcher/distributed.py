@@ -263,6 +263,10 @@ def run_distributed(args: LaunchOptions, plan: Plan, stream: TextIO, render: boo
         store_run = [] if exposed.security else ["--run", run_id]
         store = procs.start("pheromone", "antnav.pheromone", *exposed.store_args(), *store_run,
                             "--state-dir", str(out / "store"),
+                            # in lockstep a resumed world goes back to the field of its
+                            # checkpoint (docs/RELIABILITY.md, "The world is killed")
+                            *([] if args.realtime else
+                              ["--rewind-every", str(args.checkpoint_every)]),
                             "--width", str(scenario.width), "--height", str(scenario.height),
                             "--run-config", str(config_path),
                             *level)
