@@ -6,6 +6,9 @@ next ticks depend on: every body's pose, speed, target, counters, undo stack, co
 and trail state, the events it has not yet been sent, the robots in contact, the robots
 that left, and how many rows of the events and trails logs belong to the saved tick (the
 rows after them are cut off on resume, so the logs hold each event once).
+A ``copyable`` world's checkpoint (the server's is) also holds its physics log
+(:class:`world.physics.SpaceLog`), and a restore replays it, so the space is the saved one to
+the last bit and the restored world steps on as the saved one would have.
 
 The file is replaced atomically (written aside, then renamed): a kill during a write
 leaves the previous checkpoint whole.
