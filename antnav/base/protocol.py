@@ -33,7 +33,7 @@ PROTOCOL_VERSION = 1
 # The minor revision, which world/info announces as ``minor``: a revision only adds what old
 # peers may ignore (new keys, new optional fields). docs/PROTOCOL.md, "Changelog", lists what
 # each one added; raise this with an entry there (tests/test_schema.py holds the two equal).
-PROTOCOL_MINOR = 7
+PROTOCOL_MINOR = 8
 PREFIX = f"antnav/v{PROTOCOL_VERSION}"
 
 # Every enumeration is written once, as the Literal the messages use; the tuples of its
