@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from swarm_helpers import ROOT, kill_all, load_summary, start_module
@@ -122,24 +124,38 @@ def test_bad_brains_arguments_are_refused():
         antnav.Swarm(**RUN, brains=lambda robot, seed, body: object())
 
 
-def test_served_braitenberg_robots_make_the_in_process_run(tmp_path):
-    """examples/braitenberg.py --connect: two robot processes (antnav.serve) joined to
-    a world and store started apart give the run Swarm(brains=Braitenberg) makes."""
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    out = tmp_path / "served"
+def _world_and_store(out: Path) -> tuple[str, list[subprocess.Popen]]:
+    """A lockstep fig6b world of 2 robots, 300 ticks, seed 300, writing to ``out``, and its
+    store: the endpoint robots connect to, and the processes."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     procs = [start_module("antnav.world", "--listen", endpoint, "--scenario", "fig6b",
                           "--robots", "2", "--ticks", "300", "--seed", "300",
                           "--out", str(out))]
     try:
         procs.append(start_module("antnav.pheromone", "--connect", endpoint, "--width", "600",
                                   "--height", "600"))
-        env = {"PYTHONPATH": str(ROOT)}
-        procs += [subprocess.Popen([sys.executable, str(ROOT / "examples" / "braitenberg.py"),
-                                    "--connect", endpoint, "--id", str(i)], cwd=ROOT,
-                                   env={**__import__("os").environ, **env},
-                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.PIPE, text=True) for i in (0, 1)]
+    except BaseException:
+        kill_all(procs)
+        raise
+    return endpoint, procs
+
+
+def _python(*args: str, stderr=subprocess.DEVNULL) -> subprocess.Popen:
+    """A Python process of this checkout (examples/ import antnav from it)."""
+    return subprocess.Popen([sys.executable, *args], cwd=ROOT,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=stderr, text=True)
+
+
+def test_served_braitenberg_robots_make_the_in_process_run(tmp_path):
+    """examples/braitenberg.py --connect: two robot processes (antnav.serve) joined to
+    a world and store started apart give the run Swarm(brains=Braitenberg) makes."""
+    out = tmp_path / "served"
+    endpoint, procs = _world_and_store(out)
+    try:
+        procs += [_python(str(ROOT / "examples" / "braitenberg.py"), "--connect", endpoint,
+                          "--id", str(i), stderr=subprocess.PIPE) for i in (0, 1)]
         assert procs[0].wait(timeout=90) == 0
         for robot in procs[2:]:
             assert robot.wait(timeout=20) == 0, robot.stderr.read() if robot.stderr else ""
@@ -188,23 +204,12 @@ except ValueError as exc:
 
 
 def test_a_served_controller_that_fails_leaves_and_the_run_goes_on(tmp_path):
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
     out = tmp_path / "run"
-    procs = [start_module("antnav.world", "--listen", endpoint, "--scenario", "fig6b",
-                          "--robots", "2", "--ticks", "300", "--seed", "300",
-                          "--out", str(out))]
+    endpoint, procs = _world_and_store(out)
     try:
-        procs.append(start_module("antnav.pheromone", "--connect", endpoint, "--width", "600",
-                                  "--height", "600"))
-        env = {**__import__("os").environ, "PYTHONPATH": str(ROOT)}
-        procs.append(subprocess.Popen([sys.executable, str(ROOT / "examples" / "braitenberg.py"),
-                                       "--connect", endpoint, "--id", "0"], cwd=ROOT, env=env,
-                                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL))
-        failing = subprocess.Popen([sys.executable, "-c", FAILING, endpoint], cwd=ROOT, env=env,
-                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.PIPE, text=True)
+        procs.append(_python(str(ROOT / "examples" / "braitenberg.py"), "--connect", endpoint,
+                             "--id", "0"))
+        failing = _python("-c", FAILING, endpoint, stderr=subprocess.PIPE)
         procs.append(failing)
         assert failing.wait(timeout=60) == 1
         assert "turn 99.0 is outside" in failing.stderr.read()

@@ -63,7 +63,7 @@ def test_random_slots_rewrite_as_many_rules_drawn_anywhere():
     assert order[chosen].min() < pop.size - 12
 
 
-def test_a_control_rewrites_on_the_same_events_and_the_summary_says_which():
+def test_a_control_rewrites_at_each_of_its_events_and_the_summary_says_which():
     counts = {}
     for mode in ("learn", "random", "random-slots", "frozen"):
         swarm = Swarm("fig6b", seed=300, pheromone=False, ticks=1500, learning=mode)
